@@ -1,0 +1,309 @@
+"""Control design for one degree of freedom: models, Kessler poles, gains, observers.
+
+Each of the three degrees of freedom (z, alpha, beta; see ``maglev.geometry``)
+has the linear model of eq. (12) about an operating point (gap g_op, current
+i_op), in the paper's coordinates::
+
+    x = (dz, dz', di)        dz = g_op - g, the lift (positive: magnet rises)
+    dz'' = (K_A dz + K_B di - F_d + f_off) / m_j
+    di'  = -(K_A / K_B) dz' - (R / L_op) di + de / L_op
+
+with m_j = m for z and J / d^2 for a tilt. f_off = f(g_op, i_op) - m g is the
+force the operating point has beyond the nominal weight (zero at an
+equilibrium), so that the disturbance observer's F_d means the external force
+wherever the operating point is. L_op = L (z0 + l_PM) / (g_op + l_PM) is the
+flux model's incremental inductance; at z0 it is Table 1's L and eq. (12) is
+exactly the paper's.
+
+The controllers are designed in discrete time: the plant is discretised with a
+zero-order hold of the sample period Ts, augmented with the integral of the gap
+deviation (gap-length control, eq. 18) or of the current (zero-power control,
+eq. 21), optionally with one sample of input delay, and its poles are placed at
+exp(s Ts) for the roots s of Kessler's canonical polynomial (eq. 19, 20). The
+observers (Luenberger, eq. 12, or disturbance, eq. 22) are current estimators
+with poles a few times faster than the controller's.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.linalg
+import scipy.signal
+
+from .magnet import force_slopes, pole_force
+from .parameters import G, MagnetParameters
+
+GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER = 0, 1, 2
+MODES = {GAP_LENGTH: "gap-length", ZERO_POWER: "zero-power",
+         SEMI_ZERO_POWER: "semi-zero-power"}
+
+#: Observer poles, as multiples of the magnitude of the controller's Kessler
+#: poles (sqrt(8)/tau = 56.6 rad/s at tau = 0.05 s): a few times faster, as the
+#: paper's disturbance observer must be, and slow enough to stay well inside
+#: the Nyquist band of a 1 ms sample period.
+OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5)
+
+
+def kessler_coefficients(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
+    """Coefficients a_0 .. a_n of Kessler's reference polynomial, eq. (19), (20).
+
+    a_1 / a_0 = tau and a_k^2 / (a_{k+1} a_{k-1}) = gamma, with a_0 = 1.
+    """
+    a = [1.0, tau]
+    for _ in range(order - 1):
+        a.append(a[-1] ** 2 / (gamma * a[-2]))
+    return np.array(a[: order + 1])
+
+
+def kessler_poles(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
+    """Roots of Kessler's polynomial [rad/s], sorted by imaginary part.
+
+    For order 4, gamma 2 and tau 0.05 s: a double pair at -40 +/- 40j.
+    """
+    a = kessler_coefficients(order, tau, gamma)
+    roots = np.roots(a[::-1])
+    return roots[np.lexsort((roots.real, roots.imag))]
+
+
+def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation of x' = A x + B u with period Ts."""
+    n, m = A.shape[0], B.shape[1]
+    blk = np.zeros((n + m, n + m))
+    blk[:n, :n] = A * Ts
+    blk[:n, n:] = B * Ts
+    e = scipy.linalg.expm(blk)
+    return e[:n, :n], e[:n, n:]
+
+
+def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
+    """State-feedback row F with eig(A - B F) = poles, for one input.
+
+    Ackermann's formula, which, unlike ``scipy.signal.place_poles``, accepts
+    poles repeated more often than the rank of B (Kessler's are a double pair).
+    The states are scaled first so that the controllability matrix is well
+    conditioned.
+    """
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n, 1)
+    # scale: x = S xs, with S from the columns of the controllability matrix
+    Wc = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
+    s = np.maximum(np.abs(Wc).max(axis=1), 1e-300)
+    S, Si = np.diag(s), np.diag(1.0 / s)
+    As, Bs = Si @ A @ S, Si @ B
+    Wcs = np.hstack([np.linalg.matrix_power(As, k) @ Bs for k in range(n)])
+    coeffs = np.real(np.poly(poles))
+    phi = sum(c * np.linalg.matrix_power(As, n - k) for k, c in enumerate(coeffs))
+    e_n = np.zeros((1, n))
+    e_n[0, -1] = 1.0
+    Fs = e_n @ np.linalg.solve(Wcs, phi)
+    return (Fs @ Si).ravel()
+
+
+@dataclass(frozen=True)
+class DofModel:
+    """Linear model of one degree of freedom about an operating point (eq. 12).
+
+    Attributes
+    ----------
+    m : float
+        Mass of the degree of freedom [kg] (J / d^2 for a tilt).
+    K_A : float
+        Force per lift [N/m], eq. (5).
+    K_B : float
+        Force per current [N/A], eq. (6).
+    R : float
+        Resistance [ohm].
+    L : float
+        Incremental inductance at the operating point [H].
+    f_off : float
+        Force of the operating point beyond the nominal weight [N].
+    """
+
+    m: float
+    K_A: float
+    K_B: float
+    R: float
+    L: float
+    f_off: float = 0.0
+
+    def matrices(self):
+        """(A, B, E, C) of eq. (12): x' = A x + B de + E F_d, y = C x = (lift, di)."""
+        m, KA, KB, R, L = self.m, self.K_A, self.K_B, self.R, self.L
+        A = np.array([[0.0, 1.0, 0.0],
+                      [KA / m, 0.0, KB / m],
+                      [0.0, -KA / KB, -R / L]])
+        B = np.array([[0.0], [0.0], [1.0 / L]])
+        E = np.array([[0.0], [-1.0 / m], [0.0]])
+        C = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        return A, B, E, C
+
+
+def dof_model(p: MagnetParameters, dof: int, g_op: float | None = None,
+              i_op: float = 0.0) -> DofModel:
+    """Model of degree of freedom ``dof`` (0 z, 1 alpha, 2 beta) at (g_op, i_op).
+
+    The tilts are linearised level (theta = phi = 0) with every pole at g_op
+    carrying i_op.
+    """
+    g_op = p.z0 if g_op is None else g_op
+    KA, KB = force_slopes(p, g_op, i_op)
+    L_op = p.flux_constant / (g_op + p.l_PM)
+    if dof == 0:
+        return DofModel(p.m, KA, KB, p.R, L_op, 4.0 * pole_force(p, g_op, i_op) - p.m * G)
+    J = p.J_alpha if dof == 1 else p.J_beta
+    return DofModel(J / p.d ** 2, KA, KB, p.R, L_op, 0.0)
+
+
+@dataclass(frozen=True)
+class DofDesign:
+    """Discrete controller and observer of one degree of freedom at one operating point.
+
+    All matrices are tuples of tuples (the controller evaluates them in plain
+    Python). Observer state: (lift, lift rate, di[, F_d]).
+
+    Attributes
+    ----------
+    Phi, Gam : observer model x[k+1] = Phi x[k] + Gam de[k] (+ offset column)
+    off : tuple
+        Discrete effect of the operating point's force offset per sample.
+    M : observer (current estimator) gain, x_hat = x_bar + M (y - C x_bar)
+    Fx : tuple
+        State-feedback gains on (lift, lift rate, di) [V/m, V s/m, V/A].
+    Fu : float
+        Gain on the previous voltage (one-sample delay design), else 0 [-].
+    Fw : float
+        Gain on the integral state [V/(m s)] or [V/(A s)]; 0 without integral.
+    Kr : float
+        Preliminary gain of eq. (17) for the design without integral [V/m].
+    """
+
+    Phi: tuple
+    Gam: tuple
+    off: tuple
+    M: tuple
+    Fx: tuple
+    Fu: float
+    Fw: float
+    Kr: float
+    K_A: float
+    K_B: float
+    f_off: float
+
+
+def _tup(a) -> tuple:
+    a = np.asarray(a, dtype=float)
+    return tuple(tuple(float(v) for v in row) for row in a) if a.ndim == 2 else tuple(float(v) for v in a)
+
+
+def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
+               delay_steps: int = 0, disturbance_observer: bool = True,
+               integral: bool = True) -> DofDesign:
+    """Design the discrete controller and observer of one degree of freedom.
+
+    Parameters
+    ----------
+    model : DofModel
+        The linear model at the operating point.
+    Ts : float
+        Sample period [s].
+    tau : float
+        Kessler equivalent time constant [s].
+    mode : int
+        GAP_LENGTH (integral of the lift, eq. 18; also used by semi-zero-power)
+        or ZERO_POWER (integral of the current, eq. 21).
+    delay_steps : int
+        0, or 1 for a design that knows the voltage acts one sample late.
+    disturbance_observer : bool
+        Estimate F_d as a fourth state (eq. 22) or not (Luenberger, eq. 12).
+    integral : bool
+        With the integral state (default) or, in gap-length mode only, with
+        the preliminary gain of eq. (17) instead (Fig. 6 (a)).
+    """
+    A, B, E, C = model.matrices()
+    Phi, Gam = c2d(A, B, Ts)
+    # controller: plant [+ delay state] [+ integral state]
+    n = 3
+    if delay_steps:
+        Pa = np.block([[Phi, Gam], [np.zeros((1, n)), np.zeros((1, 1))]])
+        Ga = np.vstack([np.zeros((n, 1)), [[1.0]]])
+    else:
+        Pa, Ga = Phi, Gam
+    na = Pa.shape[0]
+    if integral:
+        cw = np.zeros((1, na))
+        cw[0, 0 if mode != ZERO_POWER else 2] = Ts
+        Pa = np.block([[Pa, np.zeros((na, 1))], [cw, np.ones((1, 1))]])
+        Ga = np.vstack([Ga, [[0.0]]])
+        poles_c = kessler_poles(4, tau)
+    else:
+        if mode == ZERO_POWER:
+            raise ValueError("zero-power control needs the integral of the current")
+        poles_c = kessler_poles(3, tau)
+    poles_z = list(np.exp(poles_c * Ts)) + [0.0] * delay_steps
+    F = ackermann(Pa, Ga, poles_z)
+    Fx = F[:3]
+    Fu = float(F[3]) if delay_steps else 0.0
+    Fw = float(F[-1]) if integral else 0.0
+    Kr = 0.0
+    if not integral:
+        # eq. (17) in discrete time: unit DC gain from the command to the lift
+        Acl = Pa - Ga @ F.reshape(1, -1)
+        c = np.zeros((1, na))
+        c[0, 0] = 1.0
+        Kr = float(1.0 / (c @ np.linalg.solve(np.eye(na) - Acl, Ga))[0, 0])
+    # observer: plant [+ disturbance], current estimator
+    if disturbance_observer:
+        Ao = np.block([[A, E], [np.zeros((1, 4))]])
+        Bo = np.vstack([B, [[0.0]]])
+        Co = np.hstack([C, np.zeros((2, 1))])
+    else:
+        Ao, Bo, Co = A, B, C
+    no = Ao.shape[0]
+    # the operating point's force offset acts like -F_d: an extra input column
+    Phio, GEo = c2d(Ao, np.hstack([Bo, np.vstack([-E, np.zeros((no - 3, 1))])]), Ts)
+    Gamo, offo = GEo[:, :1], GEo[:, 1] * model.f_off
+    wc = abs(poles_c[0])
+    obs = np.exp(-wc * np.array(OBSERVER_SPEEDS[:no]) * Ts)
+    M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs).gain_matrix.T
+    return DofDesign(_tup(Phio), _tup(Gamo[:, 0]), _tup(offo), _tup(M), _tup(Fx),
+                     Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
+
+
+@lru_cache(maxsize=4096)
+def cached_design(p: MagnetParameters, dof: int, g_op: float, i_op: float,
+                  Ts: float, tau: float, mode: int, delay_steps: int,
+                  disturbance_observer: bool, integral: bool) -> DofDesign:
+    """``design_dof`` of ``dof_model(p, dof, g_op, i_op)``, memoised."""
+    return design_dof(dof_model(p, dof, g_op, i_op), Ts, tau, mode, delay_steps,
+                      disturbance_observer, integral)
+
+
+def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
+                      delay_steps: int = 0, plant: DofModel | None = None) -> np.ndarray:
+    """Discrete eigenvalues of the state-feedback loop (observer left out).
+
+    ``plant`` is the model of the true plant (default: the design model), so
+    that the robustness of a design to another operating point can be read off.
+    """
+    plant = plant or model
+    A, B, _, _ = plant.matrices()
+    Phi, Gam = c2d(A, B, Ts)
+    Fx = np.array(design.Fx).reshape(1, 3)
+    rows = [np.hstack([Phi - (0 if delay_steps else Gam @ Fx), Gam if delay_steps else np.zeros((3, 0))])]
+    n = 3 + delay_steps
+    if delay_steps:
+        rows.append(np.hstack([-Fx, [[-design.Fu]]]))
+    Acl = np.vstack(rows)
+    if design.Fw:
+        cw = np.zeros((1, n))
+        cw[0, 0 if mode != ZERO_POWER else 2] = Ts
+        gcol = np.zeros((n, 1))
+        if delay_steps:
+            gcol[3, 0] = -design.Fw
+        else:
+            gcol[:3] = -Gam * design.Fw
+        Acl = np.block([[Acl, gcol], [cw, np.ones((1, 1))]])
+    return np.linalg.eigvals(Acl)
