@@ -159,3 +159,23 @@ def check_range(name: str, value: float, lo: float, hi: float,
 def parameter_names() -> list[str]:
     """Names of the fields of ``MagnetParameters``, in order."""
     return [f.name for f in fields(MagnetParameters)]
+
+
+#: Unit and meaning of each field of ``MagnetParameters``, for the FMUs'
+#: modelDescription.xml and the documentation.
+PARAMETER_INFO = {
+    "m": ("kg", "mass of the magnet without payload (Table 1)"),
+    "J_alpha": ("kg.m2", "moment of inertia about the alpha axis (Table 1)"),
+    "J_beta": ("kg.m2", "moment of inertia about the beta axis (Table 1)"),
+    "N": ("1", "turns per coil (Table 1)"),
+    "R": ("Ohm", "coil resistance (Table 1)"),
+    "L": ("H", "coil inductance at z0, measured (Table 1)"),
+    "S": ("m2", "area of one pole (Table 1)"),
+    "E_PM": ("A", "magnetomotive force of one permanent magnet (Table 1)"),
+    "l_PM": ("m", "thickness of a permanent magnet (Table 1)"),
+    "z0": ("m", "nominal equilibrium gap (Table 1)"),
+    "d": ("m", "distance of each pole from the tilt axes (not in the paper: corners of a "
+               "uniform square plate with Table 1's m and J)"),
+    "k_force": ("1", "force calibration for leakage and fringing: m g / f_z(z0, 0) of eq. (3), "
+                     "so that the permanent magnets alone hold m at z0"),
+}

@@ -1,0 +1,19 @@
+"""``python -m build_fmu [--out DIR]``: build the three FMUs (default: build/fmus/)."""
+import argparse
+import sys
+
+from build_fmu import DEFAULT_OUT, FMUS, build
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m build_fmu", description=__doc__)
+    ap.add_argument("--out", default=str(DEFAULT_OUT), help="folder for the FMUs")
+    ap.add_argument("names", nargs="*", choices=[[], *FMUS], help="FMUs to build (default: all)")
+    args = ap.parse_args(argv)
+    for name, path in build(args.out, args.names or None).items():
+        print(f"built {name}: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""FMU slave of the discrete controller, ``MaglevController``: a thin adapter around maglev.controller.
+
+Timing (``../shared/interface.md``): doStep(t, h) samples the inputs once, at
+t, and runs h / Ts controller samples with them held; the voltages it then
+outputs hold over [t, t + h]. Its outputs do not depend on its inputs within
+a step, so a master sees no algebraic loop through it.
+"""
+from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
+from maglev_controller_slave_lib.maglev.controller import MaglevController as ControllerModel
+from maglev_controller_slave_lib.maglev.parameters import PARAMETER_INFO, MagnetParameters
+
+_P = MagnetParameters()
+
+VARIABLES = (
+    *(Var(f"gap{k}", "input", _P.z0, "m", f"measured air gap at pole {k}") for k in range(1, 5)),
+    *(Var(f"i{k}", "input", 0.0, "A", f"measured coil current of pole {k}") for k in range(1, 5)),
+    Var("z_ref", "input", _P.z0, "m", "gap command for gap-length mode"),
+    Var("mode", "input", 0, "", "0 gap-length, 1 zero-power, 2 semi-zero-power", integer=True),
+    *(Var(f"e{k}", "output", 0.0, "V", f"coil voltage command of pole {k}") for k in range(1, 5)),
+    Var("Fd_hat", "output", 0.0, "N", "estimated vertical disturbance force, positive downward"),
+    Var("z_star", "output", _P.z0, "m", "gap command the gap-length loop is following "
+                                        "(the estimated gap in zero-power mode)"),
+    Var("z_hat", "output", _P.z0, "m", "estimated centre gap"),
+    Var("dz_hat", "output", 0.0, "m/s", "estimated rate of the centre gap (positive: gap grows)"),
+    Var("T_alpha_hat", "output", 0.0, "N.m", "estimated disturbance torque about the alpha axis"),
+    Var("T_beta_hat", "output", 0.0, "N.m", "estimated disturbance torque about the beta axis"),
+    Var("Ts", "parameter", 1e-3, "s", "sample period"),
+    Var("tau", "parameter", 0.05, "s", "Kessler equivalent time constant of the controller poles"),
+    Var("fc", "parameter", 0.5, "Hz", "cut-off of the semi-zero-power low-pass filter"),
+    Var("e_max", "parameter", 24.0, "V", "amplifier voltage limit per coil"),
+    Var("delay_steps", "parameter", 0, "", "computational delay the design assumes: 0 (Gauss-Seidel "
+        "master, voltages act at once) or 1 (Jacobi master, one sample late)", integer=True),
+    Var("observer", "parameter", 1, "", "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)",
+        integer=True),
+    Var("integral", "parameter", 1, "", "1 gap-length control with the integral of the gap deviation "
+        "(eq. 18), 0 with the preliminary gain of eq. (17) only", integer=True),
+    Var("z_min", "parameter", 4e-3, "m", "lowest gap command"),
+    Var("z_max", "parameter", 10e-3, "m", "highest gap command"),
+    Var("i_min", "parameter", -0.8 * _P.E_PM / _P.N, "A",
+        "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)"),
+    Var("i_max", "parameter", 15.0, "A", "highest coil current the controller drives to"),
+    *(Var(name, "parameter", getattr(_P, name), unit, "nominal plant for the design: " + desc)
+      for name, (unit, desc) in PARAMETER_INFO.items()),
+)
+
+
+class MaglevController(Fmi2Slave):
+    """Discrete controller of the 4-pole hybrid magnet, for all three degrees of freedom."""
+
+    VARIABLES = VARIABLES
+    DESCRIPTION = ("Discrete 3-degree-of-freedom controller of the 4-pole hybrid electromagnet: "
+                   "Luenberger or disturbance observer, gap-length, zero-power and semi-zero-power "
+                   "control, Kessler poles, gain-scheduled over the operating point.")
+    DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
+
+    def create_model(self):
+        v = self.values("parameter")
+        params = MagnetParameters(**{name: v[name] for name in PARAMETER_INFO})
+        for name in ("observer", "integral"):
+            if v[name] not in (0, 1):
+                raise ValueError(f"parameter {name} = {v[name]!r} is out of range: allowed 0 or 1")
+        return ControllerModel(params, Ts=v["Ts"], tau=v["tau"], fc=v["fc"], e_max=v["e_max"],
+                               delay_steps=v["delay_steps"], disturbance_observer=bool(v["observer"]),
+                               integral=bool(v["integral"]), z_min=v["z_min"], z_max=v["z_max"],
+                               i_min=v["i_min"], i_max=v["i_max"])
+
+    def compute(self, current_time, step_size):
+        c = self.model
+        if step_size > 0.0:
+            c.step(step_size, (self.gap1, self.gap2, self.gap3, self.gap4),
+                   (self.i1, self.i2, self.i3, self.i4), self.z_ref, self.mode)
+            self.e1, self.e2, self.e3, self.e4 = c.voltages
+            self.Fd_hat = c.Fd_hat
+            self.z_star = c.z_star
+            self.z_hat = c.gap_hat
+            self.dz_hat = c.gap_rate_hat
+            self.T_alpha_hat, self.T_beta_hat = c.torque_hat
+
+    def model_state(self):
+        return self.model.get_state()
+
+    def set_model_state(self, state):
+        self.model.set_state(state)
