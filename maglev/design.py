@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.linalg
 import scipy.signal
 
 from .magnet import force_slopes, pole_force
@@ -68,13 +67,35 @@ def kessler_poles(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
     return roots[np.lexsort((roots.real, roots.imag))]
 
 
+def expm(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a Taylor series.
+
+    For the small matrices here (A Ts of a 1 ms sample, a few tenths in norm)
+    it is exact to rounding, and about a hundred times faster than
+    ``scipy.linalg.expm`` on this machine, which matters because the
+    controller designs a new operating point while it runs.
+    """
+    M = np.asarray(M, dtype=float)
+    norm = np.abs(M).sum(axis=0).max()
+    s = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    X = M / (2.0 ** s)
+    E = np.eye(M.shape[0])
+    term = np.eye(M.shape[0])
+    for k in range(1, 14):         # ||X|| <= 1/4: the remainder is below 1e-17
+        term = term @ X / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
 def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretisation of x' = A x + B u with period Ts."""
     n, m = A.shape[0], B.shape[1]
     blk = np.zeros((n + m, n + m))
     blk[:n, :n] = A * Ts
     blk[:n, n:] = B * Ts
-    e = scipy.linalg.expm(blk)
+    e = expm(blk)
     return e[:n, :n], e[:n, n:]
 
 
@@ -267,18 +288,21 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
     Gamo, offo = GEo[:, :1], GEo[:, 1] * model.f_off
     wc = abs(poles_c[0])
     obs = np.exp(-wc * np.array(OBSERVER_SPEEDS[:no]) * Ts)
-    M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs).gain_matrix.T
+    M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0").gain_matrix.T
     return DofDesign(_tup(Phio), _tup(Gamo[:, 0]), _tup(offo), _tup(M), _tup(Fx),
                      Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
 
 
-@lru_cache(maxsize=4096)
 def cached_design(p: MagnetParameters, dof: int, g_op: float, i_op: float,
                   Ts: float, tau: float, mode: int, delay_steps: int,
                   disturbance_observer: bool, integral: bool) -> DofDesign:
-    """``design_dof`` of ``dof_model(p, dof, g_op, i_op)``, memoised."""
-    return design_dof(dof_model(p, dof, g_op, i_op), Ts, tau, mode, delay_steps,
+    """``design_dof`` of ``dof_model(p, dof, g_op, i_op)``, memoised by the model
+    (so the two tilts share their designs when J_alpha = J_beta)."""
+    return _design_of(dof_model(p, dof, g_op, i_op), Ts, tau, mode, delay_steps,
                       disturbance_observer, integral)
+
+
+_design_of = lru_cache(maxsize=8192)(design_dof)
 
 
 def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
