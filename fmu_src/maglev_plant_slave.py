@@ -7,7 +7,7 @@ FMU uses). pythonfmu's loader finds the slave class by the text
 """
 from maglev_plant_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
 from maglev_plant_slave_lib.maglev.parameters import GAP_STOPS, PARAMETER_INFO, MagnetParameters
-from maglev_plant_slave_lib.maglev.plant import MaglevPlant as PlantModel, PlantInputs
+from maglev_plant_slave_lib.maglev.plant import H_MAX, MaglevPlant as PlantModel, PlantInputs
 
 _P = MagnetParameters()
 
@@ -36,7 +36,7 @@ VARIABLES = (
           f"relative strength of the permanent magnet of pole {k} (1 = nominal)") for k in range(1, 5)),
     Var("z_start", "parameter", _P.z0, "m",
         f"initial centre gap, at rest and level with zero current (0 = track .. {GAP_STOPS:g} = stops)"),
-    Var("h_max", "parameter", 5e-4, "s", "largest internal integration step"),
+    Var("h_max", "parameter", H_MAX, "s", "largest internal integration step (Runge-Kutta 4)"),
 )
 
 

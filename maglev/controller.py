@@ -42,6 +42,7 @@ rises), current deviation di = i - i_op, and F_d positive downward.
 from __future__ import annotations
 
 import math
+from operator import mul
 
 from . import geometry
 from .design import (GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER,
@@ -120,7 +121,8 @@ class MaglevController:
         self._m = (p.m, p.J_alpha / p.d ** 2, p.J_beta / p.d ** 2)
         self._lpf = 1.0 - math.exp(-2.0 * math.pi * fc * Ts)
         self._sched = 1.0 - math.exp(-Ts / SCHEDULE_TAU)
-        self._L = p.L
+        a = p.L / CURRENT_LIMIT_TAU
+        self._limit = (p.R - a, a * i_min, a * i_max)
         self.reset()
 
     # -- state ---------------------------------------------------------------
@@ -272,7 +274,7 @@ class MaglevController:
             y1 = iv[j] - i_op[j]
             r0 = y0 - xb[0]
             r1 = y1 - xb[2]
-            xh = [xb[k] + D.M[k][0] * r0 + D.M[k][1] * r1 for k in range(len(xb))]
+            xh = [a + m0 * r0 + m1 * r1 for a, (m0, m1) in zip(xb, D.M)]
             xhat_all.append(xh)
             if mode == SEMI_ZERO_POWER and self.dob:
                 if changed:
@@ -301,13 +303,17 @@ class MaglevController:
         e_abs = [e_cmd[j] + self.e_op[j] for j in range(3)]
         coil = geometry.to_poles(*e_abs)
         lim = []
-        for k in range(4):
-            i = currents[k]
-            lo = max(-self.e_max, p.R * i + self._L * (self.i_min - i) / CURRENT_LIMIT_TAU)
-            hi = min(self.e_max, p.R * i + self._L * (self.i_max - i) / CURRENT_LIMIT_TAU)
+        emax = self.e_max
+        slope, lo0, hi0 = self._limit
+        for ek, i in zip(coil, currents):
+            # the voltage that would take the current to its limit in CURRENT_LIMIT_TAU
+            lo = slope * i + lo0
+            hi = slope * i + hi0
+            lo = lo if lo > -emax else -emax
+            hi = hi if hi < emax else emax
             if lo > hi:
-                lo = hi = max(-self.e_max, min(self.e_max, p.R * i))
-            lim.append(min(max(coil[k], lo), hi))
+                lo = hi = max(-emax, min(emax, p.R * i))
+            lim.append(lo if ek < lo else (hi if ek > hi else ek))
         ev = geometry.to_virtual(lim)
         for j in range(3):
             D = designs[j]
@@ -323,9 +329,8 @@ class MaglevController:
             # observer prediction over the coming sample
             de_int = (s["e_prev"][j] if self.delay_steps else ev[j]) - self.e_op[j]
             xh = xhat_all[j]
-            n = len(xh)
-            s["xbar"][j] = [sum(D.Phi[r][c] * xh[c] for c in range(n)) + D.Gam[r] * de_int + D.off[r]
-                            for r in range(n)]
+            s["xbar"][j] = [sum(map(mul, row, xh)) + g * de_int + o
+                            for row, g, o in zip(D.Phi, D.Gam, D.off)]
             s["e_prev"][j] = ev[j]
         s["xhat"] = xhat_all
         s["zstar"] = gv[0] if mode == ZERO_POWER else g_op[0] - lift_ref[0]

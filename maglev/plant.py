@@ -37,6 +37,12 @@ CONTACT_DAMPING = math.sqrt(CONTACT_STIFFNESS * 6.7)
 
 LEVITATING, TOUCHING_TRACK, ON_STOPS = 0, 1, 2
 
+#: Default bound of the internal step [s]. The plant's own dynamics are slow
+#: against it (unstable pole ~50 rad/s, coil ~90 1/s, contacts ~1100 rad/s, the
+#: latter still well inside RK4's stability region): against solve_ivp at
+#: rtol 1e-10, a closed-loop run differs by far less than a micrometre.
+H_MAX = 1e-3
+
 
 @dataclass
 class PlantInputs:
@@ -69,7 +75,7 @@ class MaglevPlant:
 
     def __init__(self, params: MagnetParameters | None = None,
                  pm_scale=(1.0, 1.0, 1.0, 1.0), z_start: float | None = None,
-                 h_max: float = 5e-4):
+                 h_max: float = H_MAX):
         self.p = params or MagnetParameters()
         self.p.validate()
         for k, s in enumerate(pm_scale):
@@ -83,11 +89,16 @@ class MaglevPlant:
         self._xk = tuple(p.d * s for s in S_A)
         self._yk = tuple(p.d * s for s in S_B)
         self._Ek = tuple(s * p.E_PM for s in self.pm_scale)
+        # constants of the derivative, looked up once
+        self._poles = tuple(zip(self._xk, self._yk, self._Ek, (E / p.N for E in self._Ek)))
+        self._cf, self._fl, self._lp, self._R = p.force_constant, p.flux_constant, p.l_PM, p.R
+        self._N, self._invN, self._weight = p.N, 1.0 / p.N, p.m * G
         self._mass_key = None
         self.inputs = PlantInputs()
         flux = tuple(magnet.flux_from_current(p, 0.0, z_start, s) for s in self.pm_scale)
         #: state: z, theta, phi, dz, dtheta, dphi, lambda_1..4
         self.x = [z_start, 0.0, 0.0, 0.0, 0.0, 0.0, *flux]
+        self._out_of = None
         self.time = 0.0
 
     # -- model ---------------------------------------------------------------
@@ -106,25 +117,28 @@ class MaglevPlant:
         return self._minv
 
     def derivative(self, x, u: PlantInputs):
-        """Time derivative of the state ``x`` under inputs ``u``."""
-        p = self.p
+        """Time derivative of the state ``x`` under inputs ``u``.
+
+        Written out for speed (it is the innermost loop of every run): per
+        pole, the gap from the pose, the current from the flux linkage, the
+        attractive force of eq. (3) (calibrated), the contact force if any, and
+        the coil's dlambda/dt = e - R i.
+        """
         z, th, ph, dz, dth, dph = x[0], x[1], x[2], x[3], x[4], x[5]
-        cf, fl, lp, N, R = p.force_constant, p.flux_constant, p.l_PM, p.N, p.R
-        Qz = (p.m + u.m_load) * G + u.F_z
+        cf, fl, lp, R = self._cf, self._fl, self._lp, self._R
+        Qz = self._weight + u.m_load * G + u.F_z
         Qa = u.T_alpha - u.m_load * G * u.x_load
         Qb = u.T_beta - u.m_load * G * u.y_load
+        e = u.e
         dflux = [0.0, 0.0, 0.0, 0.0]
-        for k in range(4):
-            xk, yk = self._xk[k], self._yk[k]
+        for k, (xk, yk, Ek, EkN) in enumerate(self._poles):
             gap = z - xk * th - yk * ph
-            g = gap if gap > 0.0 else 0.0
-            # coil: current from flux linkage, then force
-            i = x[6 + k] * (g + lp) / fl - self._Ek[k] / N
-            mmf = self._Ek[k] + N * i
-            f = cf * mmf * mmf / ((g + lp) * (g + lp))
-            dflux[k] = u.e[k] - R * i
-            # contacts: the track pushes down (+), the stops push up (-)
+            g = (gap if gap > 0.0 else 0.0) + lp
+            mmf = x[6 + k] * g / fl * self._N          # E_k + N i_k
+            f = cf * mmf * mmf / (g * g)
+            dflux[k] = e[k] - R * (mmf - Ek) * self._invN
             if gap < GAP_TRACK or gap > GAP_STOPS:
+                # contacts: the track pushes down (+), the stops push up (-)
                 rate = dz - xk * dth - yk * dph
                 if gap < GAP_TRACK:
                     c = CONTACT_STIFFNESS * (GAP_TRACK - gap) - CONTACT_DAMPING * rate
@@ -136,12 +150,13 @@ class MaglevPlant:
             Qz -= f
             Qa += f * xk
             Qb += f * yk
-        Mi = self._inverse_mass(u.m_load, u.x_load, u.y_load)
-        return [dz, dth, dph,
-                Mi[0][0] * Qz + Mi[0][1] * Qa + Mi[0][2] * Qb,
-                Mi[1][0] * Qz + Mi[1][1] * Qa + Mi[1][2] * Qb,
-                Mi[2][0] * Qz + Mi[2][1] * Qa + Mi[2][2] * Qb,
-                dflux[0], dflux[1], dflux[2], dflux[3]]
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._inverse_mass(
+            u.m_load, u.x_load, u.y_load)
+        return (dz, dth, dph,
+                m00 * Qz + m01 * Qa + m02 * Qb,
+                m10 * Qz + m11 * Qa + m12 * Qb,
+                m20 * Qz + m21 * Qa + m22 * Qb,
+                dflux[0], dflux[1], dflux[2], dflux[3])
 
     def step(self, h: float, u: PlantInputs | None = None) -> None:
         """Advance the state by ``h`` seconds with inputs ``u`` held constant."""
@@ -152,37 +167,48 @@ class MaglevPlant:
             return
         n = max(1, math.ceil(h / self.h_max - 1e-9))
         dt = h / n
+        h2, h6 = 0.5 * dt, dt / 6.0
         f = self.derivative
         x = self.x
         for _ in range(n):
             k1 = f(x, u)
-            k2 = f([a + 0.5 * dt * b for a, b in zip(x, k1)], u)
-            k3 = f([a + 0.5 * dt * b for a, b in zip(x, k2)], u)
+            k2 = f([a + h2 * b for a, b in zip(x, k1)], u)
+            k3 = f([a + h2 * b for a, b in zip(x, k2)], u)
             k4 = f([a + dt * b for a, b in zip(x, k3)], u)
-            x = [a + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            x = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
                  for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
         self.x = x
         self.time += h
 
     # -- outputs -------------------------------------------------------------
+    def _outputs(self):
+        """(gaps, currents, forces) of the present state, computed once per state."""
+        x = self.x
+        if self._out_of is not x:
+            z, th, ph = x[0], x[1], x[2]
+            p = self.p
+            gaps = tuple(z - xk * th - yk * ph for xk, yk in zip(self._xk, self._yk))
+            cur = tuple(magnet.current_from_flux(p, x[6 + k], g, s)
+                        for k, (g, s) in enumerate(zip(gaps, self.pm_scale)))
+            forces = tuple(magnet.pole_force(p, g, i, s) for g, i, s in zip(gaps, cur, self.pm_scale))
+            self._out = (gaps, cur, forces)
+            self._out_of = x
+        return self._out
+
     @property
     def gaps(self) -> tuple:
         """Air gaps of poles 1..4 [m]."""
-        z, th, ph = self.x[0], self.x[1], self.x[2]
-        return tuple(z - xk * th - yk * ph for xk, yk in zip(self._xk, self._yk))
+        return self._outputs()[0]
 
     @property
     def currents(self) -> tuple:
         """Coil currents of poles 1..4 [A]."""
-        p = self.p
-        return tuple(magnet.current_from_flux(p, self.x[6 + k], g, self.pm_scale[k])
-                     for k, g in enumerate(self.gaps))
+        return self._outputs()[1]
 
     @property
     def forces(self) -> tuple:
         """Attractive forces of poles 1..4 [N]."""
-        return tuple(magnet.pole_force(self.p, g, i, s)
-                     for g, i, s in zip(self.gaps, self.currents, self.pm_scale))
+        return self._outputs()[2]
 
     @property
     def F_mag(self) -> float:
