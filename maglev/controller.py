@@ -208,6 +208,12 @@ class MaglevController:
         a = self._sched
         s["sched"][0] += a * (gz - s["sched"][0])
         s["sched"][1] += a * (iz - s["sched"][1])
+        if not self.integral and mode != ZERO_POWER:
+            # The law without integral (eq. 17) is positional, e = e_op + Kr lift_ref - F x,
+            # with no integral state to absorb a change of cell: a schedule that follows the
+            # magnet would cancel its own feedback (a 1 kg payload sets off a growing
+            # oscillation). It keeps the design of the cell it started in.
+            return False
         g_c, i_c = self._cell_centre(self.cell)
         if (abs(s["sched"][0] - g_c) <= HYSTERESIS * CELL_GAP and
                 abs(s["sched"][1] - i_c) <= HYSTERESIS * CELL_CURRENT):
