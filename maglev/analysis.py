@@ -1,0 +1,346 @@
+"""Linear discrete closed loop of the vertical degree of freedom, as implemented.
+
+The paper's Figs. 13 and 14 are Bode diagrams from the disturbance force F_d to
+the gap length and to the coil current, for gap-length, zero-power and
+semi-zero-power control (Fig. 10). This module builds that loop in discrete
+time, sample by sample exactly as ``maglev.controller.MaglevController.sample``
+computes it, around the operating point the implementation is at:
+
+- the plant: eq. (12) with the disturbance input of eq. (22), linearised at
+  the true operating point (for the defaults z0 = 5.49 mm, i = 0), discretised
+  with a zero-order hold of the sample period Ts (``maglev.design.c2d``);
+- the controller: the design of the gain-schedule cell the controller uses
+  there (at rest at z0 the cell centred at 5.5 mm, 0 A, whose model differs a
+  little from the plant's), taken from a ``MaglevController`` instance so that
+  the analysis is the implementation's, not a re-design:
+
+  * the current estimator x_hat = x_bar + M (y - C x_bar) and its prediction
+    x_bar+ = Phi x_hat + Gam de (the disturbance observer of eq. 22: four
+    states, the fourth the estimate F_d_hat);
+  * the state feedback de = uI - Fx x_hat, with uI the integral part [V],
+    uI+ = uI - Fw Ts err, err the lift error (eq. 18) or, in zero-power
+    control, the current (eq. 21);
+  * semi-zero-power control: the first-order low-pass filter
+    Flpf+ = Flpf + a (F_d_hat - Flpf), a = 1 - exp(-2 pi fc Ts), and the
+    zero-power calculator (eq. 25 with i* = 0) lift* = Flpf / K_A as the
+    command of the gap-length loop;
+
+- the master: with the Gauss-Seidel order of ``cosim.master`` the voltage
+  computed from the samples at t_k acts over [t_k, t_k+1], and the plant gets
+  the disturbance's value at t_k+1 over that interval (the disturbance FMU's
+  outputs after doStep(t, h) are its values at t + h). With the Jacobi order
+  the voltage acts one sample late and the disturbance's value at t_k is used.
+
+The loop is linear about its equilibrium: constant offsets (the cell's force
+offset f_off, the operating point itself) cancel out of the small-signal
+model, and the limiters (voltage, current, gap command range, the gain
+schedule's change of cell) are assumed inactive, as they are for small forces.
+
+Input: the sampled disturbance force F_d[k] = F_d(t_k), downward positive [N].
+Outputs: the centre gap's deviation [m] (positive: the gap grows, the magnet
+falls away from the track) and the vertical virtual current's deviation, the
+common coil current of the four poles [A].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .design import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER, c2d, dof_model
+from .magnet import equilibrium_current, force_slopes, zero_power_gap
+from .parameters import G, MagnetParameters
+
+GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
+OUTPUTS = ("gap", "current")
+#: Units of the two outputs per newton of F_d.
+OUTPUT_UNITS = ("m/N", "A/N")
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """The linear discrete closed loop from F_d to (gap, current).
+
+    x[k+1] = A x[k] + B F_d[k],  y[k] = C x[k] + D F_d[k].
+
+    Attributes
+    ----------
+    A, B, C, D : numpy.ndarray
+        State-space matrices; y = (gap deviation [m], current deviation [A]),
+        F_d [N].
+    Ts : float
+        Sample period [s].
+    mode : int
+        0 gap-length, 1 zero-power, 2 semi-zero-power.
+    fc : float
+        Cut-off of the semi-zero-power low-pass filter [Hz].
+    states : tuple of str
+        Names of the states.
+    gap0, i0 : float
+        True operating point the plant is linearised at [m], [A].
+    g_op, i_op : float
+        Centre of the gain-schedule cell the controller designs at [m], [A].
+    K_A, K_B : float
+        The plant's force slopes at (gap0, i0) [N/m], [N/A].
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    Ts: float
+    mode: int
+    fc: float
+    states: tuple
+    gap0: float
+    i0: float
+    g_op: float
+    i_op: float
+    K_A: float
+    K_B: float
+
+    @property
+    def name(self) -> str:
+        """Mode name (``maglev.design.MODES``)."""
+        return MODES[self.mode]
+
+    def eigenvalues(self) -> np.ndarray:
+        """Discrete closed-loop eigenvalues [-], largest magnitude first."""
+        ev = np.linalg.eigvals(self.A)
+        return ev[np.argsort(-np.abs(ev))]
+
+    def spectral_radius(self) -> float:
+        """Largest eigenvalue magnitude [-]; the loop is stable when it is below 1."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.A))))
+
+    def is_stable(self, margin: float = 0.0) -> bool:
+        """True if every eigenvalue lies inside the circle of radius 1 - margin."""
+        return self.spectral_radius() < 1.0 - margin
+
+    def frequency_response(self, f) -> np.ndarray:
+        """C (zI - A)^-1 B + D at z = exp(j 2 pi f Ts).
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies [Hz], below the Nyquist frequency 1 / (2 Ts).
+
+        Returns
+        -------
+        numpy.ndarray, complex, shape (2, len(f))
+            Row 0: gap per force [m/N]; row 1: current per force [A/N].
+        """
+        f = np.atleast_1d(np.asarray(f, dtype=float))
+        n = self.A.shape[0]
+        eye = np.eye(n)
+        out = np.empty((self.C.shape[0], f.size), dtype=complex)
+        for k, fk in enumerate(f):
+            z = np.exp(2j * np.pi * fk * self.Ts)
+            out[:, k] = (self.C @ np.linalg.solve(z * eye - self.A, self.B))[:, 0] + self.D[:, 0]
+        return out
+
+    def dc_gain(self) -> np.ndarray:
+        """Static gains (gap [m/N], current [A/N]): C (I - A)^-1 B + D."""
+        n = self.A.shape[0]
+        return (self.C @ np.linalg.solve(np.eye(n) - self.A, self.B) + self.D)[:, 0]
+
+    def simulate(self, F) -> np.ndarray:
+        """Response (2, len(F)) from rest to the sampled force sequence ``F`` [N].
+
+        Row 0: gap deviation [m]; row 1: current deviation [A], at the same
+        sample instants as ``F``.
+        """
+        F = np.asarray(F, dtype=float)
+        x = np.zeros(self.A.shape[0])
+        y = np.empty((self.C.shape[0], F.size))
+        A, B, C, D = self.A, self.B[:, 0], self.C, self.D[:, 0]
+        for k, u in enumerate(F):
+            y[:, k] = C @ x + D * u
+            x = A @ x + B * u
+        return y
+
+
+def operating_point(mode: int, plant: MagnetParameters, z_ref: float | None = None,
+                    ) -> tuple[float, float]:
+    """Equilibrium (gap [m], current [A]) the closed loop settles at without disturbance.
+
+    Gap-length control holds the gap at ``z_ref`` (default z0) with the
+    current that carries the weight there; zero-power and semi-zero-power
+    control settle where the permanent magnets alone carry the weight, with
+    zero current (semi-zero-power exactly so when the controller's nominal
+    resistance is the plant's; eq. 25).
+    """
+    if mode == GAP_LENGTH:
+        gap = plant.z0 if z_ref is None else z_ref
+        return gap, equilibrium_current(plant, gap)
+    return zero_power_gap(plant, plant.m * G), 0.0
+
+
+def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = None,
+                z_ref: float | None = None, order: str = GAUSS_SEIDEL,
+                controller=None, **controller_kwargs) -> ClosedLoop:
+    """The vertical closed loop of ``mode`` as ``MaglevController`` implements it.
+
+    Parameters
+    ----------
+    mode : int
+        0 gap-length, 1 zero-power, 2 semi-zero-power.
+    fc : float
+        Cut-off of the semi-zero-power low-pass filter [Hz] (ignored when
+        ``controller`` is given: its own fc is used).
+    plant : MagnetParameters, optional
+        The true plant (default: the controller's nominal parameters).
+    z_ref : float, optional
+        Gap command of gap-length mode [m] (default z0).
+    order : str
+        "gauss-seidel" (the voltage acts at once, the plant gets F_d(t_k+1)
+        over [t_k, t_k+1]) or "jacobi" (the voltage acts one sample late, the
+        plant gets F_d(t_k)).
+    controller : maglev.controller.MaglevController, optional
+        The controller whose designs are used; default: one made with ``fc``
+        and ``controller_kwargs`` (Ts, tau, delay_steps, params, ...).
+
+    Returns
+    -------
+    ClosedLoop
+    """
+    from .controller import MaglevController  # the implementation analysed
+
+    if mode not in MODES:
+        raise ValueError(f"mode = {mode!r}: allowed 0, 1, 2")
+    if order not in (GAUSS_SEIDEL, JACOBI):
+        raise ValueError(f"order = {order!r}: allowed {GAUSS_SEIDEL!r} or {JACOBI!r}")
+    ctl = controller if controller is not None else MaglevController(fc=fc, **controller_kwargs)
+    plant = plant or ctl.p
+    Ts = ctl.Ts
+    gap0, i0 = operating_point(mode, plant, z_ref)
+    ctl.reset(gap0, i0)                       # selects the cell the controller uses there
+    D = ctl.designs(mode)[0]
+    g_op, i_op = ctl.g_op, ctl.i_op
+
+    # -- true plant at (gap0, i0), ZOH; inputs (de, F_d) -------------------------
+    Ap, Bp, Ep, _ = dof_model(plant, 0, gap0, i0).matrices()
+    Phi_p, GE = c2d(Ap, np.hstack([Bp, Ep]), Ts)
+    Gam_p, Gd_p = GE[:, 0], GE[:, 1]
+    KA_p, KB_p = force_slopes(plant, gap0, i0)
+
+    # -- controller pieces --------------------------------------------------------
+    Phi_o = np.array(D.Phi)
+    Gam_o = np.array(D.Gam)
+    M = np.array(D.M)
+    no = Phi_o.shape[0]
+    Co = np.zeros((2, no))
+    Co[0, 0] = Co[1, 2] = 1.0
+    Fx = np.array(D.Fx)
+    szp = mode == SEMI_ZERO_POWER and ctl.dob
+    a = ctl._lpf                               # 1 - exp(-2 pi fc Ts), as the controller uses
+    has_lpf = szp and a > 0.0                  # fc = 0: the filter output is a constant
+    has_int = D.Fw != 0.0
+    voltage_delay = 1 if order == JACOBI else 0
+    has_prev = bool(ctl.delay_steps or voltage_delay)
+
+    names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
+    if has_int:
+        names.append("uI")
+    if has_lpf:
+        names.append("Flpf")
+    if has_prev:
+        names.append("e_prev")
+    n = len(names)
+    ix = {s: k for k, s in enumerate(names)}
+    nw = n + 1                                  # affine rows over (x, w): w = force on the plant
+
+    def sel(name):
+        r = np.zeros(nw)
+        r[ix[name]] = 1.0
+        return r
+
+    xp = np.array([sel("lift"), sel("lift_rate"), sel("di")])          # (3, nw)
+    xb = np.array([sel(f"xbar{k}") for k in range(no)])                # (no, nw)
+    w = np.zeros(nw)
+    w[n] = 1.0
+    y = np.array([xp[0], xp[2]])                # measured lift and current deviation
+    xh = (np.eye(no) - M @ Co) @ xb + M @ y     # current estimator
+    zero = np.zeros(nw)
+    e_prev = sel("e_prev") if has_prev else zero
+    if has_lpf:
+        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[3]
+        lift_ref = flpf_new / D.K_A             # zero-power calculator, eq. (25), i* = 0
+    else:
+        flpf_new = None
+        lift_ref = zero                         # constant command: no small-signal part
+    fb = Fx @ xh[:3] + D.Fu * e_prev
+    if has_int:
+        u_I = sel("uI")
+        e = u_I - fb
+        err = y[1] if mode == ZERO_POWER else y[0] - lift_ref
+        uI_new = u_I - D.Fw * Ts * err
+    else:                                       # eq. (17): preliminary gain
+        e = D.Kr * lift_ref - fb
+    de_int = e_prev if ctl.delay_steps else e
+    xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
+    e_plant = e_prev if voltage_delay else e
+    xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)
+
+    rows = {}
+    for k, s in enumerate(("lift", "lift_rate", "di")):
+        rows[s] = xp_new[k]
+    for k in range(no):
+        rows[f"xbar{k}"] = xb_new[k]
+    if has_int:
+        rows["uI"] = uI_new
+    if has_lpf:
+        rows["Flpf"] = flpf_new
+    if has_prev:
+        rows["e_prev"] = e
+    AB = np.array([rows[s] for s in names])
+    A, B = AB[:, :n], AB[:, n:]
+    # outputs: gap deviation = -lift, current deviation
+    C = np.zeros((2, n))
+    C[0, ix["lift"]] = -1.0
+    C[1, ix["di"]] = 1.0
+    Dm = np.zeros((2, 1))
+    if order == GAUSS_SEIDEL:
+        # x[k+1] = A x[k] + B F[k+1]: with v[k] = x[k] - B F[k],
+        # v[k+1] = A v[k] + A B F[k] and y[k] = C v[k] + C B F[k].
+        B, Dm = A @ B, C @ B
+    return ClosedLoop(A, B, C, Dm, Ts, mode, ctl.fc, tuple(names), gap0, i0, g_op, i_op,
+                      KA_p, KB_p)
+
+
+def frequency_grid(f_min: float = 0.01, f_max: float = 100.0, n: int = 400) -> np.ndarray:
+    """Logarithmically spaced frequencies [Hz]."""
+    return np.logspace(math.log10(f_min), math.log10(f_max), n)
+
+
+def bode_curves(fc: float, f=None, **kwargs) -> dict:
+    """Frequency responses of the three modes, for one LPF cut-off ``fc`` [Hz].
+
+    Returns
+    -------
+    dict
+        "f": frequencies [Hz]; for each mode name (``maglev.design.MODES``)
+        a complex array (2, len(f)): gap [m/N] and current [A/N] per force;
+        "loops": the ``ClosedLoop`` of each mode name.
+    """
+    f = frequency_grid() if f is None else np.asarray(f, dtype=float)
+    out = {"f": f, "loops": {}}
+    for mode, name in MODES.items():
+        cl = closed_loop(mode, fc, **kwargs)
+        out["loops"][name] = cl
+        out[name] = cl.frequency_response(f)
+    return out
+
+
+def db(x) -> np.ndarray:
+    """20 log10 |x| [dB]."""
+    return 20.0 * np.log10(np.abs(x))
+
+
+def phase_deg(x, unwrap: bool = True) -> np.ndarray:
+    """Phase of x [deg], unwrapped along the last axis by default."""
+    ph = np.angle(x)
+    if unwrap:
+        ph = np.unwrap(ph, axis=-1)
+    return np.degrees(ph)
