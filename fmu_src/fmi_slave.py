@@ -10,18 +10,40 @@ is here:
   variabilities, and a modelDescription.xml that ``fmpy validate`` accepts
   (UnitDefinitions, units on every Real, Outputs with their real
   dependencies, InitialUnknowns), written by ``to_xml`` at build time;
-- parameter checks at initialisation: a bad parameter fails
-  exitInitializationMode with a log message naming it and its allowed range
-  (pythonfmu turns a Python exception into fmi2Fatal; that is the only
-  failing status it can return there);
+- parameter checks at initialisation: a bad parameter (out of its range, or
+  a non-finite value refused when it was set) fails exitInitializationMode
+  with a log message naming it and its allowed range;
 - input checks: a NaN or infinite input is refused and logged, the last
   valid value is kept, and the next doStep returns fmi2Discard, so no NaN ever
   reaches the model or an output;
-- doStep before initialisation, a fixed parameter set after initialisation,
-  and any exception from the model: logged, with fmi2Discard, the state left
-  as it was before the step;
+- doStep before initialisation, a step size that is not a finite positive
+  number, a fixed parameter set after initialisation, any exception from the
+  model, and a step that would give a non-finite output: logged, with
+  fmi2Discard, the state left as it was before the step (a following doStep
+  goes on from there);
 - getFMUstate / setFMUstate of the whole state, the model's internal states
   included (pythonfmu's own saves only the registered variables).
+
+What status each case gets. pythonfmu 0.7 turns any Python exception, in
+any FMI call, into fmi2Fatal, and a doStep that returns False into
+fmi2Discard; it has no way to return fmi2Error or fmi2Warning. So:
+
+=============================================  ==================  ===================
+case                                           the call returns    logged as
+=============================================  ==================  ===================
+NaN/inf input or parameter, setting an output  fmi2OK (refused,    fmi2Warning, naming
+or a fixed parameter after initialisation      value kept)         the variable
+the next doStep                                fmi2Discard         fmi2Discard
+bad parameter at exitInitializationMode        fmi2Fatal           fmi2Error + Fatal
+doStep before initialisation, bad step size,   fmi2Discard         fmi2Discard
+model ValueError, non-finite output
+a model bug (any other exception) in doStep    fmi2Discard         fmi2Error + trace
+model warnings (``warn``)                      fmi2OK              fmi2Warning
+=============================================  ==================  ===================
+
+Every message names the FMU's variable and what is wrong with it. The FMU is
+tolerant after fmi2Discard: its state is that before the refused step, and a
+master may retry (or roll back with setFMUstate, or terminate).
 
 This module is bundled inside each FMU next to the model package, under a
 name unique to that FMU (see ``build_fmu``).
@@ -97,7 +119,10 @@ class ModelSlave(_PythonFmuSlave):
         self.default_experiment = DefaultExperiment(*self.DEFAULT_EXPERIMENT)
         self._vars = {v.name: v for v in self.VARIABLES}
         self._initialised = False
-        self._pending_error = None
+        self._pending_errors: list[str] = []
+        self._refused_parameters: list[str] = []
+        self._real_outputs = tuple(v.name for v in self.VARIABLES
+                                   if v.causality == "output" and not v.integer)
         self.model = None
         for v in self.VARIABLES:
             setattr(self, v.name, int(v.start) if v.integer else float(v.start))
@@ -130,14 +155,27 @@ class ModelSlave(_PythonFmuSlave):
             return
         if not v.integer and not (isinstance(value, (int, float)) and math.isfinite(value)):
             self._refuse(f"{v.causality} {name} = {value!r} is not a finite number; "
-                         f"the last valid value {getattr(self, name)!r} is kept")
+                         f"the last valid value {getattr(self, name)!r} is kept",
+                         parameter=v.causality == "parameter")
             return
         setattr(self, name, int(value) if v.integer else float(value))
 
-    def _refuse(self, message: str) -> None:
-        """Log a refused value; the next doStep reports it with fmi2Discard."""
-        self.log(message, Fmi2Status.error)
-        self._pending_error = message
+    def _refuse(self, message: str, parameter: bool = False) -> None:
+        """Log a refused value; the next doStep reports it with fmi2Discard.
+
+        A parameter refused before initialisation makes exitInitializationMode
+        fail instead: the model must not run with a value the user did not
+        mean.
+        """
+        self.log(message, Fmi2Status.warning)
+        if parameter and not self._initialised:
+            self._refused_parameters.append(message)
+        elif message not in self._pending_errors:
+            self._pending_errors.append(message)
+
+    def warn(self, message: str) -> None:
+        """Log a warning of the model (the call still returns fmi2OK)."""
+        self.log(message, Fmi2Status.warning)
 
     # -- life cycle --------------------------------------------------------------
     def values(self, causality: str) -> dict:
@@ -145,34 +183,64 @@ class ModelSlave(_PythonFmuSlave):
         return {v.name: getattr(self, v.name) for v in self.VARIABLES if v.causality == causality}
 
     def exit_initialization_mode(self):
+        fail = "exitInitializationMode fails (pythonfmu reports it as fmi2Fatal)"
+        if self._refused_parameters:
+            self.log(f"{self.modelName}: {'; '.join(self._refused_parameters)}: {fail}",
+                     Fmi2Status.error)
+            raise ValueError(self._refused_parameters[0])
         try:
             self.model = self.create_model()
+            self._initialised = True
+            self.compute(None, 0.0)
+            bad = self._non_finite_output()
+            if bad:
+                raise ValueError(f"initial output {bad} is not a finite number")
         except ValueError as err:
-            self.log(f"{self.modelName}: {err}", Fmi2Status.error)
+            self._initialised = False
+            self.log(f"{self.modelName}: {err}: {fail}", Fmi2Status.error)
             raise
-        self._initialised = True
-        self.compute(None, 0.0)
+        except Exception:
+            self._initialised = False
+            self.log(f"{self.modelName}: {fail}:\n{traceback.format_exc()}", Fmi2Status.error)
+            raise
+
+    def _non_finite_output(self):
+        """'name = value' of the first Real output that is not finite, or None."""
+        for name in self._real_outputs:
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                return f"{name} = {value!r}"
+        return None
+
+    def _discard(self, current_time, message: str) -> bool:
+        self.log(f"step at t = {current_time!r} s refused: {message}", Fmi2Status.discard)
+        return False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not self._initialised:
-            self.log("doStep called before initialisation (exitInitializationMode)",
-                     Fmi2Status.error)
-            return False
-        if self._pending_error is not None:
-            self.log(f"step at t = {current_time:g} s refused: {self._pending_error}",
-                     Fmi2Status.error)
-            self._pending_error = None
-            return False
+            return self._discard(current_time, "doStep called before initialisation "
+                                               "(exitInitializationMode has not succeeded)")
+        if self._pending_errors:
+            message = "; ".join(self._pending_errors)
+            self._pending_errors = []
+            return self._discard(current_time, message)
+        if not (math.isfinite(current_time) and math.isfinite(step_size) and step_size > 0.0):
+            return self._discard(current_time, f"the communication step size {step_size!r} s "
+                                               f"(at t = {current_time!r} s) is not a finite "
+                                               f"positive number")
         saved = self._get_fmu_state()
         try:
             self.compute(current_time, step_size)
+            bad = self._non_finite_output()
+            if bad:
+                raise ValueError(f"the step would give output {bad}; the state before the "
+                                 f"step is kept")
         except ValueError as err:
             self._set_fmu_state(saved)
-            self.log(f"step at t = {current_time:g} s refused: {err}", Fmi2Status.error)
-            return False
+            return self._discard(current_time, str(err))
         except Exception:  # a bug must not take the host down: report it
             self._set_fmu_state(saved)
-            self.log(f"step at t = {current_time:g} s failed:\n{traceback.format_exc()}",
+            self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",
                      Fmi2Status.error)
             return False
         return True
