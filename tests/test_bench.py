@@ -1,0 +1,122 @@
+"""Smoke test of the benchmark (``python -m cosim.bench``) in its --quick mode.
+
+It checks that every figure is computed, finite and self-consistent; it never
+judges a timing target (those depend on the machine and its load).
+"""
+from __future__ import annotations
+
+import math
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+from cosim import bench
+from cosim.bench_floor import build_floor, interface
+from cosim.system import COMPONENTS
+
+
+def _finite(x) -> bool:
+    return x is not None and math.isfinite(x)
+
+
+def _elements(xml: str):
+    return [(e.tag, e.attrib) for e in ElementTree.fromstring(xml).iter()]
+
+
+def test_floor_has_the_real_interfaces(fmu_dir, tmp_path):
+    build_floor(fmu_dir, tmp_path)
+    for model in COMPONENTS.values():
+        _, real, real_structure = interface(fmu_dir / f"{model}.fmu")
+        _, floor, floor_structure = interface(tmp_path / f"{model}.fmu")
+        # name, type, causality, variability, initial, in the same order (same value references)
+        assert [v[:5] for v in floor] == [v[:5] for v in real], model
+        assert _elements(floor_structure) == _elements(real_structure), model
+
+
+@pytest.fixture(scope="module")
+def figures(fmu_dir):
+    # a 0.3 s run with the step force at 0.1 s, and a 0.36 s memory run
+    return bench.run_benchmark(quick=True, hours=1e-4, fmu_dir=fmu_dir, do_profile=True)
+
+
+def test_speed_figures_are_finite(figures):
+    assert figures["experiment"]["steps"] == 300
+    for name, run in figures["runs"].items():
+        assert run["steps"] == 300, name
+        assert run["wall"] > 0 and _finite(run["rtf"]) and run["rtf"] > 0, name
+    for key in ("rtf_fmu", "rtf_python", "rtf_floor", "ratio_fmu_python", "ratio_fmu_floor",
+                "rtf_fmu_stepping", "rtf_floor_stepping"):
+        assert _finite(figures[key]) and figures[key] > 0, key
+    run = figures["runs"]
+    assert figures["ratio_fmu_python"] == pytest.approx(run["FMUs"]["wall"] / run["Python"]["wall"])
+
+
+def test_instrumented_loop_is_consistent(figures):
+    # the copy of the master's loop gives the master's results, bit for bit
+    assert figures["instrumented_matches_master"] == 0.0
+    for key in ("instrumented", "instrumented_floor"):
+        us = figures[key]["mean_us"]
+        assert all(_finite(v) and v >= 0 for v in us.values()), key
+        parts = sum(v for k, v in us.items() if k != "step")
+        assert 0 < parts <= us["step"] * (1 + 1e-9), key
+        assert us["step"] > 0 and bench.exchange_us(us) > 0
+    assert set(figures["python_us"]) == {"disturbance", "controller", "plant"}
+
+
+def test_accuracy_figures_and_reference_convergence(figures):
+    for key in ("err_fmu_ref", "err_python_ref", "err_fmu_python"):
+        assert _finite(figures[key]["gap"]) and _finite(figures[key]["current"]), key
+    # the quick run sees the step force: the magnet moves, so the errors compare something
+    lo, hi = figures["gap_range"]
+    assert hi - lo > 1e-4
+    # the FMUs are the plain-Python models behind FMI: the same numbers
+    assert figures["err_fmu_python"]["gap"] < 1e-12
+    assert figures["err_fmu_python"]["current"] < 1e-9
+    # the reference converged: rtol 1e-8, a bounded step and the other method all agree with it
+    # far better than the 1 um / 1 mA targets
+    checks = figures["err_ref_checks"]
+    assert len(checks) == 3
+    for name, e in checks.items():
+        assert e["gap"] < 1e-10, name
+        assert e["current"] < 1e-7, name
+
+
+def test_memory_figures(figures):
+    mem = figures["memory"]
+    assert mem["steps"] == 360
+    assert 10 < mem["peak_MB"] < 10_000
+    assert mem["peak_hour_MB"] >= mem["peak_MB"]
+    assert mem["csv_MB"] > 0
+
+
+def test_targets_and_report(figures):
+    targets = figures["targets"]
+    assert [t["key"] for t in targets] == [t[0] for t in bench.TARGETS]
+    for t in targets:
+        assert t["ok"] in (True, False), t["key"]
+        assert _finite(t["factor"]) and t["factor"] >= 1.0, t["key"]
+    text = bench.report(figures)
+    assert "machine:" in text and "Targets" in text
+    assert text.count("PASS") + text.count("MISS") >= len(targets)
+    prof = figures["profile"]
+    assert prof["own"] and prof["cumulative"] and prof["per_file"]
+    assert "Where the time goes" in text
+
+
+def test_judge_pass_and_miss():
+    res = {t["key"]: t for t in bench.judge({"rtf_fmu": 5.0, "ratio_fmu_python": 1.0, "gap_err_fmu": 2e-6})}
+    assert res["rtf_fmu"]["ok"] is False and res["rtf_fmu"]["factor"] == pytest.approx(2.0)
+    assert res["ratio_fmu_python"]["ok"] is True and res["ratio_fmu_python"]["factor"] == pytest.approx(2.0)
+    assert res["gap_err_fmu"]["ok"] is False and res["gap_err_fmu"]["factor"] == pytest.approx(2.0)
+    assert res["peak_rss_hour_MB"]["ok"] is None
+
+
+def test_state_scales_match_the_state():
+    from maglev.plant import MaglevPlant
+
+    plant = MaglevPlant()
+    s = bench.state_scales(plant)
+    assert s.shape == (len(plant.x),) and np.all(s > 0)
+    assert s[0] == pytest.approx(plant.x[0])
+    assert np.allclose(s[6:], plant.x[6:])   # flux linkages at z0, zero current
