@@ -68,12 +68,24 @@ class CheckedFMU:
     # -- the one door ------------------------------------------------------------
     def call(self, method: str, *args, **kwargs):
         """Call ``method`` of the fmpy FMU object; raise CosimError if it fails."""
+        before = len(self.log)
         try:
-            return getattr(self.fmu, method)(*args, **kwargs)
+            result = getattr(self.fmu, method)(*args, **kwargs)
+            # pythonfmu cannot return fmi2Error from every call (e.g.
+            # exitInitializationMode): this project's FMUs log the error and
+            # return; an error logged during a call is that call's failure.
+            errors = [m for m in self.log[before:] if m.startswith(("[ERROR]", "[FATAL]"))]
+            if not errors:
+                return result
+            detail = f"the FMU logged an error: {errors[0]}"
         except FMICallException as err:
-            raise CosimError(self.name, method, self.time, str(err), self.log) from None
+            detail = str(err)
         except Exception as err:  # e.g. instantiate returning NULL
-            raise CosimError(self.name, method, self.time, f"{type(err).__name__}: {err}", self.log) from None
+            detail = f"{type(err).__name__}: {err}"
+        # raised outside the handler: the error keeps no traceback into fmpy's
+        # ctypes frames (holding those past freeInstance crashed the interpreter
+        # at exit)
+        raise CosimError(self.name, method, self.time, detail, self.log)
 
     # -- by name -----------------------------------------------------------------
     def vr(self, name: str) -> int:

@@ -26,7 +26,10 @@ is here:
 
 What status each case gets. pythonfmu 0.7 turns any Python exception, in
 any FMI call, into fmi2Fatal, and a doStep that returns False into
-fmi2Discard; it has no way to return fmi2Error or fmi2Warning. So:
+fmi2Discard; it has no way to return fmi2Error or fmi2Warning. Worse, its
+handler of an exception releases the slave's Python objects twice, which
+crashes the host later (seen here as a segfault at garbage collection), so
+no call of these FMUs ever lets an exception out. So:
 
 =============================================  ==================  ===================
 case                                           the call returns    logged as
@@ -34,14 +37,17 @@ case                                           the call returns    logged as
 NaN/inf input or parameter, setting an output  fmi2OK (refused,    fmi2Warning, naming
 or a fixed parameter after initialisation      value kept)         the variable
 the next doStep                                fmi2Discard         fmi2Discard
-bad parameter at exitInitializationMode        fmi2Fatal           fmi2Error + Fatal
+bad parameter at exitInitializationMode        fmi2OK (see below)  fmi2Error, naming it
+every doStep after that                        fmi2Discard         fmi2Discard
 doStep before initialisation, bad step size,   fmi2Discard         fmi2Discard
 model ValueError, non-finite output
 a model bug (any other exception) in doStep    fmi2Discard         fmi2Error + trace
 model warnings (``warn``)                      fmi2OK              fmi2Warning
 =============================================  ==================  ===================
 
-Every message names the FMU's variable and what is wrong with it. The FMU is
+An error logged during a call is the call's failure for the project's master
+(``cosim.fmu.CheckedFMU``); another host sees it in its log and at the first
+doStep. Every message names the FMU's variable and what is wrong with it. The FMU is
 tolerant after fmi2Discard: its state is that before the refused step, and a
 master may retry (or roll back with setFMUstate, or terminate).
 
@@ -183,11 +189,20 @@ class ModelSlave(_PythonFmuSlave):
         return {v.name: getattr(self, v.name) for v in self.VARIABLES if v.causality == causality}
 
     def exit_initialization_mode(self):
-        fail = "exitInitializationMode fails (pythonfmu reports it as fmi2Fatal)"
+        # Never raise into pythonfmu: its C++ handler of a Python exception
+        # releases the slave's Python objects and the instance releases them
+        # again when it is freed, which corrupts the interpreter (a segfault
+        # at a later garbage collection, seen here). A failed initialisation is
+        # therefore logged with fmi2Error status, the call returns, and every
+        # doStep is refused (fmi2Discard) with the same message; the project's
+        # master (cosim.fmu.CheckedFMU) treats an error logged during a call
+        # as that call's failure.
+        fail = "exitInitializationMode failed; every doStep will be refused"
+        self._init_error = None
         if self._refused_parameters:
-            self.log(f"{self.modelName}: {'; '.join(self._refused_parameters)}: {fail}",
-                     Fmi2Status.error)
-            raise ValueError(self._refused_parameters[0])
+            self._init_error = "; ".join(self._refused_parameters)
+            self.log(f"{self.modelName}: {self._init_error}: {fail}", Fmi2Status.error)
+            return
         try:
             self.model = self.create_model()
             self._initialised = True
@@ -197,12 +212,14 @@ class ModelSlave(_PythonFmuSlave):
                 raise ValueError(f"initial output {bad} is not a finite number")
         except ValueError as err:
             self._initialised = False
+            self.model = None
+            self._init_error = str(err)
             self.log(f"{self.modelName}: {err}: {fail}", Fmi2Status.error)
-            raise
         except Exception:
             self._initialised = False
-            self.log(f"{self.modelName}: {fail}:\n{traceback.format_exc()}", Fmi2Status.error)
-            raise
+            self.model = None
+            self._init_error = traceback.format_exc()
+            self.log(f"{self.modelName}: {fail}:\n{self._init_error}", Fmi2Status.error)
 
     def _non_finite_output(self):
         """'name = value' of the first Real output that is not finite, or None."""
@@ -218,8 +235,10 @@ class ModelSlave(_PythonFmuSlave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if not self._initialised:
+            why = getattr(self, "_init_error", None)
             return self._discard(current_time, "doStep called before initialisation "
-                                               "(exitInitializationMode has not succeeded)")
+                                               "(exitInitializationMode has not succeeded"
+                                               + (f": {why})" if why else ")"))
         if self._pending_errors:
             message = "; ".join(self._pending_errors)
             self._pending_errors = []
@@ -244,6 +263,31 @@ class ModelSlave(_PythonFmuSlave):
                      Fmi2Status.error)
             return False
         return True
+
+    # -- value access: never raise into pythonfmu (see exit_initialization_mode) ----
+    def _guard(self, call, what, vrs, *args):
+        try:
+            return call(vrs, *args)
+        except Exception as err:
+            self._refuse(f"{what} of value references {list(vrs)} refused: {err}")
+            return None
+
+    def set_real(self, vrs, values):
+        self._guard(super().set_real, "fmi2SetReal", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._guard(super().set_integer, "fmi2SetInteger", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._guard(super().set_boolean, "fmi2SetBoolean", vrs, values)
+
+    def get_real(self, vrs):
+        out = self._guard(super().get_real, "fmi2GetReal", vrs)
+        return out if out is not None else [0.0] * len(vrs)
+
+    def get_integer(self, vrs):
+        out = self._guard(super().get_integer, "fmi2GetInteger", vrs)
+        return out if out is not None else [0] * len(vrs)
 
     # -- model hooks ---------------------------------------------------------------
     def create_model(self):
