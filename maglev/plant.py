@@ -57,6 +57,21 @@ class PlantInputs:
     y_load: float = 0.0
 
 
+def _contact(gap: float, rate: float) -> float:
+    """Force of the track (+, pushing down) or a landing stop (-, pushing up) on a pole [N].
+
+    Positive forces here act like the pole's attraction reversed: they are
+    subtracted from it. Only compressive forces: a contact never pulls.
+    """
+    if gap < GAP_TRACK:
+        c = CONTACT_STIFFNESS * (GAP_TRACK - gap) - CONTACT_DAMPING * rate
+        return c if c > 0.0 else 0.0
+    if gap > GAP_STOPS:
+        c = CONTACT_STIFFNESS * (gap - GAP_STOPS) + CONTACT_DAMPING * rate
+        return -(c if c > 0.0 else 0.0)
+    return 0.0
+
+
 class MaglevPlant:
     """Nonlinear model of the 4-pole hybrid electromagnet below its track.
 
@@ -90,9 +105,9 @@ class MaglevPlant:
         self._yk = tuple(p.d * s for s in S_B)
         self._Ek = tuple(s * p.E_PM for s in self.pm_scale)
         # constants of the derivative, looked up once
-        self._poles = tuple(zip(self._xk, self._yk, self._Ek, (E / p.N for E in self._Ek)))
-        self._cf, self._fl, self._lp, self._R = p.force_constant, p.flux_constant, p.l_PM, p.R
-        self._N, self._invN, self._weight = p.N, 1.0 / p.N, p.m * G
+        self._k = (p.l_PM, p.R, p.N / p.flux_constant, *self._Ek, p.force_constant, p.d)
+        self._invN, self._weight = 1.0 / p.N, p.m * G
+        self._inv_m, self._inv_Ja, self._inv_Jb = 1.0 / p.m, 1.0 / p.J_alpha, 1.0 / p.J_beta
         self._mass_key = None
         self.inputs = PlantInputs()
         flux = tuple(magnet.flux_from_current(p, 0.0, z_start, s) for s in self.pm_scale)
@@ -120,43 +135,47 @@ class MaglevPlant:
         """Time derivative of the state ``x`` under inputs ``u``.
 
         Written out for speed (it is the innermost loop of every run): per
-        pole, the gap from the pose, the current from the flux linkage, the
-        attractive force of eq. (3) (calibrated), the contact force if any, and
-        the coil's dlambda/dt = e - R i.
+        pole, the gap from the pose, the attractive force of eq. (3)
+        (calibrated) from the flux linkage, the contact force if any, and the
+        coil's dlambda/dt = e - R i. With g = gap + l_PM, the MMF is
+        E_k + N i_k = N lambda_k g / (L (z0 + l_PM)), so the force is
+        c (N lambda_k / (L (z0 + l_PM)))^2: at a constant flux linkage it does
+        not depend on the gap.
         """
-        z, th, ph, dz, dth, dph = x[0], x[1], x[2], x[3], x[4], x[5]
-        cf, fl, lp, R = self._cf, self._fl, self._lp, self._R
-        Qz = self._weight + u.m_load * G + u.F_z
-        Qa = u.T_alpha - u.m_load * G * u.x_load
-        Qb = u.T_beta - u.m_load * G * u.y_load
-        e = u.e
-        dflux = [0.0, 0.0, 0.0, 0.0]
-        for k, (xk, yk, Ek, EkN) in enumerate(self._poles):
-            gap = z - xk * th - yk * ph
-            g = (gap if gap > 0.0 else 0.0) + lp
-            mmf = x[6 + k] * g / fl * self._N          # E_k + N i_k
-            f = cf * mmf * mmf / (g * g)
-            dflux[k] = e[k] - R * (mmf - Ek) * self._invN
-            if gap < GAP_TRACK or gap > GAP_STOPS:
-                # contacts: the track pushes down (+), the stops push up (-)
-                rate = dz - xk * dth - yk * dph
-                if gap < GAP_TRACK:
-                    c = CONTACT_STIFFNESS * (GAP_TRACK - gap) - CONTACT_DAMPING * rate
-                    f -= c if c > 0.0 else 0.0
-                else:
-                    c = CONTACT_STIFFNESS * (gap - GAP_STOPS) + CONTACT_DAMPING * rate
-                    f += c if c > 0.0 else 0.0
-            # an upward force f at (xk, yk) gives -f (1, -xk, -yk)
-            Qz -= f
-            Qa += f * xk
-            Qb += f * yk
-        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._inverse_mass(
-            u.m_load, u.x_load, u.y_load)
+        z, th, ph, dz, dth, dph, l1, l2, l3, l4 = x
+        lp, R, nf, E1, E2, E3, E4, cf, d = self._k
+        e1, e2, e3, e4 = u.e
+        # gaps: s_a = (-1, +1, +1, -1), s_b = (-1, -1, +1, +1)
+        a, b = d * th, d * ph
+        g1, g2, g3, g4 = z + a + b, z - a + b, z - a - b, z + a - b
+        m1 = nf * l1 * ((g1 if g1 > 0.0 else 0.0) + lp)      # E_k + N i_k
+        m2 = nf * l2 * ((g2 if g2 > 0.0 else 0.0) + lp)
+        m3 = nf * l3 * ((g3 if g3 > 0.0 else 0.0) + lp)
+        m4 = nf * l4 * ((g4 if g4 > 0.0 else 0.0) + lp)
+        f1 = cf * (nf * l1) ** 2         # = c (E + N i)^2 / (gap + l_PM)^2
+        f2 = cf * (nf * l2) ** 2
+        f3 = cf * (nf * l3) ** 2
+        f4 = cf * (nf * l4) ** 2
+        invN = self._invN
+        dl = (e1 - R * (m1 - E1) * invN, e2 - R * (m2 - E2) * invN,
+              e3 - R * (m3 - E3) * invN, e4 - R * (m4 - E4) * invN)
+        if not (GAP_TRACK <= g1 <= GAP_STOPS and GAP_TRACK <= g2 <= GAP_STOPS and
+                GAP_TRACK <= g3 <= GAP_STOPS and GAP_TRACK <= g4 <= GAP_STOPS):
+            f1, f2, f3, f4 = (f - _contact(g, dz - xk * dth - yk * dph)
+                              for f, g, xk, yk in zip((f1, f2, f3, f4), (g1, g2, g3, g4),
+                                                      self._xk, self._yk))
+        ml = u.m_load
+        # an upward force f at (x_k, y_k) gives -f (1, -x_k, -y_k)
+        Qz = self._weight + ml * G + u.F_z - (f1 + f2 + f3 + f4)
+        Qa = u.T_alpha - ml * G * u.x_load + d * (-f1 + f2 + f3 - f4)
+        Qb = u.T_beta - ml * G * u.y_load + d * (-f1 - f2 + f3 + f4)
+        if ml == 0.0:
+            return (dz, dth, dph, Qz * self._inv_m, Qa * self._inv_Ja, Qb * self._inv_Jb, *dl)
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._inverse_mass(ml, u.x_load, u.y_load)
         return (dz, dth, dph,
                 m00 * Qz + m01 * Qa + m02 * Qb,
                 m10 * Qz + m11 * Qa + m12 * Qb,
-                m20 * Qz + m21 * Qa + m22 * Qb,
-                dflux[0], dflux[1], dflux[2], dflux[3])
+                m20 * Qz + m21 * Qa + m22 * Qb, *dl)
 
     def step(self, h: float, u: PlantInputs | None = None) -> None:
         """Advance the state by ``h`` seconds with inputs ``u`` held constant."""
@@ -186,11 +205,13 @@ class MaglevPlant:
         x = self.x
         if self._out_of is not x:
             z, th, ph = x[0], x[1], x[2]
-            p = self.p
-            gaps = tuple(z - xk * th - yk * ph for xk, yk in zip(self._xk, self._yk))
-            cur = tuple(magnet.current_from_flux(p, x[6 + k], g, s)
-                        for k, (g, s) in enumerate(zip(gaps, self.pm_scale)))
-            forces = tuple(magnet.pole_force(p, g, i, s) for g, i, s in zip(gaps, cur, self.pm_scale))
+            lp, _, nf, E1, E2, E3, E4, cf, d = self._k
+            a, b = d * th, d * ph
+            gaps = (z + a + b, z - a + b, z - a - b, z + a - b)
+            invN = self._invN
+            cur = tuple((nf * lam * ((g if g > 0.0 else 0.0) + lp) - E) * invN
+                        for lam, g, E in zip(x[6:], gaps, self._Ek))
+            forces = tuple(cf * (nf * lam) ** 2 for lam in x[6:])
             self._out = (gaps, cur, forces)
             self._out_of = x
         return self._out
