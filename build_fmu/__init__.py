@@ -29,6 +29,27 @@ FMUS = {
 }
 
 
+#: FMU name -> extra HTML for its documentation/index.html.
+NOTES = {
+    "MaglevPlant": """<h2>Conventions</h2>
+<p>SI units throughout. The track is above the magnet: a gap is the distance from a pole face up to
+the track and shrinks when the magnet rises. F_z is positive downward (away from the track),
+T_alpha and T_beta are positive in the sense of theta and phi. The outputs after doStep(t, h) are
+the plant's values at t + h; none depends on an input within the step.</p>""",
+    "MaglevController": """<h2>Timing</h2>
+<p>doStep(t, h) samples the inputs once, at t, runs h / Ts controller samples with them held, and
+outputs voltages that hold over [t, t + h]. Under a Gauss-Seidel master (disturbance, controller,
+plant at each communication point) keep delay_steps = 0; under a Jacobi master (all values
+exchanged, then all FMUs stepped: fmpy.ssp, fmpy's container FMU, many system simulators) set
+delay_steps = 1. The first sample starts the observers at the measured gaps: feed it the plant's
+outputs (a master's initial exchange), not zeros - a gap of 0 is the magnet touching the track.</p>""",
+    "LinearMotorDisturbance": """<h2>Timing</h2>
+<p>The outputs after doStep(t, h) are the disturbance's values at t + h. Every part defaults to
+off: set F_step/t_step, F_amp/f_dist/t_periodic, load_mass/t_load/t_unload or the motor's speed and
+ripple amplitudes to switch it on.</p>""",
+}
+
+
 def _stage(script: Path, stage: Path) -> tuple[Path, Path]:
     """Copy the script and assemble its unique library package in ``stage``."""
     lib = stage / f"{script.stem}_lib"
@@ -40,8 +61,8 @@ def _stage(script: Path, stage: Path) -> tuple[Path, Path]:
     return stage / script.name, lib
 
 
-def documentation_html(model_description: bytes) -> str:
-    """An HTML page describing an FMU from its modelDescription.xml."""
+def documentation_html(model_description: bytes, notes: str = "") -> str:
+    """An HTML page describing an FMU from its modelDescription.xml (``notes``: extra HTML)."""
     root = ElementTree.fromstring(model_description)
     name = root.get("modelName")
     rows = []
@@ -64,6 +85,7 @@ Default experiment: {html.escape(de_text)}.</p>
 Python, numpy or scipy: the host must be a Python 3 process whose environment has numpy and
 scipy (fmpy, OMSimulator's Python API), or a C host started with the Python library preloaded
 (LD_PRELOAD=libpython3.x.so) and PYTHONPATH pointing at such an environment.</p>
+{notes}
 <h2>Variables</h2>
 <table border="1" cellspacing="0" cellpadding="3">
 <tr><th>name</th><th>causality</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>
@@ -73,8 +95,15 @@ scipy (fmpy, OMSimulator's Python API), or a C host started with the Python libr
 """
 
 
-def build(out: Path = DEFAULT_OUT, names=None) -> dict[str, Path]:
-    """Build the FMUs into ``out``; returns {name: path}."""
+def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> dict[str, Path]:
+    """Build the FMUs into ``out``; returns {name: path}.
+
+    With ``system`` (default: when all three FMUs are built) it also writes,
+    from them and ``cosim.system``, the SSP file ``MaglevSystem.ssp``
+    (``build_fmu.ssp``) and the container FMU ``MaglevClosedLoop.fmu``
+    (``build_fmu.container``), both with the demo experiment's settings as
+    their defaults.
+    """
     from pythonfmu.builder import FmuBuilder
 
     out = Path(out)
@@ -87,6 +116,15 @@ def build(out: Path = DEFAULT_OUT, names=None) -> dict[str, Path]:
                                              needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
                                              canGetAndSetFMUstate=True, canSerializeFMUstate=False))
         with zipfile.ZipFile(path, "a") as z:
-            z.writestr("documentation/index.html", documentation_html(z.read("modelDescription.xml")))
+            z.writestr("documentation/index.html",
+                       documentation_html(z.read("modelDescription.xml"), NOTES.get(name, "")))
         built[name] = path
+    if system is None:
+        system = set(names or FMUS) == set(FMUS)
+    if system:
+        from .container import CONTAINER_NAME, MODEL_NAME, write_container
+        from .ssp import SSP_NAME, SYSTEM_NAME, write_ssp
+
+        built[SYSTEM_NAME] = write_ssp(out, out / SSP_NAME)
+        built[MODEL_NAME] = write_container(out, out / CONTAINER_NAME)
     return built

@@ -1,4 +1,6 @@
-"""``python -m build_fmu [--out DIR]``: build the three FMUs (default: build/fmus/)."""
+"""``python -m build_fmu [--out DIR] [NAME ...]``: build the three FMUs (default: build/fmus/) and,
+when all three are built, the SSP file MaglevSystem.ssp and the container FMU MaglevClosedLoop.fmu
+beside them (the semi-zero-power demo experiment's settings are their defaults)."""
 import argparse
 import sys
 
@@ -8,9 +10,11 @@ from build_fmu import DEFAULT_OUT, FMUS, build
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m build_fmu", description=__doc__)
     ap.add_argument("--out", default=str(DEFAULT_OUT), help="folder for the FMUs")
+    ap.add_argument("--no-system", action="store_true",
+                    help="do not write MaglevSystem.ssp and MaglevClosedLoop.fmu")
     ap.add_argument("names", nargs="*", choices=[[], *FMUS], help="FMUs to build (default: all)")
     args = ap.parse_args(argv)
-    for name, path in build(args.out, args.names or None).items():
+    for name, path in build(args.out, args.names or None, system=False if args.no_system else None).items():
         print(f"built {name}: {path}")
     return 0
 

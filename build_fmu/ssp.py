@@ -1,0 +1,386 @@
+"""The closed loop as an SSP 1.0 file, ``MaglevSystem.ssp``, made from ``cosim.system``.
+
+The archive holds
+
+- ``SystemStructure.ssd``: one system ``MaglevSystem`` with the three
+  components of ``cosim.system.COMPONENTS`` (in the Gauss-Seidel order
+  ``cosim.system.ORDER``), the connections of ``cosim.system.CONNECTIONS``,
+  a connector for every connected input and for every output (fmpy.ssp
+  records connectors only), the units in SI base units, and a
+  ``DefaultExperiment`` (start, stop) with an annotation giving the
+  communication step and the stepping order the defaults were made for;
+- ``resources/<FMU>.fmu``: the three FMUs, unchanged;
+- ``resources/MaglevSystem.ssv``: the experiment's settings as an SSP
+  parameter set with hierarchical names (``controller.fc``, ...), bound to the
+  system by a ``ParameterBinding`` whose ``source`` references it.
+
+What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
+
+- ``fmpy.ssp.ssd.read_ssd`` validates the SSD against the SSP 1.0 schema and
+  parses parameter bindings, inline (``ParameterValues``) and referenced
+  (``source`` = an .ssv in the archive) alike, into
+  ``Element.parameterBindings[i].parameterValues``. It does not read the
+  ``DefaultExperiment``, annotations or ``LinearTransformation``s into the
+  simulation.
+- ``fmpy.ssp.simulation.simulate_ssp`` ignores every binding in the file. It
+  applies only its own ``parameter_set`` argument (to every component, by the
+  prefix ``<component>.``, after setupExperiment and before
+  enterInitializationMode, to any variable, inputs included). Its defaults
+  are stop_time = 1 s and step_size = stop_time / 100, not the file's.
+  Workaround: pass the file's own parameter set, ``parameter_set(path)`` here
+  or ``read_ssd(path).system.parameterBindings[0].parameterValues[0]``, and
+  the step and stop time (``simulate`` below does all three).
+- Every connector starts at 0.0 and every input connector is set from its
+  connector before each doStep: an input that has a connector but no
+  connection is held at 0 for the whole run. The unconnected inputs
+  ``controller.mode`` and ``controller.z_ref`` therefore get no connector;
+  their values come from the parameter set (SSP allows bindings of any
+  variable with initial exact/approx, inputs included).
+- The stepping is Jacobi, whatever the order of the components: all
+  components step with the inputs of the previous exchange, then all
+  connections are applied. The controller therefore needs delay_steps = 1,
+  which this file's parameter set includes.
+- The first doStep of every component sees 0 on its connected inputs: the
+  controller's first sample is gaps = 0 (the magnet touching the track) and
+  currents = 0, not the plant's start values (see tests/test_ssp.py for what
+  that does).
+- A result row has the time at the start of a step and the values at its
+  end; there is no row at the start time.
+- Inputs that change over time (a list of (time, value) steps in a
+  Scenario) cannot be a parameter: they become system input connectors
+  ``<instance>_<variable>`` connected to the component, to be driven with
+  ``simulate_ssp(..., input={name: f(t)})``; fmpy applies such a value one
+  step late and starts it at 0.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+SSP_NAME = "MaglevSystem.ssp"
+SYSTEM_NAME = "MaglevSystem"
+SSV_RESOURCE = "resources/MaglevSystem.ssv"
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+#: Namespace of this project's annotations.
+ANNOTATION_NS = "urn:maglev-fmu:ssp"
+ANNOTATION_TYPE = "org.maglev-fmu.experiment"
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+ET.register_namespace("mfmu", ANNOTATION_NS)
+
+#: Units of the FMUs' variables in SI base units (kg, m, s, A, rad exponents).
+SI_UNITS = {
+    "1": {}, "m": {"m": 1}, "m2": {"m": 2}, "s": {"s": 1}, "Hz": {"s": -1}, "A": {"A": 1},
+    "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2}, "rad": {"rad": 1}, "m/s": {"m": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
+    "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "W": {"kg": 1, "m": 2, "s": -3},
+    "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2}, "H": {"kg": 1, "m": 2, "s": -2, "A": -2},
+}
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _fmt(value) -> str:
+    return str(int(value)) if isinstance(value, (bool, int)) else repr(float(value))
+
+
+def experiment(scenario=None, order: str | None = None):
+    """The Scenario the SSP's and container's defaults are made of.
+
+    The demo experiment (``cosim.scenarios.DEMO()``), stepped in ``order``
+    (default: Jacobi, what fmpy.ssp and fmpy's container do), with the
+    controller's ``delay_steps`` set to match it (1 for Jacobi, 0 for
+    Gauss-Seidel) unless the scenario sets it itself.
+    """
+    from cosim import scenarios
+    from cosim.system import GAUSS_SEIDEL, JACOBI
+
+    scenario = scenario if scenario is not None else scenarios.DEMO()
+    order = order or JACOBI
+    params = dict(scenario.parameters)
+    params.setdefault("controller.delay_steps", 0 if order == GAUSS_SEIDEL else 1)
+    return dataclasses.replace(scenario, parameters=params, order=order)
+
+
+def split_settings(scenario):
+    """(constants, schedules) of a Scenario: {"inst.var": value} and {"inst.var": [(t, v), ...]}.
+
+    Parameters and constant inputs are constants; an input given as a list of
+    (time, value) steps is a schedule (a list of one step at t <= start time
+    is a constant).
+    """
+    constants = dict(scenario.parameters)
+    schedules = {}
+    for name, value in scenario.inputs.items():
+        if isinstance(value, (list, tuple)):
+            pts = sorted((float(t), v) for t, v in value)
+            if len(pts) == 1 and pts[0][0] <= scenario.start_time:
+                constants[name] = pts[0][1]
+            else:
+                schedules[name] = pts
+        else:
+            constants[name] = value
+    return constants, schedules
+
+
+def _variables(fmu_dir) -> dict:
+    """Instance -> {name: fmpy ModelVariable} of its FMU."""
+    from fmpy import read_model_description
+
+    from cosim.system import fmu_paths
+
+    return {inst: {v.name: v for v in read_model_description(str(path)).modelVariables}
+            for inst, path in fmu_paths(fmu_dir).items()}
+
+
+def _units_element(parent, tag_prefix: str, units) -> None:
+    node = ET.SubElement(parent, _q(tag_prefix, "Units"))
+    for u in sorted(units):
+        unit = ET.SubElement(node, _q("ssc", "Unit"), name=u)
+        ET.SubElement(unit, _q("ssc", "BaseUnit"), {k: str(v) for k, v in SI_UNITS[u].items()})
+
+
+def _type_element(parent, var, prefix="ssc", value=None) -> None:
+    attrs = {} if value is None else {"value": value}
+    if var.type == "Real":
+        if var.unit:
+            attrs["unit"] = var.unit
+        ET.SubElement(parent, _q(prefix, "Real"), attrs)
+    elif var.type in ("Integer", "Boolean", "String"):
+        ET.SubElement(parent, _q(prefix, var.type), attrs)
+    else:
+        raise ValueError(f"{var.name}: type {var.type} is not supported")
+
+
+def parameter_set_xml(constants: dict, variables: dict, name: str) -> bytes:
+    """An .ssv ParameterSet of hierarchical names "instance.variable"."""
+    root = ET.Element(_q("ssv", "ParameterSet"), version="1.0", name=name)
+    params = ET.SubElement(root, _q("ssv", "Parameters"))
+    units = set()
+    for full, value in constants.items():
+        inst, _, vname = full.partition(".")
+        try:
+            var = variables[inst][vname]
+        except KeyError:
+            raise KeyError(f"{full!r}: no such variable in the FMU of {inst!r}") from None
+        p = ET.SubElement(params, _q("ssv", "Parameter"), name=full)
+        if var.type == "Real":
+            _type_element(p, var, "ssv", repr(float(value)))
+            if var.unit:
+                units.add(var.unit)
+        else:
+            _type_element(p, var, "ssv", str(int(value)))
+    if units:
+        _units_element(root, "ssv", units)
+    return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
+
+
+def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> bytes:
+    """SystemStructure.ssd of the closed loop."""
+    from cosim.system import COMPONENTS, CONNECTIONS, ORDER
+
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=SYSTEM_NAME,
+                      generationTool="maglev-fmu build_fmu.ssp")
+    system = ET.SubElement(root, _q("ssd", "System"), name=SYSTEM_NAME,
+                           description="4-pole hybrid maglev electromagnet, its discrete controller and "
+                                       "its disturbances: the closed loop of cosim/system.py")
+    units = set()
+    sched_connectors = {name: name.replace(".", "_") for name in schedules}
+    if schedules:
+        conns = ET.SubElement(system, _q("ssd", "Connectors"))
+        for full, cname in sched_connectors.items():
+            inst, _, vname = full.partition(".")
+            var = variables[inst][vname]
+            c = ET.SubElement(conns, _q("ssd", "Connector"), name=cname, kind="input",
+                              description=f"drives {full} (a time-varying input of the experiment)")
+            _type_element(c, var)
+            if var.unit:
+                units.add(var.unit)
+    bindings = ET.SubElement(system, _q("ssd", "ParameterBindings"))
+    ET.SubElement(bindings, _q("ssd", "ParameterBinding"), source=SSV_RESOURCE,
+                  description=f"settings of the experiment {scenario.name} (fmpy.ssp.simulate_ssp ignores "
+                              "this binding: pass the parameter set as its parameter_set argument)")
+    elements = ET.SubElement(system, _q("ssd", "Elements"))
+    connected_inputs = {(d, dv) for _, _, d, dv in CONNECTIONS}
+    connected_inputs |= {tuple(full.split(".", 1)) for full in schedules}
+    for inst in ORDER:
+        model = COMPONENTS[inst]
+        comp = ET.SubElement(elements, _q("ssd", "Component"), name=inst,
+                             type="application/x-fmu-sharedlibrary", source=f"resources/{model}.fmu")
+        conns = ET.SubElement(comp, _q("ssd", "Connectors"))
+        for var in variables[inst].values():
+            if var.causality == "output" or (var.causality == "input" and (inst, var.name) in connected_inputs):
+                c = ET.SubElement(conns, _q("ssd", "Connector"), name=var.name, kind=var.causality)
+                _type_element(c, var)
+                if var.unit:
+                    units.add(var.unit)
+    connections = ET.SubElement(system, _q("ssd", "Connections"))
+    for s, sv, d, dv in CONNECTIONS:
+        for inst, vname in ((s, sv), (d, dv)):
+            if vname not in variables[inst]:
+                raise KeyError(f"connection {s}.{sv} -> {d}.{dv}: {inst} has no variable {vname!r}")
+        ET.SubElement(connections, _q("ssd", "Connection"), startElement=s, startConnector=sv,
+                      endElement=d, endConnector=dv)
+    for full, cname in sched_connectors.items():
+        inst, _, vname = full.partition(".")
+        ET.SubElement(connections, _q("ssd", "Connection"), startConnector=cname,
+                      endElement=inst, endConnector=vname)
+    _units_element(root, "ssd", units)
+    de = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(float(scenario.start_time)),
+                       stopTime=repr(float(scenario.stop_time)))
+    ann = ET.SubElement(ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                        type=ANNOTATION_TYPE)
+    step = scenario.step if scenario.step is not None else float(
+        constants.get("controller.Ts", variables["controller"]["Ts"].start))
+    ET.SubElement(ann, f"{{{ANNOTATION_NS}}}Experiment", name=scenario.name, stepSize=repr(float(step)),
+                  order=scenario.order,
+                  note="fixed-step master; the parameter set is made for this order "
+                       "(controller.delay_steps = 1 for Jacobi, 0 for Gauss-Seidel)")
+    return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
+
+
+def write_ssp(fmu_dir, out=None, scenario=None) -> Path:
+    """Write ``MaglevSystem.ssp`` from the FMUs in ``fmu_dir``; returns its path.
+
+    ``out`` is the file (default: ``fmu_dir/MaglevSystem.ssp``), ``scenario``
+    the experiment whose settings are the defaults (default: ``experiment()``,
+    the demo experiment in Jacobi order).
+    """
+    from cosim.system import COMPONENTS, fmu_paths
+
+    scenario = scenario if scenario is not None else experiment()
+    out = Path(out) if out is not None else Path(fmu_dir) / SSP_NAME
+    variables = _variables(fmu_dir)
+    constants, schedules = split_settings(scenario)
+    ssd = ssd_xml(variables, constants, schedules, scenario)
+    ssv = parameter_set_xml(constants, variables, scenario.name)
+    tmp = out.with_suffix(".ssp.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        z.writestr(SSV_RESOURCE, ssv)
+        for inst, path in fmu_paths(fmu_dir).items():
+            z.write(path, f"resources/{COMPONENTS[inst]}.fmu")
+    tmp.replace(out)
+    return out
+
+
+# -- using it with fmpy -----------------------------------------------------------
+def parameter_set(path):
+    """The parameter set the SSP's system-level bindings give, as an fmpy ParameterSet.
+
+    Later bindings take priority over earlier ones, as SSP 1.0 says.
+    """
+    from fmpy.ssp.ssd import ParameterSet, read_ssd
+
+    ssd = read_ssd(str(path), validate=True)
+    merged = {}
+    for binding in ssd.system.parameterBindings:
+        if binding.prefix:
+            raise ValueError("parameter bindings with a prefix are not supported")
+        for ps in binding.parameterValues:
+            for p in ps.parameters:
+                merged[p.name] = p
+    return ParameterSet(name=SYSTEM_NAME, parameters=list(merged.values()))
+
+
+def default_experiment(path) -> dict:
+    """startTime, stopTime, stepSize and order from the SSD (fmpy.ssp reads none of them)."""
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    de = root.find("ssd:DefaultExperiment", NS)
+    out = {"startTime": 0.0, "stopTime": None, "stepSize": None, "order": None}
+    if de is not None:
+        for k in ("startTime", "stopTime"):
+            if de.get(k) is not None:
+                out[k] = float(de.get(k))
+        exp = de.find(f"ssd:Annotations/ssc:Annotation/{{{ANNOTATION_NS}}}Experiment", NS)
+        if exp is not None:
+            out["stepSize"] = float(exp.get("stepSize"))
+            out["order"] = exp.get("order")
+    return out
+
+
+@contextlib.contextmanager
+def connectors_from_fmus():
+    """Within this context, fmpy.ssp starts its connectors as a master's initial exchange would.
+
+    fmpy.ssp.simulate_ssp (0.3.32) sets every connector to 0.0 before it
+    instantiates the FMUs, so the first doStep of every component gets 0 on
+    its connected inputs. Here ``fmpy.ssp.simulation.instantiate_fmu`` is
+    wrapped: after each FMU is initialised its connectors take its present
+    values, and once all are, every connection copies its source's value to
+    its destination (what ``cosim.master`` does before its first step). A
+    monkeypatch of an fmpy internal, undone on exit; checked against 0.3.32.
+    """
+    from fmpy.ssp import simulation as sim
+
+    original = sim.instantiate_fmu
+
+    def instantiate(component, *args, **kwargs):
+        original(component, *args, **kwargs)
+        for connector in component.connectors:
+            connector.value = sim.get_value(component, connector.name)
+        top = component.parent
+        while top.parent is not None:
+            top = top.parent
+        if all(getattr(c, "fmu", None) is not None for c in sim.find_components(top)):
+            for start, end in sim.get_connections(top):
+                end.value = start.value
+
+    sim.instantiate_fmu = instantiate
+    try:
+        yield
+    finally:
+        sim.instantiate_fmu = original
+
+
+def simulate(path, stop_time=None, step_size=None, input=None, prime_connectors=True):
+    """Run the SSP with ``fmpy.ssp.simulate_ssp`` as its own defaults say.
+
+    Passes the file's parameter set, its stop time and its step (fmpy.ssp
+    takes none of them from the file) and, with ``prime_connectors`` (the
+    default), starts the connectors from the FMUs (``connectors_from_fmus``);
+    without it, fmpy's zeros reach the controller's first sample. Returns
+    fmpy's structured array: one row per step, ``time`` = the start of the
+    step, the values at its end.
+    """
+    from fmpy.ssp.simulation import simulate_ssp
+
+    de = default_experiment(path)
+    stop_time = de["stopTime"] if stop_time is None else stop_time
+    step_size = de["stepSize"] if step_size is None else step_size
+    # fmpy accumulates time += step_size and runs while time < stop_time:
+    # stop half a step early so that rounding never adds a step
+    n = round((stop_time - de["startTime"]) / step_size)
+    stop = de["startTime"] + (n - 0.5) * step_size
+    with connectors_from_fmus() if prime_connectors else contextlib.nullcontext():
+        return simulate_ssp(str(path), start_time=de["startTime"], stop_time=stop, step_size=step_size,
+                            parameter_set=parameter_set(path), input=input or {})
+
+
+def scheduled_inputs(scenario) -> dict:
+    """``simulate_ssp``'s ``input`` argument for a Scenario's time-varying inputs: {connector: f(t)}."""
+    _, schedules = split_settings(scenario)
+    out = {}
+    for full, pts in schedules.items():
+        times = [t for t, _ in pts]
+        values = [v for _, v in pts]
+
+        def f(t, times=times, values=values):
+            v = values[0]
+            for tt, vv in zip(times, values):
+                if tt <= t + 1e-12:
+                    v = vv
+            return v
+        out[full.replace(".", "_")] = f
+    return out

@@ -1,0 +1,110 @@
+"""MaglevClosedLoop.fmu: the closed loop as one container FMU (fmpy.container_fmu), run by
+fmpy.simulate_fmu to the result of the project's master.
+
+The container steps its components Jacobi-like (all doStep with the inputs of the last
+exchange, then every connection copied), so its default is controller.delay_steps = 1 and the
+reference is cosim.master in Jacobi order with delay_steps = 1: they agree to the bit. How far
+that is from the Gauss-Seidel run (delay_steps = 0, the voltages act without delay) is measured
+and bounded too.
+"""
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from build_fmu.container import CONTAINER_NAME
+from build_fmu.ssp import experiment, split_settings
+from cosim import scenarios
+from cosim.system import COMPONENTS, CONNECTIONS, GAUSS_SEIDEL, JACOBI, ORDER, fmu_paths
+from system_runs import assert_same, master_run, max_differences
+
+
+@pytest.fixture(scope="module")
+def container(fmu_dir):
+    path = fmu_dir / CONTAINER_NAME
+    assert path.exists(), "build_fmu.build() writes MaglevClosedLoop.fmu beside the FMUs"
+    return path
+
+
+@pytest.fixture(scope="module")
+def container_run(container):
+    """The container's default experiment, as any fmpy user runs it (doStep of 8 ms = 8 samples)."""
+    return simulate_fmu(str(container))
+
+
+def _aligned(res, ref):
+    """Rows of the master's result at the container's output times."""
+    h = ref["time"][1] - ref["time"][0]
+    idx = np.rint((res["time"] - ref["time"][0]) / h).astype(int)
+    assert np.allclose(ref["time"][idx], res["time"], rtol=0, atol=1e-9)
+    return ref[idx]
+
+
+def test_container_model_description(container, fmu_dir):
+    md = read_model_description(str(container), validate=True)
+    assert md.coSimulation.modelIdentifier == "container_fmu"
+    variables = {v.name: v for v in md.modelVariables}
+    assert md.modelVariables[0].name == "time" and md.modelVariables[0].valueReference == 0
+    assert [v.valueReference for v in md.modelVariables] == list(range(len(md.modelVariables)))
+    constants, _ = split_settings(experiment())
+    connected = {(d, dv) for _, _, d, dv in CONNECTIONS}
+    for inst, path in fmu_paths(fmu_dir).items():
+        for v in read_model_description(str(path)).modelVariables:
+            full = f"{inst}.{v.name}"
+            if v.causality == "input" and (inst, v.name) in connected:
+                assert full not in variables
+                continue
+            cv = variables[full]
+            assert (cv.causality, cv.type, cv.unit) == (v.causality, v.type, v.unit), full
+            if v.causality == "output":
+                assert cv.start is None
+            else:
+                want = constants.get(full, v.start)
+                assert float(cv.start) == float(want), full
+    # the demo experiment's settings are the defaults, made for Jacobi stepping
+    assert variables["controller.mode"].start == str(scenarios.SEMI_ZERO_POWER)
+    assert variables["controller.delay_steps"].start == "1"
+    demo = scenarios.DEMO()
+    assert float(md.defaultExperiment.stopTime) == demo.stop_time
+    assert float(md.defaultExperiment.stepSize) == 1e-3
+    with zipfile.ZipFile(container) as z:
+        conf = json.loads(z.read("resources/container.json"))
+        names = set(z.namelist())
+    assert [c["name"] for c in conf["components"]] == list(ORDER)
+    assert conf["fixedStepSize"] == 1e-3 and conf["parallelDoStep"] is False
+    assert {c["variableType"] for c in conf["connections"]} == {"Float64"}
+    assert sum(c["size"] for c in conf["connections"]) == len(CONNECTIONS)
+    for model in COMPONENTS.values():
+        assert f"resources/{model}/modelDescription.xml" in names
+    assert "binaries/linux64/container_fmu.so" in names
+
+
+def test_container_matches_the_jacobi_master(container_run, fmu_dir):
+    ref = _aligned(container_run, master_run(fmu_dir, JACOBI).data)
+    assert len(container_run) > 500
+    assert_same(container_run, ref)
+    assert np.array_equal(container_run["plant.contact"], ref["plant.contact"])
+    assert not container_run["plant.contact"].any()
+    assert abs(container_run["plant.z"][-1] - 4.53e-3) < 0.02e-3
+
+
+def test_container_against_the_gauss_seidel_master(container_run, fmu_dir, capsys):
+    """One sample of computational delay, designed for (delay_steps = 1), against none: the
+    transient after the 20 N step differs by well under 0.1 mm, the end state not at all."""
+    gs = master_run(fmu_dir, GAUSS_SEIDEL).data
+    ref = _aligned(container_run, gs)
+    d = max_differences(container_run, ref, ("plant.z", "plant.i1", "controller.Fd_hat", "controller.e1"))
+    with capsys.disabled():
+        print("\ncontainer (Jacobi, delay_steps 1) vs Gauss-Seidel master (delay_steps 0): "
+              + ", ".join(f"max |d {n}| = {v:.3g}" for n, (v, _) in d.items()))
+    assert 1e-6 < d["plant.z"][0] < 0.1e-3          # differs, but by less than 0.1 mm
+    assert d["plant.i1"][0] < 0.6                   # A, during the transient
+    peak_c = container_run["plant.z"].max()
+    peak_g = ref["plant.z"].max()
+    assert abs(peak_c - peak_g) < 0.1e-3            # peak gap after the step
+    for name, tol in (("plant.z", 1e-9), ("plant.i1", 1e-6), ("controller.Fd_hat", 1e-6)):
+        assert abs(container_run[name][-1] - ref[name][-1]) < tol

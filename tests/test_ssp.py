@@ -1,0 +1,194 @@
+"""MaglevSystem.ssp: valid SSP 1.0, the wiring of cosim/system.py, the demo experiment's settings,
+and fmpy.ssp.simulate_ssp running it to the result of the project's master.
+
+What fmpy.ssp (0.3.32) honours is checked here, not assumed:
+
+- it ignores the file's parameter bindings and applies only its parameter_set argument;
+- start values baked into a copy's modelDescription.xml do nothing (pythonfmu takes them from
+  the Python slave), so the parameter set is the only way in;
+- it steps Jacobi (the controller needs delay_steps = 1) and its rows are shifted: time = the
+  start of the step, values = its end;
+- it starts every connector at 0: the controller's first sample is gaps = 0 (the magnet
+  touching the track) and currents = 0, and that sends the real magnet to the track, where its
+  permanent magnets hold it. ``build_fmu.ssp.simulate`` primes the connectors from the FMUs
+  (what a master's initial exchange does) and then matches cosim.master to the bit.
+"""
+from __future__ import annotations
+
+import re
+import zipfile
+from unittest import mock
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmpy.ssp import simulation as fmpy_ssp
+from fmpy.ssp.ssd import read_ssd
+
+from build_fmu import ssp
+from build_fmu.ssp import SSP_NAME, SSV_RESOURCE, experiment, split_settings
+from cosim import scenarios
+from cosim.system import COMPONENTS, CONNECTIONS, JACOBI, ORDER
+from system_runs import assert_same, master_run
+
+
+@pytest.fixture(scope="module")
+def ssp_path(fmu_dir):
+    path = fmu_dir / SSP_NAME
+    assert path.exists(), "build_fmu.build() writes MaglevSystem.ssp beside the FMUs"
+    return path
+
+
+def test_ssp_validates_and_holds_the_system(ssp_path, fmu_dir):
+    ssd = read_ssd(str(ssp_path), validate=True)
+    assert ssd.version == "1.0"
+    comps = [e for e in ssd.system.elements]
+    assert [c.name for c in comps] == list(ORDER)
+    assert {c.name: c.source for c in comps} == {i: f"resources/{m}.fmu" for i, m in COMPONENTS.items()}
+    conns = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+    assert conns == set(CONNECTIONS)
+    # every connection's connectors exist, with the FMU variable's causality as kind
+    with zipfile.ZipFile(ssp_path) as z:
+        for c in comps:
+            md = read_model_description(z.open(c.source))
+            causality = {v.name: v.causality for v in md.modelVariables}
+            for conn in c.connectors:
+                assert causality[conn.name] == conn.kind, (c.name, conn.name)
+            # the FMUs inside are the ones built, unchanged
+            assert z.read(c.source) == (fmu_dir / f"{COMPONENTS[c.name]}.fmu").read_bytes()
+        names = set(z.namelist())
+    assert names == {"SystemStructure.ssd", SSV_RESOURCE, *(f"resources/{m}.fmu" for m in COMPONENTS.values())}
+    # no unconnected input has a connector: fmpy would hold it at 0 (mode 0 = gap-length control)
+    connected = {(d, dv) for _, _, d, dv in CONNECTIONS}
+    for c in comps:
+        for conn in c.connectors:
+            if conn.kind == "input":
+                assert (c.name, conn.name) in connected
+
+
+def test_parameter_bindings_are_the_demo_experiment(ssp_path):
+    demo = scenarios.DEMO()
+    ssd = read_ssd(str(ssp_path), validate=True)
+    (binding,) = ssd.system.parameterBindings
+    assert binding.source == SSV_RESOURCE
+    (pset,) = binding.parameterValues
+    values = {p.name: (p.type, p.value) for p in pset.parameters}
+    expected, schedules = split_settings(experiment())
+    assert not schedules
+    # the demo's own settings, plus delay_steps = 1 for fmpy.ssp's Jacobi stepping
+    assert set(expected) == set(demo.parameters) | set(demo.inputs) | {"controller.delay_steps"}
+    assert expected["controller.delay_steps"] == 1
+    for name, value in expected.items():
+        typ, text = values[name]
+        assert (float(text) if typ == "Real" else int(text)) == value, name
+    de = ssp.default_experiment(ssp_path)
+    assert de == {"startTime": demo.start_time, "stopTime": demo.stop_time, "stepSize": 1e-3, "order": JACOBI}
+
+
+def test_simulate_ssp_honours_only_its_parameter_set_argument(ssp_path):
+    """fmpy.ssp ignores the bindings in the file: without parameter_set nothing but connectors is set."""
+    calls = []
+    real_set_value = fmpy_ssp.set_value
+
+    def spy(component, name, value):
+        calls.append((component.name, name))
+        return real_set_value(component, name, value)
+
+    connector_inputs = {(c.name, k.name) for c in read_ssd(str(ssp_path)).system.elements
+                        for k in c.connectors if k.kind == "input"}
+    with mock.patch.object(fmpy_ssp, "set_value", spy):
+        fmpy_ssp.simulate_ssp(str(ssp_path), stop_time=0.0015, step_size=1e-3)
+    assert set(calls) == connector_inputs               # the bindings were not applied
+    calls.clear()
+    with mock.patch.object(fmpy_ssp, "set_value", spy):
+        fmpy_ssp.simulate_ssp(str(ssp_path), stop_time=0.0015, step_size=1e-3,
+                              parameter_set=ssp.parameter_set(ssp_path))
+    expected = {tuple(n.split(".", 1)) for n in split_settings(experiment())[0]}
+    assert set(calls) - connector_inputs == expected    # the parameter set was
+
+
+def test_start_values_baked_into_model_description_do_nothing(fmu_dir, tmp_path):
+    """The other conceivable workaround: pythonfmu slaves take their start values from Python."""
+    src = fmu_dir / "MaglevController.fmu"
+    baked = tmp_path / "MaglevController.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(baked, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info.filename)
+            if info.filename == "modelDescription.xml":
+                text = data.decode()
+                text = re.sub(r'(name="mode" [^>]*>\s*<Integer start=")0"', r'\g<1>2"', text)
+                text = re.sub(r'(name="fc" [^>]*>\s*<Real start=")[^"]*"', r'\g<1>0.25"', text)
+                data = text.encode()
+            zout.writestr(info, data)
+    md = read_model_description(str(baked))
+    v = {x.name: x for x in md.modelVariables}
+    assert (v["mode"].start, v["fc"].start) == ("2", "0.25")
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(baked)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="baked")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        assert fmu.getInteger([v["mode"].valueReference]) == [0]
+        assert fmu.getReal([v["fc"].valueReference]) == [0.5]
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+
+
+def test_simulate_ssp_matches_the_master(ssp_path, fmu_dir):
+    """The whole demo experiment: fmpy.ssp (parameter set, step and stop time from the file,
+    connectors primed) against cosim.master in Jacobi order with delay_steps = 1."""
+    res = ssp.simulate(ssp_path)
+    ref = master_run(fmu_dir, JACOBI).data
+    h = ssp.default_experiment(ssp_path)["stepSize"]
+    # fmpy's row k holds the values at the end of step k: the master's row k + 1
+    assert len(res) == len(ref) - 1
+    assert np.allclose(res["time"] + h, ref["time"][1:], rtol=0, atol=1e-9)
+    assert_same(res, ref[1:])
+    assert np.array_equal(res["plant.contact"], ref["plant.contact"][1:])
+    # and the experiment's outcome: levitating, the 20 N carried by the permanent magnets
+    assert not res["plant.contact"].any()
+    assert abs(res["plant.z"][-1] - 4.53e-3) < 0.02e-3
+    assert max(abs(res[f"plant.i{k}"][-1]) for k in range(1, 5)) < 0.05
+
+
+def test_fmpy_zero_start_sends_the_magnet_to_the_track(ssp_path):
+    """Plain simulate_ssp: every connector starts at 0, so the controller's first sample is a gap
+    of 0 at every pole and no current. It starts its observers there (at the track), the next
+    sample jumps 5.49 mm, the observer reads that as a fast fall and the controller drives the
+    coils towards +e_max: the magnet hits the track within about 25 ms, and the permanent
+    magnets hold it there (it may chatter off the track for a few ms now and then). Primed connectors (the master's initial exchange) levitate."""
+    stop = 0.3
+    bad = ssp.simulate(ssp_path, stop_time=stop, prime_connectors=False)
+    good = ssp.simulate(ssp_path, stop_time=stop)
+    # after the first sample the controller's estimate of the gap is the zero it was given
+    assert abs(bad["controller.z_hat"][0]) < 0.1e-3
+    assert abs(good["controller.z_hat"][0] - 5.49e-3) < 0.01e-3
+    # the plant's first step is the same (its first input is the controller's start value e = 0)
+    assert bad["plant.z"][0] == good["plant.z"][0]
+    assert max(bad[f"controller.e{k}"][1:20].max() for k in range(1, 5)) > 10.0     # V
+    contact = bad["plant.contact"]
+    first = bad["time"][np.argmax(contact > 0)]
+    assert contact.any() and first < 0.05
+    after = bad["time"] >= first
+    assert contact[after].mean() > 0.8                   # on the track (it may chatter off it)
+    assert bad["plant.z"][after].max() < 1e-3            # and never back near 5.49 mm
+    assert not good["plant.contact"].any()
+    assert np.abs(good["plant.z"] - 5.49e-3).max() < 0.05e-3
+
+
+def test_time_varying_inputs_become_system_input_connectors(fmu_dir, tmp_path):
+    """A schedule (fig19a's z_ref step) cannot be a parameter: it is a system input connector."""
+    scenario = experiment(scenarios.fig19a())
+    path = ssp.write_ssp(fmu_dir, tmp_path / "fig19a.ssp", scenario)
+    ssd = read_ssd(str(path), validate=True)
+    assert [(c.name, c.kind) for c in ssd.system.connectors] == [("controller_z_ref", "input")]
+    assert ("controller", "z_ref") in {(e.name, c.name) for e in ssd.system.elements for c in e.connectors}
+    inputs = ssp.scheduled_inputs(scenario)
+    assert inputs["controller_z_ref"](0.0) == 5e-3 and inputs["controller_z_ref"](1.0) == 7e-3
+    res = ssp.simulate(path, stop_time=0.005, input=inputs)
+    assert np.allclose(res["controller_z_ref"], 5e-3) and np.allclose(res["controller.z_ref"], 5e-3)
+    assert not res["plant.contact"].any()
