@@ -181,6 +181,7 @@ class MaglevController:
     def _sync_designs(self):
         self.g_op, self.i_op = self._cell_centre(self.cell)
         self.e_op = (self.p.R * self.i_op, 0.0, 0.0)
+        self._gop3, self._iop3 = (self.g_op, 0.0, 0.0), (self.i_op, 0.0, 0.0)
         self._designs = {}
 
     def designs(self, mode):
@@ -268,46 +269,46 @@ class MaglevController:
             self._initialised = True
         changed = s["mode"] != mode   # includes the first sample: start bumpless
         designs = self.designs(mode)
-        g_op = (self.g_op, 0.0, 0.0)
-        i_op = (self.i_op, 0.0, 0.0)
+        g_op, i_op, e_op = self._gop3, self._iop3, self.e_op
+        xbar, e_prev, Flpf, uI = s["xbar"], s["e_prev"], s["Flpf"], s["uI"]
+        szp = mode == SEMI_ZERO_POWER and self.dob
         e_cmd = [0.0, 0.0, 0.0]
         lift_ref = [0.0, 0.0, 0.0]
-        xhat_all = []
-        for j in range(3):
-            D = designs[j]
-            xb = s["xbar"][j]
-            y0 = g_op[j] - gv[j]
-            y1 = iv[j] - i_op[j]
-            r0 = y0 - xb[0]
-            r1 = y1 - xb[2]
+        xhat_all = [None, None, None]
+        for j, D in enumerate(designs):
+            # observer correction (current estimator) with the lift and current measured
+            xb = xbar[j]
+            r0 = g_op[j] - gv[j] - xb[0]
+            r1 = iv[j] - i_op[j] - xb[2]
             xh = [a + m0 * r0 + m1 * r1 for a, (m0, m1) in zip(xb, D.M)]
-            xhat_all.append(xh)
-            if mode == SEMI_ZERO_POWER and self.dob:
+            xhat_all[j] = xh
+            # the command the gap-length loop follows
+            if szp:
                 if changed:
                     # bumpless: the command starts where the last one was
                     last = s["zstar"] if j == 0 else -(s["xhat"][j][0])
-                    s["Flpf"][j] = D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last)
-                s["Flpf"][j] += self._lpf * (xh[3] - s["Flpf"][j])
-                lift_star = (s["Flpf"][j] - D.f_off + D.K_B * i_op[j]) / D.K_A
-                zs = g_op[j] - lift_star
+                    Flpf[j] = D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last)
+                Flpf[j] += self._lpf * (xh[3] - Flpf[j])
+                # eq. (25): the lift at which the current would be i* = 0
+                zs = g_op[j] - (Flpf[j] - D.f_off + D.K_B * i_op[j]) / D.K_A
                 if j == 0:
-                    zs = min(max(zs, self.z_min), self.z_max)
+                    zs = self.z_min if zs < self.z_min else (self.z_max if zs > self.z_max else zs)
                 lift_ref[j] = g_op[j] - zs
             elif j == 0:
                 zs = min(max(z_ref, self.z_min), self.z_max) if math.isfinite(z_ref) else s["zstar"]
                 lift_ref[0] = g_op[0] - zs
-            de_prev = s["e_prev"][j] - self.e_op[j]
-            fb = D.Fx[0] * xh[0] + D.Fx[1] * xh[1] + D.Fx[2] * xh[2] + D.Fu * de_prev
+            Fx = D.Fx
+            de_prev = e_prev[j] - e_op[j]
+            fb = Fx[0] * xh[0] + Fx[1] * xh[1] + Fx[2] * xh[2] + D.Fu * de_prev
             if D.Fw == 0.0:        # eq. (17): preliminary gain, no integral
                 e_cmd[j] = D.Kr * lift_ref[j] - fb
             else:
                 if changed:
                     # bumpless: the integral part that gives the voltage just applied
-                    s["uI"][j] = de_prev + fb
-                e_cmd[j] = s["uI"][j] - fb
+                    uI[j] = de_prev + fb
+                e_cmd[j] = uI[j] - fb
         # compose, limit, project back
-        e_abs = [e_cmd[j] + self.e_op[j] for j in range(3)]
-        coil = geometry.to_poles(*e_abs)
+        coil = geometry.to_poles(e_cmd[0] + e_op[0], e_cmd[1] + e_op[1], e_cmd[2] + e_op[2])
         lim = []
         emax = self.e_max
         slope, lo0, hi0 = self._limit
@@ -321,25 +322,23 @@ class MaglevController:
                 lo = hi = max(-emax, min(emax, p.R * i))
             lim.append(lo if ek < lo else (hi if ek > hi else ek))
         ev = geometry.to_virtual(lim)
-        for j in range(3):
-            D = designs[j]
-            de_applied = ev[j] - self.e_op[j]
+        zero_power = mode == ZERO_POWER
+        Ts = self.Ts
+        for j, D in enumerate(designs):
+            de_applied = ev[j] - e_op[j]
             if D.Fw != 0.0:
-                # back-calculation: the integral part that gives the limited voltage
-                s["uI"][j] += de_applied - e_cmd[j]
-                if mode == ZERO_POWER:
-                    err = iv[j]                              # current, command 0
-                else:
-                    err = (g_op[j] - gv[j]) - lift_ref[j]    # lift minus its command
-                s["uI"][j] -= D.Fw * self.Ts * err
+                # back-calculation: the integral part that gives the limited voltage,
+                # then the integral of the current (command 0) or of the lift error
+                err = iv[j] if zero_power else (g_op[j] - gv[j]) - lift_ref[j]
+                uI[j] += de_applied - e_cmd[j] - D.Fw * Ts * err
             # observer prediction over the coming sample
-            de_int = (s["e_prev"][j] if self.delay_steps else ev[j]) - self.e_op[j]
+            de_int = (e_prev[j] if self.delay_steps else ev[j]) - e_op[j]
             xh = xhat_all[j]
-            s["xbar"][j] = [sum(map(mul, row, xh)) + g * de_int + o
-                            for row, g, o in zip(D.Phi, D.Gam, D.off)]
-            s["e_prev"][j] = ev[j]
+            xbar[j] = [sum(map(mul, row, xh)) + g * de_int + o
+                       for row, g, o in zip(D.Phi, D.Gam, D.off)]
+            e_prev[j] = ev[j]
         s["xhat"] = xhat_all
-        s["zstar"] = gv[0] if mode == ZERO_POWER else g_op[0] - lift_ref[0]
+        s["zstar"] = gv[0] if zero_power else g_op[0] - lift_ref[0]
         s["Fd"] = xhat_all[0][3] if self.dob else 0.0
         s["mode"] = mode
         s["count"] += 1
