@@ -25,13 +25,18 @@ def fig6(integral: bool) -> Scenario:
 
 def fig7() -> Scenario:
     """Zero-power control, F_d = 20 N from t = 1 s."""
-    return Scenario("fig7", 4.0, parameters={"disturbance.F_step": 20.0, "disturbance.t_step": 1.0},
+    return Scenario("fig7", 3.0, parameters={"disturbance.F_step": 20.0, "disturbance.t_step": 1.0},
                     inputs={"controller.mode": ZERO_POWER})
 
 
 def fig9(disturbance_observer: bool) -> Scenario:
-    """Gap commands at 0.5 s and 2.5 s, a 20 N force from 1.5 s to 3.5 s (as a 2.04 kg payload
-    would be, here a force at the centre made of two steps), Luenberger or disturbance observer."""
+    """Gap commands at 0.5 s and 2.5 s, a 20 N load from 1.5 s to 3.5 s, Luenberger (observer = 0)
+    or disturbance observer (observer = 1).
+
+    The paper's force is put on and taken off; the disturbance FMU's step force cannot be taken
+    off, so the load is a payload of 20 N / g = 2.04 kg at the centre. Its weight is the 20 N;
+    its mass also adds inertia, which matters only while the magnet moves.
+    """
     return Scenario(f"fig9{'b' if disturbance_observer else 'a'}", 4.5,
                     parameters={"controller.observer": int(disturbance_observer),
                                 "disturbance.load_mass": 20.0 / 9.81, "disturbance.t_load": 1.5,
@@ -42,8 +47,17 @@ def fig9(disturbance_observer: bool) -> Scenario:
 
 def fig11() -> Scenario:
     """Semi-zero-power control (fc = 0.5 Hz), a 20 N step force from t = 1 s."""
-    return Scenario("fig11", 8.0, parameters={"controller.fc": 0.5, "disturbance.F_step": 20.0,
+    return Scenario("fig11", 6.0, parameters={"controller.fc": 0.5, "disturbance.F_step": 20.0,
                                               "disturbance.t_step": 1.0},
+                    inputs={"controller.mode": SEMI_ZERO_POWER})
+
+
+def fig15() -> Scenario:
+    """Semi-zero-power control (fc = 0.5 Hz), a 20 N step force from t = 0.5 s: the disturbance
+    observer's estimate against the applied force once the magnet has moved to its new
+    operating point (4.5 s: the current has decayed to well below 1 % of its peak)."""
+    return Scenario("fig15", 4.5, parameters={"controller.fc": 0.5, "disturbance.F_step": 20.0,
+                                              "disturbance.t_step": 0.5},
                     inputs={"controller.mode": SEMI_ZERO_POWER})
 
 
@@ -69,15 +83,18 @@ def fig19b() -> Scenario:
 
 def fig20() -> Scenario:
     """Semi-zero-power control, a 1 kg payload put on at t = 1 s."""
-    return Scenario("fig20", 8.0, parameters={"disturbance.load_mass": 1.0, "disturbance.t_load": 1.0},
+    return Scenario("fig20", 6.0, parameters={"disturbance.load_mass": 1.0, "disturbance.t_load": 1.0},
                     inputs={"controller.mode": SEMI_ZERO_POWER})
 
 
 def fig21() -> Scenario:
-    """Semi-zero-power control, 0.4 kg at the midpoint of poles 1 and 4 from 1 s to 8 s."""
-    return Scenario("fig21", 14.0, parameters={"disturbance.load_mass": 0.4, "disturbance.load_x": -D_POLE,
+    """Semi-zero-power control, 0.4 kg at the midpoint of poles 1 and 4 from 1 s to 5 s.
+
+    4 s on and 4 s off: with fc = 0.5 Hz the currents decay with a time constant of about
+    1 / (2 pi fc) = 0.32 s, so both halves end in steady state."""
+    return Scenario("fig21", 9.0, parameters={"disturbance.load_mass": 0.4, "disturbance.load_x": -D_POLE,
                                                "disturbance.load_y": 0.0, "disturbance.t_load": 1.0,
-                                               "disturbance.t_unload": 8.0},
+                                               "disturbance.t_unload": 5.0},
                     inputs={"controller.mode": SEMI_ZERO_POWER})
 
 

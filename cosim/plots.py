@@ -1,0 +1,162 @@
+"""Figure helpers for the experiments: headless matplotlib, laid out like the paper's figures.
+
+Figures are made with ``matplotlib.figure.Figure`` directly (no pyplot, no
+GUI backend, no global state), so they render headless with the Agg canvas
+whatever backend the host has configured. Time axes are in s; the helpers
+take SI data and a display scale (e.g. 1e3 for mm).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+#: Colours of poles 1..4 and of the compared runs, the same in every figure.
+POLE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+RUN_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
+
+
+def new_figure(rows: int, cols: int = 1, title: str = "", width: float = 7.0,
+               row_height: float = 1.9, sharex: bool = True):
+    """A figure of ``rows`` x ``cols`` panels sharing their time axis.
+
+    Parameters
+    ----------
+    rows, cols : int
+        Panel grid.
+    title : str
+        Figure title (the paper's figure number and caption).
+    width, row_height : float
+        Size in inches.
+    sharex : bool
+        Panels of a column share the x axis.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : numpy.ndarray of Axes, shape (rows, cols)
+    """
+    fig = Figure(figsize=(width, 0.6 + row_height * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, sharex="col" if sharex else False, squeeze=False)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=8)
+    return fig, axes
+
+
+def mosaic_figure(mosaic, size, title: str = "", **kw):
+    """A figure of named panels (``Figure.subplot_mosaic``), for layouts beyond a grid.
+
+    Parameters
+    ----------
+    mosaic : list of list of str
+        Panel names by position, as ``subplot_mosaic`` takes them.
+    size : (float, float)
+        Width and height in inches.
+    title : str
+        Figure title.
+    **kw
+        Passed on to ``subplot_mosaic`` (width_ratios, ...).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : dict of name -> Axes
+    """
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplot_mosaic(mosaic, **kw)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    for ax in axes.values():
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=8)
+    return fig, axes
+
+
+def trace(ax, t, y, label=None, scale: float = 1.0, **kw):
+    """Plot ``y * scale`` against time ``t`` [s] on ``ax``."""
+    ax.plot(t, np.asarray(y) * scale, label=label, lw=kw.pop("lw", 1.2), **kw)
+
+
+def label(ax, ylabel: str, panel: str | None = None, legend: bool = True):
+    """Y label, a panel letter such as "(a)" in the top left corner, and a legend if any."""
+    ax.set_ylabel(ylabel, fontsize=8)
+    if panel:
+        ax.text(0.01, 0.97, panel, transform=ax.transAxes, va="top", ha="left", fontsize=9,
+                fontweight="bold")
+    if legend and ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="best")
+
+
+def events(ax, times, text=None):
+    """Dashed vertical lines at the times [s] of events (a load put on, a step ...)."""
+    for k, t in enumerate(times):
+        if t is None:
+            continue
+        ax.axvline(t, color="0.5", ls="--", lw=0.8)
+        if text and k < len(text) and text[k]:
+            ax.text(t, 0.02, " " + text[k], transform=ax.get_xaxis_transform(), fontsize=7,
+                    color="0.35", va="bottom")
+
+
+def finish(axes, xlabel: str = "time [s]"):
+    """Label the bottom row's x axes."""
+    for ax in np.atleast_2d(axes)[-1]:
+        ax.set_xlabel(xlabel, fontsize=8)
+
+
+def save(fig, path) -> Path:
+    """Write ``fig`` as PNG to ``path`` (folders created) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def pole_layout(ax, d: float, load_xy=None, load_text: str = "", side: float | None = None):
+    """Plan view of the four poles at d (s_a, s_b) and a payload position, for Fig. 21 (a).
+
+    Parameters
+    ----------
+    ax : Axes
+    d : float
+        Distance of the poles from the tilt axes [m].
+    load_xy : (float, float) or None
+        Payload position [m].
+    load_text : str
+        Label of the payload.
+    side : float or None
+        Side of a (square) pole face [m]; default 0.5 d.
+    """
+    from maglev.geometry import S_A, S_B
+    half = 0.5 * (0.5 * d if side is None else side)
+    for k, (sa, sb) in enumerate(zip(S_A, S_B)):
+        x, y = d * sa * 1e3, d * sb * 1e3
+        ax.add_patch(_square(x, y, half * 1e3, POLE_COLOURS[k]))
+        ax.text(x, y, f"pole {k + 1}", ha="center", va="center", fontsize=7)
+    lim = 1.6 * d * 1e3
+    ax.plot([-lim, lim], [0, 0], color="0.6", lw=0.6)
+    ax.plot([0, 0], [-lim, lim], color="0.6", lw=0.6)
+    ax.text(lim, 0, " alpha", fontsize=7, va="center")
+    ax.text(0, lim, "beta", fontsize=7, ha="center", va="bottom")
+    if load_xy is not None:
+        ax.plot(load_xy[0] * 1e3, load_xy[1] * 1e3, "kv", ms=9)
+        ax.text(load_xy[0] * 1e3, load_xy[1] * 1e3 - 0.25 * d * 1e3, load_text, ha="center",
+                va="top", fontsize=7)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]", fontsize=8)
+    ax.set_ylabel("y [mm]", fontsize=8)
+
+
+def _square(x, y, half, colour):
+    from matplotlib.patches import Rectangle
+    return Rectangle((x - half, y - half), 2 * half, 2 * half, facecolor=colour, alpha=0.35,
+                     edgecolor=colour)
