@@ -1,0 +1,49 @@
+"""The disturbance model: every part off by default, each part as specified (no FMI)."""
+import numpy as np
+import pytest
+
+from maglev.disturbance import DisturbanceOutputs, DisturbanceParameters, LinearMotorDisturbance
+
+
+def test_everything_defaults_to_no_disturbance():
+    d = LinearMotorDisturbance()
+    for t in np.linspace(0.0, 100.0, 37):
+        assert d.at(t) == DisturbanceOutputs()
+
+
+def test_step_sine_and_payload():
+    d = LinearMotorDisturbance(DisturbanceParameters(F_step=20.0, t_step=1.0, F_amp=3.0, f_dist=2.0,
+                                                     t_periodic=2.0, load_mass=0.4, load_x=-0.075,
+                                                     t_load=3.0, t_unload=5.0))
+    assert d.at(0.999).F_z == 0.0 and d.at(1.0).F_z == 20.0
+    assert d.at(2.125).F_z == pytest.approx(20.0 + 3.0)        # a quarter period of 2 Hz
+    assert d.at(4.0).m_load == 0.4 and d.at(4.0).x_load == -0.075
+    assert d.at(2.9).m_load == 0.0 and d.at(5.0).m_load == 0.0
+    never = LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=1.0, t_unload=-1.0))
+    assert never.at(1e6).m_load == 1.0
+
+
+def test_slot_ripple_frequency_is_speed_over_slot_pitch():
+    p = DisturbanceParameters(speed=0.1, slot_pitch=0.025, F_slot=4.0, d=0.07)   # 4 Hz
+    d = LinearMotorDisturbance(p)
+    t = np.arange(0.0, 5.0, 1e-3)
+    fz = np.array([d.at(tt).F_z for tt in t])
+    spectrum = np.abs(np.fft.rfft(fz))
+    freqs = np.fft.rfftfreq(len(t), 1e-3)
+    assert freqs[np.argmax(spectrum)] == pytest.approx(p.speed / p.slot_pitch, abs=0.25)
+    # four poles in phase pattern: |F_z| <= F_slot, and the front/rear phase gives a torque
+    assert np.abs(fz).max() <= p.F_slot + 1e-12
+    assert max(abs(d.at(tt).T_alpha) for tt in t[:300]) > 0.0
+
+
+def test_stator_forces_start_with_the_mover():
+    d = LinearMotorDisturbance(DisturbanceParameters(speed=0.2, F_slot=2.0, F_armature=3.0, t_motor=2.0))
+    assert d.at(1.9).F_z == 0.0 and d.at(1.9).T_alpha == 0.0
+    assert any(d.at(t).F_z != 0.0 for t in np.linspace(2.01, 2.5, 20))
+
+
+@pytest.mark.parametrize("name, value", [("f_dist", -1.0), ("slot_pitch", 0.0), ("load_mass", -1.0),
+                                         ("t_step", float("nan"))])
+def test_bad_parameters_are_named(name, value):
+    with pytest.raises(ValueError, match=name):
+        LinearMotorDisturbance(DisturbanceParameters(**{name: value}))
