@@ -97,7 +97,10 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
         that the other modes' runs are the same in both figures).
     overrides : dict
         "instance.variable" -> value; controller.mode and controller.z_ref
-        replace the inputs, everything else is a parameter.
+        replace the inputs, "scenario.order" and "scenario.step" the run's
+        settings (as in ``cosim.experiments``), everything else is a
+        parameter. "scenario.stop_time" is refused: every point's duration is
+        planned.
     F_amp : float
         Amplitude [N]; None leaves it to ``plan``.
     stop_time : float
@@ -110,9 +113,19 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
     inputs = {"controller.mode": mode}
     if mode == GAP_LENGTH:
         inputs["controller.z_ref"] = Z0
+    run = {}
     for key, value in (overrides or {}).items():
-        (inputs if key in _INPUTS else params)[key] = value
-    return Scenario(f"bode_{MODES[mode]}_{f:g}Hz", stop_time, parameters=params, inputs=inputs)
+        if key == "scenario.order":
+            run["order"] = value
+        elif key == "scenario.step":
+            run["step"] = float(value)
+        elif key.startswith("scenario."):
+            raise ValueError(f"override {key!r}: a Bode point's run is planned from its frequency; "
+                             "only scenario.order and scenario.step can be set")
+        else:
+            (inputs if key in _INPUTS else params)[key] = value
+    return Scenario(f"bode_{MODES[mode]}_{f:g}Hz", stop_time, parameters=params, inputs=inputs,
+                    **run)
 
 
 def _const(value, what):
@@ -195,6 +208,9 @@ def plan(mode: int, f: float, fc: float, overrides: dict | None = None) -> Plan:
     base = scenario(mode, f, fc, overrides)
     f = float(base.parameters["disturbance.f_dist"])
     loop = loop_of(base)
+    if base.step is not None and abs(base.step - loop.Ts) > 1e-9 * loop.Ts:
+        raise ValueError(f"scenario.step = {base.step!r} s: the linear loop models a communication "
+                         f"step of one sample period (Ts = {loop.Ts!r} s)")
     settle = settle_time(loop)
     periods = max(1, math.ceil(MIN_WINDOW * f - 1e-9))
     stop = settle + periods / f
@@ -244,8 +260,9 @@ class Point:
     measured, model : numpy.ndarray, complex, shape (2,)
         Gap [m/N] and current [A/N] per force: co-simulated and linear.
     gap_excursion, current_excursion : float
-        Largest |gap - g_op| [m] and |i - i_op| [A] during the run, g_op and
-        i_op the centre of the controller's cell.
+        Largest |gap - g_op| [m] and |i - i_op| [A] over the fit window, g_op
+        and i_op the centre of the cell the linear loop is designed in (the
+        start-up, e.g. to the equilibrium of a heavier plant, may cross cells).
     gap_room, current_room : float
         Where the schedule would change cell: the hysteresis band [m], [A].
     sim_time, wall_time : float
@@ -314,8 +331,10 @@ def measure(fmu_dir, pl: Plan) -> Point:
     Fp = phasor(t, F, pl.f, t0)
     meas = np.array([phasor(t, gap, pl.f, t0, decay), phasor(t, cur, pl.f, t0, decay)]) / Fp
     model = pl.loop.frequency_response([pl.f])[:, 0]
+    win = t >= t0
     point = Point(pl.mode, pl.f, pl.F_amp, meas, model,
-                  float(np.abs(gap - pl.loop.g_op).max()), float(np.abs(cur - pl.loop.i_op).max()),
+                  float(np.abs(gap[win] - pl.loop.g_op).max()),
+                  float(np.abs(cur[win] - pl.loop.i_op).max()),
                   HYSTERESIS * CELL_GAP, HYSTERESIS * CELL_CURRENT,
                   float(t[-1] - t[0]), wall)
     _CACHE[key] = point
@@ -431,6 +450,8 @@ def findings(fc: float, cur: dict, points: list[Point]) -> tuple[list[Finding], 
         k_deg = np.unravel_index(np.argmax(e_deg), e_deg.shape)
         sig = ("gap", "current")
         worst = lambda k: f"{MODES[points[k[0]].mode]} {sig[k[1]]} at {points[k[0]].f:g} Hz"
+        # simulated and wall time of the runs behind the points (a run shared with the other
+        # figure and reused from earlier in the process counts in both)
         metrics.update(max_error_dB=float(e_db.max()), max_error_deg=float(e_deg.max()),
                        points=len(points), simulated_s=float(sum(p.sim_time for p in points)),
                        cosim_wall_s=float(sum(p.wall_time for p in points)))
