@@ -50,7 +50,7 @@ from maglev.parameters import G, MagnetParameters, parameter_names
 
 from . import plots, scenarios
 from .experiment import Experiment, Finding, Outcome
-from .master import Result, Scenario, simulate
+from .master import Result, Scenario, ScenarioError, simulate, unknown_name
 from .system import COMPONENTS
 
 #: Steady gap error taken as "none" in gap-length control [m].
@@ -78,32 +78,34 @@ def show_progress(on: bool = True):
 
 # -- running ----------------------------------------------------------------------
 
-def apply_overrides(sc: Scenario, overrides: dict | None) -> Scenario:
+def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario:
     """A copy of ``sc`` with ``overrides`` ("instance.variable" -> value) applied.
 
     A name that the scenario schedules as an input (controller.z_ref,
-    controller.mode) becomes that constant; "scenario.stop_time" [s],
+    controller.mode), or that is in ``inputs``, becomes that constant input;
+    "scenario.stop_time" [s],
     "scenario.step" [s] and "scenario.order" change the run; every other name
     is set as a parameter before initialisation.
 
     Raises
     ------
-    KeyError
-        For a name that is not "instance.variable" with a known instance.
+    cosim.master.ScenarioError
+        For a name that is not "instance.variable" with a known instance (the
+        master checks the variables themselves when the run starts).
     """
     if not overrides:
         return dataclasses.replace(sc, parameters=dict(sc.parameters), inputs=dict(sc.inputs))
-    params, inputs, run = dict(sc.parameters), dict(sc.inputs), {}
+    params, inputs, run, given_inputs = dict(sc.parameters), dict(sc.inputs), {}, set(inputs)
     for name, value in overrides.items():
         inst, _, var = name.partition(".")
         if inst == "scenario":
             if var not in SCENARIO_KEYS:
-                raise KeyError(f"{name!r}: the scenario's settings are {', '.join(SCENARIO_KEYS)}")
+                raise ScenarioError(sc.name, [unknown_name("setting of the scenario", var, SCENARIO_KEYS)])
             run[var] = value if var == "order" else float(value)
         elif inst not in COMPONENTS or not var:
-            raise KeyError(f"{name!r} is not 'instance.variable' with instance one of "
-                           f"{', '.join(sorted(COMPONENTS))} (or scenario)")
-        elif name in inputs:
+            raise ScenarioError(sc.name, [f"{name!r} is not 'instance.variable' with instance one of "
+                                          f"{', '.join(sorted(COMPONENTS))} (or scenario)"])
+        elif name in inputs or name in given_inputs:
             inputs[name] = value
         else:
             params[name] = value
@@ -116,10 +118,24 @@ def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = N
     Raises ``cosim.fmu.CosimError`` when an FMU stops the run (the CSV then
     holds the rows up to that point).
     """
-    sc = apply_overrides(sc, overrides)
+    sc = apply_overrides(sc, overrides, _free_inputs(fmu_dir) if overrides else ())
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     return simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv", keep=True, progress=_progress)
+
+
+def _free_inputs(fmu_dir) -> set:
+    """"instance.variable" of the FMUs' inputs that no connection drives (controller.z_ref, ...)."""
+    from fmpy import read_model_description
+
+    from .system import CONNECTIONS, fmu_paths
+    driven = {(d, dv) for _, _, d, dv in CONNECTIONS}
+    out = set()
+    for inst, path in fmu_paths(fmu_dir).items():
+        if path.is_file():
+            out |= {f"{inst}.{v.name}" for v in read_model_description(str(path)).modelVariables
+                    if v.causality == "input" and (inst, v.name) not in driven}
+    return out
 
 
 # -- reading a run --------------------------------------------------------------------
@@ -440,8 +456,8 @@ def fig7(fmu_dir, out_dir, overrides=None) -> Outcome:
         Finding("Before the force the magnet levitates at about 5.5 mm (z0 = 5.49 mm, Table 1), "
                 f"the permanent magnets alone holding it (tolerance {_um(tol.gap_tol)})",
                 f"{_mm(z_before)}", abs(z_before - p.z0) < tol.gap_tol),
-        Finding(f"F_d = {F:g} N from t = {t_step:g} s: the gap changes from 5.5 mm to 4.2 mm to compensate "
-                "the load (the paper's number); checked against the gap where the calibrated force law's "
+        Finding(f"F_d = {F:g} N from t = {t_step:g} s: the gap changes to compensate the load (the paper, "
+                "for 20 N: from 5.5 mm to 4.2 mm); checked against the gap where the calibrated force law's "
                 f"permanent magnets alone hold m g + F_d (tolerance {_um(tol.gap_tol)})",
                 f"new gap {_mm(z_after)}; force law: {_mm(z_pred)}. The paper's 4.2 mm is not reproduced, "
                 f"as expected: the linear model z0 - F_d / K_A gives {_mm(z_lin)}, and the PM force, "
