@@ -166,8 +166,7 @@ def _lpf_rate(loop: analysis.ClosedLoop) -> float:
     """Decay rate of the semi-zero-power filter's own mode [1/s] (0 in the other modes)."""
     if loop.mode != SEMI_ZERO_POWER or "Flpf" not in loop.states:
         return 0.0
-    a = 1.0 - math.exp(-2.0 * math.pi * loop.fc * loop.Ts)
-    return -math.log(1.0 - a) / loop.Ts
+    return 2.0 * math.pi * loop.fc       # Flpf+ = (1 - a) Flpf + ..., 1 - a = exp(-2 pi fc Ts)
 
 
 def settle_time(loop: analysis.ClosedLoop) -> float:
