@@ -52,3 +52,38 @@ def test_the_xml_says_so(fmu_dir):
             root = ElementTree.fromstring(z.read("modelDescription.xml"))
         unknowns = root.findall("ModelStructure/Outputs/Unknown")
         assert unknowns and all(u.get("dependencies") == "" for u in unknowns), name
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_outputs_really_do_not_follow_inputs_within_a_step(fmu_dir, name, tmp_path):
+    """The declaration is true: after a doStep, setting new inputs changes no output until the
+    next doStep (the FMI 2.0 meaning of 'no direct feedthrough' for co-simulation)."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    path = fmu_dir / f"{name}.fmu"
+    md = read_model_description(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), str(tmp_path / "x")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+        reals = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        ints = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Integer"]
+        before = (fmu.getReal(reals), fmu.getInteger(ints) if ints else [])
+        for v in md.modelVariables:
+            if v.causality != "input":
+                continue
+            if v.type == "Real":
+                start = float(v.start)
+                fmu.setReal([v.valueReference], [start * 0.9 + (1.0 if v.unit in ("V", "N", "A") else 1e-4)])
+            else:
+                fmu.setInteger([v.valueReference], [1])
+        after = (fmu.getReal(reals), fmu.getInteger(ints) if ints else [])
+        assert after == before
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
