@@ -1,0 +1,127 @@
+"""The master refuses a bad scenario before anything runs, saying which and what is allowed.
+
+"Before anything runs" is checked by replacing the master's door to the FMUs
+(``cosim.master.CheckedFMU``) with one that fails the test if it is ever
+called: the scenario must be refused from the modelDescription.xml alone.
+"""
+from __future__ import annotations
+
+import pytest
+
+import cosim.master as master
+from cosim import scenarios
+from cosim.master import Scenario, ScenarioError, check_name, simulate, validate_scenario
+
+
+@pytest.fixture
+def no_fmu(monkeypatch):
+    """Fail if the master instantiates any FMU."""
+    calls = []
+
+    def forbidden(*args, **kwargs):
+        calls.append(args)
+        raise AssertionError("an FMU was instantiated before the scenario was validated")
+
+    monkeypatch.setattr(master, "CheckedFMU", forbidden)
+    return calls
+
+
+def refused(scenario, fmu_dir, tmp_path):
+    csv = tmp_path / "out.csv"
+    with pytest.raises(ScenarioError) as err:
+        simulate(scenario, fmu_dir, csv=csv)
+    assert not csv.exists(), "nothing may be written for a refused scenario"
+    return str(err.value), err.value.problems
+
+
+def test_unknown_parameter_name_lists_close_matches_and_allowed(fmu_dir, tmp_path, no_fmu):
+    msg, problems = refused(Scenario("typo", 1.0, parameters={"controller.e_mx": 3.0}),
+                            fmu_dir, tmp_path)
+    assert len(problems) == 1
+    assert "'controller.e_mx'" in msg and "unknown parameter of controller" in msg
+    assert "did you mean 'e_max'" in msg
+    assert "allowed: " in msg and "Ts" in msg and "fc" in msg
+    assert not no_fmu
+
+
+def test_unknown_instance_lists_the_instances(fmu_dir, tmp_path, no_fmu):
+    msg, _ = refused(Scenario("typo", 1.0, parameters={"plnat.m": 8.0}), fmu_dir, tmp_path)
+    assert "unknown instance 'plnat'" in msg and "did you mean 'plant'" in msg
+    assert "controller, disturbance, plant" in msg
+
+
+def test_not_instance_dot_variable(fmu_dir, tmp_path, no_fmu):
+    msg, _ = refused(Scenario("bad key", 1.0, parameters={"m": 8.0}), fmu_dir, tmp_path)
+    assert "'m' is not 'instance.variable'" in msg
+
+
+@pytest.mark.parametrize("key, value, needs", [
+    ("plant.m", "8", "Real and needs a finite number"),
+    ("plant.m", float("nan"), "Real and needs a finite number"),
+    ("plant.m", True, "Real and needs a finite number"),
+    ("controller.integral", 1.0, "Integer and needs an int"),
+    ("controller.delay_steps", "1", "Integer and needs an int"),
+])
+def test_value_of_the_wrong_type(fmu_dir, tmp_path, no_fmu, key, value, needs):
+    msg, _ = refused(Scenario("type", 1.0, parameters={key: value}), fmu_dir, tmp_path)
+    assert f"{key} = {value!r}" in msg and "wrong type" in msg and needs in msg
+
+
+def test_inputs_are_checked_too(fmu_dir, tmp_path, no_fmu):
+    msg, problems = refused(Scenario("inputs", 1.0, inputs={
+        "controller.mdoe": 2,                                   # misspelt
+        "plant.e1": 3.0,                                        # driven by the controller
+        "controller.z_ref": [(0.0, 5e-3), (0.5, "7 mm")],       # wrong type in a schedule
+        "controller.mode": 1.5,                                 # Integer
+    }), fmu_dir, tmp_path)
+    assert len(problems) == 4
+    assert "unknown input of controller 'mdoe'; did you mean 'mode'?" in msg
+    assert "(allowed: mode, z_ref)" in msg
+    assert "'plant.e1' is driven by controller.e1" in msg
+    assert "controller.z_ref = '7 mm' (str): wrong type" in msg
+    assert "controller.mode = 1.5 (float): wrong type" in msg
+
+
+def test_causality_mixups_say_where_it_belongs(fmu_dir, tmp_path, no_fmu):
+    msg, _ = refused(Scenario("causality", 1.0, parameters={"controller.mode": 2, "plant.gap1": 1e-3}),
+                     fmu_dir, tmp_path)
+    assert "'controller.mode' is an input, not a parameter (put it in the scenario's inputs)" in msg
+    assert "'plant.gap1' is an output, not a parameter" in msg
+
+
+def test_times_order_and_step(fmu_dir, tmp_path, no_fmu):
+    msg, problems = refused(Scenario("timing", float("inf"), order="gauss", step=1.5e-3),
+                            fmu_dir, tmp_path)
+    assert "order 'gauss': allowed 'gauss-seidel' or 'jacobi'" in msg
+    assert "stop_time = inf: must be a finite number" in msg
+    assert "step = 0.0015 s is not a whole number of the controller's sample periods" in msg
+    msg, _ = refused(Scenario("backwards", 1.0, start_time=2.0), fmu_dir, tmp_path)
+    assert "is before start_time" in msg
+
+
+def test_all_problems_are_reported_at_once(fmu_dir, tmp_path, no_fmu):
+    _, problems = refused(Scenario("many", 1.0, parameters={"plant.mm": 1.0, "plant.R": "x",
+                                                            "controller.Ts": None}),
+                          fmu_dir, tmp_path)
+    assert len(problems) == 3
+
+
+def test_missing_fmus(tmp_path, no_fmu):
+    with pytest.raises(ScenarioError, match="no FMU .*MaglevPlant.fmu"):
+        validate_scenario(scenarios.fig19a(), tmp_path)
+
+
+def test_the_papers_scenarios_pass(fmu_dir):
+    for sc in (scenarios.fig6(False), scenarios.fig6(True), scenarios.fig7(), scenarios.fig9(False),
+               scenarios.fig9(True), scenarios.fig11(), scenarios.fig12(), scenarios.fig19a(),
+               scenarios.fig19b(), scenarios.fig20(), scenarios.fig21()):
+        validate_scenario(sc, fmu_dir)
+
+
+def test_check_name_for_the_cli():
+    with pytest.raises(ScenarioError) as err:
+        check_name("experiment", "fig1l", ["fig11", "fig12", "fig19a", "fig7"])
+    msg = str(err.value)
+    assert msg.startswith("unknown experiment 'fig1l'; did you mean")
+    assert "'fig11'" in msg and "(allowed: fig11, fig12, fig19a, fig7)" in msg
+    check_name("experiment", "fig11", ["fig11"])
