@@ -83,9 +83,8 @@ def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario
 
     A name that the scenario schedules as an input (controller.z_ref,
     controller.mode), or that is in ``inputs``, becomes that constant input;
-    "scenario.stop_time" [s],
-    "scenario.step" [s] and "scenario.order" change the run; every other name
-    is set as a parameter before initialisation.
+    "scenario.stop_time" [s], "scenario.step" [s] and "scenario.order" change
+    the run; every other name is set as a parameter before initialisation.
 
     Raises
     ------
@@ -115,8 +114,10 @@ def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario
 def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = None) -> Result:
     """Co-simulate ``sc`` with ``overrides`` on the FMUs in ``fmu_dir``; CSV to out_dir/<name>.csv.
 
-    Raises ``cosim.fmu.CosimError`` when an FMU stops the run (the CSV then
-    holds the rows up to that point).
+    Raises ``cosim.master.ScenarioError`` (before anything runs) for an
+    override naming no variable of the FMUs or of the wrong type, and
+    ``cosim.fmu.CosimError`` when an FMU stops the run (the CSV then holds the
+    rows up to that point).
     """
     sc = apply_overrides(sc, overrides, _free_inputs(fmu_dir) if overrides else ())
     out_dir = Path(out_dir)
@@ -361,20 +362,25 @@ def scheduled_operating_points(res: Result, Ts: float = 1e-3, i_min: float | Non
 
 # -- formatting ----------------------------------------------------------------------
 
+def _num(x, scale: float, digits: int, unit: str) -> str:
+    """``x * scale`` with ``digits`` decimals and its unit; a value that rounds to zero has no sign."""
+    return f"{round(x * scale, digits) + 0.0:.{digits}f} {unit}"
+
+
 def _mm(x):
-    return f"{x * 1e3:.3f} mm"
+    return _num(x, 1e3, 3, "mm")
 
 
 def _um(x):
-    return f"{x * 1e6:.2f} um"
+    return _num(x, 1e6, 2, "um")
 
 
 def _ma(x):
-    return f"{x * 1e3:.2f} mA"
+    return _num(x, 1e3, 2, "mA")
 
 
 def _mv(x):
-    return f"{x * 1e3:.2f} mV"
+    return _num(x, 1e3, 2, "mV")
 
 
 # -- the experiments ------------------------------------------------------------------
@@ -942,7 +948,9 @@ def _lazy(module: str, function: str):
             if err.name == module:
                 raise RuntimeError(f"{function} needs {module}, which is not there (yet)") from err
             raise
-        return getattr(mod, function)(fmu_dir, out_dir, overrides or {})
+        fn = getattr(mod, function)
+        run.__doc__ = fn.__doc__ or run.__doc__     # the report shows the real description
+        return fn(fmu_dir, out_dir, overrides or {})
     run.__name__ = function
     run.__doc__ = f"``{module}.{function}``, imported when it runs."
     return run
