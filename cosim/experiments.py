@@ -715,7 +715,8 @@ def fig15(fmu_dir, out_dir, overrides=None) -> Outcome:
                 f"the force law gives {e_nom:+.3f} N ({100 * e_nom / F:+.1f} % of F_d) at the co-simulated "
                 f"operating point {_mm(float(np.mean(gz[m])))}, {float(np.mean(iz[m])):.4f} A",
                 abs(e_nom) > 0.05 * abs(F)),
-        Finding("(This controller) re-linearising on its gain schedule shrinks that error to a tenth or less",
+        Finding("Not in the paper: this controller's observer re-linearises on its gain schedule, which "
+                "shrinks that error to a tenth or less",
                 f"measured {e_meas:+.4f} N against {e_nom:+.3f} N", abs(e_meas) < 0.1 * abs(e_nom)),
         levitation_finding([r]),
     ]
