@@ -70,8 +70,9 @@ def fig12(mode: int = SEMI_ZERO_POWER) -> Scenario:
 
 
 def fig19a() -> Scenario:
-    """Gap-length control, a step of the command from 5 mm to 7 mm."""
-    return Scenario("fig19a", 2.0, inputs={"controller.mode": GAP_LENGTH,
+    """Gap-length control, a step of the command from 5 mm to 7 mm (levitating at 5 mm from the start)."""
+    return Scenario("fig19a", 2.0, parameters={"plant.z_start": 5.0e-3},
+                    inputs={"controller.mode": GAP_LENGTH,
                                            "controller.z_ref": [(0.0, 5.0e-3), (1.0, 7.0e-3)]})
 
 
