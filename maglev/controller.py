@@ -49,6 +49,7 @@ from .design import (GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER,
                      cached_design, dof_model)
 from .magnet import equilibrium_current
 from .parameters import GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
+from .sensors import GapSensorMonitor
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
 CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
@@ -123,6 +124,8 @@ class MaglevController:
         self._sched = 1.0 - math.exp(-Ts / SCHEDULE_TAU)
         a = p.L / CURRENT_LIMIT_TAU
         self._limit = (p.R - a, a * i_min, a * i_max)
+        #: plausibility of the gap readings (maglev.sensors); its ``fault`` and ``events`` say what it did
+        self.sensors = GapSensorMonitor(Ts, i_min=i_min, i_max=i_max)
         self.reset()
 
     # -- state ---------------------------------------------------------------
@@ -151,11 +154,12 @@ class MaglevController:
         """The whole internal state (a deep copy), for a rollback."""
         s = self.s
         return {k: ([list(v) if isinstance(v, list) else v for v in s[k]] if isinstance(s[k], list) else s[k])
-                for k in s} | {"init": self._initialised}
+                for k in s} | {"init": self._initialised, "sensors": self.sensors.get_state()}
 
     def set_state(self, state) -> None:
         state = dict(state)
         self._initialised = state.pop("init")
+        self.sensors.set_state(state.pop("sensors", None))
         self.s = {k: ([list(v) if isinstance(v, list) else v for v in state[k]] if isinstance(state[k], list) else state[k])
                   for k in state}
         self.cell = tuple(self.s["cell"])
@@ -255,6 +259,7 @@ class MaglevController:
         p = self.p
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
+        gaps = self.sensors.check(gaps, currents)   # a stuck or dropped-out gap sensor replaced
         gv = geometry.to_virtual(gaps)
         iv = geometry.to_virtual(currents)
         if not self._initialised:

@@ -1,0 +1,290 @@
+"""Plausibility of the measurements: gap sensors out of range, stuck or dropped out.
+
+The controller sees four gap sensors for three degrees of freedom. For a rigid
+body the gaps satisfy one linear relation (``maglev.geometry``: the fourth
+pattern of eq. (1), the "twist", has no rigid-body motion)::
+
+    r = gap1 - gap2 + gap3 - gap4 = 0
+
+so one gap can be reconstructed exactly from the other three,
+``gap_k = gap_k - s_k r`` with s = (+1, -1, +1, -1), and a single wrong
+sensor shows up as a parity residual r != 0. One relation detects a fault but
+cannot say which of the four sensors has it (a wrong gap_k gives the same
+residual whatever k is), so ``GapSensorMonitor`` isolates the sensor from
+what faults look like:
+
+- **out of range**: a reading outside the sensors' range (4 mm .. 10 mm, the
+  paper's section 3.1) is invalid: a real sensor saturates there. One such
+  reading, with the other three in range, is replaced by its reconstruction
+  from the other three (exact for a rigid body, so nothing is lost when the
+  reading was right after all; a sensor that drops out to 0 is caught here at
+  once). Two or more out of range cannot be reconstructed; they are then
+  used as they are, flagged (``fault`` = 5), because with several sensors
+  out of range the magnet most likely is out of range (resting on its
+  landing stops at 12 mm, or touching the track), and the readings are the
+  best there is. Clipping them to the range, as a saturating sensor would,
+  was tried: the controller then cannot lift the magnet off its stops (it
+  stays at 12 mm with the currents at -11 A), while with the readings as
+  they are it lifts off and settles at z0.
+- **jump**: with the residual above ``parity_tol``, a sensor whose reading
+  moved by more than ``jump_tol`` in one sample while no other did (a
+  rigid-body motion moves at least two sensors).
+- **stuck**: with the residual above ``parity_tol``, the only sensor whose
+  reading has not changed at all (to 1 pm) over ``frozen_time`` of samples
+  in which the others moved.
+
+An isolated sensor is excluded (latched) and its gap reconstructed from the
+other three; it is re-admitted once its reading has been in range, has moved
+since it was excluded, and has agreed with the reconstruction to within half
+of ``parity_tol`` for ``recover_time``. A residual above ``parity_tol`` for
+``persist_time`` that no rule isolates is reported as well (the readings
+are then used as they are: least squares over four).
+
+``fault`` says what the controller is doing: 0 all four gap sensors used,
+k = 1..4 gap sensor k excluded and reconstructed from the other three,
+5 two or more gap sensors invalid, or an inconsistency that cannot be
+isolated (all four readings used as they are). Every change of it, and
+every reading that leaves or re-enters the sensor range, is appended to
+``events`` (a message naming the variable), for the FMU to log as a warning.
+
+Measured coil currents are checked against the coils' rating (i_min, i_max
+of the controller): a current beyond it is reported in ``events`` and used
+as it is (the controller's current limiter drives it back).
+
+Plain Python and cheap: ``check`` costs a few microseconds per sample.
+"""
+from __future__ import annotations
+
+#: Range of the gap sensors [m] (paper, section 3.1: 4 mm .. 10 mm).
+SENSOR_MIN, SENSOR_MAX = 4e-3, 10e-3
+#: Parity residual above which the four gaps disagree [m]: 10 times the
+#: residual's rms under 10 um rms white noise on every sensor (20 um).
+PARITY_TOL = 0.2e-3
+#: A change of one reading in one sample that no rigid motion of one pole alone gives [m].
+JUMP_TOL = 0.2e-3
+#: A reading that changed by no more than this did not change [m].
+FROZEN_EPS = 1e-12
+#: Another reading changed when it moved by more than this [m].
+MOVE_EPS = 1e-9
+#: Times [s] for the stuck rule, re-admission and an unisolated inconsistency.
+FROZEN_TIME, RECOVER_TIME, PERSIST_TIME = 0.01, 0.1, 0.05
+
+NONE, SEVERAL = 0, 5
+#: Signs of the parity relation r = sum s_k gap_k.
+PARITY = (1.0, -1.0, 1.0, -1.0)
+_OTHERS = ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))
+
+
+def _mm(x: float) -> str:
+    return f"{x * 1e3:.4g} mm"
+
+
+def reconstruct(gaps, k: int) -> float:
+    """Gap of pole k+1 (k = 0..3) from the other three by r = 0 [m]."""
+    r = gaps[0] - gaps[1] + gaps[2] - gaps[3]
+    return gaps[k] - PARITY[k] * r
+
+
+class GapSensorMonitor:
+    """Checks the four gap readings (and the currents) every sample; see the module docstring.
+
+    Parameters
+    ----------
+    Ts : float
+        Sample period [s], for the times of the rules.
+    lo, hi : float
+        Range of the gap sensors [m].
+    i_min, i_max : float or None
+        Rating of the coil currents [A] (None: not checked).
+    parity_tol, jump_tol : float
+        Thresholds of the parity residual and of a one-sample jump [m].
+    """
+
+    def __init__(self, Ts: float = 1e-3, lo: float = SENSOR_MIN, hi: float = SENSOR_MAX,
+                 i_min: float | None = None, i_max: float | None = None,
+                 parity_tol: float = PARITY_TOL, jump_tol: float = JUMP_TOL):
+        if not (0.0 <= lo < hi):
+            raise ValueError(f"gap sensor range {lo!r} .. {hi!r} m is not 0 <= lo < hi")
+        self.Ts, self.lo, self.hi = Ts, lo, hi
+        self.i_min, self.i_max = i_min, i_max
+        self.parity_tol, self.jump_tol = parity_tol, jump_tol
+        self.n_frozen = max(3, round(FROZEN_TIME / Ts))
+        self.n_recover = max(3, round(RECOVER_TIME / Ts))
+        self.n_persist = max(3, round(PERSIST_TIME / Ts))
+        self.events: list[str] = []
+        #: False: pass the readings through unchecked (for comparisons).
+        self.enabled = True
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: all sensors valid, no fault."""
+        self.prev = None               # readings of the previous sample
+        self.frozen = [0, 0, 0, 0]     # samples a reading stood still while others moved
+        self.excluded = 0              # 1..4: sensor excluded, 0: none
+        self.reason = ""
+        self.moved = False             # the excluded reading moved since exclusion
+        self.agree = 0                 # samples the excluded reading agreed
+        self.persist = 0               # samples of an unisolated inconsistency
+        self.fault = NONE
+        self.residual = 0.0
+        self.out_gap = [False] * 4     # reading outside the sensor range
+        self.out_i = [False] * 4       # current beyond the rating
+
+    # -- state, for a rollback -------------------------------------------------
+    def get_state(self):
+        return [None if self.prev is None else list(self.prev), list(self.frozen), self.excluded,
+                self.reason, self.moved, self.agree, self.persist, self.fault, self.residual,
+                list(self.out_gap), list(self.out_i)]
+
+    def set_state(self, state) -> None:
+        if state is None:
+            self.reset()
+            return
+        (prev, frozen, self.excluded, self.reason, self.moved, self.agree, self.persist,
+         self.fault, self.residual, out_gap, out_i) = state
+        self.prev = None if prev is None else list(prev)
+        self.frozen, self.out_gap, self.out_i = list(frozen), list(out_gap), list(out_i)
+
+    def drain_events(self) -> list[str]:
+        """The messages since the last call, oldest first."""
+        ev, self.events = self.events, []
+        return ev
+
+    # -- one sample --------------------------------------------------------------
+    def check(self, gaps, currents=None):
+        """The gaps the controller should use this sample (a tuple of 4) [m]."""
+        if not self.enabled:
+            return gaps
+        g = tuple(gaps)
+        lo, hi = self.lo, self.hi
+        r = g[0] - g[1] + g[2] - g[3]
+        self.residual = r
+        # range of each reading (events on a change only)
+        out = [not (lo <= x <= hi) for x in g]
+        if out != self.out_gap:
+            for k in range(4):
+                if out[k] != self.out_gap[k]:
+                    self.events.append(
+                        f"gap{k + 1} = {_mm(g[k])} is outside the gap sensor range "
+                        f"{_mm(lo)} .. {_mm(hi)}: invalid (saturated)" if out[k] else
+                        f"gap{k + 1} = {_mm(g[k])} is back inside the gap sensor range")
+            self.out_gap = out
+        if currents is not None and self.i_max is not None:
+            self._check_currents(currents)
+        # stuck rule: count samples a reading stood still while another moved
+        prev = self.prev
+        jump = -1
+        if prev is not None:
+            d = [abs(g[k] - prev[k]) for k in range(4)]
+            dmax = max(d)
+            if dmax > MOVE_EPS:
+                for k in range(4):
+                    if d[k] > FROZEN_EPS:
+                        self.frozen[k] = 0
+                    elif max(d[j] for j in _OTHERS[k]) > MOVE_EPS:
+                        self.frozen[k] += 1
+            else:
+                for k in range(4):
+                    if d[k] > FROZEN_EPS:
+                        self.frozen[k] = 0
+            if dmax > self.jump_tol:
+                big = [k for k in range(4) if d[k] > self.jump_tol]
+                if len(big) == 1 and all(d[j] <= 0.5 * self.jump_tol for j in _OTHERS[big[0]]):
+                    jump = big[0]
+            if self.excluded and d[self.excluded - 1] > FROZEN_EPS:
+                self.moved = True
+        self.prev = g
+        n_out = out.count(True)
+        if self.excluded:
+            self._while_excluded(g, r, out, n_out)
+        else:
+            self._find_fault(g, r, out, n_out, jump)
+        # the gaps to use
+        fault = self.fault
+        if fault == NONE or fault == SEVERAL:
+            return g
+        k = fault - 1
+        g = list(g)
+        g[k] = g[k] - PARITY[k] * r
+        return tuple(g)
+
+    # -- rules ---------------------------------------------------------------------
+    def _set_fault(self, fault: int, message: str) -> None:
+        if fault != self.fault:
+            self.fault = fault
+            self.events.append(f"sensor_fault = {fault}: {message}")
+
+    def _exclude(self, k: int, reason: str) -> None:
+        self.excluded = k + 1
+        self.reason = reason
+        self.moved = False
+        self.agree = 0
+        self.persist = 0
+        others = ", ".join(f"gap{j + 1}" for j in _OTHERS[k])
+        self._set_fault(k + 1, f"gap sensor {k + 1} (gap{k + 1}) {reason}: excluded, gap{k + 1} "
+                               f"reconstructed from {others} (rigid body: "
+                               f"gap1 - gap2 + gap3 - gap4 = 0)")
+
+    def _find_fault(self, g, r, out, n_out, jump) -> None:
+        if n_out == 1:
+            k = out.index(True)
+            self._exclude(k, f"reads {_mm(g[k])}, outside its range {_mm(self.lo)} .. {_mm(self.hi)}")
+            return
+        if n_out > 1:
+            self.persist = 0
+            names = ", ".join(f"gap{k + 1}" for k in range(4) if out[k])
+            self._set_fault(SEVERAL, f"{names} outside the gap sensor range: no reconstruction "
+                                     f"possible, readings used as they are")
+            return
+        if abs(r) <= self.parity_tol:
+            self.persist = 0
+            if self.fault != NONE:
+                self._set_fault(NONE, "all four gap sensors consistent again, all used")
+            return
+        # the four readings disagree: which one?
+        if jump >= 0:
+            self._exclude(jump, f"jumped to {_mm(g[jump])} (gap1 - gap2 + gap3 - gap4 = "
+                                f"{_mm(r)})")
+            return
+        stuck = [k for k in range(4) if self.frozen[k] >= self.n_frozen]
+        if len(stuck) == 1:
+            k = stuck[0]
+            self._exclude(k, f"is stuck at {_mm(g[k])} (gap1 - gap2 + gap3 - gap4 = {_mm(r)})")
+            return
+        self.persist += 1
+        if self.persist >= self.n_persist:
+            self._set_fault(SEVERAL, f"gap1 - gap2 + gap3 - gap4 = {_mm(r)}: the gap sensors "
+                                     f"disagree and the faulty one cannot be isolated; all four "
+                                     f"used")
+
+    def _while_excluded(self, g, r, out, n_out) -> None:
+        k = self.excluded - 1
+        if any(out[j] for j in _OTHERS[k]):
+            # a second invalid reading: three sensors cannot be checked, nor two reconstruct
+            names = ", ".join(f"gap{j + 1}" for j in range(4) if out[j] or j == k)
+            self._set_fault(SEVERAL, f"{names} invalid: no reconstruction possible, readings "
+                                     f"used as they are")
+            return
+        if self.fault == SEVERAL:
+            self._exclude(k, self.reason)
+        # re-admission
+        if not out[k] and self.moved and abs(r) <= 0.5 * self.parity_tol:
+            self.agree += 1
+        else:
+            self.agree = 0
+        if self.agree >= self.n_recover:
+            self.excluded = 0
+            self.frozen[k] = 0
+            self._set_fault(NONE, f"gap sensor {k + 1} (gap{k + 1}) agrees with the other three "
+                                  f"again: re-admitted, all four used")
+
+    def _check_currents(self, currents) -> None:
+        lo, hi = self.i_min, self.i_max
+        for k in range(4):
+            i = currents[k]
+            beyond = i > hi or (lo is not None and i < lo)
+            if beyond != self.out_i[k]:
+                self.out_i[k] = beyond
+                self.events.append(
+                    f"i{k + 1} = {i:.4g} A is beyond the coil rating {lo:.4g} A .. {hi:.4g} A"
+                    if beyond else f"i{k + 1} = {i:.4g} A is back within the coil rating")
