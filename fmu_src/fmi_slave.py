@@ -40,7 +40,7 @@ the next doStep                                fmi2Discard         fmi2Discard
 bad parameter at exitInitializationMode        fmi2OK (see below)  fmi2Error, naming it
 every doStep after that                        fmi2Discard         fmi2Discard
 doStep before initialisation, bad step size,   fmi2Discard         fmi2Discard
-model ValueError, non-finite output
+model ValueError, non-finite output, overflow
 a model bug (any other exception) in doStep    fmi2Discard         fmi2Error + trace
 model warnings (``warn``)                      fmi2OK              fmi2Warning
 =============================================  ==================  ===================
@@ -257,6 +257,12 @@ class ModelSlave(_PythonFmuSlave):
         except ValueError as err:
             self._set_fmu_state(saved)
             return self._discard(current_time, str(err))
+        except (OverflowError, FloatingPointError) as err:
+            # inputs that drive the model out of floating point's range (e.g. 1e300 V)
+            self._set_fmu_state(saved)
+            return self._discard(current_time, f"the inputs drive the model out of the numeric "
+                                               f"range ({type(err).__name__}: {err}); the state "
+                                               f"before the step is kept")
         except Exception:  # a bug must not take the host down: report it
             self._set_fmu_state(saved)
             self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",

@@ -8,6 +8,7 @@ a step, so a master sees no algebraic loop through it.
 from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
 from maglev_controller_slave_lib.maglev.controller import MaglevController as ControllerModel
 from maglev_controller_slave_lib.maglev.parameters import PARAMETER_INFO, MagnetParameters
+from maglev_controller_slave_lib.maglev.sensors import SENSOR_MAX, SENSOR_MIN, GapSensorMonitor
 
 _P = MagnetParameters()
 
@@ -24,6 +25,12 @@ VARIABLES = (
     Var("dz_hat", "output", 0.0, "m/s", "estimated rate of the centre gap (positive: gap grows)"),
     Var("T_alpha_hat", "output", 0.0, "N.m", "estimated disturbance torque about the alpha axis"),
     Var("T_beta_hat", "output", 0.0, "N.m", "estimated disturbance torque about the beta axis"),
+    Var("sensor_fault", "output", 0, "", "gap sensors: 0 all four used; k = 1..4 gap sensor k "
+        "excluded (out of range, stuck or jumped) and its gap reconstructed from the other three "
+        "(gap1 - gap2 + gap3 - gap4 = 0); 5 two or more invalid or not isolable, all used as read",
+        integer=True),
+    Var("gap_residual", "output", 0.0, "m", "parity of the measured gaps, gap1 - gap2 + gap3 - gap4 "
+        "(0 for a rigid magnet and sound sensors)"),
     Var("Ts", "parameter", 1e-3, "s", "sample period"),
     Var("tau", "parameter", 0.05, "s", "Kessler equivalent time constant of the controller poles"),
     Var("fc", "parameter", 0.5, "Hz", "cut-off of the semi-zero-power low-pass filter"),
@@ -39,6 +46,10 @@ VARIABLES = (
     Var("i_min", "parameter", -0.8 * _P.E_PM / _P.N, "A",
         "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)"),
     Var("i_max", "parameter", 15.0, "A", "highest coil current the controller drives to"),
+    Var("gap_sensor_min", "parameter", SENSOR_MIN, "m", "lower end of the gap sensors' range; "
+        "a reading below it is invalid"),
+    Var("gap_sensor_max", "parameter", SENSOR_MAX, "m", "upper end of the gap sensors' range; "
+        "a reading above it is invalid"),
     *(Var(name, "parameter", getattr(_P, name), unit, "nominal plant for the design: " + desc)
       for name, (unit, desc) in PARAMETER_INFO.items()),
 )
@@ -59,10 +70,16 @@ class MaglevController(Fmi2Slave):
         for name in ("observer", "integral"):
             if v[name] not in (0, 1):
                 raise ValueError(f"parameter {name} = {v[name]!r} is out of range: allowed 0 or 1")
-        return ControllerModel(params, Ts=v["Ts"], tau=v["tau"], fc=v["fc"], e_max=v["e_max"],
-                               delay_steps=v["delay_steps"], disturbance_observer=bool(v["observer"]),
-                               integral=bool(v["integral"]), z_min=v["z_min"], z_max=v["z_max"],
-                               i_min=v["i_min"], i_max=v["i_max"])
+        c = ControllerModel(params, Ts=v["Ts"], tau=v["tau"], fc=v["fc"], e_max=v["e_max"],
+                            delay_steps=v["delay_steps"], disturbance_observer=bool(v["observer"]),
+                            integral=bool(v["integral"]), z_min=v["z_min"], z_max=v["z_max"],
+                            i_min=v["i_min"], i_max=v["i_max"])
+        lo, hi = v["gap_sensor_min"], v["gap_sensor_max"]
+        if not 0.0 <= lo < hi:
+            raise ValueError(f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are out "
+                             f"of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
+        c.sensors = GapSensorMonitor(c.Ts, lo, hi, i_min=c.i_min, i_max=c.i_max)
+        return c
 
     def compute(self, current_time, step_size):
         c = self.model
@@ -75,6 +92,10 @@ class MaglevController(Fmi2Slave):
             self.z_hat = c.gap_hat
             self.dz_hat = c.gap_rate_hat
             self.T_alpha_hat, self.T_beta_hat = c.torque_hat
+            self.sensor_fault = c.sensors.fault
+            self.gap_residual = c.sensors.residual
+            for message in c.sensors.drain_events():
+                self.warn(f"t = {current_time:g} s: {message}")
 
     def model_state(self):
         return self.model.get_state()
