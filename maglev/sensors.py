@@ -49,7 +49,7 @@ every reading that leaves or re-enters the sensor range, is appended to
 
 Measured coil currents are checked against the coils' rating (i_min, i_max
 of the controller): a current beyond it is reported in ``events`` and used
-as it is (the controller's current limiter drives it back).
+as it is (the controller's current limiter acts on it).
 
 Plain Python and cheap: ``check`` costs a few microseconds per sample.
 """

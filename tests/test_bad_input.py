@@ -550,3 +550,19 @@ def test_plant_a_step_that_would_overflow_is_discarded_and_the_state_intact(reco
     assert step["outputs"] == c["good step"]["outputs"]
     assert c["step after"]["status"] == OK
     assert record["plant_voltage_overflow"]["same_as_reference"]
+
+
+HELD = pytest.mark.xfail(strict=True, reason=(
+    "maglev/controller.py's current limiter: when even the full voltage cannot bring a current "
+    "back within CURRENT_LIMIT_TAU (i > ~28.2 A or i < ~-24.4 A with the defaults), its fallback "
+    "R * i holds the current where it is instead of applying -e_max (+e_max)"))
+
+
+@pytest.mark.parametrize("current", [20.0, -20.0, pytest.param(29.0, marks=HELD),
+                                     pytest.param(40.0, marks=HELD), pytest.param(-30.0, marks=HELD)])
+def test_controller_drives_a_current_beyond_its_rating_back(current):
+    """Plain model: the voltage for a coil current beyond the rating pushes it back."""
+    from maglev.controller import MaglevController
+    e = MaglevController().sample([5.49e-3] * 4, [current, 0.0, 0.0, 0.0], 5.49e-3, 0)
+    back = e[0] - 0.55 * current          # L di/dt = e - R i
+    assert back < 0 if current > 0 else back > 0
