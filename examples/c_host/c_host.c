@@ -23,6 +23,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* the FMI 2.0 types this host needs (fmi2TypesPlatform.h / fmi2FunctionTypes.h) */
 typedef void *fmi2Component;
@@ -193,6 +194,12 @@ int main(int argc, char **argv) {
     free(xml);
     free(vrs);
     free(values);
-    /* the library stays loaded: unloading an embedded Python interpreter is not safe */
-    return 0;
+    /* Leave without running the exit handlers. pythonfmu 0.7.0's library cannot be unloaded
+       (it has STB_GNU_UNIQUE symbols, so dlclose keeps it), and its ELF destructor
+       finalizePythonInterpreter, run at exit, reads memory the C++ runtime has already freed
+       (valgrind: "Invalid read of size 4 ... finalizePythonInterpreter"); now and then glibc
+       then aborts the process ("corrupted double-linked list") after all the work is done. */
+    fflush(stdout);
+    fflush(stderr);
+    _exit(0);
 }
