@@ -42,8 +42,13 @@ What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
   which this file's parameter set includes.
 - The first doStep of every component sees 0 on its connected inputs: the
   controller's first sample is gaps = 0 (the magnet touching the track) and
-  currents = 0, not the plant's start values (see tests/test_ssp.py for what
-  that does).
+  currents = 0, not the plant's start values. The controller starts its
+  observers there, reads the 5.49 mm jump at the next sample as a fast fall,
+  drives the coils to +e_max and the magnet hits the track after about 25 ms,
+  where the permanent magnets hold it. ``simulate`` below therefore primes
+  the connectors from the FMUs (``connectors_from_fmus``), after which the
+  run equals cosim.master's Jacobi run to the bit; the lasting fix belongs in
+  the controller (a first sample that is not a plausible measurement).
 - A result row has the time at the start of a step and the values at its
   end; there is no row at the start time.
 - Inputs that change over time (a list of (time, value) steps in a
