@@ -45,7 +45,7 @@ import math
 from operator import mul
 
 from . import geometry
-from .design import (GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER,
+from .design import (GAP_LENGTH, MODES, SEMI_ZERO_POWER, VOLTAGE_DISTURBANCE, ZERO_POWER,
                      cached_design, dof_model)
 from .magnet import equilibrium_current
 from .parameters import GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
@@ -132,7 +132,7 @@ class MaglevController:
     def reset(self, gap: float | None = None, current: float = 0.0) -> None:
         """Start afresh, at rest at ``gap`` (default z0) with ``current``."""
         gap = self.p.z0 if gap is None else gap
-        no = 4 if self.dob else 3
+        no = (5 if VOLTAGE_DISTURBANCE else 4) if self.dob else 3   # observer states
         self.cell = self._cell_of(gap, current)
         g_op, i_op = self._cell_centre(self.cell)
         xbar_z = [g_op - gap, 0.0, current - i_op] + [0.0] * (no - 3)

@@ -26,6 +26,7 @@ with poles a few times faster than the controller's.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -43,7 +44,15 @@ MODES = {GAP_LENGTH: "gap-length", ZERO_POWER: "zero-power",
 #: poles (sqrt(8)/tau = 56.6 rad/s at tau = 0.05 s): a few times faster, as the
 #: paper's disturbance observer must be, and slow enough to stay well inside
 #: the Nyquist band of a 1 ms sample period.
-OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5)
+OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5, 6.0)
+
+#: The disturbance observer estimates, beside the paper's force F_d (eq. 22), a
+#: constant voltage in the coil's equation. Without it the observer explains a
+#: wrong R or L by a wrong gap rate (the motional term K_A L / K_B of eq. 10
+#: ties the current's rate to the gap's), and a plant whose coil resistance is
+#: 20 % off the nominal one oscillates at rest in zero-power mode. With it the
+#: estimated state stays unbiased and the loop keeps its poles.
+VOLTAGE_DISTURBANCE = True
 
 
 def kessler_coefficients(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
@@ -277,9 +286,13 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         Kr = float(1.0 / (c @ np.linalg.solve(np.eye(na) - Acl, Ga))[0, 0])
     # observer: plant [+ disturbance], current estimator
     if disturbance_observer:
-        Ao = np.block([[A, E], [np.zeros((1, 4))]])
-        Bo = np.vstack([B, [[0.0]]])
-        Co = np.hstack([C, np.zeros((2, 1))])
+        # eq. (22), and a second constant disturbance, a voltage in the coil's
+        # equation (see VOLTAGE_DISTURBANCE)
+        Ed = np.hstack([E, B]) if VOLTAGE_DISTURBANCE else E
+        nd = Ed.shape[1]
+        Ao = np.block([[A, Ed], [np.zeros((nd, 3 + nd))]])
+        Bo = np.vstack([B, np.zeros((nd, 1))])
+        Co = np.hstack([C, np.zeros((2, nd))])
     else:
         Ao, Bo, Co = A, B, C
     no = Ao.shape[0]
@@ -288,7 +301,11 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
     Gamo, offo = GEo[:, :1], GEo[:, 1] * model.f_off
     wc = abs(poles_c[0])
     obs = np.exp(-wc * np.array(OBSERVER_SPEEDS[:no]) * Ts)
-    M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0").gain_matrix.T
+    with warnings.catch_warnings():
+        # KNV0 places the poles exactly; with five states it may stop its
+        # optimisation of the eigenvectors' conditioning early, and says so
+        warnings.simplefilter("ignore", UserWarning)
+        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0").gain_matrix.T
     return DofDesign(_tup(Phio), _tup(Gamo[:, 0]), _tup(offo), _tup(M), _tup(Fx),
                      Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
 
