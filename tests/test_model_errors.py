@@ -8,15 +8,11 @@ must levitate and the steady current go to zero: the three virtual currents
 (+1, -1, +1, -1), the "twist" that no rigid-body motion has and the controller
 does not drive, by itself with L / R.
 
-Found: the controller tolerates only about -10 % .. +15 % of resistance error
-(and not -20 % of inductance). The cause is its observer, not the state
-feedback: the observer estimates the gap rate from the coil's electrical
-equation (it measures the current, and the motional term K_A L / K_B of
-eq. 10 ties the current's rate to the gap's), so a wrong R or L is read as a
-wrong velocity. With the true state the same gains are stable from 0.5 R to
-2 R. The two cases with R 20 % off are therefore marked xfail (strict): they
-are what the requirement asks and what the physics allows, and they will
-report XPASS once the observer is fixed.
+The disturbance observer estimates a constant voltage in the coil's equation
+as well as the force (maglev.design.VOLTAGE_DISTURBANCE): without it the
+observer read a wrong R as a wrong gap rate (the motional term K_A L / K_B of
+eq. 10 ties the current's rate to the gap's), and with R 20 % off the magnet
+oscillated at rest. These tests found that.
 """
 from __future__ import annotations
 
@@ -53,18 +49,11 @@ CASES = {
     "R -10 %": dict(params=P.with_(R=0.9 * P.R)),
     "mass +30 %, pole 2 -20 %, R +10 %": dict(params=P.with_(m=1.3 * P.m, R=1.1 * P.R),
                                               pm_scale=(1.0, 0.8, 1.0, 1.0)),
-}
-R_OFF_20 = pytest.mark.xfail(strict=True, reason=(
-    "the observer reads an R error as a gap rate: unstable beyond about -10 %/+15 % of R "
-    "(see the module docstring)"))
-XCASES = {
     "R +20 %": dict(params=P.with_(R=1.2 * P.R)),
     "R -20 %": dict(params=P.with_(R=0.8 * P.R)),
     "mass +30 %, pole 2 -20 %, R +20 %": dict(params=P.with_(m=1.3 * P.m, R=1.2 * P.R),
                                               pm_scale=(1.0, 0.8, 1.0, 1.0)),
 }
-
-
 def check_levitates_at_zero_power(r):
     assert r.contact.max() == 0, "the magnet touched"
     i = np.stack([r.i1, r.i2, r.i3, r.i4])
@@ -98,15 +87,10 @@ def test_nominal_controller_levitates_and_current_goes_to_zero(case):
         assert gaps == pytest.approx([5.116e-3, 4.303e-3, 5.116e-3, 5.928e-3], abs=0.01e-3)
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=R_OFF_20) for c in XCASES])
-def test_nominal_controller_with_the_resistance_20_percent_off(case):
-    check_levitates_at_zero_power(run(**XCASES[case]))
-
-
 def test_model_errors_through_the_fmus(fmu_dir):
-    """The combined case that works (mass +30 %, pole 2 -20 %, R +10 %) through the FMUs."""
+    """The combined case (mass +30 %, pole 2 -20 %, R +20 %) through the FMUs."""
     sc = Scenario("model_errors", SECONDS,
-                  parameters={"plant.m": 1.3 * P.m, "plant.pm_scale2": 0.8, "plant.R": 1.1 * P.R},
+                  parameters={"plant.m": 1.3 * P.m, "plant.pm_scale2": 0.8, "plant.R": 1.2 * P.R},
                   inputs={"controller.mode": SEMI_ZERO_POWER})
     r = simulate(sc, fmu_dir)
     assert r["plant.contact"].max() == 0
