@@ -319,12 +319,14 @@ class MaglevController:
         slope, lo0, hi0 = self._limit
         for ek, i in zip(coil, currents):
             # the voltage that would take the current to its limit in CURRENT_LIMIT_TAU
-            lo = slope * i + lo0
-            hi = slope * i + hi0
-            lo = lo if lo > -emax else -emax
-            hi = hi if hi < emax else emax
+            lo_raw = slope * i + lo0
+            hi_raw = slope * i + hi0
+            lo = lo_raw if lo_raw > -emax else -emax
+            hi = hi_raw if hi_raw < emax else emax
             if lo > hi:
-                lo = hi = max(-emax, min(emax, p.R * i))
+                # a current so far beyond a limit that even the full voltage cannot bring it
+                # back in CURRENT_LIMIT_TAU: the full voltage against it
+                lo = hi = -emax if hi_raw < -emax else emax
             lim.append(lo if ek < lo else (hi if ek > hi else ek))
         ev = geometry.to_virtual(lim)
         zero_power = mode == ZERO_POWER
