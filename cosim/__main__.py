@@ -155,4 +155,5 @@ def _report(names, fmu_dir, out_dir, overrides, progress) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .fmu import exit_process
+    exit_process(main())

@@ -22,6 +22,26 @@ _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _libc.free.argtypes = [ctypes.c_void_p]
 
 
+def exit_process(code: int = 0) -> None:
+    """Leave the process with ``code`` without running the interpreter's exit handlers.
+
+    pythonfmu 0.7.0's library registers a destructor that runs at process
+    exit and reads memory that is already freed (valgrind shows it for every
+    host); about one process in twenty that has loaded one of its FMUs then
+    aborts after all its work is done ("corrupted double-linked list"). The
+    command-line entry points and the test session end through here, after
+    flushing their output, so their exit status is the one they meant.
+    """
+    import os
+    import sys
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:
+            pass
+    os._exit(int(code))
+
+
 class CosimError(RuntimeError):
     """An FMU refused a call. Attributes: fmu, call, time, log (list of str)."""
 

@@ -25,3 +25,15 @@ def fmu_dir(tmp_path_factory) -> Path:
                    stdout=subprocess.DEVNULL)
     assert all((out / f"{name}.fmu").exists() for name in FMUS)
     return out
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """End the session without the interpreter's exit handlers (see cosim.fmu.exit_process):
+    pythonfmu 0.7.0 can abort a process at exit after every test has passed."""
+    from cosim.fmu import exit_process
+    exit_process(getattr(config, "_maglev_exitstatus", 0))
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._maglev_exitstatus = int(exitstatus)
