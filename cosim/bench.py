@@ -31,9 +31,14 @@ of the benchmark measures, side by side:
    the same master: what FMI (fmpy + ctypes + pythonfmu) costs with no model.
 
 Before the timed runs a 10 ms run of each warms the imports and the first
-instantiation up; 1 and 2 are then each the first full run of their copy of
-the model code, so both pay the controller's designs of the cells the magnet
-visits after the step (``maglev.design.cached_design``).
+instantiation up. 1, 2 and the floor then run ``--repeat`` times (default 3),
+interleaved, and the fastest run of each counts, as timeit does: the machine
+is shared, and a burst of load elsewhere then spoils one repeat rather than
+the figure (every wall time is printed, and CPU times beside them). The
+first full run of the FMUs and of the Python models pays the controller's
+designs of the cells the magnet visits after the step
+(``maglev.design.cached_design``, one cache per copy of the code); the
+repeats find them cached, both alike.
 
 Time per call is measured by ``instrumented_run``: a copy of the master's
 Gauss-Seidel loop over ``cosim.fmu.CheckedFMU`` objects (the master's own
@@ -503,7 +508,19 @@ def profile(sc: Scenario, fmu_dir, top: int = 20) -> dict:
         per_file[base] = per_file.get(base, 0.0) + tt
         rows.append((tt, ct, nc, f"{base}:{line}({func})" if fname != "~" else func))
     steps = _n_steps(sc)
-    return {"total": total, "steps": steps, "sim_time": sc.stop_time - sc.start_time,
+    # per slave: doStep (the slave plumbing's, fmu_src/fmi_slave.py), its compute (the model and the
+    # outputs) and its state snapshot for a rollback (_get_fmu_state), cumulative
+    slaves: dict = {}
+    for (fname, line, func), (cc, nc, tt, ct, _) in st.stats.items():
+        p = Path(fname)
+        lib = next((part for part in p.parts if part.endswith("_slave_lib")), None)
+        if lib and p.name == "fmi_slave.py" and func in ("do_step", "_get_fmu_state"):
+            d = slaves.setdefault(lib[:-len("_lib")], {})
+            d[func] = d.get(func, 0.0) + ct
+        elif func == "compute" and p.stem.endswith("_slave"):
+            d = slaves.setdefault(p.stem, {})
+            d["compute"] = d.get("compute", 0.0) + ct
+    return {"total": total, "steps": steps, "sim_time": sc.stop_time - sc.start_time, "slaves": slaves,
             "own": sorted(rows, reverse=True)[:top],
             "cumulative": sorted(rows, key=lambda r: r[1], reverse=True)[:top],
             "per_file": sorted(per_file.items(), key=lambda kv: kv[1], reverse=True)[:top]}
@@ -666,8 +683,13 @@ def _subprocess(cmd) -> None:
 
 def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = False, hours: float = 1.0,
                   fmu_dir=None, ref_method: str = "DOP853", do_profile: bool | None = None,
-                  profile_time: float = 1.5, ref_checks: bool = True, log=None) -> dict:
-    """Every measurement of the benchmark; returns the figures (see ``report``)."""
+                  profile_time: float = 1.5, ref_checks: bool = True, repeat: int | None = None,
+                  log=None) -> dict:
+    """Every measurement of the benchmark; returns the figures (see ``report``).
+
+    ``repeat``: timed runs of 1, 2 and the floor (default 3, 1 with ``quick``).
+    """
+    repeat = (1 if quick else 3) if repeat is None else repeat
     log = log or (lambda msg: None)
     figs: dict = {"machine": machine(), "quick": quick}
     sc = experiment(stop_time, step, quick)
@@ -696,13 +718,19 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
         simulate(warm, floor_dir)
         run_python(warm)
 
-        log(f"1: FMUs by the master, {sc.stop_time:g} s ...")
-        fmu = run_master(sc, fmu_dir)
-        log("2: plain Python ...")
-        py = run_python(sc)
+        # the three timed runs, interleaved, `repeat` times; the fastest of each counts (as timeit does),
+        # so that a burst of load from another process on the machine spoils one repeat, not the figure
+        walls: dict = {"FMUs": [], "Python": [], "floor": []}
+        best: dict = {}
+        for i in range(max(1, repeat)):
+            log(f"run {i + 1} of {repeat}: 1: FMUs by the master, {sc.stop_time:g} s; 2: plain Python; floor ...")
+            for r in (run_master(sc, fmu_dir), run_python(sc), run_master(sc, floor_dir, "floor")):
+                walls[r.name].append(r.wall)
+                if r.name not in best or r.wall < best[r.name].wall:
+                    best[r.name] = r
+        fmu, py, floor = best["FMUs"], best["Python"], best["floor"]
+        figs["repeats"] = walls
         py_i = run_python(sc, instrument=True)
-        log("floor FMUs by the master ...")
-        floor = run_master(sc, floor_dir, "floor")
         log("instrumented loop on the FMUs and on the floor ...")
         ins = instrumented_run(sc, fmu_dir)
         ins_floor = instrumented_run(sc, floor_dir)
@@ -718,9 +746,12 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
                         for r in (fmu, py, floor, ref, *checks)}
         figs["rtf_fmu"], figs["rtf_python"], figs["rtf_floor"] = fmu.rtf, py.rtf, floor.rtf
         figs["ratio_fmu_python"] = fmu.wall / py.wall
-        figs["rtf_fmu_stepping"] = sc.step / (1e-6 * ins["mean_us"]["step"])
-        figs["rtf_floor_stepping"] = sc.step / (1e-6 * ins_floor["mean_us"]["step"])
         figs["ratio_fmu_floor"] = fmu.wall / floor.wall
+        figs["ratio_fmu_python_cpu"] = fmu.cpu / py.cpu
+        figs["ratio_fmu_floor_cpu"] = fmu.cpu / floor.cpu
+        for key, d in (("fmu", ins), ("floor", ins_floor)):
+            figs[f"rtf_{key}_stepping"] = sc.step / (1e-6 * d["mean_us"]["step"])
+            figs[f"rtf_{key}_stepping_median"] = sc.step / (1e-6 * d["median_us"]["step"])
         figs["python_us"] = py_i.extra["us"]
         figs["instrumented"] = {k: v for k, v in ins.items() if k not in ("t", "gaps", "currents")}
         figs["instrumented_floor"] = {k: v for k, v in ins_floor.items() if k not in ("t", "gaps", "currents")}
@@ -789,12 +820,21 @@ def report(f: dict) -> str:
     add(f"  {'run':38s} {'wall s':>8s} {'CPU s':>8s} {'us/step':>9s} {'RTF':>8s}")
     for name, r in f["runs"].items():
         add(f"  {name:38s} {r['wall']:8.3f} {r['cpu']:8.3f} {r['us_per_step']:9.1f} {r['rtf']:8.3f}")
+    busy = [name for name, r in f["runs"].items() if r["wall"] > 1.15 * r["cpu"] and r["wall"] > 0.5]
+    if busy:
+        add(f"  WARNING: wall time exceeds CPU time by more than 15 % in {', '.join(busy)}: the machine was busy "
+            f"(see the load average); those wall figures are pessimistic")
+    rep = f["repeats"]
+    add(f"  FMUs, Python, floor: fastest of {len(rep['FMUs'])} interleaved runs; all walls [s]: "
+        + "; ".join(f"{k} " + " ".join(f"{w:.3f}" for w in v) for k, v in rep.items()))
     add(f"  ratio FMUs / Python (what FMI and the slaves cost): {f['ratio_fmu_python']:.2f}x  "
-        f"(+{f['runs']['FMUs']['us_per_step'] - f['runs']['Python']['us_per_step']:.0f} us per step)")
-    add(f"  ratio FMUs / floor: {f['ratio_fmu_floor']:.2f}x;  floor / Python: "
-        f"{f['runs']['floor']['wall'] / f['runs']['Python']['wall']:.2f}x")
-    add(f"  stepping only (instrumented loop below, mean step): FMUs {f['rtf_fmu_stepping']:.3f}x real time, "
-        f"floor {f['rtf_floor_stepping']:.3f}x")
+        f"(+{f['runs']['FMUs']['us_per_step'] - f['runs']['Python']['us_per_step']:.0f} us per step); "
+        f"by CPU time {f['ratio_fmu_python_cpu']:.2f}x")
+    add(f"  ratio FMUs / floor: {f['ratio_fmu_floor']:.2f}x (by CPU time {f['ratio_fmu_floor_cpu']:.2f}x);  "
+        f"floor / Python: {f['runs']['floor']['wall'] / f['runs']['Python']['wall']:.2f}x")
+    add(f"  stepping only (instrumented loop below): FMUs {f['rtf_fmu_stepping']:.3f}x real time by the mean step, "
+        f"{f['rtf_fmu_stepping_median']:.3f}x by the median; floor {f['rtf_floor_stepping']:.3f}x, "
+        f"{f['rtf_floor_stepping_median']:.3f}x")
     py = f["python_us"]
     add(f"  plain Python per step (perf_counter instrumented run): disturbance {py['disturbance']:.1f} us, "
         f"controller {py['controller']:.1f} us, plant {py['plant']:.1f} us (steps and outputs)")
@@ -858,6 +898,16 @@ def report(f: dict) -> str:
         add(f"  own time per source file:")
         for name, tt in prof["per_file"][:12]:
             add(f"    {100 * tt / prof['total']:5.1f} %  {1e6 * tt / max(1, prof['steps']):7.1f} us/step  {name}")
+        if prof.get("slaves"):
+            add("  each slave's doStep (cumulative, profiled), split into the model's compute() and the")
+            add("  state snapshot fmu_src/fmi_slave.py takes before every step for a rollback (_get_fmu_state):")
+            for name, d in sorted(prof["slaves"].items(), key=lambda kv: -kv[1].get("do_step", 0.0)):
+                ds = d.get("do_step", 0.0)
+                if ds <= 0:
+                    continue
+                cp, sn = d.get("compute", 0.0), d.get("_get_fmu_state", 0.0)
+                add(f"    {name:31s} doStep {1e6 * ds / max(1, prof['steps']):6.1f} us/step: compute {100 * cp / ds:4.1f} %, "
+                    f"snapshot {100 * sn / ds:4.1f} %, rest {100 * (ds - cp - sn) / ds:4.1f} %")
         add(f"  top functions by own time:")
         add(f"    {'own s':>7s} {'cum s':>7s} {'calls':>9s}  function")
         for tt, ct, nc, name in prof["own"]:
@@ -892,6 +942,8 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", dest="profile", action="store_true", default=None,
                     help="always print the profile (default: when a target is missed)")
     ap.add_argument("--no-profile", dest="profile", action="store_false")
+    ap.add_argument("--repeat", type=int, default=None,
+                    help="timed runs of 1, 2 and the floor, interleaved; the fastest counts (default 3; 1 with --quick)")
     ap.add_argument("--no-radau", dest="ref_checks", action="store_false",
                     help="skip the cross-check of the reference with the other solve_ivp method")
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
@@ -900,10 +952,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.hours is None:
         args.hours = 0.001 if args.quick else 1.0
+    if args.repeat is None:
+        args.repeat = 1 if args.quick else 3
     if args.memory_child:
         return _memory_child(args)
     figs = run_benchmark(args.stop_time, args.step, args.quick, args.hours, args.fmu_dir, args.ref_method,
-                         args.profile, ref_checks=args.ref_checks, log=lambda msg: print(msg, file=sys.stderr, flush=True))
+                         args.profile, ref_checks=args.ref_checks, repeat=args.repeat, log=lambda msg: print(msg, file=sys.stderr, flush=True))
     print(report(figs))
     if args.json:
         Path(args.json).write_text(json.dumps(_jsonable(figs), indent=1))
