@@ -579,9 +579,10 @@ def memory_run(fmu_dir, hours: float, work_dir, quick: bool = False, poll: float
             pass
     out, err = proc.communicate()
     wall = time.perf_counter() - w0
-    if proc.returncode != 0:
-        raise RuntimeError(f"memory run failed (exit {proc.returncode}):\n{err[-4000:]}")
-    child = json.loads(out.strip().splitlines()[-1])
+    try:
+        child = json.loads(out.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        raise RuntimeError(f"memory run failed (exit {proc.returncode}):\n{err[-4000:]}") from None
     ru = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0   # kB on Linux
     peak = child["VmHWM_kB"] / 1024.0
     # growth while stepping: a straight line through the samples taken after the first
@@ -596,7 +597,8 @@ def memory_run(fmu_dir, hours: float, work_dir, quick: bool = False, poll: float
     extrapolated = peak
     if sim_h < 1.0 and math.isfinite(growth_per_h):
         extrapolated = peak + max(0.0, growth_per_h) * (1.0 - sim_h)
-    return {"hours": sim_h, "steps": child["steps"], "wall": wall, "child_wall": child["wall"],
+    return {"hours": sim_h, "steps": child["steps"], "exit_code": proc.returncode,
+            "wall": wall, "child_wall": child["wall"],
             "peak_MB": peak, "ru_maxrss_children_MB": ru, "rss_start_MB": samples[0][1] if samples else None,
             "rss_end_MB": samples[-1][1] if samples else None,
             "rss_stepping_first_MB": stepping[0][1] if stepping else None,
@@ -881,6 +883,8 @@ def report(f: dict) -> str:
         else:
             add("  RSS growth not measurable: the run is too short to sample while stepping")
         add(f"  run took {mem['wall']:.0f} s wall ({mem['hours'] * 3600 / mem['child_wall']:.3f}x real time with CSV)")
+        if mem.get("exit_code"):
+            add(f"  (the child exited with status {mem['exit_code']} after printing its figures)")
         if mem["hours"] < 1.0:
             add(f"  SHORTENED RUN: one-hour peak extrapolated linearly: {mem['peak_hour_MB']:.1f} MB")
     else:
@@ -965,4 +969,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # not sys.exit: pythonfmu 0.7.0's exit-time destructor can abort a process after its work is
+    # done (cosim.fmu.exit_process); the memory child's figures are printed before it exits
+    from .fmu import exit_process
+    exit_process(main())
