@@ -552,14 +552,7 @@ def test_plant_a_step_that_would_overflow_is_discarded_and_the_state_intact(reco
     assert record["plant_voltage_overflow"]["same_as_reference"]
 
 
-HELD = pytest.mark.xfail(strict=True, reason=(
-    "maglev/controller.py's current limiter: when even the full voltage cannot bring a current "
-    "back within CURRENT_LIMIT_TAU (i > ~28.2 A or i < ~-24.4 A with the defaults), its fallback "
-    "R * i holds the current where it is instead of applying -e_max (+e_max)"))
-
-
-@pytest.mark.parametrize("current", [20.0, -20.0, pytest.param(29.0, marks=HELD),
-                                     pytest.param(40.0, marks=HELD), pytest.param(-30.0, marks=HELD)])
+@pytest.mark.parametrize("current", [20.0, -20.0, 29.0, 40.0, -30.0])
 def test_controller_drives_a_current_beyond_its_rating_back(current):
     """Plain model: the voltage for a coil current beyond the rating pushes it back."""
     from maglev.controller import MaglevController
