@@ -259,6 +259,12 @@ class MaglevController:
         p = self.p
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
+        if not self._initialised and max(gaps) <= GAP_TRACK and not any(currents):
+            # No measurement yet: every gap at or below 0 and no current at all is what
+            # unconnected inputs read (fmpy.ssp starts every connector at 0). Starting the
+            # observers there and seeing the magnet 5 mm away a sample later would read as
+            # a fall at 5 m/s; the controller waits, with zero voltage, for a measurement.
+            return tuple(s["out"])
         gaps = self.sensors.check(gaps, currents)   # a stuck or dropped-out gap sensor replaced
         gv = geometry.to_virtual(gaps)
         iv = geometry.to_virtual(currents)

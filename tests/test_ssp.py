@@ -9,8 +9,9 @@ What fmpy.ssp (0.3.32) honours is checked here, not assumed:
 - it steps Jacobi (the controller needs delay_steps = 1) and its rows are shifted: time = the
   start of the step, values = its end;
 - it starts every connector at 0: the controller's first sample is gaps = 0 (the magnet
-  touching the track) and currents = 0, and that sends the real magnet to the track, where its
-  permanent magnets hold it. ``build_fmu.ssp.simulate`` primes the connectors from the FMUs
+  touching the track) and currents = 0; the controller takes that for no measurement and
+  waits (before it did, that sent the real magnet to the track, where its permanent magnets
+  held it). ``build_fmu.ssp.simulate`` primes the connectors from the FMUs
   (what a master's initial exchange does) and then matches cosim.master to the bit.
 """
 from __future__ import annotations
@@ -155,29 +156,23 @@ def test_simulate_ssp_matches_the_master(ssp_path, fmu_dir):
     assert max(abs(res[f"plant.i{k}"][-1]) for k in range(1, 5)) < 0.05
 
 
-def test_fmpy_zero_start_sends_the_magnet_to_the_track(ssp_path):
+def test_fmpy_zero_start_is_waited_out_by_the_controller(ssp_path):
     """Plain simulate_ssp: every connector starts at 0, so the controller's first sample is a gap
-    of 0 at every pole and no current. It starts its observers there (at the track), the next
-    sample jumps 5.49 mm, the observer reads that as a fast fall and the controller drives the
-    coils towards +e_max: the magnet hits the track within about 25 ms, and the permanent
-    magnets hold it there (it may chatter off the track for a few ms now and then). Primed connectors (the master's initial exchange) levitate."""
+    of 0 at every pole and no current. It takes that for no measurement (unconnected inputs),
+    holds zero voltage and starts its observers at the first real sample; it levitates as with
+    primed connectors (the master's initial exchange). Before the controller waited, it started
+    its observers at the track, read the next sample's 5.49 mm as a fall at 5 m/s and drove the
+    magnet onto the track within 25 ms."""
     stop = 0.3
     bad = ssp.simulate(ssp_path, stop_time=stop, prime_connectors=False)
     good = ssp.simulate(ssp_path, stop_time=stop)
-    # after the first sample the controller's estimate of the gap is the zero it was given
-    assert abs(bad["controller.z_hat"][0]) < 0.1e-3
+    # after its first (zero) sample the controller has not started: zero voltage
+    assert max(abs(bad[f"controller.e{k}"][0]) for k in range(1, 5)) == 0.0
     assert abs(good["controller.z_hat"][0] - 5.49e-3) < 0.01e-3
-    # the plant's first step is the same (its first input is the controller's start value e = 0)
-    assert bad["plant.z"][0] == good["plant.z"][0]
-    assert max(bad[f"controller.e{k}"][1:20].max() for k in range(1, 5)) > 10.0     # V
-    contact = bad["plant.contact"]
-    first = bad["time"][np.argmax(contact > 0)]
-    assert contact.any() and first < 0.05
-    after = bad["time"] >= first
-    assert contact[after].mean() > 0.8                   # on the track (it may chatter off it)
-    assert bad["plant.z"][after].max() < 1e-3            # and never back near 5.49 mm
-    assert not good["plant.contact"].any()
-    assert np.abs(good["plant.z"] - 5.49e-3).max() < 0.05e-3
+    assert abs(bad["controller.z_hat"][1] - 5.49e-3) < 0.01e-3
+    for run in (bad, good):
+        assert not run["plant.contact"].any()
+        assert np.abs(run["plant.z"] - 5.49e-3).max() < 0.05e-3
 
 
 def test_time_varying_inputs_become_system_input_connectors(fmu_dir, tmp_path):
