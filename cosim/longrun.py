@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import resource
 import sys
 import tempfile
@@ -255,8 +254,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=None, help="simulated seconds instead of hours")
     ap.add_argument("--fmu-dir", default=None,
                     help="folder with the FMUs (default: build them afresh from this checkout)")
-    ap.add_argument("--csv", default=None, help="CSV file of the results (default: a temporary file)")
-    ap.add_argument("--keep-csv", action="store_true", help="keep the (large) CSV file afterwards")
+    ap.add_argument("--csv", default=None, help="CSV file of the results, kept (default: a temporary "
+                                                "file, deleted; one hour is about 2 GB)")
     ap.add_argument("--window", type=float, default=None,
                     help="window of the means [s] (default 60 s for long runs, 12 s for short)")
     args = ap.parse_args(argv)
@@ -271,10 +270,9 @@ def main(argv=None) -> int:
         print(f"running {seconds:g} simulated s, streaming to {csv} ...", file=sys.stderr)
         report = run(seconds, fmu_dir, csv, window=args.window, progress=True)
         print(report.text())
-        if not args.keep_csv and args.csv:
-            os.remove(csv)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .fmu import exit_process
+    exit_process(main())   # not sys.exit: pythonfmu 0.7.0's exit-time destructor (cosim.fmu)

@@ -326,7 +326,11 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
 if __name__ == "__main__":  # pragma: no cover
     sys.path.insert(0, str(ROOT))
     _child(sys.argv[1])
-    sys.exit(0)
+    # all the work is done and printed: leave without pythonfmu 0.7.0's exit-time destructor,
+    # which aborts about one process in twenty (cosim.fmu.exit_process); a crash during the
+    # cases still shows as a non-zero status and a missing record
+    from cosim.fmu import exit_process
+    exit_process(0)
 
 
 # ---------------------------------------------------------------------------------------------
