@@ -56,7 +56,6 @@ name unique to that FMU (see ``build_fmu``).
 """
 from __future__ import annotations
 
-import copy
 import math
 import traceback
 from dataclasses import dataclass
@@ -305,17 +304,25 @@ class ModelSlave(_PythonFmuSlave):
         raise NotImplementedError
 
     def model_state(self):
-        """The model's internal state, for getFMUstate (default: none)."""
+        """The model's internal state, for getFMUstate (default: none).
+
+        A copy: later steps of the model must not change it.
+        """
         return None
 
     def set_model_state(self, state) -> None:
-        """Restore what ``model_state`` returned."""
+        """Restore what ``model_state`` returned, copying it (it may be restored again)."""
 
     # -- FMU state -----------------------------------------------------------------
     def _get_fmu_state(self):
+        # model_state() is a copy that later steps do not change, and set_model_state()
+        # copies what it is given (the models' get_state / set_state do both), so no
+        # deepcopy here: this snapshot is also taken before every doStep, for the rollback
+        # of a refused step, and a deepcopy of the controller's state costs more than the
+        # controller's sample itself
         return {"vars": {v.name: getattr(self, v.name) for v in self.VARIABLES},
                 "initialised": self._initialised,
-                "model": copy.deepcopy(self.model_state()) if self.model is not None else None}
+                "model": self.model_state() if self.model is not None else None}
 
     def _set_fmu_state(self, state):
         for name, value in state["vars"].items():
@@ -324,7 +331,7 @@ class ModelSlave(_PythonFmuSlave):
         if state["model"] is not None:
             if self.model is None:
                 self.model = self.create_model()
-            self.set_model_state(copy.deepcopy(state["model"]))
+            self.set_model_state(state["model"])
 
     # -- modelDescription.xml --------------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
