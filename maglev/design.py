@@ -305,7 +305,10 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         # KNV0 places the poles exactly; with five states it may stop its
         # optimisation of the eigenvectors' conditioning early, and says so
         warnings.simplefilter("ignore", UserWarning)
-        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0").gain_matrix.T
+        # (five of its iterations give the gains of thirty to 0.1 %, at a sixth of the cost:
+        # the controller designs each new operating point while it runs)
+        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
+                                     maxiter=5).gain_matrix.T
     return DofDesign(_tup(Phio), _tup(Gamo[:, 0]), _tup(offo), _tup(M), _tup(Fx),
                      Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
 

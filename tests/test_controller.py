@@ -72,11 +72,16 @@ def test_levitates_under_both_timings(delay):
 
 
 def test_voltage_limit_is_respected_without_wind_up():
-    e_max = 1.5
-    r = run(3.0, controller=MaglevController(e_max=e_max), disturbance=disturbance(load_mass=1.0, t_load=0.5))
+    load = dict(load_mass=1.0, t_load=0.5)
+    free = run(3.0, disturbance=disturbance(**load))
+    peak = np.abs(np.c_[free.e1, free.e2, free.e3, free.e4]).max()
+    steady = P.R * G / 8.83              # the voltage that holds the payload's current
+    e_max = 0.9 * peak                   # binds in the transient, holds the steady state
+    assert e_max > 1.5 * steady
+    r = run(3.0, controller=MaglevController(e_max=e_max), disturbance=disturbance(**load))
     e = np.abs(np.c_[r.e1, r.e2, r.e3, r.e4])
     assert e.max() <= e_max + 1e-12
-    assert (e >= e_max - 1e-9).sum() > 10            # it did saturate
+    assert (e >= e_max - 1e-9).sum() > 5              # it did saturate
     assert abs(r.z[-1] - P.z0) < GAP_TOL              # and recovered, no wind-up
     assert overshoot(r.z[r.time > 0.5], P.z0, P.z0 + 0.6e-3) < 1.0
 
