@@ -625,6 +625,28 @@ def _memory_child(args) -> int:
 
 
 # -- the whole benchmark ---------------------------------------------------------------
+def _cpu_jiffies():
+    """The machine's aggregate CPU times from /proc/stat (user, nice, system, idle, iowait, irq,
+    softirq, steal, ...), or None."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def machine_load(before, after) -> dict | None:
+    """Cores busy (all processes, this one included) and steal between two ``_cpu_jiffies``."""
+    if not before or not after:
+        return None
+    d = [b - a for a, b in zip(before, after)]
+    total = sum(d[:8])
+    if total <= 0:
+        return None
+    busy = d[0] + d[1] + d[2] + d[5] + d[6]
+    return {"busy_cores": (os.cpu_count() or 1) * busy / total, "steal_pct": 100.0 * d[7] / total}
+
+
 def machine() -> dict:
     """CPU model, cores, Python and library versions, load."""
     cpu = platform.processor() or "unknown"
@@ -722,6 +744,7 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
 
         # the three timed runs, interleaved, `repeat` times; the fastest of each counts (as timeit does),
         # so that a burst of load from another process on the machine spoils one repeat, not the figure
+        jiffies0 = _cpu_jiffies()
         walls: dict = {"FMUs": [], "Python": [], "floor": []}
         best: dict = {}
         for i in range(max(1, repeat)):
@@ -736,6 +759,7 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
         log("instrumented loop on the FMUs and on the floor ...")
         ins = instrumented_run(sc, fmu_dir)
         ins_floor = instrumented_run(sc, floor_dir)
+        figs["machine"]["during_timing"] = machine_load(jiffies0, _cpu_jiffies())
         log(f"3: reference ({ref_method}, rtol 1e-10) ...")
         ref = run_reference(sc, 1e-10, ref_method)
         log("   convergence checks: rtol 1e-8, step bound h/10, the other method ...")
@@ -811,6 +835,10 @@ def report(f: dict) -> str:
     if la0:
         add(f"         load average at start {la0[0]:.2f} {la0[1]:.2f} {la0[2]:.2f}"
             + (f", at end {la1[0]:.2f} {la1[1]:.2f} {la1[2]:.2f}" if la1 else ""))
+    lt = m.get("during_timing")
+    if lt:
+        add(f"         during the timed runs (1, 2, floor, instrumented): {lt['busy_cores']:.2f} of {m['cores']} cores "
+            f"busy (this benchmark keeps 1 busy), steal {lt['steal_pct']:.1f} %")
     add(f"experiment: {ex['name']} (step at t = {ex['t_step']:g} s), {ex['stop_time']:g} s simulated, "
         f"communication step {1e3 * ex['step']:g} ms = {ex['steps']} steps, Gauss-Seidel")
     for inst, c in f["interfaces"].items():
