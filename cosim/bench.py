@@ -429,7 +429,8 @@ def instrumented_run(sc: Scenario, fmu_dir) -> dict:
         cols = ([f"doStep {i}" for i in ORDER] + [f"get {i}" for i in ORDER]
                 + [f"set {i}" for i in ORDER] + ["inputs", "record", "step"])
         ci = {c: j for j, c in enumerate(cols)}
-        T = np.zeros((n, len(cols)))
+        zeros = [0.0] * len(cols)
+        T = [None] * n          # a list of float lists: cheaper to fill than a numpy array
         pc = time.perf_counter
         order = [(inst, fmus[inst], outs[inst][1], ints[inst], by_src.get(inst, ())) for inst in ORDER]
         c_do = [ci[f"doStep {i}"] for i in ORDER]
@@ -438,7 +439,7 @@ def instrumented_run(sc: Scenario, fmu_dir) -> dict:
         c_in, c_rec, c_step = ci["inputs"], ci["record"], ci["step"]
         for k in range(n):
             t = sc.start_time + k * h
-            Tk = T[k]
+            Tk = T[k] = zeros.copy()
             a = pc()
             apply_inputs(t)
             b = pc()
@@ -481,6 +482,7 @@ def instrumented_run(sc: Scenario, fmu_dir) -> dict:
                   if v.causality == "output" and v.type != "Real"]
     gi = [names.index(f"plant.gap{k}") for k in range(1, 5)]
     ii = [names.index(f"plant.i{k}") for k in range(1, 5)]
+    T = np.array(T, dtype=float).reshape(n, len(cols))
     us = {c: float(1e6 * T[:, j].mean()) for c, j in ci.items()} if n else {c: 0.0 for c in ci}
     med = {c: float(1e6 * np.median(T[:, j])) for c, j in ci.items()} if n else {c: 0.0 for c in ci}
     return {"mean_us": us, "median_us": med, "steps": n, "perf_counter_us": 1e6 * pc_cost,
