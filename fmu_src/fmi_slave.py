@@ -132,6 +132,12 @@ class ModelSlave(_PythonFmuSlave):
         for v in self.VARIABLES:
             setattr(self, v.name, int(v.start) if v.integer else float(v.start))
             self._register(v)
+        # value reference -> name, and which references take the fast paths below
+        self._names = tuple(v.name for v in self.VARIABLES)
+        assert all(self.vars[vr].name == name for vr, name in enumerate(self._names))
+        self._is_real = tuple(not v.integer for v in self.VARIABLES)
+        self._fast_input = tuple(v.causality == "input" and not v.integer for v in self.VARIABLES)
+        self._outputs = tuple(v.name for v in self.VARIABLES if v.causality == "output")
 
     # -- registration ----------------------------------------------------------
     def _register(self, v: Var) -> None:
@@ -246,7 +252,7 @@ class ModelSlave(_PythonFmuSlave):
             return self._discard(current_time, f"the communication step size {step_size!r} s "
                                                f"(at t = {current_time!r} s) is not a finite "
                                                f"positive number")
-        saved = self._get_fmu_state()
+        saved = self._step_snapshot()
         try:
             self.compute(current_time, step_size)
             bad = self._non_finite_output()
@@ -254,22 +260,59 @@ class ModelSlave(_PythonFmuSlave):
                 raise ValueError(f"the step would give output {bad}; the state before the "
                                  f"step is kept")
         except ValueError as err:
-            self._set_fmu_state(saved)
+            self._restore_snapshot(saved)
             return self._discard(current_time, str(err))
         except (OverflowError, FloatingPointError) as err:
             # inputs that drive the model out of floating point's range (e.g. 1e300 V)
-            self._set_fmu_state(saved)
+            self._restore_snapshot(saved)
             return self._discard(current_time, f"the inputs drive the model out of the numeric "
                                                f"range ({type(err).__name__}: {err}); the state "
                                                f"before the step is kept")
         except Exception:  # a bug must not take the host down: report it
-            self._set_fmu_state(saved)
+            self._restore_snapshot(saved)
             self.log(f"step at t = {current_time!r} s failed:\n{traceback.format_exc()}",
                      Fmi2Status.error)
             return False
         return True
 
+    def _step_snapshot(self):
+        """What a step may change: the outputs and the model's state (for a refused step)."""
+        return tuple(getattr(self, n) for n in self._outputs), self.model_state()
+
+    def _restore_snapshot(self, saved) -> None:
+        outputs, model = saved
+        for name, value in zip(self._outputs, outputs):
+            setattr(self, name, value)
+        self.set_model_state(model)
+
     # -- value access: never raise into pythonfmu (see exit_initialization_mode) ----
+    # Real inputs and every get take fast paths (a master calls them at every step);
+    # the rest goes through _set with all its checks and messages.
+    def set_real(self, vrs, values):
+        try:
+            names, fast = self._names, self._fast_input
+            for vr, value in zip(vrs, values):
+                if fast[vr] and value - value == 0.0:      # a finite number (inf, nan fail)
+                    setattr(self, names[vr], value)
+                elif self._is_real[vr]:
+                    self._set(names[vr], value)
+                else:
+                    self._refuse(f"fmi2SetReal of {names[vr]}, an Integer, refused")
+        except Exception as err:
+            self._refuse(f"fmi2SetReal of value references {list(vrs)} refused: {err}")
+
+    def get_real(self, vrs):
+        try:
+            names, real = self._names, self._is_real
+            out = [getattr(self, names[vr]) for vr in vrs]
+            if not all(real[vr] for vr in vrs):
+                self._refuse(f"fmi2GetReal of an Integer among {[names[vr] for vr in vrs]} refused")
+                return [0.0] * len(vrs)
+            return out
+        except Exception as err:
+            self._refuse(f"fmi2GetReal of value references {list(vrs)} refused: {err}")
+            return [0.0] * len(vrs)
+
     def _guard(self, call, what, vrs, *args):
         try:
             return call(vrs, *args)
@@ -277,18 +320,11 @@ class ModelSlave(_PythonFmuSlave):
             self._refuse(f"{what} of value references {list(vrs)} refused: {err}")
             return None
 
-    def set_real(self, vrs, values):
-        self._guard(super().set_real, "fmi2SetReal", vrs, values)
-
     def set_integer(self, vrs, values):
         self._guard(super().set_integer, "fmi2SetInteger", vrs, values)
 
     def set_boolean(self, vrs, values):
         self._guard(super().set_boolean, "fmi2SetBoolean", vrs, values)
-
-    def get_real(self, vrs):
-        out = self._guard(super().get_real, "fmi2GetReal", vrs)
-        return out if out is not None else [0.0] * len(vrs)
 
     def get_integer(self, vrs):
         out = self._guard(super().get_integer, "fmi2GetInteger", vrs)
