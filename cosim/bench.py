@@ -89,7 +89,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import Scenario, simulate
+from .master import Scenario, _schedule, _value_at, simulate  # the master's input-schedule rule
 from .scenarios import fig7
 from .system import GAUSS_SEIDEL, ORDER, blocks, fmu_paths
 
@@ -123,25 +123,6 @@ def experiment(stop_time: float = 10.0, step: float = 1e-3, quick: bool = False)
 
 def _n_steps(sc: Scenario) -> int:
     return max(0, round((sc.stop_time - sc.start_time) / sc.step))
-
-
-def _schedule(value):
-    if isinstance(value, (list, tuple)):
-        pts = sorted((float(t), v) for t, v in value)
-        return [t for t, _ in pts], [v for _, v in pts]
-    return [-math.inf], [value]
-
-
-def _value_at(sched, t):
-    """The master's rule: the last step at or before t (1e-12 s slack)."""
-    times, values = sched
-    v = values[0]
-    for tt, vv in zip(times, values):
-        if tt <= t + 1e-12:
-            v = vv
-        else:
-            break
-    return v
 
 
 def plain_models(sc: Scenario):

@@ -437,6 +437,7 @@ def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True,
 
 
 def _value_at(sched, t):
+    """The value of a piecewise-constant input at t: the last step at or before t (1e-12 s slack)."""
     times, values = sched
     v = values[0]
     for tt, vv in zip(times, values):
