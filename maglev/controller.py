@@ -152,9 +152,13 @@ class MaglevController:
 
     def get_state(self):
         """The whole internal state (a deep copy), for a rollback."""
-        s = self.s
-        return {k: ([list(v) if isinstance(v, list) else v for v in s[k]] if isinstance(s[k], list) else s[k])
-                for k in s} | {"init": self._initialised, "sensors": self.sensors.get_state()}
+        # every value of self.s is a number, a list of numbers or a list of lists of numbers:
+        # copying two levels deep copies it all (this runs before every FMU step)
+        state = {k: ([x[:] if type(x) is list else x for x in v] if type(v) is list else v)
+                 for k, v in self.s.items()}
+        state["init"] = self._initialised
+        state["sensors"] = self.sensors.get_state()
+        return state
 
     def set_state(self, state) -> None:
         state = dict(state)
