@@ -64,7 +64,7 @@ def configuration(fmu_dir, scenario=None):
     from fmpy.model_description import (BaseUnit, CoSimulation, DefaultExperiment, ModelDescription,
                                         ModelVariable, Unit, Unknown)
 
-    from cosim.system import COMPONENTS, ORDER, blocks, fmu_paths
+    from cosim.system import ORDER, blocks, fmu_paths
 
     scenario = scenario if scenario is not None else experiment()
     constants, schedules = split_settings(scenario)

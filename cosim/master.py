@@ -391,7 +391,6 @@ def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True,
         apply_inputs(t)
         record(t)
         n_steps = max(0, round((scenario.stop_time - scenario.start_time) / h))
-        dist, ctrl, plant = fmus["disturbance"], fmus["controller"], fmus["plant"]
         by_src = {}
         for src, dst, blk, view in links:
             by_src.setdefault(src, []).append((dst, blk, view))

@@ -46,8 +46,7 @@ from operator import mul
 
 from . import geometry
 from .design import (GAP_LENGTH, MODES, SEMI_ZERO_POWER, VOLTAGE_DISTURBANCE, ZERO_POWER,
-                     cached_design, dof_model)
-from .magnet import equilibrium_current
+                     cached_design)
 from .parameters import GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
 from .sensors import GapSensorMonitor
 
@@ -119,7 +118,6 @@ class MaglevController:
         self.dob = bool(disturbance_observer)
         self.integral = bool(integral)
         self.z_min, self.z_max, self.i_min, self.i_max = z_min, z_max, i_min, i_max
-        self._m = (p.m, p.J_alpha / p.d ** 2, p.J_beta / p.d ** 2)
         self._lpf = 1.0 - math.exp(-2.0 * math.pi * fc * Ts)
         self._sched = 1.0 - math.exp(-Ts / SCHEDULE_TAU)
         a = p.L / CURRENT_LIMIT_TAU
@@ -260,7 +258,6 @@ class MaglevController:
             0 gap-length, 1 zero-power, 2 semi-zero-power.
         """
         s = self.s
-        p = self.p
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
         if not self._initialised and max(gaps) <= GAP_TRACK and not any(currents):
