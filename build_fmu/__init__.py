@@ -16,10 +16,11 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
+
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
 MODEL_PACKAGE = ROOT / "maglev"
-DEFAULT_OUT = ROOT / "build" / "fmus"
 
 #: FMU name -> slave script in fmu_src.
 FMUS = {
@@ -99,7 +100,7 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> di
     """Build the FMUs into ``out``; returns {name: path}.
 
     With ``system`` (default: when all three FMUs are built) it also writes,
-    from them and ``cosim.system``, the SSP file ``MaglevSystem.ssp``
+    from them and ``system.wiring``, the SSP file ``MaglevSystem.ssp``
     (``build_fmu.ssp``) and the container FMU ``MaglevClosedLoop.fmu``
     (``build_fmu.container``), both with the demo experiment's settings as
     their defaults.

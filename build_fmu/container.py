@@ -3,7 +3,7 @@
 Any FMI 2.0 co-simulation host loads it as one FMU. Inside, fmpy's container
 (a compiled library, ``binaries/<platform>/container_fmu``, configured by
 ``resources/container.json``) instantiates the three FMUs extracted under
-``resources/<FMU>/`` and wires them as ``cosim.system.CONNECTIONS`` says.
+``resources/<FMU>/`` and wires them as ``system.wiring.CONNECTIONS`` says.
 
 What the container (fmpy 0.3.32) does, read in its source and checked here:
 
@@ -64,7 +64,7 @@ def configuration(fmu_dir, scenario=None):
     from fmpy.model_description import (BaseUnit, CoSimulation, DefaultExperiment, ModelDescription,
                                         ModelVariable, Unit, Unknown)
 
-    from cosim.system import ORDER, blocks, fmu_paths
+    from system.wiring import ORDER, blocks, fmu_paths
 
     scenario = scenario if scenario is not None else experiment()
     constants, schedules = split_settings(scenario)

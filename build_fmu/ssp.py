@@ -1,10 +1,10 @@
-"""The closed loop as an SSP 1.0 file, ``MaglevSystem.ssp``, made from ``cosim.system``.
+"""The closed loop as an SSP 1.0 file, ``MaglevSystem.ssp``, made from ``system.wiring``.
 
 The archive holds
 
 - ``SystemStructure.ssd``: one system ``MaglevSystem`` with the three
-  components of ``cosim.system.COMPONENTS`` (in the Gauss-Seidel order
-  ``cosim.system.ORDER``), the connections of ``cosim.system.CONNECTIONS``,
+  components of ``system.wiring.COMPONENTS`` (in the Gauss-Seidel order
+  ``system.wiring.ORDER``), the connections of ``system.wiring.CONNECTIONS``,
   a connector for every connected input and for every output (fmpy.ssp
   records connectors only), the units in SI base units, and a
   ``DefaultExperiment`` (start, stop) with an annotation giving the
@@ -47,7 +47,7 @@ What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
   drives the coils to +e_max and the magnet hits the track after about 25 ms,
   where the permanent magnets hold it. ``simulate`` below therefore primes
   the connectors from the FMUs (``connectors_from_fmus``), after which the
-  run equals cosim.master's Jacobi run to the bit; the lasting fix belongs in
+  run equals cosim.engine.master's Jacobi run to the bit; the lasting fix belongs in
   the controller (a first sample that is not a plausible measurement).
 - A result row has the time at the start of a step and the values at its
   end; there is no row at the start time.
@@ -102,13 +102,13 @@ def _fmt(value) -> str:
 def experiment(scenario=None, order: str | None = None):
     """The Scenario the SSP's and container's defaults are made of.
 
-    The demo experiment (``cosim.scenarios.DEMO()``), stepped in ``order``
+    The demo experiment (``system.scenarios.DEMO()``), stepped in ``order``
     (default: Jacobi, what fmpy.ssp and fmpy's container do), with the
     controller's ``delay_steps`` set to match it (1 for Jacobi, 0 for
     Gauss-Seidel) unless the scenario sets it itself.
     """
-    from cosim import scenarios
-    from cosim.system import GAUSS_SEIDEL, JACOBI
+    from system import scenarios
+    from maglev.timing import GAUSS_SEIDEL, JACOBI
 
     scenario = scenario if scenario is not None else scenarios.DEMO()
     order = order or JACOBI
@@ -142,7 +142,7 @@ def _variables(fmu_dir) -> dict:
     """Instance -> {name: fmpy ModelVariable} of its FMU."""
     from fmpy import read_model_description
 
-    from cosim.system import fmu_paths
+    from system.wiring import fmu_paths
 
     return {inst: {v.name: v for v in read_model_description(str(path)).modelVariables}
             for inst, path in fmu_paths(fmu_dir).items()}
@@ -192,7 +192,7 @@ def parameter_set_xml(constants: dict, variables: dict, name: str) -> bytes:
 
 def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> bytes:
     """SystemStructure.ssd of the closed loop."""
-    from cosim.system import COMPONENTS, CONNECTIONS, ORDER
+    from system.wiring import COMPONENTS, CONNECTIONS, ORDER
 
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=SYSTEM_NAME,
                       generationTool="maglev-fmu build_fmu.ssp")
@@ -261,7 +261,7 @@ def write_ssp(fmu_dir, out=None, scenario=None) -> Path:
     the experiment whose settings are the defaults (default: ``experiment()``,
     the demo experiment in Jacobi order).
     """
-    from cosim.system import COMPONENTS, fmu_paths
+    from system.wiring import COMPONENTS, fmu_paths
 
     scenario = scenario if scenario is not None else experiment()
     out = Path(out) if out is not None else Path(fmu_dir) / SSP_NAME
@@ -324,7 +324,7 @@ def connectors_from_fmus():
     its connected inputs. Here ``fmpy.ssp.simulation.instantiate_fmu`` is
     wrapped: after each FMU is initialised its connectors take its present
     values, and once all are, every connection copies its source's value to
-    its destination (what ``cosim.master`` does before its first step). A
+    its destination (what ``cosim.engine.master`` does before its first step). A
     monkeypatch of an fmpy internal, undone on exit; checked against 0.3.32.
     """
     from fmpy.ssp import simulation as sim

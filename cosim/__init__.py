@@ -1,1 +1,3 @@
-"""Co-simulation of the maglev FMUs with fmpy: the master, the paper's experiments, the report."""
+"""Running the closed loop: the co-simulation engine (``cosim.engine``), the paper's experiments
+and their report (``cosim.paper``), the benchmark (``cosim.bench``), the long run
+(``cosim.longrun``) and the command line (``python -m cosim``)."""

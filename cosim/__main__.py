@@ -47,12 +47,12 @@ def parse_set(items) -> dict:
 
 def missing_fmus(fmu_dir) -> list[Path]:
     """The FMUs the master needs that are not in ``fmu_dir``."""
-    from .system import fmu_paths
+    from system.wiring import fmu_paths
     return [p for p in fmu_paths(fmu_dir).values() if not p.is_file()]
 
 
 def _parser() -> argparse.ArgumentParser:
-    from build_fmu import DEFAULT_OUT
+    from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
     ap = argparse.ArgumentParser(prog="cosim", description="Co-simulate the paper's experiments on the "
                                  "maglev FMUs, check its claims, write figures, data and a report.")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -80,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of ``python -m cosim`` and of the ``cosim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    from .experiments import EXPERIMENTS
+    from .paper.experiments import EXPERIMENTS
     if args.command == "list":
         width = max(len(n) for n in EXPERIMENTS)
         for name, exp in EXPERIMENTS.items():
@@ -108,9 +108,9 @@ def main(argv=None) -> int:
 
 
 def _run(name, fmu_dir, out_dir, overrides, progress) -> int:
-    from .experiments import EXPERIMENTS, show_progress
-    from .fmu import CosimError
-    from .master import ScenarioError
+    from .paper.experiments import EXPERIMENTS, show_progress
+    from .engine.fmu import CosimError
+    from .engine.validation import ScenarioError
     exp = EXPERIMENTS[name]
     print(f"{name}: {exp.title}")
     try:
@@ -137,7 +137,7 @@ def _run(name, fmu_dir, out_dir, overrides, progress) -> int:
 
 
 def _report(names, fmu_dir, out_dir, overrides, progress) -> int:
-    from .report import build_report
+    from .paper.report import build_report
     rep = build_report(out_dir, names, fmu_dir=fmu_dir, overrides=overrides, progress=progress)
     for name in names:
         if name in rep.errors:
@@ -155,5 +155,5 @@ def _report(names, fmu_dir, out_dir, overrides, progress) -> int:
 
 
 if __name__ == "__main__":
-    from .fmu import exit_process
+    from .engine.fmu import exit_process
     exit_process(main())

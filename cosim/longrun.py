@@ -35,7 +35,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .master import Scenario, simulate
+from cosim.engine.master import simulate
+from system.scenario import Scenario
 
 SEMI_ZERO_POWER = 2
 #: Mover speed [m/s], slot pitch [m], pole pitch [m] and ripple amplitudes [N].
@@ -274,5 +275,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    from .fmu import exit_process
-    exit_process(main())   # not sys.exit: pythonfmu 0.7.0's exit-time destructor (cosim.fmu)
+    from .engine.fmu import exit_process
+    exit_process(main())   # not sys.exit: pythonfmu 0.7.0's exit-time destructor (cosim.engine.fmu)

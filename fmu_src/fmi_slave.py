@@ -46,7 +46,7 @@ model warnings (``warn``)                      fmi2OK              fmi2Warning
 =============================================  ==================  ===================
 
 An error logged during a call is the call's failure for the project's master
-(``cosim.fmu.CheckedFMU``); another host sees it in its log and at the first
+(``cosim.engine.fmu.CheckedFMU``); another host sees it in its log and at the first
 doStep. Every message names the FMU's variable and what is wrong with it. The FMU is
 tolerant after fmi2Discard: its state is that before the refused step, and a
 master may retry (or roll back with setFMUstate, or terminate).
@@ -200,7 +200,7 @@ class ModelSlave(_PythonFmuSlave):
         # at a later garbage collection, seen here). A failed initialisation is
         # therefore logged with fmi2Error status, the call returns, and every
         # doStep is refused (fmi2Discard) with the same message; the project's
-        # master (cosim.fmu.CheckedFMU) treats an error logged during a call
+        # master (cosim.engine.fmu.CheckedFMU) treats an error logged during a call
         # as that call's failure.
         fail = "exitInitializationMode failed; every doStep will be refused"
         self._init_error = None

@@ -25,7 +25,7 @@ computes it, around the operating point the implementation is at:
     zero-power calculator (eq. 25 with i* = 0) lift* = Flpf / K_A as the
     command of the gap-length loop;
 
-- the master: with the Gauss-Seidel order of ``cosim.master`` the voltage
+- the master: with the Gauss-Seidel order of ``cosim.engine.master`` the voltage
   computed from the samples at t_k acts over [t_k, t_k+1], and the plant gets
   the disturbance's value at t_k+1 over that interval (the disturbance FMU's
   outputs after doStep(t, h) are its values at t + h). With the Jacobi order
@@ -48,11 +48,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER, c2d, dof_model
+from .design import c2d, dof_model
 from .magnet import equilibrium_current, force_slopes, zero_power_gap
+from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .parameters import G, MagnetParameters
+from .timing import GAUSS_SEIDEL, JACOBI
 
-GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 OUTPUTS = ("gap", "current")
 #: Units of the two outputs per newton of F_d.
 OUTPUT_UNITS = ("m/N", "A/N")

@@ -45,8 +45,8 @@ import math
 from operator import mul
 
 from . import geometry
-from .design import (GAP_LENGTH, MODES, SEMI_ZERO_POWER, VOLTAGE_DISTURBANCE, ZERO_POWER,
-                     cached_design)
+from .design import VOLTAGE_DISTURBANCE, cached_design
+from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .parameters import GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
 from .sensors import GapSensorMonitor
 

@@ -34,11 +34,9 @@ import numpy as np
 import scipy.signal
 
 from .magnet import force_slopes, pole_force
+from .modes import ZERO_POWER
 from .parameters import G, MagnetParameters
 
-GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER = 0, 1, 2
-MODES = {GAP_LENGTH: "gap-length", ZERO_POWER: "zero-power",
-         SEMI_ZERO_POWER: "semi-zero-power"}
 
 #: Observer poles, as multiples of the magnitude of the controller's Kessler
 #: poles (sqrt(8)/tau = 56.6 rad/s at tau = 0.05 s): a few times faster, as the

@@ -29,9 +29,9 @@ def fmu_dir(tmp_path_factory) -> Path:
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
-    """End the session without the interpreter's exit handlers (see cosim.fmu.exit_process):
+    """End the session without the interpreter's exit handlers (see cosim.engine.fmu.exit_process):
     pythonfmu 0.7.0 can abort a process at exit after every test has passed."""
-    from cosim.fmu import exit_process
+    from cosim.engine.fmu import exit_process
     exit_process(getattr(config, "_maglev_exitstatus", 0))
 
 

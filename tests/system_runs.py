@@ -11,9 +11,9 @@ import functools
 import numpy as np
 
 from build_fmu.ssp import experiment
-from cosim import scenarios
-from cosim.master import simulate
-from cosim.system import GAUSS_SEIDEL, JACOBI
+from system import scenarios
+from cosim.engine.master import simulate
+from maglev.timing import GAUSS_SEIDEL, JACOBI
 
 #: Signals compared between the masters (all Real outputs that matter for the claim).
 SIGNALS = ("plant.z", "plant.theta", "plant.phi", *(f"plant.gap{k}" for k in range(1, 5)),
@@ -26,7 +26,7 @@ SIGNALS = ("plant.z", "plant.theta", "plant.phi", *(f"plant.gap{k}" for k in ran
 #: same and the results are equal to the bit (what is measured here). The one
 #: input that may differ is the communication-point time: fmpy.ssp
 #: accumulates t += h (an error of at most ~1e-11 s after 8000 steps),
-#: cosim.master and the container compute t = n h. The plant and controller
+#: cosim.engine.master and the container compute t = n h. The plant and controller
 #: only use h; the disturbance uses t to switch its step at t_step, so a time
 #: difference shows either as nothing or as a whole step of 20 N (a relative
 #: difference of order 1). 1e-9 separates "the same computation" from "a
@@ -47,7 +47,7 @@ def _run(fmu_dir: str, order: str, stop_time: float | None):
 
 
 def master_run(fmu_dir, order: str = JACOBI, stop_time: float | None = None):
-    """cosim.master's run of the demo experiment (Jacobi: delay_steps = 1; Gauss-Seidel: 0)."""
+    """cosim.engine.master's run of the demo experiment (Jacobi: delay_steps = 1; Gauss-Seidel: 0)."""
     return _run(str(fmu_dir), order, stop_time)
 
 

@@ -10,7 +10,7 @@ import pytest
 from maglev import analysis
 from maglev.analysis import closed_loop, db
 from maglev.controller import MaglevController
-from maglev.design import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
+from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.magnet import force_slopes
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant, PlantInputs
@@ -153,7 +153,7 @@ def test_frequency_response_is_the_steady_state_of_the_loop():
 
 
 def _nonlinear_run(mode, F, fc=0.5, delay_steps=0, order=analysis.GAUSS_SEIDEL):
-    """The controller and the nonlinear plant in plain Python, stepped as cosim.master does."""
+    """The controller and the nonlinear plant in plain Python, stepped as cosim.engine.master does."""
     ctl = MaglevController(fc=fc, delay_steps=delay_steps)
     plant = MaglevPlant()
     Ts = ctl.Ts

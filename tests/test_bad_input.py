@@ -20,7 +20,7 @@ fmi2Discard; fmi2Error and fmi2Warning cannot be returned at all, see
 - NaN parameter, or a parameter out of its range: exitInitializationMode
   returns fmi2OK but logs an error with the parameter's name (and allowed
   range), and every doStep after it is fmi2Discard with the same message
-  (``cosim.fmu.CheckedFMU`` treats the logged error as the call's failure);
+  (``cosim.engine.fmu.CheckedFMU`` treats the logged error as the call's failure);
 - a fixed parameter set after initialisation: fmi2OK with a warning, kept,
   the next doStep fmi2Discard;
 - doStep before initialisation, or with a step size that is not finite and
@@ -56,7 +56,7 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
     from fmpy import extract
     from fmpy.fmi1 import FMICallException
 
-    from cosim.fmu import CheckedFMU
+    from cosim.engine.fmu import CheckedFMU
 
     unzipped = {}
 
@@ -327,9 +327,9 @@ if __name__ == "__main__":  # pragma: no cover
     sys.path.insert(0, str(ROOT))
     _child(sys.argv[1])
     # all the work is done and printed: leave without pythonfmu 0.7.0's exit-time destructor,
-    # which aborts about one process in twenty (cosim.fmu.exit_process); a crash during the
+    # which aborts about one process in twenty (cosim.engine.fmu.exit_process); a crash during the
     # cases still shows as a non-zero status and a missing record
-    from cosim.fmu import exit_process
+    from cosim.engine.fmu import exit_process
     exit_process(0)
 
 

@@ -11,9 +11,9 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from cosim import bench
-from cosim.bench_floor import build_floor, interface
-from cosim.system import COMPONENTS
+from cosim.bench import bench
+from cosim.bench.floor import build_floor, interface
+from system.wiring import COMPONENTS
 
 
 def _finite(x) -> bool:

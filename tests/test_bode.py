@@ -1,6 +1,6 @@
 """Figs. 13/14: co-simulated FMUs against the linear closed loop of maglev.analysis.
 
-A handful of frequencies only (about 25 s of simulated time); ``cosim.bode.fig13`` and ``fig14``
+A handful of frequencies only (about 25 s of simulated time); ``cosim.paper.bode.fig13`` and ``fig14``
 measure more.
 """
 from __future__ import annotations
@@ -10,10 +10,10 @@ import csv
 import numpy as np
 import pytest
 
-from cosim import bode
+from cosim.paper import bode
 from maglev.analysis import closed_loop, db
 from maglev.controller import MaglevController
-from maglev.design import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
+from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 
 #: A reduced Fig. 13: a quasi-static point and one near the gap loop's corner for every mode.
 FREQS = {GAP_LENGTH: (0.2, 2.0), ZERO_POWER: (0.2, 2.0), SEMI_ZERO_POWER: (0.2, 2.0)}

@@ -3,7 +3,7 @@ and scipy (from PyPI), in a process whose working directory is outside the repos
 sys.path holds nothing of the project.
 
 The co-simulation there is a standalone fmpy loop written below (it imports nothing of this
-project; the wiring is handed to it as data from cosim.system): zero-power control with a 20 N
+project; the wiring is handed to it as data from system.wiring): zero-power control with a 20 N
 step force, after which the permanent magnets carry weight and force at zero current, at a gap
 of about 4.53 mm.
 
@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy
 import scipy
 
-from cosim.system import CONNECTIONS, ORDER, fmu_paths
+from system.wiring import CONNECTIONS, ORDER, fmu_paths
 
 ROOT = Path(__file__).resolve().parent.parent
 FMPY_VERSION = "0.3.32"

@@ -10,7 +10,7 @@ import pytest
 from fmpy.util import read_csv
 
 from cosim.__main__ import FINDING_FAILED, OK, USAGE, ERROR, main, parse_set
-from cosim.experiments import EXPERIMENTS
+from cosim.paper.experiments import EXPERIMENTS
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -3,7 +3,7 @@ fmpy.simulate_fmu to the result of the project's master.
 
 The container steps its components Jacobi-like (all doStep with the inputs of the last
 exchange, then every connection copied), so its default is controller.delay_steps = 1 and the
-reference is cosim.master in Jacobi order with delay_steps = 1: they agree to the bit. How far
+reference is cosim.engine.master in Jacobi order with delay_steps = 1: they agree to the bit. How far
 that is from the Gauss-Seidel run (delay_steps = 0, the voltages act without delay) is measured
 and bounded too.
 """
@@ -18,8 +18,9 @@ from fmpy import read_model_description, simulate_fmu
 
 from build_fmu.container import CONTAINER_NAME
 from build_fmu.ssp import experiment, split_settings
-from cosim import scenarios
-from cosim.system import COMPONENTS, CONNECTIONS, GAUSS_SEIDEL, JACOBI, ORDER, fmu_paths
+from system import scenarios
+from maglev.timing import GAUSS_SEIDEL, JACOBI
+from system.wiring import COMPONENTS, CONNECTIONS, ORDER, fmu_paths
 from system_runs import assert_same, master_run, max_differences
 
 

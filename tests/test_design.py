@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from maglev.design import (GAP_LENGTH, ZERO_POWER, ackermann, c2d, closed_loop_poles, design_dof,
-                           dof_model, expm, kessler_coefficients, kessler_poles)
+from maglev.design import (ackermann, c2d, closed_loop_poles, design_dof, dof_model, expm,
+                           kessler_coefficients, kessler_poles)
+from maglev.modes import GAP_LENGTH, ZERO_POWER
 from maglev.parameters import MagnetParameters
 
 P = MagnetParameters()

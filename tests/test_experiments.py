@@ -3,7 +3,7 @@ and the same physics asserted again directly on the CSV data the experiment wrot
 
 The direct assertions use only the recorded columns and the closed-form force law of
 ``maglev.magnet`` (not the experiments' own helpers), so a wrong analysis in
-``cosim.experiments`` cannot hide a wrong result. Some scenarios are shortened through the
+``cosim.paper.experiments`` cannot hide a wrong result. Some scenarios are shortened through the
 overrides mechanism where the claim allows it (the semi-zero-power currents decay with a time
 constant of about 1 / (2 pi fc) = 0.32 s, so 3 s after an event is ten of them).
 """
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from cosim import experiments as E
-from cosim import scenarios
+from cosim.paper import experiments as E
+from system import scenarios
 from maglev import magnet
 from maglev.parameters import G, MagnetParameters
 
@@ -230,7 +230,7 @@ def test_overrides_route_to_parameters_inputs_and_the_run():
     assert sc.inputs["controller.z_ref"] == 6e-3 and sc.inputs["controller.mode"] == 1
     assert sc.parameters["plant.m"] == 7.0 and sc.stop_time == 1.5
     assert scenarios.fig19a().stop_time == 2.0          # the original is left alone
-    from cosim.master import ScenarioError
+    from cosim.engine.validation import ScenarioError
     with pytest.raises(ScenarioError, match="stop_time"):
         E.apply_overrides(scenarios.fig7(), {"scenario.stoptime": 1})
     with pytest.raises(ScenarioError, match="instance"):

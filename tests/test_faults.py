@@ -22,9 +22,9 @@ import math
 import numpy as np
 import pytest
 
-from cosim.fmu import CheckedFMU
-from cosim.master import simulate
-from cosim.scenarios import fig19a
+from cosim.engine.fmu import CheckedFMU
+from cosim.engine.master import simulate
+from system.scenarios import fig19a
 from maglev import closed_loop
 from maglev.controller import MaglevController
 from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance

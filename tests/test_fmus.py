@@ -8,7 +8,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from build_fmu import FMUS
-from cosim.fmu import CheckedFMU, CosimError
+from cosim.engine.fmu import CheckedFMU, CosimError
 
 # The contract of ../shared/interface.md: name -> (causality, unit, type). Outside tools rely
 # on these names, units and signs; this test fails if one of them changes.

@@ -1,16 +1,18 @@
 """The master refuses a bad scenario before anything runs, saying which and what is allowed.
 
 "Before anything runs" is checked by replacing the master's door to the FMUs
-(``cosim.master.CheckedFMU``) with one that fails the test if it is ever
+(``cosim.engine.master.CheckedFMU``) with one that fails the test if it is ever
 called: the scenario must be refused from the modelDescription.xml alone.
 """
 from __future__ import annotations
 
 import pytest
 
-import cosim.master as master
-from cosim import scenarios
-from cosim.master import Scenario, ScenarioError, check_name, simulate, validate_scenario
+import cosim.engine.master as master
+from system import scenarios
+from cosim.engine.master import simulate
+from cosim.engine.validation import ScenarioError, check_name, validate_scenario
+from system.scenario import Scenario
 
 
 @pytest.fixture

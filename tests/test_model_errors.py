@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.master import Scenario, simulate
+from cosim.engine.master import simulate
+from system.scenario import Scenario
 from maglev import closed_loop
 from maglev.controller import MaglevController
 from maglev.parameters import MagnetParameters

@@ -12,7 +12,7 @@ What fmpy.ssp (0.3.32) honours is checked here, not assumed:
   touching the track) and currents = 0; the controller takes that for no measurement and
   waits (before it did, that sent the real magnet to the track, where its permanent magnets
   held it). ``build_fmu.ssp.simulate`` primes the connectors from the FMUs
-  (what a master's initial exchange does) and then matches cosim.master to the bit.
+  (what a master's initial exchange does) and then matches cosim.engine.master to the bit.
 """
 from __future__ import annotations
 
@@ -29,8 +29,9 @@ from fmpy.ssp.ssd import read_ssd
 
 from build_fmu import ssp
 from build_fmu.ssp import SSP_NAME, SSV_RESOURCE, experiment, split_settings
-from cosim import scenarios
-from cosim.system import COMPONENTS, CONNECTIONS, JACOBI, ORDER
+from system import scenarios
+from maglev.timing import JACOBI
+from system.wiring import COMPONENTS, CONNECTIONS, ORDER
 from system_runs import assert_same, master_run
 
 
@@ -141,7 +142,7 @@ def test_start_values_baked_into_model_description_do_nothing(fmu_dir, tmp_path)
 
 def test_simulate_ssp_matches_the_master(ssp_path, fmu_dir):
     """The whole demo experiment: fmpy.ssp (parameter set, step and stop time from the file,
-    connectors primed) against cosim.master in Jacobi order with delay_steps = 1."""
+    connectors primed) against cosim.engine.master in Jacobi order with delay_steps = 1."""
     res = ssp.simulate(ssp_path)
     ref = master_run(fmu_dir, JACOBI).data
     h = ssp.default_experiment(ssp_path)["stepSize"]

@@ -1,4 +1,4 @@
-"""What an experiment is and what it gives back (shared by ``cosim.experiments`` and ``cosim.report``)."""
+"""What an experiment is and what it gives back (shared by ``cosim.paper.experiments`` and ``cosim.paper.report``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field

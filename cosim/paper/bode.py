@@ -10,7 +10,7 @@ Two sources, compared point by point:
 - the curves: the linear discrete closed loop of ``maglev.analysis``, the
   controller's own designs at the operating point it is at, the plant
   linearised there, and the master's timing;
-- the points: co-simulations of the three FMUs (``cosim.master.simulate``,
+- the points: co-simulations of the three FMUs (``cosim.engine.master.simulate``,
   Gauss-Seidel) under a sinusoidal force F_amp sin(2 pi f t) from t = 0. The
   response is read off after the loop's fast transients have settled (a time
   derived from the closed loop's eigenvalues), over whole periods, by a
@@ -40,12 +40,13 @@ import numpy as np
 from maglev import analysis
 from maglev.analysis import db
 from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, MaglevController
-from maglev.design import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
+from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import PARAMETER_INFO, Z0, MagnetParameters
 
 from .experiment import Finding, Outcome
-from .master import Scenario, simulate
-from .system import fmu_paths
+from cosim.engine.master import simulate
+from system.scenario import Scenario
+from system.wiring import fmu_paths
 
 #: Cut-offs of the semi-zero-power low-pass filter of Figs. 13 and 14 [Hz].
 FC_FIG13, FC_FIG14 = 0.5, 0.1
@@ -98,7 +99,7 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
     overrides : dict
         "instance.variable" -> value; controller.mode and controller.z_ref
         replace the inputs, "scenario.order" and "scenario.step" the run's
-        settings (as in ``cosim.experiments``), everything else is a
+        settings (as in ``cosim.paper.experiments``), everything else is a
         parameter. "scenario.stop_time" is refused: every point's duration is
         planned.
     F_amp : float

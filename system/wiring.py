@@ -1,4 +1,4 @@
-"""The closed loop as data: which FMUs, how they are wired, in which order they step.
+"""Which FMUs make up the closed loop, how they are wired, in which order they step.
 
 This is the one place the wiring of ``../shared/interface.md`` is written; the
 master, the SSP file and the container FMU are all made from it.
@@ -6,6 +6,9 @@ master, the SSP file and the container FMU are all made from it.
 from __future__ import annotations
 
 from pathlib import Path
+
+#: Where ``python -m build_fmu`` writes the FMUs and the tools look for them by default.
+DEFAULT_FMU_DIR = Path(__file__).resolve().parent.parent / "build" / "fmus"
 
 #: Instance name -> FMU (model) name.
 COMPONENTS = {
@@ -25,8 +28,6 @@ CONNECTIONS = (
 #: Gauss-Seidel order of the contract's Timing section: the voltages computed
 #: from the samples at t act on the plant over [t, t + h] without delay.
 ORDER = ("disturbance", "controller", "plant")
-
-GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 
 
 def fmu_paths(fmu_dir) -> dict[str, Path]:

@@ -2,12 +2,11 @@
 
 Each experiment is a function ``figN(fmu_dir, out_dir, overrides=None) -> Outcome``
 registered in ``EXPERIMENTS``. It co-simulates the scenario(s) of
-``cosim.scenarios`` with the three FMUs (``cosim.master.simulate``; the plain
-Python models are never stepped here), writes one CSV per run and a PNG laid
+``system.scenarios`` with the three FMUs (``cosim.engine.master.simulate``; the
+plain Python models are never stepped here), writes one CSV per run and a PNG laid
 out like the paper's figure into ``out_dir``, and returns an ``Outcome``
 whose findings put each statement of the paper beside what the co-simulation
-gave. ``fig13`` and ``fig14`` (Bode diagrams) live in ``cosim.bode`` and are
-imported only when they run.
+gave. ``fig13`` and ``fig14`` (Bode diagrams) live in ``cosim.paper.bode``.
 
 Overrides map "instance.variable" to a value that replaces the scenario's
 (a parameter, or a constant for a scheduled input such as controller.z_ref);
@@ -37,7 +36,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import importlib
 import math
 from pathlib import Path
 
@@ -48,10 +46,14 @@ from maglev import magnet
 from maglev.geometry import S_A, S_B
 from maglev.parameters import G, MagnetParameters, parameter_names
 
-from . import plots, scenarios
+from system import scenarios
+
+from . import bode, plots
 from .experiment import Experiment, Finding, Outcome
-from .master import Result, Scenario, ScenarioError, simulate, unknown_name
-from .system import COMPONENTS
+from cosim.engine.master import Result, simulate
+from cosim.engine.validation import ScenarioError, unknown_name
+from system.scenario import Scenario
+from system.wiring import COMPONENTS
 
 #: Steady gap error taken as "none" in gap-length control [m].
 GAP_ACCURACY = 1e-6
@@ -88,7 +90,7 @@ def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario
 
     Raises
     ------
-    cosim.master.ScenarioError
+    cosim.engine.validation.ScenarioError
         For a name that is not "instance.variable" with a known instance (the
         master checks the variables themselves when the run starts).
     """
@@ -114,9 +116,9 @@ def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario
 def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = None) -> Result:
     """Co-simulate ``sc`` with ``overrides`` on the FMUs in ``fmu_dir``; CSV to out_dir/<name>.csv.
 
-    Raises ``cosim.master.ScenarioError`` (before anything runs) for an
+    Raises ``cosim.engine.validation.ScenarioError`` (before anything runs) for an
     override naming no variable of the FMUs or of the wrong type, and
-    ``cosim.fmu.CosimError`` when an FMU stops the run (the CSV then holds the
+    ``cosim.engine.fmu.CosimError`` when an FMU stops the run (the CSV then holds the
     rows up to that point).
     """
     sc = apply_overrides(sc, overrides, _free_inputs(fmu_dir) if overrides else ())
@@ -129,7 +131,7 @@ def _free_inputs(fmu_dir) -> set:
     """"instance.variable" of the FMUs' inputs that no connection drives (controller.z_ref, ...)."""
     from fmpy import read_model_description
 
-    from .system import CONNECTIONS, fmu_paths
+    from system.wiring import CONNECTIONS, fmu_paths
     driven = {(d, dv) for _, _, d, dv in CONNECTIONS}
     out = set()
     for inst, path in fmu_paths(fmu_dir).items():
@@ -940,25 +942,8 @@ TITLES = {
 }
 
 
-def _lazy(module: str, function: str):
-    """An experiment function that imports ``module`` only when it runs (cosim.bode may not exist yet)."""
-    def run(fmu_dir, out_dir, overrides=None):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as err:
-            if err.name == module:
-                raise RuntimeError(f"{function} needs {module}, which is not there (yet)") from err
-            raise
-        fn = getattr(mod, function)
-        run.__doc__ = fn.__doc__ or run.__doc__     # the report shows the real description
-        return fn(fmu_dir, out_dir, overrides or {})
-    run.__name__ = function
-    run.__doc__ = f"``{module}.{function}``, imported when it runs."
-    return run
-
-
 _FUNCTIONS = {"fig6": fig6, "fig7": fig7, "fig9": fig9, "fig11": fig11, "fig12": fig12,
-              "fig13": _lazy("cosim.bode", "fig13"), "fig14": _lazy("cosim.bode", "fig14"),
+              "fig13": bode.fig13, "fig14": bode.fig14,
               "fig15": fig15, "fig19": fig19, "fig20": fig20, "fig21": fig21}
 
 #: The paper's experiments by name, in the order of the paper.

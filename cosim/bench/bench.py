@@ -1,13 +1,13 @@
 """``python -m cosim.bench``: what the FMUs cost, how exact they are, and how much memory a long run takes.
 
-The experiment is the zero-power one of Fig. 7 (``cosim.scenarios.fig7``: a 20 N
+The experiment is the zero-power one of Fig. 7 (``system.scenarios.fig7``: a 20 N
 step force from t = 1 s), run for 10 s with a 1 ms communication step. One run
 of the benchmark measures, side by side:
 
 1. **FMUs**: the three FMUs, freshly built from this checkout (``python -m
    build_fmu`` in a child process, so that this process imports the slaves
    from the extracted FMUs as any host does) unless ``--fmu-dir`` is given,
-   co-simulated by ``cosim.master.simulate``
+   co-simulated by ``cosim.engine.master.simulate``
    (Gauss-Seidel), end to end (instantiation, initialisation, stepping,
    recording every step in memory, freeing).
 2. **Python**: the same three plain-Python models (``maglev.plant.MaglevPlant``,
@@ -26,7 +26,7 @@ of the benchmark measures, side by side:
    Its convergence is checked by running it again at rtol = 1e-8, with the
    step bounded to h / 10, and with the other method (Radau; ``--no-radau``
    skips that one, the slowest).
-4. **Floor**: three trivial pythonfmu FMUs (``cosim.bench_floor``) with the real
+4. **Floor**: three trivial pythonfmu FMUs (``cosim.bench.floor``) with the real
    FMUs' variables, names and file names, whose doStep does nothing, driven by
    the same master: what FMI (fmpy + ctypes + pythonfmu) costs with no model.
 
@@ -41,7 +41,7 @@ designs of the cells the magnet visits after the step
 repeats find them cached, both alike.
 
 Time per call is measured by ``instrumented_run``: a copy of the master's
-Gauss-Seidel loop over ``cosim.fmu.CheckedFMU`` objects (the master's own
+Gauss-Seidel loop over ``cosim.engine.fmu.CheckedFMU`` objects (the master's own
 door to the FMUs, unchanged, no monkeypatching) with ``time.perf_counter``
 around every doStep, every block get/set and the recording of the row. It
 drives the same FMUs with the same set-up as the master, and the benchmark
@@ -89,9 +89,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import Scenario, _schedule, _value_at, simulate  # the master's input-schedule rule
-from .scenarios import fig7
-from .system import GAUSS_SEIDEL, ORDER, blocks, fmu_paths
+from system.scenario import Scenario, schedule, value_at  # the master's input-schedule rule
+from cosim.engine.master import simulate
+from system.scenarios import fig7
+from maglev.timing import GAUSS_SEIDEL
+from system.wiring import ORDER, blocks, fmu_paths
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -145,8 +147,8 @@ def plain_models(sc: Scenario):
     for name in sc.inputs:
         if name not in ("controller.z_ref", "controller.mode"):
             raise NotImplementedError(f"the plain-Python runs take controller.z_ref / mode inputs only, not {name!r}")
-    zref = _schedule(sc.inputs.get("controller.z_ref", Z0))
-    mode = _schedule(sc.inputs.get("controller.mode", 0))
+    zref = schedule(sc.inputs.get("controller.z_ref", Z0))
+    mode = schedule(sc.inputs.get("controller.mode", 0))
     return (MaglevPlant(), MaglevController(), LinearMotorDisturbance(DisturbanceParameters(**dpar)),
             zref, mode)
 
@@ -184,7 +186,7 @@ def _from_result(name, sc, res, wall, cpu) -> Run:
 
 
 def run_master(sc: Scenario, fmu_dir, name: str = "FMUs") -> Run:
-    """1 (or the floor): ``cosim.master.simulate`` end to end, results kept in memory."""
+    """1 (or the floor): ``cosim.engine.master.simulate`` end to end, results kept in memory."""
     c0 = time.process_time()
     res = simulate(sc, fmu_dir)
     cpu = time.process_time() - c0
@@ -224,7 +226,7 @@ def run_python(sc: Scenario, instrument: bool = False) -> Run:
         a = pc() if instrument else 0.0
         d = dist.at(t + h)
         b = pc() if instrument else 0.0
-        e = ctrl.step(h, plant.gaps, plant.currents, _value_at(zref, t), _value_at(mode, t))
+        e = ctrl.step(h, plant.gaps, plant.currents, value_at(zref, t), value_at(mode, t))
         c_out = (*e, ctrl.Fd_hat, ctrl.z_star, ctrl.gap_hat, ctrl.gap_rate_hat, *ctrl.torque_hat)
         c = pc() if instrument else 0.0
         plant.step(h, PlantInputs(e, d.F_z, d.T_alpha, d.T_beta, d.m_load, d.x_load, d.y_load))
@@ -289,7 +291,7 @@ def run_reference(sc: Scenario, rtol: float = 1e-10, method: str = "DOP853", sub
     for k in range(n):
         t = t0 + k * h
         d = dist.at(t + h)
-        e = ctrl.step(h, plant.gaps, plant.currents, _value_at(zref, t), _value_at(mode, t))
+        e = ctrl.step(h, plant.gaps, plant.currents, value_at(zref, t), value_at(mode, t))
         u = PlantInputs(e, d.F_z, d.T_alpha, d.T_beta, d.m_load, d.x_load, d.y_load)
         # the plant is autonomous under held inputs: integrate over (0, h) exactly
         sol = solve_ivp(lambda _t, x: deriv(x.tolist(), u), (0.0, h), y, method=method,
@@ -321,7 +323,7 @@ def errors(a: Run, b: Run) -> dict:
 def instrumented_run(sc: Scenario, fmu_dir) -> dict:
     """The master's Gauss-Seidel loop with perf_counter around every FMU call.
 
-    Set-up as in ``cosim.master.simulate`` (the same CheckedFMU objects,
+    Set-up as in ``cosim.engine.master.simulate`` (the same CheckedFMU objects,
     parameters, inputs, initialisation, value blocks and links). Returns mean
     and median microseconds per communication step of each doStep, of each
     FMU's get (fmi2GetReal, fmi2GetInteger of the recorded outputs), of each
@@ -332,8 +334,8 @@ def instrumented_run(sc: Scenario, fmu_dir) -> dict:
     """
     import ctypes
 
-    from .fmu import CheckedFMU
-    from .master import _split
+    from cosim.engine.fmu import CheckedFMU
+    from cosim.engine.master import _split
 
     if sc.order != GAUSS_SEIDEL:
         raise ValueError("the instrumented loop is Gauss-Seidel only")
@@ -347,14 +349,14 @@ def instrumented_run(sc: Scenario, fmu_dir) -> dict:
         scheds = {}
         for name, value in sc.inputs.items():
             inst, var = _split(name)
-            scheds[(inst, var)] = _schedule(value)
+            scheds[(inst, var)] = schedule(value)
         h, t = sc.step, sc.start_time
         for inst, f in fmus.items():
             f.time = t
             f.call("setupExperiment", startTime=t, stopTime=sc.stop_time)
             f.call("enterInitializationMode")
             f.set(params[inst])
-            f.set({var: _value_at(s, t) for (i, var), s in scheds.items() if i == inst})
+            f.set({var: value_at(s, t) for (i, var), s in scheds.items() if i == inst})
         for inst in ORDER:
             fmus[inst].call("exitInitializationMode")
         outs, ints = {}, {}
@@ -378,7 +380,7 @@ def instrumented_run(sc: Scenario, fmu_dir) -> dict:
 
         def apply_inputs(tt):
             for key, s in scheds.items():
-                v = _value_at(s, tt)
+                v = value_at(s, tt)
                 if v != sched_state[key]:
                     fmus[key[0]].set({key[1]: v})
                     sched_state[key] = v
@@ -704,7 +706,7 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
                           "t_step": sc.parameters["disturbance.t_step"], "steps": _n_steps(sc)}
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
         tmp = Path(tmp)
-        from .bench_floor import counts
+        from .floor import counts
 
         if fmu_dir is None:
             log("building the FMUs from this checkout ...")
@@ -713,7 +715,7 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
         fmu_dir = Path(fmu_dir)
         log("building the floor FMUs ...")
         floor_dir = tmp / "floor"
-        _subprocess([sys.executable, "-c", "import sys; from cosim.bench_floor import build_floor; "
+        _subprocess([sys.executable, "-c", "import sys; from cosim.bench.floor import build_floor; "
                      "build_floor(sys.argv[1], sys.argv[2])", str(fmu_dir), str(floor_dir)])
         figs["fmu_dir"] = str(fmu_dir)
         figs["interfaces"] = {inst: counts(p) for inst, p in fmu_paths(fmu_dir).items()}
@@ -853,7 +855,7 @@ def report(f: dict) -> str:
         f"controller {py['controller']:.1f} us, plant {py['plant']:.1f} us (steps and outputs)")
     add("")
     ins, insf = f["instrumented"], f["instrumented_floor"]
-    add("Per communication step, by call (instrumented copy of the master's loop over cosim.fmu.CheckedFMU;")
+    add("Per communication step, by call (instrumented copy of the master's loop over cosim.engine.fmu.CheckedFMU;")
     add(f"  perf_counter around each call, one call costs {ins['perf_counter_us']:.3f} us; it reproduces the master's")
     add(f"  results to {f['instrumented_matches_master']:.3g} m / A)")
     add(f"  {'us per step':28s} {'FMUs mean':>10s} {'median':>8s} {'floor mean':>11s} {'median':>8s} {'model':>8s}")
@@ -978,9 +980,3 @@ def main(argv=None) -> int:
         Path(args.json).write_text(json.dumps(_jsonable(figs), indent=1))
     return 0
 
-
-if __name__ == "__main__":
-    # not sys.exit: pythonfmu 0.7.0's exit-time destructor can abort a process after its work is
-    # done (cosim.fmu.exit_process); the memory child's figures are printed before it exits
-    from .fmu import exit_process
-    exit_process(main())

@@ -1,17 +1,16 @@
 """The settings of the paper's experiments, as data.
 
 Each entry is the Scenario a figure of the paper is co-simulated with (the
-experiments in ``cosim.experiments`` run and analyse them; ``build_fmu`` takes
+experiments in ``cosim.paper.experiments`` run and analyse them; ``build_fmu`` takes
 the semi-zero-power one as the default of the SSP file and the container FMU).
 Times in s, forces in N, gaps in m.
 """
 from __future__ import annotations
 
+from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import D_POLE, Z0
 
-from .master import Scenario
-
-GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER = 0, 1, 2
+from .scenario import Scenario
 
 
 def fig6(integral: bool) -> Scenario:

@@ -1,6 +1,6 @@
 """The report: every experiment run on the FMUs, its figures, and the paper's claims beside the results.
 
-``write_report(out_dir)`` runs the experiments of ``cosim.experiments`` (all,
+``write_report(out_dir)`` runs the experiments of ``cosim.paper.experiments`` (all,
 or the ones named), each into ``out_dir/<name>/``, and writes
 ``out_dir/report.md``: a summary table, then one section per experiment with
 its figure(s) embedded and a table putting each statement of the paper
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .experiment import Outcome
 from .experiments import EXPERIMENTS, show_progress
-from .fmu import CosimError
+from cosim.engine.fmu import CosimError
 
 PASS, FAIL = "✅ pass", "❌ **fail**"
 
@@ -73,7 +73,7 @@ def build_report(out_dir, names=None, *, fmu_dir=None, overrides=None, progress:
     KeyError
         For a name that is not an experiment.
     """
-    from build_fmu import DEFAULT_OUT
+    from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
     out_dir = Path(out_dir)
     fmu_dir = Path(fmu_dir) if fmu_dir is not None else DEFAULT_OUT
     names = list(EXPERIMENTS) if names is None else list(names)
@@ -114,7 +114,7 @@ def render(rep: ReportRun, names, fmu_dir, overrides=None) -> str:
         "J. Liu, K. Yakushi, T. Koseki: *Robust Control of a 4-Pole Electromagnet in Semi-Zero-Power "
         "Levitation Scheme with a Disturbance Observer*. Each experiment below co-simulates the three "
         "FMUs (MaglevPlant, MaglevController, LinearMotorDisturbance) with the fmpy master of "
-        "`cosim.master`, writes the results as CSV, draws the figure laid out like the paper's, and "
+        "`cosim.engine.master`, writes the results as CSV, draws the figure laid out like the paper's, and "
         "checks the paper's statements on the co-simulated data. Each tolerance is stated beside its "
         "claim and derived from the physics of the experiment (see `cosim/experiments.py`).",
         "",

@@ -1,0 +1,157 @@
+"""Checks of a scenario against the FMUs' model descriptions, before anything is loaded."""
+from __future__ import annotations
+
+import difflib
+import math
+import numbers
+
+from fmpy import read_model_description
+
+from maglev.timing import ORDERS
+from system.scenario import Scenario
+from system.wiring import COMPONENTS, CONNECTIONS, fmu_paths
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot run. ``problems``: one message per problem, each saying
+    what is wrong and what is allowed."""
+
+    def __init__(self, name: str | None, problems):
+        self.problems = list(problems)
+        if name is None:
+            super().__init__("; ".join(self.problems))
+        else:
+            super().__init__(f"scenario {name!r} cannot run:\n" +
+                             "\n".join(f"  - {p}" for p in self.problems))
+
+
+def unknown_name(kind: str, name, allowed) -> str:
+    """'unknown <kind> <name>; did you mean ...? (allowed: ...)', close matches by difflib."""
+    allowed = sorted(allowed)
+    close = difflib.get_close_matches(str(name), allowed, n=3, cutoff=0.6)
+    hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+    return f"unknown {kind} {name!r}{hint} (allowed: {', '.join(allowed)})"
+
+
+def check_name(kind: str, name, allowed) -> None:
+    """Raise ``ScenarioError`` if ``name`` is not one of ``allowed`` (e.g. an experiment's name)."""
+    if name not in allowed:
+        raise ScenarioError(None, [unknown_name(kind, name, allowed)])
+
+
+_TYPE_NEEDS = {"Real": "a finite number", "Integer": "an int", "Enumeration": "an int",
+               "Boolean": "a bool", "String": "a str"}
+
+
+def _type_ok(typ: str, value) -> bool:
+    if typ == "Real":
+        return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+                and math.isfinite(value))
+    if typ in ("Integer", "Enumeration"):
+        return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if typ == "Boolean":
+        return isinstance(value, bool)
+    return isinstance(value, str)
+
+
+def validate_scenario(scenario: Scenario, fmu_dir) -> None:
+    """Check ``scenario`` against the FMUs' modelDescription.xml, before anything runs.
+
+    Every "instance.variable" must name an instance of ``system.wiring`` and a
+    variable of its FMU: a parameter in ``parameters``, an input that no
+    connection drives in ``inputs``; every value must have the variable's type
+    (Real: a finite number, Integer: an int, Boolean: a bool), an input's
+    schedule being a constant or a list of (time, value) pairs; the times, the
+    step (a whole number of the controller's Ts) and the order must make
+    sense. Raises ``ScenarioError`` listing every problem, each with what is
+    allowed (close matches of a misspelt name by difflib). Reads only the
+    modelDescription.xml files: no FMU is instantiated.
+    """
+    problems = []
+    name = getattr(scenario, "name", "?")
+    paths = fmu_paths(fmu_dir)
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise ScenarioError(name, [f"no FMU {p} (build them with python -m build_fmu)" for p in missing])
+    mds = {inst: {v.name: v for v in read_model_description(str(p)).modelVariables}
+           for inst, p in paths.items()}
+    driven = {(d, dv): f"{s}.{sv}" for s, sv, d, dv in CONNECTIONS}
+
+    def number(what, value, positive=False):
+        ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+              and math.isfinite(value) and (value > 0 or not positive))
+        if not ok:
+            problems.append(f"{what} = {value!r}: must be a finite{' positive' if positive else ''} number")
+        return ok
+
+    if scenario.order not in ORDERS:
+        problems.append(f"order {scenario.order!r}: allowed {' or '.join(map(repr, ORDERS))}")
+    if (number("start_time", scenario.start_time) and number("stop_time", scenario.stop_time)
+            and scenario.stop_time < scenario.start_time):
+        problems.append(f"stop_time = {scenario.stop_time!r} s is before start_time = "
+                        f"{scenario.start_time!r} s")
+
+    def lookup(key, causality):
+        inst, dot, var = str(key).partition(".") if isinstance(key, str) else ("", "", "")
+        if not isinstance(key, str) or not dot or not var:
+            problems.append(f"{key!r} is not 'instance.variable' (instances: {', '.join(COMPONENTS)})")
+            return None
+        if inst not in mds:
+            problems.append(f"{key!r}: " + unknown_name("instance", inst, COMPONENTS))
+            return None
+        allowed = [n for n, v in mds[inst].items() if v.causality == causality and
+                   (causality != "input" or (inst, n) not in driven)]
+        v = mds[inst].get(var)
+        if v is None:
+            problems.append(f"{key!r}: " + unknown_name(f"{causality} of {inst}", var, allowed))
+            return None
+        if v.causality != causality:
+            where = {"parameter": "parameters", "input": "inputs"}.get(v.causality)
+            hint = f" (put it in the scenario's {where})" if where else ""
+            problems.append(f"{key!r} is {'an' if v.causality[0] in 'aeiou' else 'a'} "
+                            f"{v.causality}, not {'an' if causality == 'input' else 'a'} "
+                            f"{causality}{hint}; allowed: {', '.join(sorted(allowed))}")
+            return None
+        if causality == "input" and (inst, var) in driven:
+            problems.append(f"{key!r} is driven by {driven[(inst, var)]} and cannot be given; "
+                            f"inputs that can be given: {', '.join(sorted(allowed)) or 'none'}")
+            return None
+        return v
+
+    def typed(key, v, value):
+        if not _type_ok(v.type, value):
+            problems.append(f"{key} = {value!r} ({type(value).__name__}): wrong type, "
+                            f"{key} is {v.type} and needs {_TYPE_NEEDS.get(v.type, v.type)}")
+
+    for key, value in scenario.parameters.items():
+        v = lookup(key, "parameter")
+        if v is not None:
+            typed(key, v, value)
+    for key, value in scenario.inputs.items():
+        v = lookup(key, "input")
+        if v is None:
+            continue
+        if isinstance(value, (list, tuple)):
+            for point in value:
+                if not (isinstance(point, (list, tuple)) and len(point) == 2):
+                    problems.append(f"{key}: schedule point {point!r} is not a (time, value) pair")
+                    continue
+                number(f"{key}: time of {point!r}", point[0])
+                typed(key, v, point[1])
+        else:
+            typed(key, v, value)
+    if scenario.step is not None:
+        number("step", scenario.step, positive=True)
+    ts_var = mds["controller"].get("Ts")
+    ts = scenario.parameters.get("controller.Ts", ts_var.start if ts_var is not None else None)
+    h = scenario.step if scenario.step is not None else ts
+    try:
+        ts, h = float(ts), float(h)
+        n = round(h / ts)
+        if n < 1 or abs(n * ts - h) > 1e-9 * max(1.0, h):
+            problems.append(f"step = {h!r} s is not a whole number of the controller's sample "
+                            f"periods Ts = {ts!r} s")
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+        pass   # reported above as a bad number
+    if problems:
+        raise ScenarioError(name, problems)

@@ -1,0 +1,64 @@
+"""What one run of the closed loop is: its settings and its scheduled inputs.
+
+A ``Scenario`` names the parameters to set before initialisation, the inputs
+that no connection drives (a constant, or piecewise constant as a list of
+(time, value) steps), the stop time, the communication step and the master's
+order. ``schedule`` and ``value_at`` are the one rule of a piecewise-constant
+input, for the master and for the SSP file's own runs alike.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from maglev.timing import GAUSS_SEIDEL
+
+
+@dataclass
+class Scenario:
+    """What to simulate.
+
+    Attributes
+    ----------
+    name : str
+    stop_time : float
+        End of the run [s].
+    parameters : dict
+        "instance.variable" -> value, set before initialisation.
+    inputs : dict
+        "instance.variable" -> a constant, or a list of (time, value) steps,
+        for inputs that no connection drives (controller.z_ref, controller.mode).
+    step : float or None
+        Communication step [s]; default: the controller's Ts.
+    order : str
+        "gauss-seidel" or "jacobi".
+    start_time : float
+    """
+
+    name: str
+    stop_time: float
+    parameters: dict = field(default_factory=dict)
+    inputs: dict = field(default_factory=dict)
+    step: float | None = None
+    order: str = GAUSS_SEIDEL
+    start_time: float = 0.0
+
+
+def schedule(value):
+    """(times, values) of a piecewise-constant input: a constant, or a list of (time, value) steps."""
+    if isinstance(value, (list, tuple)):
+        pts = sorted((float(t), v) for t, v in value)
+        return [t for t, _ in pts], [v for _, v in pts]
+    return [-math.inf], [value]
+
+
+def value_at(sched, t):
+    """The value of a piecewise-constant input at t: the last step at or before t (1e-12 s slack)."""
+    times, values = sched
+    v = values[0]
+    for tt, vv in zip(times, values):
+        if tt <= t + 1e-12:
+            v = vv
+        else:
+            break
+    return v
