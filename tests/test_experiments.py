@@ -212,13 +212,10 @@ def test_fig21_unbalanced_load_tilts_the_magnet_on_poles_1_and_4(fmu_dir, tmp_pa
     assert min(np.min(g) for g in gap.values()) > 4e-3
 
 
-def test_registry_names_titles_and_lazy_bode():
+def test_registry_names_titles_and_an_unknown_name():
     assert list(E.EXPERIMENTS) == ["fig6", "fig7", "fig9", "fig11", "fig12", "fig13", "fig14", "fig15",
                                    "fig19", "fig20", "fig21"]
     assert all(e.name == n and e.title for n, e in E.EXPERIMENTS.items())
-    missing = E._lazy("cosim.no_such_module", "fig99")
-    with pytest.raises(RuntimeError, match="cosim.no_such_module"):
-        missing("fmus", "out", {})
     with pytest.raises(KeyError, match="fig8"):
         E.run("fig8", "fmus", "out")
 
