@@ -6,6 +6,11 @@ plumbing ``fmu_src/fmi_slave.py``. pythonfmu slaves share the host's Python
 interpreter, where module names are global: with a name unique to each FMU,
 two FMUs never clash, and a copy of ``maglev`` that the host has imported
 never shadows the one inside an FMU.
+
+After pythonfmu's build, ``build_fmu.model_description`` completes the
+FMU's modelDescription.xml from the slave's variable table (units, min/max,
+the model structure), and the documentation page is written from the
+completed description and the table.
 """
 from __future__ import annotations
 
@@ -17,6 +22,8 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
+
+from . import model_description
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
@@ -62,16 +69,26 @@ def _stage(script: Path, stage: Path) -> tuple[Path, Path]:
     return stage / script.name, lib
 
 
-def documentation_html(model_description: bytes, notes: str = "") -> str:
-    """An HTML page describing an FMU from its modelDescription.xml (``notes``: extra HTML)."""
+def documentation_html(model_description: bytes, notes: str = "", allowed: dict | None = None) -> str:
+    """An HTML page describing an FMU from its modelDescription.xml.
+
+    ``notes``: extra HTML; ``allowed``: variable name -> its allowed values as
+    the model's checks write them (``Var.allowed``), shown in a column
+    "allowed" (none without it).
+    """
     root = ElementTree.fromstring(model_description)
     name = root.get("modelName")
     rows = []
     for sv in root.find("ModelVariables"):
         typ = sv[0]
-        rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
-            sv.get("name"), sv.get("causality", "local"), typ.tag, typ.get("unit", ""),
-            typ.get("start", ""), sv.get("description", ""))) + "</tr>")
+        cells = [sv.get("name"), sv.get("causality", "local"), typ.tag, typ.get("unit", ""),
+                 typ.get("start", "")]
+        if allowed is not None:
+            cells.append(allowed.get(sv.get("name"), ""))
+        cells.append(sv.get("description", ""))
+        rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in cells) + "</tr>")
+    header = ["name", "causality", "type", "unit", "start", *(["allowed"] if allowed is not None else []),
+              "description"]
     de = root.find("DefaultExperiment")
     de_text = "" if de is None else ", ".join(f"{k} = {v}" for k, v in de.attrib.items())
     return f"""<!DOCTYPE html>
@@ -89,7 +106,7 @@ scipy (fmpy, OMSimulator's Python API), or a C host started with the Python libr
 {notes}
 <h2>Variables</h2>
 <table border="1" cellspacing="0" cellpadding="3">
-<tr><th>name</th><th>causality</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>
+<tr>{"".join(f"<th>{h}</th>" for h in header)}</tr>
 {chr(10).join(rows)}
 </table>
 </body></html>
@@ -116,9 +133,14 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> di
             path = Path(FmuBuilder.build_FMU(script, dest=out / f"{name}.fmu", project_files=[lib],
                                              needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
                                              canGetAndSetFMUstate=True, canSerializeFMUstate=False))
+            slave = model_description.slave_class(script, name)
+        with zipfile.ZipFile(path) as z:
+            xml = model_description.complete(z.read("modelDescription.xml"), slave.VARIABLES,
+                                             slave.OUTPUT_DEPENDENCIES)
+        model_description.replace_member(path, "modelDescription.xml", xml)
         with zipfile.ZipFile(path, "a") as z:
-            z.writestr("documentation/index.html",
-                       documentation_html(z.read("modelDescription.xml"), NOTES.get(name, "")))
+            z.writestr("documentation/index.html", documentation_html(
+                xml, NOTES.get(name, ""), {v.name: v.allowed for v in slave.VARIABLES}))
         built[name] = path
     if system is None:
         system = set(names or FMUS) == set(FMUS)

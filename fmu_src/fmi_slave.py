@@ -6,23 +6,56 @@ parameter values, at the end of initialisation) and ``compute(t, h)`` (advance
 the model over one communication step and write the outputs). Everything else
 is here:
 
-- registration of the variables with pythonfmu, with units, descriptions and
-  variabilities, and a modelDescription.xml that ``fmpy validate`` accepts
-  (UnitDefinitions, units on every Real, Outputs with their real
-  dependencies, InitialUnknowns), written by ``to_xml`` at build time;
+- registration of the variables with pythonfmu, with descriptions and
+  variabilities (the units, min/max, Outputs and InitialUnknowns of
+  modelDescription.xml are written by ``build_fmu.model_description`` from
+  the same table, after pythonfmu's build: this module writes no XML);
+- the FMI state machine, explicit (below);
 - parameter checks at initialisation: a bad parameter (out of its range, or
   a non-finite value refused when it was set) fails exitInitializationMode
   with a log message naming it and its allowed range;
 - input checks: a NaN or infinite input is refused and logged, the last
   valid value is kept, and the next doStep returns fmi2Discard, so no NaN ever
   reaches the model or an output;
-- doStep before initialisation, a step size that is not a finite positive
-  number, a fixed parameter set after initialisation, any exception from the
-  model, and a step that would give a non-finite output: logged, with
-  fmi2Discard, the state left as it was before the step (a following doStep
-  goes on from there);
+- a step size that is not a finite positive number, a fixed parameter set
+  after initialisation, any exception from the model, and a step that would
+  give a non-finite output: logged, with fmi2Discard, the state left as it was
+  before the step (a following doStep goes on from there);
 - getFMUstate / setFMUstate of the whole state, the model's internal states
   included (pythonfmu's own saves only the registered variables).
+
+The FMI states and the calls allowed in each, as the Reference-FMUs' state
+masks (``src/fmi2Functions.c``) keep them: ``STATES`` are bit flags, ``ALLOWED``
+maps each call to the states it is allowed in, and ``ModelSlave._allowed`` is
+the one place that checks a call against it and logs a refusal naming the call
+and the state.
+
+===========================  =====  =====  =====  ======  =====  =====================
+call                         inst.  init   step   init    term.  then
+                                    mode   compl. failed
+===========================  =====  =====  =====  ======  =====  =====================
+setupExperiment              yes                                 (same state)
+enterInitializationMode      yes                                 initialization mode
+exitInitializationMode              yes                          step complete, or
+                                                                 initialisation failed
+doStep                                     yes                   step complete
+terminate                                  yes    yes            terminated
+set an input                 yes    yes    yes    yes
+set a fixed parameter        yes    yes
+set an output (never)
+get, get/setFMUstate         yes    yes    yes    yes     yes    (setFMUstate: the
+                                                                 state saved)
+===========================  =====  =====  =====  ======  =====  =====================
+
+"Initialisation failed" is this FMU's own state: pythonfmu cannot return
+fmi2Error from exitInitializationMode, so for the host the call succeeded and
+the FMU is in step complete; every call a host may make there is allowed,
+except doStep, which is refused (fmi2Discard) with the reason of the failure.
+A refused doStep (fmi2Discard) leaves the FMU where it was, in step complete
+(FMI 2.0 would move to stepFailed): the state is that before the step, and a
+master may retry, roll back with setFMUstate or terminate. Getters are allowed
+in every state (pythonfmu answers them from the variables, start values
+before initialisation), so they carry no check: the fast paths stay fast.
 
 What status each case gets. pythonfmu 0.7 turns any Python exception, in
 any FMI call, into fmi2Fatal, and a doStep that returns False into
@@ -35,21 +68,23 @@ no call of these FMUs ever lets an exception out. So:
 case                                           the call returns    logged as
 =============================================  ==================  ===================
 NaN/inf input or parameter, setting an output  fmi2OK (refused,    fmi2Warning, naming
-or a fixed parameter after initialisation      value kept)         the variable
+or a fixed parameter after initialisation,     value kept)         the variable (and
+any set after terminate                                            the state)
 the next doStep                                fmi2Discard         fmi2Discard
-bad parameter at exitInitializationMode        fmi2OK (see below)  fmi2Error, naming it
+bad parameter at exitInitializationMode        fmi2OK (see above)  fmi2Error, naming it
 every doStep after that                        fmi2Discard         fmi2Discard
-doStep before initialisation, bad step size,   fmi2Discard         fmi2Discard
-model ValueError, non-finite output, overflow
+doStep in another state than step complete,    fmi2Discard         fmi2Discard
+bad step size, model ValueError, non-finite
+output, overflow
+setupExperiment, enter/exitInitialization-     fmi2OK (ignored)    fmi2Error, naming
+Mode or terminate in a state not allowed                           the call and state
 a model bug (any other exception) in doStep    fmi2Discard         fmi2Error + trace
 model warnings (``warn``)                      fmi2OK              fmi2Warning
 =============================================  ==================  ===================
 
 An error logged during a call is the call's failure for the project's master
 (``cosim.engine.fmu.CheckedFMU``); another host sees it in its log and at the first
-doStep. Every message names the FMU's variable and what is wrong with it. The FMU is
-tolerant after fmi2Discard: its state is that before the refused step, and a
-master may retry (or roll back with setFMUstate, or terminate).
+doStep. Every message names the FMU's variable and what is wrong with it.
 
 This module is bundled inside each FMU next to the model package, under a
 name unique to that FMU (see ``build_fmu``).
@@ -59,7 +94,6 @@ from __future__ import annotations
 import math
 import traceback
 from dataclasses import dataclass
-from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu import Integer, Real
@@ -87,6 +121,12 @@ class Var:
         An Integer rather than a Real.
     tunable : bool
         A parameter that may change after initialisation.
+    min, max : float or int or None
+        Smallest and largest value the model accepts (FMI 2.0's inclusive
+        ``min`` and ``max``), None where it checks no constant bound.
+    allowed : str
+        The allowed values as the model's checks write them (with the ends
+        that depend on other parameters), "" if any; for the documentation.
     """
 
     name: str
@@ -96,10 +136,63 @@ class Var:
     description: str
     integer: bool = False
     tunable: bool = False
+    min: float | None = None
+    max: float | None = None
+    allowed: str = ""
+
+
+def parameter_vars(params, prefix: str = "", **descriptions) -> tuple:
+    """The ``Var`` of each parameter of a ``maglev.metadata.ParameterTable`` (or any
+    iterable of ``Param``): name, default, unit, range from its metadata; the
+    description is ``prefix`` + the parameter's own, unless given by name in
+    ``descriptions``."""
+    return tuple(Var(p.name, "parameter", p.default, p.unit,
+                     descriptions.get(p.name, prefix + p.description), integer=p.integer,
+                     min=p.fmi_min, max=p.fmi_max, allowed=p.allowed())
+                 for p in params)
 
 
 _CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input,
               "output": Fmi2Causality.output}
+
+# -- the FMI states, as bit flags (the Reference-FMUs' state masks) --------------------
+INSTANTIATED = 1 << 0
+INITIALIZATION_MODE = 1 << 1
+STEP_COMPLETE = 1 << 2
+INIT_FAILED = 1 << 3        # exitInitializationMode failed (the host was told fmi2OK)
+TERMINATED = 1 << 4
+
+STATES = {INSTANTIATED: "instantiated", INITIALIZATION_MODE: "initialization mode",
+          STEP_COMPLETE: "step complete", INIT_FAILED: "initialisation failed",
+          TERMINATED: "terminated"}
+_ANY = INSTANTIATED | INITIALIZATION_MODE | STEP_COMPLETE | INIT_FAILED | TERMINATED
+_RUNNING = STEP_COMPLETE | INIT_FAILED      # where the host believes the FMU is stepping
+
+#: Call -> the states it is allowed in (see the module's table).
+ALLOWED = {
+    "setupExperiment": INSTANTIATED,
+    "enterInitializationMode": INSTANTIATED,
+    "exitInitializationMode": INITIALIZATION_MODE,
+    "doStep": STEP_COMPLETE,
+    "terminate": _RUNNING,
+    "set input": INSTANTIATED | INITIALIZATION_MODE | _RUNNING,
+    "set fixed parameter": INSTANTIATED | INITIALIZATION_MODE,
+    "set tunable parameter": INSTANTIATED | INITIALIZATION_MODE | _RUNNING,
+    "set output": 0,
+    "get": _ANY,
+    "getFMUstate": _ANY,
+    "setFMUstate": _ANY,
+}
+_SET_INPUT = ALLOWED["set input"]
+
+#: Why a call is refused in a state, where there is more to say than its name.
+_WHY = {
+    ("doStep", INSTANTIATED): "doStep called before initialisation (exitInitializationMode "
+                              "has not succeeded)",
+    ("doStep", INITIALIZATION_MODE): "doStep called before initialisation "
+                                     "(exitInitializationMode has not succeeded)",
+    ("doStep", TERMINATED): "doStep called after terminate",
+}
 
 
 class ModelSlave(_PythonFmuSlave):
@@ -112,7 +205,7 @@ class ModelSlave(_PythonFmuSlave):
     DEFAULT_EXPERIMENT: tuple = (0.0, 1.0, 1e-3)
     #: Outputs' dependencies on inputs within a step (default: none, so no
     #: master sees an algebraic loop: all outputs come from states, samples
-    #: or time).
+    #: or time); written into modelDescription.xml by build_fmu.
     OUTPUT_DEPENDENCIES: dict = {}
 
     author = "maglev-fmu project"
@@ -123,7 +216,11 @@ class ModelSlave(_PythonFmuSlave):
         self.description = self.DESCRIPTION
         self.default_experiment = DefaultExperiment(*self.DEFAULT_EXPERIMENT)
         self._vars = {v.name: v for v in self.VARIABLES}
-        self._initialised = False
+        self._state = INSTANTIATED
+        #: why exitInitializationMode failed (in INIT_FAILED), else None
+        self._init_error: str | None = None
+        #: start time given by setupExperiment [s]
+        self.start_time = 0.0
         self._pending_errors: list[str] = []
         self._refused_parameters: list[str] = []
         self._real_outputs = tuple(v.name for v in self.VARIABLES
@@ -137,9 +234,57 @@ class ModelSlave(_PythonFmuSlave):
         assert all(self.vars[vr].name == name for vr, name in enumerate(self._names))
         self._is_real = tuple(not v.integer for v in self.VARIABLES)
         self._fast_input = tuple(v.causality == "input" and not v.integer for v in self.VARIABLES)
+        self._no_fast = (False,) * len(self.VARIABLES)
         self._outputs = tuple(v.name for v in self.VARIABLES if v.causality == "output")
+        #: name -> the row of ALLOWED that setting it is
+        self._set_kind = {v.name: ("set output" if v.causality == "output" else
+                                   "set input" if v.causality == "input" else
+                                   "set tunable parameter" if v.tunable else "set fixed parameter")
+                          for v in self.VARIABLES}
 
-    # -- registration ----------------------------------------------------------
+    # -- the state machine: the one place a call is checked against ALLOWED -------------
+    @property
+    def state(self) -> str:
+        """Name of the present FMI state."""
+        return STATES[self._state]
+
+    def _allowed(self, call: str, t=None, name: str | None = None) -> bool:
+        """Whether ``call`` (a key of ALLOWED) is allowed in the present state; if not,
+        log the refusal, naming the call and the state.
+
+        A refused doStep (``t``: its communication point) is logged with
+        fmi2Discard status (do_step then returns False); a refused set (``name``:
+        the variable) with fmi2Warning, and reported again by the next doStep
+        (fmi2Discard); any other refused call with fmi2Error (pythonfmu cannot
+        return it; the call is ignored).
+        """
+        if ALLOWED[call] & self._state:
+            return True
+        message = f"{call} is not allowed in state {self.state}"
+        if call == "doStep":
+            if self._state == INIT_FAILED:
+                reason = (f"doStep called before initialisation (exitInitializationMode has not "
+                          f"succeeded: {self._init_error})")
+            else:
+                reason = _WHY.get((call, self._state))
+            self._discard(t, f"{reason}; {message}" if reason else message)
+        elif name is not None:
+            self._refuse(f"{self._set_refusal(name)}; {message}")
+        else:
+            self.log(f"{self.modelName}: fmi2{call[0].upper()}{call[1:]} refused: {message}",
+                     Fmi2Status.error)
+        return False
+
+    def _set_refusal(self, name: str) -> str:
+        """What is wrong with setting variable ``name`` now."""
+        v = self._vars[name]
+        if v.causality == "output":
+            return f"{name} is an output and cannot be set"
+        if v.causality == "parameter" and self._state & (_RUNNING | TERMINATED):
+            return (f"parameter {name} is fixed and cannot be set after initialisation "
+                    f"(kept {getattr(self, name)!r})")
+        return f"{v.causality} {name} cannot be set now (kept {getattr(self, name)!r})"
+
     def _register(self, v: Var) -> None:
         kind = Integer if v.integer else Real
         causality = _CAUSALITY[v.causality]
@@ -156,14 +301,9 @@ class ModelSlave(_PythonFmuSlave):
                                     setter=lambda value: self._set(name, value)))
 
     def _set(self, name: str, value) -> None:
+        if not self._allowed(self._set_kind[name], name=name):
+            return
         v = self._vars[name]
-        if v.causality == "output":
-            self._refuse(f"{name} is an output and cannot be set")
-            return
-        if v.causality == "parameter" and self._initialised and not v.tunable:
-            self._refuse(f"parameter {name} is fixed and cannot be set after initialisation "
-                         f"(kept {getattr(self, name)!r})")
-            return
         if not v.integer and not (isinstance(value, (int, float)) and math.isfinite(value)):
             self._refuse(f"{v.causality} {name} = {value!r} is not a finite number; "
                          f"the last valid value {getattr(self, name)!r} is kept",
@@ -179,7 +319,7 @@ class ModelSlave(_PythonFmuSlave):
         mean.
         """
         self.log(message, Fmi2Status.warning)
-        if parameter and not self._initialised:
+        if parameter and self._state & (INSTANTIATED | INITIALIZATION_MODE):
             self._refused_parameters.append(message)
         elif message not in self._pending_errors:
             self._pending_errors.append(message)
@@ -193,38 +333,53 @@ class ModelSlave(_PythonFmuSlave):
         """The present values of all variables of one causality, by name."""
         return {v.name: getattr(self, v.name) for v in self.VARIABLES if v.causality == causality}
 
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._allowed("setupExperiment"):
+            self.start_time = start_time
+
+    def enter_initialization_mode(self):
+        if self._allowed("enterInitializationMode"):
+            self._state = INITIALIZATION_MODE
+
     def exit_initialization_mode(self):
         # Never raise into pythonfmu: its C++ handler of a Python exception
         # releases the slave's Python objects and the instance releases them
         # again when it is freed, which corrupts the interpreter (a segfault
         # at a later garbage collection, seen here). A failed initialisation is
-        # therefore logged with fmi2Error status, the call returns, and every
-        # doStep is refused (fmi2Discard) with the same message; the project's
-        # master (cosim.engine.fmu.CheckedFMU) treats an error logged during a call
-        # as that call's failure.
+        # therefore logged with fmi2Error status, the call returns, and the FMU
+        # goes to INIT_FAILED, where every doStep is refused (fmi2Discard) with
+        # the same message; the project's master (cosim.engine.fmu.CheckedFMU)
+        # treats an error logged during a call as that call's failure.
+        if not self._allowed("exitInitializationMode"):
+            return
         fail = "exitInitializationMode failed; every doStep will be refused"
-        self._init_error = None
         if self._refused_parameters:
-            self._init_error = "; ".join(self._refused_parameters)
+            self._fail_initialisation("; ".join(self._refused_parameters))
             self.log(f"{self.modelName}: {self._init_error}: {fail}", Fmi2Status.error)
             return
         try:
             self.model = self.create_model()
-            self._initialised = True
             self.compute(None, 0.0)
             bad = self._non_finite_output()
             if bad:
                 raise ValueError(f"initial output {bad} is not a finite number")
         except ValueError as err:
-            self._initialised = False
-            self.model = None
-            self._init_error = str(err)
+            self._fail_initialisation(str(err))
             self.log(f"{self.modelName}: {err}: {fail}", Fmi2Status.error)
         except Exception:
-            self._initialised = False
-            self.model = None
-            self._init_error = traceback.format_exc()
+            self._fail_initialisation(traceback.format_exc())
             self.log(f"{self.modelName}: {fail}:\n{self._init_error}", Fmi2Status.error)
+        else:
+            self._state = STEP_COMPLETE
+
+    def _fail_initialisation(self, why: str) -> None:
+        self.model = None
+        self._init_error = why
+        self._state = INIT_FAILED
+
+    def terminate(self):
+        if self._allowed("terminate"):
+            self._state = TERMINATED
 
     def _non_finite_output(self):
         """'name = value' of the first Real output that is not finite, or None."""
@@ -239,11 +394,8 @@ class ModelSlave(_PythonFmuSlave):
         return False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if not self._initialised:
-            why = getattr(self, "_init_error", None)
-            return self._discard(current_time, "doStep called before initialisation "
-                                               "(exitInitializationMode has not succeeded"
-                                               + (f": {why})" if why else ")"))
+        if not self._allowed("doStep", current_time):
+            return False
         if self._pending_errors:
             message = "; ".join(self._pending_errors)
             self._pending_errors = []
@@ -290,7 +442,8 @@ class ModelSlave(_PythonFmuSlave):
     # the rest goes through _set with all its checks and messages.
     def set_real(self, vrs, values):
         try:
-            names, fast = self._names, self._fast_input
+            names = self._names
+            fast = self._fast_input if self._state & _SET_INPUT else self._no_fast
             for vr, value in zip(vrs, values):
                 if fast[vr] and value - value == 0.0:      # a finite number (inf, nan fail)
                     setattr(self, names[vr], value)
@@ -357,47 +510,14 @@ class ModelSlave(_PythonFmuSlave):
         # of a refused step, and a deepcopy of the controller's state costs more than the
         # controller's sample itself
         return {"vars": {v.name: getattr(self, v.name) for v in self.VARIABLES},
-                "initialised": self._initialised,
+                "state": self._state, "init_error": self._init_error,
                 "model": self.model_state() if self.model is not None else None}
 
     def _set_fmu_state(self, state):
         for name, value in state["vars"].items():
             setattr(self, name, value)
-        self._initialised = state["initialised"]
+        self._state, self._init_error = state["state"], state["init_error"]
         if state["model"] is not None:
             if self.model is None:
                 self.model = self.create_model()
             self.set_model_state(state["model"])
-
-    # -- modelDescription.xml --------------------------------------------------------
-    def to_xml(self, model_options=dict()) -> Element:
-        root = super().to_xml(model_options)
-        units = sorted({v.unit for v in self.VARIABLES if not v.integer and v.unit})
-        defs = Element("UnitDefinitions")
-        for u in units:
-            SubElement(defs, "Unit", name=u)
-        # UnitDefinitions goes before LogCategories / DefaultExperiment
-        idx = [c.tag for c in root].index("CoSimulation") + 1
-        root.insert(idx, defs)
-        mv = root.find("ModelVariables")
-        index = {}
-        for i, sv in enumerate(mv.findall("ScalarVariable")):
-            v = self._vars[sv.get("name")]
-            index[v.name] = i + 1
-            real = sv.find("Real")
-            if real is not None and v.unit:
-                real.set("unit", v.unit)
-        ms = root.find("ModelStructure")
-        for child in list(ms):
-            ms.remove(child)
-        outputs = [v for v in self.VARIABLES if v.causality == "output"]
-        if outputs:
-            node = SubElement(ms, "Outputs")
-            for v in outputs:
-                deps = " ".join(str(index[d]) for d in self.OUTPUT_DEPENDENCIES.get(v.name, ()))
-                SubElement(node, "Unknown", index=str(index[v.name]), dependencies=deps)
-            # at initialisation the outputs are computed from the parameters
-            node = SubElement(ms, "InitialUnknowns")
-            for v in outputs:
-                SubElement(node, "Unknown", index=str(index[v.name]))
-        return root

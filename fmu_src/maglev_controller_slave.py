@@ -5,10 +5,11 @@ t, and runs h / Ts controller samples with them held; the voltages it then
 outputs hold over [t, t + h]. Its outputs do not depend on its inputs within
 a step, so a master sees no algebraic loop through it.
 """
-from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
+from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var, parameter_vars
 from maglev_controller_slave_lib.maglev.controller import MaglevController as ControllerModel
-from maglev_controller_slave_lib.maglev.parameters import PARAMETER_INFO, MagnetParameters
-from maglev_controller_slave_lib.maglev.sensors import SENSOR_MAX, SENSOR_MIN, GapSensorMonitor
+from maglev_controller_slave_lib.maglev.parameters import (CONTROLLER_PARAMETERS, MAGNET_PARAMETERS,
+                                                           PARAMETER_INFO, MagnetParameters)
+from maglev_controller_slave_lib.maglev.sensors import GapSensorMonitor
 
 _P = MagnetParameters()
 
@@ -31,27 +32,8 @@ VARIABLES = (
         integer=True),
     Var("gap_residual", "output", 0.0, "m", "parity of the measured gaps, gap1 - gap2 + gap3 - gap4 "
         "(0 for a rigid magnet and sound sensors)"),
-    Var("Ts", "parameter", 1e-3, "s", "sample period"),
-    Var("tau", "parameter", 0.05, "s", "Kessler equivalent time constant of the controller poles"),
-    Var("fc", "parameter", 0.5, "Hz", "cut-off of the semi-zero-power low-pass filter"),
-    Var("e_max", "parameter", 24.0, "V", "amplifier voltage limit per coil"),
-    Var("delay_steps", "parameter", 0, "", "computational delay the design assumes: 0 (Gauss-Seidel "
-        "master, voltages act at once) or 1 (Jacobi master, one sample late)", integer=True),
-    Var("observer", "parameter", 1, "", "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)",
-        integer=True),
-    Var("integral", "parameter", 1, "", "1 gap-length control with the integral of the gap deviation "
-        "(eq. 18), 0 with the preliminary gain of eq. (17) only", integer=True),
-    Var("z_min", "parameter", 4e-3, "m", "lowest gap command"),
-    Var("z_max", "parameter", 10e-3, "m", "highest gap command"),
-    Var("i_min", "parameter", -0.8 * _P.E_PM / _P.N, "A",
-        "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)"),
-    Var("i_max", "parameter", 15.0, "A", "highest coil current the controller drives to"),
-    Var("gap_sensor_min", "parameter", SENSOR_MIN, "m", "lower end of the gap sensors' range; "
-        "a reading below it is invalid"),
-    Var("gap_sensor_max", "parameter", SENSOR_MAX, "m", "upper end of the gap sensors' range; "
-        "a reading above it is invalid"),
-    *(Var(name, "parameter", getattr(_P, name), unit, "nominal plant for the design: " + desc)
-      for name, (unit, desc) in PARAMETER_INFO.items()),
+    *parameter_vars(CONTROLLER_PARAMETERS),
+    *parameter_vars(MAGNET_PARAMETERS, prefix="nominal plant for the design: "),
 )
 
 

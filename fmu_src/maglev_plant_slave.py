@@ -5,9 +5,10 @@ the FMU (the model package and the generic plumbing, under a name no other
 FMU uses). pythonfmu's loader finds the slave class by the text
 ``class X(Fmi2Slave):``, hence the alias of the generic base.
 """
-from maglev_plant_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
-from maglev_plant_slave_lib.maglev.parameters import GAP_STOPS, PARAMETER_INFO, MagnetParameters
-from maglev_plant_slave_lib.maglev.plant import H_MAX, MaglevPlant as PlantModel, PlantInputs
+from maglev_plant_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var, parameter_vars
+from maglev_plant_slave_lib.maglev.parameters import (MAGNET_PARAMETERS, PLANT_PARAMETERS,
+                                                      MagnetParameters)
+from maglev_plant_slave_lib.maglev.plant import MaglevPlant as PlantModel, PlantInputs
 
 _P = MagnetParameters()
 
@@ -30,13 +31,8 @@ VARIABLES = (
     Var("P_coil", "output", 0.0, "W", "total copper loss, sum of R i_k^2"),
     Var("contact", "output", 0, "", "0 levitating, 1 touching the track, 2 resting on the landing stops",
         integer=True),
-    *(Var(name, "parameter", getattr(_P, name), unit, desc)
-      for name, (unit, desc) in PARAMETER_INFO.items()),
-    *(Var(f"pm_scale{k}", "parameter", 1.0, "1",
-          f"relative strength of the permanent magnet of pole {k} (1 = nominal)") for k in range(1, 5)),
-    Var("z_start", "parameter", _P.z0, "m",
-        f"initial centre gap, at rest and level with zero current (0 = track .. {GAP_STOPS:g} = stops)"),
-    Var("h_max", "parameter", H_MAX, "s", "largest internal integration step (Runge-Kutta 4)"),
+    *parameter_vars(MAGNET_PARAMETERS),
+    *parameter_vars(PLANT_PARAMETERS),
 )
 
 
@@ -51,7 +47,7 @@ class MaglevPlant(Fmi2Slave):
 
     def create_model(self):
         v = self.values("parameter")
-        params = MagnetParameters(**{name: v[name] for name in PARAMETER_INFO})
+        params = MagnetParameters(**{name: v[name] for name in MAGNET_PARAMETERS.names()})
         return PlantModel(params, [v[f"pm_scale{k}"] for k in range(1, 5)],
                           z_start=v["z_start"], h_max=v["h_max"])
 

@@ -23,88 +23,74 @@ Parts, each summed in:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from .geometry import S_A
-from .parameters import D_POLE, check_range
+from .metadata import Range, documented, parameter, table_of
+from .parameters import D_POLE
 
 
+#: Largest force amplitude [N], time [s], payload [kg], payload offset [m], speed [m/s] and
+#: pitch [m] the disturbance accepts: generous limits that catch a wrong unit or sign.
+_F, _T, _MASS, _OFFSET, _SPEED, _PITCH = 1e4, 1e9, 100.0, 1.0, 100.0, 10.0
+
+
+def _force(description):
+    return parameter(0.0, "N", description, Range(-_F, _F, lo_inclusive=True))
+
+
+def _time(description, default=0.0, lo=0.0):
+    return parameter(default, "s", description, Range(lo, _T, lo_inclusive=True))
+
+
+@documented
 @dataclass(frozen=True)
 class DisturbanceParameters:
     """Parameters of ``LinearMotorDisturbance``; all default to no disturbance.
 
-    Attributes
-    ----------
-    F_step : float
-        Step force, downward positive [N].
-    t_step : float
-        Time the step force starts [s].
-    F_amp : float
-        Amplitude of the sinusoidal force [N].
-    f_dist : float
-        Frequency of the sinusoidal force [Hz].
-    t_periodic : float
-        Time the sinusoidal force starts [s].
-    load_mass : float
-        Payload mass [kg].
-    load_x, load_y : float
-        Payload position in the magnet's plane [m].
-    t_load, t_unload : float
-        Times the payload is put on and taken off [s]; t_unload < 0: never.
-    speed : float
-        Speed of the mover over the stator [m/s].
-    slot_pitch : float
-        Slot pitch of the stator [m].
-    F_slot : float
-        Amplitude of the slot ripple on the whole magnet [N].
-    pole_pitch : float
-        Pole pitch of the stator's armature winding [m].
-    F_armature : float
-        Amplitude of the armature-flux interference on the whole magnet [N].
-    t_motor : float
-        Time the mover starts passing the stator [s].
-    d : float
-        Distance of the magnet's poles from its tilt axes [m].
+    Each field is declared once with its unit, range and meaning
+    (``maglev.metadata.parameter``): the checks of ``validate``, the FMU's
+    variables, their min/max and the section below are made from it.
     """
 
-    F_step: float = 0.0
-    t_step: float = 0.0
-    F_amp: float = 0.0
-    f_dist: float = 0.0
-    t_periodic: float = 0.0
-    load_mass: float = 0.0
-    load_x: float = 0.0
-    load_y: float = 0.0
-    t_load: float = 0.0
-    t_unload: float = -1.0
-    speed: float = 0.0
-    slot_pitch: float = 0.02
-    F_slot: float = 0.0
-    pole_pitch: float = 0.06
-    F_armature: float = 0.0
-    t_motor: float = 0.0
-    d: float = D_POLE
+    F_step: float = _force("step force on the magnet, positive downward")
+    t_step: float = _time("time the step force starts")
+    F_amp: float = _force("amplitude of the sinusoidal force")
+    f_dist: float = parameter(0.0, "Hz", "frequency of the sinusoidal force",
+                              Range(0.0, 1e3, lo_inclusive=True))
+    t_periodic: float = _time("time the sinusoidal force starts")
+    load_mass: float = parameter(0.0, "kg", "payload mass", Range(0.0, _MASS, lo_inclusive=True))
+    load_x: float = parameter(0.0, "m", "payload position along the alpha axis (-d: midpoint of "
+                              "poles 1 and 4)", Range(-_OFFSET, _OFFSET, lo_inclusive=True))
+    load_y: float = parameter(0.0, "m", "payload position along the beta axis",
+                              Range(-_OFFSET, _OFFSET, lo_inclusive=True))
+    t_load: float = _time("time the payload is put on")
+    t_unload: float = _time("time the payload is taken off (negative: never)", -1.0, -_T)
+    speed: float = parameter(0.0, "m/s", "speed of the mover over the linear motor stator",
+                             Range(-_SPEED, _SPEED, lo_inclusive=True))
+    slot_pitch: float = parameter(0.02, "m", "slot pitch of the stator; ripple frequency = "
+                                  "speed / slot_pitch", Range(0.0, _PITCH))
+    F_slot: float = _force("amplitude of the slot ripple force on the whole magnet")
+    pole_pitch: float = parameter(0.06, "m", "pole pitch of the armature winding", Range(0.0, _PITCH))
+    F_armature: float = _force("amplitude of the armature-flux interference force on the whole "
+                               "magnet")
+    t_motor: float = _time("time the mover starts passing the stator")
+    d: float = parameter(D_POLE, "m", "distance of the magnet's poles from its tilt axes",
+                         Range(0.0, 10.0))
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first parameter out of its range."""
-        for name in ("F_step", "F_amp", "F_slot", "F_armature"):
-            check_range(name, getattr(self, name), -1e4, 1e4, lo_inclusive=True)
-        for name in ("t_step", "t_periodic", "t_load", "t_motor"):
-            check_range(name, getattr(self, name), 0.0, 1e9, lo_inclusive=True)
-        check_range("t_unload", self.t_unload, -1e9, 1e9, lo_inclusive=True)
-        check_range("f_dist", self.f_dist, 0.0, 1e3, lo_inclusive=True)
-        check_range("load_mass", self.load_mass, 0.0, 100.0, lo_inclusive=True)
-        check_range("load_x", self.load_x, -1.0, 1.0, lo_inclusive=True)
-        check_range("load_y", self.load_y, -1.0, 1.0, lo_inclusive=True)
-        check_range("speed", self.speed, -100.0, 100.0, lo_inclusive=True)
-        check_range("slot_pitch", self.slot_pitch, 0.0, 10.0)
-        check_range("pole_pitch", self.pole_pitch, 0.0, 10.0)
-        check_range("d", self.d, 0.0, 10.0)
+        for p in DISTURBANCE_PARAMETERS:
+            p.check(getattr(self, p.name))
+
+
+#: The disturbance's parameters (the fields of ``DisturbanceParameters``) with their metadata.
+DISTURBANCE_PARAMETERS = table_of(DisturbanceParameters)
 
 
 def parameter_names() -> list[str]:
     """Names of the fields of ``DisturbanceParameters``, in order."""
-    return [f.name for f in fields(DisturbanceParameters)]
+    return DISTURBANCE_PARAMETERS.names()
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,10 @@ All quantities are SI.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
+
+from .metadata import Bound, Param, ParameterTable, Range, documented, parameter, table_of
+from .sensors import SENSOR_MAX, SENSOR_MIN
 
 #: Permeability of vacuum [H/m].
 MU0 = 4e-7 * math.pi
@@ -66,65 +69,48 @@ def ideal_force(gap: float, current: float, E: float = E_PM) -> float:
 K_FORCE = M * G / ideal_force(Z0, I_Z0)
 
 
+#: Default bound of the plant's internal integration step [s]. The plant's own
+#: dynamics are slow against it (unstable pole ~50 rad/s, coil ~90 1/s, contacts
+#: ~1100 rad/s, the latter still well inside RK4's stability region): against
+#: solve_ivp at rtol 1e-10, a closed-loop run differs by far less than a micrometre.
+H_MAX = 1e-3
+
+
+@documented
 @dataclass(frozen=True)
 class MagnetParameters:
     """Physical parameters of the 4-pole hybrid electromagnet.
 
     The defaults are Table 1 of the paper plus the derived quantities above.
     The plant uses them as the truth; the controller uses them as its
-    nominal model.
-
-    Attributes
-    ----------
-    m : float
-        Mass of the magnet without payload [kg].
-    J_alpha, J_beta : float
-        Moments of inertia about the alpha and beta axes [kg m^2].
-    N : float
-        Turns per coil [-].
-    R : float
-        Coil resistance [ohm].
-    L : float
-        Coil inductance at z0 with the flux of the permanent magnet [H].
-    S : float
-        Area of one pole [m^2].
-    E_PM : float
-        Magnetomotive force of one permanent magnet [A].
-    l_PM : float
-        Thickness of a permanent magnet [m].
-    z0 : float
-        Nominal equilibrium gap [m].
-    d : float
-        Distance of each pole from the tilt axes [m].
-    k_force : float
-        Force calibration (leakage and fringing) [-], see ``K_FORCE``.
+    nominal model. Each field is declared once, with its unit, range and
+    meaning (``maglev.metadata.parameter``); ``MAGNET_PARAMETERS`` is that
+    metadata as a table, and the section below is made from it.
     """
 
-    m: float = M
-    J_alpha: float = J
-    J_beta: float = J
-    N: float = N_TURNS
-    R: float = R_COIL
-    L: float = L_COIL
-    S: float = S_POLE
-    E_PM: float = E_PM
-    l_PM: float = L_PM
-    z0: float = Z0
-    d: float = D_POLE
-    k_force: float = K_FORCE
-
-    # Allowed ranges, checked by ``validate``: (low, high, low inclusive).
-    _RANGES = {
-        "m": (0.0, 1e3), "J_alpha": (0.0, 1e2), "J_beta": (0.0, 1e2),
-        "N": (0.0, 1e5), "R": (0.0, 1e3), "L": (0.0, 10.0), "S": (0.0, 1.0),
-        "E_PM": (0.0, 1e6), "l_PM": (0.0, 0.1), "z0": (GAP_TRACK, GAP_STOPS),
-        "d": (0.0, 10.0), "k_force": (0.0, 10.0),
-    }
+    m: float = parameter(M, "kg", "mass of the magnet without payload (Table 1)", Range(0.0, 1e3))
+    J_alpha: float = parameter(J, "kg.m2", "moment of inertia about the alpha axis (Table 1)",
+                               Range(0.0, 1e2))
+    J_beta: float = parameter(J, "kg.m2", "moment of inertia about the beta axis (Table 1)",
+                              Range(0.0, 1e2))
+    N: float = parameter(N_TURNS, "1", "turns per coil (Table 1)", Range(0.0, 1e5))
+    R: float = parameter(R_COIL, "Ohm", "coil resistance (Table 1)", Range(0.0, 1e3))
+    L: float = parameter(L_COIL, "H", "coil inductance at z0, measured (Table 1)", Range(0.0, 10.0))
+    S: float = parameter(S_POLE, "m2", "area of one pole (Table 1)", Range(0.0, 1.0))
+    E_PM: float = parameter(E_PM, "A", "magnetomotive force of one permanent magnet (Table 1)",
+                            Range(0.0, 1e6))
+    l_PM: float = parameter(L_PM, "m", "thickness of a permanent magnet (Table 1)", Range(0.0, 0.1))
+    z0: float = parameter(Z0, "m", "nominal equilibrium gap (Table 1)", Range(GAP_TRACK, GAP_STOPS))
+    d: float = parameter(D_POLE, "m", "distance of each pole from the tilt axes (not in the paper: "
+                         "corners of a uniform square plate with Table 1's m and J)", Range(0.0, 10.0))
+    k_force: float = parameter(K_FORCE, "1", "force calibration for leakage and fringing: "
+                               "m g / f_z(z0, 0) of eq. (3), so that the permanent magnets alone "
+                               "hold m at z0", Range(0.0, 10.0))
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first parameter out of its range."""
-        for name, (lo, hi) in self._RANGES.items():
-            check_range(name, getattr(self, name), lo, hi)
+        for p in MAGNET_PARAMETERS:
+            p.check(getattr(self, p.name))
 
     def with_(self, **changes) -> "MagnetParameters":
         """A copy with some parameters changed."""
@@ -141,41 +127,96 @@ class MagnetParameters:
         return self.L * (self.z0 + self.l_PM)
 
 
-def check_range(name: str, value: float, lo: float, hi: float,
-                lo_inclusive: bool = False) -> None:
-    """Raise ``ValueError`` if ``value`` is not a finite number in (lo, hi].
-
-    The message names the parameter, its value and the allowed range, so that
-    an FMU can pass it on verbatim in its log.
-    """
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
-    ok = ok and (value >= lo if lo_inclusive else value > lo) and value <= hi
-    if not ok:
-        left = "[" if lo_inclusive else "("
-        raise ValueError(f"parameter {name} = {value!r} is out of range: "
-                         f"allowed {left}{lo:g}, {hi:g}]")
+#: The magnet's parameters (the fields of ``MagnetParameters``) with their metadata.
+MAGNET_PARAMETERS = table_of(MagnetParameters)
 
 
 def parameter_names() -> list[str]:
     """Names of the fields of ``MagnetParameters``, in order."""
-    return [f.name for f in fields(MagnetParameters)]
+    return MAGNET_PARAMETERS.names()
 
 
-#: Unit and meaning of each field of ``MagnetParameters``, for the FMUs'
-#: modelDescription.xml and the documentation.
-PARAMETER_INFO = {
-    "m": ("kg", "mass of the magnet without payload (Table 1)"),
-    "J_alpha": ("kg.m2", "moment of inertia about the alpha axis (Table 1)"),
-    "J_beta": ("kg.m2", "moment of inertia about the beta axis (Table 1)"),
-    "N": ("1", "turns per coil (Table 1)"),
-    "R": ("Ohm", "coil resistance (Table 1)"),
-    "L": ("H", "coil inductance at z0, measured (Table 1)"),
-    "S": ("m2", "area of one pole (Table 1)"),
-    "E_PM": ("A", "magnetomotive force of one permanent magnet (Table 1)"),
-    "l_PM": ("m", "thickness of a permanent magnet (Table 1)"),
-    "z0": ("m", "nominal equilibrium gap (Table 1)"),
-    "d": ("m", "distance of each pole from the tilt axes (not in the paper: corners of a "
-               "uniform square plate with Table 1's m and J)"),
-    "k_force": ("1", "force calibration for leakage and fringing: m g / f_z(z0, 0) of eq. (3), "
-                     "so that the permanent magnets alone hold m at z0"),
-}
+#: Unit and meaning of each field of ``MagnetParameters`` (a view of
+#: ``MAGNET_PARAMETERS``).
+PARAMETER_INFO = {p.name: (p.unit, p.description) for p in MAGNET_PARAMETERS}
+
+
+def check_range(name: str, value: float, lo: float, hi: float,
+                lo_inclusive: bool = False) -> None:
+    """Raise ``ValueError`` if ``value`` is not a finite number in (lo, hi] ([lo, hi] with
+    ``lo_inclusive``); for a check whose range is not one of the tables' below.
+
+    The message names the parameter, its value and the allowed range, so that
+    an FMU can pass it on verbatim in its log.
+    """
+    Param(name, value, "", "", Range(lo, hi, lo_inclusive)).check(value)
+
+
+# --- the plant's own parameters ---------------------------------------------
+#: Parameters of ``maglev.plant.MaglevPlant`` besides its ``MagnetParameters``.
+PLANT_PARAMETERS = ParameterTable([
+    *(Param(f"pm_scale{k}", 1.0, "1", f"relative strength of the permanent magnet of pole {k} "
+            f"(1 = nominal)", Range(0.0, 2.0)) for k in range(1, 5)),
+    Param("z_start", Z0, "m", f"initial centre gap, at rest and level with zero current "
+          f"(0 = track .. {GAP_STOPS:g} = stops)", Range(GAP_TRACK, GAP_STOPS, lo_inclusive=True)),
+    Param("h_max", H_MAX, "s", "largest internal integration step (Runge-Kutta 4)", Range(0.0, 1e-3)),
+])
+
+
+# --- the controller's parameters --------------------------------------------
+def flux_reversal(p: MagnetParameters) -> float:
+    """The coil current at which a pole's flux reverses, -E_PM / N [A]."""
+    return -p.E_PM / p.N
+
+
+def default_i_min(p: MagnetParameters) -> float:
+    """The default lowest coil current of the controller: 0.8 of the flux reversal [A]."""
+    return 0.8 * flux_reversal(p)
+
+
+#: Settings of ``maglev.controller.MaglevController`` (its nominal plant is a
+#: ``MagnetParameters``). Ends that depend on other parameters name them;
+#: i_min's on the nominal plant's E_PM and N.
+CONTROLLER_PARAMETERS = ParameterTable([
+    Param("Ts", 1e-3, "s", "sample period", Range(0.0, 0.01)),
+    Param("tau", 0.05, "s", "Kessler equivalent time constant of the controller poles",
+          Range(Bound("10 Ts", ("Ts",), lambda v: 10 * v["Ts"]), 10.0)),
+    Param("fc", 0.5, "Hz", "cut-off of the semi-zero-power low-pass filter",
+          Range(0.0, Bound("0.5 / Ts", ("Ts",), lambda v: 0.5 / v["Ts"]), lo_inclusive=True)),
+    Param("e_max", 24.0, "V", "amplifier voltage limit per coil", Range(0.0, 1e4)),
+    Param("delay_steps", 0, "", "computational delay the design assumes: 0 (Gauss-Seidel master, "
+          "voltages act at once) or 1 (Jacobi master, one sample late)", choices=(0, 1), integer=True),
+    Param("observer", 1, "", "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)",
+          choices=(0, 1), integer=True),
+    Param("integral", 1, "", "1 gap-length control with the integral of the gap deviation "
+          "(eq. 18), 0 with the preliminary gain of eq. (17) only", choices=(0, 1), integer=True),
+    Param("z_min", 4e-3, "m", "lowest gap command", Range(GAP_TRACK, GAP_STOPS)),
+    Param("z_max", 10e-3, "m", "highest gap command",
+          Range(Bound("z_min", ("z_min",), lambda v: v["z_min"]), GAP_STOPS)),
+    Param("i_min", default_i_min(MagnetParameters()), "A",
+          "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)",
+          Range(Bound("-E_PM / N", ("E_PM", "N"),
+                      lambda v: flux_reversal(MagnetParameters(E_PM=v["E_PM"], N=v["N"]))), 0.0)),
+    Param("i_max", 15.0, "A", "highest coil current the controller drives to", Range(0.0, 1e3)),
+    Param("gap_sensor_min", SENSOR_MIN, "m", "lower end of the gap sensors' range; a reading below "
+          "it is invalid", Range(0.0, Bound("gap_sensor_max", ("gap_sensor_max",),
+                                            lambda v: v["gap_sensor_max"]),
+                                 lo_inclusive=True, hi_inclusive=False)),
+    Param("gap_sensor_max", SENSOR_MAX, "m", "upper end of the gap sensors' range; a reading above "
+          "it is invalid", Range(Bound("gap_sensor_min", ("gap_sensor_min",),
+                                       lambda v: v["gap_sensor_min"]), None)),
+])
+
+_TABLES = (MAGNET_PARAMETERS, PLANT_PARAMETERS, CONTROLLER_PARAMETERS)
+_ALL = MAGNET_PARAMETERS + PLANT_PARAMETERS + CONTROLLER_PARAMETERS
+
+
+def check(name: str, value, values=None) -> None:
+    """Check a parameter of the magnet, the plant or the controller against its declared range.
+
+    Raises ``ValueError`` naming the parameter, its value and its allowed
+    range. ``values``: the values of the parameters its range depends on
+    (e.g. ``{"Ts": Ts}`` for tau, ``{"E_PM": p.E_PM, "N": p.N}`` for i_min);
+    the defaults stand in for those not given.
+    """
+    _ALL.check(name, value, values)

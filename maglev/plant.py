@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from . import magnet
 from .geometry import S_A, S_B
-from .parameters import G, GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
+from .parameters import G, GAP_STOPS, GAP_TRACK, H_MAX, PLANT_PARAMETERS, MagnetParameters
 
 #: Contact stiffness of one pole against the track or a stop [N/m].
 CONTACT_STIFFNESS = 2e6
@@ -36,12 +36,6 @@ CONTACT_STIFFNESS = 2e6
 CONTACT_DAMPING = math.sqrt(CONTACT_STIFFNESS * 6.7)
 
 LEVITATING, TOUCHING_TRACK, ON_STOPS = 0, 1, 2
-
-#: Default bound of the internal step [s]. The plant's own dynamics are slow
-#: against it (unstable pole ~50 rad/s, coil ~90 1/s, contacts ~1100 rad/s, the
-#: latter still well inside RK4's stability region): against solve_ivp at
-#: rtol 1e-10, a closed-loop run differs by far less than a micrometre.
-H_MAX = 1e-3
 
 
 @dataclass
@@ -94,11 +88,11 @@ class MaglevPlant:
         self.p = params or MagnetParameters()
         self.p.validate()
         for k, s in enumerate(pm_scale):
-            check_range(f"pm_scale{k + 1}", s, 0.0, 2.0)
+            PLANT_PARAMETERS.check(f"pm_scale{k + 1}", s)
         self.pm_scale = tuple(float(s) for s in pm_scale)
         z_start = self.p.z0 if z_start is None else z_start
-        check_range("z_start", z_start, GAP_TRACK, GAP_STOPS, lo_inclusive=True)
-        check_range("h_max", h_max, 0.0, 1e-3)
+        PLANT_PARAMETERS.check("z_start", z_start)
+        PLANT_PARAMETERS.check("h_max", h_max)
         self.h_max = h_max
         p = self.p
         self._xk = tuple(p.d * s for s in S_A)

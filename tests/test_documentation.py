@@ -3,6 +3,7 @@ defaults) and what a host needs."""
 from __future__ import annotations
 
 import html
+import math
 import re
 import zipfile
 from html.parser import HTMLParser
@@ -61,14 +62,51 @@ def test_documentation_in_the_fmu(fmu_dir, name):
     parser = _Table()
     parser.feed(page)
     header, *rows = parser.rows
-    assert header == ["name", "causality", "type", "unit", "start", "description"]
-    table = {r[0]: r for r in rows}
+    columns = ["name", "causality", "type", "unit", "start", "description"]
+    if name in FMUS:        # the three FMUs show the allowed values of their parameters
+        columns.insert(5, "allowed")
+    assert header == columns
+    table = {r[0]: dict(zip(columns, r)) for r in rows}
     assert set(table) == {v.name for v in md.modelVariables}
     for v in md.modelVariables:
         row = table[v.name]
-        assert row[1] == v.causality and row[2] == v.type, v.name
-        assert row[3] == (v.unit or ""), v.name
+        assert row["causality"] == v.causality and row["type"] == v.type, v.name
+        assert row["unit"] == (v.unit or ""), v.name
+        assert row["description"] == v.description, v.name
         if v.causality in ("parameter", "input"):
-            assert row[4] != "" and float(row[4]) == float(v.start), v.name
+            assert row["start"] != "" and float(row["start"]) == float(v.start), v.name
         if v.type == "Real" and v.causality != "independent":
-            assert row[3] != "", f"{v.name} has no unit"
+            assert row["unit"] != "", f"{v.name} has no unit"
+        if "allowed" in row:
+            assert_allowed_agrees_with_min_max(f"{name}.{v.name}", row["allowed"], v)
+
+
+def _bound(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None       # an end that depends on other parameters (e.g. "10 Ts")
+
+
+def assert_allowed_agrees_with_min_max(what, allowed, v):
+    """The page's allowed values and the model description's min/max say the same."""
+    lo = hi = None
+    if " or " in allowed:                       # Integer choices, "0 or 1"
+        choices = [int(c) for c in allowed.replace(" or ", ", ").split(", ")]
+        assert choices == list(range(min(choices), max(choices) + 1)), what
+        lo, hi = min(choices), max(choices)
+    elif allowed:
+        m = re.fullmatch(r"([\[(])(.+), (.+)([\])])", allowed)
+        assert m, f"{what}: allowed {allowed!r} is not an interval"
+        left, a, b, right = m.groups()
+        a, b = _bound(a), _bound(b)
+        if a is not None and math.isfinite(a):
+            lo = a if left == "[" else math.nextafter(a, math.inf)
+        if b is not None and math.isfinite(b):
+            hi = b if right == "]" else math.nextafter(b, -math.inf)
+    for bound, declared in ((lo, v.min), (hi, v.max)):
+        if bound is None:
+            assert declared is None, f"{what}: min/max {declared} but allowed {allowed!r}"
+        else:
+            assert declared is not None and float(declared) == bound, \
+                f"{what}: min/max {declared} but allowed {allowed!r}"
