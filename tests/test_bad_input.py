@@ -217,6 +217,32 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
             p.step("step after")
             return {"output": name}
 
+        @case(f"call_sequence_{model}")
+        def _(make, model=model):
+            p = make(model)
+            p.do("terminate before initialisation", "terminate")
+            p.do("exitInitializationMode before enterInitializationMode", "exitInitializationMode")
+            p.init()
+            p.do("setupExperiment after initialisation", "setupExperiment", None, 0.0)
+            p.do("enterInitializationMode again", "enterInitializationMode")
+            p.do("exitInitializationMode again", "exitInitializationMode")
+            p.step("step after the refused calls")
+            p.do("terminate", "terminate")
+            p.do("terminate again", "terminate")
+            p.step("doStep after terminate")
+            name = p.outs[0]
+            inputs = [v.name for v in p.f.md.modelVariables
+                      if v.causality == "input" and v.type == "Real"]
+            if inputs:
+                p.set("set an input after terminate", **{inputs[0]: 1.0})
+            # a new instance whose initialisation fails: terminate is still allowed there
+            q = make(model)
+            q.start(**{{"MaglevPlant": "m", "MaglevController": "tau",
+                        "LinearMotorDisturbance": "F_step"}[model]: float("nan")})
+            q.do("failed exitInitializationMode", "exitInitializationMode")
+            q.do("terminate after the failed initialisation", "terminate")
+            return {"output": name, "input": inputs[0] if inputs else None}
+
     # -- NaN / inf inputs, with a reference instance that never sees them -------------------
     inputs = {"MaglevPlant": ("e2", {"e1": 0.3, "e2": -0.2, "e3": 0.1, "e4": 0.0}),
               "MaglevController": ("gap3", {"gap1": 5.5e-3, "gap2": 5.48e-3, "gap3": 5.47e-3,
@@ -377,7 +403,55 @@ def test_dostep_before_initialisation_is_discarded(record, model):
     c = calls(record, f"before_init_{model}")
     assert c["doStep before initialisation"]["status"] == DISCARD
     assert "doStep called before initialisation" in c["doStep before initialisation"]["log"][0]
+    assert "doStep is not allowed in state instantiated" in c["doStep before initialisation"]["log"][0]
     assert c["doStep after initialisation"]["status"] == OK
+
+
+def _refusal(rec, call, state):
+    """The one log line of a call refused by the state machine, naming the call and the state."""
+    lines = [line for line in rec["log"] if f"{call} is not allowed in state {state}" in line]
+    assert len(lines) == 1, rec
+    return lines[0]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_calls_out_of_sequence_are_refused_naming_the_call_and_the_state(record, model):
+    """The state table of fmu_src/fmi_slave.py: every call out of sequence is refused with a
+    message naming the call and the state, the call returns fmi2OK or fmi2Discard (never
+    fmi2Fatal), and the FMU goes on as if it had not come."""
+    c = calls(record, f"call_sequence_{model}")
+    for label, call, state in (
+            ("terminate before initialisation", "terminate", "instantiated"),
+            ("exitInitializationMode before enterInitializationMode", "exitInitializationMode",
+             "instantiated"),
+            ("setupExperiment after initialisation", "setupExperiment", "step complete"),
+            ("enterInitializationMode again", "enterInitializationMode", "step complete"),
+            ("exitInitializationMode again", "exitInitializationMode", "step complete"),
+            ("terminate again", "terminate", "terminated")):
+        rec = c[label]
+        assert rec["status"] == OK, label
+        line = _refusal(rec, call, state)
+        # logged as an error: the project's master (CheckedFMU) fails the call on it
+        assert line.startswith("[ERROR]") and f"fmi2{call[0].upper()}{call[1:]} refused" in line
+    # the refused calls changed nothing: the FMU steps on
+    assert c["step after the refused calls"]["status"] == OK
+    assert c["terminate"]["status"] == OK and c["terminate"]["log"] == []
+    step = c["doStep after terminate"]
+    assert step["status"] == DISCARD
+    line = _refusal(step, "doStep", "terminated")
+    assert line.startswith("[DISCARD]") and "doStep called after terminate" in line
+    assert step["outputs"] == c["step after the refused calls"]["outputs"]
+    if record[f"call_sequence_{model}"]["input"]:
+        rec = c["set an input after terminate"]
+        assert rec["status"] == OK
+        line = _refusal(rec, "set input", "terminated")
+        assert line.startswith("[WARNING]")
+        assert f"input {record[f'call_sequence_{model}']['input']} cannot be set" in line
+    # a failed initialisation leaves the FMU where the host believes it is stepping
+    failed = c["failed exitInitializationMode"]
+    assert failed["status"] == OK and any(x.startswith("[ERROR]") for x in failed["log"])
+    assert c["terminate after the failed initialisation"]["status"] == OK
+    assert c["terminate after the failed initialisation"]["log"] == []
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -400,12 +474,14 @@ def test_a_nan_parameter_fails_initialisation_naming_it(record, model):
     assert f"parameter {name} = nan is not a finite number" in c[f"{name} = nan"]["log"][0]
     assert c[f"{name} = nan"]["log"][0].startswith("[WARNING]")
     fail = c["exitInitializationMode"]
-    assert fail["status"] in (OK, FATAL)
-    assert any(line.startswith(("[ERROR]", "[FATAL]")) and f"parameter {name} = nan" in line
+    # fmi2OK with an error logged: never fmi2Fatal (test_the_host_survives_... forbids it)
+    assert fail["status"] == OK
+    assert any(line.startswith("[ERROR]") and f"parameter {name} = nan" in line
                and "exitInitializationMode failed" in line for line in fail["log"])
     for label in ("doStep after the failed initialisation", "another doStep"):
         assert c[label]["status"] == DISCARD
         assert f"parameter {name} = nan" in c[label]["log"][0]
+        assert "doStep is not allowed in state initialisation failed" in c[label]["log"][0]
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -413,8 +489,8 @@ def test_a_parameter_out_of_range_fails_initialisation_naming_it_and_its_range(r
     name = record[f"range_parameter_{model}"]["parameter"]
     c = calls(record, f"range_parameter_{model}")
     fail = c["exitInitializationMode"]
-    assert fail["status"] in (OK, FATAL)
-    assert any(line.startswith(("[ERROR]", "[FATAL]")) and f"parameter {name} = " in line
+    assert fail["status"] == OK
+    assert any(line.startswith("[ERROR]") and f"parameter {name} = " in line
                and "out of range: allowed" in line for line in fail["log"])
     step = c["doStep after the failed initialisation"]
     assert step["status"] == DISCARD and f"parameter {name} = " in step["log"][0]
@@ -428,6 +504,7 @@ def test_a_fixed_parameter_set_after_initialisation_is_refused_and_kept(record, 
     refusal = c[f"{name} after initialisation"]
     assert refusal["status"] == OK and refusal["log"][0].startswith("[WARNING]")
     assert f"parameter {name} is fixed and cannot be set after initialisation" in refusal["log"][0]
+    assert "set fixed parameter is not allowed in state step complete" in refusal["log"][0]
     assert c["next step"]["status"] == DISCARD
     assert f"parameter {name} is fixed" in c["next step"]["log"][0]
     assert c["next step"]["outputs"] == c["good step"]["outputs"]

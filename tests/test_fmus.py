@@ -165,3 +165,108 @@ def test_each_fmu_bundles_its_model_under_a_unique_name(fmu_dir):
         for b in FMUS:
             if a < b:
                 assert not tops[a] & tops[b], f"{a} and {b} share {tops[a] & tops[b]}"
+
+
+# ---------------------------------------------------------------------------------------------
+# the FMUs' min/max and the models' range checks say the same
+# ---------------------------------------------------------------------------------------------
+def _tables():
+    from maglev.disturbance import DISTURBANCE_PARAMETERS
+    from maglev.parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, PLANT_PARAMETERS
+    return {"MaglevPlant": MAGNET_PARAMETERS + PLANT_PARAMETERS,
+            "MaglevController": CONTROLLER_PARAMETERS + MAGNET_PARAMETERS,
+            "LinearMotorDisturbance": DISTURBANCE_PARAMETERS}
+
+
+def _declared(v, attr):
+    value = getattr(v, attr)
+    return None if value is None else (int(value) if v.type == "Integer" else float(value))
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_the_model_description_declares_the_metadatas_bounds(fmu_dir, name):
+    """Every parameter of the FMU is one of its model's declared parameters, with its default as
+    start and min/max exactly where the model checks a constant bound."""
+    table = _tables()[name]
+    md = read_model_description(str(fmu_dir / f"{name}.fmu"))
+    params = [v for v in md.modelVariables if v.causality == "parameter"]
+    assert {v.name for v in params} == set(table.names())
+    for v in params:
+        p = table[v.name]
+        # pythonfmu writes start values with 16 significant digits: i_min's default,
+        # -11.904000000000002, reads back as -11.904 (1 ulp)
+        assert float(v.start) == pytest.approx(p.default, rel=2e-16, abs=0.0), v.name
+        assert (_declared(v, "min"), _declared(v, "max")) == (p.fmi_min, p.fmi_max), v.name
+    assert sum(_declared(v, "min") is not None for v in params) >= len(params) // 2
+    for v in md.modelVariables:
+        if v.causality != "parameter":
+            assert v.min is None and v.max is None, f"{name}.{v.name}: min/max on a {v.causality}"
+
+
+def _probes(p, values):
+    """(value, inside) just outside and just inside each end of p's range (or choices),
+    dependent ends at the other parameters' defaults."""
+    if p.choices is not None:
+        lo, hi = min(p.choices), max(p.choices)
+        return [(lo - 1, False), (lo, True), (hi, True), (hi + 1, False)]
+    lo, hi = p.range.ends(values)
+    out = []
+    if lo is not None:
+        edge = math.nextafter(lo, -math.inf) if p.range.lo_inclusive else lo
+        out += [(edge, False), (math.nextafter(edge, math.inf), True)]
+    if hi is not None:
+        edge = math.nextafter(hi, math.inf) if p.range.hi_inclusive else hi
+        out += [(edge, False), (math.nextafter(edge, -math.inf), True)]
+    return out
+
+
+def _initialise(path, unzipped, name, param, value):
+    """The error exitInitializationMode logs with param = value ("" if none)."""
+    f = CheckedFMU(path, f"{name}.{param}", unzip_dir=unzipped)
+    try:
+        f.call("setupExperiment", startTime=0.0)
+        f.call("enterInitializationMode")
+        f.set({param: value})
+        try:
+            f.call("exitInitializationMode")
+        except CosimError as err:
+            return str(err)
+        return ""
+    finally:
+        f.free()
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_the_fmu_refuses_just_outside_and_accepts_just_inside_each_bound(fmu_dir, name):
+    """For every parameter with a range: the FMU's model refuses the value next to each end on
+    the outside, naming it and its range, and does not refuse the next one inside for its
+    range; where the end is a constant, the model description's min or max is that inside
+    value. Ends that depend on other parameters (tau > 10 Ts, i_min > -E_PM/N, ...) are probed
+    at the others' defaults."""
+    from fmpy import extract
+
+    table = _tables()[name]
+    path = fmu_dir / f"{name}.fmu"
+    md = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    unzipped = extract(str(path))
+    defaults = {**_tables()["MaglevController"].defaults(), **table.defaults()}
+    probed = 0
+    for p in table:
+        if p.range is None and p.choices is None:
+            continue
+        for value, inside in _probes(p, defaults):
+            message = _initialise(path, unzipped, name, p.name, value)
+            refused = "out of range" in message and f"{p.name} = {value!r}" in message
+            if inside:
+                assert not refused, f"{name}.{p.name} = {value!r} is inside its range: {message}"
+                if value == p.fmi_min:
+                    assert _declared(md[p.name], "min") == value
+                elif value == p.fmi_max:
+                    assert _declared(md[p.name], "max") == value
+            else:
+                assert refused, f"{name}.{p.name} = {value!r} is outside its range, not refused: " \
+                                f"{message or 'accepted'}"
+                if "parameters " not in message:      # the gap sensors' pair has its own wording
+                    assert f"allowed {p.allowed(defaults)}" in message, message
+            probed += 1
+    assert probed >= 2 * len(table)

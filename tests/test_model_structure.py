@@ -54,36 +54,76 @@ def test_the_xml_says_so(fmu_dir):
         assert unknowns and all(u.get("dependencies") == "" for u in unknowns), name
 
 
-@pytest.mark.parametrize("name", FMUS)
+def _new_inputs(md):
+    """Values for every input, different from their start values: {value reference: value}."""
+    reals, ints = {}, {}
+    for v in md.modelVariables:
+        if v.causality != "input":
+            continue
+        if v.type == "Real":
+            reals[v.valueReference] = float(v.start) * 0.9 + (1.0 if v.unit in ("V", "N", "A") else 1e-4)
+        else:
+            ints[v.valueReference] = 1
+    return reals, ints
+
+
+WITH_INPUTS = [name for name in FMUS if name != "LinearMotorDisturbance"]
+
+
+def test_the_disturbance_has_no_input(fmu_dir):
+    """So none of its outputs can follow an input: it is left out of the test below."""
+    md = read_model_description(str(fmu_dir / "LinearMotorDisturbance.fmu"))
+    assert not [v for v in md.modelVariables if v.causality == "input"]
+
+
+@pytest.mark.parametrize("name", WITH_INPUTS)
 def test_outputs_really_do_not_follow_inputs_within_a_step(fmu_dir, name, tmp_path):
     """The declaration is true: after a doStep, setting new inputs changes no output until the
-    next doStep (the FMI 2.0 meaning of 'no direct feedthrough' for co-simulation)."""
+    next doStep (the FMI 2.0 meaning of 'no direct feedthrough' for co-simulation).
+
+    It would fail for an FMU that computed an output from its inputs when it is read; and it
+    checks that it could see a change: the new inputs are taken (read back) and do change the
+    outputs at the next doStep, against an instance that did not get them."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave
 
     path = fmu_dir / f"{name}.fmu"
     md = read_model_description(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), str(tmp_path / "x")),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    fmu.instantiate()
+    unzipped = extract(str(path), str(tmp_path / "x"))
+    reals = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    ints = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Integer"]
+    new_reals, new_ints = _new_inputs(md)
+    assert new_reals, name
+
+    def outputs(fmu):
+        return fmu.getReal(reals), fmu.getInteger(ints) if ints else []
+
+    fmus = []
     try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
-        reals = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-        ints = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Integer"]
-        before = (fmu.getReal(reals), fmu.getInteger(ints) if ints else [])
-        for v in md.modelVariables:
-            if v.causality != "input":
-                continue
-            if v.type == "Real":
-                start = float(v.start)
-                fmu.setReal([v.valueReference], [start * 0.9 + (1.0 if v.unit in ("V", "N", "A") else 1e-4)])
-            else:
-                fmu.setInteger([v.valueReference], [1])
-        after = (fmu.getReal(reals), fmu.getInteger(ints) if ints else [])
-        assert after == before
-        fmu.terminate()
+        for k in range(2):
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"{name}{k}")
+            fmu.instantiate()
+            fmus.append(fmu)
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+        changed, reference = fmus
+        before = outputs(changed)
+        assert before == outputs(reference)
+        changed.setReal(list(new_reals), list(new_reals.values()))
+        if new_ints:
+            changed.setInteger(list(new_ints), list(new_ints.values()))
+        assert changed.getReal(list(new_reals)) == list(new_reals.values()), "inputs not taken"
+        if new_ints:
+            assert changed.getInteger(list(new_ints)) == list(new_ints.values()), "inputs not taken"
+        assert outputs(changed) == before              # no output follows the new inputs ...
+        for fmu in fmus:
+            fmu.doStep(currentCommunicationPoint=1e-3, communicationStepSize=1e-3)
+        assert outputs(changed) != outputs(reference)  # ... until the next doStep, where they act
+        for fmu in fmus:
+            fmu.terminate()
     finally:
-        fmu.freeInstance()
+        for fmu in fmus:
+            fmu.freeInstance()
