@@ -1,4 +1,6 @@
 """The disturbance model: every part off by default, each part as specified (no FMI)."""
+import math
+
 import numpy as np
 import pytest
 
@@ -47,3 +49,39 @@ def test_stator_forces_start_with_the_mover():
 def test_bad_parameters_are_named(name, value):
     with pytest.raises(ValueError, match=name):
         LinearMotorDisturbance(DisturbanceParameters(**{name: value}))
+
+
+def _edges(p):
+    """(just outside, just inside) each constant end of p's range."""
+    lo, hi = p.range.ends()
+    out_lo = math.nextafter(lo, -math.inf) if p.range.lo_inclusive else lo
+    out_hi = math.nextafter(hi, math.inf) if p.range.hi_inclusive else hi
+    return [(out_lo, math.nextafter(out_lo, math.inf)), (out_hi, math.nextafter(out_hi, -math.inf))]
+
+
+def test_every_parameter_is_declared_once_with_unit_range_and_description():
+    """The dataclass's fields are the metadata table's parameters, with the same defaults;
+    the docstring lists each with its unit and range."""
+    import dataclasses
+
+    from maglev.disturbance import DISTURBANCE_PARAMETERS
+
+    fields = dataclasses.fields(DisturbanceParameters)
+    assert [f.name for f in fields] == DISTURBANCE_PARAMETERS.names()
+    for f in fields:
+        p = DISTURBANCE_PARAMETERS[f.name]
+        assert f.default == p.default and p.unit and p.description and p.range is not None
+        assert f"{f.name} : float" in DisturbanceParameters.__doc__
+        assert f"allowed {p.allowed()}" in " ".join(DisturbanceParameters.__doc__.split())
+
+
+def test_each_range_check_refuses_just_outside_and_accepts_just_inside():
+    from maglev.disturbance import DISTURBANCE_PARAMETERS
+
+    for p in DISTURBANCE_PARAMETERS:
+        for outside, inside in _edges(p):
+            LinearMotorDisturbance(DisturbanceParameters(**{p.name: inside}))
+            with pytest.raises(ValueError) as err:
+                LinearMotorDisturbance(DisturbanceParameters(**{p.name: outside}))
+            assert str(err.value) == (f"parameter {p.name} = {outside!r} is out of range: "
+                                      f"allowed {p.allowed()}")

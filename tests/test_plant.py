@@ -129,3 +129,65 @@ def test_bad_parameters_are_named():
         MaglevPlant(z_start=0.02)
     with pytest.raises(ValueError, match="pm_scale2"):
         MaglevPlant(pm_scale=(1.0, -1.0, 1.0, 1.0))
+
+
+def _edges(p):
+    """(just outside, just inside) each constant end of p's range."""
+    lo, hi = p.range.ends()
+    out_lo = math.nextafter(lo, -math.inf) if p.range.lo_inclusive else lo
+    out_hi = math.nextafter(hi, math.inf) if p.range.hi_inclusive else hi
+    return [(out_lo, math.nextafter(out_lo, math.inf)), (out_hi, math.nextafter(out_hi, -math.inf))]
+
+
+def test_magnet_parameters_are_declared_once_with_unit_range_and_description():
+    """The dataclass's fields are the metadata table's parameters, with the same defaults;
+    the docstring lists each with its unit and range; PARAMETER_INFO is a view of them."""
+    import dataclasses
+
+    from maglev.parameters import MAGNET_PARAMETERS, PARAMETER_INFO
+
+    fields = dataclasses.fields(MagnetParameters)
+    assert [f.name for f in fields] == MAGNET_PARAMETERS.names() == list(PARAMETER_INFO)
+    doc = " ".join(MagnetParameters.__doc__.split())
+    for f in fields:
+        p = MAGNET_PARAMETERS[f.name]
+        assert f.default == p.default and p.unit and p.description and p.range is not None
+        assert PARAMETER_INFO[f.name] == (p.unit, p.description)
+        assert f"{f.name} : float" in doc and f"allowed {p.allowed()}" in doc
+
+
+def test_each_plant_range_check_refuses_just_outside_and_accepts_just_inside():
+    """MagnetParameters.validate and the plant's own checks (pm_scale, z_start, h_max) follow the
+    declared ranges to the last bit, with messages naming the parameter and its range."""
+    from maglev.parameters import MAGNET_PARAMETERS, PLANT_PARAMETERS
+
+    def make(name, value):
+        if name in MAGNET_PARAMETERS:
+            return MagnetParameters(**{name: value}).validate()
+        if name.startswith("pm_scale"):
+            k = int(name[-1]) - 1
+            return MaglevPlant(pm_scale=[value if j == k else 1.0 for j in range(4)])
+        return MaglevPlant(**{name: value})
+
+    for p in (*MAGNET_PARAMETERS, *PLANT_PARAMETERS):
+        for outside, inside in _edges(p):
+            make(p.name, inside)
+            with pytest.raises(ValueError) as err:
+                make(p.name, outside)
+            assert str(err.value) == (f"parameter {p.name} = {outside!r} is out of range: "
+                                      f"allowed {p.allowed()}")
+
+
+def test_check_range_keeps_its_signature():
+    from maglev.parameters import check, check_range
+
+    check_range("x", 1.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match=r"parameter x = 0.0 is out of range: allowed \(0, 1\]"):
+        check_range("x", 0.0, 0.0, 1.0)
+    check_range("x", 0.0, 0.0, 1.0, lo_inclusive=True)
+    # the single check of the tables, with an end that depends on another parameter
+    check("tau", 0.0101, {"Ts": 1e-3})
+    with pytest.raises(ValueError, match=r"parameter tau = 0.01 is out of range: allowed \(0.01, 10\]"):
+        check("tau", 0.01, {"Ts": 1e-3})
+    with pytest.raises(ValueError, match=r"allowed \(-1.488, 0\]"):
+        check("i_min", -2.0, {"E_PM": 148.8, "N": 100.0})
