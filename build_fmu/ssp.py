@@ -61,6 +61,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -374,18 +375,12 @@ def simulate(path, stop_time=None, step_size=None, input=None, prime_connectors=
 
 
 def scheduled_inputs(scenario) -> dict:
-    """``simulate_ssp``'s ``input`` argument for a Scenario's time-varying inputs: {connector: f(t)}."""
-    _, schedules = split_settings(scenario)
-    out = {}
-    for full, pts in schedules.items():
-        times = [t for t, _ in pts]
-        values = [v for _, v in pts]
+    """``simulate_ssp``'s ``input`` argument for a Scenario's time-varying inputs: {connector: f(t)}.
 
-        def f(t, times=times, values=values):
-            v = values[0]
-            for tt, vv in zip(times, values):
-                if tt <= t + 1e-12:
-                    v = vv
-            return v
-        out[full.replace(".", "_")] = f
-    return out
+    Each f is the master's rule of a piecewise-constant input (``system.scenario.value_at``).
+    """
+    from system.scenario import schedule, value_at
+
+    _, schedules = split_settings(scenario)
+    return {full.replace(".", "_"): functools.partial(value_at, schedule(pts))
+            for full, pts in schedules.items()}

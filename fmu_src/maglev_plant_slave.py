@@ -6,6 +6,7 @@ FMU uses). pythonfmu's loader finds the slave class by the text
 ``class X(Fmi2Slave):``, hence the alias of the generic base.
 """
 from maglev_plant_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
+from maglev_plant_slave_lib.maglev.disturbance import DisturbanceOutputs
 from maglev_plant_slave_lib.maglev.parameters import GAP_STOPS, PARAMETER_INFO, MagnetParameters
 from maglev_plant_slave_lib.maglev.plant import H_MAX, MaglevPlant as PlantModel, PlantInputs
 
@@ -58,9 +59,8 @@ class MaglevPlant(Fmi2Slave):
     def compute(self, current_time, step_size):
         pl = self.model
         if step_size > 0.0:
-            pl.step(step_size, PlantInputs((self.e1, self.e2, self.e3, self.e4), self.F_z,
-                                           self.T_alpha, self.T_beta, self.m_load,
-                                           self.x_load, self.y_load))
+            pl.step(step_size, PlantInputs((self.e1, self.e2, self.e3, self.e4), DisturbanceOutputs(
+                self.F_z, self.T_alpha, self.T_beta, self.m_load, self.x_load, self.y_load)))
         self.gap1, self.gap2, self.gap3, self.gap4 = pl.gaps
         self.i1, self.i2, self.i3, self.i4 = pl.currents
         self.z, self.theta, self.phi, self.dz = pl.x[0], pl.x[1], pl.x[2], pl.x[3]

@@ -109,7 +109,19 @@ def parameter_names() -> list[str]:
 
 @dataclass(frozen=True)
 class DisturbanceOutputs:
-    """Values of the disturbance at one instant. Units: N, N m, kg, m."""
+    """Values of the disturbance at one instant: what it applies to the plant (``PlantInputs``).
+
+    Attributes
+    ----------
+    F_z : float
+        Vertical force on the centre, downward positive [N].
+    T_alpha, T_beta : float
+        Torques, positive in the sense of theta and phi [N m].
+    m_load : float
+        Payload mass (0: none) [kg].
+    x_load, y_load : float
+        Payload position along the alpha and beta axes [m].
+    """
 
     F_z: float = 0.0
     T_alpha: float = 0.0

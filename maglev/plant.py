@@ -3,7 +3,8 @@
 State (10 numbers): the pose (z, theta, phi), its rates, and the flux linkage
 of each coil. Inputs are held constant over a step (a co-simulation master's
 zero-order hold): coil voltages e_k, an external force F_z (downward
-positive), torques T_alpha, T_beta, and a payload m_load at (x_load, y_load).
+positive), torques T_alpha, T_beta, and a payload m_load at (x_load, y_load)
+(``PlantInputs``: the voltages and the disturbance's ``DisturbanceOutputs``).
 
 Rigid body, in the generalised coordinates q = (z, theta, phi) with the pole
 gaps gap_k = z - x_k theta - y_k phi: M q'' = Q, where a downward force F at
@@ -27,6 +28,7 @@ import math
 from dataclasses import dataclass
 
 from . import magnet
+from .disturbance import DisturbanceOutputs
 from .geometry import S_A, S_B
 from .parameters import G, GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
 
@@ -46,15 +48,19 @@ H_MAX = 1e-3
 
 @dataclass
 class PlantInputs:
-    """Inputs held over one step. Units: V, N, N m, kg, m."""
+    """Inputs held over one step: the coil voltages and what the disturbance applies.
+
+    Attributes
+    ----------
+    e : tuple of 4 float
+        Coil voltages of poles 1..4 [V].
+    disturbance : DisturbanceOutputs
+        External force, torques and payload (``maglev.disturbance``) [N, N m, kg, m];
+        default: none.
+    """
 
     e: tuple = (0.0, 0.0, 0.0, 0.0)
-    F_z: float = 0.0
-    T_alpha: float = 0.0
-    T_beta: float = 0.0
-    m_load: float = 0.0
-    x_load: float = 0.0
-    y_load: float = 0.0
+    disturbance: DisturbanceOutputs = DisturbanceOutputs()
 
 
 def _contact(gap: float, rate: float) -> float:
@@ -164,14 +170,15 @@ class MaglevPlant:
             f1, f2, f3, f4 = (f - _contact(g, dz - xk * dth - yk * dph)
                               for f, g, xk, yk in zip((f1, f2, f3, f4), (g1, g2, g3, g4),
                                                       self._xk, self._yk))
-        ml = u.m_load
+        w = u.disturbance
+        ml = w.m_load
         # an upward force f at (x_k, y_k) gives -f (1, -x_k, -y_k)
-        Qz = self._weight + ml * G + u.F_z - (f1 + f2 + f3 + f4)
-        Qa = u.T_alpha - ml * G * u.x_load + d * (-f1 + f2 + f3 - f4)
-        Qb = u.T_beta - ml * G * u.y_load + d * (-f1 - f2 + f3 + f4)
+        Qz = self._weight + ml * G + w.F_z - (f1 + f2 + f3 + f4)
+        Qa = w.T_alpha - ml * G * w.x_load + d * (-f1 + f2 + f3 - f4)
+        Qb = w.T_beta - ml * G * w.y_load + d * (-f1 - f2 + f3 + f4)
         if ml == 0.0:
             return (dz, dth, dph, Qz * self._inv_m, Qa * self._inv_Ja, Qb * self._inv_Jb, *dl)
-        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._inverse_mass(ml, u.x_load, u.y_load)
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = self._inverse_mass(ml, w.x_load, w.y_load)
         return (dz, dth, dph,
                 m00 * Qz + m01 * Qa + m02 * Qb,
                 m10 * Qz + m11 * Qa + m12 * Qb,

@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from maglev import analysis
+from maglev import closed_loop as maglev_closed_loop
 from maglev.analysis import closed_loop, db
 from maglev.controller import MaglevController
+from maglev.disturbance import DisturbanceOutputs
 from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.magnet import force_slopes
 from maglev.parameters import G, MagnetParameters
-from maglev.plant import MaglevPlant, PlantInputs
 
 P = MagnetParameters()
 
@@ -58,9 +59,14 @@ def test_operating_point_and_cell():
 @pytest.mark.parametrize("mode", [GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER])
 @pytest.mark.parametrize("fc", [0.01, 0.1, 0.5, 2.0, 50.0])
 def test_stable(mode, fc):
+    """Stable by the eigenvalues, and by the loop itself: its state shrinks under repeated
+    application of A (A^N -> 0, computed by matrix products, not from the eigenvalues), over the
+    N samples in which the largest eigenvalue's magnitude falls to 1e-8."""
     cl = closed_loop(mode, fc)
     assert cl.is_stable()
-    assert cl.eigenvalues().shape == (len(cl.states),)
+    rho = cl.spectral_radius()
+    n = math.ceil(math.log(1e-8) / math.log(rho))
+    assert np.linalg.norm(np.linalg.matrix_power(cl.A, n), 2) < 1.0
 
 
 def test_stable_under_jacobi_with_delay_design():
@@ -152,23 +158,24 @@ def test_frequency_response_is_the_steady_state_of_the_loop():
         assert abs(complex(*fit) - H[row]) < 0.02 * abs(H[row])
 
 
+class SampledForce:
+    """A disturbance that is the vertical force F[k] [N] at t = k Ts (the last one after the end)."""
+
+    def __init__(self, F, Ts):
+        self.F, self.Ts = F, Ts
+
+    def at(self, t):
+        return DisturbanceOutputs(F_z=float(self.F[min(round(t / self.Ts), len(self.F) - 1)]))
+
+
 def _nonlinear_run(mode, F, fc=0.5, delay_steps=0, order=analysis.GAUSS_SEIDEL):
-    """The controller and the nonlinear plant in plain Python, stepped as cosim.engine.master does."""
+    """The controller and the nonlinear plant in plain Python, stepped as cosim.engine.master does
+    (``maglev.closed_loop``): the centre gap [m] and mean current [A] at each sample before the last."""
     ctl = MaglevController(fc=fc, delay_steps=delay_steps)
-    plant = MaglevPlant()
-    Ts = ctl.Ts
-    gap, cur = np.empty(len(F)), np.empty(len(F))
-    e_prev = (0.0,) * 4
-    for k in range(len(F)):
-        gap[k] = plant.x[0]
-        cur[k] = sum(plant.currents) / 4.0
-        e = ctl.step(Ts, plant.gaps, plant.currents, P.z0, mode)
-        if order == analysis.GAUSS_SEIDEL:   # disturbance first: its value at t + h, voltage now
-            plant.step(Ts, PlantInputs(e=e, F_z=F[min(k + 1, len(F) - 1)]))
-        else:                                 # Jacobi: values exchanged before anyone steps
-            plant.step(Ts, PlantInputs(e=e_prev, F_z=F[k]))
-        e_prev = e
-    return gap, cur
+    r = maglev_closed_loop.run(len(F) * ctl.Ts, controller=ctl, disturbance=SampledForce(F, ctl.Ts),
+                               mode=mode, z_ref=P.z0, order=order)
+    assert len(r) == len(F) + 1
+    return r.z[:-1], (r.i1 + r.i2 + r.i3 + r.i4)[:-1] / 4.0
 
 
 @pytest.mark.parametrize("mode,delay_steps,order", [

@@ -13,6 +13,7 @@ from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.magnet import zero_power_gap
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant
+from maglev.timing import DELAY_STEPS, ORDERS
 
 P = MagnetParameters()
 I_TOL, GAP_TOL = 1e-3, 1e-6
@@ -61,11 +62,11 @@ def test_steps_settle_with_less_than_10_percent_overshoot(start, target):
     assert abs(r.z[-1] - target) < GAP_TOL
 
 
-@pytest.mark.parametrize("delay", [0, 1])
-def test_levitates_under_both_timings(delay):
-    """delay=1: the plant gets each voltage one step late (a Jacobi master), design told so."""
-    c = MaglevController(delay_steps=delay)
-    r = run(2.0, controller=c, delay=delay, z_ref=lambda t: 5e-3 if t < 0.8 else 7e-3)
+@pytest.mark.parametrize("order", ORDERS)
+def test_levitates_under_both_timings(order):
+    """Jacobi: the plant gets each voltage one step late, design told so (delay_steps = 1)."""
+    c = MaglevController(delay_steps=DELAY_STEPS[order])
+    r = run(2.0, controller=c, order=order, z_ref=lambda t: 5e-3 if t < 0.8 else 7e-3)
     assert overshoot(r.z[r.time > 0.8], 5e-3, 7e-3) < 0.10
     assert abs(r.z[-1] - 7e-3) < GAP_TOL
     assert r.contact.max() == 0

@@ -7,13 +7,14 @@
   four gap sensors for three degrees of freedom the controller detects it
   (``maglev.sensors``), goes on with the other three, and says so (the
   ``sensor_fault`` output and a warning in the log). These run through the
-  FMUs, with a small master in this file that puts the fault between the
+  FMUs and the master, whose exchange hook puts the fault between the
   plant's outputs and the controller's inputs.
 - Sensor noise: 10 um rms white noise on every gap.
 - Amplifier saturation: a small e_max.
 
-Physics without FMI (plain models, ``maglev.closed_loop``) where that is what
-is asserted; every FMU behaviour goes through the FMU.
+Physics without FMI (plain models, ``maglev.closed_loop``, its ``measure``
+hook for the faults and the noise) where that is what is asserted; every FMU
+behaviour goes through the FMU.
 """
 from __future__ import annotations
 
@@ -24,11 +25,13 @@ import pytest
 
 from cosim.engine.fmu import CheckedFMU
 from cosim.engine.master import simulate
+from system.scenario import Scenario
 from system.scenarios import fig19a
 from maglev import closed_loop
 from maglev.controller import MaglevController
 from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
-from maglev.parameters import GAP_STOPS, MagnetParameters, Z0
+from maglev.magnet import equilibrium_current, zero_power_gap
+from maglev.parameters import G, GAP_STOPS, MagnetParameters, Z0
 from maglev.plant import MaglevPlant, PlantInputs
 
 H = 1e-3
@@ -70,19 +73,21 @@ def test_voltages_off_the_plant_fmu_ends_on_the_track_or_the_stops(fmu_dir, push
         f.free()
 
 
-@pytest.mark.parametrize("kw, load, contact, current", [
-    ({}, 1.0, 2, 1.07),            # gap-length at z0 with 1 kg: +1.07 A; off -> falls onto the stops
-    ({"z_ref": 5e-3}, 0.0, 1, -0.95),  # gap-length at 5 mm: -0.95 A; off -> pulled to the track
+@pytest.mark.parametrize("kw, load, contact", [
+    ({}, 1.0, 2),                  # gap-length at z0 with 1 kg (+1.07 A); off -> falls onto the stops
+    ({"z_ref": 5e-3}, 0.0, 1),     # gap-length at 5 mm (-0.95 A); off -> pulled to the track
 ])
-def test_voltages_off_from_a_levitating_state(kw, load, contact, current):
+def test_voltages_off_from_a_levitating_state(kw, load, contact):
     plant = MaglevPlant()
     d = LinearMotorDisturbance(DisturbanceParameters(load_mass=load, t_load=0.0))
     closed_loop.run(2.0, plant=plant, controller=MaglevController(P), mode=0, disturbance=d, **kw)
-    assert plant.currents[0] == pytest.approx(current, abs=0.01)
-    u = d.at(2.0)
+    # levitating at the commanded gap on the current with which four poles hold the weight
+    held = equilibrium_current(P, kw.get("z_ref", P.z0), (P.m + load) * G)
+    assert plant.currents[0] == pytest.approx(held, abs=0.01)
+    off = PlantInputs((0.0,) * 4, d.at(2.0))
     contacts = []
     for _ in range(1000):
-        plant.step(H, PlantInputs((0.0,) * 4, u.F_z, u.T_alpha, u.T_beta, u.m_load, u.x_load, u.y_load))
+        plant.step(H, off)
         assert all(math.isfinite(v) for v in plant.x)
         contacts.append(plant.contact)
     first = contacts.index(contact)
@@ -94,69 +99,43 @@ def test_voltages_off_from_a_levitating_state(kw, load, contact, current):
 
 
 # -- gap sensor faults, through the FMUs --------------------------------------------------------
-def fault_loop(fmu_dir, seconds, fault=None, noise=0.0, t_load=0.3, load=1.0, seed=0):
-    """Plant and controller FMUs, Gauss-Seidel, a fault between plant.gap_k and controller.gap_k.
+def fault_run(fmu_dir, seconds, fault=None, noise=0.0, t_load=0.3, load=1.0, seed=0):
+    """The three FMUs under the master (Gauss-Seidel, semi-zero-power, a payload at t_load), with
+    ``fault`` and ``noise`` [m rms] put on the gaps the plant sends the controller.
 
-    Returns (time, z, gaps seen by the controller, contact, sensor_fault, controller log).
+    Returns (the master's Result, the gaps the controller was sent [m] at every row's time).
     """
-    plant = CheckedFMU(fmu_dir / "MaglevPlant.fmu", "plant")
-    ctrl = CheckedFMU(fmu_dir / "MaglevController.fmu", "controller")
     rng = np.random.default_rng(seed)
-    try:
-        for f in (plant, ctrl):
-            f.call("setupExperiment", startTime=0.0)
-            f.call("enterInitializationMode")
-        ctrl.set({"mode": SEMI_ZERO_POWER})
-        for f in (plant, ctrl):
-            f.call("exitInitializationMode")
-        p_out = plant.link(GAPS + CURRENTS + ["z"])
-        c_in = ctrl.link(GAPS + CURRENTS)
-        c_out = ctrl.link(VOLTS)
-        p_in = plant.link(VOLTS)
-        fault_out = ctrl.link(["sensor_fault"], "Integer")
-        contact = plant.link(["contact"], "Integer")
-        n = round(seconds / H)
-        rec = np.empty((n, 8))
-        plant.read(p_out)
-        loaded = False
-        for k in range(n):
-            t = k * H
-            if not loaded and t >= t_load:
-                plant.set({"m_load": load})
-                loaded = True
-            g = list(p_out[1][:4])
-            if noise:
-                g = [x + noise * rng.standard_normal() for x in g]
-            if fault is not None:
-                g = fault(t, g)
-            vals = c_in[1]
-            for j in range(4):
-                vals[j] = g[j]
-                vals[4 + j] = p_out[1][4 + j]
-            ctrl.write(c_in)
-            ctrl.do_step(t, H)
-            ctrl.read(c_out)
-            plant.write(p_in, c_out[1])
-            plant.do_step(t, H)
-            plant.read(p_out)
-            plant.read(contact, "Integer")
-            ctrl.read(fault_out, "Integer")
-            rec[k] = (t + H, p_out[1][8], *g, contact[1][0], fault_out[1][0])
-        return rec, list(ctrl.log)
-    finally:
-        plant.free()
-        ctrl.free()
+    sent = []
+
+    def on_exchange(t, src, dst, names, values):
+        if (src, dst) != ("plant", "controller"):
+            return
+        g = values[:4]                    # a view: changing it changes what the controller gets
+        assert names[:4] == tuple(GAPS)
+        if noise:
+            g += noise * rng.standard_normal(4)
+        if fault is not None:
+            fault(t, g)
+        sent.append(g.copy())
+
+    sc = Scenario("gap sensor fault", seconds, inputs={"controller.mode": SEMI_ZERO_POWER},
+                  parameters={"disturbance.load_mass": load, "disturbance.t_load": t_load})
+    r = simulate(sc, fmu_dir, exchange_hook=on_exchange)
+    return r, np.array(sent)
 
 
 @pytest.fixture(scope="module")
 def reference(fmu_dir):
     """The same run without a fault."""
-    rec, log = fault_loop(fmu_dir, 2.0)
-    assert rec[:, 6].max() == 0 and rec[:, 7].max() == 0 and not log
-    return rec
+    r, _ = fault_run(fmu_dir, 2.0)
+    assert r["plant.contact"].max() == 0 and r["controller.sensor_fault"].max() == 0
+    assert not r.logs["controller"]
+    return r
 
 
 def stuck(k, value=None, t0=0.2):
+    """Gap sensor k reads ``value`` (default: z0, where it was) from t0 on; changes ``g`` in place."""
     def f(t, g):
         if t >= t0:
             g[k - 1] = value if value is not None else Z0
@@ -171,18 +150,19 @@ def stuck(k, value=None, t0=0.2):
     (1, stuck(1, 12e-3), "reads 12 mm, outside its range"),  # jumps to the far rail
 ])
 def test_a_faulty_gap_sensor_is_excluded_and_the_magnet_levitates(fmu_dir, reference, sensor, fault, what):
-    rec, log = fault_loop(fmu_dir, 2.0, fault)
-    z, contact, code = rec[:, 1], rec[:, 6], rec[:, 7]
-    assert contact.max() == 0, "the magnet touched"
-    assert np.isfinite(rec).all()
+    r, sent = fault_run(fmu_dir, 2.0, fault)
+    z, code = r["plant.z"], r["controller.sensor_fault"]
+    assert r["plant.contact"].max() == 0, "the magnet touched"
+    assert len(sent) == len(r["time"]) and np.isfinite(sent).all() and np.isfinite(z).all()
+    assert np.all(sent[r["time"] >= 0.2 + 1e-9, sensor - 1] == (fault(1.0, [None] * 4)[sensor - 1]))
     # detected, and said so: the output and a warning naming the sensor
     assert code[-1] == sensor
-    detected = rec[np.argmax(code == sensor), 0]
-    msgs = [line for line in log if f"sensor_fault = {sensor}" in line]
+    detected = r["time"][np.argmax(code == sensor)]
+    msgs = [line for line in r.logs["controller"] if f"sensor_fault = {sensor}" in line]
     assert msgs and msgs[0].startswith("[WARNING]") and what in msgs[0]
     assert f"gap{sensor} reconstructed from" in msgs[0]
     # the 1 kg payload comes at 0.3 s: the magnet follows it as without the fault
-    dev = np.abs(z - reference[:, 1])
+    dev = np.abs(z - reference["plant.z"])
     assert dev.max() < 0.1e-3
     assert dev[-1] < 2e-6
     if sensor == 2:    # stuck: detected once the parity residual passes 0.2 mm
@@ -195,51 +175,39 @@ def test_without_detection_a_stuck_sensor_loses_the_magnet():
     """What the detection is for: the same stuck gap2 with the monitor switched off (plain models)."""
     results = {}
     for enabled in (True, False):
-        plant, ctrl = MaglevPlant(), MaglevController(P)
+        ctrl = MaglevController(P)
         ctrl.sensors.enabled = enabled
         d = LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=0.3))
-        f = stuck(2)
-        worst = 0
-        for k in range(2000):
-            t = k * H
-            e = ctrl.step(H, f(t, list(plant.gaps)), plant.currents, Z0, SEMI_ZERO_POWER)
-            u = d.at(t + H)
-            plant.step(H, PlantInputs(e, u.F_z, u.T_alpha, u.T_beta, u.m_load, u.x_load, u.y_load))
-            worst = max(worst, plant.contact)
-        results[enabled] = worst
+        fault = stuck(2)
+        r = closed_loop.run(2.0, controller=ctrl, disturbance=d, mode=SEMI_ZERO_POWER,
+                            measure=lambda t, g: fault(t, list(g)))
+        results[enabled] = r.contact.max()
     assert results == {True: 0, False: 2}
 
 
 def test_sensor_noise_10um_rms():
     """10 um rms white noise on each gap: levitates, no false alarm, gap deviation a few um."""
     rng = np.random.default_rng(1)
-    plant, ctrl = MaglevPlant(), MaglevController(P)
+    ctrl = MaglevController(P)
     d = LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=0.5))
-    z, th, cur, worst = [], [], [], 0
-    for k in range(5000):
-        t = k * H
-        g = [x + 10e-6 * rng.standard_normal() for x in plant.gaps]
-        e = ctrl.step(H, g, plant.currents, Z0, SEMI_ZERO_POWER)
-        u = d.at(t + H)
-        plant.step(H, PlantInputs(e, u.F_z, u.T_alpha, u.T_beta, u.m_load, u.x_load, u.y_load))
-        z.append(plant.x[0])
-        th.append(max(abs(plant.x[1]), abs(plant.x[2])))
-        cur.append(plant.currents)
-        worst = max(worst, plant.contact)
-    z, cur = np.array(z[3000:]), np.array(cur[3000:])
-    assert worst == 0
+    r = closed_loop.run(5.0, controller=ctrl, disturbance=d, mode=SEMI_ZERO_POWER,
+                        measure=lambda t, g: [x + 10e-6 * rng.standard_normal() for x in g])
+    after = r[r.time > 3.0 + 1e-9]                  # the last 2 s, settled on the payload
+    z, cur = after.z, np.c_[after.i1, after.i2, after.i3, after.i4]
+    assert r.contact.max() == 0
     assert ctrl.sensors.fault == 0 and not ctrl.sensors.drain_events()   # no false alarm
     assert z.std() < 4e-6                       # measured 2.0 um
     assert np.abs(z - z.mean()).max() < 15e-6  # measured 6.2 um
-    assert max(th[3000:]) * P.d < 20e-6        # tilt at the poles, measured ~10 um peak
-    assert z.mean() == pytest.approx(4.973e-3, abs=5e-6)   # the 1 kg zero-power gap, as without noise
+    assert np.abs(np.c_[after.theta, after.phi]).max() * P.d < 20e-6   # tilt at the poles, measured ~10 um peak
+    # the 1 kg zero-power gap, as without noise: the permanent magnets alone hold m g + 1 kg g
+    assert z.mean() == pytest.approx(zero_power_gap(P, (P.m + 1.0) * G), abs=5e-6)
     assert np.sqrt((cur ** 2).mean()) < 0.05    # measured 18 mA rms
 
 
 def test_noise_and_a_stuck_sensor(fmu_dir, reference):
-    rec, log = fault_loop(fmu_dir, 2.0, stuck(2), noise=10e-6)
-    assert rec[:, 6].max() == 0 and rec[-1, 7] == 2
-    assert np.abs(rec[:, 1] - reference[:, 1]).max() < 0.1e-3
+    r, _ = fault_run(fmu_dir, 2.0, stuck(2), noise=10e-6)
+    assert r["plant.contact"].max() == 0 and r["controller.sensor_fault"][-1] == 2
+    assert np.abs(r["plant.z"] - reference["plant.z"]).max() < 0.1e-3
 
 
 # -- amplifier saturation ---------------------------------------------------------------------------

@@ -11,7 +11,7 @@ import pytest
 import cosim.engine.master as master
 from system import scenarios
 from cosim.engine.master import simulate
-from cosim.engine.validation import ScenarioError, check_name, validate_scenario
+from cosim.engine.validation import ScenarioError, unknown_name, validate_scenario
 from system.scenario import Scenario
 
 
@@ -120,10 +120,8 @@ def test_the_papers_scenarios_pass(fmu_dir):
         validate_scenario(sc, fmu_dir)
 
 
-def test_check_name_for_the_cli():
-    with pytest.raises(ScenarioError) as err:
-        check_name("experiment", "fig1l", ["fig11", "fig12", "fig19a", "fig7"])
-    msg = str(err.value)
-    assert msg.startswith("unknown experiment 'fig1l'; did you mean")
-    assert "'fig11'" in msg and "(allowed: fig11, fig12, fig19a, fig7)" in msg
-    check_name("experiment", "fig11", ["fig11"])
+def test_unknown_name_lists_close_matches_and_everything_allowed():
+    msg = unknown_name("parameter of plant", "m_lod", ["R", "m", "m_load", "x_load"])
+    assert msg.startswith("unknown parameter of plant 'm_lod'; did you mean 'm_load'")
+    assert msg.endswith("(allowed: R, m, m_load, x_load)")
+    assert "did you mean" not in unknown_name("input", "zzz", ["mode", "z_ref"])

@@ -7,6 +7,7 @@ import pytest
 from maglev import magnet
 from maglev.design import dof_model
 from maglev.parameters import G, GAP_STOPS, MagnetParameters, ideal_force, K_FORCE, Z0
+from maglev.disturbance import DisturbanceOutputs
 from maglev.plant import LEVITATING, ON_STOPS, TOUCHING_TRACK, MaglevPlant, PlantInputs
 
 P = MagnetParameters()
@@ -75,7 +76,7 @@ def test_tilt_linearisation_has_the_vertical_form_with_J_over_d2():
 
 
 def test_result_does_not_depend_on_how_a_master_splits_time():
-    u = PlantInputs(e=(0.3, -0.2, 0.1, 0.05), F_z=2.0)
+    u = PlantInputs(e=(0.3, -0.2, 0.1, 0.05), disturbance=DisturbanceOutputs(F_z=2.0))
     results = []
     for n in (1, 10, 20, 7):
         plant = MaglevPlant(z_start=5.2e-3)
@@ -96,13 +97,13 @@ def test_result_does_not_depend_on_how_a_master_splits_time():
 def test_payload_weight_and_torque():
     plant = MaglevPlant()
     d = plant.p.d
-    dx = plant.derivative(plant.x, PlantInputs(m_load=1.0, x_load=-d))
+    dx = plant.derivative(plant.x, PlantInputs(disturbance=DisturbanceOutputs(m_load=1.0, x_load=-d)))
     # at rest and balanced, the payload's weight accelerates the gap and tilts poles 1 and 4 down
     assert dx[3] > 0
     # its torque m g d about alpha over the total inertia turns theta positive (poles 1,4 go down)
     assert dx[4] > 0
     # a centred payload: pure vertical acceleration m_l g / (m + m_l)
-    dx = plant.derivative(plant.x, PlantInputs(m_load=1.0))
+    dx = plant.derivative(plant.x, PlantInputs(disturbance=DisturbanceOutputs(m_load=1.0)))
     assert dx[3] == pytest.approx(G * 1.0 / (plant.p.m + 1.0), rel=1e-9)
     assert dx[4] == pytest.approx(0.0, abs=1e-12)
 

@@ -43,7 +43,10 @@ def exit_process(code: int = 0) -> None:
 
 
 class CosimError(RuntimeError):
-    """An FMU refused a call. Attributes: fmu, call, time, log (list of str)."""
+    """An FMU refused a call. Attributes: fmu, call, time, log (list of str), and ``result``: the
+    partial ``cosim.engine.master.Result`` (the rows up to the failure) when the master raised it."""
+
+    result = None
 
     def __init__(self, fmu: str, call: str, time, detail: str, log):
         self.fmu, self.call, self.time, self.log = fmu, call, time, list(log)

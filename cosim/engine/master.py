@@ -21,192 +21,274 @@ Results are streamed to a CSV file in fmpy's layout (``fmpy.util.read_csv``
 reads it back) and, unless ``keep=False``, returned as a structured array.
 An FMU that fails stops the run: the rows up to that point are written and
 ``CosimError`` (naming the FMU, the call, the time and the FMU's log) is
-raised.
+raised, with the partial ``Result`` as its ``result`` attribute.
+
+Two optional hooks (``cosim.engine.hooks``) see inside the loop without
+copying it: ``call_hook`` is told about every call on every FMU with its
+duration (the benchmark's per-call timings), ``exchange_hook`` sees, and may
+change, the values of every connection on their way (measurement faults).
 """
 from __future__ import annotations
 
 import ctypes
 import sys
-import time as _time
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from maglev.timing import GAUSS_SEIDEL
 from system.scenario import Scenario, schedule, value_at
-from system.wiring import COMPONENTS, ORDER, blocks, fmu_paths
+from system.wiring import ORDER, blocks, fmu_paths
 
 from .fmu import CheckedFMU, CosimError
+from .hooks import MASTER, InterceptedLink, Link, TimedFMU, timed_stage
 from .record import Recorder
 from .validation import validate_scenario
 
 
 @dataclass
 class Result:
-    """What a run gave: ``data`` (structured array, None if not kept), ``csv``, ``error``."""
+    """What a run gave.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    data : numpy.recarray or None
+        One row per communication point, columns "time" and "instance.variable"
+        (every output, then the scheduled inputs); None with ``keep=False``.
+    csv : Path or None
+        The CSV file written.
+    wall_time : float
+        Wall-clock time of the run [s], instantiation to freeing.
+    steps : int
+        Communication steps completed.
+    logs : dict
+        Instance -> the messages its FMU logged (``CheckedFMU.log``).
+    """
 
     scenario: Scenario
     data: np.ndarray | None
     csv: Path | None
-    error: CosimError | None = None
     wall_time: float = 0.0
     steps: int = 0
+    logs: dict = field(default_factory=dict)
 
     def __getitem__(self, name):
         return self.data[name]
 
 
-def _split(name: str):
-    inst, _, var = name.partition(".")
-    if inst not in COMPONENTS or not var:
-        raise KeyError(f"{name!r} is not 'instance.variable' with instance one of {sorted(COMPONENTS)}")
-    return inst, var
-
-
-def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True,
-             progress: bool = False) -> Result:
+def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True, progress: bool = False,
+             *, call_hook=None, exchange_hook=None) -> Result:
     """Co-simulate ``scenario`` with the FMUs in ``fmu_dir``; see the module docstring.
 
-    The scenario is checked first (``validate_scenario``): a misspelt name or a
-    value of the wrong type raises ``ScenarioError`` before any FMU is loaded.
+    Parameters
+    ----------
+    scenario : Scenario
+        Checked first (``validate_scenario``): a misspelt name or a value of the
+        wrong type raises ``ScenarioError`` before any FMU is loaded.
+    fmu_dir : path
+        Folder of the FMUs (``system.wiring.fmu_paths``).
+    csv : path, optional
+        Stream every row to this CSV file.
+    keep : bool
+        Return the rows in ``Result.data``.
+    progress : bool
+        Print the progress to stderr every 10 %.
+    call_hook, exchange_hook : callables, optional
+        See ``cosim.engine.hooks``.
     """
     validate_scenario(scenario, fmu_dir)
     csv = Path(csv) if csv is not None else None
-    paths = fmu_paths(fmu_dir)
-    fmus: dict[str, CheckedFMU] = {}
+    wall0 = time.perf_counter()
+    loop = _Loop(scenario, fmu_dir, call_hook, exchange_hook)
     rec = None
-    t = scenario.start_time
-    k = 0
-    wall0 = _time.perf_counter()
-    error = None
+    done, error = 0, None
     try:
-        for inst in ORDER:
-            fmus[inst] = CheckedFMU(paths[inst], inst)
-        params: dict = {inst: {} for inst in fmus}
-        for name, value in scenario.parameters.items():
-            inst, var = _split(name)
-            fmus[inst].vr(var)
-            params[inst][var] = value
-        scheds = {}
-        for name, value in scenario.inputs.items():
-            inst, var = _split(name)
-            fmus[inst].vr(var)
-            scheds[(inst, var)] = schedule(value)
-        h = scenario.step
-        if h is None:
-            h = params["controller"].get("Ts", fmus["controller"].vars["Ts"].start)
-            h = float(h)
-        # initialisation
-        for inst, f in fmus.items():
-            f.time = t
-            f.call("setupExperiment", startTime=t, stopTime=scenario.stop_time)
-            f.call("enterInitializationMode")
-            f.set(params[inst])
-            f.set({var: value_at(s, t) for (i, var), s in scheds.items() if i == inst})
-        for inst in ORDER:
-            fmus[inst].call("exitInitializationMode")
-        # output blocks (recorded) and links (views into them)
-        outs, ints = {}, {}
-        columns = ["time"]
-        for inst, f in fmus.items():
-            reals = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type == "Real"]
-            integ = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type != "Real"]
-            outs[inst] = (reals, f.link(reals))
-            ints[inst] = (integ, f.link(integ, "Integer")) if integ else None
-            columns += [f"{inst}.{n}" for n in reals] + [f"{inst}.{n}" for n in integ]
-        sched_cols = [f"{i}.{v}" for (i, v) in scheds]
-        columns += sched_cols
-        links = []
-        for src, dst, pairs in blocks():
-            names, (vrs, vals) = outs[src]
-            first = names.index(pairs[0][0])
-            if [p[0] for p in pairs] != names[first:first + len(pairs)]:
-                raise ValueError(f"connections {src} -> {dst} are not a contiguous run of {src}'s outputs")
-            view = (ctypes.c_double * len(pairs)).from_buffer(vals, first * ctypes.sizeof(ctypes.c_double))
-            dst_block = fmus[dst].link([p[1] for p in pairs])
-            links.append((src, fmus[dst], dst_block, view))
-        views = {inst: np.ctypeslib.as_array(outs[inst][1][1]) for inst in fmus}
-        iviews = {inst: np.ctypeslib.as_array(ints[inst][1][1]) for inst in fmus if ints[inst]}
-        sched_state = {key: None for key in scheds}
-        rec = Recorder(columns, csv, keep)
-
-        def read_all():
-            for inst, f in fmus.items():
-                f.read(outs[inst][1])
-                if ints[inst]:
-                    f.read(ints[inst][1], "Integer")
-
-        def record(tt):
-            r = rec.row()
-            r[0] = tt
-            i = 1
-            for inst in fmus:
-                v = views[inst]
-                r[i:i + len(v)] = v
-                i += len(v)
-                if inst in iviews:
-                    iv = iviews[inst]
-                    r[i:i + len(iv)] = iv
-                    i += len(iv)
-            for key in scheds:
-                r[i] = sched_state[key]
-                i += 1
-
-        def apply_inputs(tt):
-            for key, s in scheds.items():
-                v = value_at(s, tt)
-                if v != sched_state[key]:
-                    fmus[key[0]].set({key[1]: v})
-                    sched_state[key] = v
-
-        read_all()
-        for src, dst, blk, view in links:
-            dst.write(blk, view)
-        apply_inputs(t)
-        record(t)
-        n_steps = max(0, round((scenario.stop_time - scenario.start_time) / h))
-        by_src = {}
-        for src, dst, blk, view in links:
-            by_src.setdefault(src, []).append((dst, blk, view))
-        gs = scenario.order == GAUSS_SEIDEL
-        next_report = 0.1
-        for k in range(n_steps):
-            t = scenario.start_time + k * h
-            apply_inputs(t)
-            if gs:
-                for inst in ORDER:
-                    f = fmus[inst]
-                    f.do_step(t, h)
-                    f.read(outs[inst][1])
-                    for dst, blk, view in by_src.get(inst, ()):
-                        dst.write(blk, view)
-            else:
-                for inst in ORDER:
-                    fmus[inst].do_step(t, h)
-                for inst in ORDER:
-                    fmus[inst].read(outs[inst][1])
-                for inst in ORDER:
-                    for dst, blk, view in by_src.get(inst, ()):
-                        dst.write(blk, view)
-            for inst, blk in ints.items():
-                if blk:
-                    fmus[inst].read(blk[1], "Integer")
-            record(t + h)
-            if progress and (k + 1) / n_steps >= next_report:
-                print(f"  {scenario.name}: {100 * (k + 1) / n_steps:3.0f} % "
-                      f"(t = {t + h:.3f} s of {scenario.stop_time:g} s)", file=sys.stderr)
-                next_report += 0.1
-        k = n_steps
+        rec = loop.start(csv, keep)
+        h, t0, n = loop.h, scenario.start_time, loop.n_steps
+        advance = loop.advance
+        report = _Progress(scenario, n) if progress else None
+        for k in range(n):
+            advance(t0 + k * h, h)
+            done = k + 1
+            if report is not None:
+                report(done, t0 + done * h)
     except CosimError as err:
         error = err
     finally:
         data = rec.close() if rec is not None else None
-        for f in fmus.values():
-            f.free()
-    result = Result(scenario, data, csv, error, _time.perf_counter() - wall0, k)
+        loop.free()
+    result = Result(scenario, data, csv, time.perf_counter() - wall0, done, loop.logs())
     if error is not None:
+        error.result = result
         raise error
     return result
 
 
+class _Progress:
+    """Prints '<name>: 30 % (t = ... s of ... s)' to stderr every 10 % of the steps."""
+
+    def __init__(self, scenario: Scenario, n: int):
+        self.scenario, self.n, self.next = scenario, n, 0.1
+
+    def __call__(self, done: int, t: float) -> None:
+        if done / self.n >= self.next:
+            print(f"  {self.scenario.name}: {100 * done / self.n:3.0f} % "
+                  f"(t = {t:.3f} s of {self.scenario.stop_time:g} s)", file=sys.stderr)
+            self.next += 0.1
+
+
+class _Loop:
+    """The FMUs of one run, instantiated, initialised and wired: what a communication step does.
+
+    ``self.fmus`` are the ``CheckedFMU`` instances, ``self.doors`` what the loop
+    calls them through (the same, or ``TimedFMU`` wrappers with a call hook).
+    """
+
+    def __init__(self, scenario: Scenario, fmu_dir, call_hook=None, exchange_hook=None):
+        self.scenario, self.paths = scenario, fmu_paths(fmu_dir)
+        self.call_hook, self.exchange_hook = call_hook, exchange_hook
+        self.fmus: dict[str, CheckedFMU] = {}
+        self.doors: dict = {}
+        gs = scenario.order == GAUSS_SEIDEL
+        self.advance = self.step_gauss_seidel if gs else self.step_jacobi
+        if call_hook is not None:       # the same stages, timed
+            self.apply_inputs = timed_stage(self.apply_inputs, call_hook, "inputs")
+            self.record = timed_stage(self.record, call_hook, "record")
+            self.advance = timed_stage(self.advance, call_hook, "step")
+
+    # -- set-up ----------------------------------------------------------------------------
+    def start(self, csv: Path | None, keep: bool) -> Recorder:
+        """Instantiate and initialise the FMUs, wire them, exchange and record the first row."""
+        sc, hook = self.scenario, self.call_hook
+        t = sc.start_time
+        t_start = time.perf_counter()
+        for inst in ORDER:
+            t0 = time.perf_counter()
+            f = self.fmus[inst] = CheckedFMU(self.paths[inst], inst)
+            self.doors[inst] = f if hook is None else TimedFMU(f, hook)
+            if hook is not None:
+                hook(inst, "instantiate", None, time.perf_counter() - t0)
+        params: dict = {inst: {} for inst in ORDER}
+        for name, value in sc.parameters.items():
+            inst, _, var = name.partition(".")
+            params[inst][var] = value
+        #: scheduled inputs: (door, variable, schedule), their present values, recorded
+        self.inputs = []
+        for name, value in sc.inputs.items():
+            inst, _, var = name.partition(".")
+            self.inputs.append((self.doors[inst], var, schedule(value)))
+        self.input_values = [None] * len(self.inputs)
+        self.input_row = np.zeros(len(self.inputs))
+        self.h = float(sc.step if sc.step is not None else
+                       params["controller"].get("Ts", self.fmus["controller"].vars["Ts"].start))
+        self.n_steps = max(0, round((sc.stop_time - sc.start_time) / self.h))
+        for inst, door in self.doors.items():
+            self.fmus[inst].time = t
+            door.call("setupExperiment", startTime=t, stopTime=sc.stop_time)
+            door.call("enterInitializationMode")
+            door.set(params[inst])
+            door.set({var: value_at(s, t) for d, var, s in self.inputs if d is door})
+        for door in self.doors.values():
+            door.call("exitInitializationMode")
+        rec = Recorder(self._wire(), csv, keep)
+        self.rec = rec
+        for door, out, _ in self.chain:
+            door.read(out)
+        for door, block in self.integer_outputs:
+            door.read(block, "Integer")
+        for link in self.links:
+            link.send(t)
+        self.apply_inputs(t)
+        self.record(t)
+        if hook is not None:
+            hook(MASTER, "initialise", t, time.perf_counter() - t_start)
+        return rec
+
+    def _wire(self) -> list:
+        """Output blocks, links and the row layout; returns the columns."""
+        columns = ["time"]
+        outputs, self.integer_outputs, self.segments = {}, [], []
+        for inst, f in self.fmus.items():
+            reals = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type == "Real"]
+            ints = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type != "Real"]
+            outputs[inst] = reals, f.link(reals)
+            self._segment(outputs[inst][1][1], len(columns))
+            columns += [f"{inst}.{n}" for n in reals]
+            if ints:
+                block = f.link(ints, "Integer")
+                self.integer_outputs.append((self.doors[inst], block))
+                self._segment(block[1], len(columns))
+                columns += [f"{inst}.{n}" for n in ints]
+        self.segments.append((len(columns), len(columns) + len(self.inputs), self.input_row))
+        columns += [f"{door.name}.{var}" for door, var, _ in self.inputs]
+        self.links, sends = [], {inst: [] for inst in ORDER}
+        for src, dst, pairs in blocks():
+            names, (_, values) = outputs[src]
+            first = names.index(pairs[0][0])
+            if [p[0] for p in pairs] != names[first:first + len(pairs)]:
+                raise ValueError(f"connections {src} -> {dst} are not a contiguous run of {src}'s outputs")
+            view = (ctypes.c_double * len(pairs)).from_buffer(values, first * ctypes.sizeof(ctypes.c_double))
+            args = (src, dst, [p[1] for p in pairs], view, self.doors[dst])
+            link = Link(*args) if self.exchange_hook is None else InterceptedLink(*args, self.exchange_hook)
+            self.links.append(link)
+            sends[src].append(link)
+        #: per instance in ORDER: (door, its Real output block, the links it feeds)
+        self.chain = [(self.doors[inst], outputs[inst][1], sends[inst]) for inst in ORDER]
+        return columns
+
+    def _segment(self, values, start: int) -> None:
+        self.segments.append((start, start + len(values), np.ctypeslib.as_array(values)))
+
+    # -- a communication step --------------------------------------------------------------
+    def apply_inputs(self, t: float) -> None:
+        """Set each scheduled input whose value at ``t`` differs from the one it has."""
+        for j, (door, var, s) in enumerate(self.inputs):
+            v = value_at(s, t)
+            if v != self.input_values[j]:
+                door.set({var: v})
+                self.input_values[j] = v
+                self.input_row[j] = v
+
+    def record(self, t: float) -> None:
+        """One row: ``t``, every output, the scheduled inputs."""
+        row = self.rec.row()
+        row[0] = t
+        for a, b, values in self.segments:
+            row[a:b] = values
+
+    def step_gauss_seidel(self, t: float, h: float) -> None:
+        """Step each FMU in ORDER over [t, t + h], each handing its outputs on at once."""
+        self.apply_inputs(t)
+        for door, out, links in self.chain:
+            door.do_step(t, h)
+            door.read(out)
+            for link in links:
+                link.send(t + h)
+        for door, block in self.integer_outputs:
+            door.read(block, "Integer")
+        self.record(t + h)
+
+    def step_jacobi(self, t: float, h: float) -> None:
+        """Step every FMU over [t, t + h] with the values of t, then exchange."""
+        self.apply_inputs(t)
+        for door, _, _ in self.chain:
+            door.do_step(t, h)
+        for door, out, _ in self.chain:
+            door.read(out)
+        for _, _, links in self.chain:
+            for link in links:
+                link.send(t + h)
+        for door, block in self.integer_outputs:
+            door.read(block, "Integer")
+        self.record(t + h)
+
+    # -- the end ----------------------------------------------------------------------------
+    def free(self) -> None:
+        for f in self.fmus.values():
+            f.free()
+
+    def logs(self) -> dict:
+        return {inst: list(f.log) for inst, f in self.fmus.items()}

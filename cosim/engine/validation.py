@@ -33,12 +33,6 @@ def unknown_name(kind: str, name, allowed) -> str:
     return f"unknown {kind} {name!r}{hint} (allowed: {', '.join(allowed)})"
 
 
-def check_name(kind: str, name, allowed) -> None:
-    """Raise ``ScenarioError`` if ``name`` is not one of ``allowed`` (e.g. an experiment's name)."""
-    if name not in allowed:
-        raise ScenarioError(None, [unknown_name(kind, name, allowed)])
-
-
 _TYPE_NEEDS = {"Real": "a finite number", "Integer": "an int", "Enumeration": "an int",
                "Boolean": "a bool", "String": "a str"}
 

@@ -1,0 +1,136 @@
+"""Hooks into the master's loop: one told about every call, one that sees the values in flight.
+
+In the manner of FMPy's ``fmiCallLogger`` (a callable that ``simulate_fmu``
+tells about every FMI call), ``cosim.engine.master.simulate`` takes
+
+- ``call_hook(instance, call, t, seconds)``: called after every call the
+  master makes on an FMU, with the instance name (``system.wiring.COMPONENTS``),
+  the call, the simulated time of the call [s] and its wall-clock duration [s]
+  (``time.perf_counter``). The calls are ``"instantiate"``, fmpy's names of
+  the set-up calls (``"setupExperiment"``, ``"enterInitializationMode"``,
+  ``"exitInitializationMode"``), ``"set"`` (variables by name: the
+  parameters, and a scheduled input when its value changes), and the loop's
+  block calls ``"fmi2DoStep"``, ``"fmi2GetReal"``, ``"fmi2GetInteger"``
+  (the recorded outputs) and ``"fmi2SetReal"`` (a connection, reported for its
+  destination). The master reports its own stages as instance ``MASTER``:
+  ``"initialise"`` (instantiation to the first recorded row, once),
+  ``"inputs"`` (the scheduled inputs at a communication point), ``"record"``
+  (one row) and ``"step"`` (one whole communication step, everything in it).
+- ``exchange_hook(t, src, dst, names, values)``: called for every connection
+  block (``system.wiring.blocks``) each time its values go from ``src`` to
+  ``dst``, with the time the values are for [s] (the communication point at
+  which ``dst`` uses them), the destination's variable names and the values
+  as a float64 array that the hook may change in place: ``dst`` gets the
+  changed values, ``src``'s recorded outputs stay as they were (a
+  measurement fault, noise).
+
+Without hooks the master's loop runs on the bare ``CheckedFMU`` objects and
+links, at no cost; a hook puts a wrapper in their place, so the loop is the
+same code with or without it.
+"""
+from __future__ import annotations
+
+import ctypes
+import time
+
+import numpy as np
+
+from .fmu import CheckedFMU
+
+#: The instance name under which the master reports its own stages to a call hook.
+MASTER = "master"
+
+
+class TimedFMU:
+    """A ``CheckedFMU`` whose calls are timed and told to a call hook; otherwise the same door.
+
+    Parameters
+    ----------
+    fmu : CheckedFMU
+        The instance; every call still goes through it.
+    hook : callable (instance, call, t, seconds)
+        Told about every call after it returned.
+    """
+
+    def __init__(self, fmu: CheckedFMU, hook):
+        self.fmu, self.hook, self.name = fmu, hook, fmu.name
+
+    def __getattr__(self, name):        # md, vars, log, link, ...: the FMU's own
+        return getattr(self.fmu, name)
+
+    def call(self, method: str, *args, **kwargs):
+        t0 = time.perf_counter()
+        result = self.fmu.call(method, *args, **kwargs)
+        self.hook(self.name, method, self.fmu.time, time.perf_counter() - t0)
+        return result
+
+    def set(self, values: dict) -> None:
+        if values:
+            t0 = time.perf_counter()
+            self.fmu.set(values)
+            self.hook(self.name, "set", self.fmu.time, time.perf_counter() - t0)
+
+    def read(self, block, kind: str = "Real") -> None:
+        t0 = time.perf_counter()
+        self.fmu.read(block, kind)
+        self.hook(self.name, "fmi2Get" + kind, self.fmu.time, time.perf_counter() - t0)
+
+    def write(self, block, vals=None, kind: str = "Real") -> None:
+        t0 = time.perf_counter()
+        self.fmu.write(block, vals, kind)
+        self.hook(self.name, "fmi2Set" + kind, self.fmu.time, time.perf_counter() - t0)
+
+    def do_step(self, t: float, h: float) -> None:
+        t0 = time.perf_counter()
+        self.fmu.do_step(t, h)
+        self.hook(self.name, "fmi2DoStep", t, time.perf_counter() - t0)
+
+
+def timed_stage(stage, hook, name: str):
+    """``stage(t, ...)`` timed and told to ``hook`` as (MASTER, name, t, seconds)."""
+    def run(t, *args):
+        t0 = time.perf_counter()
+        stage(t, *args)
+        hook(MASTER, name, t, time.perf_counter() - t0)
+    return run
+
+
+class Link:
+    """One connection block: the source's output values (a view into its block), sent as they are.
+
+    Parameters
+    ----------
+    src, dst : str
+        Instance names.
+    names : tuple of str
+        The destination's variables, in the block's order.
+    values : ctypes array
+        The source's values, a view into the block it reads its outputs into.
+    door : CheckedFMU or TimedFMU
+        The destination.
+    """
+
+    def __init__(self, src: str, dst: str, names, values, door):
+        self.src, self.dst, self.names, self.values = src, dst, tuple(names), values
+        self.write = door.write
+        self.block = door.link(self.names)
+
+    def send(self, t: float) -> None:
+        """Set the destination's inputs to the source's values (``t``: the time they are for)."""
+        self.write(self.block, self.values)
+
+
+class InterceptedLink(Link):
+    """A ``Link`` whose values pass through an exchange hook on their way (see the module docstring)."""
+
+    def __init__(self, src: str, dst: str, names, values, door, hook):
+        super().__init__(src, dst, names, values, door)
+        self.hook = hook
+        self.source = np.ctypeslib.as_array(values)
+        self.flight = (ctypes.c_double * len(self.names))()
+        self.in_flight = np.ctypeslib.as_array(self.flight)
+
+    def send(self, t: float) -> None:
+        self.in_flight[:] = self.source
+        self.hook(t, self.src, self.dst, self.names, self.in_flight)
+        self.write(self.block, self.flight)
