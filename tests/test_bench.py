@@ -37,7 +37,8 @@ def test_floor_has_the_real_interfaces(fmu_dir, tmp_path):
 @pytest.fixture(scope="module")
 def figures(fmu_dir):
     # a 0.3 s run with the step force at 0.1 s, and a 0.36 s memory run
-    return bench.run_benchmark(quick=True, hours=1e-4, fmu_dir=fmu_dir, do_profile=True)
+    # two repeats, so that "the fastest of the repeats counts" is checked
+    return bench.run_benchmark(quick=True, hours=1e-4, fmu_dir=fmu_dir, do_profile=True, repeat=2)
 
 
 def test_speed_figures_are_finite(figures):
@@ -48,12 +49,17 @@ def test_speed_figures_are_finite(figures):
     for key in ("rtf_fmu", "rtf_python", "rtf_floor", "ratio_fmu_python", "ratio_fmu_floor",
                 "rtf_fmu_stepping", "rtf_floor_stepping"):
         assert _finite(figures[key]) and figures[key] > 0, key
-    run = figures["runs"]
-    assert figures["ratio_fmu_python"] == pytest.approx(run["FMUs"]["wall"] / run["Python"]["wall"])
+    # each timed run counts by its fastest repeat, every repeat's wall recorded beside it
+    rep = figures["repeats"]
+    assert {k: len(v) for k, v in rep.items()} == {"FMUs": 2, "Python": 2, "floor": 2}
+    for name, walls in rep.items():
+        assert figures["runs"][name]["wall"] == min(walls), name
+    assert figures["ratio_fmu_python"] == pytest.approx(min(rep["FMUs"]) / min(rep["Python"]))
+    assert figures["ratio_fmu_floor"] == pytest.approx(min(rep["FMUs"]) / min(rep["floor"]))
 
 
 def test_instrumented_loop_is_consistent(figures):
-    # the copy of the master's loop gives the master's results, bit for bit
+    # the master with the call hook gives the master's results, bit for bit
     assert figures["instrumented_matches_master"] == 0.0
     for key in ("instrumented", "instrumented_floor"):
         us = figures[key]["mean_us"]
@@ -93,12 +99,20 @@ def test_memory_figures(figures):
 def test_targets_and_report(figures):
     targets = figures["targets"]
     assert [t["key"] for t in targets] == [t[0] for t in bench.TARGETS]
-    for t in targets:
-        assert t["ok"] in (True, False), t["key"]
-        assert _finite(t["factor"]) and t["factor"] >= 1.0, t["key"]
     text = bench.report(figures)
+    for t in targets:
+        v, limit = figures[t["key"]], t["limit"]
+        assert t["value"] == v and v > 0, t["key"]
+        # the verdict is the target's comparison of the figure with its limit ...
+        holds = {">=": v >= limit, "<": v < limit, "<=": v <= limit}[t["op"]]
+        assert t["ok"] is holds, t["key"]
+        # ... by a factor that is the distance from the limit either way ...
+        assert t["factor"] == pytest.approx(max(v / limit, limit / v)), t["key"]
+        # ... and the printout says the same, once per target
+        assert f"  {'PASS' if holds else 'MISS'}  {t['label']}: " in text, t["key"]
+    verdicts = [line for line in text.splitlines() if line.startswith(("  PASS  ", "  MISS  "))]
+    assert len(verdicts) == len(targets)
     assert "machine:" in text and "Targets" in text
-    assert text.count("PASS") + text.count("MISS") >= len(targets)
     prof = figures["profile"]
     assert prof["own"] and prof["cumulative"] and prof["per_file"]
     assert "Where the time goes" in text

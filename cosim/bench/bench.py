@@ -13,16 +13,18 @@ of the benchmark measures, side by side:
 2. **Python**: the same three plain-Python models (``maglev.plant.MaglevPlant``,
    ``maglev.controller.MaglevController``,
    ``maglev.disturbance.LinearMotorDisturbance``) stepped in one process without
-   FMI, in the master's order and timing: at each communication point t the
-   disturbance is evaluated at t + h, the controller samples the plant's
-   outputs at t, the plant steps over [t, t + h] with the new voltages. It
-   computes every output the FMU slaves compute (``fmu_src``) and keeps a row
-   of them per step in memory, as the master does with ``keep=True``.
+   FMI by ``maglev.closed_loop.steps``, in the master's order and timing: at
+   each communication point t the disturbance is evaluated at t + h, the
+   controller samples the plant's outputs at t, the plant steps over [t, t + h]
+   with the new voltages. It computes every output the FMU slaves compute
+   (``fmu_src``) and keeps a row of them per step in memory, as the master does
+   with ``keep=True``.
 3. **Reference**: the same sampled closed loop solved tightly: the same
    controller, sampled every h, and between samples the plant's ODE
    (``MaglevPlant.derivative``, inputs held) integrated by
    ``scipy.integrate.solve_ivp`` (DOP853 by default) with rtol = 1e-10 and a
-   per-state atol = rtol * a typical magnitude of that state (``state_scales``).
+   per-state atol = rtol * a typical magnitude of that state (``state_scales``):
+   ``maglev.closed_loop.steps`` with ``Reference`` as its ``advance`` hook.
    Its convergence is checked by running it again at rtol = 1e-8, with the
    step bounded to h / 10, and with the other method (Radau; ``--no-radau``
    skips that one, the slowest).
@@ -40,13 +42,13 @@ designs of the cells the magnet visits after the step
 (``maglev.design.cached_design``, one cache per copy of the code); the
 repeats find them cached, both alike.
 
-Time per call is measured by ``instrumented_run``: a copy of the master's
-Gauss-Seidel loop over ``cosim.engine.fmu.CheckedFMU`` objects (the master's own
-door to the FMUs, unchanged, no monkeypatching) with ``time.perf_counter``
-around every doStep, every block get/set and the recording of the row. It
-drives the same FMUs with the same set-up as the master, and the benchmark
-checks that it reproduces the master's results bit for bit. It runs on the
-real FMUs and on the floor, so the model's own cost per FMU is the
+Time per call is measured by ``instrumented_run``: the master's own loop
+(``cosim.engine.master.simulate``) with a call hook (``cosim.engine.hooks``,
+``CallTimes`` here) that the master tells, after every doStep, every block
+get/set, the scheduled inputs, the recording of the row and the whole step,
+how long it took by ``time.perf_counter``. The benchmark checks that the
+hooked run reproduces the unhooked master's results bit for bit. It runs on
+the real FMUs and on the floor, so the model's own cost per FMU is the
 difference.
 
 Memory: a run of ``--hours`` simulated hours (default 1) that streams every
@@ -89,11 +91,11 @@ from pathlib import Path
 
 import numpy as np
 
-from system.scenario import Scenario, schedule, value_at  # the master's input-schedule rule
+from cosim.engine.hooks import MASTER
 from cosim.engine.master import simulate
+from system.scenario import Scenario, schedule, value_at  # the master's input-schedule rule
 from system.scenarios import fig7
-from maglev.timing import GAUSS_SEIDEL
-from system.wiring import ORDER, blocks, fmu_paths
+from system.wiring import ORDER, fmu_paths
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -193,54 +195,58 @@ def run_master(sc: Scenario, fmu_dir, name: str = "FMUs") -> Run:
     return _from_result(name, sc, res, res.wall_time, cpu)
 
 
+class _Stopwatch:
+    """Stands in for a plain model in the closed loop: its method ``method`` timed into
+    ``seconds[key]`` [s]; every other attribute is the model's own."""
+
+    def __init__(self, model, method: str, seconds: dict, key: str):
+        self._model, self._fn, self._seconds, self._key = model, getattr(model, method), seconds, key
+        setattr(self, method, self._timed)
+
+    def _timed(self, *args):
+        t0 = time.perf_counter()
+        out = self._fn(*args)
+        self._seconds[self._key] += time.perf_counter() - t0
+        return out
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+
 def run_python(sc: Scenario, instrument: bool = False) -> Run:
-    """2: the plain-Python models in the master's order and timing, no FMI.
+    """2: the plain-Python models in the master's order and timing (``maglev.closed_loop``), no FMI.
 
     With ``instrument``, ``extra["us"]`` has the mean microseconds per step of
     the disturbance, the controller (step and outputs) and the plant (step
     and outputs); the RTF figure is taken from a run without it.
     """
-    from maglev.plant import PlantInputs
+    from maglev.closed_loop import steps
 
     wall0, c0 = time.perf_counter(), time.process_time()
     plant, ctrl, dist, zref, mode = plain_models(sc)
-    h, t0 = sc.step, sc.start_time
     n = _n_steps(sc)
     # one row per point like the master's: 6 disturbance, 10 controller, 15 plant outputs
     rows = np.empty((n + 1, 1 + 6 + 10 + 15))
     acc = {"disturbance": 0.0, "controller": 0.0, "plant": 0.0}
     pc = time.perf_counter
-
-    def plant_outputs():
-        x = plant.x
-        return (*plant.gaps, *plant.currents, x[0], x[1], x[2], x[3], plant.F_mag, plant.P_coil,
-                plant.contact)
-
-    d = dist.at(t0)
-    rows[0, 0] = t0
-    rows[0, 1:7] = (d.F_z, d.T_alpha, d.T_beta, d.m_load, d.x_load, d.y_load)
-    rows[0, 7:17] = 0.0
-    rows[0, 17:] = plant_outputs()
-    for k in range(n):
-        t = t0 + k * h
-        a = pc() if instrument else 0.0
-        d = dist.at(t + h)
-        b = pc() if instrument else 0.0
-        e = ctrl.step(h, plant.gaps, plant.currents, value_at(zref, t), value_at(mode, t))
-        c_out = (*e, ctrl.Fd_hat, ctrl.z_star, ctrl.gap_hat, ctrl.gap_rate_hat, *ctrl.torque_hat)
-        c = pc() if instrument else 0.0
-        plant.step(h, PlantInputs(e, d.F_z, d.T_alpha, d.T_beta, d.m_load, d.x_load, d.y_load))
-        p_out = plant_outputs()
-        if instrument:
-            f = pc()
-            acc["disturbance"] += b - a
-            acc["controller"] += c - b
-            acc["plant"] += f - c
-        r = rows[k + 1]
-        r[0] = t + h
+    loop_models = (plant, ctrl, dist)
+    if instrument:
+        loop_models = (_Stopwatch(plant, "step", acc, "plant"), _Stopwatch(ctrl, "step", acc, "controller"),
+                       _Stopwatch(dist, "at", acc, "disturbance"))
+    for k, (t, d, e) in enumerate(steps(n, *loop_models, sc.step, lambda t: value_at(zref, t),
+                                        lambda t: value_at(mode, t), sc.order, t0=sc.start_time)):
+        r = rows[k]
+        r[0] = t
         r[1:7] = (d.F_z, d.T_alpha, d.T_beta, d.m_load, d.x_load, d.y_load)
-        r[7:17] = c_out
-        r[17:] = p_out
+        a = pc()
+        r[7:17] = (*e, ctrl.Fd_hat, ctrl.z_star, ctrl.gap_hat, ctrl.gap_rate_hat, *ctrl.torque_hat)
+        b = pc()
+        x = plant.x
+        r[17:] = (*plant.gaps, *plant.currents, x[0], x[1], x[2], x[3], plant.F_mag, plant.P_coil,
+                  plant.contact)
+        if instrument and k:        # the outputs after each step, as the slaves compute them
+            acc["controller"] += b - a
+            acc["plant"] += pc() - b
     wall, cpu = time.perf_counter() - wall0, time.process_time() - c0
     run = Run("Python", sc.stop_time - sc.start_time, n, wall, cpu, rows[:, 0].copy(),
               rows[:, 17:21].copy(), rows[:, 21:25].copy())
@@ -265,47 +271,68 @@ def state_scales(plant=None) -> np.ndarray:
     return np.array([z, ang, ang, z / tau, ang / tau, ang / tau, flux, flux, flux, flux])
 
 
+class Reference:
+    """The reference integrator: ``maglev.closed_loop``'s ``advance`` hook that solves the plant's
+    ODE over each step with ``scipy.integrate.solve_ivp``, inputs held.
+
+    Parameters
+    ----------
+    plant : MaglevPlant
+    rtol : float
+        Relative tolerance; atol = rtol * ``state_scales(plant)``.
+    method : str
+        solve_ivp's method.
+    substeps : int
+        > 0: solve_ivp's step bounded to h / substeps.
+    """
+
+    def __init__(self, plant, rtol: float = 1e-10, method: str = "DOP853", substeps: int = 0):
+        self.rtol, self.method, self.substeps = rtol, method, substeps
+        self.atol = rtol * state_scales(plant)
+        self.y = np.array(plant.x, dtype=float)
+        self.nfev = 0
+        self.t = 0.0    # simulated time advanced [s]
+
+    def __call__(self, plant, h: float, u) -> None:
+        from scipy.integrate import solve_ivp
+
+        deriv = plant.derivative
+        bound = {"max_step": h / self.substeps} if self.substeps else {}
+        # the plant is autonomous under held inputs: integrate over (0, h) exactly
+        sol = solve_ivp(lambda _t, x: deriv(x.tolist(), u), (0.0, h), self.y, method=self.method,
+                        rtol=self.rtol, atol=self.atol, **bound)
+        if not sol.success:
+            raise RuntimeError(f"reference: solve_ivp failed {self.t:.6g} s into the run: {sol.message}")
+        self.nfev += sol.nfev
+        self.t += h
+        self.y = sol.y[:, -1]
+        plant.x = self.y.tolist()
+
+
 def run_reference(sc: Scenario, rtol: float = 1e-10, method: str = "DOP853", substeps: int = 0) -> Run:
-    """3: the sampled closed loop with the plant's ODE solved by solve_ivp between samples.
+    """3: the sampled closed loop (``maglev.closed_loop``) with the plant's ODE solved by solve_ivp
+    between samples (``Reference``).
 
     ``substeps`` > 0 bounds solve_ivp's step to h / substeps (a step-size
     convergence check: DOP853 at rtol 1e-10 takes one step per 1 ms sample).
     """
-    from scipy.integrate import solve_ivp
-
-    from maglev.plant import PlantInputs
+    from maglev.closed_loop import steps
 
     wall0, c0 = time.perf_counter(), time.process_time()
     plant, ctrl, dist, zref, mode = plain_models(sc)
-    atol = rtol * state_scales(plant)
-    h, t0 = sc.step, sc.start_time
+    reference = Reference(plant, rtol, method, substeps)
     n = _n_steps(sc)
     t_out = np.empty(n + 1)
     gaps = np.empty((n + 1, 4))
     cur = np.empty((n + 1, 4))
-    t_out[0], gaps[0], cur[0] = t0, plant.gaps, plant.currents
-    y = np.array(plant.x, dtype=float)
-    bound = {"max_step": h / substeps} if substeps else {}
-    nfev = 0
-    deriv = plant.derivative
-    for k in range(n):
-        t = t0 + k * h
-        d = dist.at(t + h)
-        e = ctrl.step(h, plant.gaps, plant.currents, value_at(zref, t), value_at(mode, t))
-        u = PlantInputs(e, d.F_z, d.T_alpha, d.T_beta, d.m_load, d.x_load, d.y_load)
-        # the plant is autonomous under held inputs: integrate over (0, h) exactly
-        sol = solve_ivp(lambda _t, x: deriv(x.tolist(), u), (0.0, h), y, method=method,
-                        rtol=rtol, atol=atol, **bound)
-        if not sol.success:
-            raise RuntimeError(f"reference: solve_ivp failed at t = {t:.6g} s: {sol.message}")
-        nfev += sol.nfev
-        y = sol.y[:, -1]
-        plant.x = y.tolist()
-        t_out[k + 1], gaps[k + 1], cur[k + 1] = t + h, plant.gaps, plant.currents
+    for k, (t, _, _) in enumerate(steps(n, plant, ctrl, dist, sc.step, lambda t: value_at(zref, t),
+                                        lambda t: value_at(mode, t), sc.order, advance=reference,
+                                        t0=sc.start_time)):
+        t_out[k], gaps[k], cur[k] = t, plant.gaps, plant.currents
     wall, cpu = time.perf_counter() - wall0, time.process_time() - c0
     name = f"reference ({method}, rtol {rtol:g}" + (f", h/{substeps})" if substeps else ")")
     return Run(name, sc.stop_time - sc.start_time, n, wall, cpu, t_out, gaps, cur,
-               {"nfev": nfev, "rtol": rtol, "method": method, "substeps": substeps})
+               {"nfev": reference.nfev, "rtol": rtol, "method": method, "substeps": substeps})
 
 
 def errors(a: Run, b: Run) -> dict:
@@ -319,157 +346,69 @@ def errors(a: Run, b: Run) -> dict:
             "current": float(di.max()), "current_t": float(a.t[ki[0]]), "current_pole": int(ki[1]) + 1}
 
 
-# -- the instrumented loop -----------------------------------------------------------
-def instrumented_run(sc: Scenario, fmu_dir) -> dict:
-    """The master's Gauss-Seidel loop with perf_counter around every FMU call.
+# -- the instrumented run -------------------------------------------------------------
+class CallTimes:
+    """A call hook (``cosim.engine.hooks``) that sums, per communication step, the seconds of each
+    FMU's doStep, get (fmi2GetReal and fmi2GetInteger of its recorded outputs) and set (fmi2SetReal
+    of the connections into it), and of the master's scheduled inputs, row recording and whole step.
 
-    Set-up as in ``cosim.engine.master.simulate`` (the same CheckedFMU objects,
-    parameters, inputs, initialisation, value blocks and links). Returns mean
-    and median microseconds per communication step of each doStep, of each
-    FMU's get (fmi2GetReal, fmi2GetInteger of the recorded outputs), of each
-    destination's set (fmi2SetReal of the connections), of the scheduled
-    inputs, of the recording of the row, and of the whole step; plus the
-    gaps and currents (to check against the master's) and the cost of one
-    perf_counter call.
+    ``rows``: one list of seconds per step, in the order of ``columns``; the set-up is left out.
     """
-    import ctypes
 
-    from cosim.engine.fmu import CheckedFMU
-    from cosim.engine.master import _split
+    def __init__(self):
+        self.columns = ([f"doStep {i}" for i in ORDER] + [f"get {i}" for i in ORDER]
+                        + [f"set {i}" for i in ORDER] + ["inputs", "record", "step"])
+        col = {c: j for j, c in enumerate(self.columns)}
+        self.index = {(MASTER, c): col[c] for c in ("inputs", "record", "step")}
+        for i in ORDER:
+            self.index[(i, "fmi2DoStep")] = col[f"doStep {i}"]
+            self.index[(i, "fmi2GetReal")] = self.index[(i, "fmi2GetInteger")] = col[f"get {i}"]
+            self.index[(i, "fmi2SetReal")] = col[f"set {i}"]
+        self._zeros = [0.0] * len(self.columns)
+        self._row = list(self._zeros)
+        self.rows: list = []
 
-    if sc.order != GAUSS_SEIDEL:
-        raise ValueError("the instrumented loop is Gauss-Seidel only")
-    paths = fmu_paths(fmu_dir)
-    fmus = {inst: CheckedFMU(paths[inst], inst) for inst in ORDER}
-    try:
-        params: dict = {inst: {} for inst in fmus}
-        for name, value in sc.parameters.items():
-            inst, var = _split(name)
-            params[inst][var] = value
-        scheds = {}
-        for name, value in sc.inputs.items():
-            inst, var = _split(name)
-            scheds[(inst, var)] = schedule(value)
-        h, t = sc.step, sc.start_time
-        for inst, f in fmus.items():
-            f.time = t
-            f.call("setupExperiment", startTime=t, stopTime=sc.stop_time)
-            f.call("enterInitializationMode")
-            f.set(params[inst])
-            f.set({var: value_at(s, t) for (i, var), s in scheds.items() if i == inst})
-        for inst in ORDER:
-            fmus[inst].call("exitInitializationMode")
-        outs, ints = {}, {}
-        for inst, f in fmus.items():
-            reals = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type == "Real"]
-            integ = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type != "Real"]
-            outs[inst] = (reals, f.link(reals))
-            ints[inst] = f.link(integ, "Integer") if integ else None
-        by_src: dict = {}
-        for src, dst, pairs in blocks():
-            names, (vrs, vals) = outs[src]
-            first = names.index(pairs[0][0])
-            view = (ctypes.c_double * len(pairs)).from_buffer(vals, first * ctypes.sizeof(ctypes.c_double))
-            by_src.setdefault(src, []).append((dst, fmus[dst], fmus[dst].link([p[1] for p in pairs]), view))
-        views = {inst: np.ctypeslib.as_array(outs[inst][1][1]) for inst in fmus}
-        iviews = {inst: np.ctypeslib.as_array(ints[inst][1]) for inst in fmus if ints[inst]}
-        width = 1 + sum(len(v) for v in views.values()) + sum(len(v) for v in iviews.values()) + len(scheds)
-        n = _n_steps(sc)
-        rows = np.empty((n + 1, width))
-        sched_state = {key: None for key in scheds}
+    def __call__(self, instance: str, call: str, t, seconds: float) -> None:
+        j = self.index.get((instance, call))
+        if j is not None:
+            self._row[j] += seconds
+        if instance == MASTER:
+            if call == "step":
+                self.rows.append(self._row)
+                self._row = list(self._zeros)
+            elif call == "initialise":      # the set-up's calls are not a step's
+                self._row = list(self._zeros)
 
-        def apply_inputs(tt):
-            for key, s in scheds.items():
-                v = value_at(s, tt)
-                if v != sched_state[key]:
-                    fmus[key[0]].set({key[1]: v})
-                    sched_state[key] = v
 
-        def record(r, tt):
-            r[0] = tt
-            i = 1
-            for inst in fmus:
-                v = views[inst]
-                r[i:i + len(v)] = v
-                i += len(v)
-                if inst in iviews:
-                    iv = iviews[inst]
-                    r[i:i + len(iv)] = iv
-                    i += len(iv)
-            for key in scheds:
-                r[i] = sched_state[key]
-                i += 1
+def instrumented_run(sc: Scenario, fmu_dir) -> dict:
+    """``simulate(sc, fmu_dir)`` with ``CallTimes`` as its call hook.
 
-        for inst, f in fmus.items():
-            f.read(outs[inst][1])
-            if ints[inst]:
-                f.read(ints[inst], "Integer")
-        for src in ORDER:
-            for dst, fdst, blk, view in by_src.get(src, ()):
-                fdst.write(blk, view)
-        apply_inputs(t)
-        record(rows[0], t)
-        cols = ([f"doStep {i}" for i in ORDER] + [f"get {i}" for i in ORDER]
-                + [f"set {i}" for i in ORDER] + ["inputs", "record", "step"])
-        ci = {c: j for j, c in enumerate(cols)}
-        zeros = [0.0] * len(cols)
-        T = [None] * n          # a list of float lists: cheaper to fill than a numpy array
-        pc = time.perf_counter
-        order = [(inst, fmus[inst], outs[inst][1], ints[inst], by_src.get(inst, ())) for inst in ORDER]
-        c_do = [ci[f"doStep {i}"] for i in ORDER]
-        c_get = [ci[f"get {i}"] for i in ORDER]
-        c_set = {i: ci[f"set {i}"] for i in ORDER}
-        c_in, c_rec, c_step = ci["inputs"], ci["record"], ci["step"]
-        for k in range(n):
-            t = sc.start_time + k * h
-            Tk = T[k] = zeros.copy()
-            a = pc()
-            apply_inputs(t)
-            b = pc()
-            Tk[c_in] = b - a
-            for j, (inst, f, blk, _, links) in enumerate(order):
-                s0 = pc()
-                f.do_step(t, h)
-                s1 = pc()
-                f.read(blk)
-                s2 = pc()
-                Tk[c_do[j]] = s1 - s0
-                Tk[c_get[j]] += s2 - s1
-                for dst, fdst, dblk, view in links:
-                    w0 = pc()
-                    fdst.write(dblk, view)
-                    Tk[c_set[dst]] += pc() - w0
-            for j, (inst, f, _, iblk, _) in enumerate(order):
-                if iblk:
-                    g0 = pc()
-                    f.read(iblk, "Integer")
-                    Tk[c_get[j]] += pc() - g0
-            r0 = pc()
-            record(rows[k + 1], t + h)
-            r1 = pc()
-            Tk[c_rec] = r1 - r0
-            Tk[c_step] = r1 - a
-        # cost of one perf_counter call, to read the figures against
-        m = 100000
-        p0 = pc()
-        for _ in range(m):
-            pc()
-        pc_cost = (pc() - p0) / m
-    finally:
-        for f in fmus.values():
-            f.free()
-    names = ["time"]
-    for inst, f in fmus.items():
-        names += [f"{inst}.{v}" for v in outs[inst][0]]
-        names += [f"{inst}.{v.name}" for v in f.md.modelVariables
-                  if v.causality == "output" and v.type != "Real"]
-    gi = [names.index(f"plant.gap{k}") for k in range(1, 5)]
-    ii = [names.index(f"plant.i{k}") for k in range(1, 5)]
-    T = np.array(T, dtype=float).reshape(n, len(cols))
-    us = {c: float(1e6 * T[:, j].mean()) for c, j in ci.items()} if n else {c: 0.0 for c in ci}
-    med = {c: float(1e6 * np.median(T[:, j])) for c, j in ci.items()} if n else {c: 0.0 for c in ci}
+    Returns mean and median microseconds per communication step of each
+    doStep, of each FMU's get (fmi2GetReal, fmi2GetInteger of the recorded
+    outputs), of each destination's set (fmi2SetReal of the connections), of
+    the scheduled inputs, of the recording of the row, and of the whole step;
+    plus the gaps and currents (to check against the master's without the
+    hook) and the cost of one perf_counter call.
+    """
+    times = CallTimes()
+    res = simulate(sc, fmu_dir, call_hook=times)
+    n = len(times.rows)
+    if n != res.steps:
+        raise RuntimeError(f"the call hook saw {n} steps of the master's {res.steps}")
+    T = np.array(times.rows, dtype=float).reshape(n, len(times.columns))
+    us = {c: float(1e6 * T[:, j].mean()) if n else 0.0 for j, c in enumerate(times.columns)}
+    med = {c: float(1e6 * np.median(T[:, j])) if n else 0.0 for j, c in enumerate(times.columns)}
+    # cost of one perf_counter call, to read the figures against
+    pc, m = time.perf_counter, 100000
+    p0 = pc()
+    for _ in range(m):
+        pc()
+    pc_cost = (pc() - p0) / m
+    d = res.data
     return {"mean_us": us, "median_us": med, "steps": n, "perf_counter_us": 1e6 * pc_cost,
-            "t": rows[:, 0].copy(), "gaps": rows[:, gi].copy(), "currents": rows[:, ii].copy()}
+            "t": np.asarray(d["time"]).copy(),
+            "gaps": np.column_stack([d[f"plant.gap{k}"] for k in range(1, 5)]),
+            "currents": np.column_stack([d[f"plant.i{k}"] for k in range(1, 5)])}
 
 
 def exchange_us(us: dict) -> float:
@@ -855,9 +794,9 @@ def report(f: dict) -> str:
         f"controller {py['controller']:.1f} us, plant {py['plant']:.1f} us (steps and outputs)")
     add("")
     ins, insf = f["instrumented"], f["instrumented_floor"]
-    add("Per communication step, by call (instrumented copy of the master's loop over cosim.engine.fmu.CheckedFMU;")
-    add(f"  perf_counter around each call, one call costs {ins['perf_counter_us']:.3f} us; it reproduces the master's")
-    add(f"  results to {f['instrumented_matches_master']:.3g} m / A)")
+    add("Per communication step, by call (the master's own loop with a call hook, cosim.engine.hooks;")
+    add(f"  perf_counter around each call, one call costs {ins['perf_counter_us']:.3f} us; with the hook it gives the")
+    add(f"  master's results to {f['instrumented_matches_master']:.3g} m / A)")
     add(f"  {'us per step':28s} {'FMUs mean':>10s} {'median':>8s} {'floor mean':>11s} {'median':>8s} {'model':>8s}")
     for key in ins["mean_us"]:
         a, am = ins["mean_us"][key], ins["median_us"][key]
