@@ -154,7 +154,9 @@ def test_a_faulty_gap_sensor_is_excluded_and_the_magnet_levitates(fmu_dir, refer
     z, code = r["plant.z"], r["controller.sensor_fault"]
     assert r["plant.contact"].max() == 0, "the magnet touched"
     assert len(sent) == len(r["time"]) and np.isfinite(sent).all() and np.isfinite(z).all()
-    assert np.all(sent[r["time"] >= 0.2 + 1e-9, sensor - 1] == (fault(1.0, [None] * 4)[sensor - 1]))
+    # the controller was sent the fault; the plant's recorded gap stays the true one (tilt < 50 um)
+    assert np.all(sent[r["time"] >= 0.2 + 1e-9, sensor - 1] == fault(1.0, [None] * 4)[sensor - 1])
+    assert np.abs(r[f"plant.gap{sensor}"] - z).max() < 50e-6
     # detected, and said so: the output and a warning naming the sensor
     assert code[-1] == sensor
     detected = r["time"][np.argmax(code == sensor)]

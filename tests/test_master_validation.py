@@ -1,4 +1,5 @@
-"""The master refuses a bad scenario before anything runs, saying which and what is allowed.
+"""The master refuses a bad scenario before anything runs, saying which and what is allowed;
+its hooks see every call and every exchange, and a failure mid-run keeps the rows so far.
 
 "Before anything runs" is checked by replacing the master's door to the FMUs
 (``cosim.engine.master.CheckedFMU``) with one that fails the test if it is ever
@@ -6,13 +7,17 @@ called: the scenario must be refused from the modelDescription.xml alone.
 """
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import cosim.engine.master as master
 from system import scenarios
+from cosim.engine.fmu import CosimError
+from cosim.engine.hooks import MASTER
 from cosim.engine.master import simulate
 from cosim.engine.validation import ScenarioError, unknown_name, validate_scenario
 from system.scenario import Scenario
+from system.wiring import CONNECTIONS, ORDER, blocks
 
 
 @pytest.fixture
@@ -125,3 +130,70 @@ def test_unknown_name_lists_close_matches_and_everything_allowed():
     assert msg.startswith("unknown parameter of plant 'm_lod'; did you mean 'm_load'")
     assert msg.endswith("(allowed: R, m, m_load, x_load)")
     assert "did you mean" not in unknown_name("input", "zzz", ["mode", "z_ref"])
+
+
+def test_the_call_hook_is_told_every_call_in_order(fmu_dir):
+    """50 Gauss-Seidel steps: per step doStep, get and the connections' sets in the order of
+    system.wiring.ORDER, the scheduled inputs first and the row last, each with a duration."""
+    calls = []
+    sc = Scenario("hooked", 0.05, inputs={"controller.mode": [(0.0, 0), (0.02, 2)]})
+    plain = simulate(sc, fmu_dir)
+    r = simulate(sc, fmu_dir, call_hook=lambda *c: calls.append(c))
+    for name in plain.data.dtype.names:                 # the hook changes nothing
+        assert np.array_equal(plain[name], r[name]), name
+    assert all(seconds >= 0.0 for *_, seconds in calls)
+    starts = [k for k, c in enumerate(calls) if c[:2] == (MASTER, "initialise")]
+    assert len(starts) == 1
+    step_calls = calls[starts[0] + 1:]
+    ends = [k for k, c in enumerate(step_calls) if c[:2] == (MASTER, "step")]
+    assert len(ends) == r.steps == 50
+    feeds = {src: [dst for s, dst, _ in blocks() if s == src] for src in ORDER}
+    expected = [(MASTER, "inputs")]
+    for inst in ORDER:
+        expected += [(inst, "fmi2DoStep"), (inst, "fmi2GetReal")] + [(d, "fmi2SetReal") for d in feeds[inst]]
+    expected += [("controller", "fmi2GetInteger"), ("plant", "fmi2GetInteger"), (MASTER, "record"), (MASTER, "step")]
+    previous = -1
+    for k, end in enumerate(ends):
+        step = [c[:2] for c in step_calls[previous + 1:end + 1]]
+        previous = end
+        if k == 20:      # the mode changes at t = 0.02 s: its set, told before the stage around it
+            assert step[0] == ("controller", "set")
+            del step[0]
+        assert step == expected, k
+        assert step_calls[end][2] == pytest.approx(k * 1e-3)
+
+
+def test_the_exchange_hook_changes_what_the_destination_gets_only(fmu_dir):
+    """A constant +1 mm on every gap the controller is sent: the plant's recorded gaps stay its own,
+    the controller regulates the gaps it sees, so the magnet settles 1 mm closer to the track."""
+    seen = set()
+
+    def offset(t, src, dst, names, values):
+        seen.add((src, dst, names))
+        if (src, dst) == ("plant", "controller"):
+            values[:4] += 1e-3
+
+    r = simulate(Scenario("offset", 1.5), fmu_dir, exchange_hook=offset)
+    assert seen == {(s, d, tuple(p[1] for p in pairs)) for s, d, pairs in blocks()}
+    assert len(CONNECTIONS) == sum(len(n) for *_, n in seen)
+    z0 = 5.49e-3
+    assert r["plant.z"][-1] == pytest.approx(z0 - 1e-3, abs=2e-6)
+    for k in range(1, 5):
+        assert r[f"plant.gap{k}"][-1] == pytest.approx(r["plant.z"][-1], abs=2e-6)
+
+
+def test_a_failure_mid_run_keeps_the_rows_so_far(fmu_dir, tmp_path):
+    """NaN gaps from t = 10.5 ms on: the controller discards its step at 11 ms; the CosimError names
+    it and carries the partial Result, whose rows (also in the CSV) end at the last good step."""
+    def nan_gaps(t, src, dst, names, values):
+        if src == "plant" and t >= 0.0105:
+            values[:] = float("nan")
+
+    csv = tmp_path / "nan.csv"
+    with pytest.raises(CosimError) as err:
+        simulate(Scenario("nan", 0.05), fmu_dir, csv=csv, exchange_hook=nan_gaps)
+    e = err.value
+    assert (e.fmu, e.call) == ("controller", "fmi2DoStep") and e.time == pytest.approx(0.011)
+    assert e.result.steps == 11 and len(e.result.data) == 12
+    assert e.result.data["time"][-1] == pytest.approx(0.011)
+    assert len(csv.read_text().splitlines()) == 1 + 12

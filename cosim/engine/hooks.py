@@ -5,8 +5,8 @@ tells about every FMI call), ``cosim.engine.master.simulate`` takes
 
 - ``call_hook(instance, call, t, seconds)``: called after every call the
   master makes on an FMU, with the instance name (``system.wiring.COMPONENTS``),
-  the call, the simulated time of the call [s] and its wall-clock duration [s]
-  (``time.perf_counter``). The calls are ``"instantiate"``, fmpy's names of
+  the call, the simulated time of the call [s] (None for ``"instantiate"``) and
+  its wall-clock duration [s] (``time.perf_counter``). The calls are ``"instantiate"``, fmpy's names of
   the set-up calls (``"setupExperiment"``, ``"enterInitializationMode"``,
   ``"exitInitializationMode"``), ``"set"`` (variables by name: the
   parameters, and a scheduled input when its value changes), and the loop's
