@@ -41,6 +41,7 @@ def figures(fmu_dir):
     return bench.run_benchmark(quick=True, hours=1e-4, fmu_dir=fmu_dir, do_profile=True, repeat=2)
 
 
+@pytest.mark.slow
 def test_speed_figures_are_finite(figures):
     assert figures["experiment"]["steps"] == 300
     for name, run in figures["runs"].items():
@@ -58,6 +59,7 @@ def test_speed_figures_are_finite(figures):
     assert figures["ratio_fmu_floor"] == pytest.approx(min(rep["FMUs"]) / min(rep["floor"]))
 
 
+@pytest.mark.slow
 def test_instrumented_loop_is_consistent(figures):
     # the master with the call hook gives the master's results, bit for bit
     assert figures["instrumented_matches_master"] == 0.0
@@ -70,6 +72,7 @@ def test_instrumented_loop_is_consistent(figures):
     assert set(figures["python_us"]) == {"disturbance", "controller", "plant"}
 
 
+@pytest.mark.slow
 def test_accuracy_figures_and_reference_convergence(figures):
     for key in ("err_fmu_ref", "err_python_ref", "err_fmu_python"):
         assert _finite(figures[key]["gap"]) and _finite(figures[key]["current"]), key
@@ -88,6 +91,7 @@ def test_accuracy_figures_and_reference_convergence(figures):
         assert e["current"] < 1e-7, name
 
 
+@pytest.mark.slow
 def test_memory_figures(figures):
     mem = figures["memory"]
     assert mem["steps"] == 360
@@ -96,6 +100,7 @@ def test_memory_figures(figures):
     assert mem["csv_MB"] > 0
 
 
+@pytest.mark.slow
 def test_targets_and_report(figures):
     targets = figures["targets"]
     assert [t["key"] for t in targets] == [t[0] for t in bench.TARGETS]

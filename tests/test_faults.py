@@ -30,6 +30,7 @@ from system.scenarios import fig19a
 from maglev import closed_loop
 from maglev.controller import MaglevController
 from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+from maglev.geometry import S_A, S_B
 from maglev.magnet import equilibrium_current, zero_power_gap
 from maglev.parameters import G, GAP_STOPS, MagnetParameters, Z0
 from maglev.plant import MaglevPlant, PlantInputs
@@ -143,6 +144,7 @@ def stuck(k, value=None, t0=0.2):
     return f
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sensor, fault, what", [
     (2, stuck(2), "is stuck at 5.49 mm"),           # sticks at its last value
     (3, stuck(3, 0.0), "reads 0 mm, outside its range"),      # drops out
@@ -154,9 +156,12 @@ def test_a_faulty_gap_sensor_is_excluded_and_the_magnet_levitates(fmu_dir, refer
     z, code = r["plant.z"], r["controller.sensor_fault"]
     assert r["plant.contact"].max() == 0, "the magnet touched"
     assert len(sent) == len(r["time"]) and np.isfinite(sent).all() and np.isfinite(z).all()
-    # the controller was sent the fault; the plant's recorded gap stays the true one (tilt < 50 um)
+    # the controller was sent the fault; the plant's recorded gap stays the true one, the pole's
+    # gap of the recorded pose (gap_k = z - x_k theta - y_k phi)
     assert np.all(sent[r["time"] >= 0.2 + 1e-9, sensor - 1] == fault(1.0, [None] * 4)[sensor - 1])
-    assert np.abs(r[f"plant.gap{sensor}"] - z).max() < 50e-6
+    x_k, y_k = P.d * S_A[sensor - 1], P.d * S_B[sensor - 1]
+    true_gap = z - x_k * r["plant.theta"] - y_k * r["plant.phi"]
+    assert np.abs(r[f"plant.gap{sensor}"] - true_gap).max() < 1e-15
     # detected, and said so: the output and a warning naming the sensor
     assert code[-1] == sensor
     detected = r["time"][np.argmax(code == sensor)]
@@ -173,6 +178,7 @@ def test_a_faulty_gap_sensor_is_excluded_and_the_magnet_levitates(fmu_dir, refer
         assert detected == pytest.approx(0.201, abs=1.5e-3)
 
 
+@pytest.mark.slow
 def test_without_detection_a_stuck_sensor_loses_the_magnet():
     """What the detection is for: the same stuck gap2 with the monitor switched off (plain models)."""
     results = {}
@@ -206,6 +212,7 @@ def test_sensor_noise_10um_rms():
     assert np.sqrt((cur ** 2).mean()) < 0.05    # measured 18 mA rms
 
 
+@pytest.mark.slow
 def test_noise_and_a_stuck_sensor(fmu_dir, reference):
     r, _ = fault_run(fmu_dir, 2.0, stuck(2), noise=10e-6)
     assert r["plant.contact"].max() == 0 and r["controller.sensor_fault"][-1] == 2
@@ -226,6 +233,7 @@ def settling(r, target=7e-3, band=20e-6, t0=1.0):
     return (r.time[after][out[-1]] - t0) if len(out) else 0.0
 
 
+@pytest.mark.slow
 def test_e_max_3V_step_5_to_7mm_through_the_fmus(fmu_dir):
     sc = fig19a()
     sc.parameters["controller.e_max"] = 3.0

@@ -20,6 +20,7 @@ import pytest
 from cosim.longrun import run
 
 SECONDS = float(os.environ.get("MAGLEV_LONGRUN_SECONDS", "60"))
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
