@@ -23,7 +23,7 @@ Parts, each summed in:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from .geometry import S_A
 from .parameters import D_POLE, check_range
@@ -100,11 +100,6 @@ class DisturbanceParameters:
         check_range("slot_pitch", self.slot_pitch, 0.0, 10.0)
         check_range("pole_pitch", self.pole_pitch, 0.0, 10.0)
         check_range("d", self.d, 0.0, 10.0)
-
-
-def parameter_names() -> list[str]:
-    """Names of the fields of ``DisturbanceParameters``, in order."""
-    return [f.name for f in fields(DisturbanceParameters)]
 
 
 @dataclass(frozen=True)

@@ -34,14 +34,31 @@ def _agree(p: bode.Point):
     assert np.all(np.abs(p.error_deg) <= bode.TOL_DEG), (bode.MODES[p.mode], p.f, p.error_deg)
 
 
+def _cell_share(p: bode.Point, loop) -> float:
+    """The larger share of the gain-schedule cell's room [-] (gap or current) that the run's
+    co-simulated excursion over the fit window used, beyond the start's offset from the cell centre."""
+    og, oi = abs(loop.gap0 - loop.g_op), abs(loop.i0 - loop.i_op)
+    return max((p.gap_excursion - og) / (p.gap_room - og), (p.current_excursion - oi) / (p.current_room - oi))
+
+
+@pytest.mark.slow
 def test_points_agree_with_linear_loop(small_fig13):
     _, points, _ = small_fig13
     assert len(points) == sum(len(v) for v in FREQS.values())
     for p in points:
         _agree(p)
-        assert 0.0 < p.F_amp <= bode.F_MAX
+        # The amplitude is the largest the small-signal condition allows: the plan sizes it on the
+        # linear loop so that the whole run (start-up included) uses CELL_MARGIN of the cell's room,
+        # rounded to two digits (up to 5 % more). The co-simulated fit window must stay within that
+        # (+5 %); and unless F_MAX limits it, must use at least 80 % of it (measured: 91 % to 99 %;
+        # the rest is the start-up transient before the window).
+        loop = bode.plan(p.mode, p.f, bode.FC_FIG13).loop
+        share = _cell_share(p, loop)
+        assert share <= 1.05 * bode.CELL_MARGIN, (bode.MODES[p.mode], p.f, share)
+        assert p.F_amp == bode.F_MAX or share >= 0.8 * bode.CELL_MARGIN, (bode.MODES[p.mode], p.f, share)
 
 
+@pytest.mark.slow
 def test_outcome_files_and_findings(small_fig13):
     outcome, points, out = small_fig13
     assert outcome.name == "fig13"
@@ -58,6 +75,7 @@ def test_outcome_files_and_findings(small_fig13):
     assert outcome.metrics["max_error_deg"] <= bode.TOL_DEG
 
 
+@pytest.mark.slow
 def test_measured_ordering_of_the_paper(small_fig13):
     """Measured at 0.2 Hz (below fc = 0.5 Hz): the gap of semi-zero-power control lies between
     gap-length's and zero-power's, and so does its current; at 2 Hz (above fc) its gap approaches
@@ -73,6 +91,7 @@ def test_measured_ordering_of_the_paper(small_fig13):
     assert share[2.0] < share[0.2]
 
 
+@pytest.mark.slow
 def test_fig14_slow_filter_point(fmu_dir):
     """fc = 0.1 Hz: the filter's slow start-up (time constant 1.6 s) does not bias the fit."""
     p = bode.measure(fmu_dir, bode.plan(SEMI_ZERO_POWER, 0.5, bode.FC_FIG14))
@@ -96,6 +115,29 @@ def test_overrides_reach_scenario_and_model():
     assert sc.inputs["controller.z_ref"] == 6e-3 and sc.parameters["plant.m"] == 7.0
 
 
+def test_overrides_routed_by_the_experiments_rule():
+    """A Bode point routes its overrides by the experiments' one rule (cosim.paper.overrides):
+    inputs, run settings and parameters as any experiment does, the same errors for a bad name;
+    only the duration, planned from the frequency, cannot be set."""
+    from cosim.engine.validation import ScenarioError
+    from cosim.paper.overrides import apply_overrides
+    ov = {"controller.mode": 1, "controller.z_ref": 6e-3, "plant.m": 7.0, "scenario.order": "jacobi",
+          "scenario.step": 1e-3}
+    sc = bode.scenario(GAP_LENGTH, 1.0, 0.5, ov)
+    ref = apply_overrides(bode.scenario(GAP_LENGTH, 1.0, 0.5), ov, inputs=("controller.z_ref",))
+    assert sc == ref
+    assert sc.inputs == {"controller.mode": 1, "controller.z_ref": 6e-3}
+    assert sc.parameters["plant.m"] == 7.0 and sc.order == "jacobi" and sc.step == 1e-3
+    # zero-power has no scheduled gap command: an override of it still goes to the inputs
+    assert bode.scenario(ZERO_POWER, 1.0, 0.5, {"controller.z_ref": 6e-3}).inputs["controller.z_ref"] == 6e-3
+    with pytest.raises(ScenarioError, match="instance"):
+        bode.scenario(GAP_LENGTH, 1.0, 0.5, {"ctrl.fc": 1})
+    for key in ("scenario.stop_time", "scenario.stoptime"):
+        with pytest.raises(ValueError, match="planned from its frequency"):
+            bode.scenario(GAP_LENGTH, 1.0, 0.5, {key: 3.0})
+
+
+@pytest.mark.slow
 def test_override_cosimulated(fmu_dir):
     """With tau = 0.08 s the FMUs follow the loop designed with it, not the default one."""
     pl = bode.plan(GAP_LENGTH, 2.0, 0.5, {"controller.tau": 0.08})

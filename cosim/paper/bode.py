@@ -44,6 +44,7 @@ from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import PARAMETER_INFO, Z0, MagnetParameters
 
 from .experiment import Finding, Outcome
+from .overrides import apply_overrides
 from cosim.engine.master import simulate
 from system.scenario import Scenario
 from system.wiring import fmu_paths
@@ -79,6 +80,8 @@ ORDER_BAND = (0.01, 10.0)
 _LABEL = {GAP_LENGTH: "gap-length", ZERO_POWER: "zero-power", SEMI_ZERO_POWER: "semi-zero-power"}
 _COLOR = {GAP_LENGTH: "C0", ZERO_POWER: "C1", SEMI_ZERO_POWER: "C2"}
 _INPUTS = ("controller.mode", "controller.z_ref")
+#: The run's settings a Bode point's overrides may change (its duration is planned).
+_RUN_KEYS = ("scenario.order", "scenario.step")
 _CONTROLLER_KW = ("Ts", "tau", "fc", "e_max", "delay_steps", "z_min", "z_max", "i_min", "i_max")
 
 
@@ -97,11 +100,12 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
         Cut-off of the low-pass filter [Hz] (set for semi-zero-power only, so
         that the other modes' runs are the same in both figures).
     overrides : dict
-        "instance.variable" -> value; controller.mode and controller.z_ref
-        replace the inputs, "scenario.order" and "scenario.step" the run's
-        settings (as in ``cosim.paper.experiments``), everything else is a
-        parameter. "scenario.stop_time" is refused: every point's duration is
-        planned.
+        "instance.variable" -> value, routed by
+        ``cosim.paper.overrides.apply_overrides``: controller.mode and
+        controller.z_ref replace the inputs, "scenario.order" and
+        "scenario.step" the run's settings, everything else is a parameter.
+        "scenario.stop_time" is refused (ValueError): every point's duration
+        is planned.
     F_amp : float
         Amplitude [N]; None leaves it to ``plan``.
     stop_time : float
@@ -114,19 +118,12 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
     inputs = {"controller.mode": mode}
     if mode == GAP_LENGTH:
         inputs["controller.z_ref"] = Z0
-    run = {}
-    for key, value in (overrides or {}).items():
-        if key == "scenario.order":
-            run["order"] = value
-        elif key == "scenario.step":
-            run["step"] = float(value)
-        elif key.startswith("scenario."):
-            raise ValueError(f"override {key!r}: a Bode point's run is planned from its frequency; "
-                             "only scenario.order and scenario.step can be set")
-        else:
-            (inputs if key in _INPUTS else params)[key] = value
-    return Scenario(f"bode_{MODES[mode]}_{f:g}Hz", stop_time, parameters=params, inputs=inputs,
-                    **run)
+    planned = [k for k in (overrides or {}) if k.startswith("scenario.") and k not in _RUN_KEYS]
+    if planned:
+        raise ValueError(f"override {planned[0]!r}: a Bode point's run is planned from its frequency; "
+                         "only scenario.order and scenario.step can be set")
+    base = Scenario(f"bode_{MODES[mode]}_{f:g}Hz", stop_time, parameters=params, inputs=inputs)
+    return apply_overrides(base, overrides, inputs=_INPUTS)
 
 
 def _const(value, what):

@@ -11,7 +11,7 @@ gave. ``fig13`` and ``fig14`` (Bode diagrams) live in ``cosim.paper.bode``.
 Overrides map "instance.variable" to a value that replaces the scenario's
 (a parameter, or a constant for a scheduled input such as controller.z_ref);
 "scenario.stop_time", "scenario.step" and "scenario.order" change the run
-itself. An experiment of several runs applies them to every run. Event times
+itself (the rule: ``cosim.paper.overrides.apply_overrides``). An experiment of several runs applies them to every run. Event times
 (t_step, t_load, ...) are read back from the scenario after the overrides, so
 the analysis windows follow them.
 
@@ -50,10 +50,9 @@ from system import scenarios
 
 from . import bode, plots
 from .experiment import Experiment, Finding, Outcome
+from .overrides import apply_overrides, free_inputs
 from cosim.engine.master import Result, simulate
-from cosim.engine.validation import ScenarioError, unknown_name
 from system.scenario import Scenario
-from system.wiring import COMPONENTS
 
 #: Steady gap error taken as "none" in gap-length control [m].
 GAP_ACCURACY = 1e-6
@@ -61,8 +60,6 @@ GAP_ACCURACY = 1e-6
 RESIDUAL = 0.01
 #: Largest overshoot of a gap command step, requirement (1) of Section 3.1 [-].
 MAX_OVERSHOOT = 0.10
-#: Keys of the pseudo-instance "scenario" that overrides accept.
-SCENARIO_KEYS = ("stop_time", "step", "order")
 
 _progress = False
 
@@ -80,39 +77,6 @@ def show_progress(on: bool = True):
 
 # -- running ----------------------------------------------------------------------
 
-def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario:
-    """A copy of ``sc`` with ``overrides`` ("instance.variable" -> value) applied.
-
-    A name that the scenario schedules as an input (controller.z_ref,
-    controller.mode), or that is in ``inputs``, becomes that constant input;
-    "scenario.stop_time" [s], "scenario.step" [s] and "scenario.order" change
-    the run; every other name is set as a parameter before initialisation.
-
-    Raises
-    ------
-    cosim.engine.validation.ScenarioError
-        For a name that is not "instance.variable" with a known instance (the
-        master checks the variables themselves when the run starts).
-    """
-    if not overrides:
-        return dataclasses.replace(sc, parameters=dict(sc.parameters), inputs=dict(sc.inputs))
-    params, inputs, run, given_inputs = dict(sc.parameters), dict(sc.inputs), {}, set(inputs)
-    for name, value in overrides.items():
-        inst, _, var = name.partition(".")
-        if inst == "scenario":
-            if var not in SCENARIO_KEYS:
-                raise ScenarioError(sc.name, [unknown_name("setting of the scenario", var, SCENARIO_KEYS)])
-            run[var] = value if var == "order" else float(value)
-        elif inst not in COMPONENTS or not var:
-            raise ScenarioError(sc.name, [f"{name!r} is not 'instance.variable' with instance one of "
-                                          f"{', '.join(sorted(COMPONENTS))} (or scenario)"])
-        elif name in inputs or name in given_inputs:
-            inputs[name] = value
-        else:
-            params[name] = value
-    return dataclasses.replace(sc, parameters=params, inputs=inputs, **run)
-
-
 def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = None) -> Result:
     """Co-simulate ``sc`` with ``overrides`` on the FMUs in ``fmu_dir``; CSV to out_dir/<name>.csv.
 
@@ -121,24 +85,10 @@ def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = N
     ``cosim.engine.fmu.CosimError`` when an FMU stops the run (the CSV then holds the
     rows up to that point).
     """
-    sc = apply_overrides(sc, overrides, _free_inputs(fmu_dir) if overrides else ())
+    sc = apply_overrides(sc, overrides, free_inputs(fmu_dir) if overrides else ())
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     return simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv", keep=True, progress=_progress)
-
-
-def _free_inputs(fmu_dir) -> set:
-    """"instance.variable" of the FMUs' inputs that no connection drives (controller.z_ref, ...)."""
-    from fmpy import read_model_description
-
-    from system.wiring import CONNECTIONS, fmu_paths
-    driven = {(d, dv) for _, _, d, dv in CONNECTIONS}
-    out = set()
-    for inst, path in fmu_paths(fmu_dir).items():
-        if path.is_file():
-            out |= {f"{inst}.{v.name}" for v in read_model_description(str(path)).modelVariables
-                    if v.causality == "input" and (inst, v.name) not in driven}
-    return out
 
 
 # -- reading a run --------------------------------------------------------------------

@@ -1,6 +1,6 @@
 """The report: every experiment run on the FMUs, its figures, and the paper's claims beside the results.
 
-``write_report(out_dir)`` runs the experiments of ``cosim.paper.experiments`` (all,
+``build_report(out_dir)`` runs the experiments of ``cosim.paper.experiments`` (all,
 or the ones named), each into ``out_dir/<name>/``, and writes
 ``out_dir/report.md``: a summary table, then one section per experiment with
 its figure(s) embedded and a table putting each statement of the paper
@@ -98,11 +98,6 @@ def build_report(out_dir, names=None, *, fmu_dir=None, overrides=None, progress:
             print(f"{name}: did not run: {rep.errors[name][1].splitlines()[0]}", file=sys.stderr)
     rep.path.write_text(render(rep, names, fmu_dir, overrides), encoding="utf-8")
     return rep
-
-
-def write_report(out_dir, names=None, **kwargs) -> Path:
-    """Run the experiments and write ``out_dir/report.md``; see ``build_report``. Returns its path."""
-    return build_report(out_dir, names, **kwargs).path
 
 
 def render(rep: ReportRun, names, fmu_dir, overrides=None) -> str:
