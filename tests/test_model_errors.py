@@ -22,8 +22,9 @@ import pytest
 from cosim.engine.master import simulate
 from system.scenario import Scenario
 from maglev import closed_loop
+from maglev import magnet
 from maglev.controller import MaglevController
-from maglev.parameters import MagnetParameters
+from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant
 
 P = MagnetParameters()
@@ -55,6 +56,24 @@ CASES = {
     "mass +30 %, pole 2 -20 %, R +20 %": dict(params=P.with_(m=1.3 * P.m, R=1.2 * P.R),
                                               pm_scale=(1.0, 0.8, 1.0, 1.0)),
 }
+
+
+def zero_power_gaps(p: MagnetParameters, s2: float) -> np.ndarray:
+    """Gaps of poles 1..4 [m] at which the permanent magnets alone hold the magnet, pole 2's weaker.
+
+    Closed form of the statics with zero currents (``maglev.magnet``'s force law, pm_scale
+    (1, s2, 1, 1)): the two moments about the centre (poles at (-d, -d), (d, -d), (d, d), (-d, d),
+    ``maglev.geometry``) give f1 = f3 = a and f2 = f4 = b; a rigid magnet has
+    gap1 - gap2 + gap3 - gap4 = 0, and with gap_k + l_PM = s_k E_PM sqrt(c / f_k) that is
+    2 / sqrt(a) = (1 + s2) / sqrt(b), so b = a ((1 + s2) / 2)^2; 2 a + 2 b = m g.
+    """
+    W = p.m * G
+    a = W / (2.0 * (1.0 + ((1.0 + s2) / 2.0) ** 2))
+    b = W / 2.0 - a
+    return np.array([magnet.zero_power_gap(p.with_(E_PM=s * p.E_PM), 4.0 * f)
+                     for s, f in ((1.0, a), (s2, b), (1.0, a), (1.0, b))])
+
+
 def check_levitates_at_zero_power(r):
     assert r.contact.max() == 0, "the magnet touched"
     i = np.stack([r.i1, r.i2, r.i3, r.i4])
@@ -66,15 +85,25 @@ def check_levitates_at_zero_power(r):
     # at rest
     assert np.abs(np.diff(r.z[last])).max() < 1e-8
     gaps = np.stack([r.gap1, r.gap2, r.gap3, r.gap4])[:, -1]
-    return gaps
+    return gaps, np.abs(i[:, -1]).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_nominal_controller_levitates_and_current_goes_to_zero(case):
-    gaps = check_levitates_at_zero_power(run(**CASES[case]))
+    kw = CASES[case]
+    p, s2 = kw.get("params", P), kw.get("pm_scale", (1.0,) * 4)[1]
+    gaps, i_end = check_levitates_at_zero_power(run(**kw))
+    # Where the permanent magnets alone hold the true plant (closed form above). Tolerance: the
+    # shift of a pole's equilibrium that the residual current makes, K_B / K_A per ampere, twice
+    # (the weak pole's slopes differ from the nominal point's), plus 1 nm of integration
+    # (measured: within 0.4 nm in every case; residual currents below 1 uA).
+    K_A, K_B = magnet.force_slopes(P, P.z0, 0.0)
+    tol = 1e-9 + 2.0 * K_B / K_A * i_end
+    assert gaps == pytest.approx(zero_power_gaps(p, s2), abs=tol)
     if case == "mass +30 %":
         # heavier: the permanent magnets hold 1.3 m g nearer the track, level
-        assert gaps == pytest.approx([4.546e-3] * 4, abs=0.01e-3)
+        assert np.all(gaps < P.z0 - 0.9e-3)
     if "pole 2" in case:
         # Fig. 21: pole 2, with the weak magnet, nearer the track; the magnet tilts about the
         # diagonal 1-3 until each pole's magnet carries its share: poles 2 and 4 give equal
@@ -83,11 +112,11 @@ def test_nominal_controller_levitates_and_current_goes_to_zero(case):
         assert gaps[0] == pytest.approx(gaps[2], abs=1e-9)
         f = np.array([1.0, 0.8, 1.0, 1.0]) ** 2 / (gaps + P.l_PM) ** 2
         assert f[1] == pytest.approx(f[3], rel=1e-6) and f[0] == pytest.approx(f[2], rel=1e-6)
-    if case == "pole 2 magnet -20 %":
-        # pole 2 up 0.81 mm, pole 4 down 0.44 mm from the level zero-power gap of 5.49 mm
-        assert gaps == pytest.approx([5.116e-3, 4.303e-3, 5.116e-3, 5.928e-3], abs=0.01e-3)
+        # (pole 2 -20 % alone: from the level 5.49 mm, pole 2 goes 1.19 mm nearer the track,
+        # poles 1 and 3 0.37 mm, pole 4 0.44 mm further away)
 
 
+@pytest.mark.slow
 def test_model_errors_through_the_fmus(fmu_dir):
     """The combined case (mass +30 %, pole 2 -20 %, R +20 %) through the FMUs."""
     sc = Scenario("model_errors", SECONDS,
