@@ -42,8 +42,10 @@ the plant's values at t + h; none depends on an input within the step.</p>""",
 outputs voltages that hold over [t, t + h]. Under a Gauss-Seidel master (disturbance, controller,
 plant at each communication point) keep delay_steps = 0; under a Jacobi master (all values
 exchanged, then all FMUs stepped: fmpy.ssp, fmpy's container FMU, many system simulators) set
-delay_steps = 1. The first sample starts the observers at the measured gaps: feed it the plant's
-outputs (a master's initial exchange), not zeros - a gap of 0 is the magnet touching the track.</p>""",
+delay_steps = 1. The first sample with a measurement starts the observers at the measured gaps.
+A sample with every gap at or below 0 and no current (unconnected inputs, e.g. a host that starts
+its connections at 0) counts as no measurement yet: the controller holds zero voltage and waits
+for the first real one.</p>""",
     "LinearMotorDisturbance": """<h2>Timing</h2>
 <p>The outputs after doStep(t, h) are the disturbance's values at t + h. Every part defaults to
 off: set F_step/t_step, F_amp/f_dist/t_periodic, load_mass/t_load/t_unload or the motor's speed and

@@ -41,14 +41,15 @@ What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
   connections are applied. The controller therefore needs delay_steps = 1,
   which this file's parameter set includes.
 - The first doStep of every component sees 0 on its connected inputs: the
-  controller's first sample is gaps = 0 (the magnet touching the track) and
-  currents = 0, not the plant's start values. The controller starts its
-  observers there, reads the 5.49 mm jump at the next sample as a fast fall,
-  drives the coils to +e_max and the magnet hits the track after about 25 ms,
-  where the permanent magnets hold it. ``simulate`` below therefore primes
-  the connectors from the FMUs (``connectors_from_fmus``), after which the
-  run equals cosim.engine.master's Jacobi run to the bit; the lasting fix belongs in
-  the controller (a first sample that is not a plausible measurement).
+  controller's first sample is gaps = 0 and currents = 0, not the plant's
+  start values. The controller takes that for "no measurement yet" (every
+  gap at or below 0 and no current), holds zero voltage and starts its
+  observers at the first real sample, so the magnet levitates (tested in
+  tests/test_ssp.py), but its first sample differs from
+  cosim.engine.master's. ``simulate`` below therefore primes the connectors
+  from the FMUs (``connectors_from_fmus``), as a master's initial exchange
+  does, after which the run equals cosim.engine.master's Jacobi run to the
+  bit.
 - A result row has the time at the start of a step and the values at its
   end; there is no row at the start time.
 - Inputs that change over time (a list of (time, value) steps in a
