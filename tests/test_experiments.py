@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
+import paper_runs
 from cosim.paper import experiments as E
 from system import scenarios
 from maglev import magnet
@@ -28,8 +29,14 @@ pytestmark = pytest.mark.slow
 
 
 def run(name, fmu_dir, tmp_path, overrides=None):
-    """Run experiment ``name``; check the files it promises; return (outcome, {csv stem: data})."""
-    out = E.run(name, fmu_dir, tmp_path / name, overrides)
+    """Run experiment ``name``; check the files it promises; return (outcome, {csv stem: data}).
+
+    Without overrides the run is the session's one of ``paper_runs`` (test_readme_figures reads
+    the same)."""
+    if overrides is None:
+        out = paper_runs.outcome(name, fmu_dir, tmp_path)
+    else:
+        out = E.run(name, fmu_dir, tmp_path / name, overrides)
     assert out.name == name and out.findings
     assert out.figures and all(p.read_bytes()[:8] == PNG for p in out.figures)
     data = {p.stem: read_csv(str(p)) for p in out.csvs}
