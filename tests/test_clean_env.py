@@ -26,14 +26,17 @@ import textwrap
 from pathlib import Path
 
 import numpy
+import pytest
 import scipy
 
+from maglev.magnet import zero_power_gap
+from maglev.parameters import G, MagnetParameters
 from system.wiring import CONNECTIONS, ORDER, fmu_paths
 
 ROOT = Path(__file__).resolve().parent.parent
 FMPY_VERSION = "0.3.32"
 PACKAGES = (f"fmpy=={FMPY_VERSION}", f"numpy=={numpy.__version__}", f"scipy=={scipy.__version__}")
-PROJECT_MODULES = ("maglev", "cosim", "fmu_src", "build_fmu")
+PROJECT_MODULES = ("maglev", "system", "cosim", "fmu_src", "build_fmu")
 
 RUNNER = textwrap.dedent('''
     """Standalone co-simulation of three FMUs with fmpy, Gauss-Seidel, fixed step."""
@@ -155,6 +158,7 @@ def clean_venv(tmp_path: Path) -> Path:
     return venv
 
 
+@pytest.mark.slow
 def test_fmus_run_in_a_clean_environment(fmu_dir, tmp_path):
     venv = clean_venv(tmp_path)
     work = tmp_path / "elsewhere"
@@ -188,6 +192,8 @@ def test_fmus_run_in_a_clean_environment(fmu_dir, tmp_path):
     # and the magnet levitates: zero power, 20 N carried by the permanent magnets
     final = out["final"]
     assert out["contact"] == 0
-    assert abs(final["z"] - 4.53e-3) < 0.02e-3, final
+    P = MagnetParameters()
+    z_pm = zero_power_gap(P, P.m * G + config["parameters"]["disturbance.F_step"])   # 4.53 mm
+    assert abs(final["z"] - z_pm) < 0.02e-3, final
     assert max(abs(final[f"gap{k}"] - final["z"]) for k in range(1, 5)) < 1e-6
     assert max(abs(final[f"i{k}"]) for k in range(1, 5)) < 0.01, final

@@ -19,6 +19,8 @@ from fmpy import read_model_description, simulate_fmu
 from build_fmu.container import CONTAINER_NAME
 from build_fmu.ssp import experiment, split_settings
 from system import scenarios
+from maglev.magnet import zero_power_gap
+from maglev.parameters import G, MagnetParameters
 from maglev.timing import GAUSS_SEIDEL, JACOBI
 from system.wiring import COMPONENTS, CONNECTIONS, ORDER, fmu_paths
 from system_runs import assert_same, master_run, max_differences
@@ -84,15 +86,18 @@ def test_container_model_description(container, fmu_dir):
     assert "binaries/linux64/container_fmu.so" in names
 
 
+@pytest.mark.slow
 def test_container_matches_the_jacobi_master(container_run, fmu_dir):
     ref = _aligned(container_run, master_run(fmu_dir, JACOBI).data)
     assert len(container_run) > 500
     assert_same(container_run, ref)
     assert np.array_equal(container_run["plant.contact"], ref["plant.contact"])
     assert not container_run["plant.contact"].any()
-    assert abs(container_run["plant.z"][-1] - 4.53e-3) < 0.02e-3
+    P, F = MagnetParameters(), scenarios.DEMO().parameters["disturbance.F_step"]
+    assert abs(container_run["plant.z"][-1] - zero_power_gap(P, P.m * G + F)) < 0.02e-3
 
 
+@pytest.mark.slow
 def test_container_against_the_gauss_seidel_master(container_run, fmu_dir, capsys):
     """One sample of computational delay, designed for (delay_steps = 1), against none: the
     transient after the 20 N step differs by about 0.1 mm (measured 0.08 to 0.1 mm as the

@@ -1,4 +1,4 @@
-"""MaglevSystem.ssp: valid SSP 1.0, the wiring of cosim/system.py, the demo experiment's settings,
+"""MaglevSystem.ssp: valid SSP 1.0, the wiring of system/wiring.py, the demo experiment's settings,
 and fmpy.ssp.simulate_ssp running it to the result of the project's master.
 
 What fmpy.ssp (0.3.32) honours is checked here, not assumed:
@@ -30,6 +30,8 @@ from fmpy.ssp.ssd import read_ssd
 from build_fmu import ssp
 from build_fmu.ssp import SSP_NAME, SSV_RESOURCE, experiment, split_settings
 from system import scenarios
+from maglev.magnet import zero_power_gap
+from maglev.parameters import G, MagnetParameters
 from maglev.timing import JACOBI
 from system.wiring import COMPONENTS, CONNECTIONS, ORDER
 from system_runs import assert_same, master_run
@@ -140,6 +142,7 @@ def test_start_values_baked_into_model_description_do_nothing(fmu_dir, tmp_path)
         fmu.freeInstance()
 
 
+@pytest.mark.slow
 def test_simulate_ssp_matches_the_master(ssp_path, fmu_dir):
     """The whole demo experiment: fmpy.ssp (parameter set, step and stop time from the file,
     connectors primed) against cosim.engine.master in Jacobi order with delay_steps = 1."""
@@ -153,7 +156,8 @@ def test_simulate_ssp_matches_the_master(ssp_path, fmu_dir):
     assert np.array_equal(res["plant.contact"], ref["plant.contact"][1:])
     # and the experiment's outcome: levitating, the 20 N carried by the permanent magnets
     assert not res["plant.contact"].any()
-    assert abs(res["plant.z"][-1] - 4.53e-3) < 0.02e-3
+    P, F = MagnetParameters(), scenarios.DEMO().parameters["disturbance.F_step"]
+    assert abs(res["plant.z"][-1] - zero_power_gap(P, P.m * G + F)) < 0.02e-3
     assert max(abs(res[f"plant.i{k}"][-1]) for k in range(1, 5)) < 0.05
 
 

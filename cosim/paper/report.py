@@ -111,7 +111,7 @@ def render(rep: ReportRun, names, fmu_dir, overrides=None) -> str:
         "FMUs (MaglevPlant, MaglevController, LinearMotorDisturbance) with the fmpy master of "
         "`cosim.engine.master`, writes the results as CSV, draws the figure laid out like the paper's, and "
         "checks the paper's statements on the co-simulated data. Each tolerance is stated beside its "
-        "claim and derived from the physics of the experiment (see `cosim/experiments.py`).",
+        "claim and derived from the physics of the experiment (see `cosim/paper/experiments.py`).",
         "",
         f"FMUs: `{fmu_dir}`. Written by `python -m cosim report`.",
     ]
