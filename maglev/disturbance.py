@@ -88,11 +88,6 @@ class DisturbanceParameters:
 DISTURBANCE_PARAMETERS = table_of(DisturbanceParameters)
 
 
-def parameter_names() -> list[str]:
-    """Names of the fields of ``DisturbanceParameters``, in order."""
-    return DISTURBANCE_PARAMETERS.names()
-
-
 @dataclass(frozen=True)
 class DisturbanceOutputs:
     """Values of the disturbance at one instant: what it applies to the plant (``PlantInputs``).

@@ -1,6 +1,6 @@
 """The report: every experiment run on the FMUs, its figures, and the paper's claims beside the results.
 
-``write_report(out_dir)`` runs the experiments of ``cosim.paper.experiments`` (all,
+``build_report(out_dir)`` runs the experiments of ``cosim.paper.experiments`` (all,
 or the ones named), each into ``out_dir/<name>/``, and writes
 ``out_dir/report.md``: a summary table, then one section per experiment with
 its figure(s) embedded and a table putting each statement of the paper
@@ -100,11 +100,6 @@ def build_report(out_dir, names=None, *, fmu_dir=None, overrides=None, progress:
     return rep
 
 
-def write_report(out_dir, names=None, **kwargs) -> Path:
-    """Run the experiments and write ``out_dir/report.md``; see ``build_report``. Returns its path."""
-    return build_report(out_dir, names, **kwargs).path
-
-
 def render(rep: ReportRun, names, fmu_dir, overrides=None) -> str:
     """The Markdown text of the report."""
     out_dir = rep.path.parent
@@ -116,7 +111,7 @@ def render(rep: ReportRun, names, fmu_dir, overrides=None) -> str:
         "FMUs (MaglevPlant, MaglevController, LinearMotorDisturbance) with the fmpy master of "
         "`cosim.engine.master`, writes the results as CSV, draws the figure laid out like the paper's, and "
         "checks the paper's statements on the co-simulated data. Each tolerance is stated beside its "
-        "claim and derived from the physics of the experiment (see `cosim/experiments.py`).",
+        "claim and derived from the physics of the experiment (see `cosim/paper/experiments.py`).",
         "",
         f"FMUs: `{fmu_dir}`. Written by `python -m cosim report`.",
     ]
