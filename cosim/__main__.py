@@ -3,6 +3,7 @@
     python -m cosim list
     python -m cosim run NAME [--out DIR] [--set instance.var=VALUE ...] [--fmus DIR] [--quiet]
     python -m cosim report [NAME ...] [--out DIR] [--set ...] [--fmus DIR] [--quiet]
+    python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR] (cosim.sweep.cli)
 
 Exit status: 0 every run completed and every finding holds; 1 an FMU error
 (or another error) stopped a run; 2 a usage error (unknown experiment, bad
@@ -74,12 +75,17 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("names", nargs="*", help="experiments to include (default: all)")
     rep.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
     common(rep)
+    from .sweep.cli import add_parser as add_sweep
+    add_sweep(sub)
     return ap
 
 
 def main(argv=None) -> int:
     """Entry point of ``python -m cosim`` and of the ``cosim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
+    if args.command == "sweep":
+        from .sweep.cli import main as sweep
+        return sweep(args)
     from .paper.experiments import EXPERIMENTS
     if args.command == "list":
         width = max(len(n) for n in EXPERIMENTS)

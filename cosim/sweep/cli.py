@@ -1,0 +1,80 @@
+"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR]``.
+
+Exit status: 0 every case of the spec has a row (whatever its outcome: a case
+that fell or whose FMU failed is a result); 1 the sweep itself could not run
+(the cluster, the output folder); 2 a bad spec, bad arguments or FMUs not built
+(nothing has run then).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+OK, ERROR, USAGE = 0, 1, 2
+
+
+def add_parser(sub) -> None:
+    """Add the ``sweep`` subcommand to ``cosim``'s subparsers."""
+    from system.wiring import DEFAULT_FMU_DIR
+    p = sub.add_parser("sweep", help="run a parameter study or Monte-Carlo spec (TOML) on Dask")
+    p.add_argument("spec", type=Path, help="the study's spec file, e.g. studies/robustness.toml")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: results/sweeps/NAME); "
+                   "a folder holding a table already is resumed: only missing cases run")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler, e.g. tcp://HOST:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR,
+                   help=f"folder of the FMU set (default: {DEFAULT_FMU_DIR}; build with python -m build_fmu)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def main(args) -> int:
+    """Run the ``sweep`` subcommand for parsed ``args``; returns the exit status."""
+    from cosim.__main__ import missing_fmus
+    from .spec import SpecError, load_spec
+    if args.workers is not None and args.workers < 1:
+        print("cosim sweep: --workers must be at least 1", file=sys.stderr)
+        return USAGE
+    if args.workers is not None and args.scheduler is not None:
+        print("cosim sweep: --workers sizes the local cluster; with --scheduler the cluster's own "
+              "workers run the cases", file=sys.stderr)
+        return USAGE
+    missing = missing_fmus(args.fmus)
+    if missing:
+        print(f"cosim sweep: FMUs not found in {args.fmus} (missing {', '.join(p.name for p in missing)}).\n"
+              f"Build them with `python -m build_fmu` or pass --fmus DIR.", file=sys.stderr)
+        return USAGE
+    try:
+        spec = load_spec(args.spec, args.fmus)
+    except SpecError as err:
+        print(f"cosim sweep: {err}", file=sys.stderr)
+        return USAGE
+    out = args.out or Path("results") / "sweeps" / spec.name
+    return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet)
+
+
+def run(spec, out, fmu_dir, scheduler=None, workers=None, progress=True) -> int:
+    """Run a loaded spec into ``out`` and write its figures and report; returns the exit status."""
+    import pandas as pd
+    from .figures import write_figures
+    from .report import write_report
+    from .runner import run_sweep
+    print(f"{spec.name}: {spec.title} - {len(spec.cases)} cases of {spec.base}")
+    try:
+        summary = run_sweep(spec, out, fmu_dir, scheduler, workers, progress)
+    except OSError as err:
+        print(f"cosim sweep: {err}", file=sys.stderr)
+        return ERROR
+    df = pd.read_parquet(summary.table)
+    figures = write_figures(spec, df, out)
+    report = write_report(spec, summary, df, figures, out)
+    counts = ", ".join(f"{n} {o}" for o, n in summary.counts.items() if n)
+    print(f"{spec.name}: {len(df)} of {summary.cases} cases in {summary.table} ({counts})")
+    if summary.computed:
+        print(f"  {summary.computed} computed in {summary.wall_time:.1f} s on {summary.workers} workers "
+              f"({summary.cases_per_second:.2f} cases/s; cluster start {summary.startup_time:.1f} s)")
+    for f in figures:
+        print(f"  figure: {f}")
+    print(f"  report: {report}")
+    return OK if len(df) == summary.cases else ERROR
