@@ -1,0 +1,252 @@
+"""``python -m cosim sweep``: specs, cases, the Dask runner, faults as rows, resume, and agreement
+with ``python -m cosim run`` of the same case.
+
+The sweeps run on a real LocalCluster of 2 process workers (one per core here). Physics the
+tests rely on (issue 12, measured on these FMUs): with the plant's L at 0.6 of the controller's
+nominal the magnet hits the track within about 0.2 s; at the nominal L it levitates in every mode.
+"""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from fmpy.util import read_csv
+
+from cosim.sweep import runner
+from cosim.sweep.metrics import METRICS, analyse
+from cosim.sweep.spec import SpecError, load_spec
+from cosim.sweep.worker import run_case, use_local
+
+ROOT = Path(__file__).resolve().parent.parent
+
+SMALL = """
+[study]
+name = "small"
+base = "fig11"
+time_limit = 120
+[set]
+"scenario.stop_time" = 1.0
+"disturbance.t_step" = 0.3
+[grid]
+"plant.L" = { values = [0.6, 1.0], relative = true }
+"controller.mode" = [1, 2]
+"""
+
+
+def spec_of(text, fmu_dir, tmp_path, name="spec.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return load_spec(path, fmu_dir)
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """A 2-worker LocalCluster configured as the sweep's own (allowed-failures 1), by address."""
+    with runner.cluster(workers=2) as client:
+        yield client.scheduler.address
+
+
+# -- specs ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("body, entry, says", [
+    ('[grid]\n"plant.Lx" = [1.0]', "[grid] plant.Lx", "did you mean 'L'"),
+    ('[grid]\n"plnt.L" = [1.0]', "[grid] plnt.L", "did you mean 'plant'"),
+    ('[grid]\n"controller.mode" = [0, 1.5]', "[grid] controller.mode", "needs an int"),
+    ('[grid]\n"scenario.step" = [0.0015]', "[grid] scenario.step", "whole number"),
+    ('[grid]\n"scenario.stop" = [1.0]', "[grid] scenario.stop", "'stop_time'?"),
+    ('[grid]\n"plant.R" = []', "[grid] plant.R", "no values"),
+    ('[grid]\n"plant.R" = { start = 1, stop = 2 }', "[grid] plant.R", "missing num"),
+    ('[grid]\n"plant.R" = [1.0, nan]', "[grid] plant.R", "not a finite number"),
+    ('[set]\n"plant.R" = 1.0\n[grid]\n"plant.R" = [1.0]', "plant.R", "more than one"),
+    ('[set]\n"plant.nope" = 1.0', "[set]", "unknown parameter of plant 'nope'"),
+    ('[monte_carlo]\nsamples = 4\n"plant.R" = { dist = "gauss", mean = 1, std = 1 }',
+     "[monte_carlo] plant.R", "unknown distribution 'gauss'"),
+    ('[monte_carlo]\nsamples = 4\n"plant.R" = { dist = "normal", mean = 1 }',
+     "[monte_carlo] plant.R", "missing std"),
+    ('[monte_carlo]\nsamples = 4\n"plant.R" = { dist = "uniform", low = 2, high = 1 }',
+     "[monte_carlo] plant.R", "must be below"),
+    ('[monte_carlo]\nsamples = 0\n"plant.R" = { dist = "uniform", low = 1, high = 2 }',
+     "[monte_carlo] samples", ">= 1"),
+    ('[monte_carlo]\nsamples = 3\n"controller.mode" = { dist = "uniform", low = 0, high = 2 }',
+     "[monte_carlo] controller.mode", "needs an int"),
+    ('[grid]\n"disturbance.F_amp" = { values = [1.0], relative = true }',
+     "[grid] disturbance.F_amp", "nonzero nominal"),
+    ('[test_only]\nkill_cases = [0]', "[test_only]", "COSIM_SWEEP_TEST_HOOKS"),
+    ('[sweep]\nx = 1', "[sweep]", "unknown section"),
+])
+def test_bad_specs_are_refused_naming_the_entry(fmu_dir, tmp_path, body, entry, says, monkeypatch):
+    monkeypatch.delenv("COSIM_SWEEP_TEST_HOOKS", raising=False)
+    with pytest.raises(SpecError) as err:
+        spec_of('[study]\nbase = "fig11"\n' + body, fmu_dir, tmp_path)
+    assert entry in str(err.value) and says in str(err.value), str(err.value)
+
+
+def test_bad_base_and_ambiguous_experiment(fmu_dir, tmp_path):
+    with pytest.raises(SpecError, match="did you mean 'fig11'"):
+        spec_of('[study]\nbase = "fig111"', fmu_dir, tmp_path)
+    with pytest.raises(SpecError, match="fig6a, fig6b"):
+        spec_of('[study]\nbase = "fig6"', fmu_dir, tmp_path)
+
+
+def test_cli_refuses_a_bad_spec_before_anything_runs(fmu_dir, tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('[study]\nbase = "fig11"\n[grid]\n"plant.Lx" = [1.0]\n')
+    p = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(path), "--out", str(tmp_path / "o"),
+                        "--fmus", str(fmu_dir)], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "[grid] plant.Lx" in p.stderr, p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+# -- cases ---------------------------------------------------------------------------------
+
+def test_grid_is_full_factorial_and_relative_values_multiply_the_nominal(fmu_dir, tmp_path):
+    spec = spec_of(SMALL + '"controller.tau" = { start = 0.04, stop = 0.06, num = 3 }\n', fmu_dir, tmp_path)
+    assert len(spec.cases) == 2 * 2 * 3
+    combos = {(c.factors["plant.L"], c.values["controller.mode"], c.values["controller.tau"]) for c in spec.cases}
+    assert len(combos) == 12
+    c = spec.cases[0]
+    assert c.values["plant.L"] == pytest.approx(0.6 * 6.05e-3, rel=1e-12)
+    sc = spec.scenario(c)
+    assert sc.inputs["controller.mode"] == c.values["controller.mode"]   # a scheduled input: constant
+    assert sc.parameters["plant.L"] == c.values["plant.L"] and sc.stop_time == 1.0
+    assert len({c.key for c in spec.cases}) == 12
+
+
+def test_monte_carlo_is_seeded_bounded_and_distributed(fmu_dir, tmp_path):
+    text = """
+[study]
+base = "fig11"
+[monte_carlo]
+samples = 4000
+seed = 3
+"plant.m" = { dist = "uniform", low = 6.0, high = 8.0 }
+"plant.R" = { dist = "normal", mean = 1.2, std = 0.1, low = 1.1, high = 1.5 }
+"plant.L" = { dist = "lognormal", median = 1.0, sigma = 0.2, relative = true }
+"""
+    a = spec_of(text, fmu_dir, tmp_path, "a.toml")
+    b = spec_of(text, fmu_dir, tmp_path, "b.toml")
+    assert [c.values for c in a.cases] == [c.values for c in b.cases]
+    m = np.array([c.values["plant.m"] for c in a.cases])
+    r = np.array([c.values["plant.R"] for c in a.cases])
+    f = np.array([c.factors["plant.L"] for c in a.cases])
+    assert m.min() >= 6.0 and m.max() <= 8.0 and abs(m.mean() - 7.0) < 0.05     # 4 sigma of the mean: 0.036
+    assert r.min() >= 1.1 and r.max() <= 1.5
+    # normal(1.2, 0.1) truncated to [1.1, 1.5]: mean 1.2 + 0.1 (phi(-1) - phi(3)) / (Phi(3) - Phi(-1))
+    phi = lambda x: math.exp(-x * x / 2) / math.sqrt(2 * math.pi)  # noqa: E731
+    Phi = lambda x: 0.5 * (1 + math.erf(x / math.sqrt(2)))  # noqa: E731
+    assert abs(r.mean() - (1.2 + 0.1 * (phi(-1) - phi(3)) / (Phi(3) - Phi(-1)))) < 0.005
+    assert abs(np.median(np.log(f))) < 0.02 and abs(np.std(np.log(f)) - 0.2) < 0.01
+
+
+# -- one case, in this process -------------------------------------------------------------
+
+def test_pooled_fmus_give_the_fresh_result_bit_for_bit_and_faults_are_rows(fmu_dir, tmp_path):
+    from cosim.engine.master import simulate
+    from cosim.sweep.pool import FMUPool
+    spec = spec_of(SMALL, fmu_dir, tmp_path)
+    sc_fell, sc_ok = spec.scenario(spec.cases[0]), spec.scenario(spec.cases[3])
+    fresh = simulate(sc_ok, fmu_dir).data
+    pool = FMUPool(fmu_dir)
+    try:
+        pool.simulate(sc_fell)
+        reused = pool.simulate(sc_ok).data
+    finally:
+        pool.close()
+    assert all(np.array_equal(fresh[n], reused[n]) for n in fresh.dtype.names)
+    digest = use_local(fmu_dir)
+    task = {"case": 0, "key": "k", "scenario": sc_ok, "time_limit": 0.05, "steady_window": 0.5,
+            "fmus": digest}
+    row = run_case(task)
+    assert row["outcome"] == "timed_out" and row["t_reached"] < 1.0 and "time limit" in row["message"]
+    bad = spec.scenario(spec.cases[3])
+    bad.parameters["plant.m"] = -1.0
+    row = run_case({**task, "scenario": bad, "time_limit": 60})
+    assert row["outcome"] == "fmu_error" and "m" in row["message"] and "plant" in row["message"]
+    row = run_case({**task, "scenario": sc_ok, "time_limit": 60})
+    assert row["outcome"] == "levitated" and row["t_reached"] == pytest.approx(1.0)
+
+
+# -- sweeps on Dask ---------------------------------------------------------------------------
+
+def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):
+    spec = tmp_path / "small.toml"
+    spec.write_text(SMALL)
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(spec), "--out", str(out), "--workers", "2",
+                        "--fmus", str(fmu_dir)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "dashboard: http" in p.stdout and "4/4 done" in p.stderr
+    df = pd.read_parquet(out / "cases.parquet")
+    assert list(df["case"]) == [0, 1, 2, 3] and set(METRICS) <= set(df.columns)
+    assert pd.read_parquet(out / "table").shape[0] == 4
+    low, nominal = df[df["plant.L/nom"] == 0.6], df[df["plant.L/nom"] == 1.0]
+    assert (low["outcome"] == "fell").all() and (low["t_fall"] < 0.3).all()
+    assert (nominal["outcome"] == "levitated").all()
+    assert df["worker"].nunique() == 2
+    assert (out / "maps.png").stat().st_size > 10_000
+    report = (out / "report.md").read_text()
+    assert "![maps](maps.png)" in report and "0.6: 0/2 !" in report
+
+
+def test_a_sweep_row_equals_cosim_run_of_the_same_case(fmu_dir, tmp_path, scheduler):
+    from cosim.__main__ import main
+    spec = spec_of(SMALL, fmu_dir, tmp_path)
+    summary = runner.run_sweep(spec, tmp_path / "sweep", fmu_dir, scheduler=scheduler, progress=False,
+                               log=lambda *a: None)
+    df = pd.read_parquet(summary.table)
+    case = spec.cases[3]                                  # L nominal, semi-zero-power
+    row = df[df["key"] == case.key].iloc[0]
+    sets = [f"--set={k}={v!r}" for k, v in case.overrides.items()]
+    assert main(["run", "fig11", "--out", str(tmp_path / "run"), "--fmus", str(fmu_dir), "--quiet",
+                 *sets]) in (0, 3)
+    data = read_csv(str(tmp_path / "run" / "fig11.csv"))
+    outcome, t_fall, metrics = analyse(data, spec.scenario(case), spec.steady_window)
+    assert outcome == row["outcome"] == "levitated"
+    for m, v in metrics.items():      # the CSV keeps 16 significant digits
+        assert v == pytest.approx(row[m], rel=1e-12, abs=1e-15, nan_ok=True), m
+
+
+def test_a_killed_worker_is_replaced_and_every_case_is_in_the_table(fmu_dir, tmp_path, scheduler,
+                                                                    monkeypatch):
+    monkeypatch.setenv("COSIM_SWEEP_TEST_HOOKS", "1")
+    spec = spec_of("""
+[study]
+base = "fig11"
+[set]
+"scenario.stop_time" = 0.3
+[grid]
+"controller.tau" = [0.04, 0.045, 0.05, 0.055, 0.06, 0.065]
+[test_only]
+kill_cases = [2]
+""", fmu_dir, tmp_path)
+    summary = runner.run_sweep(spec, tmp_path / "out", fmu_dir, scheduler=scheduler, progress=False,
+                               log=lambda *a: None)
+    df = pd.read_parquet(summary.table)
+    assert list(df["case"]) == list(range(6))
+    crashed = df[df["outcome"] == "crashed"]
+    assert list(crashed["case"]) == [2] and "died 2 times" in crashed["message"].iloc[0]
+    assert (df[df["case"] != 2]["outcome"] == "levitated").all()
+
+
+def test_a_resumed_sweep_computes_only_the_missing_cases(fmu_dir, tmp_path, scheduler):
+    out = tmp_path / "out"
+    first = spec_of(SMALL.replace("[1, 2]", "[2]"), fmu_dir, tmp_path, "first.toml")
+    s1 = runner.run_sweep(first, out, fmu_dir, scheduler=scheduler, progress=False, log=lambda *a: None)
+    assert s1.computed == 2
+    before = pd.read_parquet(s1.table).set_index("key")
+    bigger = spec_of(SMALL.replace("[0.6, 1.0]", "[0.6, 1.0, 1.2]").replace("[1, 2]", "[2]"),
+                     fmu_dir, tmp_path, "bigger.toml")
+    s2 = runner.run_sweep(bigger, out, fmu_dir, scheduler=scheduler, progress=False, log=lambda *a: None)
+    assert s2.computed == 1 and s2.cases == 3
+    after = pd.read_parquet(s2.table).set_index("key")
+    assert len(after) == 3
+    for key in before.index:      # untouched: same row, finished at the same time
+        assert after.loc[key, "finished"] == before.loc[key, "finished"]
+    s3 = runner.run_sweep(bigger, out, fmu_dir, scheduler=scheduler, progress=False, log=lambda *a: None)
+    assert s3.computed == 0 and s3.workers == 0
