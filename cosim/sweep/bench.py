@@ -1,0 +1,109 @@
+"""Benchmark of the sweep: ``python -m cosim.sweep.bench [--cases N] [--stop T] [--big N]``.
+
+Prints, for the same cases (semi-zero-power, a 20 N step, ``--stop`` s each,
+tau varied so that no two are alike):
+
+1. a plain loop in this process: ``cosim.engine.master.simulate`` (fresh FMUs
+   per case, as ``cosim run`` does) and the same metrics, no Dask;
+2. the sweep on a LocalCluster of 1 worker and of 2 workers: cases per second
+   from the first task submitted to the last row written (cluster start-up
+   printed apart), and the speed-up;
+3. the engine's cost per case: (sweep with 1 worker) / (plain loop) - 1;
+4. a sweep of ``--big`` cases (default 1000) end to end, start-up included.
+
+The machine's load average is printed with the figures: this machine's two
+cores are shared, and a busy neighbour shows in every number.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from system.wiring import DEFAULT_FMU_DIR
+
+
+def _spec_text(n: int, stop: float) -> str:
+    return f"""
+[study]
+name = "bench"
+base = "fig11"
+time_limit = 600
+steady_window = 0.1
+[set]
+"scenario.stop_time" = {stop!r}
+"disturbance.t_step" = {stop / 3!r}
+[grid]
+"controller.tau" = {{ start = 0.045, stop = 0.055, num = {n} }}
+"""
+
+
+def _spec(n, stop, fmu_dir, folder):
+    from .spec import load_spec
+    path = Path(folder) / f"bench_{n}.toml"
+    path.write_text(_spec_text(n, stop))
+    return load_spec(path, fmu_dir)
+
+
+def plain_loop(spec, fmu_dir) -> float:
+    """Seconds to run every case of ``spec`` with master.simulate and analyse it, in this process."""
+    from cosim.engine.master import simulate
+    from .metrics import analyse
+    t0 = time.perf_counter()
+    for c in spec.cases:
+        sc = spec.scenario(c)
+        analyse(simulate(sc, fmu_dir, keep=True).data, sc, spec.steady_window)
+    return time.perf_counter() - t0
+
+
+def sweep(spec, fmu_dir, workers, folder):
+    from .runner import run_sweep
+    out = Path(folder) / f"out_{len(spec.cases)}_{workers}"
+    shutil.rmtree(out, ignore_errors=True)
+    t0 = time.perf_counter()
+    s = run_sweep(spec, out, fmu_dir, workers=workers, progress=False, log=lambda *a: None)
+    return s, time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m cosim.sweep.bench", description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=24, help="cases of the 1- and 2-worker runs (default 24)")
+    ap.add_argument("--stop", type=float, default=1.0, help="simulated seconds per case (default 1)")
+    ap.add_argument("--big", type=int, default=1000, help="cases of the end-to-end sweep (0: skip)")
+    ap.add_argument("--big-stop", type=float, default=0.3, help="simulated seconds per big-sweep case")
+    ap.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = _spec(args.cases, args.stop, args.fmus, tmp)
+        print(f"{args.cases} cases of {args.stop:g} s simulated (semi-zero-power, 20 N step); "
+              f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+        t_loop = plain_loop(spec, args.fmus)
+        print(f"plain loop (master.simulate per case, fresh FMUs): {t_loop:.2f} s, "
+              f"{args.cases / t_loop:.2f} cases/s, {t_loop / args.cases * 1e3:.0f} ms/case")
+        rates = {}
+        for w in (1, 2):
+            s, total = sweep(spec, args.fmus, w, tmp)
+            rates[w] = s.cases_per_second
+            print(f"sweep, {w} worker{'s' if w > 1 else ''}: {s.wall_time:.2f} s for the cases "
+                  f"({rates[w]:.2f} cases/s, {s.wall_time / args.cases * 1e3:.0f} ms/case), "
+                  f"cluster start {s.startup_time:.1f} s, {total:.1f} s in all; {s.counts['levitated']} levitated")
+        print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
+        per_case_1 = 1.0 / rates[1]
+        print(f"engine cost per case vs the plain loop: {100 * (per_case_1 / (t_loop / args.cases) - 1):+.1f} % "
+              f"(1 worker: {per_case_1 * 1e3:.0f} ms, loop: {t_loop / args.cases * 1e3:.0f} ms)")
+        if args.big:
+            big = _spec(args.big, args.big_stop, args.fmus, tmp)
+            s, total = sweep(big, args.fmus, None, tmp)
+            print(f"{args.big} cases of {args.big_stop:g} s end to end on {s.workers} workers: {total:.1f} s "
+                  f"({s.cases_per_second:.2f} cases/s over the cases, start-up {s.startup_time:.1f} s); "
+                  f"{sum(s.counts.values())} rows, {s.counts['levitated']} levitated; load average "
+                  f"{os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    from cosim.engine.fmu import exit_process
+    exit_process(main())
