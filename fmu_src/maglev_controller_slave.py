@@ -6,9 +6,9 @@ outputs hold over [t, t + h]. Its outputs do not depend on its inputs within
 a step, so a master sees no algebraic loop through it.
 """
 from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var
-from maglev_controller_slave_lib.maglev.controller import MaglevController as ControllerModel
+from maglev_controller_slave_lib.maglev.controller import ControllerConfig, MaglevController as ControllerModel
 from maglev_controller_slave_lib.maglev.parameters import PARAMETER_INFO, MagnetParameters
-from maglev_controller_slave_lib.maglev.sensors import SENSOR_MAX, SENSOR_MIN, GapSensorMonitor
+from maglev_controller_slave_lib.maglev.sensors import SENSOR_MAX, SENSOR_MIN
 
 _P = MagnetParameters()
 
@@ -65,21 +65,7 @@ class MaglevController(Fmi2Slave):
     DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
 
     def create_model(self):
-        v = self.values("parameter")
-        params = MagnetParameters(**{name: v[name] for name in PARAMETER_INFO})
-        for name in ("observer", "integral"):
-            if v[name] not in (0, 1):
-                raise ValueError(f"parameter {name} = {v[name]!r} is out of range: allowed 0 or 1")
-        c = ControllerModel(params, Ts=v["Ts"], tau=v["tau"], fc=v["fc"], e_max=v["e_max"],
-                            delay_steps=v["delay_steps"], disturbance_observer=bool(v["observer"]),
-                            integral=bool(v["integral"]), z_min=v["z_min"], z_max=v["z_max"],
-                            i_min=v["i_min"], i_max=v["i_max"])
-        lo, hi = v["gap_sensor_min"], v["gap_sensor_max"]
-        if not 0.0 <= lo < hi:
-            raise ValueError(f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are out "
-                             f"of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
-        c.sensors = GapSensorMonitor(c.Ts, lo, hi, i_min=c.i_min, i_max=c.i_max)
-        return c
+        return ControllerModel(ControllerConfig.from_parameters(self.values("parameter")))
 
     def compute(self, current_time, step_size):
         c = self.model

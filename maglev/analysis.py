@@ -54,10 +54,6 @@ from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .parameters import G, MagnetParameters
 from .timing import GAUSS_SEIDEL, JACOBI
 
-OUTPUTS = ("gap", "current")
-#: Units of the two outputs per newton of F_d.
-OUTPUT_UNITS = ("m/N", "A/N")
-
 
 @dataclass(frozen=True)
 class ClosedLoop:
@@ -213,8 +209,9 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     if order not in (GAUSS_SEIDEL, JACOBI):
         raise ValueError(f"order = {order!r}: allowed {GAUSS_SEIDEL!r} or {JACOBI!r}")
     ctl = controller if controller is not None else MaglevController(fc=fc, **controller_kwargs)
-    plant = plant or ctl.p
-    Ts = ctl.Ts
+    cfg = ctl.config
+    plant = plant or cfg.params
+    Ts = cfg.Ts
     gap0, i0 = operating_point(mode, plant, z_ref)
     ctl.reset(gap0, i0)                       # selects the cell the controller uses there
     D = ctl.designs(mode)[0]
@@ -234,12 +231,12 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     Co = np.zeros((2, no))
     Co[0, 0] = Co[1, 2] = 1.0
     Fx = np.array(D.Fx)
-    szp = mode == SEMI_ZERO_POWER and ctl.dob
-    a = ctl._lpf                               # 1 - exp(-2 pi fc Ts), as the controller uses
+    szp = mode == SEMI_ZERO_POWER and cfg.disturbance_observer
+    a = cfg.lpf_coefficient                    # 1 - exp(-2 pi fc Ts), as the controller uses
     has_lpf = szp and a > 0.0                  # fc = 0: the filter output is a constant
     has_int = D.Fw != 0.0
     voltage_delay = 1 if order == JACOBI else 0
-    has_prev = bool(ctl.delay_steps or voltage_delay)
+    has_prev = bool(cfg.delay_steps or voltage_delay)
 
     names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
     if has_int:
@@ -279,7 +276,7 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
         uI_new = u_I - D.Fw * Ts * err
     else:                                       # eq. (17): preliminary gain
         e = D.Kr * lift_ref - fb
-    de_int = e_prev if ctl.delay_steps else e
+    de_int = e_prev if cfg.delay_steps else e
     xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
     e_plant = e_prev if voltage_delay else e
     xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)
@@ -306,7 +303,7 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
         # x[k+1] = A x[k] + B F[k+1]: with v[k] = x[k] - B F[k],
         # v[k+1] = A v[k] + A B F[k] and y[k] = C v[k] + C B F[k].
         B, Dm = A @ B, C @ B
-    return ClosedLoop(A, B, C, Dm, Ts, mode, ctl.fc, tuple(names), gap0, i0, g_op, i_op,
+    return ClosedLoop(A, B, C, Dm, Ts, mode, cfg.fc, tuple(names), gap0, i0, g_op, i_op,
                       KA_p, KB_p)
 
 

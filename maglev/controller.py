@@ -1,40 +1,63 @@
 """The discrete controller: observers, gap-length, zero-power and semi-zero-power control.
 
-One instance controls all three degrees of freedom. Each sample it
+One instance controls all three degrees of freedom. Each sample
+(``MaglevController.sample``) runs these stages, in this order, each a method
+of its own name:
 
-1. decomposes the measured gaps and currents into virtual (z, alpha, beta)
-   quantities with eq. (1) (``maglev.geometry``);
-2. picks the operating point its linear models are taken at (gain
-   scheduling, below) and corrects each degree of freedom's observer
-   (Luenberger, or the disturbance observer of eq. 22) with the measurement;
-3. computes each degree of freedom's virtual voltage by state feedback with
-   the integral of the gap deviation (gap-length control, eq. 18), of the
-   current (zero-power control, eq. 21), or, in semi-zero-power control
-   (Fig. 10, eq. 25), gap-length control whose command is moved by the
-   low-passed disturbance estimate so that the steady current goes to zero;
-4. composes the coil voltages with eq. (1), limits them to the amplifier's
-   +/- e_max and so that no coil current is driven past i_min (the flux of a
-   pole reverses at -E_PM / N) or i_max, and feeds the limited voltages back to
-   the integrators (no wind-up) and the observers.
+1. ``awaiting_measurement``: before the first measurement the controller
+   waits, with zero voltage (unconnected inputs read 0);
+2. ``sensors.check`` (``maglev.sensors``): a stuck, jumped or out-of-range
+   gap sensor is replaced by its reconstruction from the other three; then
+   the measured gaps and currents are decomposed into virtual
+   (z, alpha, beta) quantities with eq. (1) (``maglev.geometry``);
+3. ``_start``: on the first measurement, the observers start at it;
+4. ``_correct``: each degree of freedom's observer (Luenberger, or the
+   disturbance observer of eq. 22) is corrected with the measured lift and
+   current (a current estimator);
+5. ``_lift_references``: the command the gap-length loop follows: the gap
+   command (gap-length control, eq. 18) or, in semi-zero-power control
+   (Fig. 10, eq. 25), the lift at which the low-passed disturbance estimate
+   would be carried with zero current;
+6. ``_control_law``: each virtual voltage by state feedback (``_feedback``)
+   with the integral of the gap deviation (gap-length control, eq. 18), of
+   the current (zero-power control, eq. 21), or with the preliminary gain of
+   eq. (17) only; on a change of mode the integral starts where it gives the
+   voltage just applied (bumpless transfer);
+7. ``_limit``: the coil voltages composed with eq. (1) and limited to the
+   amplifier's +/- e_max and so that no coil current is driven past i_min
+   (the flux of a pole reverses at -E_PM / N) or i_max;
+8. ``_integrate``: the integrators advanced with the limited voltages fed
+   back (back-calculation: no wind-up);
+9. ``_predict``: the observers predict the next sample with the limited
+   voltages;
+10. ``_record``: the outputs of the sample (estimates, command, voltages);
+11. ``_reschedule``: the gain schedule follows the operating point (below).
 
 Sample period. Ts defaults to 1 ms: the paper's controller is a PC with A/D
 and D/A boards, the Kessler poles (|s| = 57 rad/s at tau = 0.05 s) and the
-observer's (about 4 to 5.5 times faster) lie far inside the Nyquist band of
-1 kHz, so the discrete design behaves like the paper's continuous one while a
-sample stays cheap enough for a software controller.
+observer's (4 to 6 times faster, ``maglev.design.OBSERVER_SPEEDS``: at most
+340 rad/s, 54 Hz) lie far below the Nyquist frequency of 500 Hz, so the
+discrete design behaves like the paper's continuous one while a sample stays
+cheap enough for a software controller.
 
 Gain scheduling. A design made only at z0 = 5.49 mm is unstable at 7 mm and
 beyond in gap-length mode (see ``../shared/design-notes.md``); the linear
 model depends on the gap and on the current. The controller therefore
 designs at the operating point it is at: the measured centre gap and common
-current, low-passed, select a cell of a grid (0.25 mm by 0.5 A) with
-hysteresis, and each cell's design is computed from the nominal parameters
-when it is first used (``maglev.design.cached_design``). A change of cell or of
+current, low-passed (``schedule_coefficient``), select a cell of a grid
+(0.25 mm by 0.5 A, ``schedule_cell``, ``cell_centre``) with hysteresis
+(``within_cell``), and each cell's design is computed from the nominal
+parameters when it is first used (``cell_designs``). A change of cell or of
 mode keeps the voltage continuous: the integral states carry over a change of
 cell, whose operating points all are equilibria of the nominal model (the
 voltage moves only by the small change of the gains times the small deviation
 from the operating point), and a change of mode resets them so that the new
 law gives the voltage just applied (bumpless transfer).
+
+Settings. ``ControllerConfig`` holds every setting (one frozen value, also the
+key of the design cache); ``ControllerConfig.from_parameters`` maps the
+controller FMU's parameter values onto it. ``ControllerState`` holds what one
+sample leaves for the next; ``get_state`` / ``set_state`` copy it exactly.
 
 Coordinates are the paper's: lift = g_op - gap (positive when the magnet
 rises), current deviation di = i - i_op, and F_d positive downward.
@@ -42,28 +65,78 @@ rises), current deviation di = i - i_op, and F_d positive downward.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import lru_cache
 from operator import mul
 
 from . import geometry
-from .design import VOLTAGE_DISTURBANCE, cached_design
+from .design import VOLTAGE_DISTURBANCE, DofDesign, design_dof, dof_model
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
-from .parameters import GAP_STOPS, GAP_TRACK, MagnetParameters, check_range
-from .sensors import GapSensorMonitor
+from .parameters import GAP_STOPS, GAP_TRACK, PARAMETER_INFO, MagnetParameters, check_range
+from .sensors import SENSOR_MAX, SENSOR_MIN, GapSensorMonitor
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
 CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
 #: A cell is left when the operating point is this many cell widths from its centre.
 HYSTERESIS = 0.75
+#: Gaps the schedule has cells for [m]: a gap beyond them uses the nearest cell.
+SCHEDULE_GAPS = (3e-3, 11e-3)
 #: Time constant of the low-pass filter on the scheduling variables [s]. The
 #: schedule must follow the magnet closely: with 2 ms a 5 mm -> 7 mm step
 #: overshoots by 6.7 % (Kessler's linear response: 6.2 %), with 20 ms by 9 %.
 SCHEDULE_TAU = 2e-3
 #: Time constant with which the current limiter lets a current approach its limit [s].
 CURRENT_LIMIT_TAU = 2e-3
+#: Default lowest coil current, as a fraction of the flux reversal current -E_PM / N [-].
+I_MIN_FRACTION = 0.8
 
 
-class MaglevController:
-    """Discrete 3-degree-of-freedom controller of the 4-pole hybrid magnet.
+def default_i_min(params: MagnetParameters) -> float:
+    """The default lowest coil current [A]: I_MIN_FRACTION of the flux reversal at -E_PM / N."""
+    return I_MIN_FRACTION * (-params.E_PM / params.N)
+
+
+# -- the gain schedule's rule ---------------------------------------------------------------
+def schedule_coefficient(Ts: float) -> float:
+    """Gain a of the scheduling low-pass, x += a (measured - x), for sample period Ts [s] [-]."""
+    return 1.0 - math.exp(-Ts / SCHEDULE_TAU)
+
+
+def schedule_cell(gap: float, current: float, i_min: float, i_max: float) -> tuple[int, int]:
+    """The cell (gap index, current index) of an operating point (gap [m], current [A]).
+
+    The gap is held to ``SCHEDULE_GAPS`` and the current to [i_min, i_max] first.
+    """
+    g = min(max(gap, SCHEDULE_GAPS[0]), SCHEDULE_GAPS[1])
+    i = min(max(current, i_min), i_max)
+    return (round(g / CELL_GAP), round(i / CELL_CURRENT))
+
+
+def cell_centre(cell: tuple[int, int]) -> tuple[float, float]:
+    """Operating point (g_op [m], i_op [A]) a cell's design is made at."""
+    return cell[0] * CELL_GAP, cell[1] * CELL_CURRENT
+
+
+def within_cell(cell: tuple[int, int], gap: float, current: float) -> bool:
+    """Whether the schedule stays in ``cell`` at the (low-passed) point (gap [m], current [A]).
+
+    It stays while both are within HYSTERESIS cell widths of the centre (a NaN
+    leaves the cell).
+    """
+    g_c, i_c = cell_centre(cell)
+    return abs(gap - g_c) <= HYSTERESIS * CELL_GAP and abs(current - i_c) <= HYSTERESIS * CELL_CURRENT
+
+
+# -- settings -------------------------------------------------------------------------------
+#: Names of the controller FMU's parameters beside the nominal plant's (``PARAMETER_INFO``).
+FMU_SETTINGS = ("Ts", "tau", "fc", "e_max", "delay_steps", "observer", "integral", "z_min",
+                "z_max", "i_min", "i_max", "gap_sensor_min", "gap_sensor_max")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Every setting of the controller, checked; also the key of its design cache.
 
     Parameters
     ----------
@@ -90,103 +163,286 @@ class MaglevController:
     z_min, z_max : float
         Range of the gap command [m]; the semi-zero-power command is kept in it.
     i_min, i_max : float
-        Coil current limits [A]; i_min must stay above -E_PM / N.
+        Coil current limits [A]; i_min must stay above -E_PM / N (default
+        ``default_i_min(params)``).
+    gap_sensor_min, gap_sensor_max : float
+        Range of the gap sensors [m] (``maglev.sensors``); a reading outside is invalid.
+
+    Raises
+    ------
+    ValueError
+        Naming the first setting out of its range.
     """
 
-    def __init__(self, params: MagnetParameters | None = None, Ts: float = 1e-3,
-                 tau: float = 0.05, fc: float = 0.5, e_max: float = 24.0,
-                 delay_steps: int = 0, disturbance_observer: bool = True,
-                 integral: bool = True, z_min: float = 4e-3, z_max: float = 10e-3,
-                 i_min: float | None = None, i_max: float = 15.0):
-        self.p = params or MagnetParameters()
-        self.p.validate()
-        p = self.p
-        check_range("Ts", Ts, 0.0, 0.01)
-        check_range("tau", tau, 10 * Ts, 10.0)
-        check_range("fc", fc, 0.0, 0.5 / Ts, lo_inclusive=True)
-        check_range("e_max", e_max, 0.0, 1e4)
-        if delay_steps not in (0, 1):
-            raise ValueError(f"parameter delay_steps = {delay_steps!r} is out of range: allowed 0 or 1")
-        flux_reversal = -p.E_PM / p.N
-        i_min = 0.8 * flux_reversal if i_min is None else i_min
-        check_range("i_min", i_min, flux_reversal, 0.0)
-        check_range("i_max", i_max, 0.0, 1e3)
-        check_range("z_min", z_min, GAP_TRACK, GAP_STOPS)
-        check_range("z_max", z_max, z_min, GAP_STOPS)
-        self.Ts, self.tau, self.fc, self.e_max = Ts, tau, fc, e_max
-        self.delay_steps = delay_steps
-        self.dob = bool(disturbance_observer)
-        self.integral = bool(integral)
-        self.z_min, self.z_max, self.i_min, self.i_max = z_min, z_max, i_min, i_max
-        self._lpf = 1.0 - math.exp(-2.0 * math.pi * fc * Ts)
-        self._sched = 1.0 - math.exp(-Ts / SCHEDULE_TAU)
+    params: MagnetParameters = field(default_factory=MagnetParameters)
+    Ts: float = 1e-3
+    tau: float = 0.05
+    fc: float = 0.5
+    e_max: float = 24.0
+    delay_steps: int = 0
+    disturbance_observer: bool = True
+    integral: bool = True
+    z_min: float = 4e-3
+    z_max: float = 10e-3
+    i_min: float | None = None
+    i_max: float = 15.0
+    gap_sensor_min: float = SENSOR_MIN
+    gap_sensor_max: float = SENSOR_MAX
+
+    def __post_init__(self):
+        p = self.params
+        p.validate()
+        check_range("Ts", self.Ts, 0.0, 0.01)
+        check_range("tau", self.tau, 10 * self.Ts, 10.0)
+        check_range("fc", self.fc, 0.0, 0.5 / self.Ts, lo_inclusive=True)
+        check_range("e_max", self.e_max, 0.0, 1e4)
+        if self.delay_steps not in (0, 1):
+            raise ValueError(f"parameter delay_steps = {self.delay_steps!r} is out of range: "
+                             f"allowed 0 or 1")
+        i_min = default_i_min(p) if self.i_min is None else self.i_min
+        check_range("i_min", i_min, -p.E_PM / p.N, 0.0)
+        check_range("i_max", self.i_max, 0.0, 1e3)
+        check_range("z_min", self.z_min, GAP_TRACK, GAP_STOPS)
+        check_range("z_max", self.z_max, self.z_min, GAP_STOPS)
+        lo, hi = self.gap_sensor_min, self.gap_sensor_max
+        if not 0.0 <= lo < hi:
+            raise ValueError(f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are out "
+                             f"of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
+        object.__setattr__(self, "i_min", i_min)
+        object.__setattr__(self, "delay_steps", int(self.delay_steps))
+        object.__setattr__(self, "disturbance_observer", bool(self.disturbance_observer))
+        object.__setattr__(self, "integral", bool(self.integral))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "ControllerConfig":
+        """The configuration of the controller FMU's parameter values.
+
+        The one mapping from the FMU's parameters to the model, used by the
+        controller FMU (``fmu_src/maglev_controller_slave.py``) and by the
+        linear analysis of a scenario (``cosim.paper.bode.loop_of``); any other
+        code that builds the plain-Python controller of a scenario should use
+        it too.
+
+        Parameters
+        ----------
+        values : mapping
+            FMU parameter name -> value: ``FMU_SETTINGS`` (``observer`` and
+            ``integral`` 0 or 1) and the nominal plant's ``MagnetParameters``
+            names (``PARAMETER_INFO``). A name left out takes its default.
+
+        Raises
+        ------
+        ValueError
+            For a name the controller FMU does not have, or a value out of range.
+        """
+        unknown = sorted(set(values) - set(FMU_SETTINGS) - set(PARAMETER_INFO))
+        if unknown:
+            raise ValueError(f"unknown controller parameter(s) {', '.join(unknown)}: allowed "
+                             f"{', '.join(FMU_SETTINGS + tuple(PARAMETER_INFO))}")
+        for name in ("observer", "integral"):
+            if name in values and values[name] not in (0, 1):
+                raise ValueError(f"parameter {name} = {values[name]!r} is out of range: "
+                                 f"allowed 0 or 1")
+        settings = {name: values[name] for name in FMU_SETTINGS
+                    if name in values and name not in ("observer", "integral")}
+        if "observer" in values:
+            settings["disturbance_observer"] = bool(values["observer"])
+        if "integral" in values:
+            settings["integral"] = bool(values["integral"])
+        params = MagnetParameters(**{name: float(values[name]) for name in PARAMETER_INFO
+                                     if name in values})
+        return cls(params=params, **settings)
+
+    @property
+    def observer_states(self) -> int:
+        """Number of states of each degree of freedom's observer."""
+        return (5 if VOLTAGE_DISTURBANCE else 4) if self.disturbance_observer else 3
+
+    @property
+    def lpf_coefficient(self) -> float:
+        """Gain a of the semi-zero-power low-pass, F += a (F_d_hat - F): 1 - exp(-2 pi fc Ts) [-]."""
+        return 1.0 - math.exp(-2.0 * math.pi * self.fc * self.Ts)
+
+
+def design_law(mode: int) -> int:
+    """The design a mode uses: ZERO_POWER, or GAP_LENGTH (also for semi-zero-power)."""
+    return ZERO_POWER if mode == ZERO_POWER else GAP_LENGTH
+
+
+@lru_cache(maxsize=4096)
+def cell_designs(config: ControllerConfig, cell: tuple[int, int],
+                 law: int) -> tuple[DofDesign, DofDesign, DofDesign]:
+    """The three degrees of freedom's designs at a cell's centre, memoised.
+
+    ``law`` is ``design_law(mode)``. The two tilts share one design when their
+    models are equal (J_alpha = J_beta).
+    """
+    g_op, i_op = cell_centre(cell)
+    integral = config.integral or law == ZERO_POWER
+    made: dict = {}
+    designs = []
+    for dof in range(3):
+        model = dof_model(config.params, dof, g_op, i_op)
+        if model not in made:
+            made[model] = design_dof(model, config.Ts, config.tau, law, config.delay_steps,
+                                     config.disturbance_observer, integral)
+        designs.append(made[model])
+    return tuple(designs)
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+# -- state ------------------------------------------------------------------------------------
+@dataclass(slots=True)
+class ControllerState:
+    """What one sample leaves for the next.
+
+    Every value is immutable (numbers, None, tuples of numbers or of tuples of
+    numbers): the samples replace values, never change them in place, so a
+    copy of the fields (``copy``) is an exact copy of the state.
+    Per-degree-of-freedom values are tuples (z, alpha, beta).
+
+    Attributes
+    ----------
+    started : bool
+        A measurement has come and the observers started at it.
+    mode : int or None
+        Mode of the last sample (None before the first).
+    cell : tuple of 2 int
+        The gain schedule's cell (``schedule_cell``).
+    sched : tuple of 2 float
+        Low-passed scheduling gap [m] and current [A].
+    xbar : tuple
+        Observer predictions for the coming sample, (lift, lift rate, di[, F_d, voltage]).
+    xhat : tuple
+        Observer estimates of the last sample.
+    uI : tuple
+        Integral part of each virtual voltage [V].
+    e_prev : tuple
+        Virtual voltage applied last [V].
+    Flpf : tuple
+        Low-passed disturbance estimates of semi-zero-power control [N].
+    z_star : float
+        Gap command the gap-length loop followed [m] (the gap, in zero-power mode).
+    Fd : float
+        Estimated vertical disturbance force, downward positive [N].
+    out : tuple of 4 float
+        Coil voltages of the last sample [V].
+    """
+
+    started: bool
+    mode: int | None
+    cell: tuple
+    sched: tuple
+    xbar: tuple
+    xhat: tuple
+    uI: tuple
+    e_prev: tuple
+    Flpf: tuple
+    z_star: float
+    Fd: float
+    out: tuple
+
+    def copy(self) -> "ControllerState":
+        """An exact, independent copy (the values are immutable)."""
+        return ControllerState(self.started, self.mode, self.cell, self.sched, self.xbar,
+                               self.xhat, self.uI, self.e_prev, self.Flpf, self.z_star, self.Fd,
+                               self.out)
+
+
+def awaiting_measurement(gaps, currents) -> bool:
+    """Whether the inputs are what unconnected inputs read: every gap at or below 0, no current."""
+    return max(gaps) <= GAP_TRACK and not any(currents)
+
+
+class MaglevController:
+    """Discrete 3-degree-of-freedom controller of the 4-pole hybrid magnet.
+
+    Parameters
+    ----------
+    config : ControllerConfig or MagnetParameters, optional
+        The settings; or the nominal plant, with the other settings given as
+        keywords (``MaglevController(params, Ts=..., tau=...)``, the fields of
+        ``ControllerConfig``).
+    **settings
+        Fields of ``ControllerConfig`` (only when ``config`` is not one).
+
+    Attributes
+    ----------
+    config : ControllerConfig
+        The settings.
+    state : ControllerState
+        What the last sample left (``get_state`` / ``set_state`` copy it).
+    sensors : GapSensorMonitor
+        Plausibility of the gap readings (``maglev.sensors``); its ``fault``
+        and ``events`` say what it did.
+    g_op, i_op : float
+        Operating point of the present cell [m], [A].
+    """
+
+    def __init__(self, config: ControllerConfig | MagnetParameters | None = None, **settings):
+        if isinstance(config, ControllerConfig):
+            if settings:
+                raise TypeError(f"settings {', '.join(settings)} given beside a ControllerConfig")
+        else:
+            config = ControllerConfig(params=config or MagnetParameters(), **settings)
+        self.config = c = config
+        p = c.params
+        self._lpf = c.lpf_coefficient
+        self._sched = schedule_coefficient(c.Ts)
         a = p.L / CURRENT_LIMIT_TAU
-        self._limit = (p.R - a, a * i_min, a * i_max)
-        #: plausibility of the gap readings (maglev.sensors); its ``fault`` and ``events`` say what it did
-        self.sensors = GapSensorMonitor(Ts, i_min=i_min, i_max=i_max)
+        self._limit_line = (p.R - a, a * c.i_min, a * c.i_max)
+        self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
+                                        i_min=c.i_min, i_max=c.i_max)
         self.reset()
 
-    # -- state ---------------------------------------------------------------
+    # -- settings, for reading ------------------------------------------------------------
+    @property
+    def p(self) -> MagnetParameters:
+        """Nominal plant of the design."""
+        return self.config.params
+
+    @property
+    def Ts(self) -> float:
+        """Sample period [s]."""
+        return self.config.Ts
+
+    # -- state ------------------------------------------------------------------------------
     def reset(self, gap: float | None = None, current: float = 0.0) -> None:
-        """Start afresh, at rest at ``gap`` (default z0) with ``current``."""
-        gap = self.p.z0 if gap is None else gap
-        no = (5 if VOLTAGE_DISTURBANCE else 4) if self.dob else 3   # observer states
-        self.cell = self._cell_of(gap, current)
-        g_op, i_op = self._cell_centre(self.cell)
-        xbar_z = [g_op - gap, 0.0, current - i_op] + [0.0] * (no - 3)
-        self.s = {
-            "xbar": [xbar_z, [0.0] * no, [0.0] * no],   # observer predictions
-            "uI": [0.0, 0.0, 0.0],          # integral part of each virtual voltage [V]
-            "e_prev": [self.p.R * current, 0.0, 0.0],  # virtual voltage applied last [V]
-            "Flpf": [0.0, 0.0, 0.0],        # low-passed disturbance estimates [N]
-            "sched": [gap, current],        # low-passed scheduling variables
-            "cell": list(self.cell),
-            "mode": None, "count": 0,
-            "out": [self.p.R * current] * 4,
-            "zstar": gap, "Fd": 0.0, "xhat": [list(xbar_z), [0.0] * no, [0.0] * no],
-        }
-        self._initialised = False
+        """Start afresh, at rest at ``gap`` (default z0) with ``current``, waiting for a measurement."""
+        c = self.config
+        R = c.params.R
+        gap = c.params.z0 if gap is None else gap
+        n = c.observer_states
+        cell = schedule_cell(gap, current, c.i_min, c.i_max)
+        g_op, i_op = cell_centre(cell)
+        zeros = (0.0,) * n
+        xbar_z = (g_op - gap, 0.0, current - i_op) + (0.0,) * (n - 3)
+        self.state = ControllerState(
+            started=False, mode=None, cell=cell, sched=(gap, current),
+            xbar=(xbar_z, zeros, zeros), xhat=(xbar_z, zeros, zeros),
+            uI=(0.0, 0.0, 0.0), e_prev=(R * current, 0.0, 0.0), Flpf=(0.0, 0.0, 0.0),
+            z_star=gap, Fd=0.0, out=(R * current,) * 4)
         self._sync_designs()
 
     def get_state(self):
-        """The whole internal state (a deep copy), for a rollback."""
-        # every value of self.s is a number, a list of numbers or a list of lists of numbers:
-        # copying two levels deep copies it all (this runs before every FMU step)
-        state = {k: ([x[:] if type(x) is list else x for x in v] if type(v) is list else v)
-                 for k, v in self.s.items()}
-        state["init"] = self._initialised
-        state["sensors"] = self.sensors.get_state()
-        return state
+        """The whole internal state (an exact, independent copy), for a rollback."""
+        return self.state.copy(), self.sensors.get_state()
 
     def set_state(self, state) -> None:
-        state = dict(state)
-        self._initialised = state.pop("init")
-        self.sensors.set_state(state.pop("sensors", None))
-        self.s = {k: ([list(v) if isinstance(v, list) else v for v in state[k]] if isinstance(state[k], list) else state[k])
-                  for k in state}
-        self.cell = tuple(self.s["cell"])
+        """Restore what ``get_state`` returned (copying it: it may be restored again)."""
+        own, sensors = state
+        self.state = own.copy()
+        self.sensors.set_state(sensors)
         self._sync_designs()
 
-    # -- scheduling ----------------------------------------------------------
-    def _cell_of(self, gap, current):
-        g = min(max(gap, 3e-3), 11e-3)
-        i = min(max(current, self.i_min), self.i_max)
-        return (round(g / CELL_GAP), round(i / CELL_CURRENT))
-
-    @staticmethod
-    def _cell_centre(cell):
-        return cell[0] * CELL_GAP, cell[1] * CELL_CURRENT
-
-    def _design(self, dof, mode):
-        g_op, i_op = self._cell_centre(self.cell)
-        integral = self.integral or mode == ZERO_POWER
-        return cached_design(self.p, dof, g_op, i_op, self.Ts, self.tau,
-                             ZERO_POWER if mode == ZERO_POWER else GAP_LENGTH,
-                             self.delay_steps, self.dob, integral)
-
+    # -- scheduling -------------------------------------------------------------------------
     def _sync_designs(self):
-        self.g_op, self.i_op = self._cell_centre(self.cell)
-        self.e_op = (self.p.R * self.i_op, 0.0, 0.0)
+        """The operating point of the present cell; its designs are made on first use."""
+        self.g_op, self.i_op = cell_centre(self.state.cell)
+        self.e_op = (self.config.params.R * self.i_op, 0.0, 0.0)
         self._gop3, self._iop3 = (self.g_op, 0.0, 0.0), (self.i_op, 0.0, 0.0)
         self._designs = {}
 
@@ -194,12 +450,12 @@ class MaglevController:
         """The three degrees of freedom's designs for ``mode`` in the present cell."""
         d = self._designs.get(mode)
         if d is None:
-            d = self._designs[mode] = [self._design(j, mode) for j in range(3)]
+            d = self._designs[mode] = cell_designs(self.config, self.state.cell, design_law(mode))
         return d
 
     def _feedback(self, D, j, xh):
         """Proportional part F x of degree of freedom j with design D [V]."""
-        de_prev = self.s["e_prev"][j] - self.e_op[j]
+        de_prev = self.state.e_prev[j] - self.e_op[j]
         return D.Fx[0] * xh[0] + D.Fx[1] * xh[1] + D.Fx[2] * xh[2] + D.Fu * de_prev
 
     def _reschedule(self, gz, iz, mode):
@@ -211,40 +467,44 @@ class MaglevController:
         (the velocity form of the scheduled controller): the next voltage then
         differs from it only by the new law's increment.
         """
-        s = self.s
+        st, c = self.state, self.config
         a = self._sched
-        s["sched"][0] += a * (gz - s["sched"][0])
-        s["sched"][1] += a * (iz - s["sched"][1])
-        if not self.integral and mode != ZERO_POWER:
+        sg, si = st.sched
+        sg += a * (gz - sg)
+        si += a * (iz - si)
+        st.sched = (sg, si)
+        if not c.integral and mode != ZERO_POWER:
             # The law without integral (eq. 17) is positional, e = e_op + Kr lift_ref - F x,
             # with no integral state to absorb a change of cell: a schedule that follows the
             # magnet would cancel its own feedback (a 1 kg payload sets off a growing
             # oscillation). It keeps the design of the cell it started in.
             return False
-        g_c, i_c = self._cell_centre(self.cell)
-        if (abs(s["sched"][0] - g_c) <= HYSTERESIS * CELL_GAP and
-                abs(s["sched"][1] - i_c) <= HYSTERESIS * CELL_CURRENT):
+        if within_cell(st.cell, sg, si):
             return False
-        new = self._cell_of(*s["sched"])
-        if new == self.cell:
+        new = schedule_cell(sg, si, c.i_min, c.i_max)
+        if new == st.cell:
             return False
-        old_fb = [self._feedback(self.designs(mode)[j], j, s["xhat"][j]) for j in range(3)]
-        old_eop = self.e_op
-        self.cell = new
-        s["cell"] = list(new)
+        old = self.designs(mode)
+        old_fb = [self._feedback(old[j], j, st.xhat[j]) for j in range(3)]
+        old_eop, g_c, i_c = self.e_op, self.g_op, self.i_op
+        st.cell = new
         self._sync_designs()
         # re-express the vertical estimates about the new point
-        for xv in (s["xbar"][0], s["xhat"][0]):
-            xv[0] += self.g_op - g_c
-            xv[2] += i_c - self.i_op
-        for j in range(3):
-            new_fb = self._feedback(self.designs(mode)[j], j, s["xhat"][j])
-            s["uI"][j] += new_fb - old_fb[j] + old_eop[j] - self.e_op[j]
+        dg, di = self.g_op - g_c, i_c - self.i_op
+        st.xbar = ((st.xbar[0][0] + dg, st.xbar[0][1], st.xbar[0][2] + di, *st.xbar[0][3:]),
+                   *st.xbar[1:])
+        st.xhat = ((st.xhat[0][0] + dg, st.xhat[0][1], st.xhat[0][2] + di, *st.xhat[0][3:]),
+                   *st.xhat[1:])
+        designs = self.designs(mode)
+        st.uI = tuple(st.uI[j] + (self._feedback(designs[j], j, st.xhat[j]) - old_fb[j]
+                                  + old_eop[j] - self.e_op[j]) for j in range(3))
         return True
 
-    # -- one sample ----------------------------------------------------------
+    # -- one sample -------------------------------------------------------------------------
     def sample(self, gaps, currents, z_ref: float, mode: int):
         """One controller sample: measurements in, four coil voltages [V] out.
+
+        The stages run in the order of the module docstring.
 
         Parameters
         ----------
@@ -257,73 +517,98 @@ class MaglevController:
         mode : int
             0 gap-length, 1 zero-power, 2 semi-zero-power.
         """
-        s = self.s
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
-        if not self._initialised and max(gaps) <= GAP_TRACK and not any(currents):
-            # No measurement yet: every gap at or below 0 and no current at all is what
-            # unconnected inputs read (fmpy.ssp starts every connector at 0). Starting the
-            # observers there and seeing the magnet 5 mm away a sample later would read as
-            # a fall at 5 m/s; the controller waits, with zero voltage, for a measurement.
-            return tuple(s["out"])
-        gaps = self.sensors.check(gaps, currents)   # a stuck or dropped-out gap sensor replaced
+        if not self.state.started and awaiting_measurement(gaps, currents):
+            # Unconnected inputs (fmpy.ssp starts every connector at 0): starting the observers
+            # there and seeing the magnet 5 mm away a sample later would read as a fall at
+            # 5 m/s; the controller waits, with zero voltage, for a measurement.
+            return self.state.out
+        gaps = self.sensors.check(gaps, currents)
         gv = geometry.to_virtual(gaps)
         iv = geometry.to_virtual(currents)
-        if not self._initialised:
-            # first sample: start the observers at the measurement
-            self.reset(gv[0], iv[0])
-            s = self.s
-            s["xbar"][1][0] = -gv[1]
-            s["xbar"][2][0] = -gv[2]
-            s["xbar"][1][2] = iv[1]
-            s["xbar"][2][2] = iv[2]
-            s["zstar"] = gv[0]
-            self._initialised = True
-        changed = s["mode"] != mode   # includes the first sample: start bumpless
+        if not self.state.started:
+            self._start(gv, iv)
+        bumpless = self.state.mode != mode     # includes the first sample: start bumpless
         designs = self.designs(mode)
-        g_op, i_op, e_op = self._gop3, self._iop3, self.e_op
-        xbar, e_prev, Flpf, uI = s["xbar"], s["e_prev"], s["Flpf"], s["uI"]
-        szp = mode == SEMI_ZERO_POWER and self.dob
-        e_cmd = [0.0, 0.0, 0.0]
-        lift_ref = [0.0, 0.0, 0.0]
-        xhat_all = [None, None, None]
+        xhat = self._correct(designs, gv, iv)
+        lift_ref = self._lift_references(designs, xhat, z_ref, mode, bumpless)
+        e_cmd = self._control_law(designs, xhat, lift_ref, bumpless)
+        coil = self._limit(e_cmd, currents)
+        ev = geometry.to_virtual(coil)
+        self._integrate(designs, ev, e_cmd, gv, iv, lift_ref, mode)
+        self._predict(designs, xhat, ev)
+        self._record(xhat, ev, coil, gv, lift_ref, mode)
+        self._reschedule(gv[0], iv[0], mode)
+        return coil
+
+    def _start(self, gv, iv) -> None:
+        """First measurement: start the observers, the schedule and the command at it."""
+        self.reset(gv[0], iv[0])
+        st = self.state
+        pad = (0.0,) * (self.config.observer_states - 3)
+        st.xbar = (st.xbar[0], (-gv[1], 0.0, iv[1]) + pad, (-gv[2], 0.0, iv[2]) + pad)
+        st.z_star = gv[0]
+        st.started = True
+
+    def _correct(self, designs, gv, iv) -> tuple:
+        """Observer correction (current estimator): x_hat = x_bar + M (y - C x_bar)."""
+        xbar, g_op, i_op = self.state.xbar, self._gop3, self._iop3
+        xhat = []
         for j, D in enumerate(designs):
-            # observer correction (current estimator) with the lift and current measured
             xb = xbar[j]
-            r0 = g_op[j] - gv[j] - xb[0]
-            r1 = iv[j] - i_op[j] - xb[2]
-            xh = [a + m0 * r0 + m1 * r1 for a, (m0, m1) in zip(xb, D.M)]
-            xhat_all[j] = xh
-            # the command the gap-length loop follows
-            if szp:
-                if changed:
-                    # bumpless: the command starts where the last one was
-                    last = s["zstar"] if j == 0 else -(s["xhat"][j][0])
-                    Flpf[j] = D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last)
-                Flpf[j] += self._lpf * (xh[3] - Flpf[j])
+            r0 = g_op[j] - gv[j] - xb[0]        # measured lift minus predicted
+            r1 = iv[j] - i_op[j] - xb[2]        # measured current deviation minus predicted
+            xhat.append(tuple(x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)))
+        return tuple(xhat)
+
+    def _lift_references(self, designs, xhat, z_ref, mode, bumpless) -> list:
+        """The lift each degree of freedom's gap-length loop follows [m]."""
+        st, c = self.state, self.config
+        g_op, i_op = self._gop3, self._iop3
+        if mode == SEMI_ZERO_POWER and c.disturbance_observer:
+            flpf = list(st.Flpf)
+            lift_ref = [0.0, 0.0, 0.0]
+            for j, D in enumerate(designs):
+                if bumpless:
+                    # the command starts where the last one was
+                    last = st.z_star if j == 0 else -(st.xhat[j][0])
+                    flpf[j] = D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last)
+                flpf[j] += self._lpf * (xhat[j][3] - flpf[j])
                 # eq. (25): the lift at which the current would be i* = 0
-                zs = g_op[j] - (Flpf[j] - D.f_off + D.K_B * i_op[j]) / D.K_A
+                zs = g_op[j] - (flpf[j] - D.f_off + D.K_B * i_op[j]) / D.K_A
                 if j == 0:
-                    zs = self.z_min if zs < self.z_min else (self.z_max if zs > self.z_max else zs)
+                    zs = _clamp(zs, c.z_min, c.z_max)
                 lift_ref[j] = g_op[j] - zs
-            elif j == 0:
-                zs = min(max(z_ref, self.z_min), self.z_max) if math.isfinite(z_ref) else s["zstar"]
-                lift_ref[0] = g_op[0] - zs
-            Fx = D.Fx
-            de_prev = e_prev[j] - e_op[j]
-            fb = Fx[0] * xh[0] + Fx[1] * xh[1] + Fx[2] * xh[2] + D.Fu * de_prev
+            st.Flpf = tuple(flpf)
+            return lift_ref
+        zs = _clamp(z_ref, c.z_min, c.z_max) if math.isfinite(z_ref) else st.z_star
+        return [g_op[0] - zs, 0.0, 0.0]
+
+    def _control_law(self, designs, xhat, lift_ref, bumpless) -> list:
+        """Virtual voltage deviations e - e_op before the limits [V]."""
+        st, e_op = self.state, self.e_op
+        uI = list(st.uI)
+        e_cmd = [0.0, 0.0, 0.0]
+        for j, D in enumerate(designs):
+            fb = self._feedback(D, j, xhat[j])
             if D.Fw == 0.0:        # eq. (17): preliminary gain, no integral
                 e_cmd[j] = D.Kr * lift_ref[j] - fb
             else:
-                if changed:
-                    # bumpless: the integral part that gives the voltage just applied
-                    uI[j] = de_prev + fb
+                if bumpless:
+                    # the integral part that gives the voltage just applied
+                    uI[j] = (st.e_prev[j] - e_op[j]) + fb
                 e_cmd[j] = uI[j] - fb
-        # compose, limit, project back
+        st.uI = tuple(uI)
+        return e_cmd
+
+    def _limit(self, e_cmd, currents) -> tuple:
+        """Coil voltages of eq. (1), within +/- e_max and the current limits [V]."""
+        e_op = self.e_op
         coil = geometry.to_poles(e_cmd[0] + e_op[0], e_cmd[1] + e_op[1], e_cmd[2] + e_op[2])
+        emax = self.config.e_max
+        slope, lo0, hi0 = self._limit_line
         lim = []
-        emax = self.e_max
-        slope, lo0, hi0 = self._limit
         for ek, i in zip(coil, currents):
             # the voltage that would take the current to its limit in CURRENT_LIMIT_TAU
             lo_raw = slope * i + lo0
@@ -335,71 +620,84 @@ class MaglevController:
                 # back in CURRENT_LIMIT_TAU: the full voltage against it
                 lo = hi = -emax if hi_raw < -emax else emax
             lim.append(lo if ek < lo else (hi if ek > hi else ek))
-        ev = geometry.to_virtual(lim)
-        zero_power = mode == ZERO_POWER
-        Ts = self.Ts
-        for j, D in enumerate(designs):
-            de_applied = ev[j] - e_op[j]
-            if D.Fw != 0.0:
-                # back-calculation: the integral part that gives the limited voltage,
-                # then the integral of the current (command 0) or of the lift error
-                err = iv[j] if zero_power else (g_op[j] - gv[j]) - lift_ref[j]
-                uI[j] += de_applied - e_cmd[j] - D.Fw * Ts * err
-            # observer prediction over the coming sample
-            de_int = (e_prev[j] if self.delay_steps else ev[j]) - e_op[j]
-            xh = xhat_all[j]
-            xbar[j] = [sum(map(mul, row, xh)) + g * de_int + o
-                       for row, g, o in zip(D.Phi, D.Gam, D.off)]
-            e_prev[j] = ev[j]
-        s["xhat"] = xhat_all
-        s["zstar"] = gv[0] if zero_power else g_op[0] - lift_ref[0]
-        s["Fd"] = xhat_all[0][3] if self.dob else 0.0
-        s["mode"] = mode
-        s["count"] += 1
-        s["out"] = lim
-        # gain scheduling for the next sample
-        self._reschedule(gv[0], iv[0], mode)
         return tuple(lim)
+
+    def _integrate(self, designs, ev, e_cmd, gv, iv, lift_ref, mode) -> None:
+        """Back-calculation: the integral part that gives the limited voltage ``ev``, then
+        the integral of the current (zero-power, command 0) or of the lift error."""
+        st, e_op, g_op = self.state, self.e_op, self._gop3
+        Ts = self.config.Ts
+        zero_power = mode == ZERO_POWER
+        uI = list(st.uI)
+        for j, D in enumerate(designs):
+            if D.Fw != 0.0:
+                err = iv[j] if zero_power else (g_op[j] - gv[j]) - lift_ref[j]
+                uI[j] += (ev[j] - e_op[j]) - e_cmd[j] - D.Fw * Ts * err
+        st.uI = tuple(uI)
+
+    def _predict(self, designs, xhat, ev) -> None:
+        """Observer prediction over the coming sample, x_bar+ = Phi x_hat + Gam de + off."""
+        st, e_op = self.state, self.e_op
+        acting = st.e_prev if self.config.delay_steps else ev   # the voltage over the sample
+        xbar = []
+        for j, D in enumerate(designs):
+            de = acting[j] - e_op[j]
+            xh = xhat[j]
+            xbar.append(tuple(sum(map(mul, row, xh)) + g * de + o
+                              for row, g, o in zip(D.Phi, D.Gam, D.off)))
+        st.xbar = tuple(xbar)
+
+    def _record(self, xhat, ev, coil, gv, lift_ref, mode) -> None:
+        """What the sample leaves: estimates, applied voltages, command, outputs."""
+        st = self.state
+        st.xhat = xhat
+        st.e_prev = ev
+        st.z_star = gv[0] if mode == ZERO_POWER else self.g_op - lift_ref[0]
+        st.Fd = xhat[0][3] if self.config.disturbance_observer else 0.0
+        st.mode = mode
+        st.out = coil
 
     def step(self, h: float, gaps, currents, z_ref: float, mode: int):
         """Run the samples of a communication step of ``h`` = n Ts, inputs held."""
-        n = round(h / self.Ts)
-        if n < 1 or abs(n * self.Ts - h) > 1e-9 * max(1.0, h):
-            raise ValueError(f"step size {h!r} s is not a whole number of sample periods Ts = {self.Ts!r} s")
+        Ts = self.config.Ts
+        n = round(h / Ts)
+        if n < 1 or abs(n * Ts - h) > 1e-9 * max(1.0, h):
+            raise ValueError(f"step size {h!r} s is not a whole number of sample periods Ts = {Ts!r} s")
         out = None
         for _ in range(n):
             out = self.sample(gaps, currents, z_ref, mode)
         return out
 
-    # -- outputs -------------------------------------------------------------
+    # -- outputs ----------------------------------------------------------------------------
     @property
     def voltages(self):
         """Coil voltage commands e1..e4 [V] of the last sample."""
-        return tuple(self.s["out"])
+        return self.state.out
 
     @property
     def Fd_hat(self) -> float:
         """Estimated vertical disturbance force, downward positive [N]."""
-        return self.s["Fd"]
+        return self.state.Fd
 
     @property
     def z_star(self) -> float:
         """Gap command the gap-length loop follows [m] (the gap, in zero-power mode)."""
-        return self.s["zstar"]
+        return self.state.z_star
 
     @property
     def torque_hat(self):
         """Estimated disturbance torques (T_alpha, T_beta) [N m]: F_d of a tilt is -T / d."""
-        if not self.dob:
+        if not self.config.disturbance_observer:
             return (0.0, 0.0)
-        return (-self.p.d * self.s["xhat"][1][3], -self.p.d * self.s["xhat"][2][3])
+        d, xhat = self.config.params.d, self.state.xhat
+        return (-d * xhat[1][3], -d * xhat[2][3])
 
     @property
     def gap_rate_hat(self) -> float:
         """Estimated rate of the centre gap [m/s] (minus the lift rate)."""
-        return -self.s["xhat"][0][1]
+        return -self.state.xhat[0][1]
 
     @property
     def gap_hat(self) -> float:
         """Estimated centre gap [m]."""
-        return self.g_op - self.s["xhat"][0][0]
+        return self.g_op - self.state.xhat[0][0]

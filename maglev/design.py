@@ -25,10 +25,8 @@ with poles a few times faster than the controller's.
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import scipy.signal
@@ -39,9 +37,10 @@ from .parameters import G, MagnetParameters
 
 
 #: Observer poles, as multiples of the magnitude of the controller's Kessler
-#: poles (sqrt(8)/tau = 56.6 rad/s at tau = 0.05 s): a few times faster, as the
+#: poles (sqrt(8)/tau = 56.6 rad/s at tau = 0.05 s): 4 to 6 times faster, as the
 #: paper's disturbance observer must be, and slow enough to stay well inside
-#: the Nyquist band of a 1 ms sample period.
+#: the Nyquist band of a 1 ms sample period. An observer of n states takes the
+#: first n (the Luenberger observer's three: 4 to 5).
 OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5, 6.0)
 
 #: The disturbance observer estimates, beside the paper's force F_d (eq. 22), a
@@ -74,36 +73,16 @@ def kessler_poles(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
     return roots[np.lexsort((roots.real, roots.imag))]
 
 
-def expm(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring of a Taylor series.
-
-    For the small matrices here (A Ts of a 1 ms sample, a few tenths in norm)
-    it is exact to rounding, and about a hundred times faster than
-    ``scipy.linalg.expm`` on this machine, which matters because the
-    controller designs a new operating point while it runs.
-    """
-    M = np.asarray(M, dtype=float)
-    norm = np.abs(M).sum(axis=0).max()
-    s = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
-    X = M / (2.0 ** s)
-    E = np.eye(M.shape[0])
-    term = np.eye(M.shape[0])
-    for k in range(1, 14):         # ||X|| <= 1/4: the remainder is below 1e-17
-        term = term @ X / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
 def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation of x' = A x + B u with period Ts."""
-    n, m = A.shape[0], B.shape[1]
-    blk = np.zeros((n + m, n + m))
-    blk[:n, :n] = A * Ts
-    blk[:n, n:] = B * Ts
-    e = expm(blk)
-    return e[:n, :n], e[:n, n:]
+    """Zero-order-hold discretisation (Phi, Gam) of x' = A x + B u with period Ts [s].
+
+    ``scipy.signal.cont2discrete`` with method "zoh": Phi = exp(A Ts),
+    Gam = int_0^Ts exp(A t) dt B.
+    """
+    n = A.shape[0]
+    Phi, Gam, _, _, _ = scipy.signal.cont2discrete((A, B, np.eye(n), np.zeros((n, B.shape[1]))),
+                                                    Ts, method="zoh")
+    return Phi, Gam
 
 
 def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
@@ -113,15 +92,43 @@ def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
     poles repeated more often than the rank of B (Kessler's are a double pair).
     The states are scaled first so that the controllability matrix is well
     conditioned.
+
+    Parameters
+    ----------
+    A : (n, n) array
+        System matrix.
+    B : (n, 1) array
+        Input matrix of the one input.
+    poles : sequence of n complex
+        Wanted eigenvalues (complex ones in conjugate pairs).
+
+    Raises
+    ------
+    ValueError
+        When there are not n poles, or the pair (A, B) is not controllable
+        (the rank test of python-control's ``place_acker``, on the scaled
+        controllability matrix).
     """
+    A = np.asarray(A, dtype=float)
     n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n, 1)
+    B = np.asarray(B, dtype=float)
+    if A.shape != (n, n) or B.size != n:
+        raise ValueError(f"ackermann needs a square A and one input column B: got A {A.shape}, "
+                         f"B {B.shape}")
+    B = B.reshape(n, 1)
+    poles = np.asarray(poles)
+    if poles.shape != (n,):
+        raise ValueError(f"ackermann: {poles.size} poles given for {n} states")
     # scale: x = S xs, with S from the columns of the controllability matrix
     Wc = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(n)])
     s = np.maximum(np.abs(Wc).max(axis=1), 1e-300)
     S, Si = np.diag(s), np.diag(1.0 / s)
     As, Bs = Si @ A @ S, Si @ B
     Wcs = np.hstack([np.linalg.matrix_power(As, k) @ Bs for k in range(n)])
+    rank = np.linalg.matrix_rank(Wcs)
+    if rank < n:
+        raise ValueError(f"ackermann: the pair (A, B) is not controllable (the controllability "
+                         f"matrix has rank {rank} < {n}): its poles cannot all be placed")
     coeffs = np.real(np.poly(poles))
     phi = sum(c * np.linalg.matrix_power(As, n - k) for k, c in enumerate(coeffs))
     e_n = np.zeros((1, n))
@@ -303,24 +310,15 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         # KNV0 places the poles exactly; with five states it may stop its
         # optimisation of the eigenvectors' conditioning early, and says so
         warnings.simplefilter("ignore", UserWarning)
-        # (five of its iterations give the gains of thirty to 0.1 %, at a sixth of the cost:
-        # the controller designs each new operating point while it runs)
+        # Five iterations, not more: the controller designs each new operating point while it
+        # runs, and thirty cost 3.8 times as much. The poles are the same; the gains are not:
+        # measured over the cells of the equilibria from 4 to 10 mm, the disturbance
+        # observer's gains of five iterations differ from thirty's by 2 to 9 % (largest
+        # element difference over the largest gain), the Luenberger observer's not at all.
         M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
                                      maxiter=5).gain_matrix.T
     return DofDesign(_tup(Phio), _tup(Gamo[:, 0]), _tup(offo), _tup(M), _tup(Fx),
                      Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
-
-
-def cached_design(p: MagnetParameters, dof: int, g_op: float, i_op: float,
-                  Ts: float, tau: float, mode: int, delay_steps: int,
-                  disturbance_observer: bool, integral: bool) -> DofDesign:
-    """``design_dof`` of ``dof_model(p, dof, g_op, i_op)``, memoised by the model
-    (so the two tilts share their designs when J_alpha = J_beta)."""
-    return _design_of(dof_model(p, dof, g_op, i_op), Ts, tau, mode, delay_steps,
-                      disturbance_observer, integral)
-
-
-_design_of = lru_cache(maxsize=8192)(design_dof)
 
 
 def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,

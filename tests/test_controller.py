@@ -82,8 +82,16 @@ def test_voltage_limit_is_respected_without_wind_up():
     e = np.abs(np.c_[r.e1, r.e2, r.e3, r.e4])
     assert e.max() <= e_max + 1e-12
     assert (e >= e_max - 1e-9).sum() > 5              # it did saturate
-    assert abs(r.z[-1] - P.z0) < GAP_TOL              # and recovered, no wind-up
-    assert overshoot(r.z[r.time > 0.5], P.z0, P.z0 + 0.6e-3) < 1.0
+    assert abs(r.z[-1] - P.z0) < GAP_TOL              # and recovered
+    # No wind-up: out of saturation the limited loop behaves as the free one. Its largest
+    # excursion stays within 10 % of the free loop's (measured: +7 %), and on the way back it
+    # crosses z0 by no more than the free loop's Kessler response does (measured: 0.05 mm
+    # against 0.08 mm); an integrator that wound up while the voltage was limited carries its
+    # surplus into a larger crossing (without back-calculation: 0.21 mm).
+    dz, dz_free = r.z[r.time > 0.5] - P.z0, free.z[free.time > 0.5] - P.z0
+    assert dz.max() < 1.10 * dz_free.max()
+    crossing = -dz[dz.argmax():].min()
+    assert crossing <= -dz_free[dz_free.argmax():].min()
 
 
 def test_current_commands_stay_above_the_flux_reversal():
@@ -91,7 +99,7 @@ def test_current_commands_stay_above_the_flux_reversal():
     r = run(2.0, controller=c, z_ref=lambda t: 10e-3 if t < 0.8 else 4e-3)
     i = np.c_[r.i1, r.i2, r.i3, r.i4]
     assert i.min() > -P.E_PM / P.N          # -14.9 A: a pole's flux reverses there
-    assert i.min() >= c.i_min - 0.2          # the limiter's own bound, with the coil's lag
+    assert i.min() >= c.config.i_min - 0.2          # the limiter's own bound, with the coil's lag
 
 
 def test_mode_changes_do_not_jump_the_voltages():
@@ -144,3 +152,60 @@ def test_state_round_trip_is_exact():
     plant.set_state(saved_p)
     b = run(0.2, plant=plant, controller=c, mode=2, disturbance=disturbance(F_step=5.0))
     assert np.array_equal(np.asarray(a.tolist()), np.asarray(b.tolist()))
+
+
+def _immutable(value) -> bool:
+    if value is None or type(value) in (bool, int, float):
+        return True
+    return type(value) is tuple and all(_immutable(v) for v in value)
+
+
+def test_state_holds_only_immutable_values_so_its_copy_is_exact():
+    """get_state copies the fields of ControllerState only: that is a copy of it all only while
+    every value is immutable (a list in it would be shared by the copy and changed under it)."""
+    from dataclasses import fields
+    c = MaglevController()
+    run(0.3, controller=c, mode=2, disturbance=disturbance(F_step=5.0, load_mass=0.4, load_x=-P.d))
+    own, _ = c.get_state()
+    for f in fields(own):
+        assert _immutable(getattr(own, f.name)), f"ControllerState.{f.name} = {getattr(own, f.name)!r}"
+    assert own == c.state and own is not c.state
+
+
+def test_config_from_fmu_parameters_is_the_keyword_construction():
+    from maglev.controller import ControllerConfig, default_i_min
+    values = dict(Ts=0.5e-3, tau=0.08, fc=1.0, e_max=12.0, delay_steps=1, observer=0, integral=0,
+                  z_min=4.5e-3, z_max=9e-3, i_max=10.0, gap_sensor_min=3e-3, gap_sensor_max=11e-3,
+                  m=7.0, R=0.6)
+    cfg = ControllerConfig.from_parameters(values)
+    want = ControllerConfig(P.with_(m=7.0, R=0.6), Ts=0.5e-3, tau=0.08, fc=1.0, e_max=12.0,
+                            delay_steps=1, disturbance_observer=False, integral=False, z_min=4.5e-3,
+                            z_max=9e-3, i_max=10.0, gap_sensor_min=3e-3, gap_sensor_max=11e-3)
+    assert cfg == want and hash(cfg) == hash(want)
+    assert cfg.i_min == default_i_min(cfg.params) == 0.8 * -cfg.params.E_PM / cfg.params.N
+    # the controller builds its sensor monitor from the configuration
+    c = MaglevController(cfg)
+    assert (c.sensors.lo, c.sensors.hi) == (3e-3, 11e-3)
+    assert (c.sensors.i_min, c.sensors.i_max) == (cfg.i_min, 10.0)
+    for bad, name in ((dict(observer=2), "observer"), (dict(integral=0.5), "integral"),
+                      (dict(gap_sensor_min=5e-3, gap_sensor_max=4e-3), "gap_sensor_min"),
+                      (dict(z_ref=5e-3), "z_ref"), (dict(m=-1.0), "m")):
+        with pytest.raises(ValueError, match=name):
+            ControllerConfig.from_parameters(bad)
+    with pytest.raises(TypeError):
+        MaglevController(cfg, Ts=1e-3)
+
+
+def test_gain_schedule_rule():
+    from maglev.controller import (CELL_CURRENT, CELL_GAP, HYSTERESIS, cell_centre,
+                                   schedule_cell, within_cell)
+    cell = schedule_cell(5.49e-3, 0.1, -11.9, 15.0)
+    assert cell_centre(cell) == pytest.approx((5.5e-3, 0.0))
+    # hysteresis: the cell is kept up to HYSTERESIS cell widths from its centre, beyond a cell's half
+    assert within_cell(cell, 5.5e-3 + 0.99 * HYSTERESIS * CELL_GAP, 0.0)
+    assert not within_cell(cell, 5.5e-3 + 1.01 * HYSTERESIS * CELL_GAP, 0.0)
+    assert not within_cell(cell, 5.5e-3, -1.01 * HYSTERESIS * CELL_CURRENT)
+    assert not within_cell(cell, float("nan"), 0.0)
+    # beyond the grid and the current limits: the nearest cell
+    assert cell_centre(schedule_cell(20e-3, 40.0, -11.9, 15.0)) == pytest.approx((11e-3, 15.0))
+    assert cell_centre(schedule_cell(0.0, -40.0, -11.9, 15.0)) == pytest.approx((3e-3, -12.0))

@@ -1,9 +1,8 @@
 """Kessler poles, pole placement and the observers (no FMI)."""
 import numpy as np
 import pytest
-import scipy.linalg
 
-from maglev.design import (ackermann, c2d, closed_loop_poles, design_dof, dof_model, expm,
+from maglev.design import (ackermann, c2d, closed_loop_poles, design_dof, dof_model,
                            kessler_coefficients, kessler_poles)
 from maglev.modes import GAP_LENGTH, ZERO_POWER
 from maglev.parameters import MagnetParameters
@@ -29,11 +28,12 @@ def test_kessler_canonical_form_is_a_double_pair():
     np.testing.assert_allclose(np.sort(poles.imag), [-40, -40, 40, 40], atol=1e-4)
 
 
-def test_own_expm_matches_scipy():
-    rng = np.random.default_rng(1)
-    for scale in (1e-3, 0.3, 4.0):
-        A = rng.standard_normal((6, 6)) * scale
-        np.testing.assert_allclose(expm(A), scipy.linalg.expm(A), rtol=1e-12, atol=1e-14)
+def test_c2d_of_a_double_integrator_is_its_closed_form():
+    # x'' = u with a zero-order hold: Phi = [[1, T], [0, 1]], Gam = [T^2 / 2, T]
+    T = 0.37
+    Phi, Gam = c2d(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), T)
+    np.testing.assert_allclose(Phi, [[1.0, T], [0.0, 1.0]], rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(Gam, [[T * T / 2.0], [T]], rtol=1e-15)
 
 
 def test_ackermann_places_repeated_poles():
@@ -92,3 +92,54 @@ def test_design_follows_the_parameters():
 def test_zero_power_needs_the_integral():
     with pytest.raises(ValueError, match="zero-power"):
         design_dof(dof_model(P, 0), TS, TAU, ZERO_POWER, 0, integral=False)
+
+
+def _matched_distance(a, b) -> float:
+    """Largest |a_k - b_pi(k)| over the best one-to-one pairing pi of two sets of poles."""
+    from scipy.optimize import linear_sum_assignment
+    cost = np.abs(np.subtract.outer(a, b))
+    rows, cols = linear_sum_assignment(cost)
+    return float(cost[rows, cols].max())
+
+
+def test_closed_loop_eigenvalues_are_the_requested_kessler_poles_over_random_designs():
+    """Property: whatever the operating point, tau, Ts, law, delay and integral, the state
+    feedback places exactly the Kessler poles it was asked for (and the delay's pole at 0).
+
+    Tolerance 0.1 % of the poles' magnitude sqrt(8) / tau: a double pole placed in floating
+    point moves by about the square root of the rounding of the characteristic polynomial
+    (measured here: up to 0.02 %), and 0.1 % changes the step response invisibly.
+    """
+    from maglev.magnet import equilibrium_current
+    rng = np.random.default_rng(2024)
+    for _ in range(60):
+        gap = rng.uniform(4e-3, 10e-3)
+        i_op = equilibrium_current(P, gap) + rng.uniform(-1.0, 1.0)
+        tau, ts = rng.uniform(0.03, 0.2), rng.uniform(0.5e-3, 2e-3)
+        mode = int(rng.choice([GAP_LENGTH, ZERO_POWER]))
+        delay = int(rng.integers(0, 2))
+        integral = mode == ZERO_POWER or bool(rng.integers(0, 2))
+        model = dof_model(P, int(rng.integers(0, 3)), gap, i_op)
+        d = design_dof(model, ts, tau, mode, delay, integral=integral)
+        ev = closed_loop_poles(model, d, ts, mode, delay)
+        assert np.sum(np.abs(ev) < 1e-6) == delay                 # the delay state's pole at 0
+        s_ev = np.log(ev[np.abs(ev) >= 1e-6].astype(complex)) / ts
+        s_want = kessler_poles(4 if integral else 3, tau)
+        case = dict(gap=gap, i_op=i_op, tau=tau, Ts=ts, mode=mode, delay=delay, integral=integral)
+        assert len(s_ev) == len(s_want), case
+        assert _matched_distance(s_ev, s_want) < 1e-3 * np.sqrt(8.0) / tau, case
+
+
+def test_ackermann_refuses_an_uncontrollable_pair():
+    # the second state is neither driven nor coupled: its pole cannot be moved
+    A = np.array([[0.9, 0.0], [0.0, 0.5]])
+    B = np.array([[1.0], [0.0]])
+    with pytest.raises(ValueError, match="not controllable"):
+        ackermann(A, B, [0.1, 0.2])
+    # two equal modes driven alike by one input cannot be told apart
+    with pytest.raises(ValueError, match="not controllable"):
+        ackermann(0.9 * np.eye(2), np.array([[1.0], [1.0]]), [0.1, 0.2])
+    # the plant's own pair is controllable, and the wrong number of poles is refused
+    Phi, Gam = c2d(*dof_model(P, 0).matrices()[:2], TS)
+    with pytest.raises(ValueError, match="3 states"):
+        ackermann(Phi, Gam, [0.1, 0.2])

@@ -39,7 +39,7 @@ import numpy as np
 
 from maglev import analysis
 from maglev.analysis import db
-from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, MaglevController
+from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, ControllerConfig, MaglevController
 from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import PARAMETER_INFO, Z0, MagnetParameters
 
@@ -79,7 +79,6 @@ ORDER_BAND = (0.01, 10.0)
 _LABEL = {GAP_LENGTH: "gap-length", ZERO_POWER: "zero-power", SEMI_ZERO_POWER: "semi-zero-power"}
 _COLOR = {GAP_LENGTH: "C0", ZERO_POWER: "C1", SEMI_ZERO_POWER: "C2"}
 _INPUTS = ("controller.mode", "controller.z_ref")
-_CONTROLLER_KW = ("Ts", "tau", "fc", "e_max", "delay_steps", "z_min", "z_max", "i_min", "i_max")
 
 
 # -- scenarios and their linear model --------------------------------------------------
@@ -138,21 +137,17 @@ def _const(value, what):
 def loop_of(scn: Scenario) -> analysis.ClosedLoop:
     """The linear closed loop (``maglev.analysis``) of a scenario, its overrides included.
 
-    Controller parameters (Ts, tau, fc, delay_steps, observer, integral, the
-    nominal plant) go to the ``MaglevController`` whose designs are analysed;
+    Controller parameters go to the ``MaglevController`` whose designs are
+    analysed, mapped as the controller FMU maps them
+    (``maglev.controller.ControllerConfig.from_parameters``);
     plant parameters to the true plant (pm_scale1..4 as a common scaling of
     E_PM, their mean: exact when they are equal); the mode and the gap command
     from the inputs.
     """
     p = scn.parameters
     inp = scn.inputs
-    nominal = {n: float(p[f"controller.{n}"]) for n in PARAMETER_INFO if f"controller.{n}" in p}
-    kw = {k: p[f"controller.{k}"] for k in _CONTROLLER_KW if f"controller.{k}" in p}
-    if "delay_steps" in kw:
-        kw["delay_steps"] = int(kw["delay_steps"])
-    ctl = MaglevController(MagnetParameters(**nominal),
-                           disturbance_observer=bool(p.get("controller.observer", 1)),
-                           integral=bool(p.get("controller.integral", 1)), **kw)
+    ctl = MaglevController(ControllerConfig.from_parameters(
+        {k.partition(".")[2]: v for k, v in p.items() if k.startswith("controller.")}))
     true = {n: float(p[f"plant.{n}"]) for n in PARAMETER_INFO if f"plant.{n}" in p}
     plant = MagnetParameters(**true)
     scale = float(np.mean([p.get(f"plant.pm_scale{k}", 1.0) for k in range(1, 5)]))

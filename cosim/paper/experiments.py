@@ -336,29 +336,23 @@ def scheduled_operating_points(res: Result, Ts: float = 1e-3, i_min: float | Non
     HYSTERESIS cell widths from the centre. Entry k is the point of the
     samples taken at row k (whose estimates appear at row k + 1).
     """
-    from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, SCHEDULE_TAU
+    from maglev.controller import cell_centre, default_i_min, schedule_cell, schedule_coefficient, within_cell
     p = plant_parameters(res, "controller")
-    i_min = -0.8 * p.E_PM / p.N if i_min is None else i_min
+    i_min = default_i_min(p) if i_min is None else i_min
     gz, iz = z_centre(res), i_centre(res)
     h = res.scenario.step or Ts
     n = max(1, round(h / Ts))
-    a = 1.0 - math.exp(-Ts / SCHEDULE_TAU)
-
-    def cell_of(g, i):
-        return (round(min(max(g, 3e-3), 11e-3) / CELL_GAP),
-                round(min(max(i, i_min), i_max) / CELL_CURRENT))
-
-    cell = cell_of(gz[0], iz[0])
+    a = schedule_coefficient(Ts)
+    cell = schedule_cell(gz[0], iz[0], i_min, i_max)
     sg, si = float(gz[0]), float(iz[0])
     g_op, i_op = np.empty(len(gz)), np.empty(len(gz))
     for k in range(len(gz)):
-        g_op[k], i_op[k] = cell[0] * CELL_GAP, cell[1] * CELL_CURRENT
+        g_op[k], i_op[k] = cell_centre(cell)
         for _ in range(n):
             sg += a * (gz[k] - sg)
             si += a * (iz[k] - si)
-            gc, ic = cell[0] * CELL_GAP, cell[1] * CELL_CURRENT
-            if abs(sg - gc) > HYSTERESIS * CELL_GAP or abs(si - ic) > HYSTERESIS * CELL_CURRENT:
-                cell = cell_of(sg, si)
+            if not within_cell(cell, sg, si):
+                cell = schedule_cell(sg, si, i_min, i_max)
     return g_op, i_op
 
 
