@@ -3,7 +3,8 @@
 Pole k sits at (x_k, y_k) = d (s_a[k], s_b[k]) in the magnet's plane. For small
 angles its gap is gap_k = z - x_k theta - y_k phi (``../shared/interface.md``).
 Eq. (1) maps the three virtual currents (i_z, i_alpha, i_beta) onto the four
-coils, i = T (i_z, i_alpha, i_beta). The columns of T are orthogonal with norm
+coils, i = T (i_z, i_alpha, i_beta), row k of T being (1, s_a[k], s_b[k])
+(``to_poles``). The columns of T are orthogonal with norm
 2, so the virtual quantities of four measured values x are T^T x / 4; the
 fourth pattern (+1, -1, +1, -1), the "twist", is not controlled: no rigid-body
 motion has it.
@@ -15,18 +16,10 @@ or J_beta/d^2 (see ``maglev.design``).
 """
 from __future__ import annotations
 
-import numpy as np
-
 #: Signs of the poles' positions along the alpha axis (x), poles 1..4.
 S_A = (-1.0, +1.0, +1.0, -1.0)
 #: Signs of the poles' positions along the beta axis (y), poles 1..4.
 S_B = (-1.0, -1.0, +1.0, +1.0)
-
-#: Eq. (1): pole quantities from virtual (z, alpha, beta) quantities.
-T = np.array([[1.0, sa, sb] for sa, sb in zip(S_A, S_B)])
-
-#: Names of the three controlled degrees of freedom.
-DOF_NAMES = ("z", "alpha", "beta")
 
 
 def to_virtual(values) -> tuple[float, float, float]:
@@ -40,14 +33,3 @@ def to_virtual(values) -> tuple[float, float, float]:
 def to_poles(vz: float, va: float, vb: float) -> tuple[float, float, float, float]:
     """Four pole values from virtual ones, eq. (1): T (vz, va, vb)."""
     return (vz - va - vb, vz + va - vb, vz + va + vb, vz - va + vb)
-
-
-def pole_gaps(z: float, theta: float, phi: float, d: float):
-    """Gaps of poles 1..4 [m] for centre gap z [m] and tilts theta, phi [rad]."""
-    return tuple(z - d * sa * theta - d * sb * phi for sa, sb in zip(S_A, S_B))
-
-
-def pose_from_gaps(gaps, d: float) -> tuple[float, float, float]:
-    """Least-squares (z, theta, phi) from four pole gaps [m, rad, rad]."""
-    gz, ga, gb = to_virtual(gaps)
-    return gz, -ga / d, -gb / d
