@@ -163,8 +163,9 @@ class ControllerConfig:
     z_min, z_max : float
         Range of the gap command [m]; the semi-zero-power command is kept in it.
     i_min, i_max : float
-        Coil current limits [A]; i_min must stay above -E_PM / N (default
-        ``default_i_min(params)``).
+        Coil current limits [A]; i_min must stay above -E_PM / N. i_min None
+        (the default) is ``default_i_min(params)``, resolved at construction:
+        ``dataclasses.replace`` of ``params`` alone keeps the old value.
     gap_sensor_min, gap_sensor_max : float
         Range of the gap sensors [m] (``maglev.sensors``); a reading outside is invalid.
 
@@ -191,6 +192,8 @@ class ControllerConfig:
 
     def __post_init__(self):
         p = self.params
+        if not isinstance(p, MagnetParameters):
+            raise TypeError(f"ControllerConfig.params must be MagnetParameters, not {type(p).__name__}")
         p.validate()
         check_range("Ts", self.Ts, 0.0, 0.01)
         check_range("tau", self.tau, 10 * self.Ts, 10.0)
@@ -559,7 +562,7 @@ class MaglevController:
             xb = xbar[j]
             r0 = g_op[j] - gv[j] - xb[0]        # measured lift minus predicted
             r1 = iv[j] - i_op[j] - xb[2]        # measured current deviation minus predicted
-            xhat.append(tuple(x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)))
+            xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
         return tuple(xhat)
 
     def _lift_references(self, designs, xhat, z_ref, mode, bumpless) -> list:
@@ -643,8 +646,8 @@ class MaglevController:
         for j, D in enumerate(designs):
             de = acting[j] - e_op[j]
             xh = xhat[j]
-            xbar.append(tuple(sum(map(mul, row, xh)) + g * de + o
-                              for row, g, o in zip(D.Phi, D.Gam, D.off)))
+            xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
+                               for row, g, o in zip(D.Phi, D.Gam, D.off)]))
         st.xbar = tuple(xbar)
 
     def _record(self, xhat, ev, coil, gv, lift_ref, mode) -> None:

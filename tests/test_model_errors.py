@@ -18,17 +18,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import fsolve
 
 from cosim.engine.master import simulate
 from system.scenario import Scenario
 from maglev import closed_loop
 from maglev.controller import MaglevController
-from maglev.parameters import MagnetParameters
+from maglev.geometry import S_A, S_B
+from maglev.magnet import pole_force, zero_power_gap
+from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant
 
 P = MagnetParameters()
 SEMI_ZERO_POWER = 2
 SECONDS = 8.0
+#: Tolerance of a steady gap [m]: the steady coil currents (below 3 mA, checked) move the gap
+#: from its zero-current pose by under K_B / K_A * 3 mA = 1.6 um (at 4 to 6 mm); hence 2 um.
+GAP_TOL = 2e-6
 
 
 def patterns(i):
@@ -74,7 +80,7 @@ def test_nominal_controller_levitates_and_current_goes_to_zero(case):
     gaps = check_levitates_at_zero_power(run(**CASES[case]))
     if case == "mass +30 %":
         # heavier: the permanent magnets hold 1.3 m g nearer the track, level
-        assert gaps == pytest.approx([4.546e-3] * 4, abs=0.01e-3)
+        assert gaps == pytest.approx([zero_power_gap(P, 1.3 * P.m * G)] * 4, abs=GAP_TOL)
     if "pole 2" in case:
         # Fig. 21: pole 2, with the weak magnet, nearer the track; the magnet tilts about the
         # diagonal 1-3 until each pole's magnet carries its share: poles 2 and 4 give equal
@@ -84,8 +90,26 @@ def test_nominal_controller_levitates_and_current_goes_to_zero(case):
         f = np.array([1.0, 0.8, 1.0, 1.0]) ** 2 / (gaps + P.l_PM) ** 2
         assert f[1] == pytest.approx(f[3], rel=1e-6) and f[0] == pytest.approx(f[2], rel=1e-6)
     if case == "pole 2 magnet -20 %":
-        # pole 2 up 0.81 mm, pole 4 down 0.44 mm from the level zero-power gap of 5.49 mm
-        assert gaps == pytest.approx([5.116e-3, 4.303e-3, 5.116e-3, 5.928e-3], abs=0.01e-3)
+        # pole 2 up 0.81 mm, pole 4 down 0.44 mm from the level zero-power gap of 5.49 mm: the
+        # rigid pose at which the permanent magnets alone carry the weight with no torque
+        assert gaps == pytest.approx(zero_power_pose_gaps(P, (1.0, 0.8, 1.0, 1.0)), abs=GAP_TOL)
+
+
+def zero_power_pose_gaps(p: MagnetParameters, pm_scale) -> list:
+    """Gaps [m] of the rigid pose (z, theta, phi) at which the four poles with zero current
+    carry m g and give no torque about either axis (eq. 3 per pole, calibrated)."""
+    def gaps_of(x):
+        z, theta, phi = x
+        return [z - p.d * sa * theta - p.d * sb * phi for sa, sb in zip(S_A, S_B)]
+
+    def residual(x):
+        f = [pole_force(p.with_(E_PM=s * p.E_PM), g, 0.0) for s, g in zip(pm_scale, gaps_of(x))]
+        return [sum(f) - p.m * G, sum(sa * fk for sa, fk in zip(S_A, f)),
+                sum(sb * fk for sb, fk in zip(S_B, f))]
+
+    x, _, ok, msg = fsolve(residual, [p.z0, 0.0, 0.0], xtol=1e-13, full_output=True)
+    assert ok == 1, msg
+    return gaps_of(x)
 
 
 def test_model_errors_through_the_fmus(fmu_dir):
