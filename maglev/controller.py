@@ -507,7 +507,8 @@ class MaglevController:
     def sample(self, gaps, currents, z_ref: float, mode: int):
         """One controller sample: measurements in, four coil voltages [V] out.
 
-        The stages run in the order of the module docstring.
+        After the mode is checked, the stages run in the order of the module
+        docstring (numbered beside each call).
 
         Parameters
         ----------
@@ -522,27 +523,27 @@ class MaglevController:
         """
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
-        if not self.state.started and awaiting_measurement(gaps, currents):
+        if not self.state.started and awaiting_measurement(gaps, currents):     # stage 1
             # Unconnected inputs (fmpy.ssp starts every connector at 0): starting the observers
             # there and seeing the magnet 5 mm away a sample later would read as a fall at
             # 5 m/s; the controller waits, with zero voltage, for a measurement.
             return self.state.out
-        gaps = self.sensors.check(gaps, currents)
+        gaps = self.sensors.check(gaps, currents)                              # stage 2
         gv = geometry.to_virtual(gaps)
         iv = geometry.to_virtual(currents)
         if not self.state.started:
-            self._start(gv, iv)
+            self._start(gv, iv)                                                # stage 3
         bumpless = self.state.mode != mode     # includes the first sample: start bumpless
         designs = self.designs(mode)
-        xhat = self._correct(designs, gv, iv)
-        lift_ref = self._lift_references(designs, xhat, z_ref, mode, bumpless)
-        e_cmd = self._control_law(designs, xhat, lift_ref, bumpless)
-        coil = self._limit(e_cmd, currents)
+        xhat = self._correct(designs, gv, iv)                                  # stage 4
+        lift_ref = self._lift_references(designs, xhat, z_ref, mode, bumpless)  # stage 5
+        e_cmd = self._control_law(designs, xhat, lift_ref, bumpless)           # stage 6
+        coil = self._limit(e_cmd, currents)                                    # stage 7
         ev = geometry.to_virtual(coil)
-        self._integrate(designs, ev, e_cmd, gv, iv, lift_ref, mode)
-        self._predict(designs, xhat, ev)
-        self._record(xhat, ev, coil, gv, lift_ref, mode)
-        self._reschedule(gv[0], iv[0], mode)
+        self._integrate(designs, ev, e_cmd, gv, iv, lift_ref, mode)            # stage 8
+        self._predict(designs, xhat, ev)                                       # stage 9
+        self._record(xhat, ev, coil, gv, lift_ref, mode)                       # stage 10
+        self._reschedule(gv[0], iv[0], mode)                                   # stage 11
         return coil
 
     def _start(self, gv, iv) -> None:
