@@ -1,0 +1,109 @@
+/* The native controller law: the C twin of maglev.controller.MaglevController (with the gap sensor
+ * monitor of maglev.sensors as the pythonfmu MaglevController FMU configures it).
+ *
+ * Observers (Luenberger, or the disturbance observer with the extra voltage state), gap-length
+ * control with or without integral, zero-power and semi-zero-power control, gain scheduling over
+ * (gap, current) cells with hysteresis and a velocity-form carry-over, bumpless mode switching,
+ * the current limiter with back-calculation, the wait for a first measurement, and the step of
+ * h = n Ts. The design is computed in C (design.h) at initialisation and when the schedule
+ * enters a new cell, for the present cell only, and held inline.
+ *
+ * MglController is a plain struct of fixed size with no pointers: an FMU state is a copy of it
+ * (memcpy), its serialisation its bytes (same build, same platform). No allocation anywhere.
+ * Build with -std=c99 (GCC then does not contract a*b+c into fused multiply-adds, which keeps the
+ * sums as the Python's).
+ */
+#ifndef MAGLEV_CONTROLLER_H
+#define MAGLEV_CONTROLLER_H
+
+#include <stddef.h>
+
+#include "design.h"
+#include "maglev_params.h"
+#include "sensors.h"
+
+/** Grid of the gain schedule: gap [m] and current [A] per cell (maglev.controller). */
+#define MGL_CELL_GAP 0.25e-3
+#define MGL_CELL_CURRENT 0.5
+/** A cell is left when the operating point is this many cell widths from its centre. */
+#define MGL_HYSTERESIS 0.75
+/** Time constant of the low-pass filter on the scheduling variables [s]. */
+#define MGL_SCHEDULE_TAU 2e-3
+/** Time constant with which the current limiter lets a current approach its limit [s]. */
+#define MGL_CURRENT_LIMIT_TAU 2e-3
+
+/** The controller FMU's parameters (the pythonfmu MaglevController's, same names and units). */
+typedef struct {
+    double Ts;              /**< sample period [s] */
+    double tau;             /**< Kessler equivalent time constant [s] */
+    double fc;              /**< cut-off of the semi-zero-power low-pass filter [Hz] */
+    double e_max;           /**< amplifier voltage limit per coil [V] */
+    int delay_steps;        /**< computational delay the design assumes: 0 or 1 */
+    int observer;           /**< 1 disturbance observer (eq. 22), 0 Luenberger (eq. 12) */
+    int integral;           /**< 1 gap-length control with integral (eq. 18), 0 eq. (17) only */
+    double z_min, z_max;    /**< range of the gap command [m] */
+    double i_min, i_max;    /**< coil current limits [A] */
+    double gap_sensor_min, gap_sensor_max;  /**< range of the gap sensors [m] */
+    MglPlantParams nominal; /**< nominal plant the design uses */
+} MglControllerParams;
+
+/** The FMU's defaults (Table 1, Ts 1 ms, tau 0.05 s, fc 0.5 Hz, e_max 24 V, i_min -0.8 E_PM/N, ...). */
+void mgl_controller_default_params(MglControllerParams *p);
+
+/** The whole state of one controller. Plain data, no pointers: copy it with memcpy. */
+typedef struct MglController {
+    MglControllerParams p;
+    /* constants derived at initialisation */
+    double lpf;                  /**< 1 - exp(-2 pi fc Ts) */
+    double sched_a;              /**< 1 - exp(-Ts / SCHEDULE_TAU) */
+    double limit[3];             /**< (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU */
+    int no;                      /**< observer states per degree of freedom (3 or 5) */
+    /* gain schedule: the present cell and its designs ([0] gap-length kind, [1] zero-power) */
+    int cell[2];
+    double g_op, i_op, e_op[3];
+    int design_valid[2];
+    MglDofDesign design[2][3];
+    /* the law's state */
+    int initialised;
+    int mode;                    /**< mode of the last sample, -1 none yet */
+    long count;                  /**< samples run */
+    double xbar[3][MGL_NO_MAX];  /**< observer predictions */
+    double xhat[3][MGL_NO_MAX];  /**< observer estimates of the last sample */
+    double uI[3];                /**< integral part of each virtual voltage [V] */
+    double e_prev[3];            /**< virtual voltage applied last [V] */
+    double Flpf[3];              /**< low-passed disturbance estimates [N] */
+    double sched[2];             /**< low-passed scheduling variables (gap [m], current [A]) */
+    double out[4];               /**< coil voltages of the last sample [V] */
+    double zstar;                /**< gap command followed [m] */
+    double Fd;                   /**< estimated vertical disturbance force [N] */
+    long n_designs;              /**< designs of one degree of freedom computed so far */
+    MglGapSensorMonitor sensors;
+} MglController;
+
+/** Set up c from p. 0 ok; nonzero: refused, msg names the parameter and its allowed range in the
+ *  words of the Python model's ValueError. */
+int mgl_controller_init(MglController *c, const MglControllerParams *p, char *msg, size_t len);
+
+/** One communication step of h = n Ts seconds with the inputs held (MaglevController.step). 0 ok;
+ *  nonzero: refused with msg. A refusal of the arguments (h not a whole number of samples, mode
+ *  not 0/1/2, a gap or current not finite) leaves the state unchanged; a design that fails
+ *  inside the step (not seen for physical parameters) leaves the state of the last sample run. */
+int mgl_controller_step(MglController *c, double h, const double gaps[4], const double currents[4],
+                        double z_ref, int mode, char *msg, size_t len);
+
+/** One controller sample (MaglevController.sample); 0 ok, else msg. */
+int mgl_controller_sample(MglController *c, const double gaps[4], const double currents[4],
+                          double z_ref, int mode, char *msg, size_t len);
+
+/** The outputs, exactly as the pythonfmu MaglevController's compute() sets them. */
+typedef struct {
+    double e[4], Fd_hat, z_star, z_hat, dz_hat, T_alpha_hat, T_beta_hat, gap_residual;
+    int sensor_fault;
+} MglControllerOutputs;
+void mgl_controller_outputs(const MglController *c, MglControllerOutputs *o);
+
+/** The sensor monitor's events since the last call (the warnings the pythonfmu FMU logs):
+ *  returns 1 and writes one message per call while there are any, else 0. */
+int mgl_controller_next_event(MglController *c, char *msg, size_t len);
+
+#endif
