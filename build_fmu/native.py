@@ -1,0 +1,388 @@
+"""The native FMUs: the three models in C, as FMI 2.0 and FMI 3.0 co-simulation source FMUs.
+
+``python -m build_fmu`` writes, beside the pythonfmu FMUs,
+
+=========================  ============================  ====================================
+model (pythonfmu twin)     FMI 2.0 (binaries/linux64)    FMI 3.0 (binaries/x86_64-linux)
+=========================  ============================  ====================================
+MaglevPlant                MaglevPlantC.fmu              MaglevPlantC3.fmu
+MaglevController           MaglevControllerC.fmu         MaglevControllerC3.fmu
+LinearMotorDisturbance     LinearMotorDisturbanceC.fmu   LinearMotorDisturbanceC3.fmu
+=========================  ============================  ====================================
+
+The model identifier is the file's name, so the FMI 2.0 and the FMI 3.0 version of a model
+and its pythonfmu twin all load in one process.
+
+Each FMU is a source FMU: ``sources/`` holds everything its binary is compiled from, flat (the
+generic FMI layer ``native/fmi``, the model's ``config.h`` and ``model.c`` from
+``native/models/<model>``, the shared physics ``native/common`` and, for the controller, the
+law ``native/controller``), listed in modelDescription.xml's ``SourceFiles`` (FMI 2.0) and in
+``sources/buildDescription.xml`` (FMI 3.0), so ``fmpy compile X.fmu`` rebuilds its binary for
+the machine it runs on. Here the binary is compiled by the system's C compiler (``$CC``, else
+``cc``, else ``gcc``); with none, ``build`` says so and writes no native FMU.
+
+The variables come from the model's ``config.h`` (its ``MODEL_VARIABLES`` table: the C code
+and the modelDescription.xml are made from the same rows).
+"""
+from __future__ import annotations
+
+import datetime
+import html
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+ROOT = Path(__file__).resolve().parent.parent
+NATIVE = ROOT / "native"
+
+#: FMU name (the model identifier) -> (model folder, pythonfmu twin, extra source folders).
+MODELS = {
+    "MaglevPlantC": ("plant", "MaglevPlant", ("common",)),
+    "MaglevControllerC": ("controller", "MaglevController", ("common", "controller")),
+    "LinearMotorDisturbanceC": ("disturbance", "LinearMotorDisturbance", ("common",)),
+}
+#: Suffix of the FMI 3.0 versions' names.
+FMI3_SUFFIX = "3"
+
+#: Compiler flags of the build (C99, warnings on; -Werror with ``strict``).
+CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
+          "-Wall", "-Wextra", "-Wpedantic"]
+
+_LOG_CATEGORIES = (
+    ("logEvents", "Informational messages: instantiation, initialisation, termination (only with "
+                  "logging on)."),
+    ("logStatusWarning", "Warnings (always logged)."),
+    ("logStatusDiscard", "Discarded steps (always logged)."),
+    ("logStatusError", "Errors: every refused call, naming the call and why (always logged)."),
+    ("logStatusFatal", "Fatal errors (always logged)."),
+    ("logAll", "All of the above."),
+)
+
+
+class NoCompiler(RuntimeError):
+    """No C compiler on this machine: the native FMUs cannot be built here."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One row of a model's MODEL_VARIABLES table (native/models/<model>/config.h)."""
+
+    name: str
+    type: str            # "Real" or "Integer"
+    causality: str       # "parameter", "input", "output"
+    variability: str     # "fixed", "tunable", "discrete", "continuous"
+    unit: str
+    start: float
+    min: float | None
+    max: float | None
+    min_exclusive: bool
+    description: str
+    value_reference: int
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """What config.h says about a model."""
+
+    name: str
+    description: str
+    guid: str
+    token: str
+    variables: tuple
+
+
+def _c_args(text: str) -> list[str]:
+    """Split the arguments of one X(...) row at top-level commas (strings may hold commas)."""
+    args, cur, in_str, esc = [], "", False, False
+    for ch in text:
+        if in_str:
+            cur += ch
+            if esc:
+                esc = False
+            elif ch == "\\":
+                esc = True
+            elif ch == '"':
+                in_str = False
+        elif ch == '"':
+            in_str, cur = True, cur + ch
+        elif ch == ",":
+            args.append(cur.strip())
+            cur = ""
+        else:
+            cur += ch
+    args.append(cur.strip())
+    return args
+
+
+def _c_string(token: str) -> str:
+    if not (token.startswith('"') and token.endswith('"')):
+        raise ValueError(f"not a C string literal: {token}")
+    return bytes(token[1:-1], "utf-8").decode("unicode_escape")
+
+
+def _c_number(token: str) -> float | None:
+    token = token.strip()
+    if token in ("INFINITY", "-INFINITY"):
+        return None
+    return float(token)
+
+
+def read_config(model: str) -> ModelConfig:
+    """Parse ``native/models/<model>/config.h``: identity and the variable table."""
+    text = (NATIVE / "models" / model / "config.h").read_text(encoding="utf-8")
+
+    def define(name):
+        m = re.search(rf'#define {name} (".*")\s*$', text, re.M)
+        if not m:
+            raise ValueError(f"native/models/{model}/config.h defines no {name}")
+        return _c_string(m.group(1))
+
+    rows = re.findall(r"^\s*X\((.*)\)\s*\\?\s*$", text, re.M)
+    variables = []
+    for vr, row in enumerate(rows):
+        a = _c_args(row)
+        if len(a) != 10:
+            raise ValueError(f"config.h of {model}: row {row!r} has {len(a)} fields, not 10")
+        variables.append(Variable(
+            name=a[0], type={"REAL": "Real", "INTEGER": "Integer"}[a[1]], causality=a[2].lower(),
+            variability=a[3].lower(), unit=_c_string(a[4]), start=float(a[5]), min=_c_number(a[6]),
+            max=_c_number(a[7]), min_exclusive="FMU_MIN_EXCLUSIVE" in a[8], description=_c_string(a[9]),
+            value_reference=vr))
+    return ModelConfig(define("MODEL_NAME"), define("MODEL_DESCRIPTION"), define("MODEL_GUID"),
+                       define("MODEL_TOKEN"), tuple(variables))
+
+
+def source_files(model: str, fmi_version: int) -> list[Path]:
+    """The files a model's FMU is compiled from (sources/ holds them flat)."""
+    folder, _, extra = next(v for v in MODELS.values() if v[0] == model)
+    fmi = NATIVE / "fmi"
+    files = [fmi / "fmu_core.h", fmi / "fmu_core.c", fmi / f"fmi{fmi_version}Functions.c",
+             *(fmi / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
+    files.append(fmi / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
+    files += sorted((NATIVE / "models" / folder).glob("*.[ch]"))
+    for d in extra:
+        files += sorted((NATIVE / d).glob("*.[ch]"))
+    names = [f.name for f in files]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise ValueError(f"source files of {model} share names (sources/ is flat): {sorted(dup)}")
+    return files
+
+
+def _num(x: float, integer: bool = False) -> str:
+    return str(int(x)) if integer else repr(float(x))
+
+
+def _attrs(**kw) -> str:
+    return "".join(f" {k}={quoteattr(str(v))}" for k, v in kw.items() if v is not None)
+
+
+def _range_attrs(v: Variable) -> dict:
+    integer = v.type == "Integer"
+    out = {}
+    if v.min is not None:
+        out["min"] = _num(v.min, integer)
+    if v.max is not None:
+        out["max"] = _num(v.max, integer)
+    return out
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def model_description_fmi2(cfg: ModelConfig, identifier: str, sources: list[str]) -> str:
+    """modelDescription.xml of the FMI 2.0 co-simulation FMU."""
+    units = sorted({v.unit for v in cfg.variables if v.type == "Real" and v.unit})
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<fmiModelDescription fmiVersion="2.0"{_attrs(modelName=identifier, guid=cfg.guid, description=cfg.description, author="maglev-fmu project", license="MIT", generationTool="maglev-fmu build_fmu.native", generationDateAndTime=_now(), variableNamingConvention="structured", numberOfEventIndicators="0")}>',
+             f'  <CoSimulation{_attrs(modelIdentifier=identifier, needsExecutionTool="false", canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false", maxOutputDerivativeOrder="0", canRunAsynchronuously="false", canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true", canSerializeFMUstate="true", providesDirectionalDerivative="false")}>',
+             "    <SourceFiles>", *(f"      <File{_attrs(name=s)}/>" for s in sources if s.endswith(".c")),
+             "    </SourceFiles>", "  </CoSimulation>", "  <UnitDefinitions>",
+             *(f"    <Unit{_attrs(name=u)}/>" for u in units), "  </UnitDefinitions>", "  <LogCategories>",
+             *(f"    <Category{_attrs(name=n, description=d)}/>" for n, d in _LOG_CATEGORIES),
+             "  </LogCategories>",
+             '  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="0.001"/>', "  <ModelVariables>"]
+    for v in cfg.variables:
+        initial = "calculated" if v.causality == "output" else None
+        lines.append(f"    <ScalarVariable{_attrs(name=v.name, valueReference=v.value_reference, description=v.description, causality=v.causality, variability=v.variability, initial=initial)}>")
+        typ = {"start": None if v.causality == "output" else _num(v.start, v.type == "Integer")}
+        if v.type == "Real" and v.unit:
+            typ["unit"] = v.unit
+        typ.update(_range_attrs(v))
+        lines.append(f"      <{v.type}{_attrs(**typ)}/>")
+        lines.append("    </ScalarVariable>")
+    outputs = [i + 1 for i, v in enumerate(cfg.variables) if v.causality == "output"]
+    lines += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>",
+              *(f'      <Unknown index="{i}" dependencies=""/>' for i in outputs), "    </Outputs>",
+              "    <InitialUnknowns>", *(f'      <Unknown index="{i}"/>' for i in outputs),
+              "    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(lines)
+
+
+def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
+    """modelDescription.xml of the FMI 3.0 co-simulation FMU (``time`` is value reference N)."""
+    units = sorted({v.unit for v in cfg.variables if v.type == "Real" and v.unit} | {"s"})
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<fmiModelDescription fmiVersion="3.0"{_attrs(modelName=identifier, instantiationToken=cfg.token, description=cfg.description, author="maglev-fmu project", license="MIT", generationTool="maglev-fmu build_fmu.native", generationDateAndTime=_now(), variableNamingConvention="structured")}>',
+             f'  <CoSimulation{_attrs(modelIdentifier=identifier, needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true", canSerializeFMUState="true", providesDirectionalDerivatives="false", providesAdjointDerivatives="false", providesPerElementDependencies="false", canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0", providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false", canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="false", providesEvaluateDiscreteStates="false")}/>',
+             "  <UnitDefinitions>", *(f"    <Unit{_attrs(name=u)}/>" for u in units), "  </UnitDefinitions>",
+             "  <LogCategories>",
+             *(f"    <Category{_attrs(name=n, description=d)}/>" for n, d in _LOG_CATEGORIES),
+             "  </LogCategories>",
+             '  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="0.001"/>', "  <ModelVariables>",
+             f'    <Float64{_attrs(name="time", valueReference=len(cfg.variables), causality="independent", variability="continuous", unit="s", description="simulation time")}/>']
+    for v in cfg.variables:
+        tag = "Float64" if v.type == "Real" else "Int32"
+        a = dict(name=v.name, valueReference=v.value_reference, description=v.description,
+                 causality=v.causality, variability=v.variability,
+                 initial="calculated" if v.causality == "output" else None,
+                 start=None if v.causality == "output" else _num(v.start, v.type == "Integer"),
+                 unit=v.unit if v.type == "Real" and v.unit else None, **_range_attrs(v))
+        lines.append(f"    <{tag}{_attrs(**a)}/>")
+    outputs = [v.value_reference for v in cfg.variables if v.causality == "output"]
+    lines += ["  </ModelVariables>", "  <ModelStructure>",
+              *(f'    <Output valueReference="{r}" dependencies=""/>' for r in outputs),
+              *(f'    <InitialUnknown valueReference="{r}"/>' for r in outputs),
+              "  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(lines)
+
+
+def build_description(identifier: str, sources: list[str]) -> str:
+    """sources/buildDescription.xml of an FMI 3.0 source FMU."""
+    return "\n".join([
+        '<?xml version="1.0" encoding="UTF-8"?>', '<fmiBuildDescription fmiVersion="3.0">',
+        f"  <BuildConfiguration{_attrs(modelIdentifier=identifier, description='the FMU as a shared library; all sources are in sources/ (flat, no include directories needed)')}>",
+        '    <SourceFileSet language="C99">',
+        *(f"      <SourceFile{_attrs(name=s)}/>" for s in sources if s.endswith(".c")),
+        "    </SourceFileSet>", "  </BuildConfiguration>", "</fmiBuildDescription>", ""])
+
+
+def documentation(cfg: ModelConfig, identifier: str, twin: str, fmi_version: int) -> str:
+    """documentation/index.html: what the FMU is and its variables."""
+    rows = "\n".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
+            v.name, v.causality, v.type, v.unit, "" if v.causality == "output" else _num(v.start, v.type == "Integer"),
+            "" if v.min is None else f"{'>' if v.min_exclusive else '>='} {v.min:g}",
+            "" if v.max is None else f"<= {v.max:g}", v.description)) + "</tr>" for v in cfg.variables)
+    return f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{html.escape(identifier)}</title></head>
+<body>
+<h1>{html.escape(identifier)}</h1>
+<p>{html.escape(cfg.description)}</p>
+<p>FMI {fmi_version}.0 co-simulation, native C (no Python at run time): the same variables, units,
+start values and behaviour as the pythonfmu FMU {html.escape(twin)}, with its own model identifier and
+instantiation token, so both load in one process. It supports getting, setting and serialising its
+FMU state (the whole state, parameters included), reset and any number of instances.</p>
+<h2>Binaries</h2>
+<p>The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}).
+For another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).</p>
+<h2>Errors</h2>
+<p>Every refused call returns an error status and logs, whatever the logging setting, which call was
+refused and why (the state it was called in, the variable and its allowed range). Ranges (min/max) are
+checked when a value is set.</p>
+<h2>Variables</h2>
+<table border="1" cellspacing="0" cellpadding="3">
+<tr><th>name</th><th>causality</th><th>type</th><th>unit</th><th>start</th><th>min</th><th>max</th><th>description</th></tr>
+{rows}
+</table>
+</body></html>
+"""
+
+
+def find_compiler() -> str | None:
+    """The C compiler: $CC, else cc, else gcc (None if there is none)."""
+    for cand in (os.environ.get("CC"), "cc", "gcc"):
+        if cand and shutil.which(cand.split()[0]):
+            return cand
+    return None
+
+
+def _platform(fmi_version: int) -> tuple[str, str]:
+    """(binaries/ folder, shared library suffix) of this machine, as fmpy names them."""
+    import fmpy
+    folder = fmpy.platform if fmi_version == 2 else fmpy.platform_tuple
+    suffix = {"Linux": ".so", "Darwin": ".dylib", "Windows": ".dll"}.get(platform.system(), ".so")
+    return folder, suffix
+
+
+def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict: bool = False,
+                   extra_flags=()) -> str:
+    """Compile ``sources`` into the shared library ``out``; returns the compiler's warnings.
+
+    Raises ``NoCompiler`` without a compiler, ``RuntimeError`` (with the compiler's output) if
+    the compilation fails (with ``strict``: on any warning too).
+    """
+    cc = cc or find_compiler()
+    if cc is None:
+        raise NoCompiler("no C compiler found ($CC, cc, gcc): the native FMUs (MaglevPlantC.fmu, ...) "
+                         "need one to compile their binaries; install one (e.g. apt install gcc) and "
+                         "run python -m build_fmu again. The pythonfmu FMUs are built all the same.")
+    with tempfile.TemporaryDirectory(prefix="native_src_") as tmp:
+        # compiled from a flat copy, as fmpy compile does from sources/
+        for f in sources:
+            shutil.copy2(f, Path(tmp) / f.name)
+        cmd = [*cc.split(), *CFLAGS, *(["-Werror"] if strict else []), *extra_flags, "-o", str(out),
+               *sorted(str(Path(tmp) / f.name) for f in sources if f.suffix == ".c"), "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"compiling {out.name} failed:\n{' '.join(cmd)}\n{r.stdout}{r.stderr}")
+    return r.stderr.strip()
+
+
+def build_native_fmu(name: str, fmi_version: int, out_dir: Path, cc: str | None = None,
+                     strict: bool = False) -> Path:
+    """Build one native FMU (``name`` a key of MODELS) for FMI 2.0 or 3.0; returns its path."""
+    model, twin, _ = MODELS[name]
+    identifier = name if fmi_version == 2 else name + FMI3_SUFFIX
+    cfg = read_config(model)
+    files = source_files(model, fmi_version)
+    names = [f.name for f in files]
+    folder, suffix = _platform(fmi_version)
+    with tempfile.TemporaryDirectory(prefix=f"native_{identifier}_") as tmp:
+        lib = Path(tmp) / f"{identifier}{suffix}"
+        warnings = compile_binary(files, lib, cc, strict)
+        if warnings:
+            print(f"warnings compiling {identifier}:\n{warnings}", file=sys.stderr)
+        path = Path(out_dir) / f"{identifier}.fmu"
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+            if fmi_version == 2:
+                z.writestr("modelDescription.xml", model_description_fmi2(cfg, identifier, names))
+            else:
+                z.writestr("modelDescription.xml", model_description_fmi3(cfg, identifier))
+                z.writestr("sources/buildDescription.xml", build_description(identifier, names))
+            z.write(lib, f"binaries/{folder}/{identifier}{suffix}")
+            for f in files:
+                z.write(f, f"sources/{f.name}")
+            z.writestr("documentation/index.html", documentation(cfg, identifier, twin, fmi_version))
+    return path
+
+
+def available_models() -> list[str]:
+    """The native models whose sources are present (the controller needs native/controller)."""
+    out = []
+    for name, (model, _, extra) in MODELS.items():
+        if (NATIVE / "models" / model / "model.c").is_file() and all((NATIVE / d).is_dir() and any((NATIVE / d).glob("*.c")) for d in extra):
+            out.append(name)
+    return out
+
+
+def build_native(out_dir: Path, names=None, versions=(2, 3), cc: str | None = None,
+                 strict: bool = False) -> dict[str, Path]:
+    """Build the native FMUs into ``out_dir``; {FMU name: path}. Raises ``NoCompiler``."""
+    cc = cc or find_compiler()
+    if cc is None:
+        compile_binary([], Path(out_dir) / "x")   # raises NoCompiler with the message
+    jobs = [(n, v) for n in (names or available_models()) for v in versions]
+    with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+        paths = list(pool.map(lambda job: build_native_fmu(job[0], job[1], out_dir, cc, strict), jobs))
+    return {p.stem: p for p in paths}

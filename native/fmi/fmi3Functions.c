@@ -1,0 +1,415 @@
+/* FMI 3.0 Co-Simulation on the generic layer (fmu_core.h): the state table and the calls.
+ *
+ * Which call is allowed in which state (FMI 3.0, section 4.2, for a co-simulation FMU with
+ * hasEventMode = false: no Event Mode, no clocks, no Configuration Mode, no early return). Any
+ * other call order is refused with fmi3Error and a logged "CALL refused: not allowed in state S
+ * (allowed in: ...)", and changes nothing.
+ *
+ *   call                                   allowed in
+ *   fmi3GetVersion                         any (no instance needed)
+ *   fmi3InstantiateCoSimulation            - (creates an instance: Instantiated)
+ *   fmi3InstantiateModelExchange,          - (refused: NULL and a logged message)
+ *   fmi3InstantiateScheduledExecution
+ *   fmi3FreeInstance, fmi3Reset            every state
+ *   fmi3SetDebugLogging                    every state
+ *   fmi3EnterInitializationMode            Instantiated             -> Initialization Mode
+ *   fmi3ExitInitializationMode             Initialization Mode      -> Step Mode (or error)
+ *   fmi3DoStep                             Step Mode                -> Step Mode (also after a
+ *                                                                      discarded step) or error
+ *   fmi3Terminate                          Step Mode                -> Terminated
+ *   fmi3Get{Float64,Int32} (and the other  Initialization Mode, Step Mode, Terminated, error
+ *   types: answered for nValueReferences
+ *   = 0, refused for any variable)
+ *   fmi3Set{Float64,Int32} (and others)    Instantiated, Initialization Mode, Step Mode (fixed
+ *                                          parameters: Instantiated, Initialization Mode only;
+ *                                          outputs and time never)
+ *   fmi3Get/Set/FreeFMUState,              every state (a state set brings its own life-cycle
+ *   fmi3SerializedFMUStateSize,            state with it)
+ *   fmi3SerializeFMUState,
+ *   fmi3DeserializeFMUState
+ *   fmi3EnterEventMode, fmi3EnterStepMode, none: hasEventMode = false
+ *   fmi3UpdateDiscreteStates,
+ *   fmi3EvaluateDiscreteStates
+ *   fmi3Enter/ExitConfigurationMode        none: no structural parameters
+ *   clocks, intervals, shifts,             none: no clocks, scheduled execution or model
+ *   fmi3ActivateModelPartition,            exchange
+ *   Model Exchange calls
+ *   fmi3GetOutputDerivatives               none: maxOutputDerivativeOrder = 0
+ *   fmi3GetDirectionalDerivative,          none: providesDirectionalDerivatives /
+ *   fmi3GetAdjointDerivative,              providesAdjointDerivatives /
+ *   fmi3GetNumberOfVariableDependencies,   providesPerElementDependencies = false
+ *   fmi3GetVariableDependencies
+ *
+ * The independent variable time has the value reference N_VARIABLES (after the model's).
+ */
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "fmu_core.h"
+
+#define ALL FMU_ANY_STATE
+#define M_EnterInitializationMode FMU_INSTANTIATED
+#define M_ExitInitializationMode FMU_INIT_MODE
+#define M_DoStep FMU_STEP_MODE
+#define M_Terminate FMU_STEP_MODE
+#define M_Get (FMU_INIT_MODE | FMU_STEP_MODE | FMU_TERMINATED | FMU_ERROR_STATE)
+#define M_Set (FMU_INSTANTIATED | FMU_INIT_MODE | FMU_STEP_MODE)
+#define M_State ALL
+#define M_None 0u
+
+#define VR_TIME ((unsigned)N_VARIABLES)
+
+#define INST ((FmuInstance *)instance)
+#define CHECK(name, mask) \
+    if (fmu_check_state(INST, name, mask) != FMU_OK) return fmi3Error
+
+static void emit(FmuInstance *inst, FmuStatus status, const char *category, const char *text)
+{
+    fmi3LogMessageCallback log = (fmi3LogMessageCallback)inst->host_logger;
+    char line[2200];
+    if (!log) return;
+    /* FMI 3.0's logger has no instance name argument: the message starts with it */
+    snprintf(line, sizeof line, "%s: %s", inst->name, text);
+    log((fmi3InstanceEnvironment)inst->host_env, (fmi3Status)status, category, line);
+}
+
+/* a refusal of an instantiation before there is an instance */
+static void refuse_instantiation(const char *call, fmi3String name, fmi3InstanceEnvironment env,
+                                 fmi3LogMessageCallback log, const char *why)
+{
+    FmuInstance tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.fmi_version = 3;
+    tmp.name = (char *)(name ? name : "?");
+    tmp.emit = emit;
+    tmp.host_logger = (FmuHostFunction)log;
+    tmp.host_env = env;
+    fmu_refuse(&tmp, call, "%s", why);
+}
+
+/* --- common functions ---------------------------------------------------------------------- */
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[])
+{
+    CHECK("fmi3SetDebugLogging", ALL);
+    return (fmi3Status)fmu_set_debug_logging(INST, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                          fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage)
+{
+    (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    refuse_instantiation("fmi3InstantiateModelExchange", instanceName, instanceEnvironment, logMessage,
+                         MODEL_NAME " is a co-simulation FMU only");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    (void)visible; (void)earlyReturnAllowed; (void)requiredIntermediateVariables; (void)intermediateUpdate;
+    if (!logMessage) return NULL; /* nothing to say why through */
+    if (eventModeUsed) {
+        refuse_instantiation("fmi3InstantiateCoSimulation", instanceName, instanceEnvironment, logMessage,
+                             "eventModeUsed = true, but " MODEL_NAME " has no Event Mode (hasEventMode = false)");
+        return NULL;
+    }
+    if (nRequiredIntermediateVariables > 0) {
+        refuse_instantiation("fmi3InstantiateCoSimulation", instanceName, instanceEnvironment, logMessage,
+                             "intermediate variables are required, but " MODEL_NAME
+                             " provides no intermediate update (providesIntermediateUpdate = false)");
+        return NULL;
+    }
+    return (fmi3Instance)fmu_instantiate(3, instanceName, instantiationToken, MODEL_TOKEN, resourcePath, emit,
+                                         (FmuHostFunction)logMessage, instanceEnvironment, loggingOn);
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                               fmi3String resourcePath, fmi3Boolean visible,
+                                               fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption,
+                                               fmi3UnlockPreemptionCallback unlockPreemption)
+{
+    (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn; (void)clockUpdate;
+    (void)lockPreemption; (void)unlockPreemption;
+    refuse_instantiation("fmi3InstantiateScheduledExecution", instanceName, instanceEnvironment, logMessage,
+                         MODEL_NAME " is a co-simulation FMU only (no scheduled execution)");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    if (fmu_check_state(INST, "fmi3FreeInstance", ALL) == FMU_OK) fmu_free_instance(INST);
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
+{
+    (void)toleranceDefined; (void)tolerance;
+    CHECK("fmi3EnterInitializationMode", M_EnterInitializationMode);
+    return (fmi3Status)fmu_enter_initialization(INST, "fmi3EnterInitializationMode", startTime, stopTimeDefined,
+                                                stopTime);
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+{
+    CHECK("fmi3ExitInitializationMode", M_ExitInitializationMode);
+    return (fmi3Status)fmu_exit_initialization(INST, "fmi3ExitInitializationMode");
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance)
+{
+    CHECK("fmi3Terminate", M_Terminate);
+    return (fmi3Status)fmu_terminate(INST, "fmi3Terminate");
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance)
+{
+    CHECK("fmi3Reset", ALL);
+    fmu_reset(INST);
+    return fmi3OK;
+}
+
+/* --- Float64 and Int32: the FMU's types ------------------------------------------------------ */
+static int has_time(const fmi3ValueReference vr[], size_t nvr)
+{
+    size_t k;
+    if (!vr) return 0;
+    for (k = 0; k < nvr; k++)
+        if (vr[k] == VR_TIME) return 1;
+    return 0;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
+                          size_t nValues)
+{
+    size_t k;
+    CHECK("fmi3GetFloat64", M_Get);
+    if (!has_time(vr, nvr)) return (fmi3Status)fmu_get_real(INST, "fmi3GetFloat64", vr, nvr, values, nValues);
+    if (!values) return (fmi3Status)fmu_refuse(INST, "fmi3GetFloat64", "the value array is NULL (nvr = %zu)", nvr);
+    if (nValues != nvr)
+        return (fmi3Status)fmu_refuse(INST, "fmi3GetFloat64", "%zu values for %zu value references (all "
+                                      "variables of this FMU are scalars: one value each)", nValues, nvr);
+    for (k = 0; k < nvr; k++) {
+        if (vr[k] == VR_TIME)
+            values[k] = INST->core.time;
+        else if (fmu_get_real(INST, "fmi3GetFloat64", &vr[k], 1, &values[k], 1) != FMU_OK)
+            return fmi3Error;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Float64 values[], size_t nValues)
+{
+    CHECK("fmi3SetFloat64", M_Set);
+    if (has_time(vr, nvr))
+        return (fmi3Status)fmu_refuse(INST, "fmi3SetFloat64", "time (value reference %u) is the independent "
+                                      "variable: it cannot be set", VR_TIME);
+    return (fmi3Status)fmu_set_real(INST, "fmi3SetFloat64", vr, nvr, values, nValues);
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 values[],
+                        size_t nValues)
+{
+    CHECK("fmi3GetInt32", M_Get);
+    return (fmi3Status)fmu_get_int(INST, "fmi3GetInt32", vr, nvr, values, nValues);
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 values[],
+                        size_t nValues)
+{
+    CHECK("fmi3SetInt32", M_Set);
+    return (fmi3Status)fmu_set_int(INST, "fmi3SetInt32", vr, nvr, values, nValues);
+}
+
+/* --- the types this FMU has no variable of --------------------------------------------------- */
+#define NO_SUCH_TYPE(Call, Mask, Type, Const)                                                              \
+    fmi3Status fmi3##Call##Type(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,          \
+                                Const fmi3##Type values[], size_t nValues)                                 \
+    {                                                                                                      \
+        (void)nValues;                                                                                     \
+        CHECK("fmi3" #Call #Type, Mask);                                                                   \
+        if (has_time(vr, nvr))                                                                             \
+            return (fmi3Status)fmu_refuse(INST, "fmi3" #Call #Type, "time (value reference %u) is a "      \
+                                          "Float64 variable, not a " #Type, VR_TIME);                      \
+        return (fmi3Status)fmu_no_such_type(INST, "fmi3" #Call #Type, vr, nvr, values, #Type);             \
+    }
+#define GET_SET_NO_SUCH_TYPE(Type) NO_SUCH_TYPE(Get, M_Get, Type, ) NO_SUCH_TYPE(Set, M_Set, Type, const)
+GET_SET_NO_SUCH_TYPE(Float32)
+GET_SET_NO_SUCH_TYPE(Int8)
+GET_SET_NO_SUCH_TYPE(UInt8)
+GET_SET_NO_SUCH_TYPE(Int16)
+GET_SET_NO_SUCH_TYPE(UInt16)
+GET_SET_NO_SUCH_TYPE(UInt32)
+GET_SET_NO_SUCH_TYPE(Int64)
+GET_SET_NO_SUCH_TYPE(UInt64)
+GET_SET_NO_SUCH_TYPE(Boolean)
+GET_SET_NO_SUCH_TYPE(String)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
+                         fmi3Binary values[], size_t nValues)
+{
+    (void)valueSizes; (void)nValues;
+    CHECK("fmi3GetBinary", M_Get);
+    return (fmi3Status)fmu_no_such_type(INST, "fmi3GetBinary", vr, nvr, values, "Binary");
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const size_t valueSizes[],
+                         const fmi3Binary values[], size_t nValues)
+{
+    (void)valueSizes; (void)nValues;
+    CHECK("fmi3SetBinary", M_Set);
+    return (fmi3Status)fmu_no_such_type(INST, "fmi3SetBinary", vr, nvr, values, "Binary");
+}
+
+/* --- FMU state ------------------------------------------------------------------------------- */
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    CHECK("fmi3GetFMUState", M_State);
+    return (fmi3Status)fmu_get_state(INST, "fmi3GetFMUState", (void **)FMUState);
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+{
+    CHECK("fmi3SetFMUState", M_State);
+    return (fmi3Status)fmu_set_state(INST, "fmi3SetFMUState", FMUState);
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    CHECK("fmi3FreeFMUState", M_State);
+    return (fmi3Status)fmu_free_state(INST, "fmi3FreeFMUState", (void **)FMUState);
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+{
+    (void)FMUState;
+    CHECK("fmi3SerializedFMUStateSize", M_State);
+    if (!size) return (fmi3Status)fmu_refuse(INST, "fmi3SerializedFMUStateSize", "size is NULL");
+    *size = fmu_serialized_size();
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size)
+{
+    CHECK("fmi3SerializeFMUState", M_State);
+    return (fmi3Status)fmu_serialize(INST, "fmi3SerializeFMUState", FMUState, serializedState, size);
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState)
+{
+    CHECK("fmi3DeserializeFMUState", M_State);
+    return (fmi3Status)fmu_deserialize(INST, "fmi3DeserializeFMUState", serializedState, size, (void **)FMUState);
+}
+
+/* --- co-simulation ------------------------------------------------------------------------- */
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                      fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn,
+                      fmi3Float64 *lastSuccessfulTime)
+{
+    fmi3Status status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK("fmi3DoStep", M_DoStep);
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
+        return (fmi3Status)fmu_refuse(INST, "fmi3DoStep", "an output argument (eventHandlingNeeded, "
+                                      "terminateSimulation, earlyReturn or lastSuccessfulTime) is NULL");
+    status = (fmi3Status)fmu_do_step(INST, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    *eventHandlingNeeded = fmi3False;
+    *terminateSimulation = fmi3False;
+    *earlyReturn = fmi3False;
+    *lastSuccessfulTime = INST->core.time;
+    return status;
+}
+
+/* --- not provided: refused with the reason --------------------------------------------------- */
+#define REFUSED(name, params, uses)             \
+    fmi3Status name params                      \
+    {                                           \
+        uses;                                   \
+        CHECK(#name, M_None);                   \
+        return fmi3Error;                       \
+    }
+
+REFUSED(fmi3EnterEventMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3EnterStepMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3EnterConfigurationMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3ExitConfigurationMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3EvaluateDiscreteStates, (fmi3Instance instance), (void)0)
+REFUSED(fmi3EnterContinuousTimeMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3UpdateDiscreteStates,
+        (fmi3Instance instance, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c, fmi3Boolean *d, fmi3Boolean *e,
+         fmi3Float64 *f),
+        (void)a; (void)b; (void)c; (void)d; (void)e; (void)f)
+REFUSED(fmi3GetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock v[]),
+        (void)vr; (void)n; (void)v)
+REFUSED(fmi3SetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[]),
+        (void)vr; (void)n; (void)v)
+REFUSED(fmi3GetNumberOfVariableDependencies, (fmi3Instance instance, fmi3ValueReference vr, size_t *n),
+        (void)vr; (void)n)
+REFUSED(fmi3GetVariableDependencies,
+        (fmi3Instance instance, fmi3ValueReference dependent, size_t a[], fmi3ValueReference b[], size_t c[],
+         fmi3DependencyKind d[], size_t n),
+        (void)dependent; (void)a; (void)b; (void)c; (void)d; (void)n)
+REFUSED(fmi3GetDirectionalDerivative,
+        (fmi3Instance instance, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], size_t nk,
+         const fmi3Float64 s[], size_t ns, fmi3Float64 r[], size_t nr),
+        (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)r; (void)nr)
+REFUSED(fmi3GetAdjointDerivative,
+        (fmi3Instance instance, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], size_t nk,
+         const fmi3Float64 s[], size_t ns, fmi3Float64 r[], size_t nr),
+        (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)r; (void)nr)
+REFUSED(fmi3GetIntervalDecimal,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[], fmi3IntervalQualifier q[]),
+        (void)vr; (void)n; (void)a; (void)q)
+REFUSED(fmi3GetIntervalFraction,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[], fmi3UInt64 b[],
+         fmi3IntervalQualifier q[]),
+        (void)vr; (void)n; (void)a; (void)b; (void)q)
+REFUSED(fmi3GetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[]),
+        (void)vr; (void)n; (void)a)
+REFUSED(fmi3GetShiftFraction,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[], fmi3UInt64 b[]),
+        (void)vr; (void)n; (void)a; (void)b)
+REFUSED(fmi3SetIntervalDecimal,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[]),
+        (void)vr; (void)n; (void)a)
+REFUSED(fmi3SetIntervalFraction,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[], const fmi3UInt64 b[]),
+        (void)vr; (void)n; (void)a; (void)b)
+REFUSED(fmi3SetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[]),
+        (void)vr; (void)n; (void)a)
+REFUSED(fmi3SetShiftFraction,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[], const fmi3UInt64 b[]),
+        (void)vr; (void)n; (void)a; (void)b)
+REFUSED(fmi3CompletedIntegratorStep, (fmi3Instance instance, fmi3Boolean a, fmi3Boolean *b, fmi3Boolean *c),
+        (void)a; (void)b; (void)c)
+REFUSED(fmi3SetTime, (fmi3Instance instance, fmi3Float64 t), (void)t)
+REFUSED(fmi3SetContinuousStates, (fmi3Instance instance, const fmi3Float64 x[], size_t n), (void)x; (void)n)
+REFUSED(fmi3GetContinuousStateDerivatives, (fmi3Instance instance, fmi3Float64 x[], size_t n), (void)x; (void)n)
+REFUSED(fmi3GetEventIndicators, (fmi3Instance instance, fmi3Float64 x[], size_t n), (void)x; (void)n)
+REFUSED(fmi3GetContinuousStates, (fmi3Instance instance, fmi3Float64 x[], size_t n), (void)x; (void)n)
+REFUSED(fmi3GetNominalsOfContinuousStates, (fmi3Instance instance, fmi3Float64 x[], size_t n), (void)x; (void)n)
+REFUSED(fmi3GetNumberOfEventIndicators, (fmi3Instance instance, size_t *n), (void)n)
+REFUSED(fmi3GetNumberOfContinuousStates, (fmi3Instance instance, size_t *n), (void)n)
+REFUSED(fmi3GetOutputDerivatives,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Int32 o[], fmi3Float64 v[],
+         size_t nv),
+        (void)vr; (void)n; (void)o; (void)v; (void)nv)
+REFUSED(fmi3ActivateModelPartition, (fmi3Instance instance, fmi3ValueReference clock, fmi3Float64 t),
+        (void)clock; (void)t)
