@@ -1,0 +1,267 @@
+"""The native controller law (native/controller, native/common) driven from Python through ctypes.
+
+For the equivalence tests: ``build()`` compiles the C sources into a shared library
+(``cc -shared -fPIC``, the flags the FMUs use plus optional sanitizers), ``CController`` has the
+interface of ``maglev.controller.MaglevController`` that the tests and ``maglev.closed_loop`` use
+(``step``, ``sample``, ``voltages``, ``Fd_hat``, ``z_star``, ``gap_hat``, ...), and
+``c_design_dof`` returns the C design of one degree of freedom as a dict of the fields of
+``maglev.design.DofDesign``.
+
+Not bundled into any FMU; plain Python with numpy only.
+"""
+from __future__ import annotations
+
+import ctypes as C
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+SOURCES = sorted((HERE / "common").glob("*.c")) + sorted((HERE / "controller").glob("*.c"))
+HEADERS = sorted((HERE / "common").glob("*.h")) + sorted((HERE / "controller").glob("*.h"))
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2")
+SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=all")
+
+# a few lines the test library adds: the size of the state, for copies from Python
+_SHIM = r"""
+#include <stddef.h>
+#include "maglev_controller.h"
+size_t mgl_test_controller_size(void) { return sizeof(MglController); }
+size_t mgl_test_params_size(void) { return sizeof(MglControllerParams); }
+size_t mgl_test_design_size(void) { return sizeof(MglDofDesign); }
+"""
+
+
+def compiler() -> str | None:
+    """The system's C compiler (``$CC``, cc, gcc or clang), or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def compile_command(out: Path, sanitize: bool = False, extra=()) -> list[str]:
+    """The command that builds the shared library ``out`` from the sources."""
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
+    return [cc, *CFLAGS, *(SANITIZE if sanitize else ()), "-shared", "-fPIC",
+            f"-I{HERE / 'common'}", f"-I{HERE / 'controller'}", *map(str, SOURCES), *extra,
+            "-o", str(out), "-lm"]
+
+
+def build(out_dir: Path | None = None, sanitize: bool = False) -> tuple[Path, str]:
+    """Compile the law into a shared library; returns (path, compiler's warnings/errors text).
+
+    The library's name carries a hash of the sources, so a changed source is rebuilt.
+    """
+    digest = hashlib.sha1()
+    for f in (*SOURCES, *HEADERS):
+        digest.update(f.read_bytes())
+    digest.update(_SHIM.encode() + bytes(sanitize))
+    out_dir = Path(out_dir or tempfile.gettempdir()) / "maglev_native_test"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lib = out_dir / f"libmaglev_controller_{digest.hexdigest()[:12]}{'_san' if sanitize else ''}.so"
+    shim = out_dir / "shim.c"
+    shim.write_text(_SHIM)
+    cmd = compile_command(lib, sanitize, extra=(str(shim),))
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{res.stderr}")
+    return lib, res.stderr
+
+
+# -- the C structs ------------------------------------------------------------------------
+PLANT_FIELDS = ("m", "J_alpha", "J_beta", "N", "R", "L", "S", "E_PM", "l_PM", "z0", "d", "k_force")
+
+
+class PlantParams(C.Structure):
+    _fields_ = [(n, C.c_double) for n in PLANT_FIELDS]
+
+
+class ControllerParams(C.Structure):
+    _fields_ = [("Ts", C.c_double), ("tau", C.c_double), ("fc", C.c_double), ("e_max", C.c_double),
+                ("delay_steps", C.c_int), ("observer", C.c_int), ("integral", C.c_int),
+                ("z_min", C.c_double), ("z_max", C.c_double), ("i_min", C.c_double),
+                ("i_max", C.c_double), ("gap_sensor_min", C.c_double),
+                ("gap_sensor_max", C.c_double), ("nominal", PlantParams)]
+
+
+class DofModel(C.Structure):
+    _fields_ = [(n, C.c_double) for n in ("m", "K_A", "K_B", "R", "L", "f_off")]
+
+
+class DofDesign(C.Structure):
+    _fields_ = [("no", C.c_int), ("Phi", C.c_double * 25), ("Gam", C.c_double * 5),
+                ("off", C.c_double * 5), ("M", C.c_double * 10), ("Fx", C.c_double * 3)] + \
+               [(n, C.c_double) for n in ("Fu", "Fw", "Kr", "K_A", "K_B", "f_off")]
+
+
+class Outputs(C.Structure):
+    _fields_ = [("e", C.c_double * 4)] + \
+               [(n, C.c_double) for n in ("Fd_hat", "z_star", "z_hat", "dz_hat", "T_alpha_hat",
+                                          "T_beta_hat", "gap_residual")] + \
+               [("sensor_fault", C.c_int)]
+
+
+class Library:
+    """The loaded library with its function signatures."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        lib = self.lib = C.CDLL(str(path))
+        D, P, I, S = C.c_double, C.c_void_p, C.c_int, C.c_size_t
+        sig = {
+            "mgl_controller_default_params": (None, [P]),
+            "mgl_controller_init": (I, [P, P, C.c_char_p, S]),
+            "mgl_controller_step": (I, [P, D, P, P, D, I, C.c_char_p, S]),
+            "mgl_controller_sample": (I, [P, P, P, D, I, C.c_char_p, S]),
+            "mgl_controller_outputs": (None, [P, P]),
+            "mgl_controller_next_event": (I, [P, C.c_char_p, S]),
+            "mgl_dof_model": (None, [P, I, D, D, P]),
+            "mgl_design_dof": (I, [P, D, D, I, I, I, I, P, C.c_char_p, S]),
+            "mgl_plant_params_default": (None, [P]),
+            "mgl_test_controller_size": (S, []),
+            "mgl_test_params_size": (S, []),
+            "mgl_test_design_size": (S, []),
+        }
+        for name, (res, args) in sig.items():
+            f = getattr(lib, name)
+            f.restype, f.argtypes = res, args
+        assert lib.mgl_test_params_size() == C.sizeof(ControllerParams)
+        assert lib.mgl_test_design_size() == C.sizeof(DofDesign)
+        self.state_size = lib.mgl_test_controller_size()
+
+
+def _params(lib: Library, params=None, **kw) -> ControllerParams:
+    """MglControllerParams: the defaults, the nominal plant ``params`` (MagnetParameters) and ``kw``."""
+    p = ControllerParams()
+    lib.lib.mgl_controller_default_params(C.byref(p))
+    if params is not None:
+        for n in PLANT_FIELDS:
+            setattr(p.nominal, n, getattr(params, n))
+    for k, v in kw.items():
+        if k == "disturbance_observer":
+            k, v = "observer", int(bool(v))
+        elif k == "integral":
+            v = int(bool(v))
+        setattr(p, k, v)
+    return p
+
+
+class NativeError(ValueError):
+    """A call of the C law refused, with its message."""
+
+
+class CController:
+    """The C law with the interface of ``maglev.controller.MaglevController`` (what the tests use).
+
+    Parameters are those of ``MaglevController`` plus ``gap_sensor_min``/``gap_sensor_max``; a
+    refused parameter raises ``NativeError`` (a ValueError) with the C message.
+    """
+
+    def __init__(self, lib: Library, params=None, **kw):
+        self._lib = lib
+        self._p = _params(lib, params, **kw)
+        self._buf = C.create_string_buffer(lib.state_size)
+        self._msg = C.create_string_buffer(512)
+        if lib.lib.mgl_controller_init(self._buf, C.byref(self._p), self._msg, 512):
+            raise NativeError(self._msg.value.decode())
+        self.Ts = self._p.Ts
+        self._gaps = (C.c_double * 4)()
+        self._cur = (C.c_double * 4)()
+        self._out = Outputs()
+
+    def _call(self, fn, *args):
+        if fn(self._buf, *args, self._msg, 512):
+            raise NativeError(self._msg.value.decode())
+        self._lib.lib.mgl_controller_outputs(self._buf, C.byref(self._out))
+        return tuple(self._out.e)
+
+    def sample(self, gaps, currents, z_ref: float, mode: int):
+        self._gaps[:] = gaps
+        self._cur[:] = currents
+        return self._call(self._lib.lib.mgl_controller_sample, self._gaps, self._cur,
+                          float(z_ref), int(mode))
+
+    def step(self, h: float, gaps, currents, z_ref: float, mode: int):
+        self._gaps[:] = gaps
+        self._cur[:] = currents
+        return self._call(self._lib.lib.mgl_controller_step, float(h), self._gaps, self._cur,
+                          float(z_ref), int(mode))
+
+    # -- state ---------------------------------------------------------------------------
+    def get_state(self) -> bytes:
+        return self._buf.raw
+
+    def set_state(self, state: bytes) -> None:
+        C.memmove(self._buf, state, len(state))
+        self._lib.lib.mgl_controller_outputs(self._buf, C.byref(self._out))
+
+    def drain_events(self) -> list[str]:
+        ev = []
+        while self._lib.lib.mgl_controller_next_event(self._buf, self._msg, 512):
+            ev.append(self._msg.value.decode())
+        return ev
+
+    # -- outputs, as MaglevController's -----------------------------------------------------
+    def outputs(self) -> Outputs:
+        self._lib.lib.mgl_controller_outputs(self._buf, C.byref(self._out))
+        return self._out
+
+    @property
+    def voltages(self):
+        return tuple(self.outputs().e)
+
+    @property
+    def Fd_hat(self):
+        return self.outputs().Fd_hat
+
+    @property
+    def z_star(self):
+        return self.outputs().z_star
+
+    @property
+    def gap_hat(self):
+        return self.outputs().z_hat
+
+    @property
+    def gap_rate_hat(self):
+        return self.outputs().dz_hat
+
+    @property
+    def torque_hat(self):
+        o = self.outputs()
+        return (o.T_alpha_hat, o.T_beta_hat)
+
+    @property
+    def sensor_fault(self):
+        return self.outputs().sensor_fault
+
+    @property
+    def gap_residual(self):
+        return self.outputs().gap_residual
+
+
+def c_design_dof(lib: Library, params, dof: int, g_op: float, i_op: float, Ts: float, tau: float,
+                 mode: int, delay_steps: int = 0, disturbance_observer: bool = True,
+                 integral: bool = True) -> dict:
+    """The C design of ``dof_model(params, dof, g_op, i_op)``: the fields of DofDesign as arrays."""
+    p = PlantParams(*(getattr(params, n) for n in PLANT_FIELDS))
+    m = DofModel()
+    lib.lib.mgl_dof_model(C.byref(p), dof, g_op, i_op, C.byref(m))
+    d = DofDesign()
+    msg = C.create_string_buffer(256)
+    if lib.lib.mgl_design_dof(C.byref(m), Ts, tau, mode, delay_steps, int(bool(disturbance_observer)),
+                              int(bool(integral)), C.byref(d), msg, 256):
+        raise NativeError(msg.value.decode())
+    no = d.no
+    return {"Phi": np.array(d.Phi).reshape(5, 5)[:no, :no], "Gam": np.array(d.Gam)[:no],
+            "off": np.array(d.off)[:no], "M": np.array(d.M).reshape(5, 2)[:no],
+            "Fx": np.array(d.Fx), "Fu": d.Fu, "Fw": d.Fw, "Kr": d.Kr, "K_A": d.K_A,
+            "K_B": d.K_B, "f_off": d.f_off}

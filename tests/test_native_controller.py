@@ -1,0 +1,463 @@
+"""The native controller law (native/controller) against the Python reference, maglev.controller.
+
+The C law is compiled into a shared library (``native/controller_ctypes.py``: ``cc -shared
+-fPIC`` with the FMUs' warning flags) and driven through ctypes:
+
+- the design of one degree of freedom against ``maglev.design.design_dof``, field by field, over
+  gaps 4..10 mm, currents -10..10 A, both kinds of degree of freedom, both design modes,
+  delay_steps 0/1, observer on/off, integral on/off, other Ts, tau and plants;
+- the closed loop, sample by sample: the plain-Python plant driven by the C controller and,
+  separately, by ``MaglevController`` on the paper's scenarios; gaps within 10 nm, currents
+  within 10 uA, voltages within 1 mV over the whole run (issue 11's tolerances), and the same
+  sensor-fault codes and messages;
+- the state is a plain struct: a copy mid-run continues identically to the bit;
+- bad parameters and steps are refused with the Python's messages.
+
+``python tests/test_native_controller.py`` prints the measured differences of every scenario.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from unittest import mock
+
+import numpy as np
+import pytest
+
+import maglev.design as design
+from maglev.controller import MaglevController
+from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
+from maglev.parameters import G, MagnetParameters
+from maglev.plant import MaglevPlant, PlantInputs
+from maglev.sensors import GapSensorMonitor
+
+ROOT = Path(__file__).resolve().parent.parent
+P = MagnetParameters()
+H = 1e-3
+
+
+def _load_helper():
+    spec = importlib.util.spec_from_file_location("controller_ctypes",
+                                                  ROOT / "native" / "controller_ctypes.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+cc = _load_helper()
+needs_cc = pytest.mark.skipif(cc.compiler() is None, reason="no C compiler on this machine")
+
+
+@pytest.fixture(scope="module")
+def lib():
+    if cc.compiler() is None:
+        pytest.skip("no C compiler on this machine")
+    path, warnings = cc.build()
+    assert warnings == "", f"the law does not compile warning-free:\n{warnings}"
+    return cc.Library(path)
+
+
+def python_controller(**kw) -> MaglevController:
+    """The reference, configured as the pythonfmu MaglevController FMU configures it."""
+    lo = kw.pop("gap_sensor_min", None)
+    hi = kw.pop("gap_sensor_max", None)
+    params = kw.pop("params", P)
+    c = MaglevController(params, **kw)
+    if lo is not None or hi is not None:
+        c.sensors = GapSensorMonitor(c.Ts, lo, hi, i_min=c.i_min, i_max=c.i_max)
+    return c
+
+
+# -- the design -------------------------------------------------------------------------------
+def exact_kessler_poles(order, tau, gamma=2.0):
+    """Kessler's poles in closed form (gamma = 2), in kessler_poles' order: what the C uses."""
+    assert gamma == 2.0
+    if order == 4:
+        return np.array([-2 - 2j, -2 - 2j, -2 + 2j, -2 + 2j]) / tau
+    return np.array([-1 - math.sqrt(3) * 1j, -2, -1 + math.sqrt(3) * 1j]) / tau
+
+
+def rel(a, b) -> float:
+    """Largest difference relative to the largest magnitude of the reference b."""
+    a, b = np.atleast_1d(np.asarray(a, float)), np.atleast_1d(np.asarray(b, float))
+    scale = np.abs(b).max()
+    return float(np.abs(a - b).max() / scale) if scale > 0 else float(np.abs(a).max())
+
+
+#: Tolerances of the C design against design_dof, relative to each field's largest entry.
+#: - Phi, Gam, off: a matrix exponential of a small matrix, exact to rounding (measured 4e-15).
+#: - Fx, Fw, Kr: Ackermann with scaled states, its rounding amplified by the conditioning of the
+#:   controllability matrix (measured 8e-11).
+#: - Fu (the delay gain, a small difference of large terms) and M (five KNV0 iterations on poles
+#:   near 1): the Python's own results move by 1.9e-9 (Fu) and 1.7e-9 (M) when its model is
+#:   perturbed by one unit in the last place (measured: K_A, K_B, L, m times 1 +/- 2.2e-16), so no
+#:   implementation agrees with it beyond a few 1e-9; measured 3.8e-9 and 2.5e-9.
+TOL = {"Phi": 1e-12, "Gam": 1e-12, "off": 1e-12, "Fx": 1e-9, "Fw": 1e-9, "Kr": 1e-9,
+       "Fu": 1e-8, "M": 1e-8}
+#: Against design_dof as it is: its np.roots places Kessler's double pair of poles only to
+#: 2e-8 (a double root's sqrt(eps) conditioning), so the observer's speed |s| it takes from it is
+#: off by up to 2e-8 and its observer gains by up to 1.7e-8 (measured); Ackermann's gains see
+#: only the product of the split pair, second order.
+TOL_ROOTS = dict(TOL, M=1e-7)
+
+GRID = [(dof, g, i) for dof in (0, 1) for g in (4e-3, 5.5e-3, 7e-3, 8.5e-3, 10e-3)
+        for i in (-10.0, -5.0, 0.0, 5.0, 10.0)]
+VARIANTS = [(mode, dl, dob, integ) for mode in (GAP_LENGTH, ZERO_POWER) for dl in (0, 1)
+            for dob in (False, True) for integ in (False, True)
+            if not (mode == ZERO_POWER and not integ)]
+
+
+def compare_design(lib, params, dof, g, i, Ts, tau, mode, dl, dob, integ, worst, tol):
+    ref = design.design_dof(design.dof_model(params, dof, g, i), Ts, tau, mode, dl, dob, integ)
+    got = cc.c_design_dof(lib, params, dof, g, i, Ts, tau, mode, dl, dob, integ)
+    for field in ("K_A", "K_B", "f_off"):      # the model, from native/common
+        assert got[field] == pytest.approx(getattr(ref, field), rel=1e-15, abs=1e-12)
+    for field, t in tol.items():
+        e = rel(got[field], getattr(ref, field))
+        worst[field] = max(worst.get(field, 0.0), e)
+        assert e <= t, (f"{field} differs by {e:.3g} (relative) at dof {dof}, gap {g}, current {i}, "
+                        f"mode {mode}, delay {dl}, observer {dob}, integral {integ}")
+
+
+def test_design_matches_design_dof_over_operating_points_and_variants(lib):
+    worst = {}
+    with mock.patch.object(design, "kessler_poles", exact_kessler_poles):
+        for dof, g, i in GRID:
+            for mode, dl, dob, integ in VARIANTS:
+                compare_design(lib, P, dof, g, i, 1e-3, 0.05, mode, dl, dob, integ, worst, TOL)
+    print("worst relative differences:", {k: f"{v:.2g}" for k, v in worst.items()})
+
+
+def test_design_matches_other_sample_periods_time_constants_and_plants(lib):
+    worst = {}
+    plants = (P, P.with_(R=0.66, m=7.7, L=0.007), P.with_(J_beta=0.025, d=0.08, E_PM=1300.0))
+    with mock.patch.object(design, "kessler_poles", exact_kessler_poles):
+        for params in plants:
+            for Ts, tau in ((0.5e-3, 0.05), (2e-3, 0.05), (1e-3, 0.03), (1e-3, 0.1)):
+                for dof in (0, 2):
+                    for mode, dl, dob, integ in VARIANTS[::2]:
+                        compare_design(lib, params, dof, 6e-3, 1.0, Ts, tau, mode, dl, dob, integ,
+                                       worst, TOL)
+
+
+def test_design_matches_design_dof_with_its_numerical_roots(lib):
+    """Without the closed-form patch: design_dof exactly as the controller calls it."""
+    worst = {}
+    for dof, g, i in GRID[::3]:
+        for mode, dl, dob, integ in VARIANTS:
+            compare_design(lib, P, dof, g, i, 1e-3, 0.05, mode, dl, dob, integ, worst, TOL_ROOTS)
+
+
+def test_zero_power_without_integral_is_refused_as_in_python(lib):
+    with pytest.raises(ValueError, match="zero-power control needs the integral of the current"):
+        design.design_dof(design.dof_model(P, 0), 1e-3, 0.05, ZERO_POWER, integral=False)
+    with pytest.raises(cc.NativeError, match="zero-power control needs the integral of the current"):
+        cc.c_design_dof(lib, P, 0, P.z0, 0.0, 1e-3, 0.05, ZERO_POWER, integral=False)
+
+
+# -- the closed loop, sample by sample ------------------------------------------------------------
+def stuck(k, value=None, t0=0.2):
+    """Gap sensor k sticks at value (default z0: its reading when it sticks) from t0 on."""
+    def f(t, g):
+        if t >= t0:
+            g[k - 1] = P.z0 if value is None else value
+        return g
+    return f
+
+
+def step_at(t1, a, b):
+    return lambda t: a if t < t1 else b
+
+
+#: name: (seconds, controller kwargs, plant kwargs, disturbance kwargs, mode(t), z_ref(t),
+#:        gap fault, communication step, delay)
+SCENARIOS = {
+    "gap step 5 -> 7 mm (fig. 19a)": (2.0, {}, {"z_start": 5e-3}, {}, GAP_LENGTH,
+                                      step_at(1.0, 5e-3, 7e-3), None, H, 0),
+    "zero-power, 20 N step (fig. 7)": (2.5, {}, {}, {"F_step": 20.0, "t_step": 1.0}, ZERO_POWER,
+                                       P.z0, None, H, 0),
+    "semi-zero-power, 1 kg payload (fig. 20)": (4.0, {}, {}, {"load_mass": 1.0, "t_load": 1.0},
+                                                SEMI_ZERO_POWER, P.z0, None, H, 0),
+    "Luenberger observer (fig. 9a)": (3.0, {"disturbance_observer": False}, {},
+                                      {"load_mass": 20.0 / G, "t_load": 1.5}, GAP_LENGTH,
+                                      step_at(0.5, P.z0, 6e-3), None, H, 0),
+    "no-integral law (fig. 6a)": (2.5, {"integral": False}, {},
+                                  {"load_mass": 1.0, "t_load": 1.5}, GAP_LENGTH,
+                                  step_at(0.5, P.z0, 6e-3), None, H, 0),
+    "stuck gap sensor 2": (1.5, {}, {}, {"load_mass": 1.0, "t_load": 0.3}, SEMI_ZERO_POWER,
+                           P.z0, stuck(2), H, 0),
+    "gap sensor 3 out of range (0 mm)": (1.5, {}, {}, {"load_mass": 1.0, "t_load": 0.3},
+                                         SEMI_ZERO_POWER, P.z0, stuck(3, 0.0), H, 0),
+    "amplifier saturation, e_max 1.9 V": (2.0, {"e_max": 1.9}, {"z_start": 5e-3}, {}, GAP_LENGTH,
+                                          step_at(1.0, 5e-3, 7e-3), None, H, 0),
+    "mode switches 0 -> 2 -> 1, 20 N": (3.0, {}, {}, {"F_step": 20.0, "t_step": 0.3},
+                                        lambda t: 0 if t < 0.8 else (2 if t < 2.0 else 1),
+                                        P.z0, None, H, 0),
+    "Jacobi master, delay_steps 1": (2.0, {"delay_steps": 1}, {}, {"F_step": 20.0, "t_step": 0.5},
+                                     SEMI_ZERO_POWER, P.z0, None, H, 1),
+}
+
+
+def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
+    """The plain-Python plant under ``ctrl``: per step the plant's gaps and currents, the
+    controller's voltages, Fd_hat, z_star, sensor fault code and messages. ``wait`` steps of
+    unconnected inputs (all zero) come first."""
+    plant = MaglevPlant(**plant_kw)
+    dist = LinearMotorDisturbance(DisturbanceParameters(**dist_kw))
+    mode_at = mode if callable(mode) else (lambda t: mode)
+    zref_at = z_ref if callable(z_ref) else (lambda t: z_ref)
+    fault_code = (lambda: ctrl.sensors.fault) if isinstance(ctrl, MaglevController) else \
+        (lambda: ctrl.sensor_fault)
+    drain = ctrl.sensors.drain_events if isinstance(ctrl, MaglevController) else ctrl.drain_events
+    for _ in range(wait):
+        ctrl.step(h, (0.0,) * 4, (0.0,) * 4, P.z0, mode_at(0.0))
+    n = int(round(seconds / h))
+    rows, events, contact = np.empty((n, 15)), [], 0
+    e_prev = (0.0,) * 4
+    for k in range(n):
+        t = k * h
+        gaps = list(plant.gaps)
+        if fault:
+            gaps = fault(t, gaps)
+        e = ctrl.step(h, gaps, plant.currents, zref_at(t), mode_at(t))
+        d = dist.at(t + h)
+        plant.step(h, PlantInputs(e_prev if delay else e, d.F_z, d.T_alpha, d.T_beta, d.m_load,
+                                  d.x_load, d.y_load))
+        e_prev = e
+        rows[k] = (*plant.gaps, *plant.currents, *e, ctrl.Fd_hat, ctrl.z_star, fault_code())
+        events.extend((k, m) for m in drain())
+        contact = max(contact, plant.contact)
+    return rows, events, contact
+
+
+def compare_runs(lib, name):
+    seconds, ckw, pkw, dkw, mode, z_ref, fault, h, delay = SCENARIOS[name]
+    ref, ev_ref, contact = run(python_controller(**ckw), seconds, pkw, dkw, mode, z_ref, fault,
+                                 h, delay)
+    got, ev_got, _ = run(cc.CController(lib, P, **ckw), seconds, pkw, dkw, mode, z_ref,
+                                 fault, h, delay)
+    diff = np.abs(got - ref)
+    return {"gap": diff[:, 0:4].max(), "current": diff[:, 4:8].max(), "voltage": diff[:, 8:12].max(),
+            "Fd_hat": diff[:, 12].max(), "z_star": diff[:, 13].max(),
+            "fault codes equal": bool((got[:, 14] == ref[:, 14]).all()),
+            "events equal": ev_got == ev_ref, "events": ev_ref, "ref": ref,
+            "contact": contact}
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_closed_loop_sample_by_sample(lib, name):
+    r = compare_runs(lib, name)
+    assert r["gap"] <= 10e-9, f"gaps differ by {r['gap']:.3g} m"
+    assert r["current"] <= 10e-6, f"currents differ by {r['current']:.3g} A"
+    assert r["voltage"] <= 1e-3, f"voltages differ by {r['voltage']:.3g} V"
+    assert r["Fd_hat"] <= 1e-6 * 20.0 and r["z_star"] <= 10e-9
+    assert r["fault codes equal"] and r["events equal"]
+    ref = r["ref"]
+    if "sensor" in name:   # the fault was seen, and the scenario levitated
+        assert ref[-1, 14] in (2, 3) and r["events"]
+    assert np.isfinite(ref).all()
+    assert r["contact"] == 0, "the scenario should levitate throughout"
+
+
+def test_a_step_of_several_samples_is_the_same(lib):
+    """h = 5 Ts with the inputs held (the loop itself would not levitate so: the measurements of a
+    1 ms closed loop, every fifth, are fed to both controllers in 5 ms steps)."""
+    seconds, ckw, pkw, dkw, mode, z_ref, fault, h, delay = SCENARIOS["zero-power, 20 N step (fig. 7)"]
+    ref, _, _ = run(python_controller(), 1.5, pkw, dkw, mode, z_ref, None, H, 0)
+    py, c = python_controller(), cc.CController(lib, P)
+    worst = 0.0
+    for row in ref[::5]:
+        e_py = py.step(5 * H, row[0:4], row[4:8], P.z0, ZERO_POWER)
+        e_c = c.step(5 * H, row[0:4], row[4:8], P.z0, ZERO_POWER)
+        worst = max(worst, np.abs(np.subtract(e_c, e_py)).max(), abs(c.Fd_hat - py.Fd_hat) / 20.0)
+    assert worst < 1e-6            # measured 5.8e-8 V (the issue allows 1 mV)
+
+
+def test_the_wait_for_a_first_measurement_is_the_same(lib):
+    """Unconnected inputs (all zero) for 5 steps: both wait with zero voltage, then levitate alike."""
+    args = (1.0, {}, {"F_step": 20.0, "t_step": 0.5}, SEMI_ZERO_POWER, P.z0, None, H, 0)
+    py = MaglevController(P)
+    c = cc.CController(lib, P)
+    before = c.get_state()
+    c.step(H, (0.0,) * 4, (0.0,) * 4, P.z0, SEMI_ZERO_POWER)
+    assert c.get_state() == before and c.voltages == (0.0,) * 4
+    ref, _, _ = run(py, *args, wait=5)
+    got, _, _ = run(c, *args, wait=5)
+    assert np.abs(got[:, :4] - ref[:, :4]).max() < 10e-9
+    assert np.abs(got[:, 8:12] - ref[:, 8:12]).max() < 1e-3
+
+
+# -- the state is plain data -----------------------------------------------------------------------
+def test_a_copy_of_the_state_continues_identically_to_the_bit(lib):
+    """memcpy of the struct mid-run (after a cell change and a mode change are behind and ahead)."""
+    plant = MaglevPlant(z_start=5e-3)
+    a = cc.CController(lib, P)
+    zref = step_at(0.3, 5e-3, 7e-3)
+
+    def loop(ctrl, plant, k0, k1):
+        out = []
+        for k in range(k0, k1):
+            t = k * H
+            e = ctrl.step(H, plant.gaps, plant.currents, zref(t), 0 if t < 0.6 else 2)
+            plant.step(H, PlantInputs(e))
+            o = ctrl.outputs()
+            out.append((*o.e, o.Fd_hat, o.z_star, o.z_hat, o.dz_hat, o.T_alpha_hat, o.T_beta_hat,
+                        o.gap_residual, o.sensor_fault))
+        return out
+
+    loop(a, plant, 0, 450)
+    snapshot, plant_state = a.get_state(), plant.get_state()
+    b = cc.CController(lib, P, tau=0.08)          # another instance, other parameters: all replaced
+    b.set_state(snapshot)
+    plant_b = MaglevPlant(z_start=5e-3)
+    plant_b.set_state(plant_state)
+    out_a = loop(a, plant, 450, 900)
+    out_b = loop(b, plant_b, 450, 900)
+    assert out_a == out_b                          # == on floats: identical bits (no NaN here)
+    assert a.get_state() == b.get_state()
+    # and a rollback: the snapshot put back into a replays the same samples again
+    a.set_state(snapshot)
+    plant.set_state(plant_state)
+    assert loop(a, plant, 450, 900) == out_b
+
+
+# -- refusals -------------------------------------------------------------------------------------
+BAD = [dict(Ts=0.0), dict(Ts=0.02), dict(Ts=float("nan")), dict(tau=0.005), dict(tau=20.0),
+       dict(fc=-0.1), dict(fc=600.0), dict(e_max=0.0), dict(e_max=float("inf")),
+       dict(delay_steps=2), dict(i_min=-20.0), dict(i_min=0.5), dict(i_max=0.0),
+       dict(i_max=5e3), dict(z_min=-1e-3), dict(z_max=3e-3), dict(z_max=0.013),
+       dict(params=P.with_(m=0.0)), dict(params=P.with_(R=float("nan"))),
+       dict(params=P.with_(L=1e6)), dict(params=P.with_(z0=0.013)),
+       dict(params=P.with_(k_force=-1.0)), dict(gap_sensor_min=-1e-3, gap_sensor_max=10e-3),
+       dict(gap_sensor_min=8e-3, gap_sensor_max=6e-3)]
+
+
+@pytest.mark.parametrize("kw", BAD, ids=lambda kw: ",".join(
+    f"{k}={v}" if k != "params" else "plant" for k, v in kw.items()))
+def test_bad_parameters_are_refused_with_the_python_message(lib, kw):
+    with pytest.raises(ValueError) as py:
+        python_controller(**dict(kw))
+    kw = dict(kw)
+    params = kw.pop("params", P)
+    with pytest.raises(cc.NativeError) as c:
+        cc.CController(lib, params, **kw)
+    if "gap_sensor_min" in kw:   # the FMU's own message (GapSensorMonitor's is about lo, hi)
+        lo, hi = kw["gap_sensor_min"], kw["gap_sensor_max"]
+        assert str(c.value) == (f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are "
+                                f"out of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
+    else:
+        assert str(c.value) == str(py.value)
+
+
+@pytest.mark.parametrize("name", ["observer", "integral"])
+def test_flags_other_than_0_or_1_are_refused(lib, name):
+    """The FMU's Integer flags (the pythonfmu slave's message)."""
+    import ctypes
+    p = cc._params(lib, P)
+    setattr(p, name, 2)
+    buf, msg = ctypes.create_string_buffer(lib.state_size), ctypes.create_string_buffer(256)
+    assert lib.lib.mgl_controller_init(buf, ctypes.byref(p), msg, 256) != 0
+    assert msg.value.decode() == f"parameter {name} = 2 is out of range: allowed 0 or 1"
+
+
+@pytest.mark.parametrize("h", [1.5e-3, 0.0, -1e-3, float("nan"), float("inf"), 1e-13])
+def test_steps_that_are_not_whole_samples_are_refused_and_change_nothing(lib, h):
+    py, c = MaglevController(P), cc.CController(lib, P)
+    c.step(H, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    before = c.get_state()
+    with pytest.raises(cc.NativeError) as err:
+        c.step(h, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    assert c.get_state() == before
+    if math.isfinite(h):
+        with pytest.raises(ValueError) as ref:
+            py.step(h, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+        assert str(err.value) == str(ref.value)
+    else:
+        assert str(err.value).startswith(f"step size {h!r} s is not a whole number of sample periods")
+
+
+def test_bad_mode_and_non_finite_inputs_are_refused_and_change_nothing(lib):
+    c = cc.CController(lib, P)
+    c.step(H, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    before = c.get_state()
+    with pytest.raises(cc.NativeError) as err:
+        c.step(H, (P.z0,) * 4, (0.0,) * 4, P.z0, 3)
+    with pytest.raises(ValueError) as ref:
+        MaglevController(P).sample((P.z0,) * 4, (0.0,) * 4, P.z0, 3)
+    assert str(err.value) == str(ref.value)
+    with pytest.raises(cc.NativeError, match="input gap3 = nan is not a finite number"):
+        c.step(H, (P.z0, P.z0, float("nan"), P.z0), (0.0,) * 4, P.z0, 0)
+    with pytest.raises(cc.NativeError, match="input i2 = inf is not a finite number"):
+        c.step(H, (P.z0,) * 4, (0.0, float("inf"), 0.0, 0.0), P.z0, 0)
+    assert c.get_state() == before
+    c.step(H, (P.z0,) * 4, (0.0,) * 4, float("nan"), 0)   # a NaN command: the last one is held
+    assert c.z_star == pytest.approx(P.z0, abs=1e-12)
+
+
+# -- warnings and sanitizers ------------------------------------------------------------------------
+@needs_cc
+def test_sources_compile_warning_free_with_strict_flags(tmp_path):
+    for src in cc.SOURCES:
+        res = subprocess.run([cc.compiler(), *cc.CFLAGS, "-Wshadow", "-Wconversion", "-Wno-sign-conversion",
+                              f"-I{ROOT / 'native' / 'common'}", f"-I{ROOT / 'native' / 'controller'}",
+                              "-c", str(src), "-o", str(tmp_path / (src.stem + ".o"))],
+                             capture_output=True, text=True)
+        assert res.returncode == 0 and res.stderr == "", f"{src.name}:\n{res.stderr}"
+
+
+_SAN_SCRIPT = r"""
+import sys
+sys.path.insert(0, sys.argv[1])
+import controller_ctypes as cc
+from maglev.plant import MaglevPlant, PlantInputs
+from maglev.parameters import MagnetParameters
+lib = cc.Library(sys.argv[2])
+P = MagnetParameters()
+for kw, mode in (({}, 2), ({"disturbance_observer": False}, 0), ({"integral": False}, 0),
+                 ({"delay_steps": 1}, 1)):
+    plant, c = MaglevPlant(z_start=5e-3), cc.CController(lib, P, **kw)
+    for k in range(600):
+        g = list(plant.gaps)
+        if k > 300: g[1] = 5e-3
+        e = c.step(1e-3 if k % 7 else 3e-3, g, plant.currents, 5e-3 if k < 200 else 7e-3, mode)
+        plant.step(1e-3 if k % 7 else 3e-3, PlantInputs(e))
+    c.drain_events()
+    for bad in ({"Ts": 0.0}, {"tau": -1.0}):
+        try:
+            cc.CController(lib, P, **bad)
+        except ValueError:
+            pass
+print("sanitized run ok")
+"""
+
+
+@needs_cc
+def test_the_law_runs_clean_under_address_and_undefined_behaviour_sanitizers(tmp_path):
+    path, warnings = cc.build(tmp_path, sanitize=True)
+    assert warnings == ""
+    runtime = subprocess.run([cc.compiler(), "-print-file-name=libasan.so"], capture_output=True,
+                             text=True).stdout.strip()
+    if not os.path.isabs(runtime):
+        pytest.skip("the compiler has no AddressSanitizer runtime")
+    env = dict(os.environ, LD_PRELOAD=runtime, ASAN_OPTIONS="detect_leaks=0:abort_on_error=1",
+               UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1")
+    res = subprocess.run([sys.executable, "-c", _SAN_SCRIPT, str(ROOT / "native"), str(path)],
+                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert res.returncode == 0 and "sanitized run ok" in res.stdout, res.stderr[-3000:]
+    assert "runtime error" not in res.stderr
+
+
+if __name__ == "__main__":
+    library = cc.Library(cc.build()[0])
+    print(f"{'scenario':45s} {'gap [m]':>10s} {'current [A]':>12s} {'voltage [V]':>12s} "
+          f"{'Fd_hat [N]':>11s}  events")
+    for scenario in SCENARIOS:
+        r = compare_runs(library, scenario)
+        print(f"{scenario:45s} {r['gap']:10.2g} {r['current']:12.2g} {r['voltage']:12.2g} "
+              f"{r['Fd_hat']:11.2g}  {len(r['events'])} {'equal' if r['events equal'] else 'DIFFER'}")
