@@ -96,8 +96,13 @@ scipy (fmpy, OMSimulator's Python API), or a C host started with the Python libr
 """
 
 
-def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> dict[str, Path]:
+def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None,
+          native: bool | None = None) -> dict[str, Path]:
     """Build the FMUs into ``out``; returns {name: path}.
+
+    With ``native`` (default: when all three FMUs are built) it also writes the native C
+    FMUs, FMI 2.0 and 3.0 (``build_fmu.native``: MaglevPlantC.fmu, MaglevPlantC3.fmu, ...);
+    without a C compiler it says so on stderr and builds the rest.
 
     With ``system`` (default: when all three FMUs are built) it also writes,
     from them and ``system.wiring``, the SSP file ``MaglevSystem.ssp``
@@ -122,6 +127,16 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> di
         built[name] = path
     if system is None:
         system = set(names or FMUS) == set(FMUS)
+    if native is None:
+        native = set(names or FMUS) == set(FMUS)
+    if native:
+        import sys
+
+        from .native import NoCompiler, build_native
+        try:
+            built.update(build_native(out))
+        except NoCompiler as err:
+            print(f"native FMUs not built: {err}", file=sys.stderr)
     if system:
         from .container import CONTAINER_NAME, MODEL_NAME, write_container
         from .ssp import SSP_NAME, SYSTEM_NAME, write_ssp
