@@ -50,6 +50,10 @@ typedef struct {
 /** The FMU's defaults (Table 1, Ts 1 ms, tau 0.05 s, fc 0.5 Hz, e_max 24 V, i_min -0.8 E_PM/N, ...). */
 void mgl_controller_default_params(MglControllerParams *p);
 
+/** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
+ *  another build of the law is refused rather than misread. */
+#define MGL_CONTROLLER_STATE_VERSION 1
+
 /** The whole state of one controller. Plain data, no pointers: copy it with memcpy. */
 typedef struct MglController {
     MglControllerParams p;
