@@ -74,6 +74,45 @@ def python_controller(**kw) -> MaglevController:
     return c
 
 
+# -- the constants the C law copies ------------------------------------------------------------
+def header_constants() -> dict:
+    """The numeric #defines of the law's headers."""
+    import re
+    out = {}
+    for h in cc.HEADERS:
+        for name, value in re.findall(r"^#define (MGL_\w+) ([-+0-9.e]+)\b", h.read_text(), re.M):
+            out[name] = float(value)
+    return out
+
+
+def test_the_constants_of_the_c_law_are_the_python_s():
+    import maglev.controller as ctl
+    import maglev.parameters as par
+    import maglev.sensors as sen
+    h = header_constants()
+    pairs = {"MGL_CELL_GAP": ctl.CELL_GAP, "MGL_CELL_CURRENT": ctl.CELL_CURRENT,
+             "MGL_HYSTERESIS": ctl.HYSTERESIS, "MGL_SCHEDULE_TAU": ctl.SCHEDULE_TAU,
+             "MGL_CURRENT_LIMIT_TAU": ctl.CURRENT_LIMIT_TAU,
+             "MGL_VOLTAGE_DISTURBANCE": float(design.VOLTAGE_DISTURBANCE),
+             "MGL_SENSOR_MIN": sen.SENSOR_MIN, "MGL_SENSOR_MAX": sen.SENSOR_MAX,
+             "MGL_PARITY_TOL": sen.PARITY_TOL, "MGL_JUMP_TOL": sen.JUMP_TOL,
+             "MGL_FROZEN_EPS": sen.FROZEN_EPS, "MGL_MOVE_EPS": sen.MOVE_EPS,
+             "MGL_FROZEN_TIME": sen.FROZEN_TIME, "MGL_RECOVER_TIME": sen.RECOVER_TIME,
+             "MGL_PERSIST_TIME": sen.PERSIST_TIME, "MGL_G": par.G, "MGL_M": par.M,
+             "MGL_J": par.J, "MGL_N_TURNS": par.N_TURNS, "MGL_R_COIL": par.R_COIL,
+             "MGL_L_COIL": par.L_COIL, "MGL_Z0": par.Z0, "MGL_S_POLE": par.S_POLE,
+             "MGL_E_PM": par.E_PM, "MGL_L_PM": par.L_PM, "MGL_D_POLE": par.D_POLE,
+             "MGL_GAP_STOPS": par.GAP_STOPS}
+    for name, value in pairs.items():
+        assert h[name] == value, name
+    # the observer's speeds and KNV0's iterations, as design_dof calls place_poles
+    import inspect
+    src = (ROOT / "native" / "controller" / "design.c").read_text()
+    speeds = ", ".join(repr(float(s)) for s in design.OBSERVER_SPEEDS)
+    assert f"MGL_OBSERVER_SPEEDS[MGL_N_OBSERVER_SPEEDS] = {{{speeds}}}" in src
+    assert "maxiter=%d)" % h["MGL_KNV0_MAXITER"] in inspect.getsource(design.design_dof)
+
+
 # -- the design -------------------------------------------------------------------------------
 def exact_kessler_poles(order, tau, gamma=2.0):
     """Kessler's poles in closed form (gamma = 2), in kessler_poles' order: what the C uses."""
@@ -263,6 +302,8 @@ def test_closed_loop_sample_by_sample(lib, name):
         assert ref[-1, 14] in (2, 3) and r["events"]
     assert np.isfinite(ref).all()
     assert r["contact"] == 0, "the scenario should levitate throughout"
+    if "saturation" in name:   # the limit binds (it needs 1.92 V)
+        assert (np.abs(np.abs(ref[:, 8]) - 1.9) < 1e-12).sum() >= 5
 
 
 def test_a_step_of_several_samples_is_the_same(lib):

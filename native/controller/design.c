@@ -9,7 +9,6 @@
 
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "magnet.h"
@@ -374,10 +373,15 @@ int mgl_ackermann(int n, const double *A, const double *B, const double *pre, co
 
 /* ---- KNV0 (scipy.signal.place_poles, real poles) ---------------------------------------------- */
 
-static int cmp_double(const void *a, const void *b)
+/* ascending, in place (insertion sort: a handful of poles, no library call, no allocation) */
+static void sort_ascending(int n, double *x)
 {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    int i, j;
+    for (i = 1; i < n; i++) {
+        double v = x[i];
+        for (j = i - 1; j >= 0 && x[j] > v; j--) x[j + 1] = x[j];
+        x[j + 1] = v;
+    }
 }
 
 
@@ -392,7 +396,7 @@ int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *
     const int rank = 2;
     if (n < 3 || n > LD - 1) return 1;
     memcpy(poles, poles_in, sizeof(double) * (size_t)n);
-    qsort(poles, (size_t)n, sizeof(double), cmp_double);
+    sort_ascending(n, poles);
     for (i = 1; i < n; i++)
         if (poles[i] == poles[i - 1]) return 1;   /* repeated more often than rank(B) = ... */
     /* step A: QR of B; u0 = u[:, :2], u1 = u[:, 2:], z = R[:2, :] */
