@@ -315,56 +315,88 @@ def _platform(fmi_version: int) -> tuple[str, str]:
     return folder, suffix
 
 
-def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict: bool = False,
-                   extra_flags=()) -> str:
-    """Compile ``sources`` into the shared library ``out``; returns the compiler's warnings.
+def _run(cmd, what: str, cwd=None) -> str:
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd)
+    if r.returncode != 0:
+        raise RuntimeError(f"compiling {what} failed:\n{' '.join(cmd)}\n{r.stdout}{r.stderr}")
+    return r.stderr.strip()
 
-    Raises ``NoCompiler`` without a compiler, ``RuntimeError`` (with the compiler's output) if
-    the compilation fails (with ``strict``: on any warning too).
-    """
+
+def _need_compiler(cc: str | None) -> str:
     cc = cc or find_compiler()
     if cc is None:
         raise NoCompiler("no C compiler found ($CC, cc, gcc): the native FMUs (MaglevPlantC.fmu, ...) "
                          "need one to compile their binaries; install one (e.g. apt install gcc) and "
                          "run python -m build_fmu again. The pythonfmu FMUs are built all the same.")
+    return cc
+
+
+def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict: bool = False,
+                   extra_flags=()) -> str:
+    """Compile ``sources`` into the shared library ``out``; returns the compiler's warnings.
+
+    The sources are compiled from a flat copy, as ``fmpy compile`` compiles them from sources/.
+    Raises ``NoCompiler`` without a compiler, ``RuntimeError`` (with the compiler's output) if
+    the compilation fails (with ``strict``: on any warning too).
+    """
+    cc = _need_compiler(cc)
     with tempfile.TemporaryDirectory(prefix="native_src_") as tmp:
-        # compiled from a flat copy, as fmpy compile does from sources/
         for f in sources:
             shutil.copy2(f, Path(tmp) / f.name)
         cmd = [*cc.split(), *CFLAGS, *(["-Werror"] if strict else []), *extra_flags, "-o", str(out),
                *sorted(str(Path(tmp) / f.name) for f in sources if f.suffix == ".c"), "-lm"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(f"compiling {out.name} failed:\n{' '.join(cmd)}\n{r.stdout}{r.stderr}")
-    return r.stderr.strip()
+        return _run(cmd, out.name)
 
 
-def build_native_fmu(name: str, fmi_version: int, out_dir: Path, cc: str | None = None,
-                     strict: bool = False) -> Path:
-    """Build one native FMU (``name`` a key of MODELS) for FMI 2.0 or 3.0; returns its path."""
-    model, twin, _ = MODELS[name]
-    identifier = name if fmi_version == 2 else name + FMI3_SUFFIX
-    cfg = read_config(model)
-    files = source_files(model, fmi_version)
-    names = [f.name for f in files]
+def _write_fmu(path: Path, cfg: ModelConfig, identifier: str, twin: str, fmi_version: int,
+               files: list[Path], lib: Path) -> None:
     folder, suffix = _platform(fmi_version)
-    with tempfile.TemporaryDirectory(prefix=f"native_{identifier}_") as tmp:
-        lib = Path(tmp) / f"{identifier}{suffix}"
-        warnings = compile_binary(files, lib, cc, strict)
-        if warnings:
-            print(f"warnings compiling {identifier}:\n{warnings}", file=sys.stderr)
-        path = Path(out_dir) / f"{identifier}.fmu"
-        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-            if fmi_version == 2:
-                z.writestr("modelDescription.xml", model_description_fmi2(cfg, identifier, names))
-            else:
-                z.writestr("modelDescription.xml", model_description_fmi3(cfg, identifier))
-                z.writestr("sources/buildDescription.xml", build_description(identifier, names))
-            z.write(lib, f"binaries/{folder}/{identifier}{suffix}")
-            for f in files:
-                z.write(f, f"sources/{f.name}")
-            z.writestr("documentation/index.html", documentation(cfg, identifier, twin, fmi_version))
-    return path
+    names = [f.name for f in files]
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        if fmi_version == 2:
+            z.writestr("modelDescription.xml", model_description_fmi2(cfg, identifier, names))
+        else:
+            z.writestr("modelDescription.xml", model_description_fmi3(cfg, identifier))
+            z.writestr("sources/buildDescription.xml", build_description(identifier, names))
+        z.write(lib, f"binaries/{folder}/{identifier}{suffix}")
+        for f in files:
+            z.write(f, f"sources/{f.name}")
+        z.writestr("documentation/index.html", documentation(cfg, identifier, twin, fmi_version))
+
+
+def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None = None,
+                       strict: bool = False) -> list[Path]:
+    """Build the FMI 2.0 and/or 3.0 FMU of one native model (``name`` a key of MODELS).
+
+    The sources both versions share are compiled once; each version links them with its own
+    fmi2Functions.c or fmi3Functions.c. Returns the FMUs' paths.
+    """
+    cc = _need_compiler(cc)
+    model, twin, _ = MODELS[name]
+    cfg = read_config(model)
+    flags = [*cc.split(), *CFLAGS, *(["-Werror"] if strict else [])]
+    out = []
+    with tempfile.TemporaryDirectory(prefix=f"native_{name}_") as tmp:
+        tmp = Path(tmp)
+        src = tmp / "src"
+        src.mkdir()
+        every = {f.name: f for v in versions for f in source_files(model, v)}
+        for f in every.values():
+            shutil.copy2(f, src / f.name)
+        shared = sorted(n for n in every if n.endswith(".c") and not re.fullmatch(r"fmi\dFunctions\.c", n))
+        warnings = _run([*flags, "-c", *(str(src / n) for n in shared)], name, cwd=tmp) if shared else ""
+        objects = [str(tmp / (n[:-2] + ".o")) for n in shared]
+        for v in versions:
+            identifier = name if v == 2 else name + FMI3_SUFFIX
+            lib = tmp / f"{identifier}{_platform(v)[1]}"
+            w = _run([*flags, "-o", str(lib), str(src / f"fmi{v}Functions.c"), *objects, "-lm"], identifier)
+            warnings = "\n".join(x for x in (warnings, w) if x)
+            path = Path(out_dir) / f"{identifier}.fmu"
+            _write_fmu(path, cfg, identifier, twin, v, source_files(model, v), lib)
+            out.append(path)
+    if warnings:
+        print(f"warnings compiling {name}:\n{warnings}", file=sys.stderr)
+    return out
 
 
 def available_models() -> list[str]:
@@ -379,10 +411,9 @@ def available_models() -> list[str]:
 def build_native(out_dir: Path, names=None, versions=(2, 3), cc: str | None = None,
                  strict: bool = False) -> dict[str, Path]:
     """Build the native FMUs into ``out_dir``; {FMU name: path}. Raises ``NoCompiler``."""
-    cc = cc or find_compiler()
-    if cc is None:
-        compile_binary([], Path(out_dir) / "x")   # raises NoCompiler with the message
-    jobs = [(n, v) for n in (names or available_models()) for v in versions]
-    with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
-        paths = list(pool.map(lambda job: build_native_fmu(job[0], job[1], out_dir, cc, strict), jobs))
+    cc = _need_compiler(cc)
+    names = list(names or available_models())
+    with ThreadPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1))) as pool:
+        paths = [p for ps in pool.map(lambda n: build_native_model(n, out_dir, versions, cc, strict), names)
+                 for p in ps]
     return {p.stem: p for p in paths}

@@ -243,8 +243,8 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
         (void)nValues;                                                                                     \
         CHECK("fmi3" #Call #Type, Mask);                                                                   \
         if (has_time(vr, nvr))                                                                             \
-            return (fmi3Status)fmu_refuse(INST, "fmi3" #Call #Type, "time (value reference %u) is a "      \
-                                          "Float64 variable, not a " #Type, VR_TIME);                      \
+            return (fmi3Status)fmu_refuse(INST, "fmi3" #Call #Type, "time (value reference %u) is of "     \
+                                          "type Float64, not " #Type, VR_TIME);                      \
         return (fmi3Status)fmu_no_such_type(INST, "fmi3" #Call #Type, vr, nvr, values, #Type);             \
     }
 #define GET_SET_NO_SUCH_TYPE(Type) NO_SUCH_TYPE(Get, M_Get, Type, ) NO_SUCH_TYPE(Set, M_Set, Type, const)

@@ -345,7 +345,7 @@ static FmuStatus check_refs(FmuInstance *inst, const char *call, const unsigned 
             return fmu_refuse(inst, call, "value reference %u (at index %zu) is not a variable of %s "
                               "(value references 0 .. %d)", vr[k], k, MODEL_NAME, N_VARIABLES - 1);
         if (fmu_variables[vr[k]].type != type)
-            return fmu_refuse(inst, call, "%s (value reference %u) is a %s variable, not a %s",
+            return fmu_refuse(inst, call, "%s (value reference %u) is of type %s, not %s",
                               fmu_variables[vr[k]].name, vr[k],
                               type_name(inst, fmu_variables[vr[k]].type), type_name(inst, type));
     }
@@ -458,7 +458,7 @@ FmuStatus fmu_no_such_type(FmuInstance *inst, const char *call, const unsigned v
     if (!vr) return fmu_refuse(inst, call, "the value reference array is NULL (nvr = %zu)", nvr);
     if (!values) return fmu_refuse(inst, call, "the value array is NULL (nvr = %zu)", nvr);
     if (vr[0] < (unsigned)N_VARIABLES)
-        return fmu_refuse(inst, call, "%s (value reference %u) is a %s variable, not a %s; %s has no %s "
+        return fmu_refuse(inst, call, "%s (value reference %u) is of type %s, not %s; %s has no %s "
                           "variables", fmu_variables[vr[0]].name, vr[0],
                           type_name(inst, fmu_variables[vr[0]].type), type, MODEL_NAME, type);
     return fmu_refuse(inst, call, "value reference %u is not a variable of %s; it has no %s variables",
