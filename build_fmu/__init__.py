@@ -135,6 +135,8 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None,
         from .native import NoCompiler, build_native
         try:
             built.update(build_native(out))
+            from .native import write_sets
+            built.update({f"FMU set {k}": v for k, v in write_sets(out).items()})
         except NoCompiler as err:
             print(f"native FMUs not built: {err}", file=sys.stderr)
     if system:

@@ -417,3 +417,34 @@ def build_native(out_dir: Path, names=None, versions=(2, 3), cc: str | None = No
         paths = [p for ps in pool.map(lambda n: build_native_model(n, out_dir, versions, cc, strict), names)
                  for p in ps]
     return {p.stem: p for p in paths}
+
+
+def write_sets(out_dir: Path) -> dict[str, Path]:
+    """Folders of FMU sets: ``<out_dir>/<set>/`` for each native set of ``system.wiring.FMU_SETS``.
+
+    Each holds the three FMUs under the pythonfmu names the tools look for (``MaglevPlant.fmu``,
+    ...), as links to (where links cannot be made: copies of) the FMUs in ``out_dir``: the
+    native ones for the set's instances, the pythonfmu ones for the others. So every tool that
+    takes a folder of FMUs (``--fmus``: the master, the experiments, the report, the long run,
+    the benchmark, the SSP and container builders) runs a set with no option of its own:
+    ``python -m cosim report --fmus build/fmus/native``.
+    """
+    from system.wiring import COMPONENTS, FMU_SETS, fmu_paths
+    out_dir = Path(out_dir)
+    made = {}
+    for name, native in FMU_SETS.items():
+        if not native:
+            continue
+        folder = out_dir / name
+        folder.mkdir(exist_ok=True)
+        for inst, src in fmu_paths(out_dir, native=native).items():
+            link = folder / f"{COMPONENTS[inst]}.fmu"
+            if link.is_symlink() or link.exists():
+                link.unlink()
+            try:
+                link.symlink_to(Path("..") / src.name)
+            except OSError:
+                shutil.copy2(src, link)
+        made[name] = folder
+    return made
+
