@@ -1,0 +1,135 @@
+"""``python -m cosim.bench.native``: what the native FMUs cost, side by side in one run.
+
+Figures, each the fastest of ``--repeat`` interleaved runs (the machine is shared), of the
+zero-power experiment with a 20 N step (``system.scenarios.fig7``, stretched to
+``--stop-time``) at a 1 ms communication step:
+
+- the three native FMUs in the project's master (``cosim.engine.master.simulate``, Gauss-Seidel)
+  and three do-nothing native FMUs there (``native/models/null``: the same variables and generic
+  layer, no model), their ratio (target: at least 40x real time, at most 1.3x the floor);
+- the same closed loop in C (``examples/c_host/native_loop.c``, no Python in the process;
+  target: at least 500x real time);
+- the pythonfmu set in the master beside them (a shorter run: it is slower).
+
+The real-time factor is simulated time over the wall time of the stepping (the master's
+``Result.wall_time`` includes instantiation and initialisation; the stepping alone is timed
+here as wall time minus that of a zero-length run).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+from build_fmu.native import MODELS, find_compiler, read_config, source_files, NATIVE
+from system import scenarios
+from system.wiring import COMPONENTS, DEFAULT_FMU_DIR, FmuSet
+
+ROOT = Path(__file__).resolve().parents[2]
+HOST = ROOT / "examples" / "c_host" / "native_loop.c"
+
+
+def build_null_set(fmu_dir: Path, out: Path) -> Path:
+    """Three do-nothing native FMUs (the native FMUs with native/models/null/model.c) in ``out``,
+    under the pythonfmu names, so the master drives them as it drives the real ones."""
+    from build_fmu import native as nb
+    out.mkdir(parents=True, exist_ok=True)
+    for inst, model_name in COMPONENTS.items():
+        name = model_name + "C"
+        model = MODELS[name][0]
+        files = [f for f in source_files(model, 2) if f.name != "model.c"] + [NATIVE / "models" / "null" / "model.c"]
+        with tempfile.TemporaryDirectory() as tmp:
+            lib = Path(tmp) / f"{name}.so"
+            nb.compile_binary(files, lib)
+            path = out / f"{model_name}.fmu"
+            nb._write_fmu(path, read_config(model), name, model_name, 2, files, lib)
+    return out
+
+
+def _master_rtfs(runs: dict, repeat: int) -> dict:
+    """{name: real-time factor} of master runs {name: (scenario, fmu_dir)}, interleaved.
+
+    The stepping alone is timed: the wall time of the scenario minus that of a run of a tenth
+    of its length (instantiation, initialisation and setup cancel), the fastest of ``repeat``.
+    """
+    from cosim.engine.master import simulate
+    best = {name: float("inf") for name in runs}
+    for sc, fmu_dir in runs.values():     # warm up: imports, first loads
+        simulate(dataclasses.replace(sc, stop_time=sc.start_time + 0.05), fmu_dir, keep=False)
+    for _ in range(repeat):
+        for name, (sc, fmu_dir) in runs.items():
+            short = dataclasses.replace(sc, stop_time=sc.start_time + 0.1 * (sc.stop_time - sc.start_time))
+            t0 = time.perf_counter()
+            simulate(short, fmu_dir, keep=False)
+            t1 = time.perf_counter()
+            simulate(sc, fmu_dir, keep=False)
+            t2 = time.perf_counter()
+            best[name] = min(best[name], (t2 - t1) - (t1 - t0))
+    return {name: 0.9 * (runs[name][0].stop_time - runs[name][0].start_time) / best[name] for name in runs}
+
+
+def _c_loop_rtf(fmu_dir: Path, stop: float, repeat: int, work: Path) -> float:
+    host = work / "native_loop"
+    subprocess.run(["gcc", "-std=c99", "-O2", f"-I{ROOT / 'native' / 'fmi'}", "-o", str(host), str(HOST), "-ldl"],
+                   check=True)
+    dirs = []
+    for model in COMPONENTS.values():
+        d = work / (model + "C")
+        with zipfile.ZipFile(fmu_dir / f"{model}C.fmu") as z:
+            z.extractall(d)
+    dirs = [str(work / (COMPONENTS[i] + "C")) for i in ("plant", "controller", "disturbance")]
+    best = 0.0
+    for _ in range(repeat):
+        r = subprocess.run([str(host), *dirs, str(stop), "0.001", "--every", "0", "controller.mode=1",
+                            "disturbance.F_step=20", "disturbance.t_step=1"], env={}, capture_output=True,
+                           text=True, check=True)
+        best = max(best, float(re.search(r"real-time factor: ([\d.]+)", r.stderr).group(1)))
+    return best
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m cosim.bench.native", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
+    ap.add_argument("--stop-time", type=float, default=10.0, help="simulated seconds of the master runs")
+    ap.add_argument("--repeat", type=int, default=5, help="interleaved runs; the fastest counts")
+    ap.add_argument("--no-pythonfmu", action="store_true", help="leave out the pythonfmu set")
+    args = ap.parse_args(argv)
+    if find_compiler() is None or shutil.which("gcc") is None:
+        print("cosim.bench.native: needs a C compiler (gcc)", file=sys.stderr)
+        return 2
+    sc = dataclasses.replace(scenarios.fig7(), stop_time=args.stop_time)
+    load = open("/proc/loadavg").read().split()[0] if Path("/proc/loadavg").exists() else "?"
+    with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
+        tmp = Path(tmp)
+        null = build_null_set(args.fmus, tmp / "null")
+        runs = {"native": (sc, FmuSet(args.fmus, "native")), "floor": (sc, null)}
+        if not args.no_pythonfmu:
+            runs["pythonfmu"] = (dataclasses.replace(sc, stop_time=min(args.stop_time, 2.0)), args.fmus)
+        rtf = _master_rtfs(runs, args.repeat)
+        native, floor, py = rtf["native"], rtf["floor"], rtf.get("pythonfmu")
+        c_loop = _c_loop_rtf(args.fmus, max(args.stop_time, 20.0), args.repeat, tmp)
+    h = 1e-3
+    rows = [("native FMUs, project's master", native, ">= 40x"),
+            ("do-nothing native FMUs, project's master", floor, ""),
+            ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 500x")]
+    if py is not None:
+        rows.append(("pythonfmu FMUs, project's master", py, ""))
+    print(f"native FMUs: zero-power 20 N step, 1 ms steps, {args.stop_time:g} s in the master "
+          f"(fastest of {args.repeat}); load average at start {load} on {__import__('os').cpu_count()} cores")
+    print(f"{'run':52s} {'real-time factor':>17s} {'us per step':>12s}  target")
+    for name, rtf, target in rows:
+        print(f"{name:52s} {rtf:16.1f}x {1e6 * h / rtf:12.1f}  {target}")
+    print(f"{'native / do-nothing native in the master (cost ratio)':52s} {floor / native:16.2f}x {'':12s}  <= 1.3x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
