@@ -9,6 +9,8 @@ all of cosim.paper.experiments on every set (``FMU set`` folders written by buil
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -47,7 +49,27 @@ def test_native_sets_follow_the_pythonfmu_trajectories(fmu_dir, references, fmu_
         assert np.array_equal(ref["plant.contact"], res["plant.contact"])
 
 
+def _columns(csv_path, names):
+    """The named columns of a results CSV (other columns may hold text), as float arrays."""
+    import csv
+    with open(csv_path, newline="") as f:
+        rows = list(csv.reader(f))
+    header = [h.strip() for h in rows[0]]
+    if not all(n in header for n in names):
+        return None
+    idx = [header.index(n) for n in names]
+    data = np.array([[float(r[i]) for i in idx] for r in rows[1:]])
+    return {n: data[:, k] for k, n in enumerate(names)}
+
+
+_COLUMNS = [*(f"plant.gap{k}" for k in range(1, 5)), *(f"plant.i{k}" for k in range(1, 5)),
+            *(f"controller.e{k}" for k in range(1, 5))]
+
+
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("NATIVE_EQUIVALENCE_ALL"),
+                    reason="all experiments on every FMU set take about 15 minutes: "
+                           "set NATIVE_EQUIVALENCE_ALL=1 to run them")
 def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
     from cosim.paper.experiments import EXPERIMENTS
     for name, exp in EXPERIMENTS.items():
@@ -56,10 +78,12 @@ def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
             got = exp.run(fmu_dir / fmu_set, tmp_path / fmu_set / name, {})
             assert [(f.claim, f.ok) for f in got.findings] == [(f.claim, f.ok) for f in ref.findings], \
                 (name, fmu_set)
+            assert len(ref.csvs) == len(got.csvs)
             for csv_ref, csv_got in zip(ref.csvs, got.csvs):
-                from fmpy.util import read_csv
-                a, b = read_csv(str(csv_ref)), read_csv(str(csv_got))
-                if "plant.gap1" in a.dtype.names:
+                a, b = _columns(csv_ref, _COLUMNS), _columns(csv_got, _COLUMNS)
+                if a is not None:
                     gap, cur, volt = gaps_currents_voltages(a, b)
+                    print(f"{name} {fmu_set} {csv_ref.name}: gap {gap:.2g} m, current {cur:.2g} A, "
+                          f"voltage {volt:.2g} V")
                     assert gap <= GAP_TOL and cur <= CURRENT_TOL and volt <= VOLTAGE_TOL, \
                         (name, fmu_set, csv_ref.name, gap, cur, volt)
