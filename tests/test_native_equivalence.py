@@ -1,0 +1,89 @@
+"""Equivalence of the native FMUs and their pythonfmu twins, measured on the paper's experiments.
+
+Each native FMU in place of its twin (the others unchanged), and all three native together,
+give the same trajectories as the pythonfmu set: gaps within 10 nm, currents within 10 uA,
+voltages within 1 mV (the issue's tolerances; measured: about 1e-12 m, 1e-8 A, 1e-8 V, set by
+the controller's design being computed in C to within ~1e-13 of scipy's), and every finding of
+every experiment the same. The quick test runs two scenarios with the master; the slow one runs
+all of cosim.paper.experiments on every set (``FMU set`` folders written by build_fmu).
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from build_fmu.native import find_compiler
+from cosim.engine.master import simulate
+from system import scenarios
+from system.wiring import FMU_SETS, FmuSet
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: no native FMUs")
+
+GAP_TOL, CURRENT_TOL, VOLTAGE_TOL = 10e-9, 10e-6, 1e-3      # m, A, V
+NATIVE_SETS = [name for name, native in FMU_SETS.items() if native]
+
+
+def gaps_currents_voltages(ref, res) -> tuple[float, float, float]:
+    """Largest differences of the plant's gaps [m], its currents [A] and the controller's voltages [V]."""
+    def worst(cols):
+        return max(float(np.max(np.abs(ref[c] - res[c]))) for c in cols)
+    return (worst([f"plant.gap{k}" for k in range(1, 5)]), worst([f"plant.i{k}" for k in range(1, 5)]),
+            worst([f"controller.e{k}" for k in range(1, 5)]))
+
+
+@pytest.fixture(scope="module")
+def references(fmu_dir):
+    return {sc.name: simulate(sc, fmu_dir) for sc in (scenarios.fig7(), scenarios.fig11())}
+
+
+@pytest.mark.parametrize("fmu_set", NATIVE_SETS)
+def test_native_sets_follow_the_pythonfmu_trajectories(fmu_dir, references, fmu_set):
+    for sc in (scenarios.fig7(), scenarios.fig11()):
+        ref = references[sc.name]
+        res = simulate(sc, FmuSet(fmu_dir, fmu_set))
+        assert res.data.dtype.names == ref.data.dtype.names
+        gap, cur, volt = gaps_currents_voltages(ref, res)
+        assert gap <= GAP_TOL and cur <= CURRENT_TOL and volt <= VOLTAGE_TOL, (sc.name, gap, cur, volt)
+        assert np.array_equal(ref["plant.contact"], res["plant.contact"])
+
+
+def _columns(csv_path, names):
+    """The named columns of a results CSV (other columns may hold text), as float arrays."""
+    import csv
+    with open(csv_path, newline="") as f:
+        rows = list(csv.reader(f))
+    header = [h.strip() for h in rows[0]]
+    if not all(n in header for n in names):
+        return None
+    idx = [header.index(n) for n in names]
+    data = np.array([[float(r[i]) for i in idx] for r in rows[1:]])
+    return {n: data[:, k] for k, n in enumerate(names)}
+
+
+_COLUMNS = [*(f"plant.gap{k}" for k in range(1, 5)), *(f"plant.i{k}" for k in range(1, 5)),
+            *(f"controller.e{k}" for k in range(1, 5))]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("NATIVE_EQUIVALENCE_ALL"),
+                    reason="all experiments on every FMU set take about 2 minutes (96 s measured here): "
+                           "set NATIVE_EQUIVALENCE_ALL=1 to run them")
+def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
+    from cosim.paper.experiments import EXPERIMENTS
+    for name, exp in EXPERIMENTS.items():
+        ref = exp.run(fmu_dir, tmp_path / "pythonfmu" / name, {})
+        for fmu_set in NATIVE_SETS:
+            got = exp.run(fmu_dir / fmu_set, tmp_path / fmu_set / name, {})
+            assert [(f.claim, f.ok) for f in got.findings] == [(f.claim, f.ok) for f in ref.findings], \
+                (name, fmu_set)
+            assert len(ref.csvs) == len(got.csvs)
+            for csv_ref, csv_got in zip(ref.csvs, got.csvs):
+                a, b = _columns(csv_ref, _COLUMNS), _columns(csv_got, _COLUMNS)
+                if a is not None:
+                    gap, cur, volt = gaps_currents_voltages(a, b)
+                    print(f"{name} {fmu_set} {csv_ref.name}: gap {gap:.2g} m, current {cur:.2g} A, "
+                          f"voltage {volt:.2g} V")
+                    assert gap <= GAP_TOL and cur <= CURRENT_TOL and volt <= VOLTAGE_TOL, \
+                        (name, fmu_set, csv_ref.name, gap, cur, volt)
