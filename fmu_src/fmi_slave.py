@@ -493,14 +493,19 @@ class ModelSlave(_PythonFmuSlave):
         raise NotImplementedError
 
     def model_state(self):
-        """The model's internal state, for getFMUstate (default: none).
+        """The model's internal state, for getFMUstate: the model's ``get_state()``, or None
+        for a model that has no state (no ``get_state``).
 
         A copy: later steps of the model must not change it.
         """
-        return None
+        get_state = getattr(self.model, "get_state", None)
+        return get_state() if get_state is not None else None
 
     def set_model_state(self, state) -> None:
-        """Restore what ``model_state`` returned, copying it (it may be restored again)."""
+        """Restore what ``model_state`` returned: the model's ``set_state``, which copies it
+        (it may be restored again); nothing for a model without state."""
+        if state is not None:
+            self.model.set_state(state)
 
     # -- FMU state -----------------------------------------------------------------
     def _get_fmu_state(self):

@@ -27,8 +27,7 @@ class LinearMotorDisturbance(Fmi2Slave):
     DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
 
     def create_model(self):
-        v = self.values("parameter")
-        return DisturbanceModel(DisturbanceParameters(**v))
+        return DisturbanceModel(DisturbanceParameters.from_parameters(self.values("parameter")))
 
     def compute(self, current_time, step_size):
         t = self.start_time if current_time is None else current_time + step_size

@@ -63,9 +63,3 @@ class MaglevController(Fmi2Slave):
             self.gap_residual = c.sensors.residual
             for message in c.sensors.drain_events():
                 self.warn(f"t = {current_time:g} s: {message}")
-
-    def model_state(self):
-        return self.model.get_state()
-
-    def set_model_state(self, state):
-        self.model.set_state(state)

@@ -47,10 +47,7 @@ class MaglevPlant(Fmi2Slave):
     DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
 
     def create_model(self):
-        v = self.values("parameter")
-        params = MagnetParameters(**{name: v[name] for name in MAGNET_PARAMETERS.names()})
-        return PlantModel(params, [v[f"pm_scale{k}"] for k in range(1, 5)],
-                          z_start=v["z_start"], h_max=v["h_max"])
+        return PlantModel.from_parameters(self.values("parameter"))
 
     def compute(self, current_time, step_size):
         pl = self.model
@@ -63,9 +60,3 @@ class MaglevPlant(Fmi2Slave):
         self.F_mag = pl.F_mag
         self.P_coil = pl.P_coil
         self.contact = pl.contact
-
-    def model_state(self):
-        return self.model.get_state()
-
-    def set_model_state(self, state):
-        self.model.set_state(state)

@@ -73,8 +73,10 @@ from operator import mul
 from . import geometry
 from .design import VOLTAGE_DISTURBANCE, DofDesign, design_dof, dof_model
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
-from .parameters import GAP_STOPS, GAP_TRACK, PARAMETER_INFO, MagnetParameters, check_range
-from .sensors import SENSOR_MAX, SENSOR_MIN, GapSensorMonitor
+from .metadata import refuse_unknown
+from .parameters import (CONTROLLER_PARAMETERS, GAP_TRACK, MAGNET_PARAMETERS,
+                         MagnetParameters, default_i_min)
+from .sensors import GapSensorMonitor
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
 CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
@@ -88,13 +90,8 @@ SCHEDULE_GAPS = (3e-3, 11e-3)
 SCHEDULE_TAU = 2e-3
 #: Time constant with which the current limiter lets a current approach its limit [s].
 CURRENT_LIMIT_TAU = 2e-3
-#: Default lowest coil current, as a fraction of the flux reversal current -E_PM / N [-].
-I_MIN_FRACTION = 0.8
-
-
-def default_i_min(params: MagnetParameters) -> float:
-    """The default lowest coil current [A]: I_MIN_FRACTION of the flux reversal at -E_PM / N."""
-    return I_MIN_FRACTION * (-params.E_PM / params.N)
+# The default lowest coil current, default_i_min, is defined with the controller's parameters
+# (maglev.parameters); it is imported here for the configuration and its readers.
 
 
 # -- the gain schedule's rule ---------------------------------------------------------------
@@ -129,9 +126,13 @@ def within_cell(cell: tuple[int, int], gap: float, current: float) -> bool:
 
 
 # -- settings -------------------------------------------------------------------------------
-#: Names of the controller FMU's parameters beside the nominal plant's (``PARAMETER_INFO``).
-FMU_SETTINGS = ("Ts", "tau", "fc", "e_max", "delay_steps", "observer", "integral", "z_min",
-                "z_max", "i_min", "i_max", "gap_sensor_min", "gap_sensor_max")
+#: The defaults of the settings: the controller FMU's (``maglev.parameters.CONTROLLER_PARAMETERS``).
+_DEFAULT = CONTROLLER_PARAMETERS.defaults()
+#: The settings checked one by one against their declared ranges, in this order (the gap
+#: sensors' range, a pair, is checked after them).
+_CHECKED = ("Ts", "tau", "fc", "e_max", "delay_steps", "i_min", "i_max", "z_min", "z_max")
+#: FMU parameters whose ``ControllerConfig`` field has another name (and is a bool).
+_FLAGS = {"observer": "disturbance_observer", "integral": "integral"}
 
 
 @dataclass(frozen=True)
@@ -176,39 +177,36 @@ class ControllerConfig:
     """
 
     params: MagnetParameters = field(default_factory=MagnetParameters)
-    Ts: float = 1e-3
-    tau: float = 0.05
-    fc: float = 0.5
-    e_max: float = 24.0
-    delay_steps: int = 0
-    disturbance_observer: bool = True
-    integral: bool = True
-    z_min: float = 4e-3
-    z_max: float = 10e-3
+    Ts: float = _DEFAULT["Ts"]
+    tau: float = _DEFAULT["tau"]
+    fc: float = _DEFAULT["fc"]
+    e_max: float = _DEFAULT["e_max"]
+    delay_steps: int = _DEFAULT["delay_steps"]
+    disturbance_observer: bool = bool(_DEFAULT["observer"])
+    integral: bool = bool(_DEFAULT["integral"])
+    z_min: float = _DEFAULT["z_min"]
+    z_max: float = _DEFAULT["z_max"]
     i_min: float | None = None
-    i_max: float = 15.0
-    gap_sensor_min: float = SENSOR_MIN
-    gap_sensor_max: float = SENSOR_MAX
+    i_max: float = _DEFAULT["i_max"]
+    gap_sensor_min: float = _DEFAULT["gap_sensor_min"]
+    gap_sensor_max: float = _DEFAULT["gap_sensor_max"]
 
     def __post_init__(self):
         p = self.params
         if not isinstance(p, MagnetParameters):
             raise TypeError(f"ControllerConfig.params must be MagnetParameters, not {type(p).__name__}")
         p.validate()
-        check_range("Ts", self.Ts, 0.0, 0.01)
-        check_range("tau", self.tau, 10 * self.Ts, 10.0)
-        check_range("fc", self.fc, 0.0, 0.5 / self.Ts, lo_inclusive=True)
-        check_range("e_max", self.e_max, 0.0, 1e4)
-        if self.delay_steps not in (0, 1):
-            raise ValueError(f"parameter delay_steps = {self.delay_steps!r} is out of range: "
-                             f"allowed 0 or 1")
+        # every range is the declared one (CONTROLLER_PARAMETERS); i_min's lower end is the
+        # nominal plant's flux reversal, so its E_PM and N go with the values
         i_min = default_i_min(p) if self.i_min is None else self.i_min
-        check_range("i_min", i_min, -p.E_PM / p.N, 0.0)
-        check_range("i_max", self.i_max, 0.0, 1e3)
-        check_range("z_min", self.z_min, GAP_TRACK, GAP_STOPS)
-        check_range("z_max", self.z_max, self.z_min, GAP_STOPS)
+        values = {name: getattr(self, name) for name in CONTROLLER_PARAMETERS.names()
+                  if name not in _FLAGS}
+        values.update(i_min=i_min, E_PM=p.E_PM, N=p.N)
+        for name in _CHECKED:
+            CONTROLLER_PARAMETERS.check(name, values[name], values)
         lo, hi = self.gap_sensor_min, self.gap_sensor_max
-        if not 0.0 <= lo < hi:
+        if not (CONTROLLER_PARAMETERS["gap_sensor_min"].ok(lo, values)
+                and CONTROLLER_PARAMETERS["gap_sensor_max"].ok(hi, values)):
             raise ValueError(f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are out "
                              f"of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
         object.__setattr__(self, "i_min", i_min)
@@ -229,31 +227,24 @@ class ControllerConfig:
         Parameters
         ----------
         values : mapping
-            FMU parameter name -> value: ``FMU_SETTINGS`` (``observer`` and
-            ``integral`` 0 or 1) and the nominal plant's ``MagnetParameters``
-            names (``PARAMETER_INFO``). A name left out takes its default.
+            FMU parameter name -> value: the names of
+            ``maglev.parameters.CONTROLLER_PARAMETERS`` (``observer`` and
+            ``integral`` 0 or 1) and the nominal plant's ``MAGNET_PARAMETERS``.
+            A name left out takes its default.
 
         Raises
         ------
         ValueError
             For a name the controller FMU does not have, or a value out of range.
         """
-        unknown = sorted(set(values) - set(FMU_SETTINGS) - set(PARAMETER_INFO))
-        if unknown:
-            raise ValueError(f"unknown controller parameter(s) {', '.join(unknown)}: allowed "
-                             f"{', '.join(FMU_SETTINGS + tuple(PARAMETER_INFO))}")
-        for name in ("observer", "integral"):
-            if name in values and values[name] not in (0, 1):
-                raise ValueError(f"parameter {name} = {values[name]!r} is out of range: "
-                                 f"allowed 0 or 1")
-        settings = {name: values[name] for name in FMU_SETTINGS
-                    if name in values and name not in ("observer", "integral")}
-        if "observer" in values:
-            settings["disturbance_observer"] = bool(values["observer"])
-        if "integral" in values:
-            settings["integral"] = bool(values["integral"])
-        params = MagnetParameters(**{name: float(values[name]) for name in PARAMETER_INFO
-                                     if name in values})
+        refuse_unknown(values, (CONTROLLER_PARAMETERS, MAGNET_PARAMETERS), "controller")
+        settings = CONTROLLER_PARAMETERS.pick(values)
+        for name, flag in _FLAGS.items():
+            if name in settings:
+                CONTROLLER_PARAMETERS.check(name, settings[name])
+                settings[flag] = bool(settings.pop(name))
+        params = MagnetParameters(**{name: float(value) for name, value
+                                     in MAGNET_PARAMETERS.pick(values).items()})
         return cls(params=params, **settings)
 
     @property

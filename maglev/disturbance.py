@@ -23,10 +23,11 @@ Parts, each summed in:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from .geometry import S_A
-from .metadata import Range, documented, parameter, table_of
+from .metadata import Range, documented, parameter, refuse_unknown, table_of
 from .parameters import D_POLE
 
 
@@ -82,6 +83,20 @@ class DisturbanceParameters:
         """Raise ``ValueError`` naming the first parameter out of its range."""
         for p in DISTURBANCE_PARAMETERS:
             p.check(getattr(self, p.name))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "DisturbanceParameters":
+        """The parameters of the disturbance FMU's parameter values (the names of
+        ``DISTURBANCE_PARAMETERS``; a name left out takes its default).
+
+        The one mapping from the FMU's parameters to the model, used by the
+        disturbance FMU (``fmu_src/linear_motor_disturbance_slave.py``) and by
+        every plain-Python model of a scenario (``cosim.bench``, ``cosim.paper``).
+        ``ValueError`` for a name the FMU does not have (a value out of range:
+        ``validate``, which ``LinearMotorDisturbance`` calls).
+        """
+        refuse_unknown(values, (DISTURBANCE_PARAMETERS,), "disturbance")
+        return cls(**{name: float(value) for name, value in values.items()})
 
 
 #: The disturbance's parameters (the fields of ``DisturbanceParameters``) with their metadata.

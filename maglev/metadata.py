@@ -143,22 +143,23 @@ class Param:
     @property
     def fmi_min(self):
         """The smallest allowed value (FMI 2.0 ``min``, inclusive), or None if not a constant."""
-        if self.choices is not None:
-            return min(self.choices) if _contiguous(self.choices) else None
-        r = self.range
-        if r is None or r.lo is None or isinstance(r.lo, Bound):
-            return None
-        return r.lo if r.lo_inclusive else math.nextafter(r.lo, math.inf)
+        return self._fmi_end(0)
 
     @property
     def fmi_max(self):
         """The largest allowed value (FMI 2.0 ``max``, inclusive), or None if not a constant."""
+        return self._fmi_end(1)
+
+    def _fmi_end(self, side: int):
+        """The lower (side 0) or upper (side 1) end as an inclusive constant, or None."""
         if self.choices is not None:
-            return max(self.choices) if _contiguous(self.choices) else None
+            return (min, max)[side](self.choices) if _contiguous(self.choices) else None
         r = self.range
-        if r is None or r.hi is None or isinstance(r.hi, Bound):
+        end = None if r is None else (r.lo, r.hi)[side]
+        if end is None or isinstance(end, Bound):
             return None
-        return r.hi if r.hi_inclusive else math.nextafter(r.hi, -math.inf)
+        inclusive = (r.lo_inclusive, r.hi_inclusive)[side]
+        return end if inclusive else math.nextafter(end, (math.inf, -math.inf)[side])
 
 
 def _contiguous(choices) -> bool:
@@ -201,6 +202,10 @@ class ParameterTable:
             if p.name in values:
                 p.check(values[p.name], full)
 
+    def pick(self, values: Mapping) -> dict:
+        """The entries of ``values`` that name a parameter of the table, in declaration order."""
+        return {p.name: values[p.name] for p in self if p.name in values}
+
     def _with_defaults(self, values):
         return {**self.defaults(), **values} if values else self.defaults()
 
@@ -219,6 +224,19 @@ class ParameterTable:
             lines.extend(line.replace(chr(0), " ") for line in textwrap.wrap(
                 text, 88, initial_indent="    ", subsequent_indent="    "))
         return "\n".join(lines)
+
+
+def refuse_unknown(values: Mapping, tables: Iterable[ParameterTable], model: str) -> None:
+    """Raise ``ValueError`` if ``values`` names a parameter that none of ``tables`` declares.
+
+    The message names the unknown names and lists the allowed ones, e.g.
+    ``unknown plant parameter(s) x: allowed m, J_alpha, ...`` (``model``: "plant").
+    """
+    allowed = [name for t in tables for name in t.names()]
+    unknown = sorted(set(values) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown {model} parameter(s) {', '.join(unknown)}: allowed "
+                         f"{', '.join(allowed)}")
 
 
 def parameter(default, unit: str, description: str, range: Range | None = None, **kw):

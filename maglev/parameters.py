@@ -169,9 +169,15 @@ def flux_reversal(p: MagnetParameters) -> float:
     return -p.E_PM / p.N
 
 
+#: Default lowest coil current of the controller, as a fraction of the flux reversal [-].
+I_MIN_FRACTION = 0.8
+
+
 def default_i_min(p: MagnetParameters) -> float:
-    """The default lowest coil current of the controller: 0.8 of the flux reversal [A]."""
-    return 0.8 * flux_reversal(p)
+    """The default lowest coil current of the controller [A]: I_MIN_FRACTION of the flux
+    reversal at -E_PM / N (the one definition: the controller's default and the controller
+    FMU's start value of i_min)."""
+    return I_MIN_FRACTION * flux_reversal(p)
 
 
 #: Settings of ``maglev.controller.MaglevController`` (its nominal plant is a

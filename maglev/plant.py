@@ -25,12 +25,15 @@ error (about 1e-12 m here), and exactly the same when the sub-steps agree.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from . import magnet
 from .disturbance import DisturbanceOutputs
 from .geometry import S_A, S_B
-from .parameters import G, GAP_STOPS, GAP_TRACK, H_MAX, PLANT_PARAMETERS, MagnetParameters
+from .metadata import refuse_unknown
+from .parameters import (G, GAP_STOPS, GAP_TRACK, H_MAX, MAGNET_PARAMETERS, PLANT_PARAMETERS,
+                         MagnetParameters)
 
 #: Contact stiffness of one pole against the track or a stop [N/m].
 CONTACT_STIFFNESS = 2e6
@@ -115,6 +118,35 @@ class MaglevPlant:
         self.x = [z_start, 0.0, 0.0, 0.0, 0.0, 0.0, *flux]
         self._out_of = None
         self.time = 0.0
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "MaglevPlant":
+        """The plant of the plant FMU's parameter values.
+
+        The one mapping from the FMU's parameters to the model's arguments,
+        used by the plant FMU (``fmu_src/maglev_plant_slave.py``) and by every
+        plain-Python or linear model of a scenario (``cosim.bench``,
+        ``cosim.paper``).
+
+        Parameters
+        ----------
+        values : mapping
+            FMU parameter name -> value: the names of ``MAGNET_PARAMETERS``
+            (the ``params``) and of ``PLANT_PARAMETERS`` (``pm_scale1`` ..
+            ``pm_scale4``, ``z_start``, ``h_max``). A name left out takes the
+            FMU's default (z_start: Table 1's z0, whatever z0 is given).
+
+        Raises
+        ------
+        ValueError
+            For a name the plant FMU does not have, or a value out of range.
+        """
+        refuse_unknown(values, (MAGNET_PARAMETERS, PLANT_PARAMETERS), "plant")
+        own = {**PLANT_PARAMETERS.defaults(), **PLANT_PARAMETERS.pick(values)}
+        params = MagnetParameters(**{name: float(value) for name, value
+                                     in MAGNET_PARAMETERS.pick(values).items()})
+        return cls(params, [own[f"pm_scale{k}"] for k in range(1, 5)], z_start=own["z_start"],
+                   h_max=own["h_max"])
 
     # -- model ---------------------------------------------------------------
     def _inverse_mass(self, m_load, x_load, y_load):

@@ -43,6 +43,14 @@ class Scenario:
     order: str = GAUSS_SEIDEL
     start_time: float = 0.0
 
+    def parameters_of(self, instance: str) -> dict:
+        """The parameters the scenario sets on ``instance``, by variable name (what that FMU's
+        ``from_parameters`` mapping takes: ``maglev.plant.MaglevPlant``,
+        ``maglev.controller.ControllerConfig``, ``maglev.disturbance.DisturbanceParameters``)."""
+        prefix = instance + "."
+        return {name[len(prefix):]: value for name, value in self.parameters.items()
+                if name.startswith(prefix)}
+
 
 def schedule(value):
     """(times, values) of a piecewise-constant input: a constant, or a list of (time, value) steps."""

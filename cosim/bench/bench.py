@@ -132,26 +132,28 @@ def _n_steps(sc: Scenario) -> int:
 def plain_models(sc: Scenario):
     """(plant, controller, disturbance, z_ref schedule, mode schedule) of a scenario, as plain Python.
 
-    The FMUs' defaults are the classes' defaults; the benchmark's scenarios set
-    only disturbance parameters and the controller's z_ref / mode inputs.
+    Each model is made from the scenario's parameters of its instance as its
+    FMU makes it (``MaglevPlant.from_parameters``,
+    ``ControllerConfig.from_parameters``, ``DisturbanceParameters.from_parameters``);
+    the scheduled inputs are the controller's z_ref and mode.
     """
-    from maglev.controller import MaglevController
+    from maglev.controller import ControllerConfig, MaglevController
     from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
     from maglev.parameters import Z0
     from maglev.plant import MaglevPlant
 
-    dpar = {}
-    for name, value in sc.parameters.items():
-        inst, _, var = name.partition(".")
-        if inst != "disturbance":
-            raise NotImplementedError(f"the plain-Python runs take disturbance parameters only, not {name!r}")
-        dpar[var] = float(value)
+    for name in sc.parameters:
+        if name.partition(".")[0] not in ("plant", "controller", "disturbance"):
+            raise ValueError(f"parameter {name!r} names no instance of the closed loop "
+                             f"(plant, controller, disturbance)")
     for name in sc.inputs:
         if name not in ("controller.z_ref", "controller.mode"):
             raise NotImplementedError(f"the plain-Python runs take controller.z_ref / mode inputs only, not {name!r}")
     zref = schedule(sc.inputs.get("controller.z_ref", Z0))
     mode = schedule(sc.inputs.get("controller.mode", 0))
-    return (MaglevPlant(), MaglevController(), LinearMotorDisturbance(DisturbanceParameters(**dpar)),
+    return (MaglevPlant.from_parameters(sc.parameters_of("plant")),
+            MaglevController(ControllerConfig.from_parameters(sc.parameters_of("controller"))),
+            LinearMotorDisturbance(DisturbanceParameters.from_parameters(sc.parameters_of("disturbance"))),
             zref, mode)
 
 

@@ -41,7 +41,8 @@ from maglev import analysis
 from maglev.analysis import db
 from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, ControllerConfig, MaglevController
 from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
-from maglev.parameters import PARAMETER_INFO, Z0, MagnetParameters
+from maglev.parameters import Z0
+from maglev.plant import MaglevPlant
 
 from .experiment import Finding, Outcome
 from .overrides import apply_overrides
@@ -136,19 +137,17 @@ def loop_of(scn: Scenario) -> analysis.ClosedLoop:
     """The linear closed loop (``maglev.analysis``) of a scenario, its overrides included.
 
     Controller parameters go to the ``MaglevController`` whose designs are
-    analysed, mapped as the controller FMU maps them
-    (``maglev.controller.ControllerConfig.from_parameters``);
-    plant parameters to the true plant (pm_scale1..4 as a common scaling of
-    E_PM, their mean: exact when they are equal); the mode and the gap command
-    from the inputs.
+    analysed, plant parameters to the true plant, each mapped as its FMU maps
+    them (``maglev.controller.ControllerConfig.from_parameters``,
+    ``maglev.plant.MaglevPlant.from_parameters``); pm_scale1..4 act as a common
+    scaling of E_PM, their mean (exact when they are equal); the mode and the
+    gap command come from the inputs.
     """
-    p = scn.parameters
     inp = scn.inputs
-    ctl = MaglevController(ControllerConfig.from_parameters(
-        {k.partition(".")[2]: v for k, v in p.items() if k.startswith("controller.")}))
-    true = {n: float(p[f"plant.{n}"]) for n in PARAMETER_INFO if f"plant.{n}" in p}
-    plant = MagnetParameters(**true)
-    scale = float(np.mean([p.get(f"plant.pm_scale{k}", 1.0) for k in range(1, 5)]))
+    ctl = MaglevController(ControllerConfig.from_parameters(scn.parameters_of("controller")))
+    true = MaglevPlant.from_parameters(scn.parameters_of("plant"))
+    plant = true.p
+    scale = float(np.mean(true.pm_scale))
     if scale != 1.0:
         plant = plant.with_(E_PM=plant.E_PM * scale)
     mode = int(_const(inp.get("controller.mode", GAP_LENGTH), "controller.mode"))

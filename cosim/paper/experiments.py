@@ -43,8 +43,11 @@ import numpy as np
 import scipy.optimize
 
 from maglev import magnet
+from maglev.controller import (CELL_CURRENT, CELL_GAP, HYSTERESIS, ControllerConfig, cell_centre,
+                               schedule_cell, schedule_coefficient, within_cell)
 from maglev.geometry import S_A, S_B
-from maglev.parameters import G, MagnetParameters, parameter_names
+from maglev.parameters import G, MagnetParameters
+from maglev.plant import MaglevPlant
 
 from system import scenarios
 
@@ -98,12 +101,19 @@ def param(res: Result, name: str, default=0.0):
     return res.scenario.parameters.get(name, default)
 
 
+def controller_config(res: Result) -> ControllerConfig:
+    """The controller's settings in the run, mapped as the controller FMU maps its parameters."""
+    return ControllerConfig.from_parameters(res.scenario.parameters_of("controller"))
+
+
 def plant_parameters(res: Result, instance: str = "plant") -> MagnetParameters:
-    """The ``MagnetParameters`` the run gave ``instance`` (plant: the truth, controller: its model)."""
-    names = set(parameter_names())
-    given = {k.partition(".")[2]: float(v) for k, v in res.scenario.parameters.items()
-             if k.startswith(instance + ".") and k.partition(".")[2] in names}
-    return MagnetParameters(**given)
+    """The ``MagnetParameters`` the run gave ``instance`` (plant: the truth, controller: its
+    nominal model), mapped as that FMU maps its parameters (``from_parameters``)."""
+    if instance == "controller":
+        return controller_config(res).params
+    if instance != "plant":
+        raise ValueError(f"instance {instance!r} has no magnet parameters: plant or controller")
+    return MaglevPlant.from_parameters(res.scenario.parameters_of("plant")).p
 
 
 def window(res: Result, t0: float, t1: float) -> np.ndarray:
@@ -265,7 +275,6 @@ def cell_linearisation_bound(p: MagnetParameters, gap: float, current: float) ->
     up to the largest |f - f_lin| over operating points that far: the
     tolerance of a steady disturbance estimate.
     """
-    from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS
     f = 4.0 * magnet.pole_force(p, gap, current)
     worst = 0.0
     for dg in (-1.0, 0.0, 1.0):
@@ -276,19 +285,18 @@ def cell_linearisation_bound(p: MagnetParameters, gap: float, current: float) ->
     return worst
 
 
-def scheduled_operating_points(res: Result, Ts: float = 1e-3, i_min: float | None = None,
-                               i_max: float = 15.0):
+def scheduled_operating_points(res: Result):
     """The operating points (g_op [m], i_op [A]) the controller's gain schedule used, row by row.
 
-    Follows the rule of ``maglev.controller`` on the recorded measurements:
+    Follows the rule of ``maglev.controller`` on the recorded measurements,
+    with the run's controller settings (Ts, i_min, i_max: ``controller_config``):
     the centre gap and current, low-passed with SCHEDULE_TAU, select a cell of
     CELL_GAP x CELL_CURRENT, left when the low-passed point is more than
     HYSTERESIS cell widths from the centre. Entry k is the point of the
     samples taken at row k (whose estimates appear at row k + 1).
     """
-    from maglev.controller import cell_centre, default_i_min, schedule_cell, schedule_coefficient, within_cell
-    p = plant_parameters(res, "controller")
-    i_min = default_i_min(p) if i_min is None else i_min
+    cfg = controller_config(res)
+    Ts, i_min, i_max = cfg.Ts, cfg.i_min, cfg.i_max
     gz, iz = z_centre(res), i_centre(res)
     h = res.scenario.step or Ts
     n = max(1, round(h / Ts))
@@ -635,7 +643,7 @@ def fig15(fmu_dir, out_dir, overrides=None) -> Outcome:
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     t = r["time"]
     gz, iz = z_centre(r), i_centre(r)
-    g_op, i_op = scheduled_operating_points(r, float(param(r, "controller.Ts", 1e-3)))
+    g_op, i_op = scheduled_operating_points(r)
     f_true = nonlinear_force(pc, gz, iz)
     err_sched = _shift(linear_force(pc, gz, iz, g_op, i_op) - f_true)   # estimate - real, predicted
     err_nom = _shift(linear_force(pc, gz, iz, pc.z0, 0.0) - f_true)
