@@ -121,7 +121,7 @@ def configuration(fmu_dir, scenario=None):
     guid = "{" + str(uuid.uuid4()) + "}"
     md = ModelDescription(
         fmiVersion="2.0", modelName=MODEL_NAME, instantiationToken=guid,
-        description=("The maglev closed loop (plant, controller, disturbances of cosim/system.py) as one "
+        description=("The maglev closed loop (plant, controller, disturbances of system/wiring.py) as one "
                      f"co-simulation FMU, made with fmpy.container_fmu; its defaults are the experiment "
                      f"{scenario.name} stepped Jacobi-like (controller.delay_steps = "
                      f"{constants.get('controller.delay_steps')})."),

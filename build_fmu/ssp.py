@@ -200,7 +200,7 @@ def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> byte
                       generationTool="maglev-fmu build_fmu.ssp")
     system = ET.SubElement(root, _q("ssd", "System"), name=SYSTEM_NAME,
                            description="4-pole hybrid maglev electromagnet, its discrete controller and "
-                                       "its disturbances: the closed loop of cosim/system.py")
+                                       "its disturbances: the closed loop of system/wiring.py")
     units = set()
     sched_connectors = {name: name.replace(".", "_") for name in schedules}
     if schedules:

@@ -39,7 +39,7 @@ is shared, and a burst of load elsewhere then spoils one repeat rather than
 the figure (every wall time is printed, and CPU times beside them). The
 first full run of the FMUs and of the Python models pays the controller's
 designs of the cells the magnet visits after the step
-(``maglev.design.cached_design``, one cache per copy of the code); the
+(``maglev.controller.cell_designs``, one cache per copy of the code); the
 repeats find them cached, both alike.
 
 Time per call is measured by ``instrumented_run``: the master's own loop
