@@ -1,10 +1,10 @@
 """Generic pythonfmu plumbing, written once for the three FMUs.
 
 A model's slave declares its variables in a table (``VARIABLES``) and supplies
-two methods: ``create_model()`` (build the plain-Python model from the
-parameter values, at the end of initialisation) and ``compute(t, h)`` (advance
-the model over one communication step and write the outputs). Everything else
-is here:
+the model's class (``MODEL``, whose ``from_parameters`` builds the
+plain-Python model from the parameter values, at the end of initialisation:
+``create_model()``) and ``compute(t, h)`` (advance the model over one
+communication step and write the outputs). Everything else is here:
 
 - registration of the variables with pythonfmu, with descriptions and
   variabilities (the units, min/max, Outputs and InitialUnknowns of
@@ -196,11 +196,14 @@ _WHY = {
 
 
 class ModelSlave(_PythonFmuSlave):
-    """Base of the three slaves. Subclasses set VARIABLES, DESCRIPTION and
-    DEFAULT_EXPERIMENT and implement ``create_model`` and ``compute``."""
+    """Base of the three slaves. Subclasses set VARIABLES, DESCRIPTION and MODEL (and
+    DEFAULT_EXPERIMENT where it differs) and implement ``compute``."""
 
     VARIABLES: tuple = ()
     DESCRIPTION: str = ""
+    #: The plain-Python model's class; ``create_model`` makes it with its
+    #: ``from_parameters`` (the one mapping of the FMU's parameters onto the model).
+    MODEL = None
     #: (start, stop, step) of the DefaultExperiment [s].
     DEFAULT_EXPERIMENT: tuple = (0.0, 1.0, 1e-3)
     #: Outputs' dependencies on inputs within a step (default: none, so no
@@ -485,8 +488,9 @@ class ModelSlave(_PythonFmuSlave):
 
     # -- model hooks ---------------------------------------------------------------
     def create_model(self):
-        """Build the model from the parameters; raise ValueError naming a bad one."""
-        raise NotImplementedError
+        """Build the model from the parameters (``MODEL.from_parameters``); raise ValueError
+        naming a bad one."""
+        return self.MODEL.from_parameters(self.values("parameter"))
 
     def compute(self, current_time, step_size: float) -> None:
         """Advance the model by ``step_size`` (0 at initialisation) and set the outputs."""

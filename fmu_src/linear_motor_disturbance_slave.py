@@ -4,7 +4,7 @@ Its outputs after doStep(t, h) are the disturbance's values at t + h.
 """
 from linear_motor_disturbance_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var, parameter_vars
 from linear_motor_disturbance_slave_lib.maglev.disturbance import (
-    DISTURBANCE_PARAMETERS, DisturbanceParameters, LinearMotorDisturbance as DisturbanceModel)
+    DISTURBANCE_PARAMETERS, LinearMotorDisturbance as DisturbanceModel)
 
 VARIABLES = (
     Var("F_z", "output", 0.0, "N", "vertical force on the magnet, positive downward"),
@@ -24,10 +24,7 @@ class LinearMotorDisturbance(Fmi2Slave):
     DESCRIPTION = ("Disturbances of the maglev mover: step and sinusoidal forces, a payload put on "
                    "and taken off, and the slot ripple and armature interference of a linear motor "
                    "stator. Every part defaults to off.")
-    DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
-
-    def create_model(self):
-        return DisturbanceModel(DisturbanceParameters.from_parameters(self.values("parameter")))
+    MODEL = DisturbanceModel
 
     def compute(self, current_time, step_size):
         t = self.start_time if current_time is None else current_time + step_size

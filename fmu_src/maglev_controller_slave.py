@@ -6,7 +6,7 @@ outputs hold over [t, t + h]. Its outputs do not depend on its inputs within
 a step, so a master sees no algebraic loop through it.
 """
 from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var, parameter_vars
-from maglev_controller_slave_lib.maglev.controller import ControllerConfig, MaglevController as ControllerModel
+from maglev_controller_slave_lib.maglev.controller import MaglevController as ControllerModel
 from maglev_controller_slave_lib.maglev.parameters import (CONTROLLER_PARAMETERS, MAGNET_PARAMETERS,
                                                            MagnetParameters)
 
@@ -43,10 +43,7 @@ class MaglevController(Fmi2Slave):
     DESCRIPTION = ("Discrete 3-degree-of-freedom controller of the 4-pole hybrid electromagnet: "
                    "Luenberger or disturbance observer, gap-length, zero-power and semi-zero-power "
                    "control, Kessler poles, gain-scheduled over the operating point.")
-    DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
-
-    def create_model(self):
-        return ControllerModel(ControllerConfig.from_parameters(self.values("parameter")))
+    MODEL = ControllerModel
 
     def compute(self, current_time, step_size):
         c = self.model

@@ -44,10 +44,7 @@ class MaglevPlant(Fmi2Slave):
     DESCRIPTION = ("Nonlinear plant of the 4-pole hybrid electromagnet (Liu, Yakushi, Koseki): "
                    "per-pole attractive force, coil flux dynamics, rigid body in z, theta, phi, "
                    "track and landing-stop contacts.")
-    DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
-
-    def create_model(self):
-        return PlantModel.from_parameters(self.values("parameter"))
+    MODEL = PlantModel
 
     def compute(self, current_time, step_size):
         pl = self.model

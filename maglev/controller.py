@@ -219,10 +219,9 @@ class ControllerConfig:
         """The configuration of the controller FMU's parameter values.
 
         The one mapping from the FMU's parameters to the model, used by the
-        controller FMU (``fmu_src/maglev_controller_slave.py``) and by the
-        linear analysis of a scenario (``cosim.paper.bode.loop_of``); any other
-        code that builds the plain-Python controller of a scenario should use
-        it too.
+        controller FMU (``fmu_src/maglev_controller_slave.py``, through
+        ``MaglevController.from_parameters``) and by every plain-Python or
+        linear model of a scenario (``cosim.bench``, ``cosim.paper``).
 
         Parameters
         ----------
@@ -391,6 +390,11 @@ class MaglevController:
         self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
                                         i_min=c.i_min, i_max=c.i_max)
         self.reset()
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "MaglevController":
+        """The controller of the FMU's parameter values (``ControllerConfig.from_parameters``)."""
+        return cls(ControllerConfig.from_parameters(values))
 
     # -- settings, for reading ------------------------------------------------------------
     @property

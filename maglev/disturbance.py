@@ -135,6 +135,11 @@ class LinearMotorDisturbance:
         self.p.validate()
         self._xk = tuple(self.p.d * s for s in S_A)
 
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "LinearMotorDisturbance":
+        """The disturbance of the FMU's parameter values (``DisturbanceParameters.from_parameters``)."""
+        return cls(DisturbanceParameters.from_parameters(values))
+
     def motor_forces(self, t: float) -> tuple[float, float]:
         """(F_z, T_alpha) of the stator at time t [N, N m]."""
         p = self.p

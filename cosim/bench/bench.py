@@ -133,28 +133,28 @@ def plain_models(sc: Scenario):
     """(plant, controller, disturbance, z_ref schedule, mode schedule) of a scenario, as plain Python.
 
     Each model is made from the scenario's parameters of its instance as its
-    FMU makes it (``MaglevPlant.from_parameters``,
-    ``ControllerConfig.from_parameters``, ``DisturbanceParameters.from_parameters``);
-    the scheduled inputs are the controller's z_ref and mode.
+    FMU makes it (the model classes' ``from_parameters``); the scheduled inputs
+    are the controller's z_ref and mode.
     """
-    from maglev.controller import ControllerConfig, MaglevController
-    from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+    from maglev.controller import MaglevController
+    from maglev.disturbance import LinearMotorDisturbance
     from maglev.parameters import Z0
     from maglev.plant import MaglevPlant
 
+    models = {"plant": MaglevPlant, "controller": MaglevController,
+              "disturbance": LinearMotorDisturbance}
     for name in sc.parameters:
-        if name.partition(".")[0] not in ("plant", "controller", "disturbance"):
+        if name.partition(".")[0] not in models:
             raise ValueError(f"parameter {name!r} names no instance of the closed loop "
-                             f"(plant, controller, disturbance)")
+                             f"({', '.join(models)})")
     for name in sc.inputs:
         if name not in ("controller.z_ref", "controller.mode"):
             raise NotImplementedError(f"the plain-Python runs take controller.z_ref / mode inputs only, not {name!r}")
     zref = schedule(sc.inputs.get("controller.z_ref", Z0))
     mode = schedule(sc.inputs.get("controller.mode", 0))
-    return (MaglevPlant.from_parameters(sc.parameters_of("plant")),
-            MaglevController(ControllerConfig.from_parameters(sc.parameters_of("controller"))),
-            LinearMotorDisturbance(DisturbanceParameters.from_parameters(sc.parameters_of("disturbance"))),
-            zref, mode)
+    plant, controller, disturbance = (cls.from_parameters(sc.parameters_of(instance))
+                                      for instance, cls in models.items())
+    return plant, controller, disturbance, zref, mode
 
 
 # -- runs ------------------------------------------------------------------------------
