@@ -94,6 +94,22 @@ def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = N
     return simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv", keep=True, progress=_progress)
 
 
+def single_run(name: str, sc: Scenario, fmu_dir, out_dir, overrides=None) -> tuple[Outcome, Result]:
+    """A new ``Outcome`` of experiment ``name`` and its one run, of ``sc`` (CSV recorded)."""
+    out = Outcome(name, TITLES[name])
+    res = simulate_scenario(sc, fmu_dir, out_dir, overrides)
+    out.csvs.append(res.csv)
+    return out, res
+
+
+def save_figure(out: Outcome, fig, out_dir, axes=None) -> None:
+    """Write ``fig`` as out_dir/<experiment>.png, after labelling the time axes of ``axes``'
+    bottom row (``plots.finish``) if given."""
+    if axes is not None:
+        plots.finish(axes)
+    out.figures.append(plots.save(fig, Path(out_dir) / f"{out.name}.png"))
+
+
 # -- reading a run --------------------------------------------------------------------
 
 def param(res: Result, name: str, default=0.0):
@@ -188,6 +204,22 @@ def levitation_finding(results) -> Finding:
     n = sum(len(r["time"]) for r in results)
     return Finding("The magnet levitates throughout (contact = 0: off the track and the stops)",
                    "; ".join(bad) if bad else f"contact = 0 in all {n} samples", not bad)
+
+
+# -- plotting a run --------------------------------------------------------------------
+
+def plot_gap_and_command(ax, res: Result) -> None:
+    """The centre gap and the gap command of a run, in mm."""
+    t = res["time"]
+    plots.trace(ax, t, z_centre(res), "gap z", 1e3)
+    plots.trace(ax, t, res["controller.z_ref"], "command", 1e3, ls="--", color="k")
+
+
+def plot_coil_voltages(ax, res: Result) -> None:
+    """The four coil voltages of a run, in the poles' colours."""
+    for k in range(1, 5):
+        plots.trace(ax, res["time"], res[f"controller.e{k}"], f"e{k}",
+                    color=plots.POLE_COLOURS[k - 1], lw=0.9)
 
 
 # -- physics for the predictions and tolerances --------------------------------------
@@ -381,24 +413,17 @@ def fig6(fmu_dir, out_dir, overrides=None) -> Outcome:
     fig, axes = plots.new_figure(2, 2, "Fig. 6  Gap-length control: (a) without, (b) with the integral term",
                                  width=9.0)
     for col, (tag, r) in enumerate(zip("ab", runs)):
-        t = r["time"]
-        plots.trace(axes[0, col], t, z_centre(r), "gap z", 1e3)
-        plots.trace(axes[0, col], t, r["controller.z_ref"], "command", 1e3, ls="--", color="k")
-        plots.trace(axes[1, col], t, i_centre(r), "current i_z")
-        for ax in axes[:, col]:
-            plots.events(ax, [param(r, "disturbance.t_load")], ["1 kg on"])
-        plots.label(axes[0, col], "gap [mm]", f"({tag})")
-        plots.label(axes[1, col], "current [A]")
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig6.png"))
+        plot_gap_and_command(axes[0, col], r)
+        plots.trace(axes[1, col], r["time"], i_centre(r), "current i_z")
+        plots.column(axes[:, col], ("gap [mm]", "current [A]"), [param(r, "disturbance.t_load")],
+                     ["1 kg on"], f"({tag})")
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
 def fig7(fmu_dir, out_dir, overrides=None) -> Outcome:
     """Fig. 7: zero-power control, a 20 N step force: the gap moves, the current returns to zero."""
-    out = Outcome("fig7", TITLES["fig7"])
-    r = simulate_scenario(scenarios.fig7(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig7", scenarios.fig7(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     tol = Tolerances.of(p, F)
@@ -438,11 +463,8 @@ def fig7(fmu_dir, out_dir, overrides=None) -> Outcome:
     axes[1, 0].axhline(z_pred * 1e3, color="0.4", ls=":", lw=1, label="force law")
     axes[1, 0].axhline(z_lin * 1e3, color="0.7", ls=":", lw=1, label="linear model")
     plots.trace(axes[2, 0], t, i_centre(r), "current i_z")
-    for ax, yl in zip(axes[:, 0], ("force [N]", "gap [mm]", "current [A]")):
-        plots.events(ax, [t_step])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig7.png"))
+    plots.column(axes[:, 0], ("force [N]", "gap [mm]", "current [A]"), [t_step])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -508,8 +530,7 @@ def fig9(fmu_dir, out_dir, overrides=None) -> Outcome:
         plots.label(ax, "gap rate [mm/s]", panel)
     for ax in axes[:, 0]:
         plots.events(ax, [param(ra, "disturbance.t_load"), param(ra, "disturbance.t_unload", None)])
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig9.png"))
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -520,9 +541,7 @@ def fig11(fmu_dir, out_dir, overrides=None) -> Outcome:
     of its peak; the low-pass filter sets it, 1 / (2 pi fc), and the claim
     holds when the measured one is within a factor of 2 of that.
     """
-    out = Outcome("fig11", TITLES["fig11"])
-    r = simulate_scenario(scenarios.fig11(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig11", scenarios.fig11(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     fc = param(r, "controller.fc", 0.5)
@@ -561,11 +580,8 @@ def fig11(fmu_dir, out_dir, overrides=None) -> Outcome:
     plots.trace(axes[1, 0], t, z_centre(r), "gap z", 1e3)
     plots.trace(axes[1, 0], t, r["controller.z_star"], "command z*", 1e3, ls="--")
     plots.trace(axes[2, 0], t, i_centre(r), "current i_z")
-    for ax, yl in zip(axes[:, 0], ("force [N]", "gap [mm]", "current [A]")):
-        plots.events(ax, [t_step])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig11.png"))
+    plots.column(axes[:, 0], ("force [N]", "gap [mm]", "current [A]"), [t_step])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -616,11 +632,9 @@ def fig12(fmu_dir, out_dir, overrides=None) -> Outcome:
     for r, (_, name), c in zip(runs, modes, plots.RUN_COLOURS):
         plots.trace(axes[1, 0], r["time"], z_centre(r), name, 1e3, color=c)
         plots.trace(axes[2, 0], r["time"], i_centre(r), name, color=c)
-    for ax, yl in zip(axes[:, 0], ("force [N]", "gap [mm]", "current i_z [A]")):
-        plots.events(ax, [t_p, s["t0"]], ["", "analysed from here"])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig12.png"))
+    plots.column(axes[:, 0], ("force [N]", "gap [mm]", "current i_z [A]"), [t_p, s["t0"]],
+                 ["", "analysed from here"])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -636,9 +650,7 @@ def fig15(fmu_dir, out_dir, overrides=None) -> Outcome:
     error is that of its cell; the paper's observer, linearised at (z0, 0),
     would carry the error of the nominal point, also computed.
     """
-    out = Outcome("fig15", TITLES["fig15"])
-    r = simulate_scenario(scenarios.fig15(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig15", scenarios.fig15(), fmu_dir, out_dir, overrides)
     pc = plant_parameters(r, "controller")
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     t = r["time"]
@@ -701,7 +713,7 @@ def fig15(fmu_dir, out_dir, overrides=None) -> Outcome:
     c.set_xlabel("gap [mm]", fontsize=8)
     plots.label(c, "attractive force [N]", "(c) cf. Fig. 16", legend=False)
     c.legend(fontsize=7, loc="lower left")
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig15.png"))
+    save_figure(out, fig, out_dir)
     return out
 
 
@@ -755,25 +767,16 @@ def fig19(fmu_dir, out_dir, overrides=None) -> Outcome:
     fig, axes = plots.new_figure(2, 2, "Fig. 19  Gap-length control: (a) step 5 mm -> 7 mm, "
                                  f"(b) {m_load:g} kg payload", width=9.0)
     for col, (r, tag, ev) in enumerate(((ra, "(a)", [t_cmd]), (rb, "(b)", [t_load]))):
-        t = r["time"]
-        plots.trace(axes[0, col], t, z_centre(r), "gap z", 1e3)
-        plots.trace(axes[0, col], t, r["controller.z_ref"], "command", 1e3, ls="--", color="k")
-        for k in range(1, 5):
-            plots.trace(axes[1, col], t, r[f"controller.e{k}"], f"e{k}", color=plots.POLE_COLOURS[k - 1], lw=0.9)
-        for ax in axes[:, col]:
-            plots.events(ax, ev)
-        plots.label(axes[0, col], "gap [mm]", tag)
-        plots.label(axes[1, col], "voltage [V]")
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig19.png"))
+        plot_gap_and_command(axes[0, col], r)
+        plot_coil_voltages(axes[1, col], r)
+        plots.column(axes[:, col], ("gap [mm]", "voltage [V]"), ev, panel=tag)
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
 def fig20(fmu_dir, out_dir, overrides=None) -> Outcome:
     """Fig. 20: semi-zero-power control, a 1 kg payload: the gap shrinks, the voltages return to zero."""
-    out = Outcome("fig20", TITLES["fig20"])
-    r = simulate_scenario(scenarios.fig20(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig20", scenarios.fig20(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     t_load, stop, m_load = param(r, "disturbance.t_load"), r.scenario.stop_time, param(r, "disturbance.load_mass")
     tol = Tolerances.of(p, m_load * G)
@@ -796,15 +799,10 @@ def fig20(fmu_dir, out_dir, overrides=None) -> Outcome:
     ]
     fig, axes = plots.new_figure(2, 1, f"Fig. 20  Semi-zero-power control, {m_load:g} kg payload at "
                                  f"t = {t_load:g} s")
-    t = r["time"]
-    plots.trace(axes[0, 0], t, z, "gap z", 1e3)
-    for k in range(1, 5):
-        plots.trace(axes[1, 0], t, r[f"controller.e{k}"], f"e{k}", color=plots.POLE_COLOURS[k - 1], lw=0.9)
-    for ax, yl in zip(axes[:, 0], ("gap [mm]", "voltage [V]")):
-        plots.events(ax, [t_load])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig20.png"))
+    plots.trace(axes[0, 0], r["time"], z, "gap z", 1e3)
+    plot_coil_voltages(axes[1, 0], r)
+    plots.column(axes[:, 0], ("gap [mm]", "voltage [V]"), [t_load])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -816,9 +814,7 @@ def fig21(fmu_dir, out_dir, overrides=None) -> Outcome:
     1 and 4 alone), the currents return to zero, and every gap returns when
     the load is taken off. Predictions: ``zero_power_gaps``.
     """
-    out = Outcome("fig21", TITLES["fig21"])
-    r = simulate_scenario(scenarios.fig21(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig21", scenarios.fig21(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     pm = tuple(float(param(r, f"plant.pm_scale{k}", 1.0)) for k in range(1, 5))
     t_load, t_unload, stop = (param(r, "disturbance.t_load"), param(r, "disturbance.t_unload", -1.0),
@@ -869,11 +865,10 @@ def fig21(fmu_dir, out_dir, overrides=None) -> Outcome:
                     ls="--" if k in (2, 3) else "-")
         plots.trace(ax["cur"], t, r[f"plant.i{k + 1}"], f"pole {k + 1}", color=plots.POLE_COLOURS[k],
                     ls="--" if k in (2, 3) else "-")
-    for a_, yl, panel in ((ax["gap"], "gap [mm]", "(b)"), (ax["cur"], "current [A]", "")):
-        plots.events(a_, [t_load, t_unload if t_unload > t_load else None], ["load on", "load off"])
-        plots.label(a_, yl, panel)
+    plots.column((ax["gap"], ax["cur"]), ("gap [mm]", "current [A]"),
+                 [t_load, t_unload if t_unload > t_load else None], ["load on", "load off"], "(b)")
     ax["cur"].set_xlabel("time [s]", fontsize=8)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig21.png"))
+    save_figure(out, fig, out_dir)
     return out
 
 

@@ -105,6 +105,15 @@ def events(ax, times, text=None):
                     color="0.35", va="bottom")
 
 
+def column(axes, ylabels, times=(), text=None, panel: str | None = None):
+    """Finish a column of panels, top to bottom: on each, the event lines at ``times`` [s]
+    (``events``, with ``text``) and its y label from ``ylabels``; the panel letter on the top
+    one (``label``)."""
+    for k, (ax, ylabel) in enumerate(zip(axes, ylabels)):
+        events(ax, times, text)
+        label(ax, ylabel, panel if k == 0 else None)
+
+
 def finish(axes, xlabel: str = "time [s]"):
     """Label the bottom row's x axes."""
     for ax in np.atleast_2d(axes)[-1]:
