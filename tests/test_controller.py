@@ -14,6 +14,7 @@ from maglev.magnet import zero_power_gap
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant
 from maglev.timing import DELAY_STEPS, ORDERS
+from range_probes import probes
 
 P = MagnetParameters()
 I_TOL, GAP_TOL = 1e-3, 1e-6
@@ -195,6 +196,35 @@ def test_config_from_fmu_parameters_is_the_keyword_construction():
             ControllerConfig.from_parameters(bad)
     with pytest.raises(TypeError):
         MaglevController(cfg, Ts=1e-3)
+
+
+def test_each_setting_check_is_the_declared_range_to_the_last_bit():
+    """ControllerConfig checks every setting against CONTROLLER_PARAMETERS: the value next to
+    each end on the outside is refused with the metadata's message (the gap sensors' pair
+    with its own), the next one inside not refused for its own range; dependent ends (tau > 10 Ts, fc <= 0.5 / Ts,
+    z_max > z_min, i_min > -E_PM / N, the sensors' order) at the other settings' defaults."""
+    from maglev.controller import ControllerConfig
+    from maglev.parameters import CONTROLLER_PARAMETERS
+
+    values = {**CONTROLLER_PARAMETERS.defaults(), "E_PM": P.E_PM, "N": P.N}
+    probed = 0
+    for p in CONTROLLER_PARAMETERS:
+        for value, inside in probes(p, values):
+            if inside:      # not refused for its own range (Ts at 10 ms refuses tau = 0.05 s)
+                try:
+                    ControllerConfig.from_parameters({p.name: value})
+                except ValueError as err:
+                    assert not str(err).startswith(f"parameter {p.name} ="), err
+                continue
+            with pytest.raises(ValueError) as err:
+                ControllerConfig.from_parameters({p.name: value})
+            probed += 1
+            if p.name.startswith("gap_sensor_"):
+                assert str(err.value).startswith("parameters gap_sensor_min = ")
+            else:
+                assert str(err.value) == (f"parameter {p.name} = {value!r} is out of range: "
+                                          f"allowed {p.allowed(values)}")
+    assert probed >= 2 * len(CONTROLLER_PARAMETERS) - 1     # gap_sensor_max has no upper end
 
 
 def test_gain_schedule_rule():

@@ -1,10 +1,11 @@
 """The disturbance model: every part off by default, each part as specified (no FMI)."""
-import math
 
 import numpy as np
 import pytest
 
 from maglev.disturbance import DisturbanceOutputs, DisturbanceParameters, LinearMotorDisturbance
+
+from range_probes import probes
 
 
 def test_everything_defaults_to_no_disturbance():
@@ -51,14 +52,6 @@ def test_bad_parameters_are_named(name, value):
         LinearMotorDisturbance(DisturbanceParameters(**{name: value}))
 
 
-def _edges(p):
-    """(just outside, just inside) each constant end of p's range."""
-    lo, hi = p.range.ends()
-    out_lo = math.nextafter(lo, -math.inf) if p.range.lo_inclusive else lo
-    out_hi = math.nextafter(hi, math.inf) if p.range.hi_inclusive else hi
-    return [(out_lo, math.nextafter(out_lo, math.inf)), (out_hi, math.nextafter(out_hi, -math.inf))]
-
-
 def test_every_parameter_is_declared_once_with_unit_range_and_description():
     """The dataclass's fields are the metadata table's parameters, with the same defaults;
     the docstring lists each with its unit and range."""
@@ -79,9 +72,12 @@ def test_each_range_check_refuses_just_outside_and_accepts_just_inside():
     from maglev.disturbance import DISTURBANCE_PARAMETERS
 
     for p in DISTURBANCE_PARAMETERS:
-        for outside, inside in _edges(p):
-            LinearMotorDisturbance(DisturbanceParameters(**{p.name: inside}))
+        assert len(probes(p)) == 4      # both ends constant
+        for value, inside in probes(p):
+            if inside:
+                LinearMotorDisturbance(DisturbanceParameters(**{p.name: value}))
+                continue
             with pytest.raises(ValueError) as err:
-                LinearMotorDisturbance(DisturbanceParameters(**{p.name: outside}))
-            assert str(err.value) == (f"parameter {p.name} = {outside!r} is out of range: "
+                LinearMotorDisturbance(DisturbanceParameters(**{p.name: value}))
+            assert str(err.value) == (f"parameter {p.name} = {value!r} is out of range: "
                                       f"allowed {p.allowed()}")

@@ -1,5 +1,4 @@
 """The three FMUs: complete model descriptions, the contract of interface.md, rollback, bad parameters."""
-import math
 import zipfile
 
 import numpy as np
@@ -9,6 +8,7 @@ from fmpy.validation import validate_fmu
 
 from build_fmu import FMUS
 from cosim.engine.fmu import CheckedFMU, CosimError
+from range_probes import probes
 
 # The contract of ../shared/interface.md: name -> (causality, unit, type). Outside tools rely
 # on these names, units and signs; this test fails if one of them changes.
@@ -203,23 +203,6 @@ def test_the_model_description_declares_the_metadatas_bounds(fmu_dir, name):
             assert v.min is None and v.max is None, f"{name}.{v.name}: min/max on a {v.causality}"
 
 
-def _probes(p, values):
-    """(value, inside) just outside and just inside each end of p's range (or choices),
-    dependent ends at the other parameters' defaults."""
-    if p.choices is not None:
-        lo, hi = min(p.choices), max(p.choices)
-        return [(lo - 1, False), (lo, True), (hi, True), (hi + 1, False)]
-    lo, hi = p.range.ends(values)
-    out = []
-    if lo is not None:
-        edge = math.nextafter(lo, -math.inf) if p.range.lo_inclusive else lo
-        out += [(edge, False), (math.nextafter(edge, math.inf), True)]
-    if hi is not None:
-        edge = math.nextafter(hi, math.inf) if p.range.hi_inclusive else hi
-        out += [(edge, False), (math.nextafter(edge, -math.inf), True)]
-    return out
-
-
 def _initialise(path, unzipped, name, param, value):
     """The error exitInitializationMode logs with param = value ("" if none)."""
     f = CheckedFMU(path, f"{name}.{param}", unzip_dir=unzipped)
@@ -254,7 +237,7 @@ def test_the_fmu_refuses_just_outside_and_accepts_just_inside_each_bound(fmu_dir
     for p in table:
         if p.range is None and p.choices is None:
             continue
-        for value, inside in _probes(p, defaults):
+        for value, inside in probes(p, defaults):
             message = _initialise(path, unzipped, name, p.name, value)
             refused = "out of range" in message and f"{p.name} = {value!r}" in message
             if inside:

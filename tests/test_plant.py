@@ -10,6 +10,8 @@ from maglev.parameters import G, GAP_STOPS, MagnetParameters, ideal_force, K_FOR
 from maglev.disturbance import DisturbanceOutputs
 from maglev.plant import LEVITATING, ON_STOPS, TOUCHING_TRACK, MaglevPlant, PlantInputs
 
+from range_probes import probes
+
 P = MagnetParameters()
 
 
@@ -132,14 +134,6 @@ def test_bad_parameters_are_named():
         MaglevPlant(pm_scale=(1.0, -1.0, 1.0, 1.0))
 
 
-def _edges(p):
-    """(just outside, just inside) each constant end of p's range."""
-    lo, hi = p.range.ends()
-    out_lo = math.nextafter(lo, -math.inf) if p.range.lo_inclusive else lo
-    out_hi = math.nextafter(hi, math.inf) if p.range.hi_inclusive else hi
-    return [(out_lo, math.nextafter(out_lo, math.inf)), (out_hi, math.nextafter(out_hi, -math.inf))]
-
-
 def test_magnet_parameters_are_declared_once_with_unit_range_and_description():
     """The dataclass's fields are the metadata table's parameters, with the same defaults;
     the docstring lists each with its unit and range; PARAMETER_INFO is a view of them."""
@@ -171,11 +165,14 @@ def test_each_plant_range_check_refuses_just_outside_and_accepts_just_inside():
         return MaglevPlant(**{name: value})
 
     for p in (*MAGNET_PARAMETERS, *PLANT_PARAMETERS):
-        for outside, inside in _edges(p):
-            make(p.name, inside)
+        assert len(probes(p)) == 4      # both ends constant
+        for value, inside in probes(p):
+            if inside:
+                make(p.name, value)
+                continue
             with pytest.raises(ValueError) as err:
-                make(p.name, outside)
-            assert str(err.value) == (f"parameter {p.name} = {outside!r} is out of range: "
+                make(p.name, value)
+            assert str(err.value) == (f"parameter {p.name} = {value!r} is out of range: "
                                       f"allowed {p.allowed()}")
 
 
