@@ -119,6 +119,13 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
             self.do("exitInitializationMode", "exitInitializationMode")
             self.t = 0.0
 
+        def fail_initialisation(self, *step_labels):
+            """exitInitializationMode (which is to fail), then a doStep from t = 0 per label."""
+            self.do("exitInitializationMode", "exitInitializationMode")
+            self.t = 0.0
+            for label in step_labels:
+                self.step(label)
+
         def step(self, label, h=H):
             rec = self.do(label, "doStep", self.t, h)
             if rec["status"] == OK:
@@ -148,6 +155,8 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
         return deco
 
     models = ("MaglevPlant", "MaglevController", "LinearMotorDisturbance")
+    #: a Real parameter of each model, set to NaN before initialisation
+    nan_parameter = {"MaglevPlant": "m", "MaglevController": "tau", "LinearMotorDisturbance": "F_step"}
 
     for model in models:
         @case(f"before_init_{model}")
@@ -172,14 +181,10 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
         @case(f"nan_parameter_{model}")
         def _(make, model=model):
             p = make(model)
-            name = {"MaglevPlant": "m", "MaglevController": "tau",
-                    "LinearMotorDisturbance": "F_step"}[model]
+            name = nan_parameter[model]
             p.start()
             p.set(f"{name} = nan", **{name: float("nan")})
-            p.do("exitInitializationMode", "exitInitializationMode")
-            p.t = 0.0
-            p.step("doStep after the failed initialisation")
-            p.step("another doStep")
+            p.fail_initialisation("doStep after the failed initialisation", "another doStep")
             return {"parameter": name}
 
         @case(f"range_parameter_{model}")
@@ -188,9 +193,7 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
             name, value = {"MaglevPlant": ("R", -0.55), "MaglevController": ("Ts", 0.5),
                            "LinearMotorDisturbance": ("slot_pitch", 0.0)}[model]
             p.start(**{name: value})
-            p.do("exitInitializationMode", "exitInitializationMode")
-            p.t = 0.0
-            p.step("doStep after the failed initialisation")
+            p.fail_initialisation("doStep after the failed initialisation")
             return {"parameter": name}
 
         @case(f"fixed_parameter_{model}")
@@ -237,8 +240,7 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
                 p.set("set an input after terminate", **{inputs[0]: 1.0})
             # a new instance whose initialisation fails: terminate is still allowed there
             q = make(model)
-            q.start(**{{"MaglevPlant": "m", "MaglevController": "tau",
-                        "LinearMotorDisturbance": "F_step"}[model]: float("nan")})
+            q.start(**{nan_parameter[model]: float("nan")})
             q.do("failed exitInitializationMode", "exitInitializationMode")
             q.do("terminate after the failed initialisation", "terminate")
             return {"output": name, "input": inputs[0] if inputs else None}
@@ -281,12 +283,17 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
         b.step("reference step")
         return {"same_as_reference": a.outputs() == b.outputs()}
 
-    @case("controller_mode_out_of_range")
-    def _(make):
+    def levitating_controller(make):
+        """A controller FMU initialised, given the level inputs and stepped once ("good step")."""
         p = make("MaglevController")
         p.init()
-        p.set("inputs", **level)
+        p.set("level", **level)
         p.step("good step")
+        return p
+
+    @case("controller_mode_out_of_range")
+    def _(make):
+        p = levitating_controller(make)
         p.set("mode = 7", mode=7)
         p.step("step with mode 7")
         p.set("mode = 2", mode=2)
@@ -298,10 +305,7 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
                         ("all_on_the_stops", {f"gap{k}": 12e-3 for k in range(1, 5)})):
         @case(f"controller_{label}")
         def _(make, gaps=gaps):
-            p = make("MaglevController")
-            p.init()
-            p.set("level", **level)
-            p.step("good step")
+            p = levitating_controller(make)
             p.set("gaps out of range", **gaps)
             for k in range(5):
                 p.step(f"step {k} with the gaps out of range")
@@ -311,10 +315,7 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
 
     @case("controller_current_beyond_rating")
     def _(make):
-        p = make("MaglevController")
-        p.init()
-        p.set("level", **level)
-        p.step("good step")
+        p = levitating_controller(make)
         p.set("i1 = 40 A, i3 = -30 A", i1=40.0, i3=-30.0)
         for k in range(5):
             p.step(f"step {k} with the currents beyond the rating")
