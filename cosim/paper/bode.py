@@ -39,7 +39,7 @@ import numpy as np
 
 from maglev import analysis
 from maglev.analysis import db
-from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, ControllerConfig, MaglevController
+from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, MaglevController
 from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import Z0
 from maglev.plant import MaglevPlant
@@ -138,13 +138,13 @@ def loop_of(scn: Scenario) -> analysis.ClosedLoop:
 
     Controller parameters go to the ``MaglevController`` whose designs are
     analysed, plant parameters to the true plant, each mapped as its FMU maps
-    them (``maglev.controller.ControllerConfig.from_parameters``,
+    them (``maglev.controller.MaglevController.from_parameters``,
     ``maglev.plant.MaglevPlant.from_parameters``); pm_scale1..4 act as a common
     scaling of E_PM, their mean (exact when they are equal); the mode and the
     gap command come from the inputs.
     """
     inp = scn.inputs
-    ctl = MaglevController(ControllerConfig.from_parameters(scn.parameters_of("controller")))
+    ctl = MaglevController.from_parameters(scn.parameters_of("controller"))
     true = MaglevPlant.from_parameters(scn.parameters_of("plant"))
     plant = true.p
     scale = float(np.mean(true.pm_scale))
