@@ -44,13 +44,7 @@ class MaglevPlant(Fmi2Slave):
     DESCRIPTION = ("Nonlinear plant of the 4-pole hybrid electromagnet (Liu, Yakushi, Koseki): "
                    "per-pole attractive force, coil flux dynamics, rigid body in z, theta, phi, "
                    "track and landing-stop contacts.")
-    DEFAULT_EXPERIMENT = (0.0, 1.0, 1e-3)
-
-    def create_model(self):
-        v = self.values("parameter")
-        params = MagnetParameters(**{name: v[name] for name in MAGNET_PARAMETERS.names()})
-        return PlantModel(params, [v[f"pm_scale{k}"] for k in range(1, 5)],
-                          z_start=v["z_start"], h_max=v["h_max"])
+    MODEL = PlantModel
 
     def compute(self, current_time, step_size):
         pl = self.model
@@ -63,9 +57,3 @@ class MaglevPlant(Fmi2Slave):
         self.F_mag = pl.F_mag
         self.P_coil = pl.P_coil
         self.contact = pl.contact
-
-    def model_state(self):
-        return self.model.get_state()
-
-    def set_model_state(self, state):
-        self.model.set_state(state)

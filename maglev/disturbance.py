@@ -23,10 +23,11 @@ Parts, each summed in:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from .geometry import S_A
-from .metadata import Range, documented, parameter, table_of
+from .metadata import Range, documented, parameter, refuse_unknown, table_of
 from .parameters import D_POLE
 
 
@@ -83,6 +84,20 @@ class DisturbanceParameters:
         for p in DISTURBANCE_PARAMETERS:
             p.check(getattr(self, p.name))
 
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "DisturbanceParameters":
+        """The parameters of the disturbance FMU's parameter values (the names of
+        ``DISTURBANCE_PARAMETERS``; a name left out takes its default).
+
+        The one mapping from the FMU's parameters to the model, used by the
+        disturbance FMU (``fmu_src/linear_motor_disturbance_slave.py``) and by
+        every plain-Python model of a scenario (``cosim.bench``, ``cosim.paper``).
+        ``ValueError`` for a name the FMU does not have (a value out of range:
+        ``validate``, which ``LinearMotorDisturbance`` calls).
+        """
+        refuse_unknown(values, (DISTURBANCE_PARAMETERS,), "disturbance")
+        return cls(**{name: float(value) for name, value in values.items()})
+
 
 #: The disturbance's parameters (the fields of ``DisturbanceParameters``) with their metadata.
 DISTURBANCE_PARAMETERS = table_of(DisturbanceParameters)
@@ -119,6 +134,11 @@ class LinearMotorDisturbance:
         self.p = params or DisturbanceParameters()
         self.p.validate()
         self._xk = tuple(self.p.d * s for s in S_A)
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "LinearMotorDisturbance":
+        """The disturbance of the FMU's parameter values (``DisturbanceParameters.from_parameters``)."""
+        return cls(DisturbanceParameters.from_parameters(values))
 
     def motor_forces(self, t: float) -> tuple[float, float]:
         """(F_z, T_alpha) of the stator at time t [N, N m]."""

@@ -39,7 +39,7 @@ is shared, and a burst of load elsewhere then spoils one repeat rather than
 the figure (every wall time is printed, and CPU times beside them). The
 first full run of the FMUs and of the Python models pays the controller's
 designs of the cells the magnet visits after the step
-(``maglev.design.cached_design``, one cache per copy of the code); the
+(``maglev.controller.cell_designs``, one cache per copy of the code); the
 repeats find them cached, both alike.
 
 Time per call is measured by ``instrumented_run``: the master's own loop
@@ -132,27 +132,29 @@ def _n_steps(sc: Scenario) -> int:
 def plain_models(sc: Scenario):
     """(plant, controller, disturbance, z_ref schedule, mode schedule) of a scenario, as plain Python.
 
-    The FMUs' defaults are the classes' defaults; the benchmark's scenarios set
-    only disturbance parameters and the controller's z_ref / mode inputs.
+    Each model is made from the scenario's parameters of its instance as its
+    FMU makes it (the model classes' ``from_parameters``); the scheduled inputs
+    are the controller's z_ref and mode.
     """
     from maglev.controller import MaglevController
-    from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+    from maglev.disturbance import LinearMotorDisturbance
     from maglev.parameters import Z0
     from maglev.plant import MaglevPlant
 
-    dpar = {}
-    for name, value in sc.parameters.items():
-        inst, _, var = name.partition(".")
-        if inst != "disturbance":
-            raise NotImplementedError(f"the plain-Python runs take disturbance parameters only, not {name!r}")
-        dpar[var] = float(value)
+    models = {"plant": MaglevPlant, "controller": MaglevController,
+              "disturbance": LinearMotorDisturbance}
+    for name in sc.parameters:
+        if name.partition(".")[0] not in models:
+            raise ValueError(f"parameter {name!r} names no instance of the closed loop "
+                             f"({', '.join(models)})")
     for name in sc.inputs:
         if name not in ("controller.z_ref", "controller.mode"):
             raise NotImplementedError(f"the plain-Python runs take controller.z_ref / mode inputs only, not {name!r}")
     zref = schedule(sc.inputs.get("controller.z_ref", Z0))
     mode = schedule(sc.inputs.get("controller.mode", 0))
-    return (MaglevPlant(), MaglevController(), LinearMotorDisturbance(DisturbanceParameters(**dpar)),
-            zref, mode)
+    plant, controller, disturbance = (cls.from_parameters(sc.parameters_of(instance))
+                                      for instance, cls in models.items())
+    return plant, controller, disturbance, zref, mode
 
 
 # -- runs ------------------------------------------------------------------------------

@@ -43,8 +43,11 @@ import numpy as np
 import scipy.optimize
 
 from maglev import magnet
+from maglev.controller import (CELL_CURRENT, CELL_GAP, HYSTERESIS, ControllerConfig, cell_centre,
+                               schedule_cell, schedule_coefficient, within_cell)
 from maglev.geometry import S_A, S_B
-from maglev.parameters import G, MagnetParameters, parameter_names
+from maglev.parameters import G, MagnetParameters
+from maglev.plant import MaglevPlant
 
 from system import scenarios
 
@@ -91,6 +94,22 @@ def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = N
     return simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv", keep=True, progress=_progress)
 
 
+def single_run(name: str, sc: Scenario, fmu_dir, out_dir, overrides=None) -> tuple[Outcome, Result]:
+    """A new ``Outcome`` of experiment ``name`` and its one run, of ``sc`` (CSV recorded)."""
+    out = Outcome(name, TITLES[name])
+    res = simulate_scenario(sc, fmu_dir, out_dir, overrides)
+    out.csvs.append(res.csv)
+    return out, res
+
+
+def save_figure(out: Outcome, fig, out_dir, axes=None) -> None:
+    """Write ``fig`` as out_dir/<experiment>.png, after labelling the time axes of ``axes``'
+    bottom row (``plots.finish``) if given."""
+    if axes is not None:
+        plots.finish(axes)
+    out.figures.append(plots.save(fig, Path(out_dir) / f"{out.name}.png"))
+
+
 # -- reading a run --------------------------------------------------------------------
 
 def param(res: Result, name: str, default=0.0):
@@ -98,12 +117,19 @@ def param(res: Result, name: str, default=0.0):
     return res.scenario.parameters.get(name, default)
 
 
+def controller_config(res: Result) -> ControllerConfig:
+    """The controller's settings in the run, mapped as the controller FMU maps its parameters."""
+    return ControllerConfig.from_parameters(res.scenario.parameters_of("controller"))
+
+
 def plant_parameters(res: Result, instance: str = "plant") -> MagnetParameters:
-    """The ``MagnetParameters`` the run gave ``instance`` (plant: the truth, controller: its model)."""
-    names = set(parameter_names())
-    given = {k.partition(".")[2]: float(v) for k, v in res.scenario.parameters.items()
-             if k.startswith(instance + ".") and k.partition(".")[2] in names}
-    return MagnetParameters(**given)
+    """The ``MagnetParameters`` the run gave ``instance`` (plant: the truth, controller: its
+    nominal model), mapped as that FMU maps its parameters (``from_parameters``)."""
+    if instance == "controller":
+        return controller_config(res).params
+    if instance != "plant":
+        raise ValueError(f"instance {instance!r} has no magnet parameters: plant or controller")
+    return MaglevPlant.from_parameters(res.scenario.parameters_of("plant")).p
 
 
 def window(res: Result, t0: float, t1: float) -> np.ndarray:
@@ -178,6 +204,22 @@ def levitation_finding(results) -> Finding:
     n = sum(len(r["time"]) for r in results)
     return Finding("The magnet levitates throughout (contact = 0: off the track and the stops)",
                    "; ".join(bad) if bad else f"contact = 0 in all {n} samples", not bad)
+
+
+# -- plotting a run --------------------------------------------------------------------
+
+def plot_gap_and_command(ax, res: Result) -> None:
+    """The centre gap and the gap command of a run, in mm."""
+    t = res["time"]
+    plots.trace(ax, t, z_centre(res), "gap z", 1e3)
+    plots.trace(ax, t, res["controller.z_ref"], "command", 1e3, ls="--", color="k")
+
+
+def plot_coil_voltages(ax, res: Result) -> None:
+    """The four coil voltages of a run, in the poles' colours."""
+    for k in range(1, 5):
+        plots.trace(ax, res["time"], res[f"controller.e{k}"], f"e{k}",
+                    color=plots.POLE_COLOURS[k - 1], lw=0.9)
 
 
 # -- physics for the predictions and tolerances --------------------------------------
@@ -265,7 +307,6 @@ def cell_linearisation_bound(p: MagnetParameters, gap: float, current: float) ->
     up to the largest |f - f_lin| over operating points that far: the
     tolerance of a steady disturbance estimate.
     """
-    from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS
     f = 4.0 * magnet.pole_force(p, gap, current)
     worst = 0.0
     for dg in (-1.0, 0.0, 1.0):
@@ -276,19 +317,18 @@ def cell_linearisation_bound(p: MagnetParameters, gap: float, current: float) ->
     return worst
 
 
-def scheduled_operating_points(res: Result, Ts: float = 1e-3, i_min: float | None = None,
-                               i_max: float = 15.0):
+def scheduled_operating_points(res: Result):
     """The operating points (g_op [m], i_op [A]) the controller's gain schedule used, row by row.
 
-    Follows the rule of ``maglev.controller`` on the recorded measurements:
+    Follows the rule of ``maglev.controller`` on the recorded measurements,
+    with the run's controller settings (Ts, i_min, i_max: ``controller_config``):
     the centre gap and current, low-passed with SCHEDULE_TAU, select a cell of
     CELL_GAP x CELL_CURRENT, left when the low-passed point is more than
     HYSTERESIS cell widths from the centre. Entry k is the point of the
     samples taken at row k (whose estimates appear at row k + 1).
     """
-    from maglev.controller import cell_centre, default_i_min, schedule_cell, schedule_coefficient, within_cell
-    p = plant_parameters(res, "controller")
-    i_min = default_i_min(p) if i_min is None else i_min
+    cfg = controller_config(res)
+    Ts, i_min, i_max = cfg.Ts, cfg.i_min, cfg.i_max
     gz, iz = z_centre(res), i_centre(res)
     h = res.scenario.step or Ts
     n = max(1, round(h / Ts))
@@ -373,24 +413,17 @@ def fig6(fmu_dir, out_dir, overrides=None) -> Outcome:
     fig, axes = plots.new_figure(2, 2, "Fig. 6  Gap-length control: (a) without, (b) with the integral term",
                                  width=9.0)
     for col, (tag, r) in enumerate(zip("ab", runs)):
-        t = r["time"]
-        plots.trace(axes[0, col], t, z_centre(r), "gap z", 1e3)
-        plots.trace(axes[0, col], t, r["controller.z_ref"], "command", 1e3, ls="--", color="k")
-        plots.trace(axes[1, col], t, i_centre(r), "current i_z")
-        for ax in axes[:, col]:
-            plots.events(ax, [param(r, "disturbance.t_load")], ["1 kg on"])
-        plots.label(axes[0, col], "gap [mm]", f"({tag})")
-        plots.label(axes[1, col], "current [A]")
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig6.png"))
+        plot_gap_and_command(axes[0, col], r)
+        plots.trace(axes[1, col], r["time"], i_centre(r), "current i_z")
+        plots.column(axes[:, col], ("gap [mm]", "current [A]"), [param(r, "disturbance.t_load")],
+                     ["1 kg on"], f"({tag})")
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
 def fig7(fmu_dir, out_dir, overrides=None) -> Outcome:
     """Fig. 7: zero-power control, a 20 N step force: the gap moves, the current returns to zero."""
-    out = Outcome("fig7", TITLES["fig7"])
-    r = simulate_scenario(scenarios.fig7(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig7", scenarios.fig7(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     tol = Tolerances.of(p, F)
@@ -430,11 +463,8 @@ def fig7(fmu_dir, out_dir, overrides=None) -> Outcome:
     axes[1, 0].axhline(z_pred * 1e3, color="0.4", ls=":", lw=1, label="force law")
     axes[1, 0].axhline(z_lin * 1e3, color="0.7", ls=":", lw=1, label="linear model")
     plots.trace(axes[2, 0], t, i_centre(r), "current i_z")
-    for ax, yl in zip(axes[:, 0], ("force [N]", "gap [mm]", "current [A]")):
-        plots.events(ax, [t_step])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig7.png"))
+    plots.column(axes[:, 0], ("force [N]", "gap [mm]", "current [A]"), [t_step])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -500,8 +530,7 @@ def fig9(fmu_dir, out_dir, overrides=None) -> Outcome:
         plots.label(ax, "gap rate [mm/s]", panel)
     for ax in axes[:, 0]:
         plots.events(ax, [param(ra, "disturbance.t_load"), param(ra, "disturbance.t_unload", None)])
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig9.png"))
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -512,9 +541,7 @@ def fig11(fmu_dir, out_dir, overrides=None) -> Outcome:
     of its peak; the low-pass filter sets it, 1 / (2 pi fc), and the claim
     holds when the measured one is within a factor of 2 of that.
     """
-    out = Outcome("fig11", TITLES["fig11"])
-    r = simulate_scenario(scenarios.fig11(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig11", scenarios.fig11(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     fc = param(r, "controller.fc", 0.5)
@@ -553,11 +580,8 @@ def fig11(fmu_dir, out_dir, overrides=None) -> Outcome:
     plots.trace(axes[1, 0], t, z_centre(r), "gap z", 1e3)
     plots.trace(axes[1, 0], t, r["controller.z_star"], "command z*", 1e3, ls="--")
     plots.trace(axes[2, 0], t, i_centre(r), "current i_z")
-    for ax, yl in zip(axes[:, 0], ("force [N]", "gap [mm]", "current [A]")):
-        plots.events(ax, [t_step])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig11.png"))
+    plots.column(axes[:, 0], ("force [N]", "gap [mm]", "current [A]"), [t_step])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -608,11 +632,9 @@ def fig12(fmu_dir, out_dir, overrides=None) -> Outcome:
     for r, (_, name), c in zip(runs, modes, plots.RUN_COLOURS):
         plots.trace(axes[1, 0], r["time"], z_centre(r), name, 1e3, color=c)
         plots.trace(axes[2, 0], r["time"], i_centre(r), name, color=c)
-    for ax, yl in zip(axes[:, 0], ("force [N]", "gap [mm]", "current i_z [A]")):
-        plots.events(ax, [t_p, s["t0"]], ["", "analysed from here"])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig12.png"))
+    plots.column(axes[:, 0], ("force [N]", "gap [mm]", "current i_z [A]"), [t_p, s["t0"]],
+                 ["", "analysed from here"])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -628,14 +650,12 @@ def fig15(fmu_dir, out_dir, overrides=None) -> Outcome:
     error is that of its cell; the paper's observer, linearised at (z0, 0),
     would carry the error of the nominal point, also computed.
     """
-    out = Outcome("fig15", TITLES["fig15"])
-    r = simulate_scenario(scenarios.fig15(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig15", scenarios.fig15(), fmu_dir, out_dir, overrides)
     pc = plant_parameters(r, "controller")
     F, t_step, stop = param(r, "disturbance.F_step"), param(r, "disturbance.t_step"), r.scenario.stop_time
     t = r["time"]
     gz, iz = z_centre(r), i_centre(r)
-    g_op, i_op = scheduled_operating_points(r, float(param(r, "controller.Ts", 1e-3)))
+    g_op, i_op = scheduled_operating_points(r)
     f_true = nonlinear_force(pc, gz, iz)
     err_sched = _shift(linear_force(pc, gz, iz, g_op, i_op) - f_true)   # estimate - real, predicted
     err_nom = _shift(linear_force(pc, gz, iz, pc.z0, 0.0) - f_true)
@@ -693,7 +713,7 @@ def fig15(fmu_dir, out_dir, overrides=None) -> Outcome:
     c.set_xlabel("gap [mm]", fontsize=8)
     plots.label(c, "attractive force [N]", "(c) cf. Fig. 16", legend=False)
     c.legend(fontsize=7, loc="lower left")
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig15.png"))
+    save_figure(out, fig, out_dir)
     return out
 
 
@@ -747,25 +767,16 @@ def fig19(fmu_dir, out_dir, overrides=None) -> Outcome:
     fig, axes = plots.new_figure(2, 2, "Fig. 19  Gap-length control: (a) step 5 mm -> 7 mm, "
                                  f"(b) {m_load:g} kg payload", width=9.0)
     for col, (r, tag, ev) in enumerate(((ra, "(a)", [t_cmd]), (rb, "(b)", [t_load]))):
-        t = r["time"]
-        plots.trace(axes[0, col], t, z_centre(r), "gap z", 1e3)
-        plots.trace(axes[0, col], t, r["controller.z_ref"], "command", 1e3, ls="--", color="k")
-        for k in range(1, 5):
-            plots.trace(axes[1, col], t, r[f"controller.e{k}"], f"e{k}", color=plots.POLE_COLOURS[k - 1], lw=0.9)
-        for ax in axes[:, col]:
-            plots.events(ax, ev)
-        plots.label(axes[0, col], "gap [mm]", tag)
-        plots.label(axes[1, col], "voltage [V]")
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig19.png"))
+        plot_gap_and_command(axes[0, col], r)
+        plot_coil_voltages(axes[1, col], r)
+        plots.column(axes[:, col], ("gap [mm]", "voltage [V]"), ev, panel=tag)
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
 def fig20(fmu_dir, out_dir, overrides=None) -> Outcome:
     """Fig. 20: semi-zero-power control, a 1 kg payload: the gap shrinks, the voltages return to zero."""
-    out = Outcome("fig20", TITLES["fig20"])
-    r = simulate_scenario(scenarios.fig20(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig20", scenarios.fig20(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     t_load, stop, m_load = param(r, "disturbance.t_load"), r.scenario.stop_time, param(r, "disturbance.load_mass")
     tol = Tolerances.of(p, m_load * G)
@@ -788,15 +799,10 @@ def fig20(fmu_dir, out_dir, overrides=None) -> Outcome:
     ]
     fig, axes = plots.new_figure(2, 1, f"Fig. 20  Semi-zero-power control, {m_load:g} kg payload at "
                                  f"t = {t_load:g} s")
-    t = r["time"]
-    plots.trace(axes[0, 0], t, z, "gap z", 1e3)
-    for k in range(1, 5):
-        plots.trace(axes[1, 0], t, r[f"controller.e{k}"], f"e{k}", color=plots.POLE_COLOURS[k - 1], lw=0.9)
-    for ax, yl in zip(axes[:, 0], ("gap [mm]", "voltage [V]")):
-        plots.events(ax, [t_load])
-        plots.label(ax, yl)
-    plots.finish(axes)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig20.png"))
+    plots.trace(axes[0, 0], r["time"], z, "gap z", 1e3)
+    plot_coil_voltages(axes[1, 0], r)
+    plots.column(axes[:, 0], ("gap [mm]", "voltage [V]"), [t_load])
+    save_figure(out, fig, out_dir, axes)
     return out
 
 
@@ -808,9 +814,7 @@ def fig21(fmu_dir, out_dir, overrides=None) -> Outcome:
     1 and 4 alone), the currents return to zero, and every gap returns when
     the load is taken off. Predictions: ``zero_power_gaps``.
     """
-    out = Outcome("fig21", TITLES["fig21"])
-    r = simulate_scenario(scenarios.fig21(), fmu_dir, out_dir, overrides)
-    out.csvs.append(r.csv)
+    out, r = single_run("fig21", scenarios.fig21(), fmu_dir, out_dir, overrides)
     p = plant_parameters(r)
     pm = tuple(float(param(r, f"plant.pm_scale{k}", 1.0)) for k in range(1, 5))
     t_load, t_unload, stop = (param(r, "disturbance.t_load"), param(r, "disturbance.t_unload", -1.0),
@@ -861,11 +865,10 @@ def fig21(fmu_dir, out_dir, overrides=None) -> Outcome:
                     ls="--" if k in (2, 3) else "-")
         plots.trace(ax["cur"], t, r[f"plant.i{k + 1}"], f"pole {k + 1}", color=plots.POLE_COLOURS[k],
                     ls="--" if k in (2, 3) else "-")
-    for a_, yl, panel in ((ax["gap"], "gap [mm]", "(b)"), (ax["cur"], "current [A]", "")):
-        plots.events(a_, [t_load, t_unload if t_unload > t_load else None], ["load on", "load off"])
-        plots.label(a_, yl, panel)
+    plots.column((ax["gap"], ax["cur"]), ("gap [mm]", "current [A]"),
+                 [t_load, t_unload if t_unload > t_load else None], ["load on", "load off"], "(b)")
     ax["cur"].set_xlabel("time [s]", fontsize=8)
-    out.figures.append(plots.save(fig, Path(out_dir) / "fig21.png"))
+    save_figure(out, fig, out_dir)
     return out
 
 
