@@ -17,7 +17,6 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
 """
 from __future__ import annotations
 
-import dataclasses
 import importlib.util
 import math
 import os
@@ -35,7 +34,6 @@ from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant, PlantInputs
-from maglev.sensors import GapSensorMonitor
 
 ROOT = Path(__file__).resolve().parent.parent
 P = MagnetParameters()
@@ -65,13 +63,8 @@ def lib():
 
 def python_controller(**kw) -> MaglevController:
     """The reference, configured as the pythonfmu MaglevController FMU configures it."""
-    lo = kw.pop("gap_sensor_min", None)
-    hi = kw.pop("gap_sensor_max", None)
     params = kw.pop("params", P)
-    c = MaglevController(params, **kw)
-    if lo is not None or hi is not None:
-        c.sensors = GapSensorMonitor(c.Ts, lo, hi, i_min=c.i_min, i_max=c.i_max)
-    return c
+    return MaglevController(params, **kw)
 
 
 # -- the constants the C law copies ------------------------------------------------------------
@@ -266,8 +259,7 @@ def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
             gaps = fault(t, gaps)
         e = ctrl.step(h, gaps, plant.currents, zref_at(t), mode_at(t))
         d = dist.at(t + h)
-        plant.step(h, PlantInputs(e_prev if delay else e, d.F_z, d.T_alpha, d.T_beta, d.m_load,
-                                  d.x_load, d.y_load))
+        plant.step(h, PlantInputs(e_prev if delay else e, d))
         e_prev = e
         rows[k] = (*plant.gaps, *plant.currents, *e, ctrl.Fd_hat, ctrl.z_star, fault_code())
         events.extend((k, m) for m in drain())
