@@ -23,7 +23,7 @@ from xml.etree import ElementTree
 
 from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
 
-from . import model_description
+from . import guard, model_description
 
 ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = ROOT / "fmu_src"
@@ -58,14 +58,38 @@ ripple amplitudes to switch it on.</p>""",
 }
 
 
-def _stage(script: Path, stage: Path) -> tuple[Path, Path]:
-    """Copy the script and assemble its unique library package in ``stage``."""
+#: The slave script pythonfmu loads: the real slave (the script from fmu_src, bundled as
+#: ``<script>_lib/slave.py``) imported inside ``try``, so that a package the host lacks
+#: (numpy, scipy) fails as FMI errors naming it (``fmi_slave.missing_package_slave``)
+#: instead of an import error inside pythonfmu's loader, which crashes some hosts.
+WRAPPER = '''"""FMU slave {name} (the model: {lib}.slave, from the project's fmu_src/{script}).
+
+pythonfmu loads this module; a package missing in the host's Python makes
+every FMI call fail with an error naming it, rather than the import.
+"""
+try:
+    from {lib}.slave import {name} as Fmi2Slave
+except ImportError as _error:
+    from {lib}.fmi_slave import missing_package_slave
+
+    Fmi2Slave = missing_package_slave("{name}", _error)
+
+
+class {name}(Fmi2Slave):
+    """{name}: see {lib}.slave."""
+'''
+
+
+def _stage(script: Path, stage: Path, name: str) -> tuple[Path, Path]:
+    """Assemble the slave's unique library package in ``stage`` (the generic plumbing,
+    the model package and the real slave) and the script pythonfmu loads beside it."""
     lib = stage / f"{script.stem}_lib"
     lib.mkdir()
     (lib / "__init__.py").write_text(f'"""Libraries of the FMU slave {script.stem}, bundled by build_fmu."""\n')
     shutil.copy2(FMU_SRC / "fmi_slave.py", lib / "fmi_slave.py")
     shutil.copytree(MODEL_PACKAGE, lib / "maglev", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copy2(script, stage / script.name)
+    shutil.copy2(script, lib / "slave.py")
+    (stage / script.name).write_text(WRAPPER.format(name=name, lib=lib.name, script=script.name))
     return stage / script.name, lib
 
 
@@ -129,10 +153,10 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> di
     built = {}
     for name in names or FMUS:
         with tempfile.TemporaryDirectory(prefix=f"stage_{name}_") as tmp:
-            script, lib = _stage(FMU_SRC / FMUS[name], Path(tmp))
+            script, lib = _stage(FMU_SRC / FMUS[name], Path(tmp), name)
             path = Path(FmuBuilder.build_FMU(script, dest=out / f"{name}.fmu", project_files=[lib],
                                              needsExecutionTool=True, canHandleVariableCommunicationStepSize=True,
-                                             canGetAndSetFMUstate=True, canSerializeFMUstate=False))
+                                             canGetAndSetFMUstate=True, canSerializeFMUstate=True))
             slave = model_description.slave_class(script, name)
         with zipfile.ZipFile(path) as z:
             xml = model_description.complete(z.read("modelDescription.xml"), slave.VARIABLES,
@@ -141,6 +165,7 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None) -> di
         with zipfile.ZipFile(path, "a") as z:
             z.writestr("documentation/index.html", documentation_html(
                 xml, NOTES.get(name, ""), {v.name: v.allowed for v in slave.VARIABLES}))
+        guard.install(path)
         built[name] = path
     if system is None:
         system = set(names or FMUS) == set(FMUS)

@@ -91,6 +91,7 @@ name unique to that FMU (see ``build_fmu``).
 """
 from __future__ import annotations
 
+import json
 import math
 import traceback
 from dataclasses import dataclass
@@ -226,6 +227,8 @@ class ModelSlave(_PythonFmuSlave):
         self._real_outputs = tuple(v.name for v in self.VARIABLES
                                    if v.causality == "output" and not v.integer)
         self.model = None
+        #: the parameter values the model was made with (None: no model)
+        self._model_parameters: dict | None = None
         for v in self.VARIABLES:
             setattr(self, v.name, int(v.start) if v.integer else float(v.start))
             self._register(v)
@@ -267,7 +270,7 @@ class ModelSlave(_PythonFmuSlave):
                           f"succeeded: {self._init_error})")
             else:
                 reason = _WHY.get((call, self._state))
-            self._discard(t, f"{reason}; {message}" if reason else message)
+            self._refuse_step(t, f"{reason}; {message}" if reason else message)
         elif name is not None:
             self._refuse(f"{self._set_refusal(name)}; {message}")
         else:
@@ -359,6 +362,7 @@ class ModelSlave(_PythonFmuSlave):
             return
         try:
             self.model = self.create_model()
+            self._model_parameters = self.values("parameter")
             self.compute(None, 0.0)
             bad = self._non_finite_output()
             if bad:
@@ -373,7 +377,7 @@ class ModelSlave(_PythonFmuSlave):
             self._state = STEP_COMPLETE
 
     def _fail_initialisation(self, why: str) -> None:
-        self.model = None
+        self.model, self._model_parameters = None, None
         self._init_error = why
         self._state = INIT_FAILED
 
@@ -389,8 +393,17 @@ class ModelSlave(_PythonFmuSlave):
                 return f"{name} = {value!r}"
         return None
 
-    def _discard(self, current_time, message: str) -> bool:
-        self.log(f"step at t = {current_time!r} s refused: {message}", Fmi2Status.discard)
+    def _refuse_step(self, current_time, message: str) -> bool:
+        """Log a refused doStep with fmi2Error status and return False.
+
+        pythonfmu answers the False with fmi2Discard; the FMI guard in front of
+        it (``build_fmu.guard``) answers fmi2Error, since an error was logged
+        during the call. None of these refusals is mended by retrying the same
+        step (what FMI 2.0's fmi2Discard would invite): the state before the
+        step is kept, and a master may roll back (setFMUstate), change what was
+        wrong and step again.
+        """
+        self.log(f"step at t = {current_time!r} s refused: {message}", Fmi2Status.error)
         return False
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -399,9 +412,9 @@ class ModelSlave(_PythonFmuSlave):
         if self._pending_errors:
             message = "; ".join(self._pending_errors)
             self._pending_errors = []
-            return self._discard(current_time, message)
+            return self._refuse_step(current_time, message)
         if not (math.isfinite(current_time) and math.isfinite(step_size) and step_size > 0.0):
-            return self._discard(current_time, f"the communication step size {step_size!r} s "
+            return self._refuse_step(current_time, f"the communication step size {step_size!r} s "
                                                f"(at t = {current_time!r} s) is not a finite "
                                                f"positive number")
         saved = self._step_snapshot()
@@ -413,11 +426,11 @@ class ModelSlave(_PythonFmuSlave):
                                  f"step is kept")
         except ValueError as err:
             self._restore_snapshot(saved)
-            return self._discard(current_time, str(err))
+            return self._refuse_step(current_time, str(err))
         except (OverflowError, FloatingPointError) as err:
             # inputs that drive the model out of floating point's range (e.g. 1e300 V)
             self._restore_snapshot(saved)
-            return self._discard(current_time, f"the inputs drive the model out of the numeric "
+            return self._refuse_step(current_time, f"the inputs drive the model out of the numeric "
                                                f"range ({type(err).__name__}: {err}); the state "
                                                f"before the step is kept")
         except Exception:  # a bug must not take the host down: report it
@@ -483,6 +496,35 @@ class ModelSlave(_PythonFmuSlave):
         out = self._guard(super().get_integer, "fmi2GetInteger", vrs)
         return out if out is not None else [0] * len(vrs)
 
+    # These FMUs have no Boolean and no String variable: every such call is refused
+    # with an error (the guard refuses it before it gets here; without the guard,
+    # pythonfmu's own methods would raise, which crashes the host), and harmless
+    # values are returned.
+    def get_boolean(self, vrs):
+        self._wrong_type("fmi2GetBoolean", vrs, "Boolean")
+        return [False] * len(vrs)
+
+    def get_string(self, vrs):
+        self._wrong_type("fmi2GetString", vrs, "String")
+        return [""] * len(vrs)
+
+    def set_boolean(self, vrs, values):
+        self._wrong_type("fmi2SetBoolean", vrs, "Boolean")
+
+    def set_string(self, vrs, values):
+        self._wrong_type("fmi2SetString", vrs, "String")
+
+    def _wrong_type(self, call: str, vrs, kind: str) -> None:
+        try:
+            names = [self._names[vr] if 0 <= vr < len(self._names) else f"(no variable {vr})"
+                     for vr in vrs]
+        except Exception:
+            names = ["(unreadable value references)"]
+        message = f"{call} of {names} refused: this FMU has no {kind} variable"
+        self.log(message, Fmi2Status.error)
+        if message not in self._pending_errors:
+            self._pending_errors.append(message)
+
     # -- model hooks ---------------------------------------------------------------
     def create_model(self):
         """Build the model from the parameters; raise ValueError naming a bad one."""
@@ -503,21 +545,201 @@ class ModelSlave(_PythonFmuSlave):
         """Restore what ``model_state`` returned, copying it (it may be restored again)."""
 
     # -- FMU state -----------------------------------------------------------------
+    # The state is the whole FMU: every variable (parameters included), the FMI state,
+    # what is pending, and the model's internal state. Set into an instance made with
+    # other parameters, the model is rebuilt from the state's parameters first, so it
+    # goes on exactly as the instance the state came from.
     def _get_fmu_state(self):
         # model_state() is a copy that later steps do not change, and set_model_state()
         # copies what it is given (the models' get_state / set_state do both), so no
-        # deepcopy here: this snapshot is also taken before every doStep, for the rollback
-        # of a refused step, and a deepcopy of the controller's state costs more than the
-        # controller's sample itself
-        return {"vars": {v.name: getattr(self, v.name) for v in self.VARIABLES},
+        # deepcopy here
+        return {"fmu": self.modelName,
+                "vars": {v.name: getattr(self, v.name) for v in self.VARIABLES},
                 "state": self._state, "init_error": self._init_error,
+                "start_time": self.start_time, "pending": list(self._pending_errors),
+                "refused_parameters": list(self._refused_parameters),
+                "model_parameters": self._model_parameters,
                 "model": self.model_state() if self.model is not None else None}
 
     def _set_fmu_state(self, state):
+        # never raise into pythonfmu (see exit_initialization_mode): a state that cannot
+        # be set is refused with an error, and the FMU stays as it was
+        try:
+            if not isinstance(state, dict) or "invalid" in state:
+                why = state.get("invalid") if isinstance(state, dict) else f"a {type(state).__name__}"
+                raise ValueError(f"the state is not one of this FMU's states ({why})")
+            if state.get("fmu") != self.modelName:
+                raise ValueError(f"the state is one of {state.get('fmu')!r}, not of {self.modelName!r}")
+            before = self._get_fmu_state()
+            try:
+                self._apply_fmu_state(state)
+            except Exception:
+                self._apply_fmu_state(before)
+                raise
+        except Exception as err:
+            detail = str(err) if isinstance(err, ValueError) else traceback.format_exc()
+            message = f"fmi2SetFMUstate refused, the FMU is left as it was: {detail}"
+            self.log(message, Fmi2Status.error)
+
+    def _apply_fmu_state(self, state) -> None:
         for name, value in state["vars"].items():
-            setattr(self, name, value)
+            if name in self._vars:
+                setattr(self, name, value)
         self._state, self._init_error = state["state"], state["init_error"]
-        if state["model"] is not None:
-            if self.model is None:
+        self.start_time = state["start_time"]
+        self._pending_errors = list(state["pending"])
+        self._refused_parameters = list(state["refused_parameters"])
+        if state["model"] is None:
+            self.model, self._model_parameters = None, None
+            return
+        wanted = state["model_parameters"]
+        if self.model is None or self._model_parameters != wanted:
+            # the model as the state's instance made it: from the parameters it had then
+            # (the variables just set hold the same values unless a tunable one changed since)
+            present = {name: getattr(self, name) for name in wanted}
+            for name, value in wanted.items():
+                setattr(self, name, value)
+            try:
                 self.model = self.create_model()
-            self.set_model_state(state["model"])
+            finally:
+                for name, value in present.items():
+                    setattr(self, name, value)
+            self._model_parameters = dict(wanted)
+        self.set_model_state(state["model"])
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        # called by pythonfmu on the class: never raises; a state that cannot be
+        # written gives bytes that every instance refuses, naming why
+        try:
+            return json.dumps({"format": STATE_FORMAT, "state": _encode(state)},
+                              allow_nan=True).encode("utf-8")
+        except Exception as err:
+            return json.dumps({"format": STATE_FORMAT, "invalid": f"serialisation failed: "
+                               f"{type(err).__name__}: {err}"}).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        try:
+            doc = json.loads(bytes(data).decode("utf-8"))
+            if doc.get("format") != STATE_FORMAT:
+                return {"invalid": f"not a serialised state of this project's FMUs (format "
+                                   f"{doc.get('format')!r}, expected {STATE_FORMAT!r})"}
+            if "invalid" in doc:
+                return {"invalid": doc["invalid"]}
+            return _decode(doc["state"])
+        except Exception as err:
+            return {"invalid": f"the bytes are no serialised state ({type(err).__name__}: {err})"}
+
+
+def missing_package_slave(model_name: str, error: ImportError):
+    """A stand-in for a slave whose module could not be imported (a package the host lacks).
+
+    pythonfmu 0.7.0 crashes some hosts when the slave's module fails to import
+    (libcosim: a segfault after the Python error), so the slave script imports
+    the real slave inside ``try`` and, on ImportError, uses this class instead:
+    it instantiates, logs an error naming the missing package at every call
+    (the FMI guard makes each of those calls fmi2Error) and refuses every
+    step, so a host stops at setupExperiment or initialisation with the reason.
+    """
+    import sys
+
+    missing = getattr(error, "name", None) or str(error)
+    message = (f"{model_name} cannot run in this host: its Python code needs the package "
+               f"{missing!r}, which the host's Python does not have ({type(error).__name__}: "
+               f"{error}; Python {sys.version.split()[0]} at {sys.executable}). Install it there "
+               f"(pip install {missing.split('.')[0]}) - a pythonfmu FMU runs in the host's Python "
+               f"and brings only pythonfmu and its model code")
+
+    class MissingPackage(_PythonFmuSlave):
+        """Refuses every call with the reason its module could not be imported."""
+
+        MESSAGE = message
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.modelName = model_name
+            self.log(message, Fmi2Status.error)
+
+        def _fail(self, *args):
+            self.log(message, Fmi2Status.error)
+
+        setup_experiment = enter_initialization_mode = exit_initialization_mode = _fail
+        terminate = set_real = set_integer = set_boolean = set_string = _fail
+        _set_fmu_state = _fail
+
+        def do_step(self, current_time, step_size):
+            self.log(message, Fmi2Status.error)
+            return False
+
+        def _zeros(self, vrs, zero):
+            self.log(message, Fmi2Status.error)
+            return [zero] * len(vrs)
+
+        def get_real(self, vrs):
+            return self._zeros(vrs, 0.0)
+
+        def get_integer(self, vrs):
+            return self._zeros(vrs, 0)
+
+        def get_boolean(self, vrs):
+            return self._zeros(vrs, False)
+
+        def get_string(self, vrs):
+            return self._zeros(vrs, "")
+
+        def _get_fmu_state(self):
+            return {"invalid": message}
+
+        @staticmethod
+        def _fmu_state_to_bytes(state) -> bytes:
+            return json.dumps({"format": STATE_FORMAT, "invalid": message}).encode("utf-8")
+
+        @staticmethod
+        def _fmu_state_from_bytes(data: bytes):
+            return {"invalid": message}
+
+    return MissingPackage
+
+
+#: Format tag of a serialised FMU state (``ModelSlave._fmu_state_to_bytes``).
+STATE_FORMAT = "maglev-fmu-state/1"
+
+
+def _encode(x):
+    """A JSON-ready copy of a state: dicts with string keys, lists, numbers, strings,
+    None; tuples, dicts with other keys and numpy values tagged (decoded by _decode)."""
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return x
+    if isinstance(x, list):
+        return [_encode(v) for v in x]
+    if isinstance(x, tuple):
+        return {"__tuple__": [_encode(v) for v in x]}
+    if isinstance(x, dict):
+        if all(isinstance(k, str) and not k.startswith("__") for k in x):
+            return {k: _encode(v) for k, v in x.items()}
+        return {"__items__": [[_encode(k), _encode(v)] for k, v in x.items()]}
+    module = type(x).__module__
+    if module == "numpy":
+        if type(x).__name__ == "ndarray":
+            return {"__ndarray__": _encode(x.tolist()), "dtype": str(x.dtype), "shape": list(x.shape)}
+        return {"__npscalar__": x.item(), "dtype": str(x.dtype)}
+    raise TypeError(f"cannot serialise a {type(x).__name__}")
+
+
+def _decode(x):
+    if isinstance(x, list):
+        return [_decode(v) for v in x]
+    if not isinstance(x, dict):
+        return x
+    if "__tuple__" in x:
+        return tuple(_decode(v) for v in x["__tuple__"])
+    if "__items__" in x:
+        return {_decode(k): _decode(v) for k, v in x["__items__"]}
+    if "__ndarray__" in x:
+        import numpy
+        return numpy.array(_decode(x["__ndarray__"]), dtype=x["dtype"]).reshape(x["shape"])
+    if "__npscalar__" in x:
+        import numpy
+        return numpy.dtype(x["dtype"]).type(x["__npscalar__"])
+    return {k: _decode(v) for k, v in x.items()}
