@@ -67,6 +67,15 @@ WRAPPER = '''"""FMU slave {name} (the model: {lib}.slave, from the project's fmu
 pythonfmu loads this module; a package missing in the host's Python makes
 every FMI call fail with an error naming it, rather than the import.
 """
+if locals() is not globals():
+    # pythonfmu 0.7.0's loader runs this file once more at every fmi2Instantiate, with
+    # locals of its own, and then releases this module's dict, a reference it never
+    # took: one reference given back here, or the dict is freed after a few instances
+    import ctypes
+
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
+    del ctypes
+
 try:
     from {lib}.slave import {name} as Fmi2Slave
 except ImportError as _error:

@@ -558,7 +558,7 @@ class ModelSlave(_PythonFmuSlave):
                 "state": self._state, "init_error": self._init_error,
                 "start_time": self.start_time, "pending": list(self._pending_errors),
                 "refused_parameters": list(self._refused_parameters),
-                "model_parameters": self._model_parameters,
+                "model_parameters": self._model_parameters, "has_model": self.model is not None,
                 "model": self.model_state() if self.model is not None else None}
 
     def _set_fmu_state(self, state):
@@ -589,7 +589,7 @@ class ModelSlave(_PythonFmuSlave):
         self.start_time = state["start_time"]
         self._pending_errors = list(state["pending"])
         self._refused_parameters = list(state["refused_parameters"])
-        if state["model"] is None:
+        if not state["has_model"]:
             self.model, self._model_parameters = None, None
             return
         wanted = state["model_parameters"]

@@ -8,29 +8,32 @@ fmi2Discard 2, fmi2Error 3, fmi2Fatal 4), the messages the FMU logged during
 it, and, after every call, the values of all Real outputs; it prints the
 whole record as JSON. The tests below check it case by case.
 
-What each case gets (pythonfmu 0.7 turns any Python exception into
-fmi2Fatal, and its handler then frees the slave's objects twice, a crash
-waiting to happen, so these FMUs never raise; a doStep returning False is
-fmi2Discard; fmi2Error and fmi2Warning cannot be returned at all, see
-``fmu_src/fmi_slave.py``):
+What each case gets. pythonfmu 0.7 turns a Python exception into fmi2Fatal
+and its handler then frees the slave's objects twice (a crash waiting to
+happen), so these FMUs never raise; the FMI guard in front of pythonfmu's
+library (``build_fmu.guard``) returns fmi2Error for a call during which the
+slave logged an error, fmi2Warning for one with a warning (fmpy raises on
+neither a warning nor fmi2OK: both are recorded as fmi2OK here), see
+``fmu_src/fmi_slave.py``:
 
-- NaN / inf input: setReal fmi2OK with a warning naming it, the last valid
-  value kept; the next doStep fmi2Discard; the state is untouched and the
-  step after goes on as if the bad value had never come;
+- NaN / inf input: setReal with a warning naming it, the last valid value
+  kept; the next doStep fmi2Error; the state is untouched and the step after
+  goes on as if the bad value had never come;
 - NaN parameter, or a parameter out of its range: exitInitializationMode
-  returns fmi2OK but logs an error with the parameter's name (and allowed
-  range), and every doStep after it is fmi2Discard with the same message
-  (``cosim.engine.fmu.CheckedFMU`` treats the logged error as the call's failure);
-- a fixed parameter set after initialisation: fmi2OK with a warning, kept,
-  the next doStep fmi2Discard;
+  fmi2Error with the parameter's name (and allowed range), and every doStep
+  after it fmi2Error with the same message;
+- a fixed parameter set after initialisation: a warning, kept, the next
+  doStep fmi2Error;
 - doStep before initialisation, or with a step size that is not finite and
-  positive, or (controller) not a whole number of Ts: fmi2Discard;
+  positive, or (controller) not a whole number of Ts: fmi2Error;
+- a call out of sequence (the state table): fmi2Error naming the call and
+  the state, and nothing changes;
 - controller: a gap outside the sensors' 4..10 mm range, a coil current
   beyond the rating: fmi2OK with a warning naming the variable, and the
   ``sensor_fault`` output says what the controller did;
 - plant: voltages far beyond anything an amplifier gives: the physics goes
   on (magnet on the track, ``contact`` = 1, currents of hundreds of A), and
-  a voltage so large that the state would overflow: fmi2Discard, the state
+  a voltage so large that the state would overflow: fmi2Error, the state
   kept.
 """
 from __future__ import annotations
@@ -391,7 +394,7 @@ def test_the_host_survives_every_case_and_no_output_is_ever_nan(record):
     for name, rec in record.items():
         assert_no_nan_ever(rec)
         statuses = {c["status"] for c in rec["calls"]}
-        assert statuses <= {OK, DISCARD}, name      # these FMUs never raise into pythonfmu
+        assert statuses <= {OK, ERROR}, name      # never fmi2Fatal: these FMUs never raise
         # every refusal says why
         for c in rec["calls"]:
             if c["status"] != OK:
@@ -399,9 +402,9 @@ def test_the_host_survives_every_case_and_no_output_is_ever_nan(record):
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_dostep_before_initialisation_is_discarded(record, model):
+def test_dostep_before_initialisation_is_an_error(record, model):
     c = calls(record, f"before_init_{model}")
-    assert c["doStep before initialisation"]["status"] == DISCARD
+    assert c["doStep before initialisation"]["status"] == ERROR
     assert "doStep called before initialisation" in c["doStep before initialisation"]["log"][0]
     assert "doStep is not allowed in state instantiated" in c["doStep before initialisation"]["log"][0]
     assert c["doStep after initialisation"]["status"] == OK
@@ -417,8 +420,8 @@ def _refusal(rec, call, state):
 @pytest.mark.parametrize("model", MODELS)
 def test_calls_out_of_sequence_are_refused_naming_the_call_and_the_state(record, model):
     """The state table of fmu_src/fmi_slave.py: every call out of sequence is refused with a
-    message naming the call and the state, the call returns fmi2OK or fmi2Discard (never
-    fmi2Fatal), and the FMU goes on as if it had not come."""
+    message naming the call and the state, the call returns fmi2Error (never fmi2Fatal), and
+    the FMU goes on as if it had not come."""
     c = calls(record, f"call_sequence_{model}")
     for label, call, state in (
             ("terminate before initialisation", "terminate", "instantiated"),
@@ -429,7 +432,7 @@ def test_calls_out_of_sequence_are_refused_naming_the_call_and_the_state(record,
             ("exitInitializationMode again", "exitInitializationMode", "step complete"),
             ("terminate again", "terminate", "terminated")):
         rec = c[label]
-        assert rec["status"] == OK, label
+        assert rec["status"] == ERROR, label
         line = _refusal(rec, call, state)
         # logged as an error: the project's master (CheckedFMU) fails the call on it
         assert line.startswith("[ERROR]") and f"fmi2{call[0].upper()}{call[1:]} refused" in line
@@ -437,9 +440,9 @@ def test_calls_out_of_sequence_are_refused_naming_the_call_and_the_state(record,
     assert c["step after the refused calls"]["status"] == OK
     assert c["terminate"]["status"] == OK and c["terminate"]["log"] == []
     step = c["doStep after terminate"]
-    assert step["status"] == DISCARD
+    assert step["status"] == ERROR
     line = _refusal(step, "doStep", "terminated")
-    assert line.startswith("[DISCARD]") and "doStep called after terminate" in line
+    assert line.startswith("[ERROR]") and "doStep called after terminate" in line
     assert step["outputs"] == c["step after the refused calls"]["outputs"]
     if record[f"call_sequence_{model}"]["input"]:
         rec = c["set an input after terminate"]
@@ -449,17 +452,17 @@ def test_calls_out_of_sequence_are_refused_naming_the_call_and_the_state(record,
         assert f"input {record[f'call_sequence_{model}']['input']} cannot be set" in line
     # a failed initialisation leaves the FMU where the host believes it is stepping
     failed = c["failed exitInitializationMode"]
-    assert failed["status"] == OK and any(x.startswith("[ERROR]") for x in failed["log"])
+    assert failed["status"] == ERROR and any(x.startswith("[ERROR]") for x in failed["log"])
     assert c["terminate after the failed initialisation"]["status"] == OK
     assert c["terminate after the failed initialisation"]["log"] == []
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_bad_step_sizes_are_discarded_and_the_fmu_goes_on(record, model):
+def test_bad_step_sizes_are_errors_and_the_fmu_goes_on(record, model):
     c = calls(record, f"bad_step_size_{model}")
     for h in ("nan", "inf", "0.0", "-0.001"):
         rec = c[f"doStep h = {float(h)!r}"]
-        assert rec["status"] == DISCARD, h
+        assert rec["status"] == ERROR, h
         assert "communication step size" in rec["log"][-1] and "not a finite positive" in rec["log"][-1]
         assert rec["outputs"] == c["good step"]["outputs"], "a refused step must not move the state"
     assert c["good step after"]["status"] == OK
@@ -474,12 +477,12 @@ def test_a_nan_parameter_fails_initialisation_naming_it(record, model):
     assert f"parameter {name} = nan is not a finite number" in c[f"{name} = nan"]["log"][0]
     assert c[f"{name} = nan"]["log"][0].startswith("[WARNING]")
     fail = c["exitInitializationMode"]
-    # fmi2OK with an error logged: never fmi2Fatal (test_the_host_survives_... forbids it)
-    assert fail["status"] == OK
+    # fmi2Error, never fmi2Fatal (test_the_host_survives_... forbids it)
+    assert fail["status"] == ERROR
     assert any(line.startswith("[ERROR]") and f"parameter {name} = nan" in line
                and "exitInitializationMode failed" in line for line in fail["log"])
     for label in ("doStep after the failed initialisation", "another doStep"):
-        assert c[label]["status"] == DISCARD
+        assert c[label]["status"] == ERROR
         assert f"parameter {name} = nan" in c[label]["log"][0]
         assert "doStep is not allowed in state initialisation failed" in c[label]["log"][0]
 
@@ -489,11 +492,11 @@ def test_a_parameter_out_of_range_fails_initialisation_naming_it_and_its_range(r
     name = record[f"range_parameter_{model}"]["parameter"]
     c = calls(record, f"range_parameter_{model}")
     fail = c["exitInitializationMode"]
-    assert fail["status"] == OK
+    assert fail["status"] == ERROR
     assert any(line.startswith("[ERROR]") and f"parameter {name} = " in line
                and "out of range: allowed" in line for line in fail["log"])
     step = c["doStep after the failed initialisation"]
-    assert step["status"] == DISCARD and f"parameter {name} = " in step["log"][0]
+    assert step["status"] == ERROR and f"parameter {name} = " in step["log"][0]
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -505,7 +508,7 @@ def test_a_fixed_parameter_set_after_initialisation_is_refused_and_kept(record, 
     assert refusal["status"] == OK and refusal["log"][0].startswith("[WARNING]")
     assert f"parameter {name} is fixed and cannot be set after initialisation" in refusal["log"][0]
     assert "set fixed parameter is not allowed in state step complete" in refusal["log"][0]
-    assert c["next step"]["status"] == DISCARD
+    assert c["next step"]["status"] == ERROR
     assert f"parameter {name} is fixed" in c["next step"]["log"][0]
     assert c["next step"]["outputs"] == c["good step"]["outputs"]
     assert c["step after"]["status"] == OK
@@ -517,12 +520,12 @@ def test_setting_an_output_is_refused(record, model):
     name = record[f"set_output_{model}"]["output"]
     c = calls(record, f"set_output_{model}")
     assert f"{name} is an output and cannot be set" in c[f"{name} (an output)"]["log"][0]
-    assert c["next step"]["status"] == DISCARD and c["step after"]["status"] == OK
+    assert c["next step"]["status"] == ERROR and c["step after"]["status"] == OK
 
 
 @pytest.mark.parametrize("model", ("MaglevPlant", "MaglevController"))
 @pytest.mark.parametrize("value", ("nan", "inf", "-inf"))
-def test_a_nonfinite_input_is_refused_the_step_discarded_and_the_state_intact(record, model, value):
+def test_a_nonfinite_input_is_refused_the_step_an_error_and_the_state_intact(record, model, value):
     name = f"nonfinite_input_{model}_{float(value)}"
     rec = record[name]
     c = calls(record, name)
@@ -533,25 +536,25 @@ def test_a_nonfinite_input_is_refused_the_step_discarded_and_the_state_intact(re
     assert "last valid value" in refusal["log"][0]
     assert rec["kept"] == rec["good"]
     step = c["step after the bad input"]
-    assert step["status"] == DISCARD and bad in step["log"][0]
+    assert step["status"] == ERROR and bad in step["log"][0]
     assert step["outputs"] == c["good step"]["outputs"]
     assert c["next step"]["status"] == OK and c["one more"]["status"] == OK
     # as if the bad value had never come: bit for bit the reference instance
     assert rec["same_as_reference"]
 
 
-def test_controller_step_not_a_multiple_of_Ts_is_discarded_and_the_state_intact(record):
+def test_controller_step_not_a_multiple_of_Ts_is_an_error_and_the_state_intact(record):
     c = calls(record, "controller_step_not_multiple_of_Ts")
     for label in ("doStep h = 1.5 Ts", "doStep h = 0.5 Ts"):
-        assert c[label]["status"] == DISCARD
+        assert c[label]["status"] == ERROR
         assert "is not a whole number of sample periods Ts" in c[label]["log"][0]
     assert c["good step after"]["status"] == OK
     assert record["controller_step_not_multiple_of_Ts"]["same_as_reference"]
 
 
-def test_controller_mode_out_of_range_is_discarded(record):
+def test_controller_mode_out_of_range_is_an_error(record):
     c = calls(record, "controller_mode_out_of_range")
-    assert c["step with mode 7"]["status"] == DISCARD
+    assert c["step with mode 7"]["status"] == ERROR
     assert "input mode = 7 is out of range: allowed 0, 1, 2" in c["step with mode 7"]["log"][0]
     assert c["step with mode 2"]["status"] == OK
 
@@ -621,11 +624,11 @@ def test_plant_voltages_far_beyond_the_rating_go_on_physically(record):
     assert down["i1"] < -100.0
 
 
-def test_plant_a_step_that_would_overflow_is_discarded_and_the_state_intact(record):
+def test_plant_a_step_that_would_overflow_is_an_error_and_the_state_intact(record):
     c = calls(record, "plant_voltage_overflow")
     step = c["step with 1e300 V"]
-    assert step["status"] == DISCARD
-    assert step["log"][0].startswith("[DISCARD]")
+    assert step["status"] == ERROR
+    assert step["log"][0].startswith("[ERROR]")
     assert ("the inputs drive the model out of the numeric range" in step["log"][0]
             or "the step would give output" in step["log"][0])
     assert step["outputs"] == c["good step"]["outputs"]
