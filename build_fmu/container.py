@@ -94,8 +94,10 @@ def configuration(fmu_dir, scenario=None):
             if v.causality not in ("parameter", "input", "output"):
                 continue
             full = f"{inst}.{v.name}"
+            # FMI 2.0 allows no `initial` on an input (fmutool -check refuses it)
             cv = ModelVariable(name=full, type=v.type, causality=v.causality, variability=v.variability,
-                               initial=v.initial, description=v.description)
+                               initial=None if v.causality == "input" else v.initial,
+                               description=v.description)
             cv.unit = v.unit
             if v.unit:
                 units.add(v.unit)

@@ -13,7 +13,8 @@ here, at build time, into the built FMU:
   inclusive);
 - ``Outputs`` with their real dependencies (the slave's
   ``OUTPUT_DEPENDENCIES``; none by default, so no master sees an algebraic
-  loop) and ``InitialUnknowns`` (the outputs, computed at initialisation).
+  loop) and ``InitialUnknowns`` (the outputs, computed at initialisation from
+  the parameters: those are their dependencies, no input).
 
 The slave's runtime module then carries no XML code.
 """
@@ -88,10 +89,14 @@ def complete(xml: bytes, variables, output_dependencies=None) -> bytes:
         for v in outputs:
             deps = " ".join(str(index[d]) for d in (output_dependencies or {}).get(v.name, ()))
             SubElement(node, "Unknown", index=str(index[v.name]), dependencies=deps)
-        # at initialisation the outputs are computed from the parameters
+        # at initialisation the outputs are computed from the parameters only (no input
+        # reaches them before the first step): their dependencies are the parameters, which
+        # is what they are, and no input, so that no host sees an algebraic loop (without the
+        # attribute FMI 2.0 reads "depends on every known", inputs included)
+        params = " ".join(str(index[v.name]) for v in variables if v.causality == "parameter")
         node = SubElement(ms, "InitialUnknowns")
         for v in outputs:
-            SubElement(node, "Unknown", index=str(index[v.name]))
+            SubElement(node, "Unknown", index=str(index[v.name]), dependencies=params)
     # written as pythonfmu writes it
     return parseString(ElementTree.tostring(root, "UTF-8")).toprettyxml(encoding="UTF-8")
 

@@ -10,9 +10,12 @@ The archive holds
   ``DefaultExperiment`` (start, stop) with an annotation giving the
   communication step and the stepping order the defaults were made for;
 - ``resources/<FMU>.fmu``: the three FMUs, unchanged;
-- ``resources/MaglevSystem.ssv``: the experiment's settings as an SSP
-  parameter set with hierarchical names (``controller.fc``, ...), bound to the
-  system by a ``ParameterBinding`` whose ``source`` references it.
+- ``resources/<instance>.ssv``: the experiment's settings of each component
+  as an SSP parameter set (``fc``, ``mode``, ...), bound to that component by
+  a ``ParameterBinding`` whose ``source`` references it. Bindings sit on the
+  components, not on the system: libcosim's SSP loader reads only those (a
+  binding on the system is ignored there without a word), and OMSimulator
+  and fmpy read them too.
 
 What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
 
@@ -67,7 +70,9 @@ from xml.etree import ElementTree as ET
 
 SSP_NAME = "MaglevSystem.ssp"
 SYSTEM_NAME = "MaglevSystem"
-SSV_RESOURCE = "resources/MaglevSystem.ssv"
+def ssv_resource(instance: str) -> str:
+    """The archive member holding the parameter set bound to component ``instance``."""
+    return f"resources/{instance}.ssv"
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -167,8 +172,9 @@ def _type_element(parent, var, prefix="ssc", value=None) -> None:
         raise ValueError(f"{var.name}: type {var.type} is not supported")
 
 
-def parameter_set_xml(constants: dict, variables: dict, name: str) -> bytes:
-    """An .ssv ParameterSet of hierarchical names "instance.variable"."""
+def parameter_set_xml(constants: dict, variables: dict, name: str, instance: str | None = None) -> bytes:
+    """An .ssv ParameterSet of the settings ``constants`` ("instance.variable" -> value): with
+    ``instance``, only that component's, named by the variable alone."""
     root = ET.Element(_q("ssv", "ParameterSet"), version="1.0", name=name)
     params = ET.SubElement(root, _q("ssv", "Parameters"))
     units = set()
@@ -178,7 +184,9 @@ def parameter_set_xml(constants: dict, variables: dict, name: str) -> bytes:
             var = variables[inst][vname]
         except KeyError:
             raise KeyError(f"{full!r}: no such variable in the FMU of {inst!r}") from None
-        p = ET.SubElement(params, _q("ssv", "Parameter"), name=full)
+        if instance is not None and inst != instance:
+            continue
+        p = ET.SubElement(params, _q("ssv", "Parameter"), name=full if instance is None else vname)
         if var.type == "Real":
             _type_element(p, var, "ssv", repr(float(value)))
             if var.unit:
@@ -211,10 +219,6 @@ def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> byte
             _type_element(c, var)
             if var.unit:
                 units.add(var.unit)
-    bindings = ET.SubElement(system, _q("ssd", "ParameterBindings"))
-    ET.SubElement(bindings, _q("ssd", "ParameterBinding"), source=SSV_RESOURCE,
-                  description=f"settings of the experiment {scenario.name} (fmpy.ssp.simulate_ssp ignores "
-                              "this binding: pass the parameter set as its parameter_set argument)")
     elements = ET.SubElement(system, _q("ssd", "Elements"))
     connected_inputs = {(d, dv) for _, _, d, dv in CONNECTIONS}
     connected_inputs |= {tuple(full.split(".", 1)) for full in schedules}
@@ -229,6 +233,12 @@ def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> byte
                 _type_element(c, var)
                 if var.unit:
                     units.add(var.unit)
+        if any(full.partition(".")[0] == inst for full in constants):
+            bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
+            ET.SubElement(bindings, _q("ssd", "ParameterBinding"), source=ssv_resource(inst),
+                          description=f"{inst}'s settings of the experiment {scenario.name} (fmpy.ssp."
+                                      "simulate_ssp ignores bindings: pass build_fmu.ssp.parameter_set(path) "
+                                      "as its parameter_set argument)")
     connections = ET.SubElement(system, _q("ssd", "Connections"))
     for s, sv, d, dv in CONNECTIONS:
         for inst, vname in ((s, sv), (d, dv)):
@@ -268,11 +278,12 @@ def write_ssp(fmu_dir, out=None, scenario=None) -> Path:
     variables = _variables(fmu_dir)
     constants, schedules = split_settings(scenario)
     ssd = ssd_xml(variables, constants, schedules, scenario)
-    ssv = parameter_set_xml(constants, variables, scenario.name)
     tmp = out.with_suffix(".ssp.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)
-        z.writestr(SSV_RESOURCE, ssv)
+        for inst in sorted({full.partition(".")[0] for full in constants}):
+            z.writestr(ssv_resource(inst), parameter_set_xml(constants, variables,
+                                                             f"{scenario.name}.{inst}", inst))
         for inst, path in fmu_paths(fmu_dir).items():
             z.write(path, f"resources/{COMPONENTS[inst]}.fmu")
     tmp.replace(out)
@@ -281,20 +292,27 @@ def write_ssp(fmu_dir, out=None, scenario=None) -> Path:
 
 # -- using it with fmpy -----------------------------------------------------------
 def parameter_set(path):
-    """The parameter set the SSP's system-level bindings give, as an fmpy ParameterSet.
+    """The parameter set the SSP's bindings give, as an fmpy ParameterSet of names
+    "instance.variable" (what fmpy.ssp.simulate_ssp's parameter_set argument takes).
 
-    Later bindings take priority over earlier ones, as SSP 1.0 says.
+    System bindings name "instance.variable", component bindings the variable
+    alone; later bindings take priority over earlier ones, as SSP 1.0 says.
     """
+    import copy
+
     from fmpy.ssp.ssd import ParameterSet, read_ssd
 
     ssd = read_ssd(str(path), validate=True)
     merged = {}
-    for binding in ssd.system.parameterBindings:
-        if binding.prefix:
-            raise ValueError("parameter bindings with a prefix are not supported")
-        for ps in binding.parameterValues:
-            for p in ps.parameters:
-                merged[p.name] = p
+    for element, prefix in ((ssd.system, ""), *((e, f"{e.name}.") for e in ssd.system.elements)):
+        for binding in element.parameterBindings:
+            if binding.prefix:
+                raise ValueError("parameter bindings with a prefix are not supported")
+            for ps in binding.parameterValues:
+                for p in ps.parameters:
+                    named = copy.copy(p)
+                    named.name = prefix + p.name
+                    merged[named.name] = named
     return ParameterSet(name=SYSTEM_NAME, parameters=list(merged.values()))
 
 

@@ -28,7 +28,7 @@ from fmpy.ssp import simulation as fmpy_ssp
 from fmpy.ssp.ssd import read_ssd
 
 from build_fmu import ssp
-from build_fmu.ssp import SSP_NAME, SSV_RESOURCE, experiment, split_settings
+from build_fmu.ssp import SSP_NAME, experiment, split_settings, ssv_resource
 from system import scenarios
 from maglev.timing import JACOBI
 from system.wiring import COMPONENTS, CONNECTIONS, ORDER
@@ -60,7 +60,8 @@ def test_ssp_validates_and_holds_the_system(ssp_path, fmu_dir):
             # the FMUs inside are the ones built, unchanged
             assert z.read(c.source) == (fmu_dir / f"{COMPONENTS[c.name]}.fmu").read_bytes()
         names = set(z.namelist())
-    assert names == {"SystemStructure.ssd", SSV_RESOURCE, *(f"resources/{m}.fmu" for m in COMPONENTS.values())}
+    assert names == {"SystemStructure.ssd", *(ssv_resource(i) for i in ("controller", "disturbance")),
+                     *(f"resources/{m}.fmu" for m in COMPONENTS.values())}
     # no unconnected input has a connector: fmpy would hold it at 0 (mode 0 = gap-length control)
     connected = {(d, dv) for _, _, d, dv in CONNECTIONS}
     for c in comps:
@@ -70,12 +71,17 @@ def test_ssp_validates_and_holds_the_system(ssp_path, fmu_dir):
 
 
 def test_parameter_bindings_are_the_demo_experiment(ssp_path):
+    """The settings are bound per component (libcosim reads no system-level binding), each
+    component's from its own .ssv, named by the variable alone."""
     demo = scenarios.DEMO()
     ssd = read_ssd(str(ssp_path), validate=True)
-    (binding,) = ssd.system.parameterBindings
-    assert binding.source == SSV_RESOURCE
-    (pset,) = binding.parameterValues
-    values = {p.name: (p.type, p.value) for p in pset.parameters}
+    assert ssd.system.parameterBindings == []
+    values = {}
+    for element in ssd.system.elements:
+        for binding in element.parameterBindings:
+            assert binding.source == ssv_resource(element.name)
+            (pset,) = binding.parameterValues
+            values.update({f"{element.name}.{p.name}": (p.type, p.value) for p in pset.parameters})
     expected, schedules = split_settings(experiment())
     assert not schedules
     # the demo's own settings, plus delay_steps = 1 for fmpy.ssp's Jacobi stepping
