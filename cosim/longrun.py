@@ -3,8 +3,8 @@
 The three FMUs levitate the magnet in semi-zero-power mode while the mover
 passes the linear motor stator at ``SPEED``: the slot ripple (``F_SLOT`` at
 speed / slot_pitch = 5 Hz) and the armature interference (``F_ARMATURE`` at
-speed / (2 pole_pitch) = 0.83 Hz) pull on the poles, vertically and, through
-their phase differences between front and rear poles, as a pitching torque.
+speed / (2 pole_pitch) = 0.83 Hz) pull on the magnet, vertically and, with
+``T_SLOT`` and ``T_ARMATURE``, as a pitching torque.
 The run checks three things a short run cannot:
 
 - **no drift of the equilibrium**: the means of the centre gap, the tilts and
@@ -42,6 +42,7 @@ SEMI_ZERO_POWER = 2
 #: Mover speed [m/s], slot pitch [m], pole pitch [m] and ripple amplitudes [N].
 SPEED, SLOT_PITCH, POLE_PITCH = 0.1, 0.02, 0.06
 F_SLOT, F_ARMATURE = 4.0, 2.0
+T_SLOT, T_ARMATURE = 0.3, 0.1
 #: The period common to both ripples [s]: slots 0.2 s, armature 1.2 s.
 COMMON_PERIOD = 2.0 * POLE_PITCH / SPEED
 #: Columns analysed.
@@ -54,7 +55,8 @@ def ripple_scenario(seconds: float) -> Scenario:
     return Scenario(f"longrun_{seconds:g}s", float(seconds),
                     parameters={"disturbance.speed": SPEED, "disturbance.slot_pitch": SLOT_PITCH,
                                 "disturbance.pole_pitch": POLE_PITCH, "disturbance.F_slot": F_SLOT,
-                                "disturbance.F_armature": F_ARMATURE, "disturbance.t_motor": 0.0},
+                                "disturbance.F_armature": F_ARMATURE, "disturbance.T_slot": T_SLOT,
+                                "disturbance.T_armature": T_ARMATURE, "disturbance.t_motor": 0.0},
                     inputs={"controller.mode": SEMI_ZERO_POWER})
 
 

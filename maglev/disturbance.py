@@ -10,24 +10,30 @@ Parts, each summed in:
 - a sinusoidal force F_amp sin(2 pi f_dist (t - t_periodic)) from t_periodic on;
 - a payload of load_mass at (load_x, load_y), put on at t_load and taken off at
   t_unload (a negative t_unload: never);
-- the linear motor stator below a mover passing at ``speed`` from t_motor on.
-  Its slots pull on each pole with a ripple of the slot pitch, and its
-  armature field with the period of two pole pitches; pole k, at position x_k
-  along the direction of travel, sees s(t) + x_k, with s = speed (t - t_motor).
-  The per-pole forces (F_slot / 4 and F_armature / 4 in amplitude, downward
-  positive) add up to the vertical force F_z and, through their phase
-  differences between front and rear poles, to the pitching torque T_alpha.
+- the linear motor stator below a mover passing at ``speed`` from t_motor on,
+  s = speed (t - t_motor) the distance travelled. Its slots pull on the magnet
+  with the period of the slot pitch, its armature field with the period of
+  two pole pitches:
+  F_z += F_slot sin(2 pi s / slot_pitch) + F_armature sin(pi s / pole_pitch),
+  T_alpha += T_slot sin(2 pi s / slot_pitch) + T_armature sin(pi s / pole_pitch).
+  F_slot and F_armature are the amplitudes of the force on the whole magnet
+  (downward positive) and T_slot and T_armature of the pitching torque: how
+  a real stator's ripple splits into force and torque depends on where the
+  poles sit against the slots (front and rear poles 2 d apart are in phase
+  when 2 d is a whole number of slot pitches, in antiphase - a pure torque -
+  when it is an odd number of half pitches), so both are given, not derived.
   The slot ripple's frequency is speed / slot_pitch: 1 Hz to 10 Hz at the
   paper's low speeds.
+
+Contradictory settings are refused when the model is made: a payload taken
+off (t_unload >= 0) no later than it is put on.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
-from .geometry import S_A
 from .metadata import Range, documented, parameter, table_of
-from .parameters import D_POLE
 
 
 #: Largest force amplitude [N], time [s], payload [kg], payload offset [m], speed [m/s] and
@@ -70,18 +76,27 @@ class DisturbanceParameters:
                              Range(-_SPEED, _SPEED, lo_inclusive=True))
     slot_pitch: float = parameter(0.02, "m", "slot pitch of the stator; ripple frequency = "
                                   "speed / slot_pitch", Range(0.0, _PITCH))
-    F_slot: float = _force("amplitude of the slot ripple force on the whole magnet")
+    F_slot: float = _force("amplitude of the slot ripple force on the whole magnet (vertical, "
+                           "positive downward), F_slot sin(2 pi s / slot_pitch)")
+    T_slot: float = parameter(0.0, "N.m", "amplitude of the slot ripple's pitching torque (sense "
+                              "of theta), T_slot sin(2 pi s / slot_pitch)",
+                              Range(-_F, _F, lo_inclusive=True))
     pole_pitch: float = parameter(0.06, "m", "pole pitch of the armature winding", Range(0.0, _PITCH))
     F_armature: float = _force("amplitude of the armature-flux interference force on the whole "
-                               "magnet")
+                               "magnet (vertical, positive downward), F_armature sin(pi s / pole_pitch)")
+    T_armature: float = parameter(0.0, "N.m", "amplitude of the armature interference's pitching "
+                                  "torque (sense of theta), T_armature sin(pi s / pole_pitch)",
+                                  Range(-_F, _F, lo_inclusive=True))
     t_motor: float = _time("time the mover starts passing the stator")
-    d: float = parameter(D_POLE, "m", "distance of the magnet's poles from its tilt axes",
-                         Range(0.0, 10.0))
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the first parameter out of its range."""
+        """Raise ``ValueError`` naming the first parameter out of its range, or a contradiction."""
         for p in DISTURBANCE_PARAMETERS:
             p.check(getattr(self, p.name))
+        if self.t_unload >= 0.0 and self.t_unload <= self.t_load:
+            raise ValueError(f"parameters t_unload = {self.t_unload!r} s and t_load = {self.t_load!r} s "
+                             f"contradict each other: the payload would be taken off before (or as) "
+                             f"it is put on; allowed t_unload > t_load, or t_unload < 0 (never)")
 
 
 #: The disturbance's parameters (the fields of ``DisturbanceParameters``) with their metadata.
@@ -111,21 +126,16 @@ class LinearMotorDisturbance:
     def __init__(self, params: DisturbanceParameters | None = None):
         self.p = params or DisturbanceParameters()
         self.p.validate()
-        self._xk = tuple(self.p.d * s for s in S_A)
 
     def motor_forces(self, t: float) -> tuple[float, float]:
         """(F_z, T_alpha) of the stator at time t [N, N m]."""
         p = self.p
-        if t < p.t_motor or p.speed == 0.0 or (p.F_slot == 0.0 and p.F_armature == 0.0):
+        if t < p.t_motor or p.speed == 0.0 or not (p.F_slot or p.F_armature or p.T_slot or p.T_armature):
             return 0.0, 0.0
         s = p.speed * (t - p.t_motor)
-        fz = ta = 0.0
-        for xk in self._xk:
-            f = (0.25 * p.F_slot * math.sin(2.0 * math.pi * (s + xk) / p.slot_pitch)
-                 + 0.25 * p.F_armature * math.sin(math.pi * (s + xk) / p.pole_pitch))
-            fz += f
-            ta -= xk * f    # a downward force at x_k turns the magnet by -x_k f
-        return fz, ta
+        slot = math.sin(2.0 * math.pi * s / p.slot_pitch)
+        armature = math.sin(math.pi * s / p.pole_pitch)
+        return p.F_slot * slot + p.F_armature * armature, p.T_slot * slot + p.T_armature * armature
 
     def at(self, t: float) -> DisturbanceOutputs:
         """The disturbance at time ``t`` [s]."""

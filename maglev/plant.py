@@ -120,6 +120,13 @@ class MaglevPlant:
             v = (1.0, -x_load, -y_load)
             w = tuple(di * vi for di, vi in zip(d, v))
             den = 1.0 + m_load * sum(vi * wi for vi, wi in zip(v, w))
+            if not den > 0.0:
+                # M is positive definite iff den > 0: with the payload at the centre, iff the
+                # total mass m + m_load is positive
+                raise ValueError(f"input m_load = {m_load!r} kg at (x_load, y_load) = ({x_load!r}, "
+                                 f"{y_load!r}) m is physically impossible: the total mass "
+                                 f"m + m_load = {p.m + m_load:g} kg (and the inertia with it) is not "
+                                 f"positive")
             self._minv = tuple(tuple((d[i] if i == j else 0.0) - m_load * w[i] * w[j] / den
                                      for j in range(3)) for i in range(3))
             self._mass_key = key

@@ -26,16 +26,44 @@ def test_step_sine_and_payload():
 
 
 def test_slot_ripple_frequency_is_speed_over_slot_pitch():
-    p = DisturbanceParameters(speed=0.1, slot_pitch=0.025, F_slot=4.0, d=0.07)   # 4 Hz
+    p = DisturbanceParameters(speed=0.1, slot_pitch=0.025, F_slot=4.0)   # 4 Hz
     d = LinearMotorDisturbance(p)
     t = np.arange(0.0, 5.0, 1e-3)
     fz = np.array([d.at(tt).F_z for tt in t])
     spectrum = np.abs(np.fft.rfft(fz))
     freqs = np.fft.rfftfreq(len(t), 1e-3)
     assert freqs[np.argmax(spectrum)] == pytest.approx(p.speed / p.slot_pitch, abs=0.25)
-    # four poles in phase pattern: |F_z| <= F_slot, and the front/rear phase gives a torque
+    # F_slot is the whole magnet's force amplitude (sampled at 1 ms, a 4 Hz sine's peak is
+    # missed by at most 1 - cos(2 pi 4 Hz 0.5 ms) = 8e-5), and there is no torque
     assert np.abs(fz).max() <= p.F_slot + 1e-12
-    assert max(abs(d.at(tt).T_alpha) for tt in t[:300]) > 0.0
+    assert np.abs(fz).max() >= p.F_slot * (1.0 - 1e-4)
+    assert all(d.at(tt).T_alpha == 0.0 for tt in t[:300])
+
+
+@pytest.mark.parametrize("pitch", [0.02, 0.025, 0.06])
+def test_ripple_amplitudes_are_the_whole_magnets_at_any_pitch(pitch):
+    """F_slot and F_armature are what the magnet as a whole feels: at the default slot pitch
+    0.02 m (front and rear poles 0.15 m apart, 7.5 pitches: in antiphase, which gave a zero
+    force before) the force amplitude is F_slot, and F_armature = 10 N gives 10 N (not 7.07 N);
+    T_slot and T_armature are the torque amplitudes."""
+    speed = 0.1
+    slot = DisturbanceParameters(speed=speed, slot_pitch=pitch, F_slot=4.0, T_slot=0.3)
+    quarter = pitch / speed / 4.0              # sin(2 pi s / pitch) = 1
+    out = LinearMotorDisturbance(slot).at(quarter)
+    assert out.F_z == pytest.approx(4.0, rel=1e-12) and out.T_alpha == pytest.approx(0.3, rel=1e-12)
+    arm = DisturbanceParameters(speed=speed, pole_pitch=pitch, F_armature=10.0, T_armature=-0.2)
+    quarter = 2.0 * pitch / speed / 4.0        # sin(pi s / pole_pitch) = 1
+    out = LinearMotorDisturbance(arm).at(quarter)
+    assert out.F_z == pytest.approx(10.0, rel=1e-12) and out.T_alpha == pytest.approx(-0.2, rel=1e-12)
+
+
+@pytest.mark.parametrize("t_load, t_unload", [(3.0, 2.0), (3.0, 3.0), (3.0, 0.0)])
+def test_a_payload_taken_off_before_it_is_put_on_is_refused(t_load, t_unload):
+    with pytest.raises(ValueError, match=r"t_unload = .* and t_load = .* contradict each other"):
+        LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=t_load, t_unload=t_unload))
+    # never taken off, or after: fine
+    LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=t_load, t_unload=-1.0))
+    LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=t_load, t_unload=t_load + 0.5))
 
 
 def test_stator_forces_start_with_the_mover():
