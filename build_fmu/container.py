@@ -137,7 +137,9 @@ def configuration(fmu_dir, scenario=None):
         modelVariables=model_vars,
     )
     md.outputs = [Unknown(variable=v, dependencies=[]) for v in outputs]
-    md.initialUnknowns = [Unknown(variable=v) for v in outputs]
+    # at initialisation the outputs follow from the parameters, never from an input
+    params = [v for v in model_vars if v.causality == "parameter"]
+    md.initialUnknowns = [Unknown(variable=v, dependencies=params) for v in outputs]
     return Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
                          connections=connections, variableMappings=mappings)
 

@@ -38,6 +38,19 @@ def test_no_output_depends_on_an_input(fmu_dir, name):
 
 
 @pytest.mark.parametrize("name", ALL)
+def test_initial_unknowns_depend_on_parameters_only(fmu_dir, name):
+    """Each InitialUnknown lists its dependencies (the parameters, no input): without the
+    attribute it would depend on every input, and OMSimulator reported an algebraic loop of 12 at
+    initialisation, fmucontainer a warning."""
+    md = read_model_description(str(fmu_dir / f"{name}.fmu"), validate=True)
+    params = {id(v) for v in md.modelVariables if v.causality == "parameter"}
+    assert md.initialUnknowns
+    for u in md.initialUnknowns:
+        assert u.dependencies is not None, f"{name}.{u.variable.name}: no dependencies attribute"
+        assert u.dependencies and {id(d) for d in u.dependencies} <= params, u.variable.name
+
+
+@pytest.mark.parametrize("name", ALL)
 def test_fmpy_validate_accepts_the_fmu(fmu_dir, name):
     assert validate_fmu(str(fmu_dir / f"{name}.fmu")) == []
 

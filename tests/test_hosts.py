@@ -1,0 +1,174 @@
+"""The FMUs in hosts no one here wrote: libcosim (libcosimpy) and fmu-manipulation-toolbox.
+
+- libcosim co-simulates the three FMUs (connected here through its API) and the SSP file (its own
+  loader, the parameter bindings per component) and matches cosim.engine.master in the same
+  order: libcosim's fixed-step algorithm is Jacobi (every slave steps, then the connections are
+  transferred), so the reference is the master's Jacobi run with controller.delay_steps = 1.
+  Equal to the bit is what is measured (system_runs.REL_TOL is the tolerance).
+- ``fmutool -check`` (fmu-manipulation-toolbox) passes every FMU the build writes, the container
+  FMU included; its ``fmucontainer`` reads the SSP file and makes an FMU that passes the check too.
+
+libcosim runs in a child process: it loads the FMUs' Python into this interpreter otherwise,
+where the project's own modules would shadow the FMUs' copies, and a crash must not take the
+session down. Both hosts come from PyPI (the ``test`` extras); without them these tests skip.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from build_fmu.ssp import SSP_NAME, experiment, split_settings
+from maglev.timing import JACOBI
+from system.wiring import COMPONENTS, CONNECTIONS, ORDER, fmu_paths
+from system_runs import SIGNALS, assert_same, master_run
+
+ROOT = Path(__file__).resolve().parent.parent
+STOP = 1.0          # s: the demo experiment's first second (settling, the 20 N step at 0.1 s ...)
+
+pytest.importorskip("libcosimpy", reason="libcosimpy (pip install -e '.[test]')")
+
+LIBCOSIM_CHILD = textwrap.dedent('''
+    """Run the closed loop in libcosim; print the recorded signals as JSON."""
+    import json, sys
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    from fmpy import read_model_description
+
+    cfg = json.load(open(sys.argv[1]))
+    h = cfg["step"]
+    if cfg["ssp"]:
+        ex = CosimExecution.from_ssp_file(cfg["ssp"], step_size=int(round(h * 1e9)))
+    else:
+        ex = CosimExecution.from_step_size(step_size=int(round(h * 1e9)))
+    vr, index = {}, {}
+    for inst, path in cfg["fmus"].items():
+        md = read_model_description(path)
+        vr[inst] = {v.name: v.valueReference for v in md.modelVariables}
+        if cfg["ssp"]:
+            index[inst] = ex.slave_index_from_instance_name(inst)
+        else:
+            index[inst] = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name=inst))
+    if not cfg["ssp"]:
+        for s, sv, d, dv in cfg["connections"]:
+            ex.connect_real_variables(index[s], vr[s][sv], index[d], vr[d][dv])
+        for name, (kind, value) in cfg["settings"].items():
+            inst, _, var = name.partition(".")
+            if kind == "Real":
+                ex.real_initial_value(index[inst], vr[inst][var], float(value))
+            else:
+                ex.integer_initial_value(index[inst], vr[inst][var], int(value))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    rows = []
+    names = cfg["signals"]
+    def sample(t):
+        row = {"time": t}
+        for name in names:
+            inst, _, var = name.partition(".")
+            row[name] = obs.last_real_values(index[inst], [vr[inst][var]])[0]
+        row["plant.contact"] = obs.last_integer_values(index["plant"], [vr["plant"]["contact"]])[0]
+        rows.append(row)
+    n = round(cfg["stop"] / h)
+    for k in range(n):
+        ex.step()
+        sample((k + 1) * h)
+    print(json.dumps(rows))
+    sys.stdout.flush()
+    import os
+    os._exit(0)      # pythonfmu 0.7.0 can abort at interpreter exit after the work is done
+''')
+
+
+def _libcosim(fmu_dir, tmp_path, ssp: bool):
+    paths = {inst: str(p) for inst, p in fmu_paths(fmu_dir).items()}
+    constants, schedules = split_settings(experiment())
+    assert not schedules
+    from fmpy import read_model_description
+    types = {inst: {v.name: v.type for v in read_model_description(p).modelVariables}
+             for inst, p in paths.items()}
+    settings = {name: (types[name.split(".")[0]][name.split(".", 1)[1]], value)
+                for name, value in constants.items()}
+    cfg = {"fmus": paths, "connections": [list(c) for c in CONNECTIONS], "settings": settings,
+           "step": 1e-3, "stop": STOP, "signals": [s for s in SIGNALS],
+           "ssp": str(Path(fmu_dir) / SSP_NAME) if ssp else None}
+    (tmp_path / "cfg.json").write_text(json.dumps(cfg))
+    (tmp_path / "run.py").write_text(LIBCOSIM_CHILD)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-I", str(tmp_path / "run.py"), str(tmp_path / "cfg.json")],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"libcosim's process failed ({proc.returncode}):\n{proc.stderr[-3000:]}"
+    rows = json.loads(proc.stdout.strip().splitlines()[-1])
+    names = ["time", *SIGNALS, "plant.contact"]
+    return {n: np.array([r[n] for r in rows]) for n in names}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ssp", [False, True], ids=["three FMUs", "SSP file"])
+def test_libcosim_matches_the_master_in_jacobi_order(fmu_dir, tmp_path, ssp):
+    """libcosim (Jacobi) and cosim.engine.master (Jacobi, delay_steps = 1): the same run.
+
+    libcosim's row k is the state after step k, the master's row k + 1. From the SSP file the
+    settings come from the per-component parameter bindings, which libcosim reads (bound at the
+    system, as they were before, libcosim ignored them: the run was gap-length mode, not the
+    demo's semi-zero-power, and this comparison failed)."""
+    got = _libcosim(fmu_dir, tmp_path, ssp)
+    ref = master_run(fmu_dir, JACOBI, stop_time=STOP).data
+    n = len(got["time"])
+    assert n == round(STOP / 1e-3) and len(ref) == n + 1
+    assert np.allclose(got["time"], ref["time"][1:], rtol=0, atol=1e-12)
+    assert_same(got, ref[1:])
+    assert np.array_equal(got["plant.contact"], ref["plant.contact"][1:])
+    assert not got["plant.contact"].any()
+
+
+# --- fmu-manipulation-toolbox ------------------------------------------------------------------
+def _fmutool(path: Path) -> subprocess.CompletedProcess:
+    exe = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    return subprocess.run([exe, "-input", str(path), "-check"], capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.fixture(scope="module")
+def toolbox():
+    return pytest.importorskip("fmu_manipulation_toolbox",
+                               reason="fmu-manipulation-toolbox (pip install -e '.[test]')")
+
+
+@pytest.mark.parametrize("name", [*COMPONENTS.values(), "MaglevClosedLoop"])
+def test_fmutool_check_passes_every_fmu_the_build_writes(fmu_dir, toolbox, name):
+    """Generic conformity and FMI 2.0 semantic checks; the container FMU had two errors before
+    (``initial`` on its inputs controller.z_ref and controller.mode)."""
+    proc = _fmutool(fmu_dir / f"{name}.fmu")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "This FMU seems to be compliant with FMI-2.0" in out, out
+    assert "No semantic error against the FMI-2 standard" in out, out
+    assert "ERROR" not in out, out
+
+
+def test_fmucontainer_reads_the_ssp_into_an_fmu_that_passes_the_check(fmu_dir, toolbox, tmp_path):
+    """fmucontainer (its SSP reader is 'alpha') makes a container of the SSP's three FMUs and
+    connections; that FMU passes ``fmutool -check``. The reader takes no parameter bindings and
+    reports the two inputs that the SSP sets through them (controller.z_ref, controller.mode) as
+    not connected - the only errors it reports."""
+    shutil.copy2(fmu_dir / SSP_NAME, tmp_path / SSP_NAME)
+    exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
+    proc = subprocess.run([exe, "-container", f"{SSP_NAME}:0.001", "-fmu-directory", str(tmp_path)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    errors = [line for line in out.splitlines() if line.startswith("ERROR")]
+    assert sorted(errors) == ["ERROR    | Input 'Port MaglevController.fmu/mode' is not connected",
+                              "ERROR    | Input 'Port MaglevController.fmu/z_ref' is not connected"], out
+    built = tmp_path / "MaglevSystem.fmu"
+    check = _fmutool(built)
+    assert check.returncode == 0 and "No semantic error" in check.stdout + check.stderr, check.stdout
