@@ -39,11 +39,12 @@ import numpy as np
 
 from maglev import analysis
 from maglev.analysis import db
-from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, MaglevController
+from maglev.controller import CELL_CURRENT, CELL_GAP, HYSTERESIS, ControllerConfig, MaglevController
 from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import PARAMETER_INFO, Z0, MagnetParameters
 
 from .experiment import Finding, Outcome
+from .overrides import apply_overrides
 from cosim.engine.master import simulate
 from system.scenario import Scenario
 from system.wiring import fmu_paths
@@ -79,6 +80,8 @@ ORDER_BAND = (0.01, 10.0)
 _LABEL = {GAP_LENGTH: "gap-length", ZERO_POWER: "zero-power", SEMI_ZERO_POWER: "semi-zero-power"}
 _COLOR = {GAP_LENGTH: "C0", ZERO_POWER: "C1", SEMI_ZERO_POWER: "C2"}
 _INPUTS = ("controller.mode", "controller.z_ref")
+#: The run's settings a Bode point's overrides may change (its duration is planned).
+_RUN_KEYS = ("scenario.order", "scenario.step")
 _CONTROLLER_KW = ("Ts", "tau", "fc", "e_max", "delay_steps", "z_min", "z_max", "i_min", "i_max")
 
 
@@ -97,11 +100,12 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
         Cut-off of the low-pass filter [Hz] (set for semi-zero-power only, so
         that the other modes' runs are the same in both figures).
     overrides : dict
-        "instance.variable" -> value; controller.mode and controller.z_ref
-        replace the inputs, "scenario.order" and "scenario.step" the run's
-        settings (as in ``cosim.paper.experiments``), everything else is a
-        parameter. "scenario.stop_time" is refused: every point's duration is
-        planned.
+        "instance.variable" -> value, routed by
+        ``cosim.paper.overrides.apply_overrides``: controller.mode and
+        controller.z_ref replace the inputs, "scenario.order" and
+        "scenario.step" the run's settings, everything else is a parameter.
+        "scenario.stop_time" is refused (ValueError): every point's duration
+        is planned.
     F_amp : float
         Amplitude [N]; None leaves it to ``plan``.
     stop_time : float
@@ -114,19 +118,12 @@ def scenario(mode: int, f: float, fc: float, overrides: dict | None = None,
     inputs = {"controller.mode": mode}
     if mode == GAP_LENGTH:
         inputs["controller.z_ref"] = Z0
-    run = {}
-    for key, value in (overrides or {}).items():
-        if key == "scenario.order":
-            run["order"] = value
-        elif key == "scenario.step":
-            run["step"] = float(value)
-        elif key.startswith("scenario."):
-            raise ValueError(f"override {key!r}: a Bode point's run is planned from its frequency; "
-                             "only scenario.order and scenario.step can be set")
-        else:
-            (inputs if key in _INPUTS else params)[key] = value
-    return Scenario(f"bode_{MODES[mode]}_{f:g}Hz", stop_time, parameters=params, inputs=inputs,
-                    **run)
+    planned = [k for k in (overrides or {}) if k.startswith("scenario.") and k not in _RUN_KEYS]
+    if planned:
+        raise ValueError(f"override {planned[0]!r}: a Bode point's run is planned from its frequency; "
+                         "only scenario.order and scenario.step can be set")
+    base = Scenario(f"bode_{MODES[mode]}_{f:g}Hz", stop_time, parameters=params, inputs=inputs)
+    return apply_overrides(base, overrides, inputs=_INPUTS)
 
 
 def _const(value, what):
@@ -138,21 +135,17 @@ def _const(value, what):
 def loop_of(scn: Scenario) -> analysis.ClosedLoop:
     """The linear closed loop (``maglev.analysis``) of a scenario, its overrides included.
 
-    Controller parameters (Ts, tau, fc, delay_steps, observer, integral, the
-    nominal plant) go to the ``MaglevController`` whose designs are analysed;
+    Controller parameters go to the ``MaglevController`` whose designs are
+    analysed, mapped as the controller FMU maps them
+    (``maglev.controller.ControllerConfig.from_parameters``);
     plant parameters to the true plant (pm_scale1..4 as a common scaling of
     E_PM, their mean: exact when they are equal); the mode and the gap command
     from the inputs.
     """
     p = scn.parameters
     inp = scn.inputs
-    nominal = {n: float(p[f"controller.{n}"]) for n in PARAMETER_INFO if f"controller.{n}" in p}
-    kw = {k: p[f"controller.{k}"] for k in _CONTROLLER_KW if f"controller.{k}" in p}
-    if "delay_steps" in kw:
-        kw["delay_steps"] = int(kw["delay_steps"])
-    ctl = MaglevController(MagnetParameters(**nominal),
-                           disturbance_observer=bool(p.get("controller.observer", 1)),
-                           integral=bool(p.get("controller.integral", 1)), **kw)
+    ctl = MaglevController(ControllerConfig.from_parameters(
+        {k.partition(".")[2]: v for k, v in p.items() if k.startswith("controller.")}))
     true = {n: float(p[f"plant.{n}"]) for n in PARAMETER_INFO if f"plant.{n}" in p}
     plant = MagnetParameters(**true)
     scale = float(np.mean([p.get(f"plant.pm_scale{k}", 1.0) for k in range(1, 5)]))
