@@ -41,8 +41,11 @@ from system.scenario import Scenario
 SEMI_ZERO_POWER = 2
 #: Mover speed [m/s], slot pitch [m], pole pitch [m] and ripple amplitudes [N].
 SPEED, SLOT_PITCH, POLE_PITCH = 0.1, 0.02, 0.06
-F_SLOT, F_ARMATURE = 4.0, 2.0
-T_SLOT, T_ARMATURE = 0.3, 0.1
+# the loads of a stator with 4 N of slot ripple and 2 N of armature interference spread over
+# four poles 2 d = 0.15 m apart (7.5 slot pitches: antiphase, a pure torque of 4 d 1 N;
+# 1.25 pole pitches: a force of 2 cos(1.25 pi) N and a torque of 2 d 0.5 sin(1.25 pi) N m)
+F_SLOT, F_ARMATURE = 0.0, 2.0 * math.cos(1.25 * math.pi)
+T_SLOT, T_ARMATURE = 4 * 0.075 * 1.0, 2 * 0.075 * 2.0 * 0.5 * math.sin(1.25 * math.pi)
 #: The period common to both ripples [s]: slots 0.2 s, armature 1.2 s.
 COMMON_PERIOD = 2.0 * POLE_PITCH / SPEED
 #: Columns analysed.

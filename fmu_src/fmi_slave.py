@@ -95,6 +95,8 @@ import json
 import math
 import traceback
 from dataclasses import dataclass
+from dataclasses import fields as _fields
+from dataclasses import is_dataclass as _is_dataclass
 
 from pythonfmu import Fmi2Slave as _PythonFmuSlave
 from pythonfmu import Integer, Real
@@ -702,6 +704,10 @@ def missing_package_slave(model_name: str, error: ImportError):
     return MissingPackage
 
 
+#: The package this module is bundled in (``<script>_lib`` inside an FMU): the only one whose
+#: classes a serialised state may name.
+_OWN_PACKAGE = __name__.rpartition(".")[0] + "." if "." in __name__ else "maglev."
+
 #: Format tag of a serialised FMU state (``ModelSlave._fmu_state_to_bytes``).
 STATE_FORMAT = "maglev-fmu-state/1"
 
@@ -720,6 +726,10 @@ def _encode(x):
             return {k: _encode(v) for k, v in x.items()}
         return {"__items__": [[_encode(k), _encode(v)] for k, v in x.items()]}
     module = type(x).__module__
+    if _is_dataclass(x) and module.startswith(_OWN_PACKAGE):
+        # a model's state class (e.g. the controller's ControllerState), of this FMU's own code
+        return {"__dataclass__": f"{module}:{type(x).__qualname__}",
+                "fields": {f.name: _encode(getattr(x, f.name)) for f in _fields(x)}}
     if module == "numpy":
         if type(x).__name__ == "ndarray":
             return {"__ndarray__": _encode(x.tolist()), "dtype": str(x.dtype), "shape": list(x.shape)}
@@ -734,6 +744,14 @@ def _decode(x):
         return x
     if "__tuple__" in x:
         return tuple(_decode(v) for v in x["__tuple__"])
+    if "__dataclass__" in x:
+        import importlib
+
+        module, _, name = x["__dataclass__"].partition(":")
+        if not module.startswith(_OWN_PACKAGE):          # only this FMU's own classes
+            raise ValueError(f"a state class {x['__dataclass__']!r} not of this FMU")
+        cls = getattr(importlib.import_module(module), name)
+        return cls(**{k: _decode(v) for k, v in x["fields"].items()})
     if "__items__" in x:
         return {_decode(k): _decode(v) for k, v in x["__items__"]}
     if "__ndarray__" in x:
