@@ -94,8 +94,10 @@ def configuration(fmu_dir, scenario=None):
             if v.causality not in ("parameter", "input", "output"):
                 continue
             full = f"{inst}.{v.name}"
+            # FMI 2.0 allows no `initial` on an input (fmutool -check refuses it)
             cv = ModelVariable(name=full, type=v.type, causality=v.causality, variability=v.variability,
-                               initial=v.initial, description=v.description)
+                               initial=None if v.causality == "input" else v.initial,
+                               description=v.description)
             cv.unit = v.unit
             if v.unit:
                 units.add(v.unit)
@@ -135,7 +137,9 @@ def configuration(fmu_dir, scenario=None):
         modelVariables=model_vars,
     )
     md.outputs = [Unknown(variable=v, dependencies=[]) for v in outputs]
-    md.initialUnknowns = [Unknown(variable=v) for v in outputs]
+    # at initialisation the outputs follow from the parameters, never from an input
+    params = [v for v in model_vars if v.causality == "parameter"]
+    md.initialUnknowns = [Unknown(variable=v, dependencies=params) for v in outputs]
     return Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
                          connections=connections, variableMappings=mappings)
 

@@ -3,8 +3,8 @@
 The three FMUs levitate the magnet in semi-zero-power mode while the mover
 passes the linear motor stator at ``SPEED``: the slot ripple (``F_SLOT`` at
 speed / slot_pitch = 5 Hz) and the armature interference (``F_ARMATURE`` at
-speed / (2 pole_pitch) = 0.83 Hz) pull on the poles, vertically and, through
-their phase differences between front and rear poles, as a pitching torque.
+speed / (2 pole_pitch) = 0.83 Hz) pull on the magnet, vertically and, with
+``T_SLOT`` and ``T_ARMATURE``, as a pitching torque.
 The run checks three things a short run cannot:
 
 - **no drift of the equilibrium**: the means of the centre gap, the tilts and
@@ -41,7 +41,11 @@ from system.scenario import Scenario
 SEMI_ZERO_POWER = 2
 #: Mover speed [m/s], slot pitch [m], pole pitch [m] and ripple amplitudes [N].
 SPEED, SLOT_PITCH, POLE_PITCH = 0.1, 0.02, 0.06
-F_SLOT, F_ARMATURE = 4.0, 2.0
+# the loads of a stator with 4 N of slot ripple and 2 N of armature interference spread over
+# four poles 2 d = 0.15 m apart (7.5 slot pitches: antiphase, a pure torque of 4 d 1 N;
+# 1.25 pole pitches: a force of 2 cos(1.25 pi) N and a torque of 2 d 0.5 sin(1.25 pi) N m)
+F_SLOT, F_ARMATURE = 0.0, 2.0 * math.cos(1.25 * math.pi)
+T_SLOT, T_ARMATURE = 4 * 0.075 * 1.0, 2 * 0.075 * 2.0 * 0.5 * math.sin(1.25 * math.pi)
 #: The period common to both ripples [s]: slots 0.2 s, armature 1.2 s.
 COMMON_PERIOD = 2.0 * POLE_PITCH / SPEED
 #: Columns analysed.
@@ -54,7 +58,8 @@ def ripple_scenario(seconds: float) -> Scenario:
     return Scenario(f"longrun_{seconds:g}s", float(seconds),
                     parameters={"disturbance.speed": SPEED, "disturbance.slot_pitch": SLOT_PITCH,
                                 "disturbance.pole_pitch": POLE_PITCH, "disturbance.F_slot": F_SLOT,
-                                "disturbance.F_armature": F_ARMATURE, "disturbance.t_motor": 0.0},
+                                "disturbance.F_armature": F_ARMATURE, "disturbance.T_slot": T_SLOT,
+                                "disturbance.T_armature": T_ARMATURE, "disturbance.t_motor": 0.0},
                     inputs={"controller.mode": SEMI_ZERO_POWER})
 
 
