@@ -1,9 +1,13 @@
 """FMU slave of the discrete controller, ``MaglevController``: a thin adapter around maglev.controller.
 
 Timing (``../shared/interface.md``): doStep(t, h) samples the inputs once, at
-t, and runs h / Ts controller samples with them held; the voltages it then
-outputs hold over [t, t + h]. Its outputs do not depend on its inputs within
-a step, so a master sees no algebraic loop through it.
+t, with the design for h (``MaglevController.step``: h from Ts / 10 to tau / 10
+is served, a step shorter than 1e-6 Ts is a hold, any other is refused with a
+message naming Ts and the steps served); the voltages it then outputs hold over
+[t, t + h]. Its outputs do not depend on its inputs within a step, so a master
+sees no algebraic loop through it. The sensor monitor's events and the timing
+check's (an explicit delay_steps the measurements contradict) are logged as
+warnings.
 """
 from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var, parameter_vars
 from maglev_controller_slave_lib.maglev.controller import ControllerConfig, MaglevController as ControllerModel
@@ -61,7 +65,7 @@ class MaglevController(Fmi2Slave):
             self.T_alpha_hat, self.T_beta_hat = c.torque_hat
             self.sensor_fault = c.sensors.fault
             self.gap_residual = c.sensors.residual
-            for message in c.sensors.drain_events():
+            for message in c.drain_events():
                 self.warn(f"t = {current_time:g} s: {message}")
 
     def model_state(self):

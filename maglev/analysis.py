@@ -236,7 +236,7 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     has_lpf = szp and a > 0.0                  # fc = 0: the filter output is a constant
     has_int = D.Fw != 0.0
     voltage_delay = 1 if order == JACOBI else 0
-    has_prev = bool(cfg.delay_steps or voltage_delay)
+    has_prev = bool(ctl.assumed_delay or voltage_delay)
 
     names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
     if has_int:
@@ -276,7 +276,7 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
         uI_new = u_I - D.Fw * Ts * err
     else:                                       # eq. (17): preliminary gain
         e = D.Kr * lift_ref - fb
-    de_int = e_prev if cfg.delay_steps else e
+    de_int = e_prev if ctl.assumed_delay else e
     xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
     e_plant = e_prev if voltage_delay else e
     xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)

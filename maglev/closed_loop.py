@@ -13,7 +13,14 @@ each communication point t = t0 + k h (``maglev.timing``):
 - Jacobi: every value is exchanged before anyone steps, so the plant steps
   over [t, t + h] with the voltages computed at t - h and the disturbance's
   value at t (zero voltages and the disturbance at t0 in the first step; the
-  controller's ``delay_steps`` = 1).
+  controller's ``delay_steps`` = 1);
+- reverse Gauss-Seidel (disturbance, plant, controller): the plant steps over
+  [t, t + h] with the voltages the controller computed last (zero in the first
+  step), then the controller samples the plant at t + h: its voltages act
+  from the instant of their samples, as under Gauss-Seidel (no delay).
+
+The controller's default ``delay_steps`` (auto) finds which of these it is
+under (``maglev.timing.DelayEstimator``).
 
 Three hooks change what the loop does without copying it:
 
@@ -31,7 +38,7 @@ import numpy as np
 from .controller import MaglevController
 from .disturbance import LinearMotorDisturbance
 from .plant import MaglevPlant, PlantInputs
-from .timing import GAUSS_SEIDEL, ORDERS
+from .timing import GAUSS_SEIDEL, LOOP_ORDERS, REVERSE_GAUSS_SEIDEL
 
 #: Columns of ``run``'s result: time [s], gaps [m], currents [A], pose (z [m], theta, phi [rad]),
 #: voltages [V], the controller's force estimate [N] and gap command [m], the plant's contact code.
@@ -61,12 +68,12 @@ def steps(n: int, plant: MaglevPlant, controller: MaglevController, disturbance:
     plant, controller, disturbance
         The models; the loop calls ``disturbance.at(t)``, ``controller.step(h, gaps,
         currents, z_ref, mode)`` and (by default) ``plant.step(h, u)``.
-    h : float
-        Communication step [s].
     z_ref, mode : float / int, or callables of time t [s]
         The controller's gap command [m] and mode (``maglev.modes``).
     order : str
-        ``maglev.timing.GAUSS_SEIDEL`` or ``JACOBI``.
+        ``maglev.timing.GAUSS_SEIDEL``, ``JACOBI`` or ``REVERSE_GAUSS_SEIDEL``.
+    h : float or sequence of float
+        Communication step [s], or the steps one by one (``n`` of them).
     measure : callable (t, gaps) -> gaps, optional
         The gaps [m] the controller samples at t, from the plant's (tuple of 4).
     advance : callable (plant, h, u), optional
@@ -82,22 +89,33 @@ def steps(n: int, plant: MaglevPlant, controller: MaglevController, disturbance:
         controller computed last [V] (zeros before its first sample): what the
         disturbance and controller FMUs show at t.
     """
-    if order not in ORDERS:
-        raise ValueError(f"order {order!r}: allowed {' or '.join(map(repr, ORDERS))}")
+    if order not in LOOP_ORDERS:
+        raise ValueError(f"order {order!r}: allowed {' or '.join(map(repr, LOOP_ORDERS))}")
     z_ref, mode = _of_time(z_ref), _of_time(mode)
     advance = advance or _hold
-    gauss_seidel = order == GAUSS_SEIDEL
+    if isinstance(h, (int, float)):
+        hs, times = [float(h)] * n, [t0 + k * h for k in range(n)]
+    else:
+        hs = [float(x) for x in h]
+        if len(hs) != n:
+            raise ValueError(f"{len(hs)} steps given for n = {n}")
+        times = list(np.cumsum([t0] + hs[:-1])) if hs else []
     d, e = disturbance.at(t0), _NO_VOLTAGE
     yield t0, d, e
-    for k in range(n):
-        t = t0 + k * h
+    for t, h in zip(times, hs):
         d_new = disturbance.at(t + h)
-        gaps = plant.gaps if measure is None else measure(t, plant.gaps)
-        e_new = controller.step(h, gaps, plant.currents, z_ref(t), mode(t))
-        if gauss_seidel:
+        if order == REVERSE_GAUSS_SEIDEL:
+            advance(plant, h, PlantInputs(e, d_new))
+            gaps = plant.gaps if measure is None else measure(t + h, plant.gaps)
+            e = controller.step(h, gaps, plant.currents, z_ref(t + h), mode(t + h))
+            d = d_new
+        else:
+            gaps = plant.gaps if measure is None else measure(t, plant.gaps)
+            e_new = controller.step(h, gaps, plant.currents, z_ref(t), mode(t))
+            if order == GAUSS_SEIDEL:
+                d, e = d_new, e_new
+            advance(plant, h, PlantInputs(e, d))
             d, e = d_new, e_new
-        advance(plant, h, PlantInputs(e, d))
-        d, e = d_new, e_new
         yield t + h, d, e
 
 
@@ -114,11 +132,12 @@ def run(t_end: float, plant: MaglevPlant | None = None, controller: MaglevContro
         The models (defaults: Table 1's plant, the default controller, no disturbance).
     mode, z_ref : int / float, or callables of time t [s]
         The controller's mode and gap command [m] (default: z0).
-    h : float
-        Communication step [s] (default: the controller's Ts).
+    h : float or sequence of float
+        Communication step [s] (default: the controller's Ts), or the steps one by
+        one (then ``t_end`` is their sum).
     order : str
-        ``maglev.timing.GAUSS_SEIDEL`` (default) or ``JACOBI`` (each voltage acts one
-        step late; design the controller with ``delay_steps`` = 1).
+        ``maglev.timing.GAUSS_SEIDEL`` (default), ``JACOBI`` (each voltage acts one
+        step late) or ``REVERSE_GAUSS_SEIDEL`` (plant before controller).
     measure, advance
         Hooks of ``steps``: the gaps the controller samples, and the plant's integrator.
     """
@@ -127,7 +146,7 @@ def run(t_end: float, plant: MaglevPlant | None = None, controller: MaglevContro
     disturbance = disturbance or LinearMotorDisturbance()
     h = controller.Ts if h is None else h
     z_ref = plant.p.z0 if z_ref is None else z_ref
-    n = int(round(t_end / h))
+    n = int(round(t_end / h)) if isinstance(h, (int, float)) else len(h)
     out = np.empty((n + 1, len(COLUMNS)))
     for k, (t, _, e) in enumerate(steps(n, plant, controller, disturbance, h, z_ref, mode, order,
                                         measure, advance)):

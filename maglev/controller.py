@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from operator import mul
 
-from . import geometry
+from . import geometry, timing
 from .design import VOLTAGE_DISTURBANCE, DofDesign, design_dof, dof_model
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .parameters import GAP_STOPS, GAP_TRACK, PARAMETER_INFO, MagnetParameters, check_range
@@ -143,7 +143,9 @@ class ControllerConfig:
     params : MagnetParameters
         Nominal plant the design uses (Table 1 by default).
     Ts : float
-        Sample period [s].
+        Sample period of the design at initialisation and for a host that
+        steps by Ts [s]; a host step h in ``served_steps`` is served with a
+        design for h (``MaglevController.step``).
     tau : float
         Kessler equivalent time constant [s].
     fc : float
@@ -152,8 +154,11 @@ class ControllerConfig:
         Amplifier voltage limit per coil [V].
     delay_steps : int
         Computational delay the design assumes: 0 (the voltage computed from
-        the samples at t acts from t) or 1 (it acts one sample later, as under
-        a Jacobi master).
+        the samples at t acts from t, as under a Gauss-Seidel master), 1 (it
+        acts one sample later, as under a Jacobi master) or ``timing.AUTO``
+        = -1 (the default: start at 0 and follow what the measurements say,
+        ``maglev.timing.DelayEstimator``). With 0 or 1 the estimator still
+        runs and a contradiction is reported (``MaglevController.drain_events``).
     disturbance_observer : bool
         Use the disturbance observer of eq. (22) (default) or the plain
         Luenberger observer of eq. (12).
@@ -180,7 +185,7 @@ class ControllerConfig:
     tau: float = 0.05
     fc: float = 0.5
     e_max: float = 24.0
-    delay_steps: int = 0
+    delay_steps: int = timing.AUTO
     disturbance_observer: bool = True
     integral: bool = True
     z_min: float = 4e-3
@@ -199,9 +204,9 @@ class ControllerConfig:
         check_range("tau", self.tau, 10 * self.Ts, 10.0)
         check_range("fc", self.fc, 0.0, 0.5 / self.Ts, lo_inclusive=True)
         check_range("e_max", self.e_max, 0.0, 1e4)
-        if self.delay_steps not in (0, 1):
+        if self.delay_steps not in timing.DELAY_CHOICES:
             raise ValueError(f"parameter delay_steps = {self.delay_steps!r} is out of range: "
-                             f"allowed 0 or 1")
+                             f"allowed -1 (auto), 0 or 1")
         i_min = default_i_min(p) if self.i_min is None else self.i_min
         check_range("i_min", i_min, -p.E_PM / p.N, 0.0)
         check_range("i_max", self.i_max, 0.0, 1e3)
@@ -264,7 +269,22 @@ class ControllerConfig:
     @property
     def lpf_coefficient(self) -> float:
         """Gain a of the semi-zero-power low-pass, F += a (F_d_hat - F): 1 - exp(-2 pi fc Ts) [-]."""
-        return 1.0 - math.exp(-2.0 * math.pi * self.fc * self.Ts)
+        return lpf_coefficient(self.fc, self.Ts)
+
+    @property
+    def served_steps(self) -> tuple[float, float]:
+        """Shortest and longest communication step served [s] (``maglev.timing.served_steps``)."""
+        return timing.served_steps(self.Ts, self.tau, self.fc)
+
+    @property
+    def initial_delay(self) -> int:
+        """The delay the design assumes at the start: delay_steps, or 0 for auto."""
+        return 0 if self.delay_steps == timing.AUTO else self.delay_steps
+
+
+def lpf_coefficient(fc: float, Ts: float) -> float:
+    """Gain of the semi-zero-power low-pass at cut-off fc [Hz] and sample period Ts [s] [-]."""
+    return 1.0 - math.exp(-2.0 * math.pi * fc * Ts)
 
 
 def design_law(mode: int) -> int:
@@ -273,13 +293,17 @@ def design_law(mode: int) -> int:
 
 
 @lru_cache(maxsize=4096)
-def cell_designs(config: ControllerConfig, cell: tuple[int, int],
-                 law: int) -> tuple[DofDesign, DofDesign, DofDesign]:
+def cell_designs(config: ControllerConfig, cell: tuple[int, int], law: int,
+                 Ts: float | None = None,
+                 delay: int | None = None) -> tuple[DofDesign, DofDesign, DofDesign]:
     """The three degrees of freedom's designs at a cell's centre, memoised.
 
-    ``law`` is ``design_law(mode)``. The two tilts share one design when their
-    models are equal (J_alpha = J_beta).
+    ``law`` is ``design_law(mode)``; ``Ts`` the sample period [s] and ``delay``
+    the delay assumed (0 or 1), by default the configuration's. The two tilts
+    share one design when their models are equal (J_alpha = J_beta).
     """
+    Ts = config.Ts if Ts is None else Ts
+    delay = config.initial_delay if delay is None else delay
     g_op, i_op = cell_centre(cell)
     integral = config.integral or law == ZERO_POWER
     made: dict = {}
@@ -287,7 +311,7 @@ def cell_designs(config: ControllerConfig, cell: tuple[int, int],
     for dof in range(3):
         model = dof_model(config.params, dof, g_op, i_op)
         if model not in made:
-            made[model] = design_dof(model, config.Ts, config.tau, law, config.delay_steps,
+            made[model] = design_dof(model, Ts, config.tau, law, delay,
                                      config.disturbance_observer, integral)
         designs.append(made[model])
     return tuple(designs)
@@ -333,6 +357,12 @@ class ControllerState:
         Estimated vertical disturbance force, downward positive [N].
     out : tuple of 4 float
         Coil voltages of the last sample [V].
+    period : float
+        Sample period the present designs are made for [s] (``timing.design_period``).
+    delay : int
+        Delay the present designs assume (0 or 1).
+    h_last : float
+        The communication step of the last sample [s]: the time to this one.
     """
 
     started: bool
@@ -347,12 +377,15 @@ class ControllerState:
     z_star: float
     Fd: float
     out: tuple
+    period: float
+    delay: int
+    h_last: float
 
     def copy(self) -> "ControllerState":
         """An exact, independent copy (the values are immutable)."""
         return ControllerState(self.started, self.mode, self.cell, self.sched, self.xbar,
                                self.xhat, self.uI, self.e_prev, self.Flpf, self.z_star, self.Fd,
-                               self.out)
+                               self.out, self.period, self.delay, self.h_last)
 
 
 def awaiting_measurement(gaps, currents) -> bool:
@@ -393,12 +426,16 @@ class MaglevController:
             config = ControllerConfig(params=config or MagnetParameters(), **settings)
         self.config = c = config
         p = c.params
-        self._lpf = c.lpf_coefficient
-        self._sched = schedule_coefficient(c.Ts)
         a = p.L / CURRENT_LIMIT_TAU
         self._limit_line = (p.R - a, a * c.i_min, a * c.i_max)
+        self._served = c.served_steps
+        self._rates = {}
         self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
                                         i_min=c.i_min, i_max=c.i_max)
+        #: Which voltage the coils respond to (``maglev.timing.DelayEstimator``).
+        self.timing = timing.DelayEstimator(p)
+        #: Messages of the timing check since the last ``drain_events``.
+        self.events: list[str] = []
         self.reset()
 
     # -- settings, for reading ------------------------------------------------------------
@@ -409,8 +446,18 @@ class MaglevController:
 
     @property
     def Ts(self) -> float:
-        """Sample period [s]."""
+        """Sample period of the configuration [s] (``period``: the one of the last step)."""
         return self.config.Ts
+
+    @property
+    def period(self) -> float:
+        """Sample period the present designs are made for [s]."""
+        return self.state.period
+
+    @property
+    def assumed_delay(self) -> int:
+        """Delay the present designs assume: 0 or 1 (delay_steps, or auto's present decision)."""
+        return self.state.delay
 
     # -- state ------------------------------------------------------------------------------
     def reset(self, gap: float | None = None, current: float = 0.0) -> None:
@@ -427,19 +474,28 @@ class MaglevController:
             started=False, mode=None, cell=cell, sched=(gap, current),
             xbar=(xbar_z, zeros, zeros), xhat=(xbar_z, zeros, zeros),
             uI=(0.0, 0.0, 0.0), e_prev=(R * current, 0.0, 0.0), Flpf=(0.0, 0.0, 0.0),
-            z_star=gap, Fd=0.0, out=(R * current,) * 4)
+            z_star=gap, Fd=0.0, out=(R * current,) * 4, period=c.Ts, delay=c.initial_delay,
+            h_last=c.Ts)
+        self.timing.reset()
         self._sync_designs()
 
     def get_state(self):
         """The whole internal state (an exact, independent copy), for a rollback."""
-        return self.state.copy(), self.sensors.get_state()
+        return self.state.copy(), self.sensors.get_state(), self.timing.get_state()
 
     def set_state(self, state) -> None:
         """Restore what ``get_state`` returned (copying it: it may be restored again)."""
-        own, sensors = state
+        own, sensors, timing_state = state
         self.state = own.copy()
         self.sensors.set_state(sensors)
+        self.timing.set_state(timing_state)
         self._sync_designs()
+
+    def drain_events(self) -> list[str]:
+        """The sensor monitor's and the timing check's messages since the last call."""
+        ev = self.sensors.drain_events() + self.events
+        self.events = []
+        return ev
 
     # -- scheduling -------------------------------------------------------------------------
     def _sync_designs(self):
@@ -448,13 +504,89 @@ class MaglevController:
         self.e_op = (self.config.params.R * self.i_op, 0.0, 0.0)
         self._gop3, self._iop3 = (self.g_op, 0.0, 0.0), (self.i_op, 0.0, 0.0)
         self._designs = {}
+        self._set_rates(self.state.period)
+
+    def _set_rates(self, period: float) -> None:
+        """The per-sample coefficients of the sample period [s]: low-passes and sensor counts."""
+        r = self._rates.get(period)
+        if r is None:
+            r = self._rates[period] = (lpf_coefficient(self.config.fc, period),
+                                       schedule_coefficient(period))
+        self._lpf, self._sched = r
+        self.sensors.set_period(period)
 
     def designs(self, mode):
-        """The three degrees of freedom's designs for ``mode`` in the present cell."""
+        """The three degrees of freedom's designs for ``mode`` in the present cell, period, delay."""
         d = self._designs.get(mode)
         if d is None:
-            d = self._designs[mode] = cell_designs(self.config, self.state.cell, design_law(mode))
+            st = self.state
+            d = self._designs[mode] = cell_designs(self.config, st.cell, design_law(mode),
+                                                   st.period, st.delay)
         return d
+
+    def _retime(self, period: float, delay: int) -> None:
+        """Designs for another sample period [s] or delay (0/1); the law carried over.
+
+        As on a change of cell (``_reschedule``, velocity form): uI moves so
+        that the new law, with the last estimates, gives the voltage just
+        applied; the next voltage differs from it only by the new law's
+        increment. (A mode change's reset instead, which holds the voltage for
+        a sample, would hold it on every step of a host with mixed steps.)
+        """
+        st = self.state
+        if period == st.period and delay == st.delay:
+            return
+        old_fb = None
+        if st.mode is not None:
+            old = self.designs(st.mode)
+            old_fb = [self._feedback(old[j], j, st.xhat[j]) for j in range(3)]
+        st.period, st.delay = period, delay
+        self._designs = {}
+        self._set_rates(period)
+        if old_fb is not None:
+            new = self.designs(st.mode)
+            st.uI = tuple(st.uI[j] + self._feedback(new[j], j, st.xhat[j]) - old_fb[j]
+                          for j in range(3))
+
+    def _repredict(self, delay: int) -> None:
+        """The observers' last prediction made again with the voltage that acted under ``delay``.
+
+        On a switch of the delay assumed the prediction for this sample was made
+        with the other voltage (the last sample's, or the one before); it is made
+        again, with the designs it was made with, from the last estimates.
+        """
+        st = self.state
+        if st.mode is None or self.timing.e2 is None:
+            return
+        acting = geometry.to_virtual(self.timing.e2 if delay else self.timing.e1)
+        e_op = self.e_op
+        xbar = []
+        for j, D in enumerate(self.designs(st.mode)):
+            de = acting[j] - e_op[j]
+            xh = st.xhat[j]
+            xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
+                               for row, g, o in zip(D.Phi, D.Gam, D.off)]))
+        st.xbar = tuple(xbar)
+
+    def _check_timing(self, gaps, currents) -> int:
+        """Stage 2b: what the measurements say of the delay; the delay to design for (0/1)."""
+        st = self.state
+        est = self.timing
+        if not est.observe(gaps, currents, st.h_last, st.delay):
+            return st.delay
+        other = 1 - st.delay
+        if self.config.delay_steps == timing.AUTO:
+            est.switched()
+            self._repredict(other)
+            return other
+        if est.count == timing.PERSISTENCE:     # once, when the contradiction is found
+            said = ("the sample before the last (one sample of delay: a Jacobi master)" if other
+                    else "the last sample (no delay: a Gauss-Seidel master)")
+            self.events.append(
+                f"timing: the coil currents follow the voltage of {said} on {timing.PERSISTENCE} "
+                f"informative samples in a row, but delay_steps = {st.delay}; the magnet may be "
+                f"lost: set delay_steps = {other}, or -1 (auto) to follow the host")
+        return st.delay
 
     def _feedback(self, D, j, xh):
         """Proportional part F x of degree of freedom j with design D [V]."""
@@ -504,11 +636,14 @@ class MaglevController:
         return True
 
     # -- one sample -------------------------------------------------------------------------
-    def sample(self, gaps, currents, z_ref: float, mode: int):
+    def sample(self, gaps, currents, z_ref: float, mode: int, period: float | None = None,
+               h: float | None = None):
         """One controller sample: measurements in, four coil voltages [V] out.
 
         After the mode is checked, the stages run in the order of the module
-        docstring (numbered beside each call).
+        docstring (numbered beside each call); stage 2b (``_check_timing``)
+        and the change to the designs of ``period`` and of the delay found
+        (``_retime``) come between stages 2 and 3.
 
         Parameters
         ----------
@@ -520,6 +655,10 @@ class MaglevController:
             Gap command of gap-length mode [m].
         mode : int
             0 gap-length, 1 zero-power, 2 semi-zero-power.
+        period : float, optional
+            Sample period to design for [s] (default: the present one).
+        h : float, optional
+            Time to the next sample [s] (default: ``period``).
         """
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
@@ -528,11 +667,17 @@ class MaglevController:
             # there and seeing the magnet 5 mm away a sample later would read as a fall at
             # 5 m/s; the controller waits, with zero voltage, for a measurement.
             return self.state.out
+        period = self.state.period if period is None else period
+        if period != self.sensors.Ts:
+            self.sensors.set_period(period)
         gaps = self.sensors.check(gaps, currents)                              # stage 2
+        currents = tuple(currents)
         gv = geometry.to_virtual(gaps)
         iv = geometry.to_virtual(currents)
         if not self.state.started:
             self._start(gv, iv)                                                # stage 3
+        delay = self._check_timing(gaps, currents)                             # stage 2b
+        self._retime(period, delay)
         bumpless = self.state.mode != mode     # includes the first sample: start bumpless
         designs = self.designs(mode)
         xhat = self._correct(designs, gv, iv)                                  # stage 4
@@ -544,6 +689,8 @@ class MaglevController:
         self._predict(designs, xhat, ev)                                       # stage 9
         self._record(xhat, ev, coil, gv, lift_ref, mode)                       # stage 10
         self._reschedule(gv[0], iv[0], mode)                                   # stage 11
+        self.state.h_last = period if h is None else h
+        self.timing.output(coil)
         return coil
 
     def _start(self, gv, iv) -> None:
@@ -630,7 +777,7 @@ class MaglevController:
         """Back-calculation: the integral part that gives the limited voltage ``ev``, then
         the integral of the current (zero-power, command 0) or of the lift error."""
         st, e_op, g_op = self.state, self.e_op, self._gop3
-        Ts = self.config.Ts
+        Ts = st.period
         zero_power = mode == ZERO_POWER
         uI = list(st.uI)
         for j, D in enumerate(designs):
@@ -642,7 +789,7 @@ class MaglevController:
     def _predict(self, designs, xhat, ev) -> None:
         """Observer prediction over the coming sample, x_bar+ = Phi x_hat + Gam de + off."""
         st, e_op = self.state, self.e_op
-        acting = st.e_prev if self.config.delay_steps else ev   # the voltage over the sample
+        acting = st.e_prev if st.delay else ev   # the voltage over the sample
         xbar = []
         for j, D in enumerate(designs):
             de = acting[j] - e_op[j]
@@ -662,15 +809,31 @@ class MaglevController:
         st.out = coil
 
     def step(self, h: float, gaps, currents, z_ref: float, mode: int):
-        """Run the samples of a communication step of ``h`` = n Ts, inputs held."""
+        """One communication step of ``h`` seconds: one sample, designed for h; the voltages [V].
+
+        The controller outputs one voltage per step, so its sample period is
+        the host's step: it samples once and uses the designs for h
+        (``maglev.timing.design_period``; made when h is first seen, memoised),
+        every per-sample coefficient at h. Served: h in ``config.served_steps``
+        (Ts / 10 to tau / 10 at most; ``maglev.timing`` says why). A step
+        shorter than ``timing.HOLD_FRACTION`` Ts is a hold: no sample, the
+        voltages unchanged.
+
+        Raises
+        ------
+        ValueError
+            For a mode other than 0, 1, 2, or a step outside the served range
+            (the message names Ts and the steps served); the state is unchanged.
+        """
+        if mode not in MODES:
+            raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
         Ts = self.config.Ts
-        n = round(h / Ts)
-        if n < 1 or abs(n * Ts - h) > 1e-9 * max(1.0, h):
-            raise ValueError(f"step size {h!r} s is not a whole number of sample periods Ts = {Ts!r} s")
-        out = None
-        for _ in range(n):
-            out = self.sample(gaps, currents, z_ref, mode)
-        return out
+        if 0.0 <= h < timing.HOLD_FRACTION * Ts:
+            return self.state.out
+        h_min, h_max = self._served
+        if not (h_min * (1.0 - timing.STEP_SLACK) <= h <= h_max * (1.0 + timing.STEP_SLACK)):
+            raise ValueError(timing.step_refusal(h, Ts, h_min, h_max))
+        return self.sample(gaps, currents, z_ref, mode, timing.design_period(h, Ts, h_min, h_max), h)
 
     # -- outputs ----------------------------------------------------------------------------
     @property

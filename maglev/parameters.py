@@ -184,8 +184,10 @@ CONTROLLER_PARAMETERS = ParameterTable([
     Param("fc", 0.5, "Hz", "cut-off of the semi-zero-power low-pass filter",
           Range(0.0, Bound("0.5 / Ts", ("Ts",), lambda v: 0.5 / v["Ts"]), lo_inclusive=True)),
     Param("e_max", 24.0, "V", "amplifier voltage limit per coil", Range(0.0, 1e4)),
-    Param("delay_steps", 0, "", "computational delay the design assumes: 0 (Gauss-Seidel master, "
-          "voltages act at once) or 1 (Jacobi master, one sample late)", choices=(0, 1), integer=True),
+    Param("delay_steps", -1, "", "computational delay the design assumes: -1 auto (the default: "
+          "found from the measurements, starting at 0), 0 (Gauss-Seidel master, voltages act at "
+          "once) or 1 (Jacobi master, one sample late); an explicit 0 or 1 the measurements "
+          "contradict is logged as a warning", choices=(-1, 0, 1), integer=True),
     Param("observer", 1, "", "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)",
           choices=(0, 1), integer=True),
     Param("integral", 1, "", "1 gap-length control with the integral of the gap deviation "

@@ -105,16 +105,21 @@ class GapSensorMonitor:
                  parity_tol: float = PARITY_TOL, jump_tol: float = JUMP_TOL):
         if not (0.0 <= lo < hi):
             raise ValueError(f"gap sensor range {lo!r} .. {hi!r} m is not 0 <= lo < hi")
-        self.Ts, self.lo, self.hi = Ts, lo, hi
+        self.lo, self.hi = lo, hi
         self.i_min, self.i_max = i_min, i_max
         self.parity_tol, self.jump_tol = parity_tol, jump_tol
-        self.n_frozen = max(3, round(FROZEN_TIME / Ts))
-        self.n_recover = max(3, round(RECOVER_TIME / Ts))
-        self.n_persist = max(3, round(PERSIST_TIME / Ts))
+        self.set_period(Ts)
         self.events: list[str] = []
         #: False: pass the readings through unchecked (for comparisons).
         self.enabled = True
         self.reset()
+
+    def set_period(self, Ts: float) -> None:
+        """Count the rules' times in samples of Ts [s] from now on (the history is kept)."""
+        self.Ts = Ts
+        self.n_frozen = max(3, round(FROZEN_TIME / Ts))
+        self.n_recover = max(3, round(RECOVER_TIME / Ts))
+        self.n_persist = max(3, round(PERSIST_TIME / Ts))
 
     def reset(self) -> None:
         """Forget the history: all sensors valid, no fault."""

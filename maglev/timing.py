@@ -1,19 +1,293 @@
-"""How a co-simulation master orders its calls, and what that means for the controller.
+"""How a co-simulation master times its calls, and what the controller makes of it.
 
-A master either steps the FMUs one after another at each communication point,
-each getting the values its predecessors just computed (Gauss-Seidel:
-disturbance, controller, plant), or exchanges all values first and then steps
-every FMU (Jacobi). Under Gauss-Seidel the voltages the controller computes
-from the samples at t act on the plant over [t, t + h]; under Jacobi they act
-one sample late (``../shared/interface.md``, Timing).
+Master orders. A master either steps the FMUs one after another at each
+communication point, each getting the values its predecessors just computed
+(Gauss-Seidel: disturbance, controller, plant), or exchanges all values first
+and then steps every FMU (Jacobi). Under Gauss-Seidel the voltages the
+controller computes from the samples at t act on the plant over [t, t + h];
+under Jacobi they act one sample late (``../shared/interface.md``, Timing).
+Reverse Gauss-Seidel (plant before controller, ``maglev.closed_loop`` only)
+samples the plant at t + h and applies the voltages over the next step: for
+the controller that is no delay, as Gauss-Seidel.
+
+Steps the controller serves (``served_steps``, ``design_period``). The
+controller outputs one voltage per communication step, so its sample period
+*is* the host's step h: it samples once per doStep and designs for h (the
+Kessler and observer design discretised at h and every per-sample coefficient
+at h) when it first sees it. Running h / Ts samples with the inputs held, the
+old rule, drops the magnet for every h >= 2 Ts (prototype measurement, issue
+10). It serves h from ``MIN_STEP_FRACTION`` Ts up to tau / 10 (and 0.01 s, and
+0.5 / fc, the ends ``ControllerConfig`` puts on Ts): at tau / 10 the Kessler
+poles, |s| = 1 / (2 tau) ... 1.14 / tau, lie at |s| h <= 0.12 and the
+observer's (4 to 6 times faster) at <= 0.7, so the discrete design still
+behaves like the continuous one (measured with delay 0/1, tau = 0.05 s: a 5 -> 7
+mm step overshoots 7.2 / 8.5 % at h = 5 ms; at 10 ms the delay-1 design falls
+in zero-power). Below Ts / 10 the poles exp(s h) crowd at 1 and the design's
+numerics, not the loop, would set the limit; no host needs it. A step shorter
+than ``HOLD_FRACTION`` Ts (hosts that add up time end on steps of about
+1e-13 s) is a hold: no sample, the voltages unchanged. Designs are made for h
+rounded to a multiple of Ts / ``PERIOD_GRID`` (1 us at Ts = 1 ms: a host whose
+steps differ in their last bits reuses one design; the 0.05 % mismatch at
+most is far inside the design's margin) and a step equal to Ts within that
+rounding uses Ts itself (the paper's runs are unchanged).
+
+The delay the coils saw (``DelayEstimator``). With ``delay_steps`` = ``AUTO``
+the controller finds the host's timing from its measurements: per coil, the
+flux linkage of the nominal model lambda = flux_constant (i + E_PM / N) /
+(g + l_PM) obeys d lambda / dt = e - R i, so over the last step the measured
+change of lambda tells which voltage acted: the one output last (Gauss-
+Seidel, reverse Gauss-Seidel) or the one before (Jacobi).
 """
 from __future__ import annotations
 
-GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
+import math
 
-#: The master orders, by name.
+GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
+REVERSE_GAUSS_SEIDEL = "reverse-gauss-seidel"
+
+#: The master orders of ``cosim.engine.master``, by name.
 ORDERS = (GAUSS_SEIDEL, JACOBI)
+#: The orders ``maglev.closed_loop`` steps the plain models in.
+LOOP_ORDERS = ORDERS + (REVERSE_GAUSS_SEIDEL,)
 
 #: The controller's delay_steps that matches each order: the samples of its
 #: computational delay.
-DELAY_STEPS = {GAUSS_SEIDEL: 0, JACOBI: 1}
+DELAY_STEPS = {GAUSS_SEIDEL: 0, JACOBI: 1, REVERSE_GAUSS_SEIDEL: 0}
+
+#: delay_steps value that lets the controller find the delay itself (its default).
+AUTO = -1
+#: delay_steps values allowed: AUTO, 0 (no delay) or 1 (one sample).
+DELAY_CHOICES = (AUTO, 0, 1)
+
+#: A step shorter than this fraction of Ts is a hold [-].
+HOLD_FRACTION = 1e-6
+#: The shortest step served, as a fraction of Ts [-].
+MIN_STEP_FRACTION = 0.1
+#: Designs are made for steps rounded to a multiple of Ts / PERIOD_GRID.
+PERIOD_GRID = 1000
+#: Relative slack on the ends of the served range [-].
+STEP_SLACK = 1e-9
+
+
+def served_steps(Ts: float, tau: float, fc: float) -> tuple[float, float]:
+    """The shortest and longest communication step the controller serves [s].
+
+    Parameters
+    ----------
+    Ts : float
+        Sample period of the configuration [s].
+    tau : float
+        Kessler equivalent time constant [s].
+    fc : float
+        Cut-off of the semi-zero-power low-pass filter [Hz].
+    """
+    h_max = min(tau / 10.0, 0.01)
+    if fc > 0.0:
+        h_max = min(h_max, 0.5 / fc)
+    return MIN_STEP_FRACTION * Ts, h_max
+
+
+def design_period(h: float, Ts: float, h_min: float, h_max: float) -> float:
+    """The sample period the controller designs for when stepped by h [s] (``served_steps``).
+
+    h rounded to a multiple of Ts / PERIOD_GRID, held to [h_min, h_max]; exactly
+    Ts when h rounds to it.
+    """
+    q = round(h / Ts * PERIOD_GRID)
+    if q == PERIOD_GRID:
+        return Ts
+    hd = Ts * q / PERIOD_GRID
+    return h_min if hd < h_min else (h_max if hd > h_max else hd)
+
+
+def step_refusal(h: float, Ts: float, h_min: float, h_max: float) -> str:
+    """The message of a refused step h [s]: names Ts and the steps served."""
+    return (f"step size {h!r} s is not served: the controller (Ts = {Ts!r} s) serves steps from "
+            f"{h_min!r} s to {h_max!r} s, and takes a step shorter than {HOLD_FRACTION * Ts!r} s "
+            f"as a hold")
+
+
+# -- which voltage the coils saw -------------------------------------------------------------
+#: A coil's sample informs the estimate only when its voltage changed by more than this [V]:
+#: with the voltage still, the last and the one before are the same and cannot be told apart.
+EXCITATION = 1e-3
+#: Forgetting factor per coil update [-].
+FORGETTING = 0.995
+#: Ridge on the normal equations (the inverse of RLS's initial covariance 1e4) [-].
+RIDGE = 1e-4
+#: The data favours a delay when its coefficient exceeds the other's by this part of the larger.
+MARGIN = 0.5
+#: Informative samples in a row that must favour the other delay before it is taken (or reported).
+PERSISTENCE = 3
+
+
+def _solve4(S, q):
+    """x of (S + RIDGE I) x = q, S the 10 entries of a symmetric 4x4 by rows (upper), q 4 entries.
+
+    Gaussian elimination without pivoting (the matrix is positive definite), written out so
+    that the C twin (native/controller/timing.c) does the same operations in the same order.
+    """
+    a00, a01, a02, a03, a11, a12, a13, a22, a23, a33 = S
+    a00 += RIDGE
+    a11 += RIDGE
+    a22 += RIDGE
+    a33 += RIDGE
+    b0, b1, b2, b3 = q
+    # eliminate column 0
+    l1 = a01 / a00
+    l2 = a02 / a00
+    l3 = a03 / a00
+    a11 -= l1 * a01
+    a12 -= l1 * a02
+    a13 -= l1 * a03
+    b1 -= l1 * b0
+    a22 -= l2 * a02
+    a23 -= l2 * a03
+    b2 -= l2 * b0
+    a33 -= l3 * a03
+    b3 -= l3 * b0
+    # column 1
+    l2 = a12 / a11
+    l3 = a13 / a11
+    a22 -= l2 * a12
+    a23 -= l2 * a13
+    b2 -= l2 * b1
+    a33 -= l3 * a13
+    b3 -= l3 * b1
+    # column 2
+    l3 = a23 / a22
+    a33 -= l3 * a23
+    b3 -= l3 * b2
+    x3 = b3 / a33
+    x2 = (b2 - a23 * x3) / a22
+    x1 = (b1 - a12 * x2 - a13 * x3) / a11
+    x0 = (b0 - a01 * x1 - a02 * x2 - a03 * x3) / a00
+    return x0, x1, x2, x3
+
+
+class DelayEstimator:
+    """Which voltage the coil currents respond to: the last sample's or the one before.
+
+    Per coil and sample k, with f(g) = flux_constant / (g + l_PM) of the nominal
+    plant and h the step from sample k-1 to k, the flux balance is regressed,
+
+        (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h
+            = a e_k-1 + b e_k-2 + c (-(i_k + i_k-1) / 2) + d (f(g_k) - f(g_k-1)) E_PM/N / h,
+
+    e_k-1 the voltage output by the last sample and e_k-2 by the one before; the
+    four coils share (a, b, c, d) (least squares with forgetting ``FORGETTING``
+    per coil update, on normal equations with a fixed ``RIDGE``). A coil's sample
+    counts only when its voltage changed, |e_k-1 - e_k-2| > ``EXCITATION``: without
+    excitation the two hypotheses are the same (and an ungated estimate winds up
+    and flips at rest). A Gauss-Seidel host gives a ~= kappa, b ~= 0, a Jacobi
+    host a ~= 0, b ~= kappa (kappa = L_nominal / L_true: a wrong L scales both,
+    a wrong R or PM flux goes into c and d). Prototype measurement over the three
+    modes with the plant's L x0.8 and x1.5, R x1.3, m x1.3 and one pole's PM flux
+    x0.8: the sign of a - b right on every informative sample but the first.
+
+    A sample favours delay 1 when b - a > ``MARGIN`` max(a, b), delay 0 when
+    a - b > MARGIN max(a, b). ``PERSISTENCE`` informative samples in a row that
+    favour the delay other than the one assumed make ``contradicted`` true (the
+    controller then switches, in auto, or reports it, with an explicit
+    delay_steps); one that favours the one assumed clears the count, an
+    ambiguous one leaves it.
+
+    Parameters
+    ----------
+    params : MagnetParameters
+        Nominal plant (flux_constant, l_PM, E_PM, N).
+    """
+
+    __slots__ = ("f0", "lPM", "pm", "prev", "e1", "e2", "S", "q", "count", "favour", "updates")
+
+    def __init__(self, params):
+        self.f0, self.lPM, self.pm = params.flux_constant, params.l_PM, params.E_PM / params.N
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything: no history, no information."""
+        self.prev = None            # (gaps, currents) of the last sample
+        self.e1 = self.e2 = None    # voltages output by the last sample and the one before [V]
+        self.S = (0.0,) * 10        # normal equations, upper triangle by rows
+        self.q = (0.0,) * 4
+        self.count = 0              # informative samples in a row against the delay assumed
+        self.favour = None          # the delay the last informative sample favoured
+        self.updates = 0            # coil updates so far
+
+    def get_state(self):
+        return (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates)
+
+    def set_state(self, state) -> None:
+        (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour,
+         self.updates) = state
+
+    @property
+    def coefficients(self) -> tuple:
+        """(a, b, c, d) of the regression so far."""
+        return _solve4(self.S, self.q)
+
+    def observe(self, gaps, currents, h: float, assumed: int) -> bool:
+        """Take the sample's gaps [m] and currents [A], h [s] after the last; contradicted?
+
+        Returns whether this sample informed the estimate and the data has
+        favoured the delay other than ``assumed`` (0 or 1) on ``PERSISTENCE`` or
+        more informative samples in a row (``count``: exactly PERSISTENCE when
+        the contradiction is new).
+        """
+        prev, e1, e2 = self.prev, self.e1, self.e2
+        self.prev = (gaps, currents)
+        if prev is None or e2 is None:
+            return False
+        g0, i0 = prev
+        f0, lPM, pm, lam = self.f0, self.lPM, self.pm, FORGETTING
+        s00, s01, s02, s03, s11, s12, s13, s22, s23, s33 = self.S
+        q0, q1, q2, q3 = self.q
+        informed = False
+        for k in range(4):
+            x0, x1 = e1[k], e2[k]
+            if abs(x0 - x1) <= EXCITATION:
+                continue
+            informed = True
+            fa, fb = f0 / (gaps[k] + lPM), f0 / (g0[k] + lPM)
+            y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / h
+            x2 = -(currents[k] + i0[k]) / 2.0
+            x3 = (fa - fb) * pm / h
+            s00 = lam * s00 + x0 * x0
+            s01 = lam * s01 + x0 * x1
+            s02 = lam * s02 + x0 * x2
+            s03 = lam * s03 + x0 * x3
+            s11 = lam * s11 + x1 * x1
+            s12 = lam * s12 + x1 * x2
+            s13 = lam * s13 + x1 * x3
+            s22 = lam * s22 + x2 * x2
+            s23 = lam * s23 + x2 * x3
+            s33 = lam * s33 + x3 * x3
+            q0 = lam * q0 + x0 * y
+            q1 = lam * q1 + x1 * y
+            q2 = lam * q2 + x2 * y
+            q3 = lam * q3 + x3 * y
+        if not informed:
+            return False
+        self.S = (s00, s01, s02, s03, s11, s12, s13, s22, s23, s33)
+        self.q = (q0, q1, q2, q3)
+        self.updates += 1
+        a, b, _, _ = _solve4(self.S, self.q)
+        m = a if a > b else b
+        favour = None
+        if m > 0.0:
+            if b - a > MARGIN * m:
+                favour = 1
+            elif a - b > MARGIN * m:
+                favour = 0
+        self.favour = favour
+        if favour is not None:
+            self.count = 0 if favour == assumed else self.count + 1
+        return self.count >= PERSISTENCE
+
+    def output(self, voltages) -> None:
+        """Record the voltages [V] the sample output (they act from now, or a sample later)."""
+        self.e2, self.e1 = self.e1, voltages
+
+    def switched(self) -> None:
+        """The assumed delay changed to the one favoured: the count starts again."""
+        self.count = 0

@@ -140,8 +140,8 @@ def test_controller_rejects_bad_parameters_by_name():
                      (dict(delay_steps=2), "delay_steps"), (dict(i_min=-20.0), "i_min")):
         with pytest.raises(ValueError, match=name):
             MaglevController(**kw)
-    with pytest.raises(ValueError, match="step size"):
-        MaglevController().step(1.5e-3, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    with pytest.raises(ValueError, match=r"step size 0\.006 s is not served.*Ts = 0\.001 s"):
+        MaglevController().step(6e-3, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
 
 
 def test_state_round_trip_is_exact():

@@ -10,8 +10,12 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
   separately, by ``MaglevController`` on the paper's scenarios; gaps within 10 nm, currents
   within 10 uA, voltages within 1 mV over the whole run (issue 11's tolerances), and the same
   sensor-fault codes and messages;
+  also with steps of 2, 3 and 5 ms and mixed 1, 2, 3 ms steps (a design for each), under a Jacobi
+  master with delay_steps auto (the switch to 1 on the same sample), and an explicit delay the
+  host contradicts reported on the same sample with the same message;
 - the state is a plain struct: a copy mid-run continues identically to the bit;
-- bad parameters and steps are refused with the Python's messages.
+- bad parameters and steps outside the served range are refused with the Python's messages, and
+  a closing step of 1e-13 s is a hold in both.
 
 ``python tests/test_native_controller.py`` prints the measured differences of every scenario.
 """
@@ -65,13 +69,8 @@ def lib():
 
 def python_controller(**kw) -> MaglevController:
     """The reference, configured as the pythonfmu MaglevController FMU configures it."""
-    lo = kw.pop("gap_sensor_min", None)
-    hi = kw.pop("gap_sensor_max", None)
     params = kw.pop("params", P)
-    c = MaglevController(params, **kw)
-    if lo is not None or hi is not None:
-        c.sensors = GapSensorMonitor(c.Ts, lo, hi, i_min=c.i_min, i_max=c.i_max)
-    return c
+    return MaglevController(params, **kw)
 
 
 # -- the constants the C law copies ------------------------------------------------------------
@@ -215,7 +214,7 @@ def step_at(t1, a, b):
 
 
 #: name: (seconds, controller kwargs, plant kwargs, disturbance kwargs, mode(t), z_ref(t),
-#:        gap fault, communication step, delay)
+#:        gap fault, communication step (or the steps one by one), delay: 1 a Jacobi master)
 SCENARIOS = {
     "gap step 5 -> 7 mm (fig. 19a)": (2.0, {}, {"z_start": 5e-3}, {}, GAP_LENGTH,
                                       step_at(1.0, 5e-3, 7e-3), None, H, 0),
@@ -240,6 +239,20 @@ SCENARIOS = {
                                         P.z0, None, H, 0),
     "Jacobi master, delay_steps 1": (2.0, {"delay_steps": 1}, {}, {"F_step": 20.0, "t_step": 0.5},
                                      SEMI_ZERO_POWER, P.z0, None, H, 1),
+    "Jacobi master, delay_steps auto (switches to 1)": (2.0, {}, {}, {"F_step": 20.0, "t_step": 0.5},
+                                                        ZERO_POWER, P.z0, None, H, 1),
+    "Jacobi master, auto, h = 3 ms, gap step": (1.5, {}, {"z_start": 5e-3}, {}, GAP_LENGTH,
+                                                step_at(0.5, 5e-3, 7e-3), None, 3e-3, 1),
+    "h = 2 ms, gap step": (1.5, {}, {"z_start": 5e-3}, {}, GAP_LENGTH, step_at(0.5, 5e-3, 7e-3),
+                           None, 2e-3, 0),
+    "h = 5 ms, zero-power, 20 N": (2.0, {}, {}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0,
+                                   None, 5e-3, 0),
+    "mixed 1, 2, 3 ms steps, semi-zero-power, 1 kg": (2.4, {}, {}, {"load_mass": 1.0, "t_load": 0.5},
+                                                      SEMI_ZERO_POWER, P.z0, None,
+                                                      [1e-3, 2e-3, 3e-3] * 400, 0),
+    "mixed steps under Jacobi, auto, stuck sensor": (2.4, {}, {}, {"F_step": 20.0, "t_step": 0.5},
+                                                     SEMI_ZERO_POWER, P.z0, stuck(2, t0=1.0),
+                                                     [1e-3, 2e-3, 3e-3] * 400, 1),
 }
 
 
@@ -253,22 +266,23 @@ def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
     zref_at = z_ref if callable(z_ref) else (lambda t: z_ref)
     fault_code = (lambda: ctrl.sensors.fault) if isinstance(ctrl, MaglevController) else \
         (lambda: ctrl.sensor_fault)
-    drain = ctrl.sensors.drain_events if isinstance(ctrl, MaglevController) else ctrl.drain_events
+    drain = ctrl.drain_events
+    steps = [h] * int(round(seconds / h)) if isinstance(h, float) else list(h)
     for _ in range(wait):
-        ctrl.step(h, (0.0,) * 4, (0.0,) * 4, P.z0, mode_at(0.0))
-    n = int(round(seconds / h))
+        ctrl.step(steps[0], (0.0,) * 4, (0.0,) * 4, P.z0, mode_at(0.0))
+    n = len(steps)
     rows, events, contact = np.empty((n, 15)), [], 0
     e_prev = (0.0,) * 4
-    for k in range(n):
-        t = k * h
+    t = 0.0
+    for k, hk in enumerate(steps):
         gaps = list(plant.gaps)
         if fault:
             gaps = fault(t, gaps)
-        e = ctrl.step(h, gaps, plant.currents, zref_at(t), mode_at(t))
-        d = dist.at(t + h)
-        plant.step(h, PlantInputs(e_prev if delay else e, d.F_z, d.T_alpha, d.T_beta, d.m_load,
-                                  d.x_load, d.y_load))
+        e = ctrl.step(hk, gaps, plant.currents, zref_at(t), mode_at(t))
+        d = dist.at(t + hk)
+        plant.step(hk, PlantInputs(e_prev if delay else e, d))
         e_prev = e
+        t += hk
         rows[k] = (*plant.gaps, *plant.currents, *e, ctrl.Fd_hat, ctrl.z_star, fault_code())
         events.extend((k, m) for m in drain())
         contact = max(contact, plant.contact)
@@ -306,18 +320,34 @@ def test_closed_loop_sample_by_sample(lib, name):
         assert (np.abs(np.abs(ref[:, 8]) - 1.9) < 1e-12).sum() >= 5
 
 
-def test_a_step_of_several_samples_is_the_same(lib):
-    """h = 5 Ts with the inputs held (the loop itself would not levitate so: the measurements of a
-    1 ms closed loop, every fifth, are fed to both controllers in 5 ms steps)."""
-    seconds, ckw, pkw, dkw, mode, z_ref, fault, h, delay = SCENARIOS["zero-power, 20 N step (fig. 7)"]
-    ref, _, _ = run(python_controller(), 1.5, pkw, dkw, mode, z_ref, None, H, 0)
-    py, c = python_controller(), cc.CController(lib, P)
-    worst = 0.0
-    for row in ref[::5]:
-        e_py = py.step(5 * H, row[0:4], row[4:8], P.z0, ZERO_POWER)
-        e_c = c.step(5 * H, row[0:4], row[4:8], P.z0, ZERO_POWER)
-        worst = max(worst, np.abs(np.subtract(e_c, e_py)).max(), abs(c.Fd_hat - py.Fd_hat) / 20.0)
-    assert worst < 1e-6            # measured 5.8e-8 V (the issue allows 1 mV)
+@pytest.mark.parametrize("delay", [0, 1])
+def test_an_explicit_delay_the_host_contradicts_is_reported_alike(lib, delay):
+    """delay_steps = 1 under Gauss-Seidel (or 0 under Jacobi at h = 2 ms): both laws report the
+    contradiction on the same sample with the same message, before the magnet is lost."""
+    jacobi = delay == 0
+    h = 2e-3 if jacobi else H
+    args = (0.3, {}, {}, GAP_LENGTH, P.z0, None, h, int(jacobi))
+    ref, ev_ref, _ = run(python_controller(delay_steps=delay), *args)
+    got, ev_got, _ = run(cc.CController(lib, P, delay_steps=delay), *args)
+    timing = [(k, m) for k, m in ev_ref if m.startswith("timing:")]
+    assert len(timing) == 1 and f"delay_steps = {delay};" in timing[0][1]
+    assert ev_got == ev_ref
+    k = timing[0][0]
+    assert np.abs(got[:k + 1] - ref[:k + 1]).max() < 1e-6
+    lost = np.nonzero(np.minimum.reduce(ref[:, 0:4], axis=1) < 1e-3)[0]   # a gap below 1 mm
+    assert lost.size and k < lost[0], "reported before the magnet was lost"
+
+
+def test_a_closing_step_is_a_hold_in_both(lib):
+    """A step of 1e-13 s (hosts that add up time end on one): no sample, nothing changes."""
+    py, c = MaglevController(P), cc.CController(lib, P)
+    for ctrl in (py, c):
+        ctrl.step(H, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    before_c, before_py = c.get_state(), py.get_state()
+    assert c.step(1e-13, (6e-3,) * 4, (1.0,) * 4, P.z0, 0) == py.step(1e-13, (6e-3,) * 4,
+                                                                      (1.0,) * 4, P.z0, 0)
+    assert c.get_state() == before_c
+    assert py.state == before_py[0]
 
 
 def test_the_wait_for_a_first_measurement_is_the_same(lib):
@@ -407,20 +437,20 @@ def test_flags_other_than_0_or_1_are_refused(lib, name):
     assert msg.value.decode() == f"parameter {name} = 2 is out of range: allowed 0 or 1"
 
 
-@pytest.mark.parametrize("h", [1.5e-3, 0.0, -1e-3, float("nan"), float("inf"), 1e-13])
-def test_steps_that_are_not_whole_samples_are_refused_and_change_nothing(lib, h):
+@pytest.mark.parametrize("h", [6e-3, 0.05e-3, -1e-3, float("nan"), float("inf"), 1e-8])
+def test_steps_that_are_not_served_are_refused_and_change_nothing(lib, h):
     py, c = MaglevController(P), cc.CController(lib, P)
     c.step(H, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
     before = c.get_state()
     with pytest.raises(cc.NativeError) as err:
         c.step(h, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
     assert c.get_state() == before
-    if math.isfinite(h):
-        with pytest.raises(ValueError) as ref:
-            py.step(h, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
-        assert str(err.value) == str(ref.value)
-    else:
-        assert str(err.value).startswith(f"step size {h!r} s is not a whole number of sample periods")
+    with pytest.raises(ValueError) as ref:
+        py.step(h, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    assert str(err.value) == str(ref.value)
+    assert str(err.value) == (f"step size {h!r} s is not served: the controller (Ts = 0.001 s) "
+                              f"serves steps from 0.0001 s to 0.005 s, and takes a step shorter "
+                              f"than 1e-09 s as a hold")
 
 
 def test_bad_mode_and_non_finite_inputs_are_refused_and_change_nothing(lib):

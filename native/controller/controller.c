@@ -26,7 +26,7 @@ void mgl_controller_default_params(MglControllerParams *p)
     p->tau = 0.05;
     p->fc = 0.5;
     p->e_max = 24.0;
-    p->delay_steps = 0;
+    p->delay_steps = MGL_DELAY_AUTO;
     p->observer = 1;
     p->integral = 1;
     p->z_min = 4e-3;
@@ -76,9 +76,8 @@ static const MglDofDesign *designs(MglController *c, int mode, char *msg, size_t
                 c->design[kind][2] = c->design[kind][1];
                 continue;
             }
-            if (mgl_design_dof(&md[j], p->Ts, p->tau, kind ? MGL_ZERO_POWER : MGL_GAP_LENGTH,
-                               p->delay_steps, p->observer, integral, &c->design[kind][j], msg,
-                               len))
+            if (mgl_design_dof(&md[j], c->period, p->tau, kind ? MGL_ZERO_POWER : MGL_GAP_LENGTH,
+                               c->delay, p->observer, integral, &c->design[kind][j], msg, len))
                 return NULL;
             c->n_designs++;
         }
@@ -138,6 +137,79 @@ static int reschedule(MglController *c, double gz, double iz, int mode, char *ms
     return 1;
 }
 
+/* ---- the host's step and delay ---------------------------------------------------------------- */
+
+/* The per-sample coefficients of the sample period: the low-passes and the sensor counts. */
+static void set_rates(MglController *c, double period)
+{
+    c->lpf = 1.0 - exp(-2.0 * 3.141592653589793 * c->p.fc * period);
+    c->sched_a = 1.0 - exp(-period / MGL_SCHEDULE_TAU);
+    mgl_sensors_set_period(&c->sensors, period);
+}
+
+/* Designs for another period or delay, the law carried over (MaglevController._retime). */
+static int retime(MglController *c, double period, int delay, char *msg, size_t len)
+{
+    double old_fb[3];
+    const MglDofDesign *D;
+    int j, had = c->mode >= 0;
+    if (period == c->period && delay == c->delay) return 0;
+    if (had) {
+        D = designs(c, c->mode, msg, len);
+        if (!D) return 1;
+        for (j = 0; j < 3; j++) old_fb[j] = feedback(c, &D[j], j, c->xhat[j]);
+    }
+    c->period = period;
+    c->delay = delay;
+    c->design_valid[0] = c->design_valid[1] = 0;
+    set_rates(c, period);
+    if (had) {
+        D = designs(c, c->mode, msg, len);
+        if (!D) return 1;
+        for (j = 0; j < 3; j++) c->uI[j] = c->uI[j] + feedback(c, &D[j], j, c->xhat[j]) - old_fb[j];
+    }
+    return 0;
+}
+
+/* The observers' last prediction made again with the voltage that acted under delay
+ * (MaglevController._repredict). */
+static int repredict(MglController *c, int delay, char *msg, size_t len)
+{
+    const MglDofDesign *D;
+    double acting[3];
+    int j, k, l, no = c->no;
+    if (c->mode < 0 || c->timing.n_out < 2) return 0;
+    D = designs(c, c->mode, msg, len);
+    if (!D) return 1;
+    mgl_to_virtual(delay ? c->timing.e2 : c->timing.e1, acting);
+    for (j = 0; j < 3; j++) {
+        double de = acting[j] - c->e_op[j];
+        for (k = 0; k < no; k++) {
+            double s = 0.0;
+            for (l = 0; l < no; l++) s += D[j].Phi[k][l] * c->xhat[j][l];
+            c->xbar[j][k] = s + D[j].Gam[k] * de + D[j].off[k];
+        }
+    }
+    return 0;
+}
+
+/* Stage 2b: what the measurements say of the delay; the delay to design for in *delay
+ * (MaglevController._check_timing). */
+static int check_timing(MglController *c, const double gaps[4], const double currents[4],
+                        int *delay, char *msg, size_t len)
+{
+    *delay = c->delay;
+    if (!mgl_delay_estimator_observe(&c->timing, gaps, currents, c->h_last, c->delay)) return 0;
+    if (c->p.delay_steps == MGL_DELAY_AUTO) {
+        c->timing.count = 0;
+        if (repredict(c, 1 - c->delay, msg, len)) return 1;
+        *delay = 1 - c->delay;
+    } else if (c->timing.count == MGL_PERSISTENCE) {
+        c->timing_event = 1 + c->delay;
+    }
+    return 0;
+}
+
 /* ---- state ------------------------------------------------------------------------------------ */
 
 /* MaglevController.reset(gap, current): start afresh at rest (the sensor monitor is kept). */
@@ -165,6 +237,11 @@ static void reset(MglController *c, double gap, double current)
     c->zstar = gap;
     c->Fd = 0.0;
     c->initialised = 0;
+    c->period = c->p.Ts;
+    c->delay = c->p.delay_steps == MGL_DELAY_AUTO ? 0 : c->p.delay_steps;
+    c->h_last = c->p.Ts;
+    mgl_delay_estimator_reset(&c->timing);
+    set_rates(c, c->period);
 }
 
 int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char *msg, size_t len)
@@ -189,10 +266,10 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     if (mgl_check_range("tau", p.tau, 10 * p.Ts, 10.0, 0, msg, len)) return 1;
     if (mgl_check_range("fc", p.fc, 0.0, 0.5 / p.Ts, 1, msg, len)) return 1;
     if (mgl_check_range("e_max", p.e_max, 0.0, 1e4, 0, msg, len)) return 1;
-    if (p.delay_steps != 0 && p.delay_steps != 1) {
+    if (p.delay_steps != MGL_DELAY_AUTO && p.delay_steps != 0 && p.delay_steps != 1) {
         if (msg && len)
-            snprintf(msg, len, "parameter delay_steps = %d is out of range: allowed 0 or 1",
-                     p.delay_steps);
+            snprintf(msg, len, "parameter delay_steps = %d is out of range: allowed -1 (auto), 0 "
+                     "or 1", p.delay_steps);
         return 1;
     }
     flux_reversal = -n->E_PM / n->N;
@@ -211,8 +288,8 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     }
     memset(c, 0, sizeof *c);
     c->p = p;
-    c->lpf = 1.0 - exp(-2.0 * 3.141592653589793 * p.fc * p.Ts);
-    c->sched_a = 1.0 - exp(-p.Ts / MGL_SCHEDULE_TAU);
+    mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
+    mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N);
     a = n->L / MGL_CURRENT_LIMIT_TAU;
     c->limit[0] = n->R - a;
     c->limit[1] = a * p.i_min;
@@ -229,14 +306,15 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
 
 /* ---- one sample ------------------------------------------------------------------------------ */
 
-int mgl_controller_sample(MglController *c, const double gaps_in[4], const double currents[4],
-                          double z_ref, int mode, char *msg, size_t len)
+/* One sample designed for period, h to the next (MaglevController.sample). */
+static int sample_at(MglController *c, const double gaps_in[4], const double currents[4],
+                     double z_ref, int mode, double period, double h, char *msg, size_t len)
 {
     const MglControllerParams *p = &c->p;
     const MglDofDesign *Ds;
     double gaps[4], gv[3], iv[3], gop3[3], iop3[3], e_op[3], e_cmd[3] = {0.0, 0.0, 0.0};
     double lift_ref[3] = {0.0, 0.0, 0.0}, xhat_all[3][MGL_NO_MAX], coil[4], lim[4], ev[3];
-    int changed, szp, zero_power, j, k, no = c->no;
+    int changed, szp, zero_power, j, k, no = c->no, delay;
     if (mode < 0 || mode > 2) {
         if (msg && len) snprintf(msg, len, "input mode = %d is out of range: allowed 0, 1, 2", mode);
         return 1;
@@ -251,6 +329,7 @@ int mgl_controller_sample(MglController *c, const double gaps_in[4], const doubl
         /* no measurement yet (unconnected inputs read 0): wait, with the voltages as they are */
         if (gmax <= MGL_GAP_TRACK && !any_current) return 0;
     }
+    if (period != c->sensors.Ts) mgl_sensors_set_period(&c->sensors, period);
     mgl_sensors_check(&c->sensors, gaps_in, currents, gaps);
     mgl_to_virtual(gaps, gv);
     mgl_to_virtual(currents, iv);
@@ -264,6 +343,8 @@ int mgl_controller_sample(MglController *c, const double gaps_in[4], const doubl
         c->zstar = gv[0];
         c->initialised = 1;
     }
+    if (check_timing(c, gaps, currents, &delay, msg, len)) return 1;   /* stage 2b */
+    if (retime(c, period, delay, msg, len)) return 1;
     changed = c->mode != mode;   /* includes the first sample: start bumpless */
     Ds = designs(c, mode, msg, len);
     if (!Ds) return 1;
@@ -335,10 +416,10 @@ int mgl_controller_sample(MglController *c, const double gaps_in[4], const doubl
             /* back-calculation: the integral part that gives the limited voltage, then the
              * integral of the current (command 0) or of the lift error */
             double err = zero_power ? iv[j] : (gop3[j] - gv[j]) - lift_ref[j];
-            c->uI[j] += de_applied - e_cmd[j] - D->Fw * p->Ts * err;
+            c->uI[j] += de_applied - e_cmd[j] - D->Fw * c->period * err;
         }
         /* observer prediction over the coming sample */
-        de_int = (p->delay_steps ? c->e_prev[j] : ev[j]) - e_op[j];
+        de_int = (c->delay ? c->e_prev[j] : ev[j]) - e_op[j];
         for (k = 0; k < no; k++) {
             double s = 0.0;
             int l;
@@ -355,16 +436,22 @@ int mgl_controller_sample(MglController *c, const double gaps_in[4], const doubl
     memcpy(c->out, lim, sizeof c->out);
     /* gain scheduling for the next sample */
     if (reschedule(c, gv[0], iv[0], mode, msg, len) < 0) return 1;
+    c->h_last = h;
+    mgl_delay_estimator_output(&c->timing, lim);
     return 0;
+}
+
+int mgl_controller_sample(MglController *c, const double gaps[4], const double currents[4],
+                          double z_ref, int mode, char *msg, size_t len)
+{
+    return sample_at(c, gaps, currents, z_ref, mode, c->period, c->period, msg, len);
 }
 
 int mgl_controller_step(MglController *c, double h, const double gaps[4], const double currents[4],
                         double z_ref, int mode, char *msg, size_t len)
 {
-    double Ts = c->p.Ts, nd;
-    long n, i;
+    double Ts = c->p.Ts;
     int k;
-    char hs[40], ts[40];
     if (mode < 0 || mode > 2) {
         if (msg && len) snprintf(msg, len, "input mode = %d is out of range: allowed 0, 1, 2", mode);
         return 1;
@@ -373,19 +460,11 @@ int mgl_controller_step(MglController *c, double h, const double gaps[4], const 
         if (!isfinite(gaps[k])) return refuse_input(msg, len, "gap", k + 1, gaps[k]);
         if (!isfinite(currents[k])) return refuse_input(msg, len, "i", k + 1, currents[k]);
     }
-    nd = isfinite(h) ? nearbyint(h / Ts) : -1.0;
-    if (!(nd >= 1.0) || fabs(nd * Ts - h) > 1e-9 * (h > 1.0 ? h : 1.0) || nd > 2e9) {
-        mgl_repr_double(h, hs, sizeof hs);
-        mgl_repr_double(Ts, ts, sizeof ts);
-        if (msg && len)
-            snprintf(msg, len, "step size %s s is not a whole number of sample periods Ts = %s s%s",
-                     hs, ts, nd > 2e9 ? " (or more than 2e9 of them)" : "");
-        return 1;
-    }
-    n = (long)nd;
-    for (i = 0; i < n; i++)
-        if (mgl_controller_sample(c, gaps, currents, z_ref, mode, msg, len)) return 1;
-    return 0;
+    if (0.0 <= h && h < MGL_HOLD_FRACTION * Ts) return 0;   /* a hold: no sample */
+    if (!(c->h_min * (1.0 - MGL_STEP_SLACK) <= h && h <= c->h_max * (1.0 + MGL_STEP_SLACK)))
+        return mgl_step_refusal(h, Ts, c->h_min, c->h_max, msg, len);
+    return sample_at(c, gaps, currents, z_ref, mode,
+                     mgl_design_period(h, Ts, c->h_min, c->h_max), h, msg, len);
 }
 
 /* ---- outputs --------------------------------------------------------------------------------- */
@@ -410,5 +489,17 @@ void mgl_controller_outputs(const MglController *c, MglControllerOutputs *o)
 
 int mgl_controller_next_event(MglController *c, char *msg, size_t len)
 {
-    return mgl_sensors_next_event(&c->sensors, msg, len);
+    int delay;
+    if (mgl_sensors_next_event(&c->sensors, msg, len)) return 1;
+    if (!c->timing_event) return 0;
+    delay = c->timing_event - 1;
+    c->timing_event = 0;
+    if (msg && len)
+        snprintf(msg, len, "timing: the coil currents follow the voltage of %s on %d informative "
+                 "samples in a row, but delay_steps = %d; the magnet may be lost: set delay_steps "
+                 "= %d, or -1 (auto) to follow the host",
+                 delay ? "the last sample (no delay: a Gauss-Seidel master)"
+                       : "the sample before the last (one sample of delay: a Jacobi master)",
+                 MGL_PERSISTENCE, delay, 1 - delay);
+    return 1;
 }

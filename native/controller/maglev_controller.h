@@ -4,9 +4,11 @@
  * Observers (Luenberger, or the disturbance observer with the extra voltage state), gap-length
  * control with or without integral, zero-power and semi-zero-power control, gain scheduling over
  * (gap, current) cells with hysteresis and a velocity-form carry-over, bumpless mode switching,
- * the current limiter with back-calculation, the wait for a first measurement, and the step of
- * h = n Ts. The design is computed in C (design.h) at initialisation and when the schedule
- * enters a new cell, for the present cell only, and held inline.
+ * the current limiter with back-calculation, the wait for a first measurement, one sample per
+ * communication step h designed for h (h from Ts / 10 to tau / 10; shorter than 1e-6 Ts a hold),
+ * and the delay the coils saw found from the measurements (timing.h; delay_steps -1, auto). The design is computed in C (design.h) at initialisation and when the schedule
+ * enters a new cell or the step or the delay assumed changes, for the present cell, step and
+ * delay only, and held inline.
  *
  * MglController is a plain struct of fixed size with no pointers: an FMU state is a copy of it
  * (memcpy), its serialisation its bytes (same build, same platform). No allocation anywhere.
@@ -21,6 +23,7 @@
 #include "design.h"
 #include "maglev_params.h"
 #include "sensors.h"
+#include "timing.h"
 
 /** Grid of the gain schedule: gap [m] and current [A] per cell (maglev.controller). */
 #define MGL_CELL_GAP 0.25e-3
@@ -38,7 +41,7 @@ typedef struct {
     double tau;             /**< Kessler equivalent time constant [s] */
     double fc;              /**< cut-off of the semi-zero-power low-pass filter [Hz] */
     double e_max;           /**< amplifier voltage limit per coil [V] */
-    int delay_steps;        /**< computational delay the design assumes: 0 or 1 */
+    int delay_steps;        /**< computational delay the design assumes: 0, 1 or -1 (auto) */
     int observer;           /**< 1 disturbance observer (eq. 22), 0 Luenberger (eq. 12) */
     int integral;           /**< 1 gap-length control with integral (eq. 18), 0 eq. (17) only */
     double z_min, z_max;    /**< range of the gap command [m] */
@@ -52,14 +55,15 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 1
+#define MGL_CONTROLLER_STATE_VERSION 2
 
 /** The whole state of one controller. Plain data, no pointers: copy it with memcpy. */
 typedef struct MglController {
     MglControllerParams p;
     /* constants derived at initialisation */
-    double lpf;                  /**< 1 - exp(-2 pi fc Ts) */
-    double sched_a;              /**< 1 - exp(-Ts / SCHEDULE_TAU) */
+    double lpf;                  /**< 1 - exp(-2 pi fc period) */
+    double sched_a;              /**< 1 - exp(-period / SCHEDULE_TAU) */
+    double h_min, h_max;         /**< the steps served [s] (mgl_served_steps) */
     double limit[3];             /**< (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU */
     int no;                      /**< observer states per degree of freedom (3 or 5) */
     /* gain schedule: the present cell and its designs ([0] gap-length kind, [1] zero-power) */
@@ -81,6 +85,11 @@ typedef struct MglController {
     double zstar;                /**< gap command followed [m] */
     double Fd;                   /**< estimated vertical disturbance force [N] */
     long n_designs;              /**< designs of one degree of freedom computed so far */
+    double period;               /**< sample period of the present designs [s] */
+    int delay;                   /**< delay the present designs assume: 0 or 1 */
+    double h_last;               /**< the step of the last sample [s]: the time to this one */
+    MglDelayEstimator timing;
+    int timing_event;            /**< a contradiction to report: 1 + the delay assumed, 0 none */
     MglGapSensorMonitor sensors;
 } MglController;
 
@@ -88,14 +97,15 @@ typedef struct MglController {
  *  words of the Python model's ValueError. */
 int mgl_controller_init(MglController *c, const MglControllerParams *p, char *msg, size_t len);
 
-/** One communication step of h = n Ts seconds with the inputs held (MaglevController.step). 0 ok;
- *  nonzero: refused with msg. A refusal of the arguments (h not a whole number of samples, mode
- *  not 0/1/2, a gap or current not finite) leaves the state unchanged; a design that fails
- *  inside the step (not seen for physical parameters) leaves the state of the last sample run. */
+/** One communication step of h seconds (MaglevController.step): one sample designed for h, or a
+ *  hold for h < 1e-6 Ts. 0 ok; nonzero: refused with msg. A refusal of the arguments (h outside
+ *  the steps served: the message names Ts and them; mode not 0/1/2; a gap or current not finite)
+ *  leaves the state unchanged; a design that fails inside the step (not seen for physical
+ *  parameters) leaves the state of the last sample run. */
 int mgl_controller_step(MglController *c, double h, const double gaps[4], const double currents[4],
                         double z_ref, int mode, char *msg, size_t len);
 
-/** One controller sample (MaglevController.sample); 0 ok, else msg. */
+/** One controller sample at the present period (MaglevController.sample); 0 ok, else msg. */
 int mgl_controller_sample(MglController *c, const double gaps[4], const double currents[4],
                           double z_ref, int mode, char *msg, size_t len);
 
@@ -106,8 +116,9 @@ typedef struct {
 } MglControllerOutputs;
 void mgl_controller_outputs(const MglController *c, MglControllerOutputs *o);
 
-/** The sensor monitor's events since the last call (the warnings the pythonfmu FMU logs):
- *  returns 1 and writes one message per call while there are any, else 0. */
+/** The sensor monitor's and the timing check's events since the last call (the warnings the
+ *  pythonfmu FMU logs): returns 1 and writes one message per call while there are any, else 0.
+ *  The timing check keeps one message between drains. */
 int mgl_controller_next_event(MglController *c, char *msg, size_t len);
 
 #endif

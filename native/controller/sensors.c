@@ -67,19 +67,24 @@ int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, do
             snprintf(msg, len, "gap sensor range %g .. %g m is not 0 <= lo < hi", lo, hi);
         return 1;
     }
-    s->Ts = Ts;
     s->lo = lo;
     s->hi = hi;
     s->i_min = i_min;
     s->i_max = i_max;
     s->parity_tol = MGL_PARITY_TOL;
     s->jump_tol = MGL_JUMP_TOL;
-    s->n_frozen = max3(3, round_half_even(MGL_FROZEN_TIME / Ts));
-    s->n_recover = max3(3, round_half_even(MGL_RECOVER_TIME / Ts));
-    s->n_persist = max3(3, round_half_even(MGL_PERSIST_TIME / Ts));
+    mgl_sensors_set_period(s, Ts);
     s->enabled = 1;
     mgl_sensors_reset(s);
     return 0;
+}
+
+void mgl_sensors_set_period(MglGapSensorMonitor *s, double Ts)
+{
+    s->Ts = Ts;
+    s->n_frozen = max3(3, round_half_even(MGL_FROZEN_TIME / Ts));
+    s->n_recover = max3(3, round_half_even(MGL_RECOVER_TIME / Ts));
+    s->n_persist = max3(3, round_half_even(MGL_PERSIST_TIME / Ts));
 }
 
 void mgl_sensors_reset(MglGapSensorMonitor *s)

@@ -47,6 +47,8 @@ typedef struct {
 /** Set up (parameters as GapSensorMonitor(Ts, lo, hi, i_min=, i_max=)) and reset. 0 ok, else msg. */
 int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, double i_min,
                      double i_max, char *msg, size_t len);
+/** Count the rules' times in samples of Ts [s] from now on (GapSensorMonitor.set_period). */
+void mgl_sensors_set_period(MglGapSensorMonitor *s, double Ts);
 /** Forget the history: all sensors valid, no fault (the events are kept). */
 void mgl_sensors_reset(MglGapSensorMonitor *s);
 /** One sample: the gaps the controller should use [m]. */

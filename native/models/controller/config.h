@@ -45,7 +45,7 @@
     X(tau, REAL, PARAMETER, FIXED, "s", 0.05, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "Kessler equivalent time constant of the controller poles") \
     X(fc, REAL, PARAMETER, FIXED, "Hz", 0.5, 0.0, INFINITY, 0, "cut-off of the semi-zero-power low-pass filter") \
     X(e_max, REAL, PARAMETER, FIXED, "V", 24.0, 0.0, 1e4, FMU_MIN_EXCLUSIVE, "amplifier voltage limit per coil") \
-    X(delay_steps, INTEGER, PARAMETER, FIXED, "", 0, 0, 1, 0, "computational delay the design assumes: 0 (Gauss-Seidel master, voltages act at once) or 1 (Jacobi master, one sample late)") \
+    X(delay_steps, INTEGER, PARAMETER, FIXED, "", -1, -1, 1, 0, "computational delay the design assumes: -1 auto (the default: found from the measurements, starting at 0), 0 (Gauss-Seidel master, voltages act at once) or 1 (Jacobi master, one sample late); an explicit 0 or 1 the measurements contradict is logged as a warning") \
     X(observer, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)") \
     X(integral, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 gap-length control with the integral of the gap deviation (eq. 18), 0 with the preliminary gain of eq. (17) only") \
     X(z_min, REAL, PARAMETER, FIXED, "m", 0.004, 0.0, 0.012, FMU_MIN_EXCLUSIVE, "lowest gap command") \

@@ -1,0 +1,175 @@
+/* The host's timing as the controller sees it: a port of maglev/timing.py. */
+#include "timing.h"
+
+#include <math.h>
+#include <stdio.h>
+
+#include "maglev_params.h"
+
+void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max)
+{
+    double hi = tau / 10.0;
+    hi = hi < 0.01 ? hi : 0.01;   /* min(tau / 10, 0.01) as the Python's */
+    if (fc > 0.0) {
+        double f = 0.5 / fc;
+        hi = hi < f ? hi : f;
+    }
+    *h_min = MGL_MIN_STEP_FRACTION * Ts;
+    *h_max = hi;
+}
+
+double mgl_design_period(double h, double Ts, double h_min, double h_max)
+{
+    double q = nearbyint(h / Ts * MGL_PERIOD_GRID), hd;   /* round(): half to even */
+    if (q == MGL_PERIOD_GRID) return Ts;
+    hd = Ts * q / MGL_PERIOD_GRID;
+    return hd < h_min ? h_min : (hd > h_max ? h_max : hd);
+}
+
+int mgl_step_refusal(double h, double Ts, double h_min, double h_max, char *msg, size_t len)
+{
+    char hs[40], ts[40], lo[40], hi[40], hold[40];
+    mgl_repr_double(h, hs, sizeof hs);
+    mgl_repr_double(Ts, ts, sizeof ts);
+    mgl_repr_double(h_min, lo, sizeof lo);
+    mgl_repr_double(h_max, hi, sizeof hi);
+    mgl_repr_double(MGL_HOLD_FRACTION * Ts, hold, sizeof hold);
+    if (msg && len)
+        snprintf(msg, len, "step size %s s is not served: the controller (Ts = %s s) serves steps "
+                 "from %s s to %s s, and takes a step shorter than %s s as a hold",
+                 hs, ts, lo, hi, hold);
+    return 1;
+}
+
+/* x of (S + RIDGE I) x = q: the Python's _solve4, the same operations in the same order. */
+static void solve4(const double S[10], const double q[4], double x[4])
+{
+    double a00 = S[0], a01 = S[1], a02 = S[2], a03 = S[3], a11 = S[4], a12 = S[5], a13 = S[6];
+    double a22 = S[7], a23 = S[8], a33 = S[9], b0 = q[0], b1 = q[1], b2 = q[2], b3 = q[3];
+    double l1, l2, l3;
+    a00 += MGL_RIDGE;
+    a11 += MGL_RIDGE;
+    a22 += MGL_RIDGE;
+    a33 += MGL_RIDGE;
+    l1 = a01 / a00;
+    l2 = a02 / a00;
+    l3 = a03 / a00;
+    a11 -= l1 * a01;
+    a12 -= l1 * a02;
+    a13 -= l1 * a03;
+    b1 -= l1 * b0;
+    a22 -= l2 * a02;
+    a23 -= l2 * a03;
+    b2 -= l2 * b0;
+    a33 -= l3 * a03;
+    b3 -= l3 * b0;
+    l2 = a12 / a11;
+    l3 = a13 / a11;
+    a22 -= l2 * a12;
+    a23 -= l2 * a13;
+    b2 -= l2 * b1;
+    a33 -= l3 * a13;
+    b3 -= l3 * b1;
+    l3 = a23 / a22;
+    a33 -= l3 * a23;
+    b3 -= l3 * b2;
+    x[3] = b3 / a33;
+    x[2] = (b2 - a23 * x[3]) / a22;
+    x[1] = (b1 - a12 * x[2] - a13 * x[3]) / a11;
+    x[0] = (b0 - a01 * x[1] - a02 * x[2] - a03 * x[3]) / a00;
+}
+
+void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm)
+{
+    e->f0 = flux_constant;
+    e->lPM = l_PM;
+    e->pm = pm;
+    mgl_delay_estimator_reset(e);
+}
+
+void mgl_delay_estimator_reset(MglDelayEstimator *e)
+{
+    int k;
+    e->has_prev = 0;
+    e->n_out = 0;
+    for (k = 0; k < 4; k++) {
+        e->prev_g[k] = e->prev_i[k] = 0.0;
+        e->e1[k] = e->e2[k] = 0.0;
+        e->q[k] = 0.0;
+    }
+    for (k = 0; k < 10; k++) e->S[k] = 0.0;
+    e->count = 0;
+    e->favour = -1;
+    e->updates = 0;
+}
+
+int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
+                                const double currents[4], double h, int assumed)
+{
+    double g0[4], i0[4], th[4], a, b, m;
+    double *S = e->S, *q = e->q, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = MGL_FORGETTING;
+    int k, informed = 0, had = e->has_prev, favour;
+    for (k = 0; k < 4; k++) {
+        g0[k] = e->prev_g[k];
+        i0[k] = e->prev_i[k];
+        e->prev_g[k] = gaps[k];
+        e->prev_i[k] = currents[k];
+    }
+    e->has_prev = 1;
+    if (!had || e->n_out < 2) return 0;
+    for (k = 0; k < 4; k++) {
+        double x0 = e->e1[k], x1 = e->e2[k], x2, x3, fa, fb, y;
+        if (fabs(x0 - x1) <= MGL_EXCITATION) continue;
+        informed = 1;
+        fa = f0 / (gaps[k] + lPM);
+        fb = f0 / (g0[k] + lPM);
+        y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / h;
+        x2 = -(currents[k] + i0[k]) / 2.0;
+        x3 = (fa - fb) * pm / h;
+        S[0] = lam * S[0] + x0 * x0;
+        S[1] = lam * S[1] + x0 * x1;
+        S[2] = lam * S[2] + x0 * x2;
+        S[3] = lam * S[3] + x0 * x3;
+        S[4] = lam * S[4] + x1 * x1;
+        S[5] = lam * S[5] + x1 * x2;
+        S[6] = lam * S[6] + x1 * x3;
+        S[7] = lam * S[7] + x2 * x2;
+        S[8] = lam * S[8] + x2 * x3;
+        S[9] = lam * S[9] + x3 * x3;
+        q[0] = lam * q[0] + x0 * y;
+        q[1] = lam * q[1] + x1 * y;
+        q[2] = lam * q[2] + x2 * y;
+        q[3] = lam * q[3] + x3 * y;
+    }
+    if (!informed) return 0;
+    e->updates++;
+    solve4(S, q, th);
+    a = th[0];
+    b = th[1];
+    m = a > b ? a : b;
+    favour = -1;
+    if (m > 0.0) {
+        if (b - a > MGL_MARGIN * m)
+            favour = 1;
+        else if (a - b > MGL_MARGIN * m)
+            favour = 0;
+    }
+    e->favour = favour;
+    if (favour >= 0) e->count = favour == assumed ? 0 : e->count + 1;
+    return e->count >= MGL_PERSISTENCE;
+}
+
+void mgl_delay_estimator_output(MglDelayEstimator *e, const double v[4])
+{
+    int k;
+    for (k = 0; k < 4; k++) {
+        e->e2[k] = e->e1[k];
+        e->e1[k] = v[k];
+    }
+    if (e->n_out < 2) e->n_out++;
+}
+
+void mgl_delay_estimator_coefficients(const MglDelayEstimator *e, double th[4])
+{
+    solve4(e->S, e->q, th);
+}

@@ -1,0 +1,59 @@
+/* The host's timing as the controller sees it: the steps it serves and the delay the coils saw.
+ * The C twin of maglev/timing.py (see its docstring for the rules and the reasons behind them). */
+#ifndef MGL_TIMING_H
+#define MGL_TIMING_H
+
+#include <stddef.h>
+
+/** delay_steps value that lets the controller find the delay itself (its default). */
+#define MGL_DELAY_AUTO (-1)
+/** A step shorter than this fraction of Ts is a hold. */
+#define MGL_HOLD_FRACTION 1e-6
+/** The shortest step served, as a fraction of Ts. */
+#define MGL_MIN_STEP_FRACTION 0.1
+/** Designs are made for steps rounded to a multiple of Ts / MGL_PERIOD_GRID. */
+#define MGL_PERIOD_GRID 1000
+/** Relative slack on the ends of the served range. */
+#define MGL_STEP_SLACK 1e-9
+/** A coil's sample informs the estimate only when its voltage changed by more than this [V]. */
+#define MGL_EXCITATION 1e-3
+/** Forgetting factor per coil update. */
+#define MGL_FORGETTING 0.995
+/** Ridge on the normal equations. */
+#define MGL_RIDGE 1e-4
+/** The data favours a delay when its coefficient exceeds the other's by this part of the larger. */
+#define MGL_MARGIN 0.5
+/** Informative samples in a row that must favour the other delay before it is taken (reported). */
+#define MGL_PERSISTENCE 3
+
+/** The shortest and longest step served [s] (timing.served_steps). */
+void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max);
+/** The period designed for when stepped by h [s] (timing.design_period). */
+double mgl_design_period(double h, double Ts, double h_min, double h_max);
+/** The message of a refused step (timing.step_refusal); returns 1. */
+int mgl_step_refusal(double h, double Ts, double h_min, double h_max, char *msg, size_t len);
+
+/** timing.DelayEstimator: plain data. */
+typedef struct {
+    double f0, lPM, pm;          /**< flux_constant, l_PM, E_PM / N of the nominal plant */
+    int has_prev;
+    double prev_g[4], prev_i[4]; /**< gaps [m] and currents [A] of the last sample */
+    int n_out;                   /**< voltages recorded: 0, 1, 2 (e1, then e2 too) */
+    double e1[4], e2[4];         /**< voltages output by the last sample and the one before [V] */
+    double S[10], q[4];          /**< normal equations, upper triangle by rows */
+    int count;                   /**< informative samples in a row against the delay assumed */
+    int favour;                  /**< the delay the last informative sample favoured, -1 none */
+    long updates;                /**< informative samples so far */
+} MglDelayEstimator;
+
+void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm);
+void mgl_delay_estimator_reset(MglDelayEstimator *e);
+/** DelayEstimator.observe: 1 when this sample informed the estimate and count >= PERSISTENCE. */
+int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
+                                const double currents[4], double h, int assumed);
+/** DelayEstimator.output: the voltages the sample output [V]. */
+void mgl_delay_estimator_output(MglDelayEstimator *e, const double v[4]);
+/** The coefficients (a, b, c, d) of the regression so far. */
+void mgl_delay_estimator_coefficients(const MglDelayEstimator *e, double th[4]);
+
+#endif
