@@ -24,7 +24,7 @@ fmi2Discard; fmi2Error and fmi2Warning cannot be returned at all, see
 - a fixed parameter set after initialisation: fmi2OK with a warning, kept,
   the next doStep fmi2Discard;
 - doStep before initialisation, or with a step size that is not finite and
-  positive, or (controller) not a whole number of Ts: fmi2Discard;
+  positive, or (controller) outside the steps it serves, Ts / 10 .. tau / 10: fmi2Discard;
 - controller: a gap outside the sensors' 4..10 mm range, a coil current
   beyond the rating: fmi2OK with a warning naming the variable, and the
   ``sensor_fault`` output says what the controller did;
@@ -268,15 +268,15 @@ def _child(fmu_dir: str) -> None:  # pragma: no cover - runs in the subprocess
     # -- controller -------------------------------------------------------------------------
     level = {f"gap{k}": 5.49e-3 for k in range(1, 5)}
 
-    @case("controller_step_not_multiple_of_Ts")
+    @case("controller_step_not_served")
     def _(make):
         a, b = make("MaglevController"), make("MaglevController")
         for p in (a, b):
             p.init()
             p.set("inputs", **level, i1=0.05)
             p.step("good step")
-        a.step("doStep h = 1.5 Ts", 1.5e-3)
-        a.step("doStep h = 0.5 Ts", 0.5e-3)
+        a.step("doStep h = 6 Ts", 6e-3)
+        a.step("doStep h = 0.05 Ts", 0.05e-3)
         a.step("good step after")
         b.step("reference step")
         return {"same_as_reference": a.outputs() == b.outputs()}
@@ -540,13 +540,13 @@ def test_a_nonfinite_input_is_refused_the_step_discarded_and_the_state_intact(re
     assert rec["same_as_reference"]
 
 
-def test_controller_step_not_a_multiple_of_Ts_is_discarded_and_the_state_intact(record):
-    c = calls(record, "controller_step_not_multiple_of_Ts")
-    for label in ("doStep h = 1.5 Ts", "doStep h = 0.5 Ts"):
+def test_controller_step_not_served_is_discarded_and_the_state_intact(record):
+    c = calls(record, "controller_step_not_served")
+    for label in ("doStep h = 6 Ts", "doStep h = 0.05 Ts"):
         assert c[label]["status"] == DISCARD
-        assert "is not a whole number of sample periods Ts" in c[label]["log"][0]
+        assert "is not served: the controller (Ts = 0.001 s) serves steps from" in c[label]["log"][0]
     assert c["good step after"]["status"] == OK
-    assert record["controller_step_not_multiple_of_Ts"]["same_as_reference"]
+    assert record["controller_step_not_served"]["same_as_reference"]
 
 
 def test_controller_mode_out_of_range_is_discarded(record):

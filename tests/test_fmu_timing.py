@@ -21,6 +21,7 @@ import pytest
 
 from cosim.engine.fmu import CosimError
 from cosim.engine.master import simulate
+from cosim.engine.validation import ScenarioError
 from cosim.paper import experiments
 from maglev.timing import GAUSS_SEIDEL, JACOBI
 from system import scenarios
@@ -28,27 +29,30 @@ from system import scenarios
 pytestmark = pytest.mark.slow
 
 
-def _fig19(fmu_dir, out_dir, **changes):
-    """experiments.fig19 with its two scenarios changed (order, step)."""
-    a, b = scenarios.fig19a, scenarios.fig19b
-    with mock.patch.object(scenarios, "fig19a", lambda: dataclasses.replace(a(), **changes)), \
-            mock.patch.object(scenarios, "fig19b", lambda: dataclasses.replace(b(), **changes)):
-        return experiments.fig19(fmu_dir, out_dir)
-
-
-@pytest.mark.parametrize("changes", [dict(order=JACOBI), dict(step=2e-3),
-                                     dict(order=JACOBI, step=2e-3)],
+@pytest.mark.parametrize("changes", [{"scenario.order": JACOBI}, {"scenario.step": 2e-3},
+                                     {"scenario.order": JACOBI, "scenario.step": 2e-3}],
                          ids=["jacobi", "h=2ms", "jacobi-h=2ms"])
 def test_fig19_claims_hold_with_no_delay_setting(fmu_dir, tmp_path, changes):
-    out = _fig19(fmu_dir, tmp_path, **changes)
+    """The experiment's findings all hold; under Jacobi the run is the matched design's
+    (delay_steps = 1) once the controller has found the delay (in the start's first samples):
+    the overshoot equal to 1e-4 (the old default, delay 0, gave 3.0 % against 6.8 %)."""
+    out = experiments.fig19(fmu_dir, tmp_path / "auto", changes)
     failed = [f"{f.claim}: {f.measured}" for f in out.findings if not f.ok]
     assert not failed, failed
     assert out.metrics["overshoot"] < experiments.MAX_OVERSHOOT
+    if changes.get("scenario.order") == JACOBI:
+        matched = experiments.fig19(fmu_dir, tmp_path / "matched",
+                                    {**changes, "controller.delay_steps": 1})
+        assert abs(out.metrics["overshoot"] - matched.metrics["overshoot"]) < 1e-4
 
 
 def test_a_step_beyond_the_served_range_is_refused_with_the_reason(fmu_dir):
+    """The master's check refuses the scenario before it runs; past that check (a host of its
+    own), the controller FMU refuses its first doStep with the message."""
     sc = dataclasses.replace(scenarios.fig19a(), stop_time=0.1, step=6e-3)
-    with pytest.raises(CosimError) as err:
+    with pytest.raises(ScenarioError, match="step = 0.006 s is not served by the controller"):
+        simulate(sc, fmu_dir, keep=False)
+    with mock.patch("cosim.engine.master.validate_scenario"), pytest.raises(CosimError) as err:
         simulate(sc, fmu_dir, keep=False)
     e = err.value
     assert e.fmu == "controller" and e.time == pytest.approx(0.0)

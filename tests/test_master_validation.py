@@ -97,11 +97,12 @@ def test_causality_mixups_say_where_it_belongs(fmu_dir, tmp_path, no_fmu):
 
 
 def test_times_order_and_step(fmu_dir, tmp_path, no_fmu):
-    msg, problems = refused(Scenario("timing", float("inf"), order="gauss", step=1.5e-3),
+    msg, problems = refused(Scenario("timing", float("inf"), order="gauss", step=6e-3),
                             fmu_dir, tmp_path)
     assert "order 'gauss': allowed 'gauss-seidel' or 'jacobi'" in msg
     assert "stop_time = inf: must be a finite number" in msg
-    assert "step = 0.0015 s is not a whole number of the controller's sample periods" in msg
+    assert ("step = 0.006 s is not served by the controller: with Ts = 0.001 s it serves steps "
+            "from 0.0001 s to 0.005 s") in msg
     msg, _ = refused(Scenario("backwards", 1.0, start_time=2.0), fmu_dir, tmp_path)
     assert "is before start_time" in msg
 

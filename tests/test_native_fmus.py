@@ -222,8 +222,9 @@ def test_bad_parameter_combination_fails_initialisation_then_reset_mends(fmu_dir
 def test_controller_refuses_a_step_it_cannot_serve(fmu_dir):
     f = Raw(fmu_dir / "MaglevControllerC.fmu").init()
     with pytest.raises(FMICallException):
-        f.fmu.doStep(0.0, 1.5e-3)
-    assert "step size 0.0015 s is not a whole number of sample periods Ts = 0.001 s" in f.errors()[-1]
+        f.fmu.doStep(0.0, 6e-3)
+    assert ("step size 0.006 s is not served: the controller (Ts = 0.001 s) serves steps from "
+            "0.0001 s to 0.005 s") in f.errors()[-1]
     f.fmu.freeInstance()
 
 

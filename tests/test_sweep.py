@@ -58,7 +58,7 @@ def scheduler():
     ('[grid]\n"plant.Lx" = [1.0]', "[grid] plant.Lx", "did you mean 'L'"),
     ('[grid]\n"plnt.L" = [1.0]', "[grid] plnt.L", "did you mean 'plant'"),
     ('[grid]\n"controller.mode" = [0, 1.5]', "[grid] controller.mode", "needs an int"),
-    ('[grid]\n"scenario.step" = [0.0015]', "[grid] scenario.step", "whole number"),
+    ('[grid]\n"scenario.step" = [0.006]', "[grid] scenario.step", "is not served"),
     ('[grid]\n"scenario.stop" = [1.0]', "[grid] scenario.stop", "'stop_time'?"),
     ('[grid]\n"plant.R" = []', "[grid] plant.R", "no values"),
     ('[grid]\n"plant.R" = { start = 1, stop = 2 }', "[grid] plant.R", "missing num"),

@@ -7,14 +7,16 @@ them with a fixed communication step (default: the controller's Ts), either
 - Gauss-Seidel (default): disturbance, controller, plant at each
   communication point, each getting the values its predecessors just
   computed, so the voltages computed from the samples at t act over
-  [t, t + h] (the controller's ``delay_steps`` = 0); or
+  [t, t + h]; or
 - Jacobi: all values exchanged first, then every FMU stepped, so the plant
-  gets the voltages one step late (set the controller's ``delay_steps`` = 1).
+  gets the voltages one step late.
+The controller's default ``delay_steps`` (auto) finds which from its
+measurements (``maglev.timing``).
 
 Before anything is loaded, ``validate_scenario`` checks the scenario against
 the FMUs' modelDescription.xml: an unknown instance or variable, a value of
-the wrong type, an input that a connection drives, or a step that is not a
-whole number of the controller's Ts raises ``ScenarioError`` saying which and
+the wrong type, an input that a connection drives, or a step the controller
+does not serve (``maglev.timing.served_steps``) raises ``ScenarioError`` saying which and
 what is allowed.
 
 Results are streamed to a CSV file in fmpy's layout (``fmpy.util.read_csv``

@@ -7,7 +7,7 @@ import numbers
 
 from fmpy import read_model_description
 
-from maglev.timing import ORDERS
+from maglev.timing import ORDERS, STEP_SLACK, served_steps
 from system.scenario import Scenario
 from system.wiring import COMPONENTS, CONNECTIONS, fmu_paths
 
@@ -56,7 +56,7 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
     connection drives in ``inputs``; every value must have the variable's type
     (Real: a finite number, Integer: an int, Boolean: a bool), an input's
     schedule being a constant or a list of (time, value) pairs; the times, the
-    step (a whole number of the controller's Ts) and the order must make
+    step (one the controller serves, ``maglev.timing.served_steps``) and the order must make
     sense. Raises ``ScenarioError`` listing every problem, each with what is
     allowed (close matches of a misspelt name by difflib). Reads only the
     modelDescription.xml files: no FMU is instantiated.
@@ -139,12 +139,16 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
     ts_var = mds["controller"].get("Ts")
     ts = scenario.parameters.get("controller.Ts", ts_var.start if ts_var is not None else None)
     h = scenario.step if scenario.step is not None else ts
+    def setting(name):
+        var = mds["controller"].get(name)
+        return scenario.parameters.get(f"controller.{name}", var.start if var is not None else None)
+
     try:
         ts, h = float(ts), float(h)
-        n = round(h / ts)
-        if n < 1 or abs(n * ts - h) > 1e-9 * max(1.0, h):
-            problems.append(f"step = {h!r} s is not a whole number of the controller's sample "
-                            f"periods Ts = {ts!r} s")
+        h_min, h_max = served_steps(ts, float(setting("tau")), float(setting("fc")))
+        if not h_min * (1.0 - STEP_SLACK) <= h <= h_max * (1.0 + STEP_SLACK):
+            problems.append(f"step = {h!r} s is not served by the controller: with Ts = {ts!r} s "
+                            f"it serves steps from {h_min!r} s to {h_max!r} s")
     except (TypeError, ValueError, ZeroDivisionError, OverflowError):
         pass   # reported above as a bad number
     if problems:
