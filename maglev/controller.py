@@ -10,6 +10,12 @@ of its own name:
    gap sensor is replaced by its reconstruction from the other three; then
    the measured gaps and currents are decomposed into virtual
    (z, alpha, beta) quantities with eq. (1) (``maglev.geometry``);
+2b. ``_check_timing`` (``maglev.timing.DelayEstimator``): which voltage the
+   coils responded to over the last step, the last sample's or the one
+   before; with delay_steps auto a persistent answer switches the delay the
+   design assumes (``_repredict``, ``_retime``: bumpless), with an explicit
+   0 or 1 it is reported (``drain_events``); ``_retime`` also changes to the
+   designs of the host's step when it changes;
 3. ``_start``: on the first measurement, the observers start at it;
 4. ``_correct``: each degree of freedom's observer (Luenberger, or the
    disturbance observer of eq. 22) is corrected with the measured lift and
@@ -33,7 +39,9 @@ of its own name:
 10. ``_record``: the outputs of the sample (estimates, command, voltages);
 11. ``_reschedule``: the gain schedule follows the operating point (below).
 
-Sample period. Ts defaults to 1 ms: the paper's controller is a PC with A/D
+Sample period. One sample per communication step h, with the design for h
+(``MaglevController.step``, ``maglev.timing``: h from Ts / 10 to tau / 10
+is served). Ts defaults to 1 ms: the paper's controller is a PC with A/D
 and D/A boards, the Kessler poles (|s| = 57 rad/s at tau = 0.05 s) and the
 observer's (4 to 6 times faster, ``maglev.design.OBSERVER_SPEEDS``: at most
 340 rad/s, 54 Hz) lie far below the Nyquist frequency of 500 Hz, so the

@@ -29,14 +29,25 @@ than ``HOLD_FRACTION`` Ts (hosts that add up time end on steps of about
 rounded to a multiple of Ts / ``PERIOD_GRID`` (1 us at Ts = 1 ms: a host whose
 steps differ in their last bits reuses one design; the 0.05 % mismatch at
 most is far inside the design's margin) and a step equal to Ts within that
-rounding uses Ts itself (the paper's runs are unchanged).
+rounding uses Ts itself (the paper's runs are unchanged). Not served although
+accepted: steps that vary under reverse Gauss-Seidel, where the voltages of
+doStep(t, h_k) act over the host's next step h_k+1, which the controller
+cannot know (the magnet falls with 1, 2, 3 ms in turn).
 
 The delay the coils saw (``DelayEstimator``). With ``delay_steps`` = ``AUTO``
 the controller finds the host's timing from its measurements: per coil, the
 flux linkage of the nominal model lambda = flux_constant (i + E_PM / N) /
 (g + l_PM) obeys d lambda / dt = e - R i, so over the last step the measured
 change of lambda tells which voltage acted: the one output last (Gauss-
-Seidel, reverse Gauss-Seidel) or the one before (Jacobi).
+Seidel, reverse Gauss-Seidel) or the one before (Jacobi). The controller
+starts at delay 0: a delay-0 design under Jacobi is barely stable at 1 ms
+(largest eigenvalue 0.978 to 0.997) and diverges at 2 ms and more, which
+excites the coils, so the estimator sees it; a delay-1 design under
+Gauss-Seidel is unstable (1.24 to 1.35). ``PERSISTENCE`` = 3 informative
+samples: measured, under Jacobi at 5 ms, 4 loses the magnet in gap-length
+control before the switch (3 holds, 8.5 % overshoot); under Gauss-Seidel
+no plant of the prototype's set (L x0.8, x1.5, R x1.3, m x1.3, one PM x0.8;
+the three modes, a 20 N step or a 5 -> 7 mm step) made it switch.
 """
 from __future__ import annotations
 

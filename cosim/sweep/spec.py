@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.engine.validation import ScenarioError, unknown_name, validate_scenario
-from cosim.paper.experiments import SCENARIO_KEYS, _free_inputs, apply_overrides
+from cosim.paper.overrides import SCENARIO_KEYS, apply_overrides, free_inputs
 from system import scenarios as _scenarios
 from system.scenario import Scenario
 from system.wiring import COMPONENTS, fmu_paths
@@ -486,7 +486,7 @@ def _load(raw: dict, path, fmu_dir) -> Spec:
                                       or not math.isfinite(v)):
             raise SpecError(f"[set] {k} = {v!r}: must be a finite number")
         fixed[k] = v
-    free = frozenset(_free_inputs(fmu_dir))
+    free = frozenset(free_inputs(fmu_dir))
     starts = _start_values(fmu_dir)
 
     def nominal_of(entry, n):
