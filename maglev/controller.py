@@ -214,7 +214,7 @@ class ControllerConfig:
         check_range("e_max", self.e_max, 0.0, 1e4)
         if self.delay_steps not in timing.DELAY_CHOICES:
             raise ValueError(f"parameter delay_steps = {self.delay_steps!r} is out of range: "
-                             f"allowed -1 (auto), 0 or 1")
+                             f"allowed -1, 0 or 1 (-1: auto)")
         i_min = default_i_min(p) if self.i_min is None else self.i_min
         check_range("i_min", i_min, -p.E_PM / p.N, 0.0)
         check_range("i_max", self.i_max, 0.0, 1e3)
