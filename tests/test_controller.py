@@ -141,8 +141,8 @@ def test_controller_rejects_bad_parameters_by_name():
                      (dict(delay_steps=2), "delay_steps"), (dict(i_min=-20.0), "i_min")):
         with pytest.raises(ValueError, match=name):
             MaglevController(**kw)
-    with pytest.raises(ValueError, match="step size"):
-        MaglevController().step(1.5e-3, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
+    with pytest.raises(ValueError, match=r"step size 0\.006 s is not served.*Ts = 0\.001 s"):
+        MaglevController().step(6e-3, (P.z0,) * 4, (0.0,) * 4, P.z0, 0)
 
 
 def test_state_round_trip_is_exact():
@@ -168,9 +168,10 @@ def test_state_holds_only_immutable_values_so_its_copy_is_exact():
     from dataclasses import fields
     c = MaglevController()
     run(0.3, controller=c, mode=2, disturbance=disturbance(F_step=5.0, load_mass=0.4, load_x=-P.d))
-    own, _ = c.get_state()
+    own, _, timing_state = c.get_state()
     for f in fields(own):
         assert _immutable(getattr(own, f.name)), f"ControllerState.{f.name} = {getattr(own, f.name)!r}"
+    assert _immutable(timing_state), f"DelayEstimator state {timing_state!r}"
     assert own == c.state and own is not c.state
 
 
