@@ -51,7 +51,6 @@ the three modes, a 20 N step or a 5 -> 7 mm step) made it switch.
 """
 from __future__ import annotations
 
-import math
 
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 REVERSE_GAUSS_SEIDEL = "reverse-gauss-seidel"

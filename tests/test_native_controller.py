@@ -21,7 +21,6 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
 """
 from __future__ import annotations
 
-import dataclasses
 import importlib.util
 import math
 import os
@@ -39,7 +38,6 @@ from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant, PlantInputs
-from maglev.sensors import GapSensorMonitor
 
 ROOT = Path(__file__).resolve().parent.parent
 P = MagnetParameters()

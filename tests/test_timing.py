@@ -192,5 +192,5 @@ def test_the_matched_explicit_delay_is_not_reported():
 
 def test_delay_steps_takes_auto_0_or_1():
     assert ControllerConfig().delay_steps == timing.AUTO
-    with pytest.raises(ValueError, match=r"delay_steps = 2 .*allowed -1, 0 or 1 \(-1: auto\)"):
+    with pytest.raises(ValueError, match=r"delay_steps = 2 is out of range: allowed -1, 0 or 1$"):
         ControllerConfig(delay_steps=2)

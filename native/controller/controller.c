@@ -268,8 +268,8 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     if (mgl_check_range("e_max", p.e_max, 0.0, 1e4, 0, msg, len)) return 1;
     if (p.delay_steps != MGL_DELAY_AUTO && p.delay_steps != 0 && p.delay_steps != 1) {
         if (msg && len)
-            snprintf(msg, len, "parameter delay_steps = %d is out of range: allowed -1, 0 or 1 "
-                     "(-1: auto)", p.delay_steps);
+            snprintf(msg, len, "parameter delay_steps = %d is out of range: allowed -1, 0 or 1",
+                     p.delay_steps);
         return 1;
     }
     flux_reversal = -n->E_PM / n->N;
