@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import datetime
 import html
+import math
 import os
 import platform
 import re
@@ -187,10 +188,14 @@ def _attrs(**kw) -> str:
 
 
 def _range_attrs(v: Variable) -> dict:
+    """min and max as FMI declares them, inclusive: an exclusive lower end (FMU_MIN_EXCLUSIVE) is
+    declared as the next double above it, as the pythonfmu twins declare it (maglev.metadata's
+    Param.fmi_min)."""
     integer = v.type == "Integer"
     out = {}
     if v.min is not None:
-        out["min"] = _num(v.min, integer)
+        low = math.nextafter(v.min, math.inf) if v.min_exclusive and not integer else v.min
+        out["min"] = _num(low, integer)
     if v.max is not None:
         out["max"] = _num(v.max, integer)
     return out

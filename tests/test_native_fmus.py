@@ -227,6 +227,82 @@ def test_controller_refuses_a_step_it_cannot_serve(fmu_dir):
     f.fmu.freeInstance()
 
 
+def test_disturbance_refuses_a_payload_taken_off_before_it_is_put_on_with_the_python_message(fmu_dir):
+    """t_unload no later than t_load: exitInitializationMode refused with DisturbanceParameters'
+    own message (the Python model is the reference), in FMI 2.0 and 3.0; t_unload < 0 or after
+    t_load initialises."""
+    from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+    for t_load, t_unload in ((3.0, 2.0), (3.0, 3.0), (0.25, 0.0)):
+        with pytest.raises(ValueError) as python:
+            LinearMotorDisturbance(DisturbanceParameters(load_mass=1.0, t_load=t_load, t_unload=t_unload))
+        f = Raw(fmu_dir / "LinearMotorDisturbanceC.fmu")
+        with pytest.raises(FMICallException):
+            f.init(load_mass=1.0, t_load=t_load, t_unload=t_unload)
+        assert str(python.value) in f.errors()[-1], (f.errors()[-1], str(python.value))
+        f.fmu.freeInstance()
+    for t_unload in (-1.0, 3.5):
+        f = Raw(fmu_dir / "LinearMotorDisturbanceC.fmu").init(load_mass=1.0, t_load=3.0, t_unload=t_unload)
+        assert f.errors() == []
+        f.fmu.freeInstance()
+    log = []
+    path = fmu_dir / f"LinearMotorDisturbanceC{FMI3_SUFFIX}.fmu"
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    f3 = FMU3Slave(guid=md.instantiationToken, unzipDirectory=extract(str(path)),
+                   modelIdentifier=md.coSimulation.modelIdentifier, instanceName="d3")
+    f3.instantiate(logMessage=lambda env, status, cat, msg: log.append(msg.decode()))
+    f3.enterInitializationMode()
+    f3.setFloat64([vr["t_load"], vr["t_unload"]], [3.0, 2.0])
+    with pytest.raises(Exception):
+        f3.exitInitializationMode()
+    assert "parameters t_unload = 2.0 s and t_load = 3.0 s contradict each other" in log[-1]
+    f3.freeInstance()
+
+
+@pytest.mark.parametrize("pitch", [0.02, 0.025, 0.06])
+def test_disturbance_ripple_is_the_python_models_whole_magnet_force_and_torque(fmu_dir, pitch):
+    """F_slot, T_slot, F_armature, T_armature as maglev/disturbance.py gives them, sample by
+    sample (the force at the default pitch 0.02 m is F_slot, not the zero of the old per-pole
+    sum in antiphase)."""
+    from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+    params = dict(speed=0.1, slot_pitch=pitch, pole_pitch=3 * pitch, F_slot=4.0, T_slot=0.3,
+                  F_armature=10.0, T_armature=-0.2, t_motor=0.05)
+    ref = LinearMotorDisturbance(DisturbanceParameters(**params))
+    f = Raw(fmu_dir / "LinearMotorDisturbanceC.fmu").init(**params)
+    fz = []
+    for k in range(400):
+        f.fmu.doStep(k * 1e-3, 1e-3)
+        out = ref.at((k + 1) * 1e-3)
+        fz.append(f.get("F_z")[0])
+        assert f.get("F_z", "T_alpha") == pytest.approx([out.F_z, out.T_alpha], rel=1e-13, abs=1e-12)
+    f.fmu.freeInstance()
+    assert max(map(abs, fz)) > 4.0     # the slot ripple alone reaches F_slot
+
+
+def test_plant_refuses_a_negative_total_mass_at_the_first_step_with_the_python_message(fmu_dir):
+    """A payload of -10 kg on the 6.7 kg magnet: the first doStep refused (fmi2Error), with
+    MaglevPlant's own message, and nothing simulated; the state before the step is kept."""
+    from maglev.disturbance import DisturbanceOutputs
+    from maglev.plant import MaglevPlant, PlantInputs
+    with pytest.raises(ValueError) as python:
+        MaglevPlant().step(1e-3, PlantInputs(disturbance=DisturbanceOutputs(m_load=-10.0, x_load=0.01)))
+    f = Raw(fmu_dir / "MaglevPlantC.fmu").init()
+    z0 = f.get("z")
+    f.fmu.setReal([f.vr["m_load"], f.vr["x_load"]], [-10.0, 0.01])
+    with pytest.raises(FMICallException):
+        f.fmu.doStep(0.0, 1e-3)
+    assert str(python.value) in f.errors()[-1], (f.errors()[-1], str(python.value))
+    assert "m + m_load = -3.3 kg" in f.errors()[-1]
+    assert f.get("z") == z0
+    f.fmu.freeInstance()
+    # a payload that keeps the total mass positive steps
+    f = Raw(fmu_dir / "MaglevPlantC.fmu").init()
+    f.fmu.setReal([f.vr["m_load"]], [-6.0])
+    f.fmu.doStep(0.0, 1e-3)
+    assert f.errors() == []
+    f.fmu.freeInstance()
+
+
 # -- FMU state ------------------------------------------------------------------------------------
 
 def _plant_run(f: Raw, n: int, t0: float = 0.0):

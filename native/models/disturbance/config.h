@@ -32,15 +32,17 @@
     X(t_unload, REAL, PARAMETER, FIXED, "s", -1.0, -1e9, 1e9, 0, "time the payload is taken off (negative: never)") \
     X(speed, REAL, PARAMETER, FIXED, "m/s", 0.0, -100.0, 100.0, 0, "speed of the mover over the linear motor stator") \
     X(slot_pitch, REAL, PARAMETER, FIXED, "m", 0.02, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "slot pitch of the stator; ripple frequency = speed / slot_pitch") \
-    X(F_slot, REAL, PARAMETER, FIXED, "N", 0.0, -1e4, 1e4, 0, "amplitude of the slot ripple force on the whole magnet") \
+    X(F_slot, REAL, PARAMETER, FIXED, "N", 0.0, -1e4, 1e4, 0, "amplitude of the slot ripple force on the whole magnet (vertical, positive downward), F_slot sin(2 pi s / slot_pitch)") \
+    X(T_slot, REAL, PARAMETER, FIXED, "N.m", 0.0, -1e4, 1e4, 0, "amplitude of the slot ripple's pitching torque (sense of theta), T_slot sin(2 pi s / slot_pitch)") \
     X(pole_pitch, REAL, PARAMETER, FIXED, "m", 0.06, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "pole pitch of the armature winding") \
-    X(F_armature, REAL, PARAMETER, FIXED, "N", 0.0, -1e4, 1e4, 0, "amplitude of the armature-flux interference force on the whole magnet") \
-    X(t_motor, REAL, PARAMETER, FIXED, "s", 0.0, 0.0, 1e9, 0, "time the mover starts passing the stator") \
-    X(d, REAL, PARAMETER, FIXED, "m", 0.075, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "distance of the magnet's poles from its tilt axes")
+    X(F_armature, REAL, PARAMETER, FIXED, "N", 0.0, -1e4, 1e4, 0, "amplitude of the armature-flux interference force on the whole magnet (vertical, positive downward), F_armature sin(pi s / pole_pitch)") \
+    X(T_armature, REAL, PARAMETER, FIXED, "N.m", 0.0, -1e4, 1e4, 0, "amplitude of the armature interference's pitching torque (sense of theta), T_armature sin(pi s / pole_pitch)") \
+    X(t_motor, REAL, PARAMETER, FIXED, "s", 0.0, 0.0, 1e9, 0, "time the mover starts passing the stator")
 
-/** The disturbance is a function of time: no state beyond the pole positions. */
+/** The disturbance is a function of time: it has no state (a struct with one unused member,
+ *  since C has no empty structs). */
 typedef struct {
-    double xk[4];
+    char unused;
 } ModelData;
 
 #endif

@@ -2,30 +2,33 @@
  *
  * Summed in, each from its start time on: a step force F_step, a sinusoid F_amp
  * sin(2 pi f_dist (t - t_periodic)), a payload (load_mass at load_x, load_y from t_load until
- * t_unload), and the stator's per-pole slot ripple and armature interference seen by a mover at
- * speed, which give F_z and, through the poles' phase differences, T_alpha. The outputs after
- * doStep(t, h) are the values at t + h.
+ * t_unload), and the stator passed by a mover at speed from t_motor on, s = speed (t - t_motor):
+ * F_z += F_slot sin(2 pi s / slot_pitch) + F_armature sin(pi s / pole_pitch) and
+ * T_alpha += T_slot sin(2 pi s / slot_pitch) + T_armature sin(pi s / pole_pitch), the whole
+ * magnet's force and torque amplitudes (given, not derived from the pole positions: how a real
+ * stator's ripple splits into force and torque depends on where the poles sit against the slots).
+ * A payload taken off (t_unload >= 0) no later than it is put on is refused at initialisation.
+ * The outputs after doStep(t, h) are the values at t + h.
  */
 #include <math.h>
+#include <stdio.h>
 
 #include "fmu_core.h"
-#include "geometry.h"
+#include "maglev_params.h"
 
 #define PI 3.141592653589793
 
 static void values_at(FmuInstance *inst, double t)
 {
-    const double *xk = inst->core.model.xk;
     double fz = 0.0, ta = 0.0;
-    int k, on;
-    if (!(t < R(t_motor) || R(speed) == 0.0 || (R(F_slot) == 0.0 && R(F_armature) == 0.0))) {
+    int on;
+    if (!(t < R(t_motor) || R(speed) == 0.0 ||
+          !(R(F_slot) != 0.0 || R(F_armature) != 0.0 || R(T_slot) != 0.0 || R(T_armature) != 0.0))) {
         double s = R(speed) * (t - R(t_motor));
-        for (k = 0; k < 4; k++) {
-            double f = 0.25 * R(F_slot) * sin(2.0 * PI * (s + xk[k]) / R(slot_pitch)) +
-                       0.25 * R(F_armature) * sin(PI * (s + xk[k]) / R(pole_pitch));
-            fz += f;
-            ta -= xk[k] * f; /* a downward force at x_k turns the magnet by -x_k f */
-        }
+        double slot = sin(2.0 * PI * s / R(slot_pitch));
+        double armature = sin(PI * s / R(pole_pitch));
+        fz = R(F_slot) * slot + R(F_armature) * armature;
+        ta = R(T_slot) * slot + R(T_armature) * armature;
     }
     if (t >= R(t_step)) fz += R(F_step);
     if (t >= R(t_periodic) && R(F_amp) != 0.0) fz += R(F_amp) * sin(2.0 * PI * R(f_dist) * (t - R(t_periodic)));
@@ -46,10 +49,16 @@ static void values_at(FmuInstance *inst, double t)
 
 int model_initialize(FmuInstance *inst, char *msg, size_t len)
 {
-    int k;
-    (void)msg;
-    (void)len;
-    for (k = 0; k < 4; k++) inst->core.model.xk[k] = R(d) * MGL_S_A[k];
+    /* DisturbanceParameters.validate's contradiction (each range is checked when it is set) */
+    if (R(t_unload) >= 0.0 && R(t_unload) <= R(t_load)) {
+        char unload[40], load[40];
+        mgl_repr_double(R(t_unload), unload, sizeof unload);
+        mgl_repr_double(R(t_load), load, sizeof load);
+        snprintf(msg, len, "parameters t_unload = %s s and t_load = %s s contradict each other: the "
+                 "payload would be taken off before (or as) it is put on; allowed t_unload > t_load, "
+                 "or t_unload < 0 (never)", unload, load);
+        return 1;
+    }
     values_at(inst, inst->core.start_time);
     return 0;
 }

@@ -3,10 +3,12 @@
  * State: the pose (z, theta, phi), its rates and the four coils' flux linkages. Per pole: the
  * gap from the pose, the attractive force c (N lambda_k / (L (z0 + l_PM)))^2 (calibrated by
  * k_force, see native/common/magnet.h), the contact force of the track or a landing stop, the
- * coil's dlambda/dt = e - R i. Rigid body M q'' = Q with the payload's mass in M (Sherman-Morrison).
+ * coil's dlambda/dt = e - R i. Rigid body M q'' = Q with the payload's mass in M (Sherman-Morrison);
+ * a payload that makes M not positive definite (a negative total mass) refuses the step.
  * A communication step h is cut into ceil(h / h_max) equal classical Runge-Kutta steps.
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "fmu_core.h"
@@ -57,9 +59,12 @@ static double contact(double gap, double rate)
     return 0.0;
 }
 
-/* M = diag(m, Ja, Jb) + m_load v v^T, v = (1, -x_load, -y_load): its inverse (Sherman-Morrison) */
-static void inverse_mass(const ModelData *md, Inputs *u)
+/* M = diag(m, Ja, Jb) + m_load v v^T, v = (1, -x_load, -y_load): its inverse (Sherman-Morrison).
+ * 0, or 1 with msg saying why: M is not positive definite (den <= 0; with the payload at the
+ * centre, iff the total mass m + m_load is not positive), as MaglevPlant._inverse_mass refuses. */
+static int inverse_mass(const FmuInstance *inst, Inputs *u, char *msg, size_t len)
 {
+    const ModelData *md = &inst->core.model;
     double dg[3], v[3], w[3], den;
     int i, j;
     dg[0] = md->inv_m;
@@ -70,9 +75,20 @@ static void inverse_mass(const ModelData *md, Inputs *u)
     v[2] = -u->y_load;
     for (i = 0; i < 3; i++) w[i] = dg[i] * v[i];
     den = 1.0 + u->m_load * (v[0] * w[0] + v[1] * w[1] + v[2] * w[2]);
+    if (!(den > 0.0)) {
+        char ml[40], xl[40], yl[40];
+        mgl_repr_double(u->m_load, ml, sizeof ml);
+        mgl_repr_double(u->x_load, xl, sizeof xl);
+        mgl_repr_double(u->y_load, yl, sizeof yl);
+        snprintf(msg, len, "input m_load = %s kg at (x_load, y_load) = (%s, %s) m is physically "
+                 "impossible: the total mass m + m_load = %g kg (and the inertia with it) is not "
+                 "positive", ml, xl, yl, R(m) + u->m_load);
+        return 1;
+    }
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++)
             u->minv[i][j] = (i == j ? dg[i] : 0.0) - u->m_load * w[i] * w[j] / den;
+    return 0;
 }
 
 static void derivative(const ModelData *md, const double *x, const Inputs *u, double *dx)
@@ -183,8 +199,6 @@ int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len)
     long n, s;
     int i;
     (void)t;
-    (void)msg;
-    (void)len;
     u.e[0] = R(e1); u.e[1] = R(e2); u.e[2] = R(e3); u.e[3] = R(e4);
     u.F_z = R(F_z);
     u.T_alpha = R(T_alpha);
@@ -192,7 +206,7 @@ int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len)
     u.m_load = R(m_load);
     u.x_load = R(x_load);
     u.y_load = R(y_load);
-    if (u.m_load != 0.0) inverse_mass(md, &u);
+    if (u.m_load != 0.0 && inverse_mass(inst, &u, msg, len)) return 1;
     n = (long)ceil(h / md->h_max - 1e-9);
     if (n < 1) n = 1;
     dt = h / (double)n;
