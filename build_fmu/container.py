@@ -46,6 +46,15 @@ CONTAINER_NAME = "MaglevClosedLoop.fmu"
 MODEL_NAME = "MaglevClosedLoop"
 
 
+def model_name(native=()) -> str:
+    """The container's name for the FMU set whose native instances are ``native``:
+    ``MaglevClosedLoop`` (none: pythonfmu), ``MaglevClosedLoopC`` (all), ...
+    (``system.wiring.set_suffix``)."""
+    from system.wiring import set_suffix
+
+    return MODEL_NAME + set_suffix(native)
+
+
 def _start_literal(var, value) -> str:
     if var.type == "Real":
         return repr(float(value))
@@ -57,7 +66,8 @@ def _start_literal(var, value) -> str:
 
 
 def configuration(fmu_dir, scenario=None):
-    """The fmpy ``Configuration`` of the container (not yet written)."""
+    """The fmpy ``Configuration`` of the container (not yet written) of the FMUs in ``fmu_dir``:
+    a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet`` (e.g. the native set)."""
     import attrs
     from fmpy import read_model_description
     from fmpy.container_fmu.config import Component, Configuration, Connection
@@ -122,7 +132,7 @@ def configuration(fmu_dir, scenario=None):
         constants.get("controller.Ts", variables["controller"]["Ts"].start))
     guid = "{" + str(uuid.uuid4()) + "}"
     md = ModelDescription(
-        fmiVersion="2.0", modelName=MODEL_NAME, instantiationToken=guid,
+        fmiVersion="2.0", modelName=model_name(getattr(fmu_dir, "native", ())), instantiationToken=guid,
         description=("The maglev closed loop (plant, controller, disturbances of system/wiring.py) as one "
                      f"co-simulation FMU, made with fmpy.container_fmu; its defaults are the experiment "
                      f"{scenario.name} stepped Jacobi-like (controller.delay_steps = "
@@ -144,45 +154,61 @@ def configuration(fmu_dir, scenario=None):
                          connections=connections, variableMappings=mappings)
 
 
-def notes_html(scenario) -> str:
-    """The container's own section of documentation/index.html."""
+def notes_html(scenario, fmu_dir=None) -> str:
+    """The container's own section of documentation/index.html (``fmu_dir``: the FMUs inside,
+    a folder or an ``FmuSet``)."""
     import html
+
+    from system.wiring import ORDER, fmu_paths
 
     constants, _ = split_settings(scenario)
     settings = ", ".join(f"{k} = {v!r}" for k, v in constants.items())
+    inside = [fmu_paths(fmu_dir if fmu_dir is not None else ".")[inst].stem for inst in ORDER]
+    native = getattr(fmu_dir, "native", ())
+    kinds = ("The nested FMUs are pythonfmu FMUs, so the host requirements above apply to the "
+             "container too." if not native else
+             "The nested FMUs " + ", ".join(html.escape(n) for n in inside if n.endswith("C")) +
+             " are native C FMUs with a linux64 binary: they need no Python (the pythonfmu "
+             "requirements above apply only to a pythonfmu FMU inside, if any); on another "
+             "platform rebuild each from its sources (fmpy compile) before making the container.")
     return f"""<h2>Inside</h2>
 <p>A container FMU made with fmpy.container_fmu: its library (binaries/linux64, win64, darwin64:
-fmpy's container_fmu) instantiates the three FMUs MaglevPlant, MaglevController and
-LinearMotorDisturbance from resources/ and wires them (gaps and currents to the controller,
+fmpy's container_fmu) instantiates the three FMUs {html.escape(", ".join(inside))} from resources/
+and wires them (gaps and currents to the controller,
 voltages and disturbances to the plant). It steps them Jacobi-like with a fixed step of one
 controller sample: doStep sizes must be whole multiples of it. Every parameter and every
 unconnected input of the three is a variable of the container, named instance.name, and every
 output is an output. The defaults are the experiment {html.escape(scenario.name)}
-({html.escape(settings)}); for Jacobi stepping the controller's delay_steps is 1. The nested FMUs
-are pythonfmu FMUs, so the host requirements above apply to the container too.</p>"""
+({html.escape(settings)}); for Jacobi stepping the controller's delay_steps is 1. {kinds}</p>"""
 
 
 def write_container(fmu_dir, out=None, scenario=None) -> Path:
     """Write ``MaglevClosedLoop.fmu`` from the FMUs in ``fmu_dir``; returns its path.
 
-    ``out`` is the file (default: ``fmu_dir/MaglevClosedLoop.fmu``),
+    ``fmu_dir`` is a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet`` (e.g.
+    ``FmuSet(out, "native")``: the native FMUs, ``MaglevClosedLoopC.fmu``, made from them).
+    ``out`` is the file (default: ``fmu_dir/<model_name>.fmu``),
     ``scenario`` the experiment whose settings are the defaults (default:
     ``build_fmu.ssp.experiment()``).
     """
     from fmpy.container_fmu.cli import create_container_fmu
 
+    from system.wiring import ORDER
+
     from . import documentation_html
 
-    out = Path(out) if out is not None else Path(fmu_dir) / CONTAINER_NAME
+    name = model_name(getattr(fmu_dir, "native", ()))
+    out = Path(out) if out is not None else Path(fmu_dir) / f"{name}.fmu"
     scenario = scenario if scenario is not None else experiment()
     config = configuration(fmu_dir, scenario)
     with tempfile.TemporaryDirectory(prefix="container_") as tmp:
         unzipdir = Path(tmp) / "unzip"
         unzipdir.mkdir()
-        target = Path(tmp) / CONTAINER_NAME
+        target = Path(tmp) / f"{name}.fmu"
         create_container_fmu(config, unzipdir, target)
         with zipfile.ZipFile(target, "a") as z:
-            z.writestr("documentation/index.html", documentation_html(z.read("modelDescription.xml"),
-                                                                     notes_html(scenario)))
+            z.writestr("documentation/index.html", documentation_html(
+                z.read("modelDescription.xml"), notes_html(scenario, fmu_dir),
+                python=set(getattr(fmu_dir, "native", ())) != set(ORDER)))
         shutil.move(str(target), out)
     return out

@@ -9,7 +9,9 @@ The archive holds
   records connectors only), the units in SI base units, and a
   ``DefaultExperiment`` (start, stop) with an annotation giving the
   communication step and the stepping order the defaults were made for;
-- ``resources/<FMU>.fmu``: the three FMUs, unchanged;
+- ``resources/<FMU>.fmu``: the three FMUs of the set, unchanged, under their own names
+  (``MaglevPlant.fmu`` ..., or ``MaglevPlantC.fmu`` ... for the native set: ``write_ssp`` of an
+  ``FmuSet`` writes ``MaglevSystemC.ssp``, system ``MaglevSystemC``);
 - ``resources/<instance>.ssv``: the experiment's settings of each component
   as an SSP parameter set (``fc``, ``mode``, ...), bound to that component by
   a ``ParameterBinding`` whose ``source`` references it. Bindings sit on the
@@ -72,6 +74,16 @@ from xml.etree import ElementTree as ET
 
 SSP_NAME = "MaglevSystem.ssp"
 SYSTEM_NAME = "MaglevSystem"
+
+
+def system_name(native=()) -> str:
+    """The system's name for the FMU set whose native instances are ``native``: ``MaglevSystem``
+    (none: pythonfmu), ``MaglevSystemC`` (all), ... (``system.wiring.set_suffix``)."""
+    from system.wiring import set_suffix
+
+    return SYSTEM_NAME + set_suffix(native)
+
+
 def ssv_resource(instance: str) -> str:
     """The archive member holding the parameter set bound to component ``instance``."""
     return f"resources/{instance}.ssv"
@@ -200,13 +212,16 @@ def parameter_set_xml(constants: dict, variables: dict, name: str, instance: str
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 
-def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> bytes:
-    """SystemStructure.ssd of the closed loop."""
-    from system.wiring import COMPONENTS, CONNECTIONS, ORDER
+def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario, native=()) -> bytes:
+    """SystemStructure.ssd of the closed loop made of the FMU set whose native instances are
+    ``native`` (``system.wiring.native_instances``; default none: the pythonfmu FMUs)."""
+    from system.wiring import CONNECTIONS, ORDER, fmu_paths
 
-    root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=SYSTEM_NAME,
+    name = system_name(native)
+    sources = {inst: f"resources/{path.name}" for inst, path in fmu_paths(".", native).items()}
+    root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name,
                       generationTool="maglev-fmu build_fmu.ssp")
-    system = ET.SubElement(root, _q("ssd", "System"), name=SYSTEM_NAME,
+    system = ET.SubElement(root, _q("ssd", "System"), name=name,
                            description="4-pole hybrid maglev electromagnet, its discrete controller and "
                                        "its disturbances: the closed loop of system/wiring.py")
     units = set()
@@ -225,9 +240,8 @@ def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> byte
     connected_inputs = {(d, dv) for _, _, d, dv in CONNECTIONS}
     connected_inputs |= {tuple(full.split(".", 1)) for full in schedules}
     for inst in ORDER:
-        model = COMPONENTS[inst]
         comp = ET.SubElement(elements, _q("ssd", "Component"), name=inst,
-                             type="application/x-fmu-sharedlibrary", source=f"resources/{model}.fmu")
+                             type="application/x-fmu-sharedlibrary", source=sources[inst])
         conns = ET.SubElement(comp, _q("ssd", "Connectors"))
         for var in variables[inst].values():
             if var.causality == "output" or (var.causality == "input" and (inst, var.name) in connected_inputs):
@@ -269,25 +283,28 @@ def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario) -> byte
 def write_ssp(fmu_dir, out=None, scenario=None) -> Path:
     """Write ``MaglevSystem.ssp`` from the FMUs in ``fmu_dir``; returns its path.
 
-    ``out`` is the file (default: ``fmu_dir/MaglevSystem.ssp``), ``scenario``
+    ``fmu_dir`` is a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet`` (e.g.
+    ``FmuSet(out, "native")``: the native FMUs, ``MaglevSystemC.ssp``, made from them).
+    ``out`` is the file (default: ``fmu_dir/<system_name>.ssp``), ``scenario``
     the experiment whose settings are the defaults (default: ``experiment()``,
     the demo experiment in Jacobi order).
     """
-    from system.wiring import COMPONENTS, fmu_paths
+    from system.wiring import fmu_paths
 
     scenario = scenario if scenario is not None else experiment()
-    out = Path(out) if out is not None else Path(fmu_dir) / SSP_NAME
+    native = getattr(fmu_dir, "native", ())      # an FmuSet's selection; a folder: none
+    out = Path(out) if out is not None else Path(fmu_dir) / f"{system_name(native)}.ssp"
     variables = _variables(fmu_dir)
     constants, schedules = split_settings(scenario)
-    ssd = ssd_xml(variables, constants, schedules, scenario)
+    ssd = ssd_xml(variables, constants, schedules, scenario, native)
     tmp = out.with_suffix(".ssp.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)
         for inst in sorted({full.partition(".")[0] for full in constants}):
             z.writestr(ssv_resource(inst), parameter_set_xml(constants, variables,
                                                              f"{scenario.name}.{inst}", inst))
-        for inst, path in fmu_paths(fmu_dir).items():
-            z.write(path, f"resources/{COMPONENTS[inst]}.fmu")
+        for path in fmu_paths(fmu_dir).values():
+            z.write(path, f"resources/{path.name}")
     tmp.replace(out)
     return out
 
@@ -315,7 +332,7 @@ def parameter_set(path):
                     named = copy.copy(p)
                     named.name = prefix + p.name
                     merged[named.name] = named
-    return ParameterSet(name=SYSTEM_NAME, parameters=list(merged.values()))
+    return ParameterSet(name=ssd.system.name, parameters=list(merged.values()))
 
 
 def default_experiment(path) -> dict:

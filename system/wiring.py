@@ -77,6 +77,19 @@ def native_instances(native) -> tuple:
     return out
 
 
+def set_suffix(native) -> str:
+    """The suffix that names what is made of an FMU set (``MaglevSystem<suffix>.ssp``,
+    ``MaglevClosedLoop<suffix>.fmu``): "" for the pythonfmu set, ``NATIVE_SUFFIX`` for the all-native
+    one, ``_native-<instance>[-<instance>]`` for a mixed set; ``native`` as ``native_instances``
+    takes it."""
+    insts = native_instances(native)
+    if not insts:
+        return ""
+    if set(insts) == set(COMPONENTS):
+        return NATIVE_SUFFIX
+    return "_native-" + "-".join(i for i in COMPONENTS if i in insts)
+
+
 def fmu_paths(fmu_dir, native=None) -> dict[str, Path]:
     """Instance name -> path of its FMU in ``fmu_dir``.
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from build_fmu.ssp import experiment
 from system import scenarios
 from cosim.engine.master import simulate
 from maglev.timing import GAUSS_SEIDEL, JACOBI
+from system.wiring import FmuSet
 
 #: Signals compared between the masters (all Real outputs that matter for the claim).
 SIGNALS = ("plant.z", "plant.theta", "plant.phi", *(f"plant.gap{k}" for k in range(1, 5)),
@@ -36,19 +38,20 @@ REL_TOL = 1e-9
 
 
 @functools.lru_cache(maxsize=None)
-def _run(fmu_dir: str, order: str, stop_time: float | None):
+def _run(fmu_dir: str, native: tuple, order: str, stop_time: float | None):
     if order == JACOBI:
         scenario = experiment()                    # delay_steps = 1
     else:
         scenario = dataclasses.replace(scenarios.DEMO(), order=GAUSS_SEIDEL)   # delay_steps = 0
     if stop_time is not None:
         scenario = dataclasses.replace(scenario, stop_time=stop_time)
-    return simulate(scenario, fmu_dir)
+    return simulate(scenario, FmuSet(fmu_dir, native))
 
 
 def master_run(fmu_dir, order: str = JACOBI, stop_time: float | None = None):
-    """cosim.engine.master's run of the demo experiment (Jacobi: delay_steps = 1; Gauss-Seidel: 0)."""
-    return _run(str(fmu_dir), order, stop_time)
+    """cosim.engine.master's run of the demo experiment (Jacobi: delay_steps = 1; Gauss-Seidel: 0)
+    on the FMUs in ``fmu_dir``: a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet``."""
+    return _run(os.fspath(fmu_dir), getattr(fmu_dir, "native", ()), order, stop_time)
 
 
 def max_differences(a, b, names=SIGNALS) -> dict:

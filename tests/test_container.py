@@ -16,20 +16,30 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-from build_fmu.container import CONTAINER_NAME
+from build_fmu.container import model_name
+from build_fmu.native import find_compiler
 from build_fmu.ssp import experiment, split_settings
 from system import scenarios
 from maglev.magnet import zero_power_gap
 from maglev.parameters import G, MagnetParameters
 from maglev.timing import GAUSS_SEIDEL, JACOBI
-from system.wiring import COMPONENTS, CONNECTIONS, ORDER, fmu_paths
+from system.wiring import CONNECTIONS, ORDER, FmuSet, fmu_paths
 from system_runs import assert_same, master_run, max_differences
 
 
+@pytest.fixture(scope="module", params=["pythonfmu", "native"])
+def fmu_set(request, fmu_dir):
+    """Each FMU set the build makes a container of: the pythonfmu FMUs (MaglevClosedLoop.fmu)
+    and the native ones (MaglevClosedLoopC.fmu)."""
+    if request.param == "native" and find_compiler() is None:
+        pytest.skip("no C compiler: no native FMUs")
+    return FmuSet(fmu_dir, request.param)
+
+
 @pytest.fixture(scope="module")
-def container(fmu_dir):
-    path = fmu_dir / CONTAINER_NAME
-    assert path.exists(), "build_fmu.build() writes MaglevClosedLoop.fmu beside the FMUs"
+def container(fmu_set):
+    path = fmu_set / f"{model_name(fmu_set.native)}.fmu"
+    assert path.exists(), f"build_fmu.build() writes {path.name} beside the FMUs"
     return path
 
 
@@ -47,15 +57,18 @@ def _aligned(res, ref):
     return ref[idx]
 
 
-def test_container_model_description(container, fmu_dir):
+def test_container_model_description(container, fmu_set):
+    """Made from the set's own FMUs (MaglevPlantC ... inside MaglevClosedLoopC.fmu), not a copy."""
     md = read_model_description(str(container), validate=True)
     assert md.coSimulation.modelIdentifier == "container_fmu"
+    assert md.modelName == container.stem
     variables = {v.name: v for v in md.modelVariables}
     assert md.modelVariables[0].name == "time" and md.modelVariables[0].valueReference == 0
     assert [v.valueReference for v in md.modelVariables] == list(range(len(md.modelVariables)))
     constants, _ = split_settings(experiment())
     connected = {(d, dv) for _, _, d, dv in CONNECTIONS}
-    for inst, path in fmu_paths(fmu_dir).items():
+    paths = fmu_paths(fmu_set)
+    for inst, path in paths.items():
         for v in read_model_description(str(path)).modelVariables:
             full = f"{inst}.{v.name}"
             if v.causality == "input" and (inst, v.name) in connected:
@@ -81,14 +94,19 @@ def test_container_model_description(container, fmu_dir):
     assert conf["fixedStepSize"] == 1e-3 and conf["parallelDoStep"] is False
     assert {c["variableType"] for c in conf["connections"]} == {"Float64"}
     assert sum(c["size"] for c in conf["connections"]) == len(CONNECTIONS)
-    for model in COMPONENTS.values():
-        assert f"resources/{model}/modelDescription.xml" in names
+    for c in conf["components"]:
+        path = paths[c["name"]]
+        assert c["modelIdentifier"] == path.stem and c["path"] == path.stem, c
+        with zipfile.ZipFile(container) as z:
+            assert (z.read(f"resources/{path.stem}/modelDescription.xml")
+                    == zipfile.ZipFile(path).read("modelDescription.xml"))
     assert "binaries/linux64/container_fmu.so" in names
 
 
 @pytest.mark.slow
-def test_container_matches_the_jacobi_master(container_run, fmu_dir):
-    ref = _aligned(container_run, master_run(fmu_dir, JACOBI).data)
+def test_container_matches_the_jacobi_master(container_run, fmu_set):
+    """To the bit: the master on the same FMU set in the same (Jacobi) order."""
+    ref = _aligned(container_run, master_run(fmu_set, JACOBI).data)
     assert len(container_run) > 500
     assert_same(container_run, ref)
     assert np.array_equal(container_run["plant.contact"], ref["plant.contact"])
@@ -98,12 +116,12 @@ def test_container_matches_the_jacobi_master(container_run, fmu_dir):
 
 
 @pytest.mark.slow
-def test_container_against_the_gauss_seidel_master(container_run, fmu_dir, capsys):
+def test_container_against_the_gauss_seidel_master(container_run, fmu_set, capsys):
     """One sample of computational delay, designed for (delay_steps = 1), against none: the
     transient after the 20 N step differs by about 0.1 mm (measured 0.08 to 0.1 mm as the
     controller evolved; a Jacobi run with delay_steps = 0 differs by 0.78 mm), the end state
     not at all."""
-    gs = master_run(fmu_dir, GAUSS_SEIDEL).data
+    gs = master_run(fmu_set, GAUSS_SEIDEL).data
     ref = _aligned(container_run, gs)
     d = max_differences(container_run, ref, ("plant.z", "plant.i1", "controller.Fd_hat", "controller.e1"))
     with capsys.disabled():

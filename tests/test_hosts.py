@@ -25,9 +25,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from build_fmu.ssp import SSP_NAME, experiment, split_settings
+from fmpy import read_model_description
+
+from build_fmu.container import model_name
+from build_fmu.native import FMI3_SUFFIX, find_compiler
+from build_fmu.ssp import SSP_NAME, experiment, split_settings, system_name
 from maglev.timing import JACOBI
-from system.wiring import COMPONENTS, CONNECTIONS, fmu_paths
+from system.wiring import COMPONENTS, CONNECTIONS, NATIVE_SUFFIX, FmuSet, fmu_paths
 from system_runs import SIGNALS, assert_same, master_run
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -89,6 +93,8 @@ LIBCOSIM_CHILD = textwrap.dedent('''
 
 
 def _libcosim(fmu_dir, tmp_path, ssp: bool):
+    """libcosim's run of the FMUs in ``fmu_dir`` (a folder, or an ``FmuSet``: its SSP is
+    ``<system_name>.ssp``, e.g. MaglevSystemC.ssp of the native set)."""
     paths = {inst: str(p) for inst, p in fmu_paths(fmu_dir).items()}
     constants, schedules = split_settings(experiment())
     assert not schedules
@@ -99,7 +105,7 @@ def _libcosim(fmu_dir, tmp_path, ssp: bool):
                 for name, value in constants.items()}
     cfg = {"fmus": paths, "connections": [list(c) for c in CONNECTIONS], "settings": settings,
            "step": 1e-3, "stop": STOP, "signals": [s for s in SIGNALS],
-           "ssp": str(Path(fmu_dir) / SSP_NAME) if ssp else None}
+           "ssp": str(Path(fmu_dir) / f"{system_name(getattr(fmu_dir, 'native', ()))}.ssp") if ssp else None}
     (tmp_path / "cfg.json").write_text(json.dumps(cfg))
     (tmp_path / "run.py").write_text(LIBCOSIM_CHILD)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
@@ -113,15 +119,20 @@ def _libcosim(fmu_dir, tmp_path, ssp: bool):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("ssp", [False, True], ids=["three FMUs", "SSP file"])
-def test_libcosim_matches_the_master_in_jacobi_order(fmu_dir, tmp_path, ssp):
-    """libcosim (Jacobi) and cosim.engine.master (Jacobi, delay_steps = 1): the same run.
+@pytest.mark.parametrize("kind", ["pythonfmu", "native"])
+def test_libcosim_matches_the_master_in_jacobi_order(fmu_dir, tmp_path, ssp, kind):
+    """libcosim (Jacobi) and cosim.engine.master (Jacobi, delay_steps = 1): the same run, for
+    the pythonfmu set (MaglevSystem.ssp) and the native one (MaglevSystemC.ssp).
 
     libcosim's row k is the state after step k, the master's row k + 1. From the SSP file the
     settings come from the per-component parameter bindings, which libcosim reads (bound at the
     system, as they were before, libcosim ignored them: the run was gap-length mode, not the
     demo's semi-zero-power, and this comparison failed)."""
-    got = _libcosim(fmu_dir, tmp_path, ssp)
-    ref = master_run(fmu_dir, JACOBI, stop_time=STOP).data
+    if kind == "native" and find_compiler() is None:
+        pytest.skip("no C compiler: no native FMUs")
+    fmu_set = FmuSet(fmu_dir, kind)
+    got = _libcosim(fmu_set, tmp_path, ssp)
+    ref = master_run(fmu_set, JACOBI, stop_time=STOP).data
     n = len(got["time"])
     assert n == round(STOP / 1e-3) and len(ref) == n + 1
     assert np.allclose(got["time"], ref["time"][1:], rtol=0, atol=1e-12)
@@ -143,16 +154,29 @@ def toolbox():
                                reason="fmu-manipulation-toolbox (pip install -e '.[test]')")
 
 
-@pytest.mark.parametrize("name", [*COMPONENTS.values(), "MaglevClosedLoop"])
+#: Every FMU the build writes: the pythonfmu ones, the native ones (FMI 2.0 and FMI 3.0) and the
+#: container of each set.
+BUILT_FMUS = [*COMPONENTS.values(), model_name(),
+              *(f"{m}{NATIVE_SUFFIX}" for m in COMPONENTS.values()),
+              *(f"{m}{NATIVE_SUFFIX}{FMI3_SUFFIX}" for m in COMPONENTS.values()),
+              model_name("native")]
+
+
+@pytest.mark.parametrize("name", BUILT_FMUS)
 def test_fmutool_check_passes_every_fmu_the_build_writes(fmu_dir, toolbox, name):
-    """Generic conformity and FMI 2.0 semantic checks; the container FMU had two errors before
-    (``initial`` on its inputs controller.z_ref and controller.mode)."""
-    proc = _fmutool(fmu_dir / f"{name}.fmu")
+    """Generic conformity and FMI 2.0 or 3.0 semantic checks, without an error or a warning; the
+    container FMU had two errors before (``initial`` on its inputs controller.z_ref and
+    controller.mode)."""
+    path = fmu_dir / f"{name}.fmu"
+    if not path.exists() and NATIVE_SUFFIX in name and find_compiler() is None:
+        pytest.skip("no C compiler: no native FMUs")
+    version = read_model_description(str(path)).fmiVersion[0]
+    proc = _fmutool(path)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
-    assert "This FMU seems to be compliant with FMI-2.0" in out, out
-    assert "No semantic error against the FMI-2 standard" in out, out
-    assert "ERROR" not in out, out
+    assert f"This FMU seems to be compliant with FMI-{version}.0" in out, out
+    assert f"No semantic error against the FMI-{version} standard" in out, out
+    assert "ERROR" not in out and "WARNING" not in out, out
 
 
 def test_fmucontainer_reads_the_ssp_into_an_fmu_that_passes_the_check(fmu_dir, toolbox, tmp_path):

@@ -33,23 +33,37 @@ from system import scenarios
 from maglev.magnet import zero_power_gap
 from maglev.parameters import G, MagnetParameters
 from maglev.timing import JACOBI
-from system.wiring import COMPONENTS, CONNECTIONS, ORDER
+from build_fmu.native import find_compiler
+from system.wiring import CONNECTIONS, NATIVE_SUFFIX, ORDER, FmuSet, fmu_paths
 from system_runs import assert_same, master_run
 
 
+@pytest.fixture(scope="module", params=["pythonfmu", "native"])
+def fmu_set(request, fmu_dir):
+    """Each FMU set the build makes an SSP of: the pythonfmu FMUs (MaglevSystem.ssp) and the
+    native ones (MaglevSystemC.ssp)."""
+    if request.param == "native" and find_compiler() is None:
+        pytest.skip("no C compiler: no native FMUs")
+    return FmuSet(fmu_dir, request.param)
+
+
 @pytest.fixture(scope="module")
-def ssp_path(fmu_dir):
-    path = fmu_dir / SSP_NAME
-    assert path.exists(), "build_fmu.build() writes MaglevSystem.ssp beside the FMUs"
+def ssp_path(fmu_set):
+    path = fmu_set / f"{ssp.system_name(fmu_set.native)}.ssp"
+    assert path.exists(), f"build_fmu.build() writes {path.name} beside the FMUs"
     return path
 
 
-def test_ssp_validates_and_holds_the_system(ssp_path, fmu_dir):
+def test_ssp_validates_and_holds_the_system(ssp_path, fmu_set):
+    """The set's own FMUs under their own names (MaglevPlantC.fmu ... in MaglevSystemC.ssp), made
+    from the set, not a copy of the other SSP."""
     ssd = read_ssd(str(ssp_path), validate=True)
     assert ssd.version == "1.0"
+    assert ssd.name == ssd.system.name == ssp_path.stem
     comps = [e for e in ssd.system.elements]
     assert [c.name for c in comps] == list(ORDER)
-    assert {c.name: c.source for c in comps} == {i: f"resources/{m}.fmu" for i, m in COMPONENTS.items()}
+    paths = fmu_paths(fmu_set)
+    assert {c.name: c.source for c in comps} == {i: f"resources/{p.name}" for i, p in paths.items()}
     conns = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
     assert conns == set(CONNECTIONS)
     # every connection's connectors exist, with the FMU variable's causality as kind
@@ -60,10 +74,12 @@ def test_ssp_validates_and_holds_the_system(ssp_path, fmu_dir):
             for conn in c.connectors:
                 assert causality[conn.name] == conn.kind, (c.name, conn.name)
             # the FMUs inside are the ones built, unchanged
-            assert z.read(c.source) == (fmu_dir / f"{COMPONENTS[c.name]}.fmu").read_bytes()
+            assert z.read(c.source) == paths[c.name].read_bytes()
+            assert md.coSimulation.modelIdentifier == paths[c.name].stem
+            assert md.coSimulation.modelIdentifier.endswith(NATIVE_SUFFIX) == bool(fmu_set.native)
         names = set(z.namelist())
     assert names == {"SystemStructure.ssd", *(ssv_resource(i) for i in ("controller", "disturbance")),
-                     *(f"resources/{m}.fmu" for m in COMPONENTS.values())}
+                     *(f"resources/{p.name}" for p in paths.values())}
     # no unconnected input has a connector: fmpy would hold it at 0 (mode 0 = gap-length control)
     connected = {(d, dv) for _, _, d, dv in CONNECTIONS}
     for c in comps:
@@ -149,11 +165,12 @@ def test_start_values_baked_into_model_description_do_nothing(fmu_dir, tmp_path)
 
 
 @pytest.mark.slow
-def test_simulate_ssp_matches_the_master(ssp_path, fmu_dir):
+def test_simulate_ssp_matches_the_master(ssp_path, fmu_set):
     """The whole demo experiment: fmpy.ssp (parameter set, step and stop time from the file,
-    connectors primed) against cosim.engine.master in Jacobi order with delay_steps = 1."""
+    connectors primed) against cosim.engine.master on the same FMU set in Jacobi order with
+    delay_steps = 1."""
     res = ssp.simulate(ssp_path)
-    ref = master_run(fmu_dir, JACOBI).data
+    ref = master_run(fmu_set, JACOBI).data
     h = ssp.default_experiment(ssp_path)["stepSize"]
     # fmpy's row k holds the values at the end of step k: the master's row k + 1
     assert len(res) == len(ref) - 1
