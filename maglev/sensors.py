@@ -14,7 +14,20 @@ residual whatever k is), so ``GapSensorMonitor`` isolates the sensor from
 what faults look like:
 
 - **out of range**: a reading outside the sensors' range (4 mm .. 10 mm, the
-  paper's section 3.1) is invalid: a real sensor saturates there. One such
+  paper's section 3.1) is invalid: a real sensor saturates there. The ends
+  have a tolerance band with hysteresis (``RANGE_TOL``): a reading becomes
+  invalid once it is beyond an end by more than RANGE_TOL, and valid again
+  once it is back inside the range itself. The paper's gap commands reach
+  the ends of the sensors' range (4 mm and 10 mm), and a gap held there sits
+  on the end to within nanometres: with the bare range check every reading
+  crossed it back and forth, and a magnet held at 4 mm or 10 mm gave 155 to
+  175 sensor warnings in 3 s and ``fault`` flipping 31 to 35 times while
+  nothing was wrong. With the band, a gap held at an end, or overshooting it
+  by a few micrometres when commanded there, is no fault; a reading left of
+  the band is held invalid until it is inside the range, so only a gap
+  oscillating by RANGE_TOL / 2 or more around a point of the band could
+  still toggle the flag. A sensor that drops out (0) or a magnet on its
+  landing stops (12 mm) is as far outside as before. One such
   reading, with the other three in range, is replaced by its reconstruction
   from the other three (exact for a rigid body, so nothing is lost when the
   reading was right after all; a sensor that drops out to 0 is caught here at
@@ -57,6 +70,13 @@ from __future__ import annotations
 
 #: Range of the gap sensors [m] (paper, section 3.1: 4 mm .. 10 mm).
 SENSOR_MIN, SENSOR_MAX = 4e-3, 10e-3
+#: Tolerance of the range's ends [m]: a reading is invalid once it is more than this beyond an
+#: end (and valid again once it is inside the range). 50 um: five times the 10 um rms sensor
+#: noise the fault tests use (a reading held at an end crosses the band about once in 2e6
+#: samples), ten times the overshoot of a command step to an end (4 um, measured with
+#: maglev.closed_loop), and small against the range (6 mm) and against what a dropped-out
+#: sensor (0) or a magnet on its stops (12 mm) reads.
+RANGE_TOL = 0.05e-3
 #: Parity residual above which the four gaps disagree [m]: 10 times the
 #: residual's rms under 10 um rms white noise on every sensor (20 um).
 PARITY_TOL = 0.2e-3
@@ -159,8 +179,10 @@ class GapSensorMonitor:
         lo, hi = self.lo, self.hi
         r = g[0] - g[1] + g[2] - g[3]
         self.residual = r
-        # range of each reading (events on a change only)
-        out = [not (lo <= x <= hi) for x in g]
+        # range of each reading, with the tolerance band at the ends (events on a change only):
+        # a valid reading becomes invalid beyond the band, an invalid one valid inside the range
+        out = [not (lo <= x <= hi) if was else not (lo - RANGE_TOL <= x <= hi + RANGE_TOL)
+               for x, was in zip(g, self.out_gap)]
         if out != self.out_gap:
             for k in range(4):
                 if out[k] != self.out_gap[k]:

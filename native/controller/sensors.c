@@ -258,8 +258,11 @@ void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const doubl
     }
     r = g[0] - g[1] + g[2] - g[3];
     s->residual = r;
-    /* range of each reading (events on a change only) */
-    for (k = 0; k < 4; k++) out[k] = !(lo <= g[k] && g[k] <= hi);
+    /* range of each reading, with the tolerance band at the ends (events on a change only):
+     * a valid reading becomes invalid beyond the band, an invalid one valid inside the range */
+    for (k = 0; k < 4; k++)
+        out[k] = s->out_gap[k] ? !(lo <= g[k] && g[k] <= hi)
+                               : !(lo - MGL_RANGE_TOL <= g[k] && g[k] <= hi + MGL_RANGE_TOL);
     for (k = 0; k < 4; k++)
         if (out[k] != s->out_gap[k]) {
             char a[24], b[24], c[24];

@@ -10,6 +10,7 @@
 
 #define MGL_SENSOR_MIN 4e-3     /**< range of the gap sensors [m] (paper, section 3.1) */
 #define MGL_SENSOR_MAX 10e-3
+#define MGL_RANGE_TOL 0.05e-3   /**< tolerance band of the range's ends [m] (maglev/sensors.py RANGE_TOL) */
 #define MGL_PARITY_TOL 0.2e-3   /**< parity residual above which the four gaps disagree [m] */
 #define MGL_JUMP_TOL 0.2e-3     /**< a one-sample change no rigid motion of one pole gives [m] */
 #define MGL_FROZEN_EPS 1e-12    /**< a reading that changed by no more than this did not change [m] */
