@@ -168,7 +168,8 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None,
     from them and ``system.wiring``, the SSP file ``MaglevSystem.ssp``
     (``build_fmu.ssp``) and the container FMU ``MaglevClosedLoop.fmu``
     (``build_fmu.container``), both with the demo experiment's settings as
-    their defaults.
+    their defaults; with the native FMUs built, the same two made from them
+    (``MaglevSystemC.ssp``, ``MaglevClosedLoopC.fmu``).
     """
     from pythonfmu.builder import FmuBuilder
 

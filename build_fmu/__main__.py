@@ -2,7 +2,8 @@
 when all three are built, the SSP file MaglevSystem.ssp and the container FMU MaglevClosedLoop.fmu
 beside them (the semi-zero-power demo experiment's settings are their defaults), and the native C
 FMUs (MaglevPlantC.fmu, MaglevControllerC.fmu, LinearMotorDisturbanceC.fmu and their FMI 3.0
-versions *C3.fmu; see build_fmu.native)."""
+versions *C3.fmu; see build_fmu.native) with the SSP file and the container FMU made from them
+(MaglevSystemC.ssp, MaglevClosedLoopC.fmu)."""
 import argparse
 import sys
 
@@ -13,7 +14,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m build_fmu", description=__doc__)
     ap.add_argument("--out", default=str(DEFAULT_OUT), help="folder for the FMUs")
     ap.add_argument("--no-system", action="store_true",
-                    help="do not write MaglevSystem.ssp and MaglevClosedLoop.fmu")
+                    help="do not write MaglevSystem.ssp, MaglevClosedLoop.fmu (nor their native *C versions)")
     ap.add_argument("--no-native", action="store_true",
                     help="do not build the native C FMUs (MaglevPlantC.fmu, ..., FMI 2.0 and 3.0)")
     ap.add_argument("names", nargs="*", choices=[[], *FMUS], help="FMUs to build (default: all)")
