@@ -163,11 +163,12 @@ def notes_html(scenario, fmu_dir=None) -> str:
 
     constants, _ = split_settings(scenario)
     settings = ", ".join(f"{k} = {v!r}" for k, v in constants.items())
-    inside = [fmu_paths(fmu_dir if fmu_dir is not None else ".")[inst].stem for inst in ORDER]
+    paths = fmu_paths(fmu_dir if fmu_dir is not None else ".")
+    inside = [paths[inst].stem for inst in ORDER]
     native = getattr(fmu_dir, "native", ())
     kinds = ("The nested FMUs are pythonfmu FMUs, so the host requirements above apply to the "
              "container too." if not native else
-             "The nested FMUs " + ", ".join(html.escape(n) for n in inside if n.endswith("C")) +
+             "The nested FMUs " + ", ".join(html.escape(paths[i].stem) for i in ORDER if i in native) +
              " are native C FMUs with a linux64 binary: they need no Python (the pythonfmu "
              "requirements above apply only to a pythonfmu FMU inside, if any); on another "
              "platform rebuild each from its sources (fmpy compile) before making the container.")
