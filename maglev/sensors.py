@@ -22,9 +22,10 @@ what faults look like:
   on the end to within nanometres: with the bare range check every reading
   crossed it back and forth, and a magnet held at 4 mm or 10 mm gave 155 to
   175 sensor warnings in 3 s and ``fault`` flipping 31 to 35 times while
-  nothing was wrong. With the band, a gap held at an end, or overshooting it
-  by a few micrometres when commanded there, is no fault; a reading left of
-  the band is held invalid until it is inside the range, so only a gap
+  nothing was wrong. With the band, a gap held at an end is no fault (the
+  overshoot of a step command to an end, 85 um and 300 um beyond it, is
+  flagged once: there the gap is outside the range); a reading beyond the
+  band is held invalid until it is inside the range, so only a gap
   oscillating by RANGE_TOL / 2 or more around a point of the band could
   still toggle the flag. A sensor that drops out (0) or a magnet on its
   landing stops (12 mm) is as far outside as before. One such
@@ -71,11 +72,13 @@ from __future__ import annotations
 #: Range of the gap sensors [m] (paper, section 3.1: 4 mm .. 10 mm).
 SENSOR_MIN, SENSOR_MAX = 4e-3, 10e-3
 #: Tolerance of the range's ends [m]: a reading is invalid once it is more than this beyond an
-#: end (and valid again once it is inside the range). 50 um: five times the 10 um rms sensor
-#: noise the fault tests use (a reading held at an end crosses the band about once in 2e6
-#: samples), ten times the overshoot of a command step to an end (4 um, measured with
-#: maglev.closed_loop), and small against the range (6 mm) and against what a dropped-out
-#: sensor (0) or a magnet on its stops (12 mm) reads.
+#: end (and valid again once it is inside the range). 50 um: far above what a gap held at an
+#: end does (nanometres) and five times the 10 um rms sensor noise the fault tests use (a
+#: reading held at an end crosses the band about once in 2e6 samples); small against the range
+#: (6 mm) and against what a dropped-out sensor (0) or a magnet on its stops (12 mm) reads. The
+#: overshoot of a command step from z0 to an end goes beyond it (to 3.915 mm and 10.30 mm,
+#: measured with maglev.closed_loop, gap-length control): the gap is then truly outside the
+#: sensors' range, and that is flagged, once.
 RANGE_TOL = 0.05e-3
 #: Parity residual above which the four gaps disagree [m]: 10 times the
 #: residual's rms under 10 um rms white noise on every sensor (20 um).
