@@ -172,6 +172,91 @@ def test_pooled_fmus_give_the_fresh_result_bit_for_bit_and_faults_are_rows(fmu_d
     assert row["outcome"] == "levitated" and row["t_reached"] == pytest.approx(1.0)
 
 
+def test_the_master_runs_on_lent_fmus_resets_them_and_leaves_them_alive(fmu_dir):
+    """simulate(fmus=...): the fresh result bit for bit from a reset instance, the instances alive."""
+    import dataclasses
+    from cosim.engine.fmu import CheckedFMU
+    from cosim.engine.master import simulate
+    from system import scenarios
+    from system.wiring import ORDER, fmu_paths
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.3)
+    fresh = simulate(sc, fmu_dir)
+    paths = fmu_paths(fmu_dir)
+    lent = {inst: CheckedFMU(paths[inst], inst) for inst in ORDER}
+    try:
+        calls = []
+        first = simulate(sc, fmu_dir, fmus=lent, call_hook=lambda i, c, t, s: calls.append((i, c)))
+        assert ("plant", "reset") not in calls and ("plant", "instantiate") not in calls   # fresh: used as is
+        steps = []
+        again = simulate(sc, fmu_dir, fmus=lent, step_hook=lambda k, t: steps.append((k, t)),
+                         call_hook=lambda i, c, t, s: calls.append((i, c)))
+        assert {(inst, "reset") for inst in ORDER} <= set(calls)
+        assert all(f._alive for f in lent.values())                   # not freed by the master
+        for res in (first, again):
+            assert res.data.dtype.names == fresh.data.dtype.names
+            assert all(np.array_equal(fresh[n], res[n]) for n in fresh.data.dtype.names)
+            assert res.logs == fresh.logs                              # the run's own log, not the last
+        assert [k for k, _ in steps] == list(range(1, fresh.steps + 1))
+        assert steps[-1][1] == pytest.approx(0.3)
+        with pytest.raises(ValueError, match="every instance"):
+            simulate(sc, fmu_dir, fmus={"plant": lent["plant"]})
+        with pytest.raises(ValueError, match="'plant' needs"):
+            simulate(sc, fmu_dir, fmus=dict(lent, plant=lent["controller"]))
+    finally:
+        for f in lent.values():
+            f.free()
+    with pytest.raises(ValueError, match="has been freed"):
+        simulate(sc, fmu_dir, fmus=lent)
+
+
+def test_a_step_hook_stops_a_run_with_its_rows_and_a_time_limit_is_one(fmu_dir):
+    import dataclasses
+    from cosim.engine.fmu import CosimError
+    from cosim.engine.hooks import TimeLimit, TimeLimitExceeded
+    from cosim.engine.master import simulate
+    from system import scenarios
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.3)
+
+    def stop_at_100(k, t):
+        if k == 100:
+            raise CosimError("master", "test stop", t, "stopped by the test", [])
+    with pytest.raises(CosimError, match="stopped by the test") as err:
+        simulate(sc, fmu_dir, step_hook=stop_at_100)
+    assert err.value.result.steps == 100 and len(err.value.result.data) == 101
+    assert err.value.result.data["time"][-1] == pytest.approx(0.1)
+    with pytest.raises(TimeLimitExceeded) as err:
+        simulate(sc, fmu_dir, step_hook=TimeLimit(1e-3))
+    assert 0 < err.value.result.steps < 300 and err.value.limit == 1e-3
+    with pytest.raises(ValueError, match="must be > 0"):
+        TimeLimit(0.0)
+
+
+def test_the_pool_replaces_an_instance_that_refuses_the_reset(fmu_dir, monkeypatch):
+    import dataclasses
+    from cosim.engine.fmu import CosimError
+    from cosim.engine.master import simulate
+    from cosim.sweep.pool import FMUPool
+    from system import scenarios
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.2)
+    fresh = simulate(sc, fmu_dir).data
+    pool = FMUPool(fmu_dir)
+    try:
+        pool.simulate(sc)
+        broken = pool.fmus["controller"]
+        real_call = broken.call
+
+        def refuse_reset(method, *a, **k):
+            if method == "reset":
+                raise CosimError("controller", "reset", None, "refused by the test", [])
+            return real_call(method, *a, **k)
+        monkeypatch.setattr(broken, "call", refuse_reset)
+        again = pool.simulate(sc).data
+        assert pool.replaced == 1 and pool.fmus["controller"] is not broken and not broken._alive
+        assert all(np.array_equal(fresh[n], again[n]) for n in fresh.dtype.names)
+    finally:
+        pool.close()
+
+
 # -- sweeps on Dask ---------------------------------------------------------------------------
 
 def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):

@@ -1,4 +1,5 @@
-"""Hooks into the master's loop: one told about every call, one that sees the values in flight.
+"""Hooks into the master's loop: one told about every call, one that sees the values in flight,
+one called after every communication step.
 
 In the manner of FMPy's ``fmiCallLogger`` (a callable that ``simulate_fmu``
 tells about every FMI call), ``cosim.engine.master.simulate`` takes
@@ -6,7 +7,8 @@ tells about every FMI call), ``cosim.engine.master.simulate`` takes
 - ``call_hook(instance, call, t, seconds)``: called after every call the
   master makes on an FMU, with the instance name (``system.wiring.COMPONENTS``),
   the call, the simulated time of the call [s] (None for ``"instantiate"``) and
-  its wall-clock duration [s] (``time.perf_counter``). The calls are ``"instantiate"``, fmpy's names of
+  its wall-clock duration [s] (``time.perf_counter``). The calls are ``"instantiate"``
+  (``"reset"`` instead for an instance lent with ``simulate(fmus=...)`` that ran before), fmpy's names of
   the set-up calls (``"setupExperiment"``, ``"enterInitializationMode"``,
   ``"exitInitializationMode"``), ``"set"`` (variables by name: the
   parameters, and a scheduled input when its value changes), and the loop's
@@ -23,6 +25,10 @@ tells about every FMI call), ``cosim.engine.master.simulate`` takes
   as a float64 array that the hook may change in place: ``dst`` gets the
   changed values, ``src``'s recorded outputs stay as they were (a
   measurement fault, noise).
+- ``step_hook(steps, t)``: called after every communication step with the
+  steps done and the simulated time reached [s]. A ``CosimError`` it raises
+  ends the run as an FMU's failure does (rows so far written, the partial
+  result on the error); ``TimeLimit`` is one: a wall-clock limit per run.
 
 Without hooks the master's loop runs on the bare ``CheckedFMU`` objects and
 links, at no cost; a hook puts a wrapper in their place, so the loop is the
@@ -35,7 +41,7 @@ import time
 
 import numpy as np
 
-from .fmu import CheckedFMU
+from .fmu import CheckedFMU, CosimError
 
 #: The instance name under which the master reports its own stages to a call hook.
 MASTER = "master"
@@ -93,6 +99,39 @@ def timed_stage(stage, hook, name: str):
         stage(t, *args)
         hook(MASTER, name, t, time.perf_counter() - t0)
     return run
+
+
+class TimeLimitExceeded(CosimError):
+    """A run went past its wall-clock limit; ``time`` is the simulated time reached [s], ``limit`` [s]."""
+
+    def __init__(self, time_reached: float, limit: float):
+        self.limit = limit
+        super().__init__(MASTER, "time limit", time_reached,
+                         f"the run went past its time limit of {limit:g} s of wall time", [])
+
+
+class TimeLimit:
+    """A step hook that stops a run past ``seconds`` of wall time from its creation.
+
+    Checked at every communication point (one ``time.perf_counter`` call), so a
+    run overshoots the limit by at most one step's wall time.
+
+    Parameters
+    ----------
+    seconds : float
+        The limit [s], > 0.
+    """
+
+    def __init__(self, seconds: float):
+        seconds = float(seconds)
+        if not seconds > 0.0:
+            raise ValueError(f"a time limit must be > 0 s, got {seconds!r}")
+        self.limit = seconds
+        self.deadline = time.perf_counter() + seconds
+
+    def __call__(self, steps: int, t: float) -> None:
+        if time.perf_counter() > self.deadline:
+            raise TimeLimitExceeded(t, self.limit)
 
 
 class Link:

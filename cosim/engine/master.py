@@ -23,10 +23,20 @@ An FMU that fails stops the run: the rows up to that point are written and
 ``CosimError`` (naming the FMU, the call, the time and the FMU's log) is
 raised, with the partial ``Result`` as its ``result`` attribute.
 
-Two optional hooks (``cosim.engine.hooks``) see inside the loop without
-copying it: ``call_hook`` is told about every call on every FMU with its
-duration (the benchmark's per-call timings), ``exchange_hook`` sees, and may
-change, the values of every connection on their way (measurement faults).
+Optional hooks (``cosim.engine.hooks``) see inside the loop without copying
+it: ``call_hook`` is told about every call on every FMU with its duration
+(the benchmark's per-call timings), ``exchange_hook`` sees, and may change,
+the values of every connection on their way (measurement faults), and
+``step_hook`` is called after every communication step and may stop the run
+(``hooks.TimeLimit``: a wall-clock limit).
+
+Reuse: ``simulate(..., fmus=...)`` runs on instances the caller made and
+keeps (``CheckedFMU``, one per instance of ``system.wiring.ORDER``), as a
+sweep's worker does from case to case. The master resets an instance that
+has run before (fmi2Reset: back to the state just after fmi2Instantiate,
+FMI 2.0 section 2.1.6; its log emptied), then sets it up and steps it exactly
+as a fresh one, and does not free it: the caller does. A reset instance gives
+the fresh instance's result bit for bit (``tests/test_sweep.py``).
 """
 from __future__ import annotations
 
@@ -80,7 +90,7 @@ class Result:
 
 
 def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True, progress: bool = False,
-             *, call_hook=None, exchange_hook=None) -> Result:
+             *, call_hook=None, exchange_hook=None, step_hook=None, fmus=None) -> Result:
     """Co-simulate ``scenario`` with the FMUs in ``fmu_dir``; see the module docstring.
 
     Parameters
@@ -96,25 +106,32 @@ def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True, progress:
         Return the rows in ``Result.data``.
     progress : bool
         Print the progress to stderr every 10 %.
-    call_hook, exchange_hook : callables, optional
-        See ``cosim.engine.hooks``.
+    call_hook, exchange_hook, step_hook : callables, optional
+        See ``cosim.engine.hooks``. ``step_hook(steps, t)`` is called after each
+        communication step (steps done, simulated time reached [s]); a
+        ``CosimError`` it raises ends the run as an FMU's failure does.
+    fmus : dict, optional
+        Instance name -> an instantiated ``CheckedFMU`` of that instance's FMU in
+        ``fmu_dir``, for every instance of ``system.wiring.ORDER``: run on these
+        (reset first if they ran before) and leave them alive; see the module
+        docstring. None: instantiate the FMUs and free them at the end.
     """
     validate_scenario(scenario, fmu_dir)
     csv = Path(csv) if csv is not None else None
     wall0 = time.perf_counter()
-    loop = _Loop(scenario, fmu_dir, call_hook, exchange_hook)
+    loop = _Loop(scenario, fmu_dir, call_hook, exchange_hook, fmus)
     rec = None
     done, error = 0, None
     try:
         rec = loop.start(csv, keep)
         h, t0, n = loop.h, scenario.start_time, loop.n_steps
         advance = loop.advance
-        report = _Progress(scenario, n) if progress else None
+        watch = _watch(_Progress(scenario, n) if progress else None, step_hook)
         for k in range(n):
             advance(t0 + k * h, h)
             done = k + 1
-            if report is not None:
-                report(done, t0 + done * h)
+            if watch is not None:
+                watch(done, t0 + done * h)
     except CosimError as err:
         error = err
     finally:
@@ -125,6 +142,35 @@ def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True, progress:
         error.result = result
         raise error
     return result
+
+
+def _watch(*calls):
+    """What the loop calls after each step: None, the one callable given, or one calling each in turn."""
+    calls = [c for c in calls if c is not None]
+    if len(calls) <= 1:
+        return calls[0] if calls else None
+
+    def every(done: int, t: float) -> None:
+        for c in calls:
+            c(done, t)
+    return every
+
+
+def _lent(fmus, paths) -> dict:
+    """Check the caller's instances (``simulate(fmus=...)``); returns them as a dict in ORDER."""
+    if not isinstance(fmus, dict) or set(fmus) != set(ORDER):
+        got = sorted(fmus) if isinstance(fmus, dict) else type(fmus).__name__
+        raise ValueError(f"fmus must map every instance {', '.join(ORDER)} to a CheckedFMU; got {got}")
+    for inst in ORDER:
+        f = fmus[inst]
+        if not isinstance(f, CheckedFMU):
+            raise ValueError(f"fmus[{inst!r}] is a {type(f).__name__}, not a CheckedFMU")
+        if f.name != inst or Path(f.path).name != Path(paths[inst]).name:
+            raise ValueError(f"fmus[{inst!r}] is instance {f.name!r} of {Path(f.path).name}; "
+                             f"{inst!r} needs {Path(paths[inst]).name}")
+        if not f._alive:
+            raise ValueError(f"fmus[{inst!r}] has been freed")
+    return {inst: fmus[inst] for inst in ORDER}
 
 
 class _Progress:
@@ -144,11 +190,13 @@ class _Loop:
     """The FMUs of one run, instantiated, initialised and wired: what a communication step does.
 
     ``self.fmus`` are the ``CheckedFMU`` instances, ``self.doors`` what the loop
-    calls them through (the same, or ``TimedFMU`` wrappers with a call hook).
+    calls them through (the same, or ``TimedFMU`` wrappers with a call hook);
+    ``self.lent`` the caller's instances (``simulate(fmus=...)``) or None.
     """
 
-    def __init__(self, scenario: Scenario, fmu_dir, call_hook=None, exchange_hook=None):
+    def __init__(self, scenario: Scenario, fmu_dir, call_hook=None, exchange_hook=None, fmus=None):
         self.scenario, self.paths = scenario, fmu_paths(fmu_dir)
+        self.lent = None if fmus is None else _lent(fmus, self.paths)
         self.call_hook, self.exchange_hook = call_hook, exchange_hook
         self.fmus: dict[str, CheckedFMU] = {}
         self.doors: dict = {}
@@ -167,10 +215,14 @@ class _Loop:
         t_start = time.perf_counter()
         for inst in ORDER:
             t0 = time.perf_counter()
-            f = self.fmus[inst] = CheckedFMU(self.paths[inst], inst)
+            if self.lent is None:
+                f, what = CheckedFMU(self.paths[inst], inst), "instantiate"
+            else:
+                f, what = self.lent[inst], _renew(self.lent[inst])
+            self.fmus[inst] = f
             self.doors[inst] = f if hook is None else TimedFMU(f, hook)
-            if hook is not None:
-                hook(inst, "instantiate", None, time.perf_counter() - t0)
+            if hook is not None and what is not None:
+                hook(inst, what, None, time.perf_counter() - t0)
         params: dict = {inst: {} for inst in ORDER}
         for name, value in sc.parameters.items():
             inst, _, var = name.partition(".")
@@ -287,8 +339,24 @@ class _Loop:
 
     # -- the end ----------------------------------------------------------------------------
     def free(self) -> None:
-        for f in self.fmus.values():
-            f.free()
+        """Free the instances the loop made; the caller's (``self.lent``) stay alive."""
+        if self.lent is None:
+            for f in self.fmus.values():
+                f.free()
 
     def logs(self) -> dict:
         return {inst: list(f.log) for inst, f in self.fmus.items()}
+
+
+def _renew(f: CheckedFMU):
+    """Make a lent instance ready to be set up: fmi2Reset if it was set up before.
+
+    An instance that has been set up has a ``time``; one just instantiated has
+    None and is used as it is. Returns "reset" or None (nothing done).
+    """
+    if f.time is None:
+        return None
+    f.log.clear()
+    f.call("reset")
+    f.time = None
+    return "reset"

@@ -2,7 +2,7 @@
 
 A spec names a base scenario and the variables to vary; every case is that
 scenario with overrides applied exactly as ``python -m cosim run NAME --set``
-applies them (``cosim.paper.experiments.apply_overrides``)::
+applies them (``cosim.paper.overrides.apply_overrides``)::
 
     [study]
     name = "robustness"          # default: the file's stem
@@ -62,7 +62,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.engine.validation import ScenarioError, unknown_name, validate_scenario
-from cosim.paper.experiments import SCENARIO_KEYS, _free_inputs, apply_overrides
+from cosim.paper.overrides import SCENARIO_KEYS, apply_overrides, free_inputs as _free_inputs
 from system import scenarios as _scenarios
 from system.scenario import Scenario
 from system.wiring import COMPONENTS, fmu_paths
