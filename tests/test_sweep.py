@@ -30,6 +30,7 @@ SMALL = """
 name = "small"
 base = "fig11"
 time_limit = 120
+tradeoff = ["gap_dev_peak", "i_peak"]
 [set]
 "scenario.stop_time" = 1.0
 "disturbance.t_step" = 0.3
@@ -79,11 +80,16 @@ def scheduler():
      "[grid] disturbance.F_amp", "nonzero nominal"),
     ('[test_only]\nkill_cases = [0]', "[test_only]", "COSIM_SWEEP_TEST_HOOKS"),
     ('[sweep]\nx = 1', "[sweep]", "unknown section"),
+    ('[grid]\n"plant.R" = [1.0]', "[study] tradeoff", "list of two metrics"),
+    ('[grid]\n"plant.R" = [1.0]', "[study] tradeoff", "unknown metric 'i_pk'"),
 ])
 def test_bad_specs_are_refused_naming_the_entry(fmu_dir, tmp_path, body, entry, says, monkeypatch):
     monkeypatch.delenv("COSIM_SWEEP_TEST_HOOKS", raising=False)
+    study = '[study]\nbase = "fig11"\n'
+    if "tradeoff" in entry:
+        study += 'tradeoff = ["i_peak"]\n' if "two" in says else 'tradeoff = ["gap_dev_peak", "i_pk"]\n'
     with pytest.raises(SpecError) as err:
-        spec_of('[study]\nbase = "fig11"\n' + body, fmu_dir, tmp_path)
+        spec_of(study + body, fmu_dir, tmp_path)
     assert entry in str(err.value) and says in str(err.value), str(err.value)
 
 
@@ -274,9 +280,16 @@ def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):
     assert (low["outcome"] == "fell").all() and (low["t_fall"] < 0.3).all()
     assert (nominal["outcome"] == "levitated").all()
     assert df["worker"].nunique() == 2
-    assert (out / "maps.png").stat().st_size > 10_000
+    assert (out / "maps.png").stat().st_size > 10_000 and (out / "tradeoff.png").stat().st_size > 10_000
     report = (out / "report.md").read_text()
     assert "![maps](maps.png)" in report and "0.6: 0/2 !" in report
+    # the target table: L 0.6 falls in both modes; at the nominal L zero-power brings the current
+    # back to zero (below 10 mA) with the gap at rest: the target, in bold; semi-zero-power holds
+    # but 0.7 s after the step is still moving (its 0.5 Hz filter: time constant 0.32 s): not bold
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in report.splitlines() if line.startswith("| 0.6 |") or line.startswith("| 1 |")}
+    assert all(c.startswith("falls 0.") for c in rows["0.6"]), rows
+    assert rows["1"][0] == "**holds, i to 0**" and rows["1"][1].startswith("holds, "), rows
 
 
 def test_a_sweep_row_equals_cosim_run_of_the_same_case(fmu_dir, tmp_path, scheduler):

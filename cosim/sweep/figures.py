@@ -7,6 +7,11 @@
 - Monte-Carlo samples: histograms of the chosen metrics (levitated cases) and
   scatter plots of each chosen metric against each sampled variable, coloured
   by outcome.
+- ``[study] tradeoff = [[x, y], ...]``: each pair of metrics against each
+  other, one point per levitated case, coloured by the first grid variable,
+  the cases of equal second grid variable joined by a line (labelled at its
+  first point), one row per pair and one panel per combination of the other
+  grid variables (``tradeoff.png``).
 """
 from __future__ import annotations
 
@@ -181,11 +186,58 @@ def write_figures(spec, df, out_dir) -> list:
         out.append(grid_maps(spec, df, out_dir))
     elif len(spec.grid) == 1:
         out.append(grid_lines(spec, df, out_dir))
+    if spec.tradeoff and spec.grid:
+        out.append(tradeoff_figure(spec, df, out_dir))
     return out
+
+
+def tradeoff_figure(spec, df, out_dir: Path) -> Path:
+    """The ``[study] tradeoff`` pairs of metrics, one row per pair; see the module docstring."""
+    cv = spec.grid[0]
+    lv = spec.grid[1] if len(spec.grid) >= 2 else None
+    facets = list(_facets(df, spec.grid[2:]))
+    pairs = spec.tradeoff
+    fig, axes = plt.subplots(len(pairs), len(facets), figsize=(4.6 * len(facets), 3.6 * len(pairs)),
+                             squeeze=False)
+    cvals = [float(x) for x in cv.values]
+    cmap = plt.get_cmap("viridis")
+    norm = matplotlib.colors.LogNorm(min(cvals), max(cvals)) if min(cvals) > 0 and \
+        max(cvals) / min(cvals) > 3 else matplotlib.colors.Normalize(min(cvals), max(cvals))
+
+    def scaled(m):
+        return (1e3, " [mm]") if METRICS[m][0] == "m" else (1.0, _unit(m))
+    for r, (mx, my) in enumerate(pairs):
+        (sx, ux), (sy, uy) = scaled(mx), scaled(my)
+        for ax, (title, sub) in zip(axes[r], facets):
+            lev = sub[sub["outcome"] == "levitated"]
+            groups = [(None, lev)] if lv is None else [
+                (x, lev[np.isclose(lev[axis_column(lv)].to_numpy(dtype=float), float(x))]) for x in lv.values]
+            for k, (x, g) in enumerate(groups):
+                g = g.sort_values(axis_column(cv))
+                if not len(g):
+                    continue
+                if len(g) > 1:
+                    ax.plot(g[mx] * sx, g[my] * sy, "-", color="0.6", lw=0.8, zorder=1)
+                if x is not None:
+                    ax.annotate(f"{lv.name.split('.')[-1]} {_fmt(x)}", (g[mx].iloc[0] * sx, g[my].iloc[0] * sy),
+                                fontsize=6, color="0.3", xytext=(3, 2), textcoords="offset points")
+                ax.scatter(g[mx] * sx, g[my] * sy, c=g[axis_column(cv)].to_numpy(dtype=float), cmap=cmap,
+                           norm=norm, s=22, zorder=2, edgecolors="k", linewidths=0.3)
+            n_bad = int((sub["outcome"] != "levitated").sum())
+            ax.set_title((title or spec.name) + (f" ({n_bad} not held, left out)" if n_bad else ""),
+                         fontsize=8)
+            ax.set_xlabel(mx + ux, fontsize=8)
+            ax.set_ylabel(my + uy, fontsize=8)
+            ax.grid(True, lw=0.3)
+            ax.tick_params(labelsize=7)
+    fig.tight_layout(rect=(0, 0, 0.92, 1))
+    cax = fig.add_axes((0.935, 0.15, 0.015, 0.7))
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax).set_label(axis_label(cv), fontsize=8)
+    return _save(fig, Path(out_dir) / "tradeoff.png")
 
 
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

@@ -12,6 +12,8 @@ applies them (``cosim.paper.overrides.apply_overrides``)::
     time_limit = 120             # wall-clock limit of one case [s] (default 600)
     steady_window = 0.5          # the end of the run taken as steady state [s] (default 0.5)
     maps = ["i_steady"]          # metrics drawn as maps / scatter plots (default: settled_gap)
+    tradeoff = [["gap_dev_peak", "i_peak"], ["settling_time", "energy"]]
+                                 # pairs of metrics drawn against each other (default: none)
     trajectories = false         # keep every case's trajectory (default: metrics only)
     description = "..."          # a paragraph for the report
 
@@ -79,7 +81,7 @@ MAX_REJECTION = 0.999
 TEST_HOOKS_ENV = "COSIM_SWEEP_TEST_HOOKS"
 
 _STUDY_KEYS = {"name", "title", "base", "time_limit", "steady_window", "maps", "trajectories",
-               "description"}
+               "description", "tradeoff"}
 
 
 class SpecError(ValueError):
@@ -169,6 +171,8 @@ class Spec:
     base_scenario: Scenario
     free_inputs: frozenset
     cases: list = field(default_factory=list)
+    #: (x metric, y metric) pairs of the trade-off figure, or () for none.
+    tradeoff: tuple = ()
 
     @property
     def varied(self) -> list:
@@ -365,9 +369,13 @@ def sample(var: Variable, n: int, rng: np.random.Generator) -> np.ndarray:
     return out[:n]
 
 
-def case_key(base: str, overrides: dict) -> str:
-    """A digest of a case's base and overrides (the same case gets the same key in any spec)."""
-    text = json.dumps([base, sorted((k, repr(v)) for k, v in overrides.items())])
+def case_key(base: str, overrides: dict, steady_window: float) -> str:
+    """A digest of a case's base, overrides and steady-state window [s] (what its row depends on).
+
+    The same case gets the same key in any spec; the metrics are taken over the steady-state
+    window, so a spec with another window computes its cases anew.
+    """
+    text = json.dumps([base, sorted((k, repr(v)) for k, v in overrides.items()), repr(float(steady_window))])
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -388,7 +396,7 @@ def _cases(spec: Spec) -> list:
                 if var.relative:
                     factors[var.name] = x
             overrides = {**spec.fixed, **values}
-            cases.append(Case(len(cases), case_key(spec.base, overrides), values, factors, overrides))
+            cases.append(Case(len(cases), case_key(spec.base, overrides, spec.steady_window), values, factors, overrides))
     return cases
 
 
@@ -479,6 +487,14 @@ def _load(raw: dict, path, fmu_dir) -> Spec:
     for m in maps:
         if m not in METRICS:
             raise SpecError("[study] maps: " + unknown_name("metric", m, METRICS))
+    tradeoff = study.get("tradeoff", [])
+    pairs = [tradeoff] if tradeoff and all(isinstance(m, str) for m in tradeoff) else tradeoff
+    if not (isinstance(pairs, list) and all(isinstance(p, list) and len(p) == 2 for p in pairs)):
+        raise SpecError(f"[study] tradeoff = {tradeoff!r}: must be a list of two metrics, "
+                        f"e.g. [\"gap_dev_peak\", \"i_peak\"], or a list of such pairs")
+    for m in (m for p in pairs for m in p):
+        if m not in METRICS:
+            raise SpecError("[study] tradeoff: " + unknown_name("metric", m, METRICS))
     fixed = {}
     for k, v in raw.get("set", {}).items():
         _check_name("[set]", k)
@@ -522,6 +538,7 @@ def _load(raw: dict, path, fmu_dir) -> Spec:
     spec = Spec(path, name, str(study.get("title", name)), study["base"], time_limit, window, list(maps),
                 bool(study.get("trajectories", False)), str(study.get("description", "")).strip(),
                 fixed, grid, mc, int(samples or 0), seed, dict(test_only), base_sc, free)
+    spec.tradeoff = tuple(tuple(p) for p in pairs)
     spec.cases = _cases(spec)
     _validate(spec, fmu_dir)
     return spec
