@@ -62,6 +62,10 @@ OBSERVER_FIELDS = ("Phi", "Gam", "off", "M")
 #: factors of Table 1's); the script computes their radii, it does not take them on trust.
 CANDIDATES = {
     "nominal": dict(speeds=_design.OBSERVER_SPEEDS, tau=0.05, L=1.0, R=1.0),
+    # Nelder-Mead (260 evaluations) on zero-power mode alone from (tau 0.11, design L 0.95, speeds
+    # 0.4 .. 13, the best of 160 random designs): worst 0.9942 over SEARCH_BOX; 0.997 in all three
+    # modes at once (the semi-zero-power filter's own pole, exp(-2 pi fc Ts) = 0.99686 at 0.5 Hz).
+    "re-tuned": dict(speeds=(0.3, 2.35, 2.51, 4.01, 5.55), tau=0.052, L=0.941, R=1.0),
 }
 
 

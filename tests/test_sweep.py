@@ -292,6 +292,16 @@ def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):
     assert rows["1"][0] == "**holds, i to 0**" and rows["1"][1].startswith("holds, "), rows
 
 
+def test_the_dashboard_address_serves_the_dashboard(scheduler):
+    """bokeh is a dependency: the address the sweep prints answers with Dask's bokeh pages."""
+    import urllib.request
+    from distributed import Client
+    with Client(scheduler) as client:
+        link = client.dashboard_link
+    with urllib.request.urlopen(link, timeout=60) as r:
+        assert r.status == 200 and "bokeh" in r.read().decode().lower(), link
+
+
 def test_a_sweep_row_equals_cosim_run_of_the_same_case(fmu_dir, tmp_path, scheduler):
     from cosim.__main__ import main
     spec = spec_of(SMALL, fmu_dir, tmp_path)
@@ -348,3 +358,35 @@ def test_a_resumed_sweep_computes_only_the_missing_cases(fmu_dir, tmp_path, sche
         assert after.loc[key, "finished"] == before.loc[key, "finished"]
     s3 = runner.run_sweep(bigger, out, fmu_dir, scheduler=scheduler, progress=False, log=lambda *a: None)
     assert s3.computed == 0 and s3.workers == 0
+
+
+# -- the linear analysis of the envelope (studies/linear_envelope.py) -------------------------
+
+def _linear_envelope():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("linear_envelope", ROOT / "studies" / "linear_envelope.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_linear_analysis_blames_the_observers_coil_model_and_a_retuning_holds():
+    """What studies/README.md says, computed: at L = 0.6 of nominal the nominal loop is unstable in
+    every mode, its state feedback on the true states is not, nor is it with an observer that knows
+    the plant's coil; the re-tuned candidate is stable over the target box's corners in every mode."""
+    import maglev.design
+    before = maglev.design.OBSERVER_SPEEDS
+    le = _linear_envelope()
+    from maglev.controller import MaglevController
+    nominal = MaglevController(le.P)
+    low = le.plant(L=0.6)
+    for mode in (0, 1, 2):
+        assert le.radius(mode, low, nominal) > 1.1, mode
+        assert le.radius(mode, le.P, nominal) < 1.0, mode
+        assert le.state_feedback_radius(mode, low, nominal) < 0.99, mode
+        knows_coil = le.Hybrid(MaglevController(low), nominal)
+        assert le.radius(mode, low, knows_coil) < 1.0, mode
+    corners = [(L, R) for L in (0.6, 1.0, 1.5) for R in (0.7, 1.3)]
+    w = le.worst(le.CANDIDATES["re-tuned"], corners)
+    assert all(w[m][0] < 1.0 for m in (0, 1, 2)), w
+    assert maglev.design.OBSERVER_SPEEDS == before      # restored
