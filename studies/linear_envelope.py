@@ -9,7 +9,7 @@ filter) with a true plant whose coil inductance L and resistance R differ from t
 controller's model. A spectral radius above 1 is an unstable loop (per sample of Ts = 1 ms:
 a radius of 1.01 grows by e^10 per second).
 
-It writes four tables:
+It writes these tables:
 
 1. the nominal controller's radius over plant L x R, per mode;
 2. which loop goes unstable: the same with the observer's coil model made equal to the
@@ -21,7 +21,8 @@ It writes four tables:
    worst radius over the target box L 0.6 .. 1.5 x R 0.7 .. 1.3 in each mode, on a grid finer
    than the search's; ``CANDIDATES`` are designs ``--search`` found (Nelder-Mead on the worst
    radius over a 5 x 3 box of L x R in all three modes, from the nominal design and others);
-4. ``--search``: the search itself again (minutes), its result printed and tabled.
+   ``--search``: the search itself again (minutes), its result added to the table;
+4. the present observer speeds scaled uniformly (0.25 .. 3 x) by tau: the worst radius.
 
 The observer speeds are module constants of ``maglev.design`` (not FMU parameters): this
 script sets them for its own computations only (``observer_speeds``) and restores them.
@@ -66,6 +67,9 @@ CANDIDATES = {
     # 0.4 .. 13, the best of 160 random designs): worst 0.9942 over SEARCH_BOX; 0.997 in all three
     # modes at once (the semi-zero-power filter's own pole, exp(-2 pi fc Ts) = 0.99686 at 0.5 Hz).
     "re-tuned": dict(speeds=(0.3, 2.35, 2.51, 4.01, 5.55), tau=0.052, L=0.941, R=1.0),
+    # The same search (150 evaluations, all three modes) from "re-tuned" with every speed kept
+    # >= 1 (no observer pole slower than the controller's): it ended at 1.0062 over SEARCH_BOX.
+    "speeds >= 1": dict(speeds=(1.0, 2.152, 2.344, 6.427, 9.642), tau=0.0693, L=1.030, R=1.0),
 }
 
 
@@ -184,6 +188,25 @@ def candidates_table(cands: dict) -> list:
     return lines
 
 
+#: Uniform scalings of the present observer speeds, and the tau values, of ``scaling_table``.
+SCALES = (0.25, 0.5, 1.0, 2.0, 3.0)
+TAUS = (0.03, 0.05, 0.08, 0.12, 0.2)
+
+
+def scaling_table() -> list:
+    """Worst radius over SEARCH_BOX (all modes) of the present speeds scaled uniformly, by tau."""
+    lines = ["| speeds x \\ tau [s] | " + " | ".join(f"{t:g}" for t in TAUS) + " |",
+             "|---" * (1 + len(TAUS)) + "|"]
+    for k in SCALES:
+        cells = []
+        for tau in TAUS:
+            c = dict(speeds=tuple(k * x for x in CANDIDATES["nominal"]["speeds"]), tau=tau, L=1.0, R=1.0)
+            w = worst(c, SEARCH_BOX)
+            cells.append(_cell(max(w[m][0] for m in MODES)))
+        lines.append(f"| {k:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def search(x0s, maxfev=200) -> dict:
     """Nelder-Mead on log(speeds), log(tau), log(L), log(R) of the worst radius over SEARCH_BOX."""
     from scipy.optimize import minimize
@@ -235,7 +258,13 @@ def main(argv=None) -> int:
           "", "## 3. Re-tuned designs of the same structure", "",
           f"Worst radius over L 0.6 .. 1.5 (step 0.05) x R 0.7 .. 1.3 (step 0.15) of Table 1's, where it "
           f"is; 'at Table 1': the worst over the modes for the nominal plant; 'm 1.5': for 1.5 times "
-          f"the mass.", ""] + candidates_table(cands) + [""]
+          f"the mass.", ""] + candidates_table(cands) + [
+          "", "## 4. The present observer speeds scaled uniformly", "",
+          "Worst radius over the search's box (L 0.6, 0.75, 1, 1.25, 1.5 x R 0.7, 1, 1.3) in all three "
+          "modes, the observer speeds (4, 4.5, 5, 5.5, 6) times a factor, by tau; design L, R = Table 1's. "
+          "At tau 0.03 .. 0.08 s a faster observer makes the mismatched loop worse; no uniform scaling "
+          "is stable over the box.",
+          ""] + scaling_table() + [""]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(md) + "\n")
     print(f"wrote {args.out}")

@@ -3,12 +3,14 @@
 Prints, for the same cases (semi-zero-power, a 20 N step, ``--stop`` s each,
 tau varied so that no two are alike):
 
-1. a plain loop in this process: ``cosim.engine.master.simulate`` (fresh FMUs
-   per case, as ``cosim run`` does) and the same metrics, no Dask;
+1. plain loops in this process, no Dask, the same metrics: ``cosim.engine.master.simulate``
+   with fresh FMUs per case (as ``cosim run`` does), and with one set of FMUs lent to it
+   for every case (``simulate(fmus=...)`` through ``FMUPool``, as a sweep's worker does);
 2. the sweep on a LocalCluster of 1 worker and of 2 workers: cases per second
    from the first task submitted to the last row written (cluster start-up
    printed apart), and the speed-up;
-3. the engine's cost per case: (sweep with 1 worker) / (plain loop) - 1;
+3. the engine's cost per case: (sweep with 1 worker) / (plain loop on reused FMUs) - 1,
+   what Dask, the task's transport and the table add to the same work;
 4. a sweep of ``--big`` cases (default 1000) end to end, start-up included.
 
 The machine's load average is printed with the figures: this machine's two
@@ -59,6 +61,21 @@ def plain_loop(spec, fmu_dir) -> float:
     return time.perf_counter() - t0
 
 
+def pooled_loop(spec, fmu_dir) -> float:
+    """Seconds to run every case of ``spec`` on one FMUPool (reused FMUs) and analyse it, in this process."""
+    from .metrics import analyse
+    from .pool import FMUPool
+    t0 = time.perf_counter()
+    pool = FMUPool(fmu_dir)
+    try:
+        for c in spec.cases:
+            sc = spec.scenario(c)
+            analyse(pool.simulate(sc, time_limit=spec.time_limit).data, sc, spec.steady_window)
+    finally:
+        pool.close()
+    return time.perf_counter() - t0
+
+
 def sweep(spec, fmu_dir, workers, folder):
     from .runner import run_sweep
     out = Path(folder) / f"out_{len(spec.cases)}_{workers}"
@@ -80,8 +97,11 @@ def main(argv=None) -> int:
         spec = _spec(args.cases, args.stop, args.fmus, tmp)
         print(f"{args.cases} cases of {args.stop:g} s simulated (semi-zero-power, 20 N step); "
               f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-        t_loop = plain_loop(spec, args.fmus)
-        print(f"plain loop (master.simulate per case, fresh FMUs): {t_loop:.2f} s, "
+        t_fresh = plain_loop(spec, args.fmus)
+        print(f"plain loop (master.simulate per case, fresh FMUs): {t_fresh:.2f} s, "
+              f"{args.cases / t_fresh:.2f} cases/s, {t_fresh / args.cases * 1e3:.0f} ms/case")
+        t_loop = pooled_loop(spec, args.fmus)
+        print(f"plain loop (master.simulate per case, reused FMUs): {t_loop:.2f} s, "
               f"{args.cases / t_loop:.2f} cases/s, {t_loop / args.cases * 1e3:.0f} ms/case")
         rates = {}
         for w in (1, 2):
@@ -89,11 +109,14 @@ def main(argv=None) -> int:
             rates[w] = s.cases_per_second
             print(f"sweep, {w} worker{'s' if w > 1 else ''}: {s.wall_time:.2f} s for the cases "
                   f"({rates[w]:.2f} cases/s, {s.wall_time / args.cases * 1e3:.0f} ms/case), "
-                  f"cluster start {s.startup_time:.1f} s, {total:.1f} s in all; {s.counts['levitated']} levitated")
+                  f"cluster start {s.startup_time:.1f} s, {total:.1f} s in all; {s.counts['levitated']} levitated; "
+                  f"load average {os.getloadavg()[0]:.2f}")
         print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
         per_case_1 = 1.0 / rates[1]
-        print(f"engine cost per case vs the plain loop: {100 * (per_case_1 / (t_loop / args.cases) - 1):+.1f} % "
-              f"(1 worker: {per_case_1 * 1e3:.0f} ms, loop: {t_loop / args.cases * 1e3:.0f} ms)")
+        print(f"engine cost per case vs the plain loop on reused FMUs: "
+              f"{100 * (per_case_1 / (t_loop / args.cases) - 1):+.1f} % "
+              f"(1 worker: {per_case_1 * 1e3:.0f} ms, loop: {t_loop / args.cases * 1e3:.0f} ms; "
+              f"vs fresh FMUs per case: {100 * (per_case_1 / (t_fresh / args.cases) - 1):+.1f} %)")
         if args.big:
             big = _spec(args.big, args.big_stop, args.fmus, tmp)
             s, total = sweep(big, args.fmus, None, tmp)

@@ -1,8 +1,9 @@
 """Figures of a sweep (matplotlib, headless), written beside its table.
 
 - A grid of two or more variables: for the first two, a map of the outcome
-  and one map per chosen metric (``[study] maps``), one row of maps for each
-  combination of the other grid variables (e.g. the controller's mode).
+  and one map per chosen metric (``[study] maps``; the levitated cases only,
+  the others grey), one row of maps for each combination of the other grid
+  variables (e.g. the controller's mode).
 - A grid of one variable: each chosen metric against it, outcomes as markers.
 - Monte-Carlo samples: histograms of the chosen metrics (levitated cases) and
   scatter plots of each chosen metric against each sampled variable, coloured
@@ -84,8 +85,9 @@ def grid_maps(spec, df, out_dir: Path) -> Path:
             if i is None or j is None:
                 continue
             grid_o[i, j] = code[row["outcome"]]
-            for m in spec.maps:
-                grids[m][i, j] = row[m]
+            for m in spec.maps:             # a case that did not levitate has no colour: its
+                if row["outcome"] == "levitated":   # metrics would set the scale for the rest
+                    grids[m][i, j] = row[m]
         ax = axes[r, 0]
         ax.imshow(grid_o, cmap=cmap, vmin=-0.5, vmax=len(OUTCOMES) - 0.5, origin="lower", aspect="auto")
         for i, j in itertools.product(range(len(ys)), range(len(xs))):
@@ -96,7 +98,8 @@ def grid_maps(spec, df, out_dir: Path) -> Path:
         for c, m in enumerate(spec.maps, start=1):
             ax = axes[r, c]
             g = grids[m]
-            im = ax.imshow(g, origin="lower", aspect="auto", cmap="viridis")
+            im = ax.imshow(np.ma.masked_invalid(g), origin="lower", aspect="auto",
+                           cmap=plt.get_cmap("viridis").with_extremes(bad="0.85"))
             fig.colorbar(im, ax=ax, fraction=0.046)
             for i, j in itertools.product(range(len(ys)), range(len(xs))):
                 if grid_o[i, j] != code["levitated"] and np.isfinite(grid_o[i, j]):
@@ -107,7 +110,8 @@ def grid_maps(spec, df, out_dir: Path) -> Path:
             ax.set_yticks(range(len(ys)), [_fmt(y) for y in ys], fontsize=7)
             ax.set_xlabel(axis_label(xv), fontsize=8)
             ax.set_ylabel(axis_label(yv), fontsize=8)
-    fig.suptitle(f"{spec.title}: outcome and {', '.join(spec.maps)} (x: not levitated)", fontsize=9)
+    fig.suptitle(f"{spec.title}: outcome and {', '.join(spec.maps)} (grey x: not levitated, left out of "
+                 f"the colour scale)", fontsize=9)
     fig.tight_layout()
     return _save(fig, out_dir / "maps.png")
 
@@ -158,20 +162,52 @@ def mc_figures(spec, df, out_dir: Path) -> list:
                              squeeze=False)
     for (r, m), (c, v) in itertools.product(enumerate(spec.maps), enumerate(mc)):
         ax = axes[r, c]
-        for o in OUTCOMES:
-            s = (df["outcome"] == o).to_numpy()
-            if s.any():
-                ax.scatter(df[axis_column(v)].to_numpy()[s], df[m].to_numpy()[s], s=6, color=COLOURS[o],
-                           label=o)
+        for title, sub in _facets(lev, spec.grid):
+            ax.scatter(sub[axis_column(v)].to_numpy(), sub[m].to_numpy(), s=6, label=title or "levitated")
         ax.set_xlabel(axis_label(v), fontsize=7)
         if c == 0:
             ax.set_ylabel(f"{m}{_unit(m)}", fontsize=7)
         ax.tick_params(labelsize=6)
     axes[0, 0].legend(fontsize=6)
-    fig.suptitle(f"{spec.title}: metrics against the sampled variables", fontsize=9)
+    fig.suptitle(f"{spec.title}: metrics of the levitated cases against the sampled variables", fontsize=9)
     fig.tight_layout()
     out.append(_save(fig, out_dir / "scatter.png"))
+    out.append(held_fractions(spec, df, out_dir))
     return out
+
+
+#: Bins of a sampled variable in ``held_fractions``.
+HELD_BINS = 6
+
+
+def held_fractions(spec, df, out_dir: Path) -> Path:
+    """Monte-Carlo: the fraction of cases that levitated in bins of each sampled variable, per grid facet."""
+    mc = spec.monte_carlo
+    ncol = min(5, len(mc))
+    nrow = -(-len(mc) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.0 * ncol, 2.6 * nrow), squeeze=False, sharey=True)
+    for ax in axes.flat[len(mc):]:
+        ax.set_visible(False)
+    for ax, v in zip(axes.flat, mc):
+        x_all = df[axis_column(v)].to_numpy(dtype=float)
+        edges = np.linspace(np.nanmin(x_all), np.nanmax(x_all), HELD_BINS + 1)
+        mid = 0.5 * (edges[1:] + edges[:-1])
+        for title, sub in _facets(df, spec.grid):
+            x = sub[axis_column(v)].to_numpy(dtype=float)
+            held = (sub["outcome"] == "levitated").to_numpy()
+            k = np.clip(np.digitize(x, edges) - 1, 0, HELD_BINS - 1)
+            n = np.bincount(k, minlength=HELD_BINS)
+            frac = np.bincount(k, weights=held, minlength=HELD_BINS) / np.maximum(n, 1)
+            ax.plot(mid[n > 0], frac[n > 0], "o-", ms=3, lw=1, label=title or "all")
+        ax.set_xlabel(axis_label(v), fontsize=7)
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(True, lw=0.3)
+        ax.tick_params(labelsize=6)
+    axes[0][0].set_ylabel("fraction levitated", fontsize=7)
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(f"{spec.title}: cases levitated, by sampled variable ({HELD_BINS} bins each)", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out_dir / "held.png")
 
 
 def write_figures(spec, df, out_dir) -> list:
@@ -237,7 +273,12 @@ def tradeoff_figure(spec, df, out_dir: Path) -> Path:
 
 
 def _save(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG of at most 256 colours (a quarter of the bytes, the same picture)."""
+    from PIL import Image
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    with Image.open(path) as im:
+        small = im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    small.save(path, optimize=True)
     return path
