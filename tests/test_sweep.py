@@ -280,7 +280,10 @@ def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):
     assert (low["outcome"] == "fell").all() and (low["t_fall"] < 0.3).all()
     assert (nominal["outcome"] == "levitated").all()
     assert df["worker"].nunique() == 2
-    assert (out / "maps.png").stat().st_size > 10_000 and (out / "tradeoff.png").stat().st_size > 10_000
+    from PIL import Image
+    for name in ("maps.png", "tradeoff.png"):          # drawn: a real size, more than a few colours
+        with Image.open(out / name) as im:
+            assert im.width > 300 and len(im.convert("RGB").getcolors(1 << 16) or []) > 20, name
     report = (out / "report.md").read_text()
     assert "![maps](maps.png)" in report and "0.6: 0/2 !" in report
     # the target table: L 0.6 falls in both modes; at the nominal L zero-power brings the current

@@ -105,6 +105,11 @@ def main(argv=None) -> int:
               f"{args.cases / t_loop:.2f} cases/s, {t_loop / args.cases * 1e3:.0f} ms/case")
         rates = {}
         for w in (1, 2):
+            if w == 2:          # the loop again, after the 1-worker sweep: the load drifts
+                t_again = pooled_loop(spec, args.fmus)
+                print(f"plain loop on reused FMUs again: {t_again / args.cases * 1e3:.0f} ms/case; "
+                      f"taken as the mean of both")
+                t_loop = 0.5 * (t_loop + t_again)
             s, total = sweep(spec, args.fmus, w, tmp)
             rates[w] = s.cases_per_second
             print(f"sweep, {w} worker{'s' if w > 1 else ''}: {s.wall_time:.2f} s for the cases "

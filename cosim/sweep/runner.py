@@ -16,8 +16,9 @@ Faults are rows, and every case gets one:
   one, the scheduler runs the case again, and after a second death the scheduler gives
   up on it (``KilledWorker``): ``crashed``. The local cluster is configured for that
   (``distributed.scheduler.allowed-failures`` = 1, ``worker-saturation`` = 1.0 so a
-  worker holds only the case it runs and a death is blamed on that case alone); a
-  cluster of your own applies its own ``allowed-failures``.
+  worker holds only the case it runs and a death is blamed on that case alone), and
+  without the workers' sampling profiler (``distributed.worker.profile.enabled``,
+  10 to 18 % of a case's time here); a cluster of your own applies its own settings.
 """
 from __future__ import annotations
 
@@ -192,7 +193,11 @@ def cluster(scheduler: str | None = None, workers: int | None = None):
     n = workers or default_workers()
     with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                           "distributed.scheduler.worker-saturation": 1.0,
-                          "distributed.worker.daemon": False}):
+                          "distributed.worker.daemon": False,
+                          # the worker's sampling profiler takes the GIL every 10 ms from the case's
+                          # thread: measured here, 10 to 18 % of a case's time (the dashboard's
+                          # profile page stays empty)
+                          "distributed.worker.profile.enabled": False}):
         lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                           dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(lc)
