@@ -147,18 +147,18 @@ def test_timing_eigenvalues():
     assert_figure(quoted("against {} with the matching design")[0], matched[ZERO_POWER],
                   "the matching design, zero-power")
     szp = rho(SEMI_ZERO_POWER, 0, JACOBI)
-    lpf = math.exp(-2.0 * math.pi * MaglevController().fc * MaglevController().Ts)
+    lpf = math.exp(-2.0 * math.pi * MaglevController().config.fc * MaglevController().Ts)
     assert abs(szp - lpf) < 1e-5 and abs(matched[SEMI_ZERO_POWER] - lpf) < 1e-5   # the filter's own pole
     check("the low-pass filter's own pole, {}, either way", (szp, "semi-zero-power, delay_steps = 0 under Jacobi"))
 
 
 def test_design_figures():
-    wc = abs(kessler_poles(4, MaglevController().tau)[0])
+    wc = abs(kessler_poles(4, MaglevController().config.tau)[0])
     check("the Kessler poles (|s| = {} rad/s at tau = 0.05 s)", (wc, "|s| of the Kessler poles [rad/s]"))
     check("and the observer's ({} to {} times faster)",
           (min(OBSERVER_SPEEDS), "slowest observer pole / |s|"), (max(OBSERVER_SPEEDS), "fastest observer pole / |s|"))
     # Kessler's linear step response: the command through the integrator only, 1 / (a_4 s^4 + ... + 1)
-    a = kessler_coefficients(4, MaglevController().tau)
+    a = kessler_coefficients(4, MaglevController().config.tau)
     t = np.linspace(0.0, 1.0, 100_001)
     _, y = scipy.signal.step((1.0, a[::-1]), T=t)
     check("(Kessler's linear response: {} %)", (100 * (y.max() - 1.0), "Kessler's overshoot [%]"))
@@ -183,6 +183,6 @@ def test_force_law_figures():
     check("its current carries the force (1/K_B = {} A/N)", (1.0 / K_B, "1/K_B [A/N]"))
     check("the magnet moves instead (1/K_A = {} um/N)", (1e6 / K_A, "1/K_A [um/N]"))
     check("the flux reversal at -E_PM / N = {} A (default limit {} A)",
-          (-P.E_PM / P.N, "flux reversal current [A]"), (MaglevController().i_min, "default i_min [A]"))
+          (-P.E_PM / P.N, "flux reversal current [A]"), (MaglevController().config.i_min, "default i_min [A]"))
     check("Each tilt then behaves like the vertical degree of freedom with the mass J / d^2 = {} kg",
           (P.J_alpha / P.d ** 2, "J / d^2 [kg]"))
