@@ -162,8 +162,7 @@ def main(argv=None) -> int:
               f"(1 worker: {per_case_1 * 1e3:.0f} ms, loop: {t_loop / args.cases * 1e3:.0f} ms; "
               f"vs fresh FMUs per case: {100 * (per_case_1 / (t_fresh / args.cases) - 1):+.1f} %); "
               f"the median case: {100 * (med_1 / med_loop - 1):+.1f} % ({med_1 * 1e3:.0f} ms in the worker, "
-              f"{med_loop * 1e3:.0f} ms in the loop; the difference is the worker's first case: imports, "
-              f"loading the FMUs)")
+              f"{med_loop * 1e3:.0f} ms in the loop)")
         if args.big:
             big = _spec(args.big, args.big_stop, args.fmus, tmp)
             s, total = sweep(big, args.fmus, None, tmp)
