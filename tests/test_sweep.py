@@ -30,6 +30,7 @@ SMALL = """
 name = "small"
 base = "fig11"
 time_limit = 120
+tradeoff = ["gap_dev_peak", "i_peak"]
 [set]
 "scenario.stop_time" = 1.0
 "disturbance.t_step" = 0.3
@@ -79,11 +80,16 @@ def scheduler():
      "[grid] disturbance.F_amp", "nonzero nominal"),
     ('[test_only]\nkill_cases = [0]', "[test_only]", "COSIM_SWEEP_TEST_HOOKS"),
     ('[sweep]\nx = 1', "[sweep]", "unknown section"),
+    ('[grid]\n"plant.R" = [1.0]', "[study] tradeoff", "list of two metrics"),
+    ('[grid]\n"plant.R" = [1.0]', "[study] tradeoff", "unknown metric 'i_pk'"),
 ])
 def test_bad_specs_are_refused_naming_the_entry(fmu_dir, tmp_path, body, entry, says, monkeypatch):
     monkeypatch.delenv("COSIM_SWEEP_TEST_HOOKS", raising=False)
+    study = '[study]\nbase = "fig11"\n'
+    if "tradeoff" in entry:
+        study += 'tradeoff = ["i_peak"]\n' if "two" in says else 'tradeoff = ["gap_dev_peak", "i_pk"]\n'
     with pytest.raises(SpecError) as err:
-        spec_of('[study]\nbase = "fig11"\n' + body, fmu_dir, tmp_path)
+        spec_of(study + body, fmu_dir, tmp_path)
     assert entry in str(err.value) and says in str(err.value), str(err.value)
 
 
@@ -172,6 +178,91 @@ def test_pooled_fmus_give_the_fresh_result_bit_for_bit_and_faults_are_rows(fmu_d
     assert row["outcome"] == "levitated" and row["t_reached"] == pytest.approx(1.0)
 
 
+def test_the_master_runs_on_lent_fmus_resets_them_and_leaves_them_alive(fmu_dir):
+    """simulate(fmus=...): the fresh result bit for bit from a reset instance, the instances alive."""
+    import dataclasses
+    from cosim.engine.fmu import CheckedFMU
+    from cosim.engine.master import simulate
+    from system import scenarios
+    from system.wiring import ORDER, fmu_paths
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.3)
+    fresh = simulate(sc, fmu_dir)
+    paths = fmu_paths(fmu_dir)
+    lent = {inst: CheckedFMU(paths[inst], inst) for inst in ORDER}
+    try:
+        calls = []
+        first = simulate(sc, fmu_dir, fmus=lent, call_hook=lambda i, c, t, s: calls.append((i, c)))
+        assert ("plant", "reset") not in calls and ("plant", "instantiate") not in calls   # fresh: used as is
+        steps = []
+        again = simulate(sc, fmu_dir, fmus=lent, step_hook=lambda k, t: steps.append((k, t)),
+                         call_hook=lambda i, c, t, s: calls.append((i, c)))
+        assert {(inst, "reset") for inst in ORDER} <= set(calls)
+        assert all(f._alive for f in lent.values())                   # not freed by the master
+        for res in (first, again):
+            assert res.data.dtype.names == fresh.data.dtype.names
+            assert all(np.array_equal(fresh[n], res[n]) for n in fresh.data.dtype.names)
+            assert res.logs == fresh.logs                              # the run's own log, not the last
+        assert [k for k, _ in steps] == list(range(1, fresh.steps + 1))
+        assert steps[-1][1] == pytest.approx(0.3)
+        with pytest.raises(ValueError, match="every instance"):
+            simulate(sc, fmu_dir, fmus={"plant": lent["plant"]})
+        with pytest.raises(ValueError, match="'plant' needs"):
+            simulate(sc, fmu_dir, fmus=dict(lent, plant=lent["controller"]))
+    finally:
+        for f in lent.values():
+            f.free()
+    with pytest.raises(ValueError, match="has been freed"):
+        simulate(sc, fmu_dir, fmus=lent)
+
+
+def test_a_step_hook_stops_a_run_with_its_rows_and_a_time_limit_is_one(fmu_dir):
+    import dataclasses
+    from cosim.engine.fmu import CosimError
+    from cosim.engine.hooks import TimeLimit, TimeLimitExceeded
+    from cosim.engine.master import simulate
+    from system import scenarios
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.3)
+
+    def stop_at_100(k, t):
+        if k == 100:
+            raise CosimError("master", "test stop", t, "stopped by the test", [])
+    with pytest.raises(CosimError, match="stopped by the test") as err:
+        simulate(sc, fmu_dir, step_hook=stop_at_100)
+    assert err.value.result.steps == 100 and len(err.value.result.data) == 101
+    assert err.value.result.data["time"][-1] == pytest.approx(0.1)
+    with pytest.raises(TimeLimitExceeded) as err:
+        simulate(sc, fmu_dir, step_hook=TimeLimit(1e-3))
+    assert 0 < err.value.result.steps < 300 and err.value.limit == 1e-3
+    with pytest.raises(ValueError, match="must be > 0"):
+        TimeLimit(0.0)
+
+
+def test_the_pool_replaces_an_instance_that_refuses_the_reset(fmu_dir, monkeypatch):
+    import dataclasses
+    from cosim.engine.fmu import CosimError
+    from cosim.engine.master import simulate
+    from cosim.sweep.pool import FMUPool
+    from system import scenarios
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.2)
+    fresh = simulate(sc, fmu_dir).data
+    pool = FMUPool(fmu_dir)
+    try:
+        pool.simulate(sc)
+        broken = pool.fmus["controller"]
+        real_call = broken.call
+
+        def refuse_reset(method, *a, **k):
+            if method == "reset":
+                raise CosimError("controller", "reset", None, "refused by the test", [])
+            return real_call(method, *a, **k)
+        monkeypatch.setattr(broken, "call", refuse_reset)
+        again = pool.simulate(sc).data
+        assert pool.replaced == 1 and pool.fmus["controller"] is not broken and not broken._alive
+        assert all(np.array_equal(fresh[n], again[n]) for n in fresh.dtype.names)
+    finally:
+        pool.close()
+
+
 # -- sweeps on Dask ---------------------------------------------------------------------------
 
 def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):
@@ -189,9 +280,29 @@ def test_small_sweep_end_to_end_on_a_local_cluster(fmu_dir, tmp_path):
     assert (low["outcome"] == "fell").all() and (low["t_fall"] < 0.3).all()
     assert (nominal["outcome"] == "levitated").all()
     assert df["worker"].nunique() == 2
-    assert (out / "maps.png").stat().st_size > 10_000
+    from PIL import Image
+    for name in ("maps.png", "tradeoff.png"):          # drawn: a real size, more than a few colours
+        with Image.open(out / name) as im:
+            assert im.width > 300 and len(im.convert("RGB").getcolors(1 << 16) or []) > 20, name
     report = (out / "report.md").read_text()
     assert "![maps](maps.png)" in report and "0.6: 0/2 !" in report
+    # the target table: L 0.6 falls in both modes; at the nominal L zero-power brings the current
+    # back to zero (below 10 mA) with the gap at rest: the target, in bold; semi-zero-power holds
+    # but 0.7 s after the step is still moving (its 0.5 Hz filter: time constant 0.32 s): not bold
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in report.splitlines() if line.startswith("| 0.6 |") or line.startswith("| 1 |")}
+    assert all(c.startswith("falls 0.") for c in rows["0.6"]), rows
+    assert rows["1"][0] == "**holds, i to 0**" and rows["1"][1].startswith("holds, "), rows
+
+
+def test_the_dashboard_address_serves_the_dashboard(scheduler):
+    """bokeh is a dependency: the address the sweep prints answers with Dask's bokeh pages."""
+    import urllib.request
+    from distributed import Client
+    with Client(scheduler) as client:
+        link = client.dashboard_link
+    with urllib.request.urlopen(link, timeout=60) as r:
+        assert r.status == 200 and "bokeh" in r.read().decode().lower(), link
 
 
 def test_a_sweep_row_equals_cosim_run_of_the_same_case(fmu_dir, tmp_path, scheduler):
@@ -250,3 +361,35 @@ def test_a_resumed_sweep_computes_only_the_missing_cases(fmu_dir, tmp_path, sche
         assert after.loc[key, "finished"] == before.loc[key, "finished"]
     s3 = runner.run_sweep(bigger, out, fmu_dir, scheduler=scheduler, progress=False, log=lambda *a: None)
     assert s3.computed == 0 and s3.workers == 0
+
+
+# -- the linear analysis of the envelope (studies/linear_envelope.py) -------------------------
+
+def _linear_envelope():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("linear_envelope", ROOT / "studies" / "linear_envelope.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_linear_analysis_blames_the_observers_coil_model_and_a_retuning_holds():
+    """What studies/README.md says, computed: at L = 0.6 of nominal the nominal loop is unstable in
+    every mode, its state feedback on the true states is not, nor is it with an observer that knows
+    the plant's coil; the re-tuned candidate is stable over the target box's corners in every mode."""
+    import maglev.design
+    before = maglev.design.OBSERVER_SPEEDS
+    le = _linear_envelope()
+    from maglev.controller import MaglevController
+    nominal = MaglevController(le.P)
+    low = le.plant(L=0.6)
+    for mode in (0, 1, 2):
+        assert le.radius(mode, low, nominal) > 1.1, mode
+        assert le.radius(mode, le.P, nominal) < 1.0, mode
+        assert le.state_feedback_radius(mode, low, nominal) < 0.99, mode
+        knows_coil = le.Hybrid(MaglevController(low), nominal)
+        assert le.radius(mode, low, knows_coil) < 1.0, mode
+    corners = [(L, R) for L in (0.6, 1.0, 1.5) for R in (0.7, 1.3)]
+    w = le.worst(le.CANDIDATES["re-tuned"], corners)
+    assert all(w[m][0] < 1.0 for m in (0, 1, 2)), w
+    assert maglev.design.OBSERVER_SPEEDS == before      # restored
