@@ -64,11 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.engine.validation import ScenarioError, unknown_name, validate_scenario
-<<<<<<< HEAD
 from cosim.paper.overrides import SCENARIO_KEYS, apply_overrides, free_inputs
-=======
-from cosim.paper.overrides import SCENARIO_KEYS, apply_overrides, free_inputs as _free_inputs
->>>>>>> h-sweep2
 from system import scenarios as _scenarios
 from system.scenario import Scenario
 from system.wiring import COMPONENTS, fmu_paths
