@@ -45,11 +45,17 @@ the track and shrinks when the magnet rises. F_z is positive downward (away from
 T_alpha and T_beta are positive in the sense of theta and phi. The outputs after doStep(t, h) are
 the plant's values at t + h; none depends on an input within the step.</p>""",
     "MaglevController": """<h2>Timing</h2>
-<p>doStep(t, h) samples the inputs once, at t, runs h / Ts controller samples with them held, and
-outputs voltages that hold over [t, t + h]. Under a Gauss-Seidel master (disturbance, controller,
-plant at each communication point) keep delay_steps = 0; under a Jacobi master (all values
-exchanged, then all FMUs stepped: fmpy.ssp, fmpy's container FMU, many system simulators) set
-delay_steps = 1. The first sample with a measurement starts the observers at the measured gaps.
+<p>doStep(t, h) samples the inputs once, at t, and outputs voltages that hold over [t, t + h]: one
+controller sample per communication step, with the design discretised at h (made when the
+controller first sees h, then kept). It serves steps from Ts / 10 to tau / 10 (also at most 0.01 s
+and 0.5 / fc; 0.1 ms to 5 ms with the defaults); a step outside is refused with fmi2Error naming
+Ts and the steps served, and a step shorter than 1e-6 Ts is a hold (no sample, the voltages
+unchanged). With delay_steps = -1 (auto, the default) the controller finds from the measured coil
+currents whether the host applies its voltages without delay (a Gauss-Seidel master: disturbance,
+controller, plant at each communication point) or one step late (a Jacobi master: all values
+exchanged, then all FMUs stepped: fmpy.ssp, fmpy's container FMU, libcosim), and switches its
+design to match, bumplessly. delay_steps = 0 or 1 fixes that assumption; a setting the
+measurements contradict is logged as a warning. The first sample with a measurement starts the observers at the measured gaps.
 A sample with every gap at or below 0 and no current (unconnected inputs, e.g. a host that starts
 its connections at 0) counts as no measurement yet: the controller holds zero voltage and waits
 for the first real one.</p>""",
