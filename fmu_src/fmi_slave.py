@@ -15,12 +15,13 @@ communication step and write the outputs). Everything else is here:
   a non-finite value refused when it was set) fails exitInitializationMode
   with a log message naming it and its allowed range;
 - input checks: a NaN or infinite input is refused and logged, the last
-  valid value is kept, and the next doStep returns fmi2Discard, so no NaN ever
+  valid value is kept, and the next doStep is refused, so no NaN ever
   reaches the model or an output;
-- a step size that is not a finite positive number, a fixed parameter set
-  after initialisation, any exception from the model, and a step that would
-  give a non-finite output: logged, with fmi2Discard, the state left as it was
-  before the step (a following doStep goes on from there);
+- a step size that is not a finite positive number or that the model does not
+  serve, a fixed parameter set after initialisation, any exception from the
+  model, and a step that would give a non-finite output: logged as an error,
+  the step refused, the state left as it was before the step (a following
+  doStep goes on from there);
 - getFMUstate / setFMUstate of the whole state, the model's internal states
   included (pythonfmu's own saves only the registered variables).
 
@@ -47,40 +48,46 @@ get, get/setFMUstate         yes    yes    yes    yes     yes    (setFMUstate: t
                                                                  state saved)
 ===========================  =====  =====  =====  ======  =====  =====================
 
-"Initialisation failed" is this FMU's own state: pythonfmu cannot return
-fmi2Error from exitInitializationMode, so for the host the call succeeded and
-the FMU is in step complete; every call a host may make there is allowed,
-except doStep, which is refused (fmi2Discard) with the reason of the failure.
-A refused doStep (fmi2Discard) leaves the FMU where it was, in step complete
-(FMI 2.0 would move to stepFailed): the state is that before the step, and a
-master may retry, roll back with setFMUstate or terminate. Getters are allowed
-in every state (pythonfmu answers them from the variables, start values
-before initialisation), so they carry no check: the fast paths stay fast.
+"Initialisation failed" is this FMU's own state: pythonfmu's exitInitializationMode
+cannot fail, so the slave logs the reason as an error and stays here; every
+call a host may make there is allowed, except doStep, which is refused with
+the reason of the failure. A refused doStep leaves the FMU where it was, in
+step complete (FMI 2.0 would move to stepFailed): the state is that before the
+step, and a master may roll back with setFMUstate, change what was wrong and
+step again, or terminate. Getters are allowed in every state (pythonfmu
+answers them from the variables, start values before initialisation), so they
+carry no check: the fast paths stay fast.
 
-What status each case gets. pythonfmu 0.7 turns any Python exception, in
-any FMI call, into fmi2Fatal, and a doStep that returns False into
-fmi2Discard; it has no way to return fmi2Error or fmi2Warning. Worse, its
-handler of an exception releases the slave's Python objects twice, which
-crashes the host later (seen here as a segfault at garbage collection), so
-no call of these FMUs ever lets an exception out. So:
+What status each case gets. pythonfmu 0.7 itself turns any Python exception,
+in any FMI call, into fmi2Fatal (and its handler then releases the slave's
+Python objects twice, which crashes the host later), a doStep that returns
+False into fmi2Discard, and everything else into fmi2OK; with loggingOn false
+it drops every message. So no call of these FMUs ever lets an exception out,
+and the FMI guard that ``build_fmu.guard`` compiles in front of pythonfmu's
+binary gives the host the statuses of the FMI standard: a call during which
+the slave logged an error returns fmi2Error, and errors are logged whatever
+the host's loggingOn. What a host sees through the guard:
 
 =============================================  ==================  ===================
 case                                           the call returns    logged as
 =============================================  ==================  ===================
-NaN/inf input or parameter, setting an output  fmi2OK (refused,    fmi2Warning, naming
-or a fixed parameter after initialisation,     value kept)         the variable (and
-any set after terminate                                            the state)
-the next doStep                                fmi2Discard         fmi2Discard
-bad parameter at exitInitializationMode        fmi2OK (see above)  fmi2Error, naming it
-every doStep after that                        fmi2Discard         fmi2Discard
-doStep in another state than step complete,    fmi2Discard         fmi2Discard
-bad step size, model ValueError, non-finite
-output, overflow
-setupExperiment, enter/exitInitialization-     fmi2OK (ignored)    fmi2Error, naming
-Mode or terminate in a state not allowed                           the call and state
-a model bug (any other exception) in doStep    fmi2Discard         fmi2Error + trace
+NaN/inf input or parameter, setting an output  fmi2Warning         fmi2Warning, naming
+or a fixed parameter after initialisation,     (refused, value     the variable (and
+any set after terminate                        kept)               the state)
+the next doStep                                fmi2Error           fmi2Error
+bad parameter at exitInitializationMode        fmi2Error           fmi2Error, naming it
+every doStep after that                        fmi2Error           fmi2Error
+doStep in another state than step complete,    fmi2Error           fmi2Error
+bad or unserved step size, model ValueError,
+non-finite output, overflow
+setupExperiment, enter/exitInitialization-     fmi2Error (no       fmi2Error, naming
+Mode or terminate in a state not allowed       change)             the call and state
+a model bug (any other exception) in doStep    fmi2Error           fmi2Error + trace
 model warnings (``warn``)                      fmi2OK              fmi2Warning
 =============================================  ==================  ===================
+
+Without the guard (pythonfmu's own binary, as on win64) the same cases return
+fmi2OK or fmi2Discard, with the same messages when the host turned logging on.
 
 An error logged during a call is the call's failure for the project's master
 (``cosim.engine.fmu.CheckedFMU``); another host sees it in its log and at the first
