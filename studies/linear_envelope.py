@@ -108,6 +108,11 @@ class Hybrid:
         self.fb.reset(gap, current)
         self.g_op, self.i_op = self.fb.g_op, self.fb.i_op
 
+    @property
+    def assumed_delay(self) -> int:
+        """The delay the feedback design assumes (``MaglevController.assumed_delay``)."""
+        return self.fb.assumed_delay
+
     def designs(self, mode):
         do, df = self.obs.designs(mode)[0], self.fb.designs(mode)[0]
         return (dataclasses.replace(df, **{k: getattr(do, k) for k in OBSERVER_FIELDS}),)
