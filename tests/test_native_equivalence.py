@@ -9,7 +9,6 @@ all of cosim.paper.experiments on every set (``FMU set`` folders written by buil
 """
 from __future__ import annotations
 
-import os
 
 import numpy as np
 import pytest
@@ -67,9 +66,6 @@ _COLUMNS = [*(f"plant.gap{k}" for k in range(1, 5)), *(f"plant.i{k}" for k in ra
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("NATIVE_EQUIVALENCE_ALL"),
-                    reason="all experiments on every FMU set take about 2 minutes (96 s measured here): "
-                           "set NATIVE_EQUIVALENCE_ALL=1 to run them")
 def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
     from cosim.paper.experiments import EXPERIMENTS
     for name, exp in EXPERIMENTS.items():
