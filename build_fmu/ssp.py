@@ -62,6 +62,36 @@ What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
   ``<instance>_<variable>`` connected to the component, to be driven with
   ``simulate_ssp(..., input={name: f(t)})``; fmpy applies such a value one
   step late and starts it at 0.
+
+What the other hosts do with it (tests/test_hosts.py runs both):
+
+- libcosim (libcosimpy 0.0.6, ``src/cosim/ssp/ssp_parser.cpp``) reads the
+  components, their connectors and their parameter bindings, and takes
+  every ``Connection`` as one between two components: ``startElement`` and
+  ``endElement`` must both be there and name components. A connection from
+  a system connector stops the load ("No such node
+  (<xmlattr>.startElement)"; with ``startElement`` = the system's name: "No
+  component named: 'MaglevSystem'!"), and by its source so would a nested
+  system (every element needs a ``source``). Its runs of this file equal
+  the master's Jacobi run to the bit.
+- fmu-manipulation-toolbox 2.0's ``fmucontainer`` (``assembly.py``,
+  ``SSDParser``) reads only ``System``, ``Component`` and ``Connection``:
+  no parameter binding, no start value, no unit; its automatic exposure of
+  unconnected inputs is switched off for an SSP (``auto_input=False``). An
+  input of an embedded FMU counts as connected only if a link or a
+  container input feeds it (``container/builder.py``; a start value does
+  not count), and a container input is what a connection from a system
+  connector makes. No component has an output to link to
+  ``controller.z_ref`` or ``controller.mode``, so the only way to feed them
+  is the very connection libcosim refuses: the toolbox reports those two
+  inputs as not connected (errors). The container it makes passes
+  ``fmutool -check`` and runs; the two inputs keep the controller's start
+  values (z_ref = 5.49 mm, mode 0 = gap-length, not the demo's
+  semi-zero-power) and, run with fmpy, the magnet holds its gaps at
+  5.49 mm. Two of its warnings come whatever the file holds: the SSP reader
+  is "ALPHA stage" (logged on every SSP) and the plant-controller loop is
+  initialised without the loop's values (logged for any loop of links). It
+  also warns of every output no connection reads.
 """
 from __future__ import annotations
 

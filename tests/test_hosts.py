@@ -183,7 +183,9 @@ def test_fmucontainer_reads_the_ssp_into_an_fmu_that_passes_the_check(fmu_dir, t
     """fmucontainer (its SSP reader is 'alpha') makes a container of the SSP's three FMUs and
     connections; that FMU passes ``fmutool -check``. The reader takes no parameter bindings and
     reports the two inputs that the SSP sets through them (controller.z_ref, controller.mode) as
-    not connected - the only errors it reports."""
+    not connected - the only errors it reports. It would take them from system connectors, but a
+    connection from a system connector stops libcosim's SSP loader (build_fmu/ssp.py says what
+    each host reads), so the SSP keeps the bindings and these two errors stay."""
     shutil.copy2(fmu_dir / SSP_NAME, tmp_path / SSP_NAME)
     exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
     proc = subprocess.run([exe, "-container", f"{SSP_NAME}:0.001", "-fmu-directory", str(tmp_path)],
