@@ -16,6 +16,11 @@ of its own name:
    design assumes (``_repredict``, ``_retime``: bumpless), with an explicit
    0 or 1 it is reported (``drain_events``); ``_retime`` also changes to the
    designs of the host's step when it changes;
+2c. ``_identify_coil`` (``maglev.coil.CoilEstimator``, with ``adapt_coil``):
+   each coil's L and R from its flux balance; when the identified coil
+   differs from the one the designs are made for by more than 10 %, the
+   controller's model takes it (``_adopt_coil``: designs, operating-point
+   voltage, current limiter; bumpless);
 3. ``_start``: on the first measurement, the observers start at it;
 4. ``_correct``: each degree of freedom's observer (Luenberger, or the
    disturbance observer of eq. 22) is corrected with the measured lift and
@@ -74,17 +79,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+import dataclasses
 from dataclasses import dataclass, field
 from functools import lru_cache
 from operator import mul
 
+from . import coil as coil_id
 from . import geometry, timing
 from .design import VOLTAGE_DISTURBANCE, DofDesign, design_dof, dof_model
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .metadata import refuse_unknown
 from .parameters import (CONTROLLER_PARAMETERS, GAP_TRACK, MAGNET_PARAMETERS,
                          MagnetParameters, default_i_min)
-from .sensors import GapSensorMonitor
+from .sensors import NONE, GapSensorMonitor
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
 CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
@@ -140,7 +147,7 @@ _DEFAULT = CONTROLLER_PARAMETERS.defaults()
 #: sensors' range, a pair, is checked after them).
 _CHECKED = ("Ts", "tau", "fc", "e_max", "delay_steps", "i_min", "i_max", "z_min", "z_max")
 #: FMU parameters whose ``ControllerConfig`` field has another name (and is a bool).
-_FLAGS = {"observer": "disturbance_observer", "integral": "integral"}
+_FLAGS = {"observer": "disturbance_observer", "integral": "integral", "adapt_coil": "adapt_coil"}
 
 
 @dataclass(frozen=True)
@@ -174,6 +181,10 @@ class ControllerConfig:
     integral : bool
         Gap-length control with the integral of the gap deviation (default)
         or with the preliminary gain of eq. (17) only (Fig. 6 (a)).
+    adapt_coil : bool
+        Identify the coils' L and R while running and design for them when
+        they differ from ``params``' by more than 10 % (default;
+        ``maglev.coil``), or keep ``params``' throughout.
     z_min, z_max : float
         Range of the gap command [m]; the semi-zero-power command is kept in it.
     i_min, i_max : float
@@ -197,6 +208,7 @@ class ControllerConfig:
     delay_steps: int = _DEFAULT["delay_steps"]
     disturbance_observer: bool = bool(_DEFAULT["observer"])
     integral: bool = bool(_DEFAULT["integral"])
+    adapt_coil: bool = bool(_DEFAULT["adapt_coil"])
     z_min: float = _DEFAULT["z_min"]
     z_max: float = _DEFAULT["z_max"]
     i_min: float | None = None
@@ -226,6 +238,7 @@ class ControllerConfig:
         object.__setattr__(self, "delay_steps", int(self.delay_steps))
         object.__setattr__(self, "disturbance_observer", bool(self.disturbance_observer))
         object.__setattr__(self, "integral", bool(self.integral))
+        object.__setattr__(self, "adapt_coil", bool(self.adapt_coil))
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, float]) -> "ControllerConfig":
@@ -278,6 +291,13 @@ class ControllerConfig:
     def initial_delay(self) -> int:
         """The delay the design assumes at the start: delay_steps, or 0 for auto."""
         return 0 if self.delay_steps == timing.AUTO else self.delay_steps
+
+    def with_coil(self, coil: tuple[float, float]) -> "ControllerConfig":
+        """This configuration with its nominal plant's L and R times ``coil`` = (L, R) factors [-]."""
+        if coil == (1.0, 1.0):
+            return self
+        p = self.params
+        return dataclasses.replace(self, params=p.with_(L=p.L * coil[0], R=p.R * coil[1]))
 
 
 def lpf_coefficient(fc: float, Ts: float) -> float:
@@ -361,6 +381,9 @@ class ControllerState:
         Delay the present designs assume (0 or 1).
     h_last : float
         The communication step of the last sample [s]: the time to this one.
+    coil : tuple of 2 float
+        The coils' (L, R) the designs are made for, as factors of the
+        configuration's nominal plant (``maglev.coil``; (1, 1) until adopted).
     """
 
     started: bool
@@ -378,12 +401,13 @@ class ControllerState:
     period: float
     delay: int
     h_last: float
+    coil: tuple = (1.0, 1.0)
 
     def copy(self) -> "ControllerState":
         """An exact, independent copy (the values are immutable)."""
         return ControllerState(self.started, self.mode, self.cell, self.sched, self.xbar,
                                self.xhat, self.uI, self.e_prev, self.Flpf, self.z_star, self.Fd,
-                               self.out, self.period, self.delay, self.h_last)
+                               self.out, self.period, self.delay, self.h_last, self.coil)
 
 
 def awaiting_measurement(gaps, currents) -> bool:
@@ -424,16 +448,17 @@ class MaglevController:
             config = ControllerConfig(params=config or MagnetParameters(), **settings)
         self.config = c = config
         p = c.params
-        a = p.L / CURRENT_LIMIT_TAU
-        self._limit_line = (p.R - a, a * c.i_min, a * c.i_max)
         self._served = c.served_steps
         self._rates = {}
         self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
                                         i_min=c.i_min, i_max=c.i_max)
         #: Which voltage the coils respond to (``maglev.timing.DelayEstimator``).
         self.timing = timing.DelayEstimator(p)
+        #: The coils' L and R from the data (``maglev.coil.CoilEstimator``).
+        self.coil = coil_id.CoilEstimator(p)
         #: Messages of the timing check since the last ``drain_events``.
         self.events: list[str] = []
+        self._models = {}
         self.reset()
 
     @classmethod
@@ -458,6 +483,11 @@ class MaglevController:
         return self.state.period
 
     @property
+    def model(self) -> ControllerConfig:
+        """The configuration the designs are made for: ``config`` with the coil adopted."""
+        return self._model
+
+    @property
     def assumed_delay(self) -> int:
         """Delay the present designs assume: 0 or 1 (delay_steps, or auto's present decision)."""
         return self.state.delay
@@ -478,21 +508,24 @@ class MaglevController:
             xbar=(xbar_z, zeros, zeros), xhat=(xbar_z, zeros, zeros),
             uI=(0.0, 0.0, 0.0), e_prev=(R * current, 0.0, 0.0), Flpf=(0.0, 0.0, 0.0),
             z_star=gap, Fd=0.0, out=(R * current,) * 4, period=c.Ts, delay=c.initial_delay,
-            h_last=c.Ts)
+            h_last=c.Ts, coil=(1.0, 1.0))
         self.timing.reset()
-        self._sync_designs()
+        self.coil.reset()
+        self._set_model()
 
     def get_state(self):
         """The whole internal state (an exact, independent copy), for a rollback."""
-        return self.state.copy(), self.sensors.get_state(), self.timing.get_state()
+        return (self.state.copy(), self.sensors.get_state(), self.timing.get_state(),
+                self.coil.get_state())
 
     def set_state(self, state) -> None:
         """Restore what ``get_state`` returned (copying it: it may be restored again)."""
-        own, sensors, timing_state = state
+        own, sensors, timing_state, coil_state = state
         self.state = own.copy()
         self.sensors.set_state(sensors)
         self.timing.set_state(timing_state)
-        self._sync_designs()
+        self.coil.set_state(coil_state)
+        self._set_model()
 
     def drain_events(self) -> list[str]:
         """The sensor monitor's and the timing check's messages since the last call."""
@@ -501,10 +534,22 @@ class MaglevController:
         return ev
 
     # -- scheduling -------------------------------------------------------------------------
+    def _set_model(self) -> None:
+        """The configuration of the coil adopted (``state.coil``): designs, limiter, operating point."""
+        coil = self.state.coil
+        m = self._models.get(coil)
+        if m is None:
+            m = self._models[coil] = self.config.with_coil(coil)
+        self._model = m
+        p = m.params
+        a = p.L / CURRENT_LIMIT_TAU
+        self._limit_line = (p.R - a, a * m.i_min, a * m.i_max)
+        self._sync_designs()
+
     def _sync_designs(self):
         """The operating point of the present cell; its designs are made on first use."""
         self.g_op, self.i_op = cell_centre(self.state.cell)
-        self.e_op = (self.config.params.R * self.i_op, 0.0, 0.0)
+        self.e_op = (self._model.params.R * self.i_op, 0.0, 0.0)
         self._gop3, self._iop3 = (self.g_op, 0.0, 0.0), (self.i_op, 0.0, 0.0)
         self._designs = {}
         self._set_rates(self.state.period)
@@ -523,7 +568,7 @@ class MaglevController:
         d = self._designs.get(mode)
         if d is None:
             st = self.state
-            d = self._designs[mode] = cell_designs(self.config, st.cell, design_law(mode),
+            d = self._designs[mode] = cell_designs(self._model, st.cell, design_law(mode),
                                                    st.period, st.delay)
         return d
 
@@ -581,6 +626,7 @@ class MaglevController:
         if self.config.delay_steps == timing.AUTO:
             est.switched()
             self._repredict(other)
+            self.coil.reset()       # its data paired the currents with the other voltage
             return other
         if est.count == timing.PERSISTENCE:     # once, when the contradiction is found
             said = ("the sample before the last (one sample of delay: a Jacobi master)" if other
@@ -590,6 +636,49 @@ class MaglevController:
                 f"informative samples in a row, but delay_steps = {st.delay}; the magnet may be "
                 f"lost: set delay_steps = {other}, or -1 (auto) to follow the host")
         return st.delay
+
+    def _identify_coil(self, gaps, currents) -> None:
+        """Stage 2c: the coils' L and R from the data; the designs follow a coil 10 % away."""
+        st, est, t = self.state, self.coil, self.timing
+        if self.sensors.fault != NONE:
+            # a reconstructed gap carries its sensor's fault into the flux balance
+            est.prev = None
+            return
+        acting = t.e2 if st.delay else t.e1
+        est.observe(gaps, currents, st.h_last, acting, t.e1, t.e2)
+        if st.mode is None or t.favour != st.delay:
+            # only once the data say the voltage paired with the currents is the one that acted
+            return
+        found = est.estimate()
+        if found is None:
+            return
+        L, R = found
+        if coil_id.differs(L, st.coil[0]) or coil_id.differs(R, st.coil[1]):
+            self._adopt_coil((coil_id.quantise(L), coil_id.quantise(R)), (L, R))
+
+    def _adopt_coil(self, coil, found) -> None:
+        """Designs for the coil ``coil`` = (L, R) factors [-]; the law carried over (velocity form).
+
+        As on a change of cell (``_reschedule``): uI moves so that the new law,
+        with the last estimates, gives the voltage just applied.
+        """
+        st = self.state
+        if coil == st.coil:
+            return
+        old = self.designs(st.mode)
+        old_fb = [self._feedback(old[j], j, st.xhat[j]) for j in range(3)]
+        old_eop = self.e_op
+        st.coil = coil
+        self._set_model()
+        new = self.designs(st.mode)
+        st.uI = tuple(st.uI[j] + self._feedback(new[j], j, st.xhat[j]) - old_fb[j]
+                      + old_eop[j] - self.e_op[j] for j in range(3))
+        p = self.config.params
+        self.events.append(
+            f"coil: the measurements give L = {1e3 * p.L * found[0]:.4g} mH and R = "
+            f"{p.R * found[1]:.4g} ohm ({found[0]:.3g} and {found[1]:.3g} of the nominal "
+            f"{1e3 * p.L:.4g} mH, {p.R:.4g} ohm): the designs are now made for "
+            f"{coil[0]:.4g} and {coil[1]:.4g} of them")
 
     def _feedback(self, D, j, xh):
         """Proportional part F x of degree of freedom j with design D [V]."""
@@ -681,6 +770,8 @@ class MaglevController:
             self._start(gv, iv)                                                # stage 3
         delay = self._check_timing(gaps, currents)                             # stage 2b
         self._retime(period, delay)
+        if self.config.adapt_coil:
+            self._identify_coil(gaps, currents)                                # stage 2c
         bumpless = self.state.mode != mode     # includes the first sample: start bumpless
         designs = self.designs(mode)
         xhat = self._correct(designs, gv, iv)                                  # stage 4

@@ -168,10 +168,11 @@ def test_state_holds_only_immutable_values_so_its_copy_is_exact():
     from dataclasses import fields
     c = MaglevController()
     run(0.3, controller=c, mode=2, disturbance=disturbance(F_step=5.0, load_mass=0.4, load_x=-P.d))
-    own, _, timing_state = c.get_state()
+    own, _, timing_state, coil_state = c.get_state()
     for f in fields(own):
         assert _immutable(getattr(own, f.name)), f"ControllerState.{f.name} = {getattr(own, f.name)!r}"
     assert _immutable(timing_state), f"DelayEstimator state {timing_state!r}"
+    assert _immutable(coil_state), f"CoilEstimator state {coil_state!r}"
     assert own == c.state and own is not c.state
 
 
