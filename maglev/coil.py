@@ -31,7 +31,9 @@ counted only when its voltage moved (``maglev.timing.EXCITATION``: at rest the
 data are collinear and an estimate drifts). The estimate is taken once every
 coil's data hold ``INFORMATION`` (sum of squared voltages [V^2] and of squared
 currents [A^2]): then the fixed ``RIDGE`` biases it by less than 1e-7.
-L / L_nominal is the mean of the coils' 1 / kappa, R the mean of rho / kappa.
+L / L_nominal is the mean of the coils' 1 / kappa, R the mean of rho / kappa, taken only
+when the four agree within ``AGREEMENT`` (one design serves the four coils; a coil
+that disagrees is a gap sensor's fault not found yet, or coils that differ).
 
 Measured (plain closed loop, the robustness study's scenario: 20 N step at
 0.5 s, 3 s, fc = 0.5 Hz; prototype of this module): every case of plant L 0.6,
@@ -58,6 +60,8 @@ INFORMATION = 1e-2
 ADAPT_TOLERANCE = 0.1
 #: Identified factors are rounded to whole steps of this ratio (2.5 %): designs are reused.
 FACTOR_STEP = 1.025
+#: The four coils' factors must agree within this part before they are taken [-].
+AGREEMENT = 0.1
 #: Identified factors outside this range of the nominal value are taken for bad data [-].
 FACTOR_RANGE = (0.4, 2.5)
 
@@ -166,18 +170,23 @@ class CoilEstimator:
         """(L, R) of the coils as factors of the nominal [-], or None before ``informed``.
 
         None too when a coil's regression gives a kappa or rho that is not positive and finite,
-        or factors outside ``FACTOR_RANGE``: data that no coil of this magnet explains.
+        or factors outside ``FACTOR_RANGE``: data that no coil of this magnet explains; and
+        None while the four coils disagree by more than ``AGREEMENT`` (a gap sensor's fault
+        that the monitor has not found yet corrupts its coil's balance: measured, a sensor
+        stuck at the gap it read, 0.3 s before the magnet moves and the monitor sees it).
         """
         if not self.informed:
             return None
-        inv_kappa = rho_kappa = 0.0
+        Ls, Rs = [], []
         for s, b in zip(self.S, self.q):
             kappa, rho, _ = _solve3(s, b)
             if not (kappa > 0.0 and rho > 0.0 and math.isfinite(kappa) and math.isfinite(rho)):
                 return None
-            inv_kappa += 1.0 / kappa
-            rho_kappa += rho / kappa
-        L, R = inv_kappa / 4.0, rho_kappa / (4.0 * self.R0)
+            Ls.append(1.0 / kappa)
+            Rs.append(rho / kappa / self.R0)
+        if max(Ls) > (1.0 + AGREEMENT) * min(Ls) or max(Rs) > (1.0 + AGREEMENT) * min(Rs):
+            return None
+        L, R = sum(Ls) / 4.0, sum(Rs) / 4.0
         lo, hi = FACTOR_RANGE
         if not (lo <= L <= hi and lo <= R <= hi):
             return None
