@@ -1,0 +1,113 @@
+"""The coil identification and adaptation (maglev.coil, the controller's adapt_coil).
+
+Plain models (``maglev.closed_loop``), the robustness study's scenario: a 20 N step force at
+0.5 s, fc = 0.5 Hz. What the physics and issue 12 demand:
+
+- the identified L and R are the plant's, within one rounding step (2.5 %), under a
+  Gauss-Seidel and a Jacobi master (delay auto);
+- at the corners of issue 12's coil box (L 0.6 .. 1.5 x R 0.7 .. 1.3 of Table 1's) the
+  controller with adapt_coil holds the magnet and brings the current back to zero in
+  zero-power control, where the nominal design does not (the same case with adapt_coil off
+  touches the track or oscillates: the adaptation is what meets the target);
+- on Table 1's plant nothing is adopted and the run equals the non-adaptive one to the bit;
+- the state with an adopted coil is copied exactly;
+- ``_solve3`` solves the ridge-regularised system as numpy does.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.paper.experiments import Tolerances
+from maglev import coil
+from maglev.closed_loop import run
+from maglev.controller import MaglevController
+from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
+from maglev.parameters import MagnetParameters
+from maglev.plant import MaglevPlant
+from maglev.timing import GAUSS_SEIDEL, JACOBI
+
+P = MagnetParameters()
+F = 20.0
+
+
+def _run(L, R, mode, adapt=True, order=GAUSS_SEIDEL, seconds=3.0):
+    c = MaglevController(P, fc=0.5, adapt_coil=adapt)
+    d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
+    plant = MaglevPlant(P.with_(L=P.L * L, R=P.R * R))
+    return run(seconds, plant=plant, controller=c, disturbance=d, mode=mode, order=order), c
+
+
+@pytest.mark.parametrize("order", [GAUSS_SEIDEL, JACOBI])
+@pytest.mark.parametrize("L, R", [(0.6, 0.7), (0.8, 1.0), (1.0, 1.3), (1.5, 1.3)])
+def test_the_identified_coil_is_the_plants_within_one_rounding_step(L, R, order):
+    _, c = _run(L, R, ZERO_POWER, order=order, seconds=1.0)
+    got = c.state.coil
+    step = math.log(coil.FACTOR_STEP)
+    assert abs(math.log(got[0] / L)) <= step and abs(math.log(got[1] / R)) <= step, got
+    events = [e for e in c.drain_events() if e.startswith("coil:")]
+    assert events
+    # "coil: the measurements give L = 3.63 mH and R = 0.385 ohm (...)"
+    words = events[-1].split()
+    L_said, R_said = float(words[words.index("L") + 2]), float(words[words.index("R") + 2])
+    # what was measured when the designs changed: within 5 % (measured: 2.5 % at most)
+    assert L_said == pytest.approx(1e3 * P.L * L, rel=0.05)
+    assert R_said == pytest.approx(P.R * R, rel=0.05)
+    assert c.assumed_delay == (1 if order == JACOBI else 0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("L, R", [(0.6, 0.7), (0.6, 1.3), (1.5, 0.7), (1.5, 1.3)])
+def test_at_the_corners_of_the_coil_box_zero_power_holds_and_the_current_returns_to_zero(L, R):
+    def meets_target(r):
+        end = r["time"] > 2.5
+        i_z = np.abs((r["i1"] + r["i2"] + r["i3"] + r["i4"])[end] / 4).max()
+        return (r["contact"].max() == 0 and i_z < Tolerances.of(P, F).i_tol
+                and np.ptp(r["z"][end]) < 10e-6)     # the study's "at rest": < 10 um p-p
+
+    r, c = _run(L, R, ZERO_POWER)
+    assert meets_target(r)
+    # without the adaptation the nominal design falls or oscillates here
+    r0, _ = _run(L, R, ZERO_POWER, adapt=False)
+    assert not meets_target(r0)
+
+
+@pytest.mark.parametrize("mode", [GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER])
+def test_on_table_1s_plant_nothing_is_adopted_and_the_run_is_the_non_adaptive_one(mode):
+    a, ca = _run(1.0, 1.0, mode, seconds=1.5)
+    b, _ = _run(1.0, 1.0, mode, adapt=False, seconds=1.5)
+    assert ca.state.coil == (1.0, 1.0)
+    assert np.array_equal(a["z"], b["z"]) and np.array_equal(a["e1"], b["e1"])
+
+
+def test_the_state_with_an_adopted_coil_is_copied_exactly():
+    c = MaglevController(P, adapt_coil=True)
+    plant = MaglevPlant(P.with_(L=P.L * 0.7))
+    run(0.3, plant=plant, controller=c, mode=ZERO_POWER)
+    assert c.state.coil != (1.0, 1.0)
+    saved, plant_x = c.get_state(), list(plant.x)
+    a = run(0.2, plant=plant, controller=c, mode=ZERO_POWER)
+    fresh = MaglevController(P, adapt_coil=True)
+    fresh.set_state(saved)
+    plant.x = plant_x
+    b = run(0.2, plant=plant, controller=fresh, mode=ZERO_POWER)
+    assert np.array_equal(a["e1"], b["e1"]) and fresh.state.coil == c.state.coil
+
+
+def test_solve3_is_numpys_solve_of_the_ridged_system():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        X = rng.standard_normal((20, 3)) * rng.uniform(0.01, 10.0, 3)
+        A, b = X.T @ X, rng.standard_normal(3)
+        S = (A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2])
+        want = np.linalg.solve(A + coil.RIDGE * np.eye(3), b)
+        assert np.allclose(coil._solve3(S, tuple(b)), want, rtol=1e-9, atol=0.0)
+
+
+def test_quantise_and_differs():
+    assert coil.quantise(1.0) == 1.0
+    assert abs(math.log(coil.quantise(0.6) / 0.6)) <= math.log(coil.FACTOR_STEP) / 2
+    assert coil.differs(1.0, 1.11) and not coil.differs(1.0, 1.09)
