@@ -34,6 +34,11 @@ _SHIM = r"""
 size_t mgl_test_controller_size(void) { return sizeof(MglController); }
 size_t mgl_test_params_size(void) { return sizeof(MglControllerParams); }
 size_t mgl_test_design_size(void) { return sizeof(MglDofDesign); }
+void mgl_test_controller_coil(const MglController *c, double out[2])
+{
+    out[0] = c->coil[0];
+    out[1] = c->coil[1];
+}
 """
 
 
@@ -87,7 +92,7 @@ class PlantParams(C.Structure):
 class ControllerParams(C.Structure):
     _fields_ = [("Ts", C.c_double), ("tau", C.c_double), ("fc", C.c_double), ("e_max", C.c_double),
                 ("delay_steps", C.c_int), ("observer", C.c_int), ("integral", C.c_int),
-                ("z_min", C.c_double), ("z_max", C.c_double), ("i_min", C.c_double),
+                ("adapt_coil", C.c_int), ("z_min", C.c_double), ("z_max", C.c_double), ("i_min", C.c_double),
                 ("i_max", C.c_double), ("gap_sensor_min", C.c_double),
                 ("gap_sensor_max", C.c_double), ("nominal", PlantParams)]
 
@@ -129,6 +134,7 @@ class Library:
             "mgl_test_controller_size": (S, []),
             "mgl_test_params_size": (S, []),
             "mgl_test_design_size": (S, []),
+            "mgl_test_controller_coil": (None, [P, P]),
         }
         for name, (res, args) in sig.items():
             f = getattr(lib, name)
@@ -148,7 +154,7 @@ def _params(lib: Library, params=None, **kw) -> ControllerParams:
     for k, v in kw.items():
         if k == "disturbance_observer":
             k, v = "observer", int(bool(v))
-        elif k == "integral":
+        elif k in ("integral", "adapt_coil"):
             v = int(bool(v))
         setattr(p, k, v)
     return p
@@ -202,6 +208,13 @@ class CController:
     def set_state(self, state: bytes) -> None:
         C.memmove(self._buf, state, len(state))
         self._lib.lib.mgl_controller_outputs(self._buf, C.byref(self._out))
+
+    @property
+    def coil(self) -> tuple[float, float]:
+        """The adopted coil's (L, R) as factors of the nominal [-] (``ControllerState.coil``)."""
+        out = (C.c_double * 2)()
+        self._lib.lib.mgl_test_controller_coil(self._buf, out)
+        return (out[0], out[1])
 
     def drain_events(self) -> list[str]:
         ev = []

@@ -29,6 +29,7 @@ void mgl_controller_default_params(MglControllerParams *p)
     p->delay_steps = MGL_DELAY_AUTO;
     p->observer = 1;
     p->integral = 1;
+    p->adapt_coil = 0;
     p->z_min = 4e-3;
     p->z_max = 10e-3;
     p->i_min = -0.8 * p->nominal.E_PM / p->nominal.N;
@@ -55,10 +56,29 @@ static void sync_designs(MglController *c)
 {
     c->g_op = c->cell[0] * MGL_CELL_GAP;
     c->i_op = c->cell[1] * MGL_CELL_CURRENT;
-    c->e_op[0] = c->p.nominal.R * c->i_op;
+    c->e_op[0] = c->model.R * c->i_op;
     c->e_op[1] = 0.0;
     c->e_op[2] = 0.0;
     c->design_valid[0] = c->design_valid[1] = 0;
+}
+
+/* The model of the coil adopted (c->coil): the designs, the current limiter, the operating point
+ * (MaglevController._set_model; the L and R of ControllerConfig.with_coil's
+ * dataclasses.replace(params, L=p.L * coil[0], R=p.R * coil[1])). */
+static void set_model(MglController *c)
+{
+    const MglPlantParams *n = &c->p.nominal;
+    double a;
+    c->model = *n;
+    if (!(c->coil[0] == 1.0 && c->coil[1] == 1.0)) {
+        c->model.L = n->L * c->coil[0];
+        c->model.R = n->R * c->coil[1];
+    }
+    a = c->model.L / MGL_CURRENT_LIMIT_TAU;
+    c->limit[0] = c->model.R - a;
+    c->limit[1] = a * c->p.i_min;
+    c->limit[2] = a * c->p.i_max;
+    sync_designs(c);
 }
 
 /* The three degrees of freedom's designs for mode in the present cell (computed on first use). */
@@ -70,7 +90,7 @@ static const MglDofDesign *designs(MglController *c, int mode, char *msg, size_t
         int integral = p->integral || mode == MGL_ZERO_POWER, j;
         MglDofModel md[3];
         for (j = 0; j < 3; j++) {
-            mgl_dof_model(&p->nominal, j, c->g_op, c->i_op, &md[j]);
+            mgl_dof_model(&c->model, j, c->g_op, c->i_op, &md[j]);
             /* the tilts share their design when their models are equal (as the Python's cache) */
             if (j == 2 && memcmp(&md[2], &md[1], sizeof md[1]) == 0) {
                 c->design[kind][2] = c->design[kind][1];
@@ -203,10 +223,73 @@ static int check_timing(MglController *c, const double gaps[4], const double cur
     if (c->p.delay_steps == MGL_DELAY_AUTO) {
         c->timing.count = 0;
         if (repredict(c, 1 - c->delay, msg, len)) return 1;
+        /* its data paired the currents with the other voltage */
+        mgl_coil_estimator_reset(&c->coil_est);
         *delay = 1 - c->delay;
     } else if (c->timing.count == MGL_PERSISTENCE) {
         c->timing_event = 1 + c->delay;
     }
+    return 0;
+}
+
+/* ---- the coils' L and R ----------------------------------------------------------------------- */
+
+/* Designs for the coil (cL, cR) factors [-], found (fL, fR), the law carried over in velocity
+ * form as on a change of cell (MaglevController._adopt_coil). */
+static int adopt_coil(MglController *c, double cL, double cR, double fL, double fR, char *msg,
+                      size_t len)
+{
+    double old_fb[3], old_eop[3], old_coil[2];
+    const MglDofDesign *D;
+    int j;
+    if (cL == c->coil[0] && cR == c->coil[1]) return 0;
+    D = designs(c, c->mode, msg, len);
+    if (!D) return 1;
+    for (j = 0; j < 3; j++) old_fb[j] = feedback(c, &D[j], j, c->xhat[j]);
+    memcpy(old_eop, c->e_op, sizeof old_eop);
+    old_coil[0] = c->coil[0];
+    old_coil[1] = c->coil[1];
+    c->coil[0] = cL;
+    c->coil[1] = cR;
+    set_model(c);
+    D = designs(c, c->mode, msg, len);
+    if (!D) {   /* keep the old coil: its designs are recomputed on the next sample */
+        c->coil[0] = old_coil[0];
+        c->coil[1] = old_coil[1];
+        set_model(c);
+        return 1;
+    }
+    for (j = 0; j < 3; j++)
+        c->uI[j] = c->uI[j] + feedback(c, &D[j], j, c->xhat[j]) - old_fb[j] + old_eop[j] - c->e_op[j];
+    if (c->n_coil_events < MGL_COIL_EVENTS) {
+        double *ev = c->coil_event[c->n_coil_events++];
+        ev[0] = fL;
+        ev[1] = fR;
+        ev[2] = cL;
+        ev[3] = cR;
+    }
+    return 0;
+}
+
+/* Stage 2c: the coils' L and R from the data; the designs follow a coil 10 % away
+ * (MaglevController._identify_coil). gaps: as the sensor monitor passed them. */
+static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
+                         char *msg, size_t len)
+{
+    const MglDelayEstimator *t = &c->timing;
+    const double *e1 = t->n_out >= 1 ? t->e1 : NULL, *e2 = t->n_out >= 2 ? t->e2 : NULL;
+    double L, R;
+    if (c->sensors.fault != MGL_FAULT_NONE) {
+        /* a reconstructed gap carries its sensor's fault into the flux balance */
+        c->coil_est.has_prev = 0;
+        return 0;
+    }
+    mgl_coil_estimator_observe(&c->coil_est, gaps, currents, c->h_last, c->delay ? e2 : e1, e1, e2);
+    /* only once the data say the voltage paired with the currents is the one that acted */
+    if (c->mode < 0 || t->favour != c->delay) return 0;
+    if (!mgl_coil_estimator_estimate(&c->coil_est, &L, &R)) return 0;
+    if (mgl_coil_differs(L, c->coil[0]) || mgl_coil_differs(R, c->coil[1]))
+        return adopt_coil(c, mgl_coil_quantise(L), mgl_coil_quantise(R), L, R, msg, len);
     return 0;
 }
 
@@ -217,7 +300,8 @@ static void reset(MglController *c, double gap, double current)
 {
     int j, k;
     cell_of(c, gap, current, c->cell);
-    sync_designs(c);
+    c->coil[0] = c->coil[1] = 1.0;
+    set_model(c);
     for (j = 0; j < 3; j++)
         for (k = 0; k < MGL_NO_MAX; k++) c->xbar[j][k] = 0.0;
     c->xbar[0][0] = c->g_op - gap;
@@ -241,6 +325,7 @@ static void reset(MglController *c, double gap, double current)
     c->delay = c->p.delay_steps == MGL_DELAY_AUTO ? 0 : c->p.delay_steps;
     c->h_last = c->p.Ts;
     mgl_delay_estimator_reset(&c->timing);
+    mgl_coil_estimator_reset(&c->coil_est);
     set_rates(c, c->period);
 }
 
@@ -248,7 +333,7 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
 {
     MglControllerParams p = *p_in;
     const MglPlantParams *n = &p.nominal;
-    double flux_reversal, a;
+    double flux_reversal;
     if (msg && len) msg[0] = '\0';
     /* in the order the pythonfmu controller checks them */
     if (p.observer != 0 && p.observer != 1) {
@@ -259,6 +344,12 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     if (p.integral != 0 && p.integral != 1) {
         if (msg && len)
             snprintf(msg, len, "parameter integral = %d is out of range: allowed 0 or 1", p.integral);
+        return 1;
+    }
+    if (p.adapt_coil != 0 && p.adapt_coil != 1) {
+        if (msg && len)
+            snprintf(msg, len, "parameter adapt_coil = %d is out of range: allowed 0 or 1",
+                     p.adapt_coil);
         return 1;
     }
     if (mgl_plant_params_validate(n, msg, len)) return 1;
@@ -290,10 +381,8 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     c->p = p;
     mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
     mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N);
-    a = n->L / MGL_CURRENT_LIMIT_TAU;
-    c->limit[0] = n->R - a;
-    c->limit[1] = a * p.i_min;
-    c->limit[2] = a * p.i_max;
+    /* the estimator's factors are of the nominal plant (its flux_constant), whatever is adopted */
+    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R);
     c->no = p.observer ? (MGL_VOLTAGE_DISTURBANCE ? 5 : 4) : 3;
     if (mgl_sensors_init(&c->sensors, p.Ts, p.gap_sensor_min, p.gap_sensor_max, p.i_min, p.i_max,
                          msg, len))
@@ -345,6 +434,7 @@ static int sample_at(MglController *c, const double gaps_in[4], const double cur
     }
     if (check_timing(c, gaps, currents, &delay, msg, len)) return 1;   /* stage 2b */
     if (retime(c, period, delay, msg, len)) return 1;
+    if (p->adapt_coil && identify_coil(c, gaps, currents, msg, len)) return 1;   /* stage 2c */
     changed = c->mode != mode;   /* includes the first sample: start bumpless */
     Ds = designs(c, mode, msg, len);
     if (!Ds) return 1;
@@ -491,7 +581,23 @@ int mgl_controller_next_event(MglController *c, char *msg, size_t len)
 {
     int delay;
     if (mgl_sensors_next_event(&c->sensors, msg, len)) return 1;
-    if (!c->timing_event) return 0;
+    if (!c->timing_event) {
+        const MglPlantParams *n = &c->p.nominal;
+        const double *ev;
+        int k;
+        if (!c->n_coil_events) return 0;
+        ev = c->coil_event[0];
+        /* %.4g and %.3g: Python's f-string formats of the same names */
+        if (msg && len)
+            snprintf(msg, len, "coil: the measurements give L = %.4g mH and R = %.4g ohm (%.3g and "
+                     "%.3g of the nominal %.4g mH, %.4g ohm): the designs are now made for %.4g "
+                     "and %.4g of them", 1e3 * n->L * ev[0], n->R * ev[1], ev[0], ev[1],
+                     1e3 * n->L, n->R, ev[2], ev[3]);
+        c->n_coil_events--;
+        for (k = 0; k < c->n_coil_events; k++)
+            memcpy(c->coil_event[k], c->coil_event[k + 1], sizeof c->coil_event[k]);
+        return 1;
+    }
     delay = c->timing_event - 1;
     c->timing_event = 0;
     if (msg && len)

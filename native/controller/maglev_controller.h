@@ -6,9 +6,11 @@
  * (gap, current) cells with hysteresis and a velocity-form carry-over, bumpless mode switching,
  * the current limiter with back-calculation, the wait for a first measurement, one sample per
  * communication step h designed for h (h from Ts / 10 to tau / 10; shorter than 1e-6 Ts a hold),
- * and the delay the coils saw found from the measurements (timing.h; delay_steps -1, auto). The design is computed in C (design.h) at initialisation and when the schedule
- * enters a new cell or the step or the delay assumed changes, for the present cell, step and
- * delay only, and held inline.
+ * the delay the coils saw found from the measurements (timing.h; delay_steps -1, auto) and, with
+ * adapt_coil, the coils' L and R identified from them and designed for (coil.h; stage 2c of the
+ * Python's). The design is computed in C (design.h) at initialisation and when the schedule
+ * enters a new cell, the step or the delay assumed changes or a coil is adopted, for the present
+ * cell, step, delay and coil only, and held inline.
  *
  * MglController is a plain struct of fixed size with no pointers: an FMU state is a copy of it
  * (memcpy), its serialisation its bytes (same build, same platform). No allocation anywhere.
@@ -20,6 +22,7 @@
 
 #include <stddef.h>
 
+#include "coil.h"
 #include "design.h"
 #include "maglev_params.h"
 #include "sensors.h"
@@ -44,6 +47,7 @@ typedef struct {
     int delay_steps;        /**< computational delay the design assumes: 0, 1 or -1 (auto) */
     int observer;           /**< 1 disturbance observer (eq. 22), 0 Luenberger (eq. 12) */
     int integral;           /**< 1 gap-length control with integral (eq. 18), 0 eq. (17) only */
+    int adapt_coil;         /**< 1 identify the coils' L and R and design for them (coil.h), 0 not */
     double z_min, z_max;    /**< range of the gap command [m] */
     double i_min, i_max;    /**< coil current limits [A] */
     double gap_sensor_min, gap_sensor_max;  /**< range of the gap sensors [m] */
@@ -55,7 +59,10 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 2
+#define MGL_CONTROLLER_STATE_VERSION 3
+
+/** Coil adoptions kept for mgl_controller_next_event between drains (more are dropped). */
+#define MGL_COIL_EVENTS 4
 
 /** The whole state of one controller. Plain data, no pointers: copy it with memcpy. */
 typedef struct MglController {
@@ -64,7 +71,10 @@ typedef struct MglController {
     double lpf;                  /**< 1 - exp(-2 pi fc period) */
     double sched_a;              /**< 1 - exp(-period / SCHEDULE_TAU) */
     double h_min, h_max;         /**< the steps served [s] (mgl_served_steps) */
-    double limit[3];             /**< (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU */
+    /* the model the designs are made for: nominal with the adopted coil's L and R */
+    double coil[2];              /**< adopted (L, R) as factors of the nominal [-]; (1, 1) at first */
+    MglPlantParams model;        /**< nominal with L, R times coil (designs, e_op = R i_op, limit) */
+    double limit[3];             /**< (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU, of model */
     int no;                      /**< observer states per degree of freedom (3 or 5) */
     /* gain schedule: the present cell and its designs ([0] gap-length kind, [1] zero-power) */
     int cell[2];
@@ -91,6 +101,9 @@ typedef struct MglController {
     MglDelayEstimator timing;
     int timing_event;            /**< a contradiction to report: 1 + the delay assumed, 0 none */
     MglGapSensorMonitor sensors;
+    MglCoilEstimator coil_est;   /**< the coils' L and R from the data (adapt_coil) */
+    int n_coil_events;           /**< coil adoptions to report */
+    double coil_event[MGL_COIL_EVENTS][4];  /**< each: found (L, R), adopted (L, R) factors [-] */
 } MglController;
 
 /** Set up c from p. 0 ok; nonzero: refused, msg names the parameter and its allowed range in the
@@ -116,9 +129,10 @@ typedef struct {
 } MglControllerOutputs;
 void mgl_controller_outputs(const MglController *c, MglControllerOutputs *o);
 
-/** The sensor monitor's and the timing check's events since the last call (the warnings the
- *  pythonfmu FMU logs): returns 1 and writes one message per call while there are any, else 0.
- *  The timing check keeps one message between drains. */
+/** The sensor monitor's, the timing check's and the coil adoptions' events since the last call (the
+ *  warnings the pythonfmu FMU logs), in that order: returns 1 and writes one message per call while
+ *  there are any, else 0. The timing check keeps one message between drains, the coil adoptions
+ *  MGL_COIL_EVENTS (the FMU drains after every step). */
 int mgl_controller_next_event(MglController *c, char *msg, size_t len);
 
 #endif

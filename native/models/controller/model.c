@@ -22,6 +22,7 @@ static void params_of(const FmuInstance *inst, MglControllerParams *p)
     p->delay_steps = I(delay_steps);
     p->observer = I(observer);
     p->integral = I(integral);
+    p->adapt_coil = I(adapt_coil);
     p->z_min = R(z_min);
     p->z_max = R(z_max);
     p->i_min = R(i_min);
