@@ -13,6 +13,10 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
   also with steps of 2, 3 and 5 ms and mixed 1, 2, 3 ms steps (a design for each), under a Jacobi
   master with delay_steps auto (the switch to 1 on the same sample), and an explicit delay the
   host contradicts reported on the same sample with the same message;
+- the online coil identification (adapt_coil = 1, ``maglev.coil``) on plants whose L and R are
+  0.6 and 0.7, or 1.5 and 1.3, of the nominal, in zero-power and gap-length control, under
+  Gauss-Seidel and under Jacobi with delay_steps auto: the same tolerances, and the coil adopted
+  on the same sample with the same factors (bit for bit) and the same event message;
 - the state is a plain struct: a copy mid-run continues identically to the bit;
 - bad parameters and steps outside the served range are refused with the Python's messages, and
   a closing step of 1e-13 s is a hold in both.
@@ -83,6 +87,7 @@ def header_constants() -> dict:
 
 
 def test_the_constants_of_the_c_law_are_the_python_s():
+    import maglev.coil as coil
     import maglev.controller as ctl
     import maglev.parameters as par
     import maglev.sensors as sen
@@ -100,7 +105,12 @@ def test_the_constants_of_the_c_law_are_the_python_s():
              "MGL_J": par.J, "MGL_N_TURNS": par.N_TURNS, "MGL_R_COIL": par.R_COIL,
              "MGL_L_COIL": par.L_COIL, "MGL_Z0": par.Z0, "MGL_S_POLE": par.S_POLE,
              "MGL_E_PM": par.E_PM, "MGL_L_PM": par.L_PM, "MGL_D_POLE": par.D_POLE,
-             "MGL_GAP_STOPS": par.GAP_STOPS}
+             "MGL_GAP_STOPS": par.GAP_STOPS, "MGL_COIL_FORGETTING": coil.FORGETTING,
+             "MGL_COIL_RIDGE": coil.RIDGE, "MGL_COIL_INFORMATION": coil.INFORMATION,
+             "MGL_COIL_ADAPT_TOLERANCE": coil.ADAPT_TOLERANCE,
+             "MGL_COIL_FACTOR_STEP": coil.FACTOR_STEP, "MGL_COIL_AGREEMENT": coil.AGREEMENT,
+             "MGL_COIL_FACTOR_MIN": coil.FACTOR_RANGE[0],
+             "MGL_COIL_FACTOR_MAX": coil.FACTOR_RANGE[1]}
     for name, value in pairs.items():
         assert h[name] == value, name
     # the observer's speeds and KNV0's iterations, as design_dof calls place_poles
@@ -254,7 +264,33 @@ SCENARIOS = {
     "mixed steps under Jacobi, auto, stuck sensor": (2.4, {}, {}, {"F_step": 20.0, "t_step": 0.5},
                                                      SEMI_ZERO_POWER, P.z0, stuck(2, t0=1.0),
                                                      [1e-3, 2e-3, 3e-3] * 400, 1),
+    "adapt_coil 0 (default), plant L x1.2 R x1.3, zero-power": (
+        1.5, {}, {"params": P.with_(L=P.L * 1.2, R=P.R * 1.3)},
+        {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 0),
 }
+
+#: The coil identification (adapt_coil = 1) on plants the nominal design does not hold
+#: (``maglev.coil``): each must adopt a coil, on the same sample in both laws.
+COIL_L06_R07 = P.with_(L=P.L * 0.6, R=P.R * 0.7)
+COIL_L15_R13 = P.with_(L=P.L * 1.5, R=P.R * 1.3)
+ADAPT = {
+    "adapt_coil, L x0.6 R x0.7, zero-power, 20 N": (
+        1.5, {"adapt_coil": True}, {"params": COIL_L06_R07}, {"F_step": 20.0, "t_step": 0.5},
+        ZERO_POWER, P.z0, None, H, 0),
+    "adapt_coil, L x0.6 R x0.7, gap-length, 20 N": (
+        1.5, {"adapt_coil": True}, {"params": COIL_L06_R07}, {"F_step": 20.0, "t_step": 0.5},
+        GAP_LENGTH, P.z0, None, H, 0),
+    "adapt_coil, L x1.5 R x1.3, zero-power, 20 N": (
+        1.5, {"adapt_coil": True}, {"params": COIL_L15_R13}, {"F_step": 20.0, "t_step": 0.5},
+        ZERO_POWER, P.z0, None, H, 0),
+    "adapt_coil, L x1.5 R x1.3, gap-length, 20 N": (
+        1.5, {"adapt_coil": True}, {"params": COIL_L15_R13}, {"F_step": 20.0, "t_step": 0.5},
+        GAP_LENGTH, P.z0, None, H, 0),
+    "adapt_coil, Jacobi, auto, L x1.5 R x1.3, zero-power, 20 N": (
+        1.5, {"adapt_coil": True}, {"params": COIL_L15_R13}, {"F_step": 20.0, "t_step": 0.5},
+        ZERO_POWER, P.z0, None, H, 1),
+}
+SCENARIOS.update(ADAPT)
 
 
 def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
@@ -265,14 +301,15 @@ def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
     dist = LinearMotorDisturbance(DisturbanceParameters(**dist_kw))
     mode_at = mode if callable(mode) else (lambda t: mode)
     zref_at = z_ref if callable(z_ref) else (lambda t: z_ref)
-    fault_code = (lambda: ctrl.sensors.fault) if isinstance(ctrl, MaglevController) else \
-        (lambda: ctrl.sensor_fault)
+    python = isinstance(ctrl, MaglevController)
+    fault_code = (lambda: ctrl.sensors.fault) if python else (lambda: ctrl.sensor_fault)
+    coil = (lambda: ctrl.state.coil) if python else (lambda: ctrl.coil)
     drain = ctrl.drain_events
     steps = [h] * int(round(seconds / h)) if isinstance(h, float) else list(h)
     for _ in range(wait):
         ctrl.step(steps[0], (0.0,) * 4, (0.0,) * 4, P.z0, mode_at(0.0))
     n = len(steps)
-    rows, events, contact = np.empty((n, 15)), [], 0
+    rows, events, contact = np.empty((n, 17)), [], 0
     e_prev = (0.0,) * 4
     t = 0.0
     for k, hk in enumerate(steps):
@@ -284,7 +321,8 @@ def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
         plant.step(hk, PlantInputs(e_prev if delay else e, d))
         e_prev = e
         t += hk
-        rows[k] = (*plant.gaps, *plant.currents, *e, ctrl.Fd_hat, ctrl.z_star, fault_code())
+        rows[k] = (*plant.gaps, *plant.currents, *e, ctrl.Fd_hat, ctrl.z_star, fault_code(),
+                   *coil())
         events.extend((k, m) for m in drain())
         contact = max(contact, plant.contact)
     return rows, events, contact
@@ -300,7 +338,8 @@ def compare_runs(lib, name):
     return {"gap": diff[:, 0:4].max(), "current": diff[:, 4:8].max(), "voltage": diff[:, 8:12].max(),
             "Fd_hat": diff[:, 12].max(), "z_star": diff[:, 13].max(),
             "fault codes equal": bool((got[:, 14] == ref[:, 14]).all()),
-            "events equal": ev_got == ev_ref, "events": ev_ref, "ref": ref,
+            "events equal": ev_got == ev_ref, "events": ev_ref, "ref": ref, "got": got,
+            "coil equal": bool((got[:, 15:17] == ref[:, 15:17]).all()),
             "contact": contact}
 
 
@@ -312,6 +351,7 @@ def test_closed_loop_sample_by_sample(lib, name):
     assert r["voltage"] <= 1e-3, f"voltages differ by {r['voltage']:.3g} V"
     assert r["Fd_hat"] <= 1e-6 * 20.0 and r["z_star"] <= 10e-9
     assert r["fault codes equal"] and r["events equal"]
+    assert r["coil equal"], "the adopted coil factors differ"
     ref = r["ref"]
     if "sensor" in name:   # the fault was seen, and the scenario levitated
         assert ref[-1, 14] in (2, 3) and r["events"]
@@ -319,6 +359,38 @@ def test_closed_loop_sample_by_sample(lib, name):
     assert r["contact"] == 0, "the scenario should levitate throughout"
     if "saturation" in name:   # the limit binds (it needs 1.92 V)
         assert (np.abs(np.abs(ref[:, 8]) - 1.9) < 1e-12).sum() >= 5
+
+
+@pytest.mark.parametrize("name", list(ADAPT))
+def test_the_coil_is_adopted_on_the_same_sample_with_the_same_factors_and_message(lib, name):
+    """adapt_coil = 1 on a plant of another L and R: both laws adopt a coil once, on the same
+    sample, with bit-equal factors within 10 % of the plant's and the same message; the
+    closed-loop tolerances of the other scenarios hold throughout (before and after)."""
+    r = compare_runs(lib, name)
+    plant = SCENARIOS[name][2]["params"]
+    truth = (plant.L / P.L, plant.R / P.R)
+    ref, got = r["ref"], r["got"]
+    changes = np.nonzero(np.any(np.diff(ref[:, 15:17], axis=0) != 0.0, axis=1))[0] + 1
+    assert changes.size == 1, f"adoptions at samples {changes.tolist()}"
+    k = int(changes[0])
+    assert np.array_equal(got[:, 15:17], ref[:, 15:17])
+    assert tuple(ref[0, 15:17]) == (1.0, 1.0)
+    factors = tuple(ref[k, 15:17])
+    for f, t in zip(factors, truth):
+        assert abs(math.log(f / t)) < math.log(1.1), (factors, truth)
+    coil_events = [(j, m) for j, m in r["events"] if m.startswith("coil:")]
+    assert len(coil_events) == 1 and coil_events[0][0] == k
+    assert coil_events[0][1].endswith(f"made for {factors[0]:.4g} and {factors[1]:.4g} of them")
+    assert r["events equal"]
+    assert r["gap"] <= 10e-9 and r["current"] <= 10e-6 and r["voltage"] <= 1e-3
+    assert r["contact"] == 0
+
+
+def test_without_adapt_coil_no_coil_is_adopted(lib):
+    """The default, adapt_coil = 0, on a plant of another L and R: (1, 1) throughout in both."""
+    r = compare_runs(lib, "adapt_coil 0 (default), plant L x1.2 R x1.3, zero-power")
+    assert (r["ref"][:, 15:17] == 1.0).all() and (r["got"][:, 15:17] == 1.0).all()
+    assert not [m for _, m in r["events"] if m.startswith("coil:")]
 
 
 @pytest.mark.parametrize("delay", [0, 1])
@@ -427,7 +499,7 @@ def test_bad_parameters_are_refused_with_the_python_message(lib, kw):
         assert str(c.value) == str(py.value)
 
 
-@pytest.mark.parametrize("name", ["observer", "integral"])
+@pytest.mark.parametrize("name", ["observer", "integral", "adapt_coil"])
 def test_flags_other_than_0_or_1_are_refused(lib, name):
     """The FMU's Integer flags (the pythonfmu slave's message)."""
     import ctypes
@@ -492,8 +564,9 @@ from maglev.parameters import MagnetParameters
 lib = cc.Library(sys.argv[2])
 P = MagnetParameters()
 for kw, mode in (({}, 2), ({"disturbance_observer": False}, 0), ({"integral": False}, 0),
-                 ({"delay_steps": 1}, 1)):
-    plant, c = MaglevPlant(z_start=5e-3), cc.CController(lib, P, **kw)
+                 ({"delay_steps": 1}, 1), ({"adapt_coil": True}, 1)):
+    plant_p = P.with_(L=P.L * 0.6, R=P.R * 0.7) if kw.get("adapt_coil") else P
+    plant, c = MaglevPlant(plant_p, z_start=5e-3), cc.CController(lib, P, **kw)
     for k in range(600):
         g = list(plant.gaps)
         if k > 300: g[1] = 5e-3
@@ -528,8 +601,12 @@ def test_the_law_runs_clean_under_address_and_undefined_behaviour_sanitizers(tmp
 if __name__ == "__main__":
     library = cc.Library(cc.build()[0])
     print(f"{'scenario':45s} {'gap [m]':>10s} {'current [A]':>12s} {'voltage [V]':>12s} "
-          f"{'Fd_hat [N]':>11s}  events")
+          f"{'Fd_hat [N]':>11s}  events, coil")
     for scenario in SCENARIOS:
         r = compare_runs(library, scenario)
         print(f"{scenario:45s} {r['gap']:10.2g} {r['current']:12.2g} {r['voltage']:12.2g} "
-              f"{r['Fd_hat']:11.2g}  {len(r['events'])} {'equal' if r['events equal'] else 'DIFFER'}")
+              f"{r['Fd_hat']:11.2g}  {len(r['events'])} {'equal' if r['events equal'] else 'DIFFER'}"
+              f", {'equal' if r['coil equal'] else 'DIFFER'} {tuple(r['ref'][-1, 15:17])}")
+        for k, m in r["events"]:
+            if m.startswith("coil:"):
+                print(f"    sample {k}: {m}")
