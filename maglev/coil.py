@@ -186,7 +186,9 @@ class CoilEstimator:
             Rs.append(rho / kappa / self.R0)
         if max(Ls) > (1.0 + AGREEMENT) * min(Ls) or max(Rs) > (1.0 + AGREEMENT) * min(Rs):
             return None
-        L, R = sum(Ls) / 4.0, sum(Rs) / 4.0
+        # left to right, as the C twin adds (Python 3.12's sum() of floats is compensated)
+        L = (((Ls[0] + Ls[1]) + Ls[2]) + Ls[3]) / 4.0
+        R = (((Rs[0] + Rs[1]) + Rs[2]) + Rs[3]) / 4.0
         lo, hi = FACTOR_RANGE
         if not (lo <= L <= hi and lo <= R <= hi):
             return None
