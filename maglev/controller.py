@@ -655,7 +655,13 @@ class MaglevController:
             return
         L, R = found
         if coil_id.differs(L, st.coil[0]) or coil_id.differs(R, st.coil[1]):
-            self._adopt_coil((coil_id.quantise(L), coil_id.quantise(R)), (L, R))
+            coil = (coil_id.quantise(L), coil_id.quantise(R))
+            p = self.config.params
+            try:
+                p.with_(L=p.L * coil[0], R=p.R * coil[1]).validate()
+            except ValueError:
+                return      # a coil beyond the parameters' ranges (a nominal near its end): kept
+            self._adopt_coil(coil, (L, R))
 
     def _adopt_coil(self, coil, found) -> None:
         """Designs for the coil ``coil`` = (L, R) factors [-]; the law carried over (velocity form).

@@ -288,8 +288,16 @@ static int identify_coil(MglController *c, const double gaps[4], const double cu
     /* only once the data say the voltage paired with the currents is the one that acted */
     if (c->mode < 0 || t->favour != c->delay) return 0;
     if (!mgl_coil_estimator_estimate(&c->coil_est, &L, &R)) return 0;
-    if (mgl_coil_differs(L, c->coil[0]) || mgl_coil_differs(R, c->coil[1]))
-        return adopt_coil(c, mgl_coil_quantise(L), mgl_coil_quantise(R), L, R, msg, len);
+    if (mgl_coil_differs(L, c->coil[0]) || mgl_coil_differs(R, c->coil[1])) {
+        double cL = mgl_coil_quantise(L), cR = mgl_coil_quantise(R);
+        MglPlantParams scaled = c->p.nominal;
+        char why[8];
+        scaled.L = c->p.nominal.L * cL;
+        scaled.R = c->p.nominal.R * cR;
+        /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
+        if (mgl_plant_params_validate(&scaled, why, sizeof why)) return 0;
+        return adopt_coil(c, cL, cR, L, R, msg, len);
+    }
     return 0;
 }
 
