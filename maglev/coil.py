@@ -50,6 +50,21 @@ import math
 
 from .timing import EXCITATION
 
+#: The regressions, each (samples between the two means it differences, samples in each mean,
+#: the part by which its factor must differ from the present one to be taken): a fast one, whose
+#: gap-noise bias (measured: up to 14 % in L under 10 um rms) a 25 % threshold keeps out, for a
+#: coil far off (the nominal design at L 0.6 is unstable within tens of milliseconds), and a slow
+#: one (bias about 1 %) for the rest.
+SCALES = ((10, 5, 0.25), (20, 10, 0.10))
+#: The lengths of the means the regressions use, ascending [-].
+MEANS = tuple(sorted({m for _, m, _ in SCALES}))
+#: Per length of ``MEANS``: how many means back the regressions look [-].
+LOOKBACK = tuple(max(w for w, mm, _ in SCALES if mm == m) for m in MEANS)
+#: The running sums are summed afresh every this many samples (no rounding drift) [-].
+RESUM = 30
+#: A sample's running values: lambda (4 coils), f(g) (4), the integral of the last
+#: voltage output (4) and of the one before (4), of the current (4), and time [-].
+_SAMPLE = 21
 #: Forgetting factor per coil update [-].
 FORGETTING = 0.995
 #: Ridge on the normal equations [-] (tiny: ``INFORMATION`` makes it negligible).
@@ -60,6 +75,8 @@ INFORMATION = 1e-2
 ADAPT_TOLERANCE = 0.1
 #: Identified factors are rounded to whole steps of this ratio (2.5 %): designs are reused.
 FACTOR_STEP = 1.025
+#: An identified factor is taken only this many standard errors from the present one [-].
+CONFIDENCE = 3.0
 #: The four coils' factors must agree within this part before they are taken [-].
 AGREEMENT = 0.1
 #: Identified factors outside this range of the nominal value are taken for bad data [-].
@@ -98,9 +115,44 @@ def quantise(factor: float) -> float:
     return FACTOR_STEP ** round(math.log(factor) / math.log(FACTOR_STEP))
 
 
-def differs(a: float, b: float) -> bool:
-    """Whether two factors [-] differ by more than ``ADAPT_TOLERANCE`` (as ratios)."""
-    return abs(math.log(a / b)) > math.log(1.0 + ADAPT_TOLERANCE)
+def differs(a: float, b: float, tolerance: float = ADAPT_TOLERANCE) -> bool:
+    """Whether two factors [-] differ by more than ``tolerance`` (as ratios)."""
+    return abs(math.log(a / b)) > math.log(1.0 + tolerance)
+
+
+def quantise(factor: float) -> float:
+    """A factor [-] rounded to a whole power of ``FACTOR_STEP``."""
+    return FACTOR_STEP ** round(math.log(factor) / math.log(FACTOR_STEP))
+
+
+def differs(a: float, b: float, tolerance: float = ADAPT_TOLERANCE) -> bool:
+    """Whether two factors [-] differ by more than ``tolerance`` (as ratios)."""
+    return abs(math.log(a / b)) > math.log(1.0 + tolerance)
+
+
+def _mean_diff(now, then, field: int) -> float:
+    """Mean of scalar ``field`` over ``now`` minus its mean over ``then`` (added in order)."""
+    a = 0.0
+    for x in now:
+        a += x[field]
+    b = 0.0
+    for x in then:
+        b += x[field]
+    return a / len(now) - b / len(then)
+
+
+def _mean_diffs(now, then, field: int) -> tuple:
+    """Per coil: mean of ``field`` over ``now`` minus its mean over ``then`` (added in order)."""
+    out = []
+    for k in range(4):
+        a = 0.0
+        for x in now:
+            a += x[field][k]
+        b = 0.0
+        for x in then:
+            b += x[field][k]
+        out.append(a / len(now) - b / len(then))
+    return tuple(out)
 
 
 class CoilEstimator:
@@ -112,7 +164,8 @@ class CoilEstimator:
         The nominal plant (flux_constant, l_PM, E_PM, N, L, R) the factors are relative to.
     """
 
-    __slots__ = ("f0", "lPM", "pm", "R0", "prev", "S", "q")
+    __slots__ = ("f0", "lPM", "pm", "R0", "prev", "ring", "sums", "means", "count",
+                 "S", "q", "yy", "n")
 
     def __init__(self, params):
         self.f0, self.lPM, self.pm = params.flux_constant, params.l_PM, params.E_PM / params.N
@@ -121,53 +174,117 @@ class CoilEstimator:
 
     def reset(self) -> None:
         """Forget everything."""
-        self.prev = None                # (gaps, currents) of the last sample
-        self.S = ((0.0,) * 6,) * 4      # per coil: normal equations, upper triangle by rows
-        self.q = ((0.0,) * 3,) * 4
+        self.interrupt()
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget the regressions, keep the samples (the delay assumed changed)."""
+        ns = len(SCALES)
+        self.S = (((0.0,) * 6,) * 4,) * ns   # per scale and coil: normal equations (upper, by rows)
+        self.q = (((0.0,) * 3,) * 4,) * ns
+        self.yy = ((0.0,) * 4,) * ns         # per scale and coil: sum of y^2, of the weights
+        self.n = ((0.0,) * 4,) * ns
+
+    def interrupt(self) -> None:
+        """The data stop being usable (a sensor flagged): the running values start again."""
+        self.prev = None                # currents of the last sample
+        self.ring = ()                  # the last MEANS[-1] + 1 samples (``_SAMPLE`` layout)
+        self.sums = ((0.0,) * _SAMPLE,) * len(MEANS)    # running sums of the last m samples
+        self.means = ((),) * len(MEANS)  # per m: the means of the last LOOKBACK[m] + 1 samples
+        self.count = 0                  # samples in the running values
 
     def get_state(self):
-        return (self.prev, self.S, self.q)
+        return (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q,
+                self.yy, self.n)
 
     def set_state(self, state) -> None:
-        self.prev, self.S, self.q = state
+        (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q, self.yy,
+         self.n) = state
 
-    def observe(self, gaps, currents, h: float, acting, e1, e2) -> None:
+    def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
         """Take the sample's gaps [m] and currents [A], h [s] after the last one.
 
-        ``acting``: the voltages [V] that acted over the step; ``e1``, ``e2``: the
-        voltages output by the last sample and by the one before (a coil counts
-        when they differ by more than ``EXCITATION``). With ``acting`` None (no
-        voltage behind the step yet) only the sample is kept.
+        ``e1``, ``e2``: the voltages [V] output by the last sample and by the one
+        before; ``delay`` (0 or 1) says which of them acted over the step. A coil
+        counts when they differ by more than ``EXCITATION``. With ``e1`` or ``e2``
+        None (no voltages behind the step yet) the running values start here.
+
+        Each sample adds (per coil) the nominal flux linkage lambda, f(g), and the
+        running integrals of either voltage, of the current (trapezoidal) and of
+        time; the means of the last m samples (m of ``SCALES``) are kept as
+        running sums (summed afresh every ``RESUM`` samples: no drift), and each
+        regression of ``SCALES`` takes the difference of the present mean and the
+        one w samples before, divided by that difference of time (module docstring).
         """
-        prev = self.prev
-        self.prev = (gaps, currents)
-        if prev is None or acting is None or e2 is None:
-            return
-        g0, i0 = prev
-        f0, lPM, pm, lam = self.f0, self.lPM, self.pm, FORGETTING
-        S, q = list(self.S), list(self.q)
-        for k in range(4):
-            if abs(e1[k] - e2[k]) <= EXCITATION:
+        f0, lPM, pm = self.f0, self.lPM, self.pm
+        prev, ring = self.prev, self.ring
+        self.prev = currents
+        fa = [f0 / (g + lPM) for g in gaps]
+        lam = [f * (i + pm) for f, i in zip(fa, currents)]
+        if prev is None or e1 is None or e2 is None or not ring:
+            new = tuple(lam + fa) + (0.0,) * 13
+            self.interrupt()
+            self.prev = currents
+        else:
+            last = ring[-1]
+            new = tuple(lam + fa
+                        + [c + e * h for c, e in zip(last[8:12], e1)]
+                        + [c + e * h for c, e in zip(last[12:16], e2)]
+                        + [c + (i + j) / 2.0 * h for c, i, j in zip(last[16:20], currents, prev)]
+                        + [last[20] + h])
+        ring = self.ring[-MEANS[-1]:] + (new,)
+        count = self.count + 1
+        self.ring, self.count = ring, count
+        sums, means = list(self.sums), list(self.means)
+        for j, m in enumerate(MEANS):
+            if count % RESUM == 0 and count >= m:
+                acc = [0.0] * _SAMPLE
+                for x in ring[-m:]:
+                    acc = [a + b for a, b in zip(acc, x)]
+                sums[j] = tuple(acc)
+            elif count > m:
+                old = ring[-m - 1]
+                sums[j] = tuple([a + b - c for a, b, c in zip(sums[j], new, old)])
+            else:
+                sums[j] = tuple([a + b for a, b in zip(sums[j], new)])
+            if count >= m:
+                means[j] = means[j][-LOOKBACK[j]:] + (tuple([a / m for a in sums[j]]),)
+        self.sums, self.means = tuple(sums), tuple(means)
+        lm = FORGETTING
+        field = 12 if delay else 8
+        S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
+        for j, (w, m, _) in enumerate(SCALES):
+            hist = means[MEANS.index(m)]
+            if len(hist) <= w:
                 continue
-            fa, fb = f0 / (gaps[k] + lPM), f0 / (g0[k] + lPM)
-            y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / h
-            x0 = acting[k]
-            x1 = -(currents[k] + i0[k]) / 2.0
-            x2 = (fa - fb) * pm / h
-            s00, s01, s02, s11, s12, s22 = S[k]
-            q0, q1, q2 = q[k]
-            S[k] = (lam * s00 + x0 * x0, lam * s01 + x0 * x1, lam * s02 + x0 * x2,
-                    lam * s11 + x1 * x1, lam * s12 + x1 * x2, lam * s22 + x2 * x2)
-            q[k] = (lam * q0 + x0 * y, lam * q1 + x1 * y, lam * q2 + x2 * y)
-        self.S, self.q = tuple(S), tuple(q)
+            now, then = hist[-1], hist[-w - 1]
+            T = now[20] - then[20]
+            S, q, yy, n = list(S_all[j]), list(q_all[j]), list(yy_all[j]), list(n_all[j])
+            for k in range(4):
+                if abs(e1[k] - e2[k]) <= EXCITATION:
+                    continue
+                y = (now[k] - then[k]) / T
+                x0 = (now[field + k] - then[field + k]) / T
+                x1 = -(now[16 + k] - then[16 + k]) / T
+                x2 = (now[4 + k] - then[4 + k]) * pm / T
+                s00, s01, s02, s11, s12, s22 = S[k]
+                q0, q1, q2 = q[k]
+                S[k] = (lm * s00 + x0 * x0, lm * s01 + x0 * x1, lm * s02 + x0 * x2,
+                        lm * s11 + x1 * x1, lm * s12 + x1 * x2, lm * s22 + x2 * x2)
+                q[k] = (lm * q0 + x0 * y, lm * q1 + x1 * y, lm * q2 + x2 * y)
+                yy[k] = lm * yy[k] + y * y
+                n[k] = lm * n[k] + 1.0
+            S_all[j], q_all[j], yy_all[j], n_all[j] = tuple(S), tuple(q), tuple(yy), tuple(n)
+        self.S, self.q, self.yy, self.n = tuple(S_all), tuple(q_all), tuple(yy_all), tuple(n_all)
 
-    @property
-    def informed(self) -> bool:
-        """Every coil's data hold ``INFORMATION`` in voltage and in current."""
-        return all(s[0] > INFORMATION and s[3] > INFORMATION for s in self.S)
+    def informed(self, scale: int) -> bool:
+        """Every coil's data of regression ``scale`` hold ``INFORMATION`` in voltage and current."""
+        return all(s[0] > INFORMATION and s[3] > INFORMATION for s in self.S[scale])
 
-    def estimate(self):
-        """(L, R) of the coils as factors of the nominal [-], or None before ``informed``.
+    def estimate(self, scale: int):
+        """(L, R) of regression ``scale`` (an index of ``SCALES``): the coils' L and R as
+        factors of the nominal [-], the mean of the four coils' least-squares estimates;
+        or None before ``informed``.
 
         None too when a coil's regression gives a kappa or rho that is not positive and finite,
         or factors outside ``FACTOR_RANGE``: data that no coil of this magnet explains; and
@@ -175,15 +292,16 @@ class CoilEstimator:
         that the monitor has not found yet corrupts its coil's balance: measured, a sensor
         stuck at the gap it read, 0.3 s before the magnet moves and the monitor sees it).
         """
-        if not self.informed:
+        if not self.informed(scale):
             return None
         Ls, Rs = [], []
-        for s, b in zip(self.S, self.q):
+        R0 = self.R0
+        for s, b in zip(self.S[scale], self.q[scale]):
             kappa, rho, _ = _solve3(s, b)
             if not (kappa > 0.0 and rho > 0.0 and math.isfinite(kappa) and math.isfinite(rho)):
                 return None
             Ls.append(1.0 / kappa)
-            Rs.append(rho / kappa / self.R0)
+            Rs.append(rho / kappa / R0)
         if max(Ls) > (1.0 + AGREEMENT) * min(Ls) or max(Rs) > (1.0 + AGREEMENT) * min(Rs):
             return None
         # left to right, as the C twin adds (Python 3.12's sum() of floats is compensated)
@@ -193,3 +311,45 @@ class CoilEstimator:
         if not (lo <= L <= hi and lo <= R <= hi):
             return None
         return L, R
+
+    def standard_errors(self, scale: int) -> tuple[float, float]:
+        """Standard errors [-] of ``estimate(scale)``'s L and R.
+
+        Those of the mean of four independent estimates: each coil's from its
+        residual variance (``n`` - 3 degrees of freedom) and the inverse of its
+        normal equations, through L = 1 / kappa and R = rho / (kappa R0) (the
+        delta method).
+        """
+        vL = vR = 0.0
+        R0 = self.R0
+        for s, b, yy, n in zip(self.S[scale], self.q[scale], self.yy[scale], self.n[scale]):
+            kappa, rho, delta = _solve3(s, b)
+            rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2])
+            var = (rss if rss > 0.0 else 0.0) / (n - 3.0 if n > 4.0 else 1.0)
+            i00, i10, _ = _solve3(s, (1.0, 0.0, 0.0))
+            _, i11, _ = _solve3(s, (0.0, 1.0, 0.0))
+            vL += var * i00 / (kappa * kappa * kappa * kappa)
+            gk, gr = -rho / (kappa * kappa * R0), 1.0 / (kappa * R0)
+            vR += var * (gk * gk * i00 + 2.0 * gk * gr * i10 + gr * gr * i11)
+        return math.sqrt(vL) / 4.0, math.sqrt(vR) / 4.0
+
+    def proposal(self, scale: int, present: tuple[float, float]):
+        """The coil (L, R) factors [-] regression ``scale`` says the designs should take, or None.
+
+        Its ``estimate``, when L or R is its ``SCALES`` tolerance away from
+        ``present`` (the coil the designs are made for) and by more than
+        ``CONFIDENCE`` standard errors.
+        """
+        found = self.estimate(scale)
+        if found is None:
+            return None
+        L, R = found
+        tolerance = SCALES[scale][2]
+        dL, dR = differs(L, present[0], tolerance), differs(R, present[1], tolerance)
+        if not (dL or dR):
+            return None
+        se_L, se_R = self.standard_errors(scale)
+        if ((dL and abs(L - present[0]) > CONFIDENCE * se_L)
+                or (dR and abs(R - present[1]) > CONFIDENCE * se_R)):
+            return L, R
+        return None

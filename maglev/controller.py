@@ -627,7 +627,7 @@ class MaglevController:
         if self.config.delay_steps == timing.AUTO:
             est.switched()
             self._repredict(other)
-            self.coil.reset()       # its data paired the currents with the other voltage
+            self.coil.restart()     # its regression paired the currents with the other voltage
             return other
         if est.count == timing.PERSISTENCE:     # once, when the contradiction is found
             said = ("the sample before the last (one sample of delay: a Jacobi master)" if other
@@ -643,25 +643,24 @@ class MaglevController:
         st, est, t = self.state, self.coil, self.timing
         if self.sensors.fault != NONE:
             # a reconstructed gap carries its sensor's fault into the flux balance
-            est.prev = None
+            est.interrupt()
             return
-        acting = t.e2 if st.delay else t.e1
-        est.observe(gaps, currents, st.h_last, acting, t.e1, t.e2)
+        est.observe(gaps, currents, st.h_last, st.delay, t.e1, t.e2)
         if st.mode is None or t.favour != st.delay:
             # only once the data say the voltage paired with the currents is the one that acted
             return
-        found = est.estimate()
-        if found is None:
-            return
-        L, R = found
-        if coil_id.differs(L, st.coil[0]) or coil_id.differs(R, st.coil[1]):
-            coil = (coil_id.quantise(L), coil_id.quantise(R))
+        for scale in range(len(coil_id.SCALES)):
+            found = est.proposal(scale, st.coil)
+            if found is None:
+                continue
+            coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
             p = self.config.params
             try:
                 p.with_(L=p.L * coil[0], R=p.R * coil[1]).validate()
             except ValueError:
                 return      # a coil beyond the parameters' ranges (a nominal near its end): kept
-            self._adopt_coil(coil, (L, R))
+            self._adopt_coil(coil, found)
+            return
 
     def _adopt_coil(self, coil, found) -> None:
         """Designs for the coil ``coil`` = (L, R) factors [-]; the law carried over (velocity form).
