@@ -385,6 +385,9 @@ class ControllerState:
     coil : tuple of 2 float
         The coils' (L, R) the designs are made for, as factors of the
         configuration's nominal plant (``maglev.coil``; (1, 1) until adopted).
+    late : bool
+        The host samples late (``maglev.timing``, reverse Gauss-Seidel): the
+        time since the last sample is the present step, not ``h_last``.
     """
 
     started: bool
@@ -403,12 +406,14 @@ class ControllerState:
     delay: int
     h_last: float
     coil: tuple = (1.0, 1.0)
+    late: bool = False
 
     def copy(self) -> "ControllerState":
         """An exact, independent copy (the values are immutable)."""
         return ControllerState(self.started, self.mode, self.cell, self.sched, self.xbar,
                                self.xhat, self.uI, self.e_prev, self.Flpf, self.z_star, self.Fd,
-                               self.out, self.period, self.delay, self.h_last, self.coil)
+                               self.out, self.period, self.delay, self.h_last, self.coil,
+                               self.late)
 
 
 def awaiting_measurement(gaps, currents) -> bool:
@@ -509,7 +514,7 @@ class MaglevController:
             xbar=(xbar_z, zeros, zeros), xhat=(xbar_z, zeros, zeros),
             uI=(0.0, 0.0, 0.0), e_prev=(R * current, 0.0, 0.0), Flpf=(0.0, 0.0, 0.0),
             z_star=gap, Fd=0.0, out=(R * current,) * 4, period=c.Ts, delay=c.initial_delay,
-            h_last=c.Ts, coil=(1.0, 1.0))
+            h_last=c.Ts, coil=(1.0, 1.0), late=False)
         self.timing.reset()
         self.coil.reset()
         self._set_model()
@@ -617,11 +622,18 @@ class MaglevController:
                                for row, g, o in zip(D.Phi, D.Gam, D.off)]))
         st.xbar = tuple(xbar)
 
-    def _check_timing(self, gaps, currents) -> int:
-        """Stage 2b: what the measurements say of the delay; the delay to design for (0/1)."""
+    def _check_timing(self, gaps, currents, h) -> int:
+        """Stage 2b: what the measurements say of the delay and of the sampling; the delay to
+        design for (0/1). ``state.late`` follows the sampling found (and ``_interval``)."""
         st = self.state
         est = self.timing
-        if not est.observe(gaps, currents, st.h_last, st.delay):
+        contradicted = est.observe(gaps, currents, st.h_last, st.delay, h, st.late)
+        if est.late_found:
+            st.late = not st.late
+            est.resampled()
+            self.coil.reset()       # its data were regressed over the other interval
+            return st.delay
+        if not contradicted:
             return st.delay
         other = 1 - st.delay
         if self.config.delay_steps == timing.AUTO:
@@ -646,7 +658,7 @@ class MaglevController:
             est.prev = None
             return
         acting = t.e2 if st.delay else t.e1
-        est.observe(gaps, currents, st.h_last, acting, t.e1, t.e2)
+        est.observe(gaps, currents, self._interval, acting, t.e1, t.e2)
         if st.mode is None or t.favour != st.delay:
             # only once the data say the voltage paired with the currents is the one that acted
             return
@@ -769,8 +781,17 @@ class MaglevController:
         iv = geometry.to_virtual(currents)
         if not self.state.started:
             self._start(gv, iv)                                                # stage 3
-        delay = self._check_timing(gaps, currents)                             # stage 2b
+        st = self.state
+        h = period if h is None else h
+        delay = self._check_timing(gaps, currents, h)                          # stage 2b
+        # the time since the last sample: the last step, or this one when the host samples late
+        self._interval = h if st.late else st.h_last
+        last = st.period
         self._retime(period, delay)
+        if st.late and st.period != last:
+            # sampled late: the prediction for this sample was made over the last step, but the
+            # coils saw this one
+            self._repredict(st.delay)
         if self.config.adapt_coil:
             self._identify_coil(gaps, currents)                                # stage 2c
         bumpless = self.state.mode != mode     # includes the first sample: start bumpless
@@ -784,7 +805,7 @@ class MaglevController:
         self._predict(designs, xhat, ev)                                       # stage 9
         self._record(xhat, ev, coil, gv, lift_ref, mode)                       # stage 10
         self._reschedule(gv[0], iv[0], mode)                                   # stage 11
-        self.state.h_last = period if h is None else h
+        self.state.h_last = h
         self.timing.output(coil)
         return coil
 

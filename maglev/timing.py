@@ -177,6 +177,38 @@ def _solve4(S, q):
     return x0, x1, x2, x3
 
 
+def _solve(S, q):
+    """x of (S + RIDGE I) x = q, S the upper triangle by rows of a symmetric n x n, q n entries.
+
+    Gaussian elimination without pivoting (the matrix is positive definite) on the upper
+    triangle, in loops that the C twin (native/controller/timing.c, ``solve_n``) runs in the
+    same order; for n = 5 (``DelayEstimator``'s interval test).
+    """
+    n = len(q)
+    A, r = [], 0
+    for i in range(n):
+        A.append([0.0] * i + list(S[r:r + n - i]))
+        A[i][i] += RIDGE
+        r += n - i
+    b = list(q)
+    for k in range(n):
+        Ak = A[k]
+        for i in range(k + 1, n):
+            Ai = A[i]
+            l = Ak[i] / Ak[k]
+            for j in range(i, n):
+                Ai[j] -= l * Ak[j]
+            b[i] -= l * b[k]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        Ai = A[i]
+        v = b[i]
+        for j in range(i + 1, n):
+            v -= Ai[j] * x[j]
+        x[i] = v / Ai[i]
+    return tuple(x)
+
+
 class DelayEstimator:
     """Which voltage the coil currents respond to: the last sample's or the one before.
 
@@ -210,7 +242,8 @@ class DelayEstimator:
         Nominal plant (flux_constant, l_PM, E_PM, N).
     """
 
-    __slots__ = ("f0", "lPM", "pm", "prev", "e1", "e2", "S", "q", "count", "favour", "updates")
+    __slots__ = ("f0", "lPM", "pm", "prev", "e1", "e2", "S", "q", "count", "favour", "updates",
+                 "S5", "q5", "late_count", "late_favour", "late_updates", "late_found")
 
     def __init__(self, params):
         self.f0, self.lPM, self.pm = params.flux_constant, params.l_PM, params.E_PM / params.N
@@ -225,29 +258,66 @@ class DelayEstimator:
         self.count = 0              # informative samples in a row against the delay assumed
         self.favour = None          # the delay the last informative sample favoured
         self.updates = 0            # coil updates so far
+        self.reset_interval()
+
+    def reset_interval(self) -> None:
+        """Forget the interval test's information (``observe``)."""
+        self.S5 = (0.0,) * 15       # its normal equations, upper triangle by rows
+        self.q5 = (0.0,) * 5
+        self.late_count = 0         # informative samples in a row against the sampling assumed
+        self.late_favour = None     # what the last informative one favoured: True late, False not
+        self.late_updates = 0       # its informative samples so far
+        self.late_found = False     # the last observe found the other sampling (not state)
 
     def get_state(self):
-        return (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates)
+        return (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates,
+                self.S5, self.q5, self.late_count, self.late_favour, self.late_updates)
 
     def set_state(self, state) -> None:
-        (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour,
-         self.updates) = state
+        (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates,
+         self.S5, self.q5, self.late_count, self.late_favour, self.late_updates) = state
 
     @property
     def coefficients(self) -> tuple:
         """(a, b, c, d) of the regression so far."""
         return _solve4(self.S, self.q)
 
-    def observe(self, gaps, currents, h: float, assumed: int) -> bool:
-        """Take the sample's gaps [m] and currents [A], h [s] after the last; contradicted?
+    def observe(self, gaps, currents, h: float, assumed: int, h_step: float | None = None,
+                late: bool = False) -> bool:
+        """Take the sample's gaps [m] and currents [A]; is the delay assumed contradicted?
 
-        Returns whether this sample informed the estimate and the data has
-        favoured the delay other than ``assumed`` (0 or 1) on ``PERSISTENCE`` or
-        more informative samples in a row (``count``: exactly PERSISTENCE when
-        the contradiction is new).
+        Parameters
+        ----------
+        gaps, currents : sequence of 4 float
+            The sample's gaps [m] and coil currents [A].
+        h : float
+            The last step [s]: the time since the last sample when the host
+            samples early (Gauss-Seidel, Jacobi).
+        assumed : int
+            The delay assumed, 0 or 1.
+        h_step : float, optional
+            This step [s] (default h): the time since the last sample when the
+            host samples late (reverse Gauss-Seidel). When it differs from h the
+            interval test runs too (``late_found``).
+        late : bool
+            The sampling assumed: the flux balance is regressed over h_step if
+            late, else over h.
+
+        Returns
+        -------
+        bool
+            Whether this sample informed the estimate and the data has favoured
+            the delay other than ``assumed`` on ``PERSISTENCE`` or more
+            informative samples in a row (``count``: exactly PERSISTENCE when
+            the contradiction is new).
         """
+        self.late_found = False
         prev, e1, e2 = self.prev, self.e1, self.e2
         self.prev = (gaps, currents)
+        h_step = h if h_step is None else h_step
+        h_early = h
+        if late:
+            h = h_step
         if prev is None or e2 is None:
             return False
         g0, i0 = prev
@@ -294,7 +364,64 @@ class DelayEstimator:
         self.favour = favour
         if favour is not None:
             self.count = 0 if favour == assumed else self.count + 1
+        if h_step != h_early and favour == assumed:
+            self._interval_test(g0, i0, gaps, currents, h_early, h_step, e2 if assumed else e1, late)
         return self.count >= PERSISTENCE
+
+    def _interval_test(self, g0, i0, gaps, currents, h_early, h_late, acting, late) -> None:
+        """Which step the coils saw, the last (early sampling) or this one (late sampling).
+
+        Run by ``observe`` on a sample after a change of step whose flux balance
+        favoured the delay assumed, with ``acting`` the voltage that acted under
+        it. Per excited coil (as ``observe``), with h_m = (h_early + h_late) / 2,
+        r_e = h_early / h_m, r_l = h_late / h_m and the mean current i_m,
+
+            (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h_m
+                = p r_e e + q r_l e + u r_e (-i_m) + v r_l (-i_m) + w (f(g_k) - f(g_k-1)) E_PM/N / h_m,
+
+        regressed as ``observe``'s (forgetting, ridge): early sampling gives
+        p ~= kappa, q ~= 0, late sampling p ~= 0, q ~= kappa. The rule on (p, q)
+        is ``observe``'s on (a, b): ``late_favour``, ``late_count``, and
+        ``late_found`` when PERSISTENCE informative samples in a row favour the
+        sampling other than ``late``.
+        """
+        f0, lPM, pm, lam = self.f0, self.lPM, self.pm, FORGETTING
+        hm = (h_early + h_late) / 2.0
+        re, rl = h_early / hm, h_late / hm
+        S = list(self.S5)
+        q = list(self.q5)
+        informed = False
+        for k in range(4):
+            if abs(self.e1[k] - self.e2[k]) <= EXCITATION:
+                continue
+            informed = True
+            fa, fb = f0 / (gaps[k] + lPM), f0 / (g0[k] + lPM)
+            y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / hm
+            im = -(currents[k] + i0[k]) / 2.0
+            z = (re * acting[k], rl * acting[k], re * im, rl * im, (fa - fb) * pm / hm)
+            r = 0
+            for i in range(5):
+                zi = z[i]
+                for j in range(i, 5):
+                    S[r] = lam * S[r] + zi * z[j]
+                    r += 1
+                q[i] = lam * q[i] + zi * y
+        if not informed:
+            return
+        self.S5, self.q5 = tuple(S), tuple(q)
+        self.late_updates += 1
+        p_e, p_l = _solve(self.S5, self.q5)[:2]
+        m = p_e if p_e > p_l else p_l
+        favour = None
+        if m > 0.0:
+            if p_l - p_e > MARGIN * m:
+                favour = True
+            elif p_e - p_l > MARGIN * m:
+                favour = False
+        self.late_favour = favour
+        if favour is not None:
+            self.late_count = 0 if favour == late else self.late_count + 1
+            self.late_found = self.late_count >= PERSISTENCE
 
     def output(self, voltages) -> None:
         """Record the voltages [V] the sample output (they act from now, or a sample later)."""
@@ -303,3 +430,12 @@ class DelayEstimator:
     def switched(self) -> None:
         """The assumed delay changed to the one favoured: the count starts again."""
         self.count = 0
+
+    def resampled(self) -> None:
+        """The sampling assumed changed to the one favoured (``late_found``): the flux balance,
+        regressed over the other interval, starts again, and so does the interval test's count."""
+        self.S = (0.0,) * 10
+        self.q = (0.0,) * 4
+        self.count = 0
+        self.favour = None
+        self.late_count = 0

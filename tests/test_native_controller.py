@@ -222,8 +222,11 @@ def step_at(t1, a, b):
     return lambda t: a if t < t1 else b
 
 
+#: The master order of a scenario: 0 Gauss-Seidel, 1 Jacobi, REVERSE reverse Gauss-Seidel (the
+#: plant steps first, the controller samples at the end of the step: ``maglev.closed_loop``).
+REVERSE = "reverse"
 #: name: (seconds, controller kwargs, plant kwargs, disturbance kwargs, mode(t), z_ref(t),
-#:        gap fault, communication step (or the steps one by one), delay: 1 a Jacobi master)
+#:        gap fault, communication step (or the steps one by one), order: 0, 1 or REVERSE)
 SCENARIOS = {
     "gap step 5 -> 7 mm (fig. 19a)": (2.0, {}, {"z_start": 5e-3}, {}, GAP_LENGTH,
                                       step_at(1.0, 5e-3, 7e-3), None, H, 0),
@@ -264,6 +267,17 @@ SCENARIOS = {
     "mixed steps under Jacobi, auto, stuck sensor": (2.4, {}, {}, {"F_step": 20.0, "t_step": 0.5},
                                                      SEMI_ZERO_POWER, P.z0, stuck(2, t0=1.0),
                                                      [1e-3, 2e-3, 3e-3] * 400, 1),
+    "reverse Gauss-Seidel, mixed 1, 2, 3 ms steps, gap step": (
+        1.5, {}, {"z_start": 5e-3}, {}, GAP_LENGTH, step_at(0.5, 5e-3, 7e-3), None,
+        [1e-3, 2e-3, 3e-3] * 250, REVERSE),
+    "reverse Gauss-Seidel, mixed 1, 2, 3 ms steps, zero-power, 20 N": (
+        2.4, {}, {}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None,
+        [1e-3, 2e-3, 3e-3] * 400, REVERSE),
+    "reverse Gauss-Seidel, mixed steps, semi-zero-power, 1 kg, stuck sensor": (
+        2.4, {}, {}, {"load_mass": 1.0, "t_load": 0.5}, SEMI_ZERO_POWER, P.z0, stuck(2, t0=1.0),
+        [1e-3, 2e-3, 3e-3] * 400, REVERSE),
+    "reverse Gauss-Seidel, constant 1 ms, zero-power, 20 N": (
+        1.5, {}, {}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, REVERSE),
     "adapt_coil 0 (default), plant L x1.2 R x1.3, zero-power": (
         1.5, {}, {"params": P.with_(L=P.L * 1.2, R=P.R * 1.3)},
         {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 0),
@@ -316,11 +330,21 @@ def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
         gaps = list(plant.gaps)
         if fault:
             gaps = fault(t, gaps)
-        e = ctrl.step(hk, gaps, plant.currents, zref_at(t), mode_at(t))
-        d = dist.at(t + hk)
-        plant.step(hk, PlantInputs(e_prev if delay else e, d))
-        e_prev = e
-        t += hk
+        if delay == REVERSE:
+            # the plant first, with the voltages of the last sample; the controller samples at t + hk
+            plant.step(hk, PlantInputs(e_prev, dist.at(t + hk)))
+            t += hk
+            gaps = list(plant.gaps)
+            if fault:
+                gaps = fault(t, gaps)
+            e = ctrl.step(hk, gaps, plant.currents, zref_at(t), mode_at(t))
+            e_prev = e
+        else:
+            e = ctrl.step(hk, gaps, plant.currents, zref_at(t), mode_at(t))
+            d = dist.at(t + hk)
+            plant.step(hk, PlantInputs(e_prev if delay else e, d))
+            e_prev = e
+            t += hk
         rows[k] = (*plant.gaps, *plant.currents, *e, ctrl.Fd_hat, ctrl.z_star, fault_code(),
                    *coil())
         events.extend((k, m) for m in drain())

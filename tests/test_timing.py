@@ -35,10 +35,6 @@ P = MagnetParameters()
 F = 20.0
 MIXED = "mixed 1, 2, 3 ms"
 STEPS = (1e-3, 2e-3, 3e-3, 5e-3, MIXED)
-#: Why mixed steps are not claimed under reverse Gauss-Seidel.
-REVERSE_MIXED = ("reverse Gauss-Seidel with steps that vary is not served: the voltages computed "
-                 "in doStep(t, h_k) act over the host's next step h_k+1, which the controller "
-                 "cannot know (measured: the magnet falls with 1, 2, 3 ms in turn)")
 
 
 def _steps(h, seconds):
@@ -62,6 +58,12 @@ def _force_step(order, h, mode, seconds):
     return r, c
 
 
+def _late(order, h):
+    """Whether the controller should find that the host samples late: reverse Gauss-Seidel with
+    steps that vary (with constant steps the two samplings are the same and it keeps early)."""
+    return order == REVERSE_GAUSS_SEIDEL and h == MIXED
+
+
 def _label(h):
     return h if isinstance(h, str) else f"h={h * 1e3:g}ms"
 
@@ -69,8 +71,6 @@ def _label(h):
 @pytest.mark.parametrize("h", STEPS, ids=_label)
 @pytest.mark.parametrize("order", LOOP_ORDERS)
 def test_gap_step_overshoots_under_10_percent_in_every_order_and_step(order, h):
-    if h == MIXED and order == REVERSE_GAUSS_SEIDEL:
-        pytest.skip(REVERSE_MIXED)
     r, c = _gap_step(order, h)
     assert r["contact"].max() == 0
     after = r["time"] > 0.3
@@ -79,14 +79,13 @@ def test_gap_step_overshoots_under_10_percent_in_every_order_and_step(order, h):
     end = r["time"] > 1.0
     assert abs(np.mean(r["z"][end]) - 7e-3) < GAP_ACCURACY
     assert c.assumed_delay == timing.DELAY_STEPS[order]
+    assert c.state.late == _late(order, h)
 
 
 @pytest.mark.parametrize("mode", [ZERO_POWER, SEMI_ZERO_POWER], ids=["zero-power", "semi-zero-power"])
 @pytest.mark.parametrize("h", STEPS, ids=_label)
 @pytest.mark.parametrize("order", LOOP_ORDERS)
 def test_current_returns_to_zero_under_20_N_in_every_order_and_step(order, h, mode):
-    if h == MIXED and order == REVERSE_GAUSS_SEIDEL:
-        pytest.skip(REVERSE_MIXED)
     seconds = 2.5 if mode == ZERO_POWER else 5.0
     r, c = _force_step(order, h, mode, seconds)
     assert r["contact"].max() == 0
@@ -95,6 +94,7 @@ def test_current_returns_to_zero_under_20_N_in_every_order_and_step(order, h, mo
     i_z = (r["i1"] + r["i2"] + r["i3"] + r["i4"])[end] / 4
     assert np.abs(i_z).max() < i_tol, f"current {np.abs(i_z).max():.3g} A, tolerance {i_tol:.3g} A"
     assert c.assumed_delay == timing.DELAY_STEPS[order]
+    assert c.state.late == _late(order, h)
 
 
 def test_the_estimator_decides_within_a_few_samples_of_the_first_excitation():

@@ -213,13 +213,23 @@ static int repredict(MglController *c, int delay, char *msg, size_t len)
     return 0;
 }
 
-/* Stage 2b: what the measurements say of the delay; the delay to design for in *delay
- * (MaglevController._check_timing). */
+/* Stage 2b: what the measurements say of the delay and of the sampling (c->late follows the
+ * sampling found); the delay to design for in *delay (MaglevController._check_timing). */
 static int check_timing(MglController *c, const double gaps[4], const double currents[4],
-                        int *delay, char *msg, size_t len)
+                        double h, int *delay, char *msg, size_t len)
 {
+    int contradicted;
     *delay = c->delay;
-    if (!mgl_delay_estimator_observe(&c->timing, gaps, currents, c->h_last, c->delay)) return 0;
+    contradicted = mgl_delay_estimator_observe(&c->timing, gaps, currents, c->h_last, c->delay, h,
+                                               c->late);
+    if (c->timing.late_found) {
+        c->late = !c->late;
+        mgl_delay_estimator_resampled(&c->timing);
+        /* its data were regressed over the other interval */
+        mgl_coil_estimator_reset(&c->coil_est);
+        return 0;
+    }
+    if (!contradicted) return 0;
     if (c->p.delay_steps == MGL_DELAY_AUTO) {
         c->timing.count = 0;
         if (repredict(c, 1 - c->delay, msg, len)) return 1;
@@ -274,7 +284,7 @@ static int adopt_coil(MglController *c, double cL, double cR, double fL, double 
 /* Stage 2c: the coils' L and R from the data; the designs follow a coil 10 % away
  * (MaglevController._identify_coil). gaps: as the sensor monitor passed them. */
 static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
-                         char *msg, size_t len)
+                         double interval, char *msg, size_t len)
 {
     const MglDelayEstimator *t = &c->timing;
     const double *e1 = t->n_out >= 1 ? t->e1 : NULL, *e2 = t->n_out >= 2 ? t->e2 : NULL;
@@ -284,7 +294,7 @@ static int identify_coil(MglController *c, const double gaps[4], const double cu
         c->coil_est.has_prev = 0;
         return 0;
     }
-    mgl_coil_estimator_observe(&c->coil_est, gaps, currents, c->h_last, c->delay ? e2 : e1, e1, e2);
+    mgl_coil_estimator_observe(&c->coil_est, gaps, currents, interval, c->delay ? e2 : e1, e1, e2);
     /* only once the data say the voltage paired with the currents is the one that acted */
     if (c->mode < 0 || t->favour != c->delay) return 0;
     if (!mgl_coil_estimator_estimate(&c->coil_est, &L, &R)) return 0;
@@ -324,6 +334,7 @@ static void reset(MglController *c, double gap, double current)
     c->period = c->p.Ts;
     c->delay = c->p.delay_steps == MGL_DELAY_AUTO ? 0 : c->p.delay_steps;
     c->h_last = c->p.Ts;
+    c->late = 0;
     mgl_delay_estimator_reset(&c->timing);
     mgl_coil_estimator_reset(&c->coil_est);
     set_rates(c, c->period);
@@ -403,6 +414,7 @@ static int sample_at(MglController *c, const double gaps_in[4], const double cur
     const MglDofDesign *Ds;
     double gaps[4], gv[3], iv[3], gop3[3], iop3[3], e_op[3], e_cmd[3] = {0.0, 0.0, 0.0};
     double lift_ref[3] = {0.0, 0.0, 0.0}, xhat_all[3][MGL_NO_MAX], coil[4], lim[4], ev[3];
+    double interval, period_before;
     int changed, szp, zero_power, j, k, no = c->no, delay;
     if (mode < 0 || mode > 2) {
         if (msg && len) snprintf(msg, len, "input mode = %d is out of range: allowed 0, 1, 2", mode);
@@ -432,9 +444,15 @@ static int sample_at(MglController *c, const double gaps_in[4], const double cur
         c->zstar = gv[0];
         c->initialised = 1;
     }
-    if (check_timing(c, gaps, currents, &delay, msg, len)) return 1;   /* stage 2b */
+    if (check_timing(c, gaps, currents, h, &delay, msg, len)) return 1;   /* stage 2b */
+    /* the time since the last sample: the last step, or this one when the host samples late */
+    interval = c->late ? h : c->h_last;
+    period_before = c->period;
     if (retime(c, period, delay, msg, len)) return 1;
-    if (p->adapt_coil && identify_coil(c, gaps, currents, msg, len)) return 1;   /* stage 2c */
+    /* sampled late: the prediction for this sample was made over the last step, but the coils
+     * saw this one */
+    if (c->late && c->period != period_before && repredict(c, c->delay, msg, len)) return 1;
+    if (p->adapt_coil && identify_coil(c, gaps, currents, interval, msg, len)) return 1;   /* stage 2c */
     changed = c->mode != mode;   /* includes the first sample: start bumpless */
     Ds = designs(c, mode, msg, len);
     if (!Ds) return 1;

@@ -59,7 +59,7 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 3
+#define MGL_CONTROLLER_STATE_VERSION 4
 
 /** Coil adoptions kept for mgl_controller_next_event between drains (more are dropped). */
 #define MGL_COIL_EVENTS 4
@@ -98,6 +98,8 @@ typedef struct MglController {
     double period;               /**< sample period of the present designs [s] */
     int delay;                   /**< delay the present designs assume: 0 or 1 */
     double h_last;               /**< the step of the last sample [s]: the time to this one */
+    int late;                    /**< the host samples late: the time since the last sample is
+                                      the present step (reverse Gauss-Seidel), not h_last */
     MglDelayEstimator timing;
     int timing_event;            /**< a contradiction to report: 1 + the delay assumed, 0 none */
     MglGapSensorMonitor sensors;

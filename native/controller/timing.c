@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "maglev_params.h"
 
@@ -79,6 +80,41 @@ static void solve4(const double S[10], const double q[4], double x[4])
     x[0] = (b0 - a01 * x[1] - a02 * x[2] - a03 * x[3]) / a00;
 }
 
+/* x of (S + RIDGE I) x = q, S the upper triangle by rows of a symmetric n x n (n <= 5): the
+ * Python's _solve, the same operations in the same order. */
+static void solve_n(int n, const double *S, const double *q, double *x)
+{
+    double A[5][5], b[5];
+    int i, j, k, r = 0;
+    for (i = 0; i < n; i++) {
+        for (j = i; j < n; j++) A[i][j] = S[r++];
+        A[i][i] += MGL_RIDGE;
+        b[i] = q[i];
+    }
+    for (k = 0; k < n; k++)
+        for (i = k + 1; i < n; i++) {
+            double l = A[k][i] / A[k][k];
+            for (j = i; j < n; j++) A[i][j] -= l * A[k][j];
+            b[i] -= l * b[k];
+        }
+    for (i = n - 1; i >= 0; i--) {
+        double v = b[i];
+        for (j = i + 1; j < n; j++) v -= A[i][j] * x[j];
+        x[i] = v / A[i][i];
+    }
+}
+
+static void reset_interval(MglDelayEstimator *e)
+{
+    int k;
+    for (k = 0; k < 15; k++) e->S5[k] = 0.0;
+    for (k = 0; k < 5; k++) e->q5[k] = 0.0;
+    e->late_count = 0;
+    e->late_favour = -1;
+    e->late_updates = 0;
+    e->late_found = 0;
+}
+
 void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm)
 {
     e->f0 = flux_constant;
@@ -101,14 +137,84 @@ void mgl_delay_estimator_reset(MglDelayEstimator *e)
     e->count = 0;
     e->favour = -1;
     e->updates = 0;
+    reset_interval(e);
+}
+
+void mgl_delay_estimator_resampled(MglDelayEstimator *e)
+{
+    int k;
+    for (k = 0; k < 10; k++) e->S[k] = 0.0;
+    for (k = 0; k < 4; k++) e->q[k] = 0.0;
+    e->count = 0;
+    e->favour = -1;
+    e->late_count = 0;
+}
+
+/* DelayEstimator._interval_test: which step the coils saw, the last (early) or this one (late). */
+static void interval_test(MglDelayEstimator *e, const double g0[4], const double i0[4],
+                          const double gaps[4], const double currents[4], double h_early,
+                          double h_late, const double acting[4], int late)
+{
+    double *S = e->S5, *q = e->q5, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = MGL_FORGETTING;
+    double hm = (h_early + h_late) / 2.0, re, rl, th[5], S_new[15], q_new[5], pe, pl, m;
+    int k, i, j, r, informed = 0, favour;
+    re = h_early / hm;
+    rl = h_late / hm;
+    memcpy(S_new, S, sizeof S_new);
+    memcpy(q_new, q, sizeof q_new);
+    for (k = 0; k < 4; k++) {
+        double fa, fb, y, im, z[5];
+        if (fabs(e->e1[k] - e->e2[k]) <= MGL_EXCITATION) continue;
+        informed = 1;
+        fa = f0 / (gaps[k] + lPM);
+        fb = f0 / (g0[k] + lPM);
+        y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / hm;
+        im = -(currents[k] + i0[k]) / 2.0;
+        z[0] = re * acting[k];
+        z[1] = rl * acting[k];
+        z[2] = re * im;
+        z[3] = rl * im;
+        z[4] = (fa - fb) * pm / hm;
+        r = 0;
+        for (i = 0; i < 5; i++) {
+            for (j = i; j < 5; j++) {
+                S_new[r] = lam * S_new[r] + z[i] * z[j];
+                r++;
+            }
+            q_new[i] = lam * q_new[i] + z[i] * y;
+        }
+    }
+    if (!informed) return;
+    memcpy(S, S_new, sizeof S_new);
+    memcpy(q, q_new, sizeof q_new);
+    e->late_updates++;
+    solve_n(5, S, q, th);
+    pe = th[0];
+    pl = th[1];
+    m = pe > pl ? pe : pl;
+    favour = -1;
+    if (m > 0.0) {
+        if (pl - pe > MGL_MARGIN * m)
+            favour = 1;
+        else if (pe - pl > MGL_MARGIN * m)
+            favour = 0;
+    }
+    e->late_favour = favour;
+    if (favour >= 0) {
+        e->late_count = favour == late ? 0 : e->late_count + 1;
+        e->late_found = e->late_count >= MGL_PERSISTENCE;
+    }
 }
 
 int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
-                                const double currents[4], double h, int assumed)
+                                const double currents[4], double h, int assumed, double h_step,
+                                int late)
 {
-    double g0[4], i0[4], th[4], a, b, m;
+    double g0[4], i0[4], th[4], a, b, m, h_early = h;
     double *S = e->S, *q = e->q, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = MGL_FORGETTING;
     int k, informed = 0, had = e->has_prev, favour;
+    e->late_found = 0;
+    if (late) h = h_step;
     for (k = 0; k < 4; k++) {
         g0[k] = e->prev_g[k];
         i0[k] = e->prev_i[k];
@@ -156,6 +262,8 @@ int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
     }
     e->favour = favour;
     if (favour >= 0) e->count = favour == assumed ? 0 : e->count + 1;
+    if (h_step != h_early && favour == assumed)
+        interval_test(e, g0, i0, gaps, currents, h_early, h_step, assumed ? e->e2 : e->e1, late);
     return e->count >= MGL_PERSISTENCE;
 }
 

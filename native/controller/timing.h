@@ -44,13 +44,24 @@ typedef struct {
     int count;                   /**< informative samples in a row against the delay assumed */
     int favour;                  /**< the delay the last informative sample favoured, -1 none */
     long updates;                /**< informative samples so far */
+    /* the interval test (DelayEstimator._interval_test): early or late sampling */
+    double S5[15], q5[5];        /**< its normal equations, upper triangle by rows */
+    int late_count;              /**< informative samples in a row against the sampling assumed */
+    int late_favour;             /**< what the last informative one favoured: 1 late, 0 early, -1 none */
+    long late_updates;           /**< its informative samples so far */
+    int late_found;              /**< the last observe found the other sampling */
 } MglDelayEstimator;
 
 void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm);
 void mgl_delay_estimator_reset(MglDelayEstimator *e);
-/** DelayEstimator.observe: 1 when this sample informed the estimate and count >= PERSISTENCE. */
+/** DelayEstimator.observe: 1 when this sample informed the estimate and count >= PERSISTENCE.
+ *  h the last step, h_step this one [s], late the sampling assumed (the flux balance is regressed
+ *  over h_step if late, else over h); h_step != h runs the interval test too (late_found). */
 int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
-                                const double currents[4], double h, int assumed);
+                                const double currents[4], double h, int assumed, double h_step,
+                                int late);
+/** DelayEstimator.resampled: the sampling assumed changed; the flux balance starts again. */
+void mgl_delay_estimator_resampled(MglDelayEstimator *e);
 /** DelayEstimator.output: the voltages the sample output [V]. */
 void mgl_delay_estimator_output(MglDelayEstimator *e, const double v[4]);
 /** The coefficients (a, b, c, d) of the regression so far. */
