@@ -8,7 +8,9 @@ controller computes from the samples at t act on the plant over [t, t + h];
 under Jacobi they act one sample late (``../shared/interface.md``, Timing).
 Reverse Gauss-Seidel (plant before controller, ``maglev.closed_loop`` only)
 samples the plant at t + h and applies the voltages over the next step: for
-the controller that is no delay, as Gauss-Seidel.
+the controller that is no delay, as Gauss-Seidel, but it samples *late*: in
+doStep(t, h_k) the time since its last sample is h_k, the present step, not
+h_k-1 as under Gauss-Seidel and Jacobi (below).
 
 Steps the controller serves (``served_steps``, ``design_period``). The
 controller outputs one voltage per communication step, so its sample period
@@ -29,10 +31,35 @@ than ``HOLD_FRACTION`` Ts (hosts that add up time end on steps of about
 rounded to a multiple of Ts / ``PERIOD_GRID`` (1 us at Ts = 1 ms: a host whose
 steps differ in their last bits reuses one design; the 0.05 % mismatch at
 most is far inside the design's margin) and a step equal to Ts within that
-rounding uses Ts itself (the paper's runs are unchanged). Not served although
-accepted: steps that vary under reverse Gauss-Seidel, where the voltages of
-doStep(t, h_k) act over the host's next step h_k+1, which the controller
-cannot know (the magnet falls with 1, 2, 3 ms in turn).
+rounding uses Ts itself (the paper's runs are unchanged).
+
+Late sampling (``DelayEstimator`` interval test, ``ControllerState.late``).
+With constant steps early and late sampling are the same sequence and the
+controller cannot, and need not, tell them apart. With steps that vary they
+differ: sampled late, the coils saw the present step h_k since the last
+sample, and the voltage output now acts over the host's next step, which no
+one tells the controller. Measured (1, 2, 3 ms in turn, the early
+assumption throughout): the magnet falls within 0.1 s in every mode. The
+controller finds which step the coils saw from the flux balance regressed on
+both (``DelayEstimator._interval_test``, on samples after a change of step
+only) and, when ``PERSISTENCE`` informative samples in a row favour late
+sampling, takes it: the observers' prediction for a sample is then made again
+at its start over h_k (the designs for h_k, from the last estimates, as on a
+switch of the delay), the flux balances of the delay estimate and of the
+coil identification are regressed over h_k, and the gains for the coming,
+unknown hold are the design for h_k (the one guess the controller has). Measured on the nominal plant, 1, 2, 3 ms in turn:
+found 13 ms (gap-length), 33 ms (zero-power), 43 ms (semi-zero-power)
+after the start, a 5 -> 7 mm step then overshoots 6.05 % (6.15 % under
+Gauss-Seidel), and the current returns to zero under 20 N. The sampling is
+no setting: it is followed with an explicit delay_steps too (an explicit
+delay 0 under reverse Gauss-Seidel with mixed steps stays delay 0, late),
+but the test runs only on samples whose delay regression favours the delay
+assumed, so an explicit delay the data contradict is reported, not confused
+with late sampling. With mismatched plants mixed steps are no better served
+under reverse Gauss-Seidel than under Gauss-Seidel: a coil L x0.8 or x1.5
+falls in gap-length and zero-power control under both (prototype
+measurement, 1, 2, 3 ms in turn and random steps of 1 to 3 ms), m x1.3 in
+zero-power under reverse Gauss-Seidel with 1, 2, 3 ms in turn only.
 
 The delay the coils saw (``DelayEstimator``). With ``delay_steps`` = ``AUTO``
 the controller finds the host's timing from its measurements: per coil, the
@@ -236,6 +263,11 @@ class DelayEstimator:
     delay_steps); one that favours the one assumed clears the count, an
     ambiguous one leaves it.
 
+    After a change of step (``observe``'s h_step != h) the interval test
+    (``_interval_test``) tells early sampling from late by the same rule:
+    ``late_found``; ``resampled`` starts the flux balance again when the
+    controller takes the other sampling, ``switched`` the interval test.
+
     Parameters
     ----------
     params : MagnetParameters
@@ -428,8 +460,10 @@ class DelayEstimator:
         self.e2, self.e1 = self.e1, voltages
 
     def switched(self) -> None:
-        """The assumed delay changed to the one favoured: the count starts again."""
+        """The assumed delay changed to the one favoured: the count starts again, and the interval
+        test, whose data paired the currents with the other voltage, starts afresh."""
         self.count = 0
+        self.reset_interval()
 
     def resampled(self) -> None:
         """The sampling assumed changed to the one favoured (``late_found``): the flux balance,

@@ -231,7 +231,8 @@ static int check_timing(MglController *c, const double gaps[4], const double cur
     }
     if (!contradicted) return 0;
     if (c->p.delay_steps == MGL_DELAY_AUTO) {
-        c->timing.count = 0;
+        c->timing.count = 0;   /* DelayEstimator.switched */
+        mgl_delay_estimator_reset_interval(&c->timing);
         if (repredict(c, 1 - c->delay, msg, len)) return 1;
         /* its data paired the currents with the other voltage */
         mgl_coil_estimator_reset(&c->coil_est);

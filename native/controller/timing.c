@@ -104,7 +104,7 @@ static void solve_n(int n, const double *S, const double *q, double *x)
     }
 }
 
-static void reset_interval(MglDelayEstimator *e)
+void mgl_delay_estimator_reset_interval(MglDelayEstimator *e)
 {
     int k;
     for (k = 0; k < 15; k++) e->S5[k] = 0.0;
@@ -137,7 +137,7 @@ void mgl_delay_estimator_reset(MglDelayEstimator *e)
     e->count = 0;
     e->favour = -1;
     e->updates = 0;
-    reset_interval(e);
+    mgl_delay_estimator_reset_interval(e);
 }
 
 void mgl_delay_estimator_resampled(MglDelayEstimator *e)

@@ -60,6 +60,8 @@ void mgl_delay_estimator_reset(MglDelayEstimator *e);
 int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
                                 const double currents[4], double h, int assumed, double h_step,
                                 int late);
+/** DelayEstimator.reset_interval: forget the interval test's information. */
+void mgl_delay_estimator_reset_interval(MglDelayEstimator *e);
 /** DelayEstimator.resampled: the sampling assumed changed; the flux balance starts again. */
 void mgl_delay_estimator_resampled(MglDelayEstimator *e);
 /** DelayEstimator.output: the voltages the sample output [V]. */
