@@ -194,3 +194,20 @@ def test_delay_steps_takes_auto_0_or_1():
     assert ControllerConfig().delay_steps == timing.AUTO
     with pytest.raises(ValueError, match=r"delay_steps = 2 is out of range: allowed -1, 0 or 1$"):
         ControllerConfig(delay_steps=2)
+
+
+def test_the_interval_tests_solver_is_numpys_solve_of_the_ridged_system():
+    """``timing._solve`` (the late-sampling test's 5 x 5, written out for its C twin) against
+    numpy on random positive-definite systems, and equal to ``_solve4`` at n = 4."""
+    rng = np.random.default_rng(3)
+    for n in (4, 5):
+        for _ in range(20):
+            X = rng.normal(size=(12, n))
+            A = X.T @ X
+            q = rng.normal(size=n)
+            S = tuple(A[i, j] for i in range(n) for j in range(i, n))
+            want = np.linalg.solve(A + timing.RIDGE * np.eye(n), q)
+            got = timing._solve(S, tuple(q))
+            assert np.allclose(got, want, rtol=1e-9, atol=1e-12)
+            if n == 4:
+                assert np.allclose(got, timing._solve4(S, tuple(q)), rtol=1e-12, atol=1e-14)
