@@ -8,7 +8,9 @@ controller computes from the samples at t act on the plant over [t, t + h];
 under Jacobi they act one sample late (``../shared/interface.md``, Timing).
 Reverse Gauss-Seidel (plant before controller, ``maglev.closed_loop`` only)
 samples the plant at t + h and applies the voltages over the next step: for
-the controller that is no delay, as Gauss-Seidel.
+the controller that is no delay, as Gauss-Seidel, but it samples *late*: in
+doStep(t, h_k) the time since its last sample is h_k, the present step, not
+h_k-1 as under Gauss-Seidel and Jacobi (below).
 
 Steps the controller serves (``served_steps``, ``design_period``). The
 controller outputs one voltage per communication step, so its sample period
@@ -29,10 +31,35 @@ than ``HOLD_FRACTION`` Ts (hosts that add up time end on steps of about
 rounded to a multiple of Ts / ``PERIOD_GRID`` (1 us at Ts = 1 ms: a host whose
 steps differ in their last bits reuses one design; the 0.05 % mismatch at
 most is far inside the design's margin) and a step equal to Ts within that
-rounding uses Ts itself (the paper's runs are unchanged). Not served although
-accepted: steps that vary under reverse Gauss-Seidel, where the voltages of
-doStep(t, h_k) act over the host's next step h_k+1, which the controller
-cannot know (the magnet falls with 1, 2, 3 ms in turn).
+rounding uses Ts itself (the paper's runs are unchanged).
+
+Late sampling (``DelayEstimator`` interval test, ``ControllerState.late``).
+With constant steps early and late sampling are the same sequence and the
+controller cannot, and need not, tell them apart. With steps that vary they
+differ: sampled late, the coils saw the present step h_k since the last
+sample, and the voltage output now acts over the host's next step, which no
+one tells the controller. Measured (1, 2, 3 ms in turn, the early
+assumption throughout): the magnet falls within 0.1 s in every mode. The
+controller finds which step the coils saw from the flux balance regressed on
+both (``DelayEstimator._interval_test``, on samples after a change of step
+only) and, when ``PERSISTENCE`` informative samples in a row favour late
+sampling, takes it: the observers' prediction for a sample is then made again
+at its start over h_k (the designs for h_k, from the last estimates, as on a
+switch of the delay), the flux balances of the delay estimate and of the
+coil identification are regressed over h_k, and the gains for the coming,
+unknown hold are the design for h_k (the one guess the controller has). Measured on the nominal plant, 1, 2, 3 ms in turn:
+found 13 ms (gap-length), 33 ms (zero-power), 43 ms (semi-zero-power)
+after the start, a 5 -> 7 mm step then overshoots 6.05 % (6.15 % under
+Gauss-Seidel), and the current returns to zero under 20 N. The sampling is
+no setting: it is followed with an explicit delay_steps too (an explicit
+delay 0 under reverse Gauss-Seidel with mixed steps stays delay 0, late),
+but the test runs only on samples whose delay regression favours the delay
+assumed, so an explicit delay the data contradict is reported, not confused
+with late sampling. With mismatched plants mixed steps are no better served
+under reverse Gauss-Seidel than under Gauss-Seidel: a coil L x0.8 or x1.5
+falls in gap-length and zero-power control under both (prototype
+measurement, 1, 2, 3 ms in turn and random steps of 1 to 3 ms), m x1.3 in
+zero-power under reverse Gauss-Seidel with 1, 2, 3 ms in turn only.
 
 The delay the coils saw (``DelayEstimator``). With ``delay_steps`` = ``AUTO``
 the controller finds the host's timing from its measurements: per coil, the
@@ -177,6 +204,38 @@ def _solve4(S, q):
     return x0, x1, x2, x3
 
 
+def _solve(S, q):
+    """x of (S + RIDGE I) x = q, S the upper triangle by rows of a symmetric n x n, q n entries.
+
+    Gaussian elimination without pivoting (the matrix is positive definite) on the upper
+    triangle, in loops that the C twin (native/controller/timing.c, ``solve_n``) runs in the
+    same order; for n = 5 (``DelayEstimator``'s interval test).
+    """
+    n = len(q)
+    A, r = [], 0
+    for i in range(n):
+        A.append([0.0] * i + list(S[r:r + n - i]))
+        A[i][i] += RIDGE
+        r += n - i
+    b = list(q)
+    for k in range(n):
+        Ak = A[k]
+        for i in range(k + 1, n):
+            Ai = A[i]
+            l = Ak[i] / Ak[k]
+            for j in range(i, n):
+                Ai[j] -= l * Ak[j]
+            b[i] -= l * b[k]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        Ai = A[i]
+        v = b[i]
+        for j in range(i + 1, n):
+            v -= Ai[j] * x[j]
+        x[i] = v / Ai[i]
+    return tuple(x)
+
+
 class DelayEstimator:
     """Which voltage the coil currents respond to: the last sample's or the one before.
 
@@ -204,13 +263,19 @@ class DelayEstimator:
     delay_steps); one that favours the one assumed clears the count, an
     ambiguous one leaves it.
 
+    After a change of step (``observe``'s h_step != h) the interval test
+    (``_interval_test``) tells early sampling from late by the same rule:
+    ``late_found``; ``resampled`` starts the flux balance again when the
+    controller takes the other sampling, ``switched`` the interval test.
+
     Parameters
     ----------
     params : MagnetParameters
         Nominal plant (flux_constant, l_PM, E_PM, N).
     """
 
-    __slots__ = ("f0", "lPM", "pm", "prev", "e1", "e2", "S", "q", "count", "favour", "updates")
+    __slots__ = ("f0", "lPM", "pm", "prev", "e1", "e2", "S", "q", "count", "favour", "updates",
+                 "S5", "q5", "late_count", "late_favour", "late_updates", "late_found")
 
     def __init__(self, params):
         self.f0, self.lPM, self.pm = params.flux_constant, params.l_PM, params.E_PM / params.N
@@ -225,29 +290,66 @@ class DelayEstimator:
         self.count = 0              # informative samples in a row against the delay assumed
         self.favour = None          # the delay the last informative sample favoured
         self.updates = 0            # coil updates so far
+        self.reset_interval()
+
+    def reset_interval(self) -> None:
+        """Forget the interval test's information (``observe``)."""
+        self.S5 = (0.0,) * 15       # its normal equations, upper triangle by rows
+        self.q5 = (0.0,) * 5
+        self.late_count = 0         # informative samples in a row against the sampling assumed
+        self.late_favour = None     # what the last informative one favoured: True late, False not
+        self.late_updates = 0       # its informative samples so far
+        self.late_found = False     # the last observe found the other sampling (not state)
 
     def get_state(self):
-        return (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates)
+        return (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates,
+                self.S5, self.q5, self.late_count, self.late_favour, self.late_updates)
 
     def set_state(self, state) -> None:
-        (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour,
-         self.updates) = state
+        (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates,
+         self.S5, self.q5, self.late_count, self.late_favour, self.late_updates) = state
 
     @property
     def coefficients(self) -> tuple:
         """(a, b, c, d) of the regression so far."""
         return _solve4(self.S, self.q)
 
-    def observe(self, gaps, currents, h: float, assumed: int) -> bool:
-        """Take the sample's gaps [m] and currents [A], h [s] after the last; contradicted?
+    def observe(self, gaps, currents, h: float, assumed: int, h_step: float | None = None,
+                late: bool = False) -> bool:
+        """Take the sample's gaps [m] and currents [A]; is the delay assumed contradicted?
 
-        Returns whether this sample informed the estimate and the data has
-        favoured the delay other than ``assumed`` (0 or 1) on ``PERSISTENCE`` or
-        more informative samples in a row (``count``: exactly PERSISTENCE when
-        the contradiction is new).
+        Parameters
+        ----------
+        gaps, currents : sequence of 4 float
+            The sample's gaps [m] and coil currents [A].
+        h : float
+            The last step [s]: the time since the last sample when the host
+            samples early (Gauss-Seidel, Jacobi).
+        assumed : int
+            The delay assumed, 0 or 1.
+        h_step : float, optional
+            This step [s] (default h): the time since the last sample when the
+            host samples late (reverse Gauss-Seidel). When it differs from h the
+            interval test runs too (``late_found``).
+        late : bool
+            The sampling assumed: the flux balance is regressed over h_step if
+            late, else over h.
+
+        Returns
+        -------
+        bool
+            Whether this sample informed the estimate and the data has favoured
+            the delay other than ``assumed`` on ``PERSISTENCE`` or more
+            informative samples in a row (``count``: exactly PERSISTENCE when
+            the contradiction is new).
         """
+        self.late_found = False
         prev, e1, e2 = self.prev, self.e1, self.e2
         self.prev = (gaps, currents)
+        h_step = h if h_step is None else h_step
+        h_early = h
+        if late:
+            h = h_step
         if prev is None or e2 is None:
             return False
         g0, i0 = prev
@@ -294,12 +396,80 @@ class DelayEstimator:
         self.favour = favour
         if favour is not None:
             self.count = 0 if favour == assumed else self.count + 1
+        if h_step != h_early and favour == assumed:
+            self._interval_test(g0, i0, gaps, currents, h_early, h_step, e2 if assumed else e1, late)
         return self.count >= PERSISTENCE
+
+    def _interval_test(self, g0, i0, gaps, currents, h_early, h_late, acting, late) -> None:
+        """Which step the coils saw, the last (early sampling) or this one (late sampling).
+
+        Run by ``observe`` on a sample after a change of step whose flux balance
+        favoured the delay assumed, with ``acting`` the voltage that acted under
+        it. Per excited coil (as ``observe``), with h_m = (h_early + h_late) / 2,
+        r_e = h_early / h_m, r_l = h_late / h_m and the mean current i_m,
+
+            (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h_m
+                = p r_e e + q r_l e + u r_e (-i_m) + v r_l (-i_m) + w (f(g_k) - f(g_k-1)) E_PM/N / h_m,
+
+        regressed as ``observe``'s (forgetting, ridge): early sampling gives
+        p ~= kappa, q ~= 0, late sampling p ~= 0, q ~= kappa. The rule on (p, q)
+        is ``observe``'s on (a, b): ``late_favour``, ``late_count``, and
+        ``late_found`` when PERSISTENCE informative samples in a row favour the
+        sampling other than ``late``.
+        """
+        f0, lPM, pm, lam = self.f0, self.lPM, self.pm, FORGETTING
+        hm = (h_early + h_late) / 2.0
+        re, rl = h_early / hm, h_late / hm
+        S = list(self.S5)
+        q = list(self.q5)
+        informed = False
+        for k in range(4):
+            if abs(self.e1[k] - self.e2[k]) <= EXCITATION:
+                continue
+            informed = True
+            fa, fb = f0 / (gaps[k] + lPM), f0 / (g0[k] + lPM)
+            y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / hm
+            im = -(currents[k] + i0[k]) / 2.0
+            z = (re * acting[k], rl * acting[k], re * im, rl * im, (fa - fb) * pm / hm)
+            r = 0
+            for i in range(5):
+                zi = z[i]
+                for j in range(i, 5):
+                    S[r] = lam * S[r] + zi * z[j]
+                    r += 1
+                q[i] = lam * q[i] + zi * y
+        if not informed:
+            return
+        self.S5, self.q5 = tuple(S), tuple(q)
+        self.late_updates += 1
+        p_e, p_l = _solve(self.S5, self.q5)[:2]
+        m = p_e if p_e > p_l else p_l
+        favour = None
+        if m > 0.0:
+            if p_l - p_e > MARGIN * m:
+                favour = True
+            elif p_e - p_l > MARGIN * m:
+                favour = False
+        self.late_favour = favour
+        if favour is not None:
+            self.late_count = 0 if favour == late else self.late_count + 1
+            self.late_found = self.late_count >= PERSISTENCE
 
     def output(self, voltages) -> None:
         """Record the voltages [V] the sample output (they act from now, or a sample later)."""
         self.e2, self.e1 = self.e1, voltages
 
     def switched(self) -> None:
-        """The assumed delay changed to the one favoured: the count starts again."""
+        """The assumed delay changed to the one favoured: the count starts again, and the interval
+        test, whose data paired the currents with the other voltage, starts afresh."""
         self.count = 0
+        self.reset_interval()
+
+    def resampled(self) -> None:
+        """The sampling assumed changed to the one favoured (``late_found``): the flux balance,
+        regressed over the other interval, starts again, and so does the interval test's count."""
+        self.S = (0.0,) * 10
+        self.q = (0.0,) * 4
+        self.count = 0
+        self.favour = None
+        self.late_count = 0
