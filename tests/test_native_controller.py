@@ -113,6 +113,17 @@ def test_the_constants_of_the_c_law_are_the_python_s():
              "MGL_COIL_FACTOR_MAX": coil.FACTOR_RANGE[1]}
     for name, value in pairs.items():
         assert h[name] == value, name
+    # the regressions, the means they difference and their bookkeeping
+    n = int(h["MGL_COIL_N_SCALES"])
+    assert tuple((h[f"MGL_COIL_SCALE{j}_WINDOW"], h[f"MGL_COIL_SCALE{j}_MEAN"],
+                  h[f"MGL_COIL_SCALE{j}_TOLERANCE"]) for j in range(n)) == coil.SCALES
+    n = int(h["MGL_COIL_N_MEANS"])
+    assert tuple(h[f"MGL_COIL_MEAN{j}"] for j in range(n)) == coil.MEANS
+    assert tuple(h[f"MGL_COIL_LOOKBACK{j}"] for j in range(n)) == coil.LOOKBACK
+    assert h["MGL_COIL_MEAN_MAX"] == coil.MEANS[-1]
+    assert h["MGL_COIL_LOOKBACK_MAX"] == max(coil.LOOKBACK)
+    assert h["MGL_COIL_RESUM"] == coil.RESUM and h["MGL_COIL_SAMPLE"] == coil._SAMPLE
+    assert h["MGL_COIL_CONFIDENCE"] == coil.CONFIDENCE
     # the observer's speeds and KNV0's iterations, as design_dof calls place_poles
     import inspect
     src = (ROOT / "native" / "controller" / "design.c").read_text()
@@ -222,6 +233,16 @@ def step_at(t1, a, b):
     return lambda t: a if t < t1 else b
 
 
+def gap_noise(rms, seed):
+    """White noise of ``rms`` [m] on every gap sensor (a measurement hook in the fault slot):
+    each sample's noise drawn from a generator seeded with (seed, t in ns), so that the run under
+    the Python law and the one under the C law measure the same noisy gaps."""
+    def f(t, gaps):
+        rng = np.random.default_rng((seed, int(round(t * 1e9))))
+        return [g + rms * x for g, x in zip(gaps, rng.standard_normal(4))]
+    return f
+
+
 #: The master order of a scenario: 0 Gauss-Seidel, 1 Jacobi, REVERSE reverse Gauss-Seidel (the
 #: plant steps first, the controller samples at the end of the step: ``maglev.closed_loop``).
 REVERSE = "reverse"
@@ -303,8 +324,20 @@ ADAPT = {
     "adapt_coil, Jacobi, auto, L x1.5 R x1.3, zero-power, 20 N": (
         1.5, {"adapt_coil": True}, {"params": COIL_L15_R13}, {"F_step": 20.0, "t_step": 0.5},
         ZERO_POWER, P.z0, None, H, 1),
+    "adapt_coil, reverse Gauss-Seidel, mixed 1, 2, 3 ms steps, L x0.7, zero-power, 20 N": (
+        2.4, {"adapt_coil": True}, {"params": P.with_(L=P.L * 0.7)},
+        {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, [1e-3, 2e-3, 3e-3] * 400,
+        REVERSE),
 }
 SCENARIOS.update(ADAPT)
+#: The coil identification on Table 1's plant under 10 um rms gap noise (``maglev.coil``: the
+#: regressions of differences of means are made for it): no coil adopted, in either law.
+NOISE = {
+    "adapt_coil, Table 1's plant, 10 um rms gap noise, zero-power, 20 N": (
+        2.0, {"adapt_coil": True}, {}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0,
+        gap_noise(10e-6, 5), H, 0),
+}
+SCENARIOS.update(NOISE)
 
 
 def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
@@ -406,6 +439,21 @@ def test_the_coil_is_adopted_on_the_same_sample_with_the_same_factors_and_messag
     assert len(coil_events) == 1 and coil_events[0][0] == k
     assert coil_events[0][1].endswith(f"made for {factors[0]:.4g} and {factors[1]:.4g} of them")
     assert r["events equal"]
+    assert r["gap"] <= 10e-9 and r["current"] <= 10e-6 and r["voltage"] <= 1e-3
+    assert r["contact"] == 0
+
+
+@pytest.mark.parametrize("name", list(NOISE))
+def test_under_gap_noise_the_coils_adopted_are_the_same_and_near_table_1s(lib, name):
+    """adapt_coil = 1 on Table 1's plant under 10 um rms gap noise: both laws take the same
+    coils on the same samples (bit-equal factors, the same messages) and the last one is within
+    10 % of Table 1's. (Measured: the Python's slow regression takes L x0.884 just after the 20 N
+    step, at sample 513, and L x0.976 at 549: the same in C.)"""
+    r = compare_runs(lib, name)
+    ref, got = r["ref"], r["got"]
+    assert np.array_equal(got[:, 15:17], ref[:, 15:17])
+    assert r["events equal"]
+    assert all(abs(math.log(f)) < math.log(1.1) for f in ref[-1, 15:17]), ref[-1, 15:17]
     assert r["gap"] <= 10e-9 and r["current"] <= 10e-6 and r["voltage"] <= 1e-3
     assert r["contact"] == 0
 

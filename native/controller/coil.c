@@ -1,9 +1,20 @@
-/* The coils' L and R from the flux balance: a port of maglev/coil.py. */
+/* The coils' L and R from the flux balance: a port of maglev/coil.py (CoilEstimator), the same
+ * floating-point operations in the same order (Python's elementwise tuple operations in index
+ * order, its sums left to right). */
 #include "coil.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "timing.h"
+
+/* coil.SCALES, coil.MEANS and coil.LOOKBACK as tables. */
+static const int WINDOW[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_WINDOW, MGL_COIL_SCALE1_WINDOW};
+static const int MEAN_OF[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_MEAN, MGL_COIL_SCALE1_MEAN};
+static const double TOLERANCE[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_TOLERANCE,
+                                                    MGL_COIL_SCALE1_TOLERANCE};
+static const int MEANS[MGL_COIL_N_MEANS] = {MGL_COIL_MEAN0, MGL_COIL_MEAN1};
+static const int LOOKBACK[MGL_COIL_N_MEANS] = {MGL_COIL_LOOKBACK0, MGL_COIL_LOOKBACK1};
 
 /* x of (S + RIDGE I) x = q: the Python's _solve3, the same operations in the same order. */
 static void solve3(const double S[6], const double q[3], double x[3])
@@ -28,20 +39,30 @@ static void solve3(const double S[6], const double q[3], double x[3])
     x[0] = (b0 - a01 * x[1] - a02 * x[2]) / a00;
 }
 
+/* MEANS.index(m) */
+static int mean_index(int m)
+{
+    int j;
+    for (j = 0; j < MGL_COIL_N_MEANS; j++)
+        if (MEANS[j] == m) return j;
+    return 0;   /* not reached: every scale's mean is one of MEANS */
+}
+
 double mgl_coil_quantise(double factor)
 {
     /* FACTOR_STEP ** round(log(factor) / log(FACTOR_STEP)): round() half to even */
     return pow(MGL_COIL_FACTOR_STEP, nearbyint(log(factor) / log(MGL_COIL_FACTOR_STEP)));
 }
 
-int mgl_coil_differs(double a, double b)
+int mgl_coil_differs(double a, double b, double tolerance)
 {
-    return fabs(log(a / b)) > log(1.0 + MGL_COIL_ADAPT_TOLERANCE);
+    return fabs(log(a / b)) > log(1.0 + tolerance);
 }
 
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
                              double R)
 {
+    memset(e, 0, sizeof *e);
     e->f0 = flux_constant;
     e->lPM = l_PM;
     e->pm = pm;
@@ -51,65 +72,142 @@ void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l
 
 void mgl_coil_estimator_reset(MglCoilEstimator *e)
 {
-    int k, n;
+    mgl_coil_estimator_interrupt(e);
+    mgl_coil_estimator_restart(e);
+}
+
+void mgl_coil_estimator_restart(MglCoilEstimator *e)
+{
+    memset(e->S, 0, sizeof e->S);
+    memset(e->q, 0, sizeof e->q);
+    memset(e->yy, 0, sizeof e->yy);
+    memset(e->n, 0, sizeof e->n);
+}
+
+void mgl_coil_estimator_interrupt(MglCoilEstimator *e)
+{
     e->has_prev = 0;
-    for (k = 0; k < 4; k++) {
-        e->prev_g[k] = e->prev_i[k] = 0.0;
-        for (n = 0; n < 6; n++) e->S[k][n] = 0.0;
-        for (n = 0; n < 3; n++) e->q[k][n] = 0.0;
-    }
+    memset(e->prev, 0, sizeof e->prev);
+    e->n_ring = 0;
+    memset(e->ring, 0, sizeof e->ring);
+    memset(e->sums, 0, sizeof e->sums);
+    memset(e->n_means, 0, sizeof e->n_means);
+    memset(e->means, 0, sizeof e->means);
+    e->count = 0;
 }
 
 void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const double currents[4],
-                                double h, const double *acting, const double *e1, const double *e2)
+                                double h, int delay, const double *e1, const double *e2)
 {
-    double g0[4], i0[4], f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = MGL_COIL_FORGETTING;
-    int k, had = e->has_prev;
-    for (k = 0; k < 4; k++) {
-        g0[k] = e->prev_g[k];
-        i0[k] = e->prev_i[k];
-        e->prev_g[k] = gaps[k];
-        e->prev_i[k] = currents[k];
-    }
+    double newest[MGL_COIL_SAMPLE], prev[4], f0 = e->f0, lPM = e->lPM, pm = e->pm;
+    double lm = MGL_COIL_FORGETTING;
+    int k, j, had = e->has_prev, field = delay ? 12 : 8;
+    long long count;
+    memcpy(prev, e->prev, sizeof prev);
+    memcpy(e->prev, currents, sizeof e->prev);
     e->has_prev = 1;
-    if (!had || !acting || !e2) return;
     for (k = 0; k < 4; k++) {
-        double *S = e->S[k], *q = e->q[k], fa, fb, y, x0, x1, x2;
-        if (fabs(e1[k] - e2[k]) <= MGL_EXCITATION) continue;
-        fa = f0 / (gaps[k] + lPM);
-        fb = f0 / (g0[k] + lPM);
-        y = (fa * (currents[k] + pm) - fb * (i0[k] + pm)) / h;
-        x0 = acting[k];
-        x1 = -(currents[k] + i0[k]) / 2.0;
-        x2 = (fa - fb) * pm / h;
-        S[0] = lam * S[0] + x0 * x0;
-        S[1] = lam * S[1] + x0 * x1;
-        S[2] = lam * S[2] + x0 * x2;
-        S[3] = lam * S[3] + x1 * x1;
-        S[4] = lam * S[4] + x1 * x2;
-        S[5] = lam * S[5] + x2 * x2;
-        q[0] = lam * q[0] + x0 * y;
-        q[1] = lam * q[1] + x1 * y;
-        q[2] = lam * q[2] + x2 * y;
+        double fa = f0 / (gaps[k] + lPM);
+        newest[4 + k] = fa;
+        newest[k] = fa * (currents[k] + pm);
+    }
+    if (!had || !e1 || !e2 || e->n_ring == 0) {
+        for (k = 8; k < MGL_COIL_SAMPLE; k++) newest[k] = 0.0;
+        mgl_coil_estimator_interrupt(e);
+        memcpy(e->prev, currents, sizeof e->prev);
+        e->has_prev = 1;
+    } else {
+        const double *last = e->ring[e->n_ring - 1];
+        for (k = 0; k < 4; k++) {
+            newest[8 + k] = last[8 + k] + e1[k] * h;
+            newest[12 + k] = last[12 + k] + e2[k] * h;
+            newest[16 + k] = last[16 + k] + (currents[k] + prev[k]) / 2.0 * h;
+        }
+        newest[20] = last[20] + h;
+    }
+    /* ring = ring[-MEANS[-1]:] + (new,) */
+    if (e->n_ring > MGL_COIL_MEAN_MAX) {
+        memmove(e->ring[0], e->ring[1], sizeof e->ring[0] * MGL_COIL_MEAN_MAX);
+        e->n_ring = MGL_COIL_MEAN_MAX;
+    }
+    memcpy(e->ring[e->n_ring++], newest, sizeof newest);
+    count = ++e->count;
+    for (j = 0; j < MGL_COIL_N_MEANS; j++) {
+        int m = MEANS[j], n;
+        double *sums = e->sums[j];
+        if (count % MGL_COIL_RESUM == 0 && count >= m) {
+            double acc[MGL_COIL_SAMPLE];
+            int r;
+            for (n = 0; n < MGL_COIL_SAMPLE; n++) acc[n] = 0.0;
+            for (r = e->n_ring - m; r < e->n_ring; r++)
+                for (n = 0; n < MGL_COIL_SAMPLE; n++) acc[n] = acc[n] + e->ring[r][n];
+            memcpy(sums, acc, sizeof acc);
+        } else if (count > m) {
+            const double *old = e->ring[e->n_ring - m - 1];
+            for (n = 0; n < MGL_COIL_SAMPLE; n++) sums[n] = sums[n] + newest[n] - old[n];
+        } else {
+            for (n = 0; n < MGL_COIL_SAMPLE; n++) sums[n] = sums[n] + newest[n];
+        }
+        if (count >= m) {
+            /* means[j] = means[j][-LOOKBACK[j]:] + (sums / m,) */
+            double *mean;
+            if (e->n_means[j] > LOOKBACK[j]) {
+                memmove(e->means[j][0], e->means[j][e->n_means[j] - LOOKBACK[j]],
+                        sizeof e->means[j][0] * (size_t)LOOKBACK[j]);
+                e->n_means[j] = LOOKBACK[j];
+            }
+            mean = e->means[j][e->n_means[j]++];
+            for (n = 0; n < MGL_COIL_SAMPLE; n++) mean[n] = sums[n] / (double)m;
+        }
+    }
+    if (!e1 || !e2) return;   /* not reached with means held: the running values restarted */
+    for (j = 0; j < MGL_COIL_N_SCALES; j++) {
+        int w = WINDOW[j], im = mean_index(MEAN_OF[j]), len = e->n_means[im];
+        const double *now, *then;
+        double T;
+        if (len <= w) continue;
+        now = e->means[im][len - 1];
+        then = e->means[im][len - w - 1];
+        T = now[20] - then[20];
+        for (k = 0; k < 4; k++) {
+            double *S = e->S[j][k], *q = e->q[j][k], y, x0, x1, x2;
+            if (fabs(e1[k] - e2[k]) <= MGL_EXCITATION) continue;
+            y = (now[k] - then[k]) / T;
+            x0 = (now[field + k] - then[field + k]) / T;
+            x1 = -(now[16 + k] - then[16 + k]) / T;
+            x2 = (now[4 + k] - then[4 + k]) * pm / T;
+            S[0] = lm * S[0] + x0 * x0;
+            S[1] = lm * S[1] + x0 * x1;
+            S[2] = lm * S[2] + x0 * x2;
+            S[3] = lm * S[3] + x1 * x1;
+            S[4] = lm * S[4] + x1 * x2;
+            S[5] = lm * S[5] + x2 * x2;
+            q[0] = lm * q[0] + x0 * y;
+            q[1] = lm * q[1] + x1 * y;
+            q[2] = lm * q[2] + x2 * y;
+            e->yy[j][k] = lm * e->yy[j][k] + y * y;
+            e->n[j][k] = lm * e->n[j][k] + 1.0;
+        }
     }
 }
 
-int mgl_coil_estimator_informed(const MglCoilEstimator *e)
+int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale)
 {
     int k;
     for (k = 0; k < 4; k++)
-        if (!(e->S[k][0] > MGL_COIL_INFORMATION && e->S[k][3] > MGL_COIL_INFORMATION)) return 0;
+        if (!(e->S[scale][k][0] > MGL_COIL_INFORMATION && e->S[scale][k][3] > MGL_COIL_INFORMATION))
+            return 0;
     return 1;
 }
 
-int mgl_coil_estimator_estimate(const MglCoilEstimator *e, double *L, double *R)
+int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L, double *R)
 {
     double Ls[4], Rs[4], x[3], Lmin, Lmax, Rmin, Rmax, Lm, Rm;
     int k;
-    if (!mgl_coil_estimator_informed(e)) return 0;
+    if (!mgl_coil_estimator_informed(e, scale)) return 0;
     for (k = 0; k < 4; k++) {
         double kappa, rho;
-        solve3(e->S[k], e->q[k], x);
+        solve3(e->S[scale][k], e->q[scale][k], x);
         kappa = x[0];
         rho = x[1];
         if (!(kappa > 0.0 && rho > 0.0 && isfinite(kappa) && isfinite(rho))) return 0;
@@ -127,15 +225,62 @@ int mgl_coil_estimator_estimate(const MglCoilEstimator *e, double *L, double *R)
     }
     if (Lmax > (1.0 + MGL_COIL_AGREEMENT) * Lmin || Rmax > (1.0 + MGL_COIL_AGREEMENT) * Rmin)
         return 0;
-    /* sum() / 4.0: left to right from 0 (Python 3.11's float sum) */
-    Lm = (((0.0 + Ls[0]) + Ls[1]) + Ls[2]) + Ls[3];
-    Rm = (((0.0 + Rs[0]) + Rs[1]) + Rs[2]) + Rs[3];
-    Lm /= 4.0;
-    Rm /= 4.0;
+    /* left to right, as the Python writes it */
+    Lm = (((Ls[0] + Ls[1]) + Ls[2]) + Ls[3]) / 4.0;
+    Rm = (((Rs[0] + Rs[1]) + Rs[2]) + Rs[3]) / 4.0;
     if (!(MGL_COIL_FACTOR_MIN <= Lm && Lm <= MGL_COIL_FACTOR_MAX && MGL_COIL_FACTOR_MIN <= Rm &&
           Rm <= MGL_COIL_FACTOR_MAX))
         return 0;
     *L = Lm;
     *R = Rm;
     return 1;
+}
+
+void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, double *se_L,
+                                        double *se_R)
+{
+    static const double U0[3] = {1.0, 0.0, 0.0}, U1[3] = {0.0, 1.0, 0.0};
+    double vL = 0.0, vR = 0.0, R0 = e->R0;
+    int k;
+    for (k = 0; k < 4; k++) {
+        const double *s = e->S[scale][k], *b = e->q[scale][k];
+        double yy = e->yy[scale][k], n = e->n[scale][k];
+        double x[3], c0[3], c1[3], kappa, rho, delta, rss, var, i00, i10, i11, gk, gr;
+        solve3(s, b, x);
+        kappa = x[0];
+        rho = x[1];
+        delta = x[2];
+        rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2]);
+        var = (rss > 0.0 ? rss : 0.0) / (n > 4.0 ? n - 3.0 : 1.0);
+        solve3(s, U0, c0);
+        i00 = c0[0];
+        i10 = c0[1];
+        solve3(s, U1, c1);
+        i11 = c1[1];
+        vL += var * i00 / (kappa * kappa * kappa * kappa);
+        gk = -rho / (kappa * kappa * R0);
+        gr = 1.0 / (kappa * R0);
+        vR += var * (gk * gk * i00 + 2.0 * gk * gr * i10 + gr * gr * i11);
+    }
+    *se_L = sqrt(vL) / 4.0;
+    *se_R = sqrt(vR) / 4.0;
+}
+
+int mgl_coil_estimator_proposal(const MglCoilEstimator *e, int scale, const double present[2],
+                                double *L, double *R)
+{
+    double fL, fR, se_L, se_R, tolerance = TOLERANCE[scale];
+    int dL, dR;
+    if (!mgl_coil_estimator_estimate(e, scale, &fL, &fR)) return 0;
+    dL = mgl_coil_differs(fL, present[0], tolerance);
+    dR = mgl_coil_differs(fR, present[1], tolerance);
+    if (!(dL || dR)) return 0;
+    mgl_coil_estimator_standard_errors(e, scale, &se_L, &se_R);
+    if ((dL && fabs(fL - present[0]) > MGL_COIL_CONFIDENCE * se_L) ||
+        (dR && fabs(fR - present[1]) > MGL_COIL_CONFIDENCE * se_R)) {
+        *L = fL;
+        *R = fR;
+        return 1;
+    }
+    return 0;
 }

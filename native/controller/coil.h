@@ -1,9 +1,35 @@
 /* The coils' inductance and resistance identified from the controller's own data: the C twin of
- * maglev/coil.py (see its docstring for the flux balance, the rules and the measurements behind
- * them). The same floating-point operations in the same order as the Python's. */
+ * maglev/coil.py (see its docstring for the flux balance, the two regressions on differences of
+ * means, the rules and the measurements behind them). The same floating-point operations in the
+ * same order as the Python's. */
 #ifndef MGL_COIL_H
 #define MGL_COIL_H
 
+/* coil.SCALES: per regression (samples between the two means it differences, samples in each
+ * mean, the part by which its factor must differ from the present one to be taken); the fast
+ * one first. */
+#define MGL_COIL_N_SCALES 2
+#define MGL_COIL_SCALE0_WINDOW 10
+#define MGL_COIL_SCALE0_MEAN 5
+#define MGL_COIL_SCALE0_TOLERANCE 0.25
+#define MGL_COIL_SCALE1_WINDOW 20
+#define MGL_COIL_SCALE1_MEAN 10
+#define MGL_COIL_SCALE1_TOLERANCE 0.10
+/* coil.MEANS: the lengths of the means the regressions use, ascending [-]; coil.LOOKBACK: per
+ * length, how many means back the regressions look [-]. */
+#define MGL_COIL_N_MEANS 2
+#define MGL_COIL_MEAN0 5
+#define MGL_COIL_MEAN1 10
+#define MGL_COIL_LOOKBACK0 10
+#define MGL_COIL_LOOKBACK1 20
+/** The longest mean (MEANS[-1]) and the longest look back (max of LOOKBACK) [-]. */
+#define MGL_COIL_MEAN_MAX 10
+#define MGL_COIL_LOOKBACK_MAX 20
+/** The running sums are summed afresh every this many samples (coil.RESUM) [-]. */
+#define MGL_COIL_RESUM 30
+/** A sample's running values (coil._SAMPLE): lambda (4 coils), f(g) (4), the integral of the last
+ *  voltage output (4) and of the one before (4), of the current (4), and time [-]. */
+#define MGL_COIL_SAMPLE 21
 /** Forgetting factor per coil update [-] (coil.FORGETTING). */
 #define MGL_COIL_FORGETTING 0.995
 /** Ridge on the normal equations [-] (coil.RIDGE). */
@@ -14,36 +40,61 @@
 #define MGL_COIL_ADAPT_TOLERANCE 0.1
 /** Identified factors are rounded to whole powers of this ratio (2.5 %). */
 #define MGL_COIL_FACTOR_STEP 1.025
+/** An identified factor is taken only this many standard errors from the present one [-]. */
+#define MGL_COIL_CONFIDENCE 3.0
 /** The four coils' factors must agree within this part before they are taken [-]. */
 #define MGL_COIL_AGREEMENT 0.1
 /** Identified factors outside [MIN, MAX] of the nominal value are taken for bad data [-]. */
 #define MGL_COIL_FACTOR_MIN 0.4
 #define MGL_COIL_FACTOR_MAX 2.5
 
-/** coil.CoilEstimator: plain data. */
+/** coil.CoilEstimator: plain data (copied with memcpy). */
 typedef struct {
     double f0, lPM, pm, R0;      /**< flux_constant [H m], l_PM [m], E_PM / N [A], R [ohm] nominal */
-    int has_prev;
-    double prev_g[4], prev_i[4]; /**< gaps [m] and currents [A] of the last sample */
-    double S[4][6];              /**< per coil: normal equations, upper triangle by rows */
-    double q[4][3];
+    int has_prev;                /**< prev is not None */
+    double prev[4];              /**< currents of the last sample [A] */
+    int n_ring;                  /**< samples in ring (at most MGL_COIL_MEAN_MAX + 1) */
+    double ring[MGL_COIL_MEAN_MAX + 1][MGL_COIL_SAMPLE];   /**< the last samples, oldest first */
+    double sums[MGL_COIL_N_MEANS][MGL_COIL_SAMPLE];        /**< running sums of the last m samples */
+    int n_means[MGL_COIL_N_MEANS];                         /**< means held per length */
+    /** per length m: the means of the last LOOKBACK + 1 samples, oldest first */
+    double means[MGL_COIL_N_MEANS][MGL_COIL_LOOKBACK_MAX + 1][MGL_COIL_SAMPLE];
+    long long count;             /**< samples in the running values */
+    /* per regression of SCALES and coil: normal equations (upper triangle by rows), sum of y^2,
+     * sum of the weights */
+    double S[MGL_COIL_N_SCALES][4][6];
+    double q[MGL_COIL_N_SCALES][4][3];
+    double yy[MGL_COIL_N_SCALES][4];
+    double n[MGL_COIL_N_SCALES][4];
 } MglCoilEstimator;
 
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
                              double R);
-/** Forget everything (CoilEstimator.reset). */
+/** Forget everything (CoilEstimator.reset): the late-sampling switch, a reset of the law. */
 void mgl_coil_estimator_reset(MglCoilEstimator *e);
-/** CoilEstimator.observe: acting, the voltages [V] that acted over the step, e1 and e2 those output
- *  by the last sample and the one before; acting or e2 NULL (none yet): only the sample is kept. */
+/** Forget the regressions, keep the samples (CoilEstimator.restart): the delay switched. */
+void mgl_coil_estimator_restart(MglCoilEstimator *e);
+/** The running values start again (CoilEstimator.interrupt): a sensor flagged. */
+void mgl_coil_estimator_interrupt(MglCoilEstimator *e);
+/** CoilEstimator.observe: the sample's gaps [m] and currents [A], h [s] after the last one; e1 and
+ *  e2 the voltages [V] output by the last sample and the one before (NULL: none yet, the running
+ *  values start here), delay (0 or 1) which of them acted over the step. */
 void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const double currents[4],
-                                double h, const double *acting, const double *e1, const double *e2);
-/** CoilEstimator.informed. */
-int mgl_coil_estimator_informed(const MglCoilEstimator *e);
-/** CoilEstimator.estimate: 1 and the (L, R) factors [-] of the nominal, or 0 (None). */
-int mgl_coil_estimator_estimate(const MglCoilEstimator *e, double *L, double *R);
+                                double h, int delay, const double *e1, const double *e2);
+/** CoilEstimator.informed(scale). */
+int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale);
+/** CoilEstimator.estimate(scale): 1 and the (L, R) factors [-] of the nominal, or 0 (None). */
+int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L, double *R);
+/** CoilEstimator.standard_errors(scale): the standard errors [-] of the estimate's L and R. */
+void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, double *se_L,
+                                        double *se_R);
+/** CoilEstimator.proposal(scale, present): 1 and the (L, R) factors [-] the designs should take,
+ *  or 0 (None); present: the coil (L, R) factors the designs are made for. */
+int mgl_coil_estimator_proposal(const MglCoilEstimator *e, int scale, const double present[2],
+                                double *L, double *R);
 /** coil.quantise: factor [-] rounded to a whole power of MGL_COIL_FACTOR_STEP. */
 double mgl_coil_quantise(double factor);
-/** coil.differs: whether two factors [-] differ by more than MGL_COIL_ADAPT_TOLERANCE. */
-int mgl_coil_differs(double a, double b);
+/** coil.differs: whether two factors [-] differ by more than tolerance (as ratios). */
+int mgl_coil_differs(double a, double b, double tolerance);
 
 #endif

@@ -234,8 +234,8 @@ static int check_timing(MglController *c, const double gaps[4], const double cur
         c->timing.count = 0;   /* DelayEstimator.switched */
         mgl_delay_estimator_reset_interval(&c->timing);
         if (repredict(c, 1 - c->delay, msg, len)) return 1;
-        /* its data paired the currents with the other voltage */
-        mgl_coil_estimator_reset(&c->coil_est);
+        /* its regression paired the currents with the other voltage */
+        mgl_coil_estimator_restart(&c->coil_est);
         *delay = 1 - c->delay;
     } else if (c->timing.count == MGL_PERSISTENCE) {
         c->timing_event = 1 + c->delay;
@@ -283,26 +283,30 @@ static int adopt_coil(MglController *c, double cL, double cR, double fL, double 
 }
 
 /* Stage 2c: the coils' L and R from the data; the designs follow a coil 10 % away
- * (MaglevController._identify_coil). gaps: as the sensor monitor passed them. */
+ * (MaglevController._identify_coil): the regressions of MGL_COIL_SCALES asked in turn, the fast
+ * one first, the first proposal taken. gaps: as the sensor monitor passed them; interval: the
+ * time since the last sample [s] (the last step, or this one when the host samples late). */
 static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
                          double interval, char *msg, size_t len)
 {
     const MglDelayEstimator *t = &c->timing;
     const double *e1 = t->n_out >= 1 ? t->e1 : NULL, *e2 = t->n_out >= 2 ? t->e2 : NULL;
-    double L, R;
+    int scale;
     if (c->sensors.fault != MGL_FAULT_NONE) {
         /* a reconstructed gap carries its sensor's fault into the flux balance */
-        c->coil_est.has_prev = 0;
+        mgl_coil_estimator_interrupt(&c->coil_est);
         return 0;
     }
-    mgl_coil_estimator_observe(&c->coil_est, gaps, currents, interval, c->delay ? e2 : e1, e1, e2);
+    mgl_coil_estimator_observe(&c->coil_est, gaps, currents, interval, c->delay, e1, e2);
     /* only once the data say the voltage paired with the currents is the one that acted */
     if (c->mode < 0 || t->favour != c->delay) return 0;
-    if (!mgl_coil_estimator_estimate(&c->coil_est, &L, &R)) return 0;
-    if (mgl_coil_differs(L, c->coil[0]) || mgl_coil_differs(R, c->coil[1])) {
-        double cL = mgl_coil_quantise(L), cR = mgl_coil_quantise(R);
+    for (scale = 0; scale < MGL_COIL_N_SCALES; scale++) {
+        double L, R, cL, cR;
         MglPlantParams scaled = c->p.nominal;
         char why[8];
+        if (!mgl_coil_estimator_proposal(&c->coil_est, scale, c->coil, &L, &R)) continue;
+        cL = mgl_coil_quantise(L);
+        cR = mgl_coil_quantise(R);
         scaled.L = c->p.nominal.L * cL;
         scaled.R = c->p.nominal.R * cR;
         /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
