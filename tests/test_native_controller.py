@@ -15,8 +15,10 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
   host contradicts reported on the same sample with the same message;
 - the online coil identification (adapt_coil = 1, ``maglev.coil``) on plants whose L and R are
   0.6 and 0.7, or 1.5 and 1.3, of the nominal, in zero-power and gap-length control, under
-  Gauss-Seidel and under Jacobi with delay_steps auto: the same tolerances, and the coil adopted
-  on the same sample with the same factors (bit for bit) and the same event message;
+  Gauss-Seidel and under Jacobi with delay_steps auto, and with L 0.7 under reverse Gauss-Seidel
+  with mixed 1, 2, 3 ms steps: the same tolerances, and the coil adopted on the same sample with
+  the same factors (bit for bit) and the same event message; on Table 1's plant under 10 um rms
+  gap noise (seeded, the same in both runs) the same coils on the same samples;
 - the state is a plain struct: a copy mid-run continues identically to the bit;
 - bad parameters and steps outside the served range are refused with the Python's messages, and
   a closing step of 1e-13 s is a hold in both.
