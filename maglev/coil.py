@@ -16,33 +16,43 @@ R: the designs, the operating-point voltage R i_op and the current limiter).
 How (``CoilEstimator``). Each coil's flux linkage in the nominal model is
 lambda = f(g) (i + E_PM / N), f(g) = flux_constant / (g + l_PM), and the plant
 obeys d lambda_true / dt = e - R i with lambda_true = (L / L_nominal) lambda
-(L scales the whole magnetic circuit's permeance). Over one step h, per coil k,
+(L scales the whole magnetic circuit's permeance). Between two times, per coil,
 
-    (f(g_k) (i_k + E_PM/N) - f(g_k-1) (i_k-1 + E_PM/N)) / h
-        = kappa e + rho (-(i_k + i_k-1) / 2) + delta (f(g_k) - f(g_k-1)) E_PM/N / h,
+    Delta lambda / Delta t = kappa <e> + rho (-<i>) + delta Delta f(g) E_PM/N / Delta t,
 
-with e the voltage that acted over the step (the last sample's output, or the
-one before under a one-sample delay: the delay ``maglev.timing`` has found),
-kappa = L_nominal / L, rho = kappa R and delta the pole's own permanent-magnet
-error (one magnet 0.8 .. 1.2 of nominal: why each coil has its own regression;
-one regression shared by the four coils took a weak magnet for a large L).
-Least squares with forgetting ``FORGETTING`` per update, a coil's sample
-counted only when its voltage moved (``maglev.timing.EXCITATION``: at rest the
-data are collinear and an estimate drifts). The estimate is taken once every
-coil's data hold ``INFORMATION`` (sum of squared voltages [V^2] and of squared
-currents [A^2]): then the fixed ``RIDGE`` biases it by less than 1e-7.
-L / L_nominal is the mean of the coils' 1 / kappa, R the mean of rho / kappa, taken only
-when the four agree within ``AGREEMENT`` (one design serves the four coils; a coil
-that disagrees is a gap sensor's fault not found yet, or coils that differ).
+<e> and <i> the means of the acting voltage and the current over the interval
+(running integrals, trapezoidal for the current), e the voltage that acted
+(the last sample's output, or the one before under a one-sample delay: the
+delay ``maglev.timing`` has found; the interval the late sampling of a reverse
+Gauss-Seidel host gives), kappa = L_nominal / L, rho = kappa R and delta the
+pole's own permanent-magnet error (one magnet 0.8 .. 1.2 of nominal: why each
+coil has its own regression; one regression shared by the four coils took a
+weak magnet for a large L). The regressions of ``SCALES`` take the two ends as
+means of m samples w samples apart: the gap sensors' noise enters through f(g)
+at the two ends only, so longer means and intervals shrink its bias (measured
+under 10 um rms: 20 % in L for single samples one step apart, 7 % for means of
+5, 10 apart, about 1 % for means of 10, 20 apart). Least squares with
+forgetting ``FORGETTING`` per update, a coil's sample counted only when its
+voltage moved (``maglev.timing.EXCITATION``: at rest the data are collinear
+and an estimate drifts). A regression's estimate is taken once every coil's
+data hold ``INFORMATION`` (sum of squared voltages [V^2] and of squared
+currents [A^2]; then the fixed ``RIDGE`` is negligible) and its scale's least
+mean squared voltage. L / L_nominal is the mean of the coils' 1 / kappa, R the
+mean of rho / kappa, taken only when the four agree within ``AGREEMENT`` (one
+design serves the four coils; a coil that disagrees is a gap sensor's fault not
+found yet, or coils that differ), and adopted when it differs from the present
+coil by the scale's tolerance and by ``CONFIDENCE`` standard errors.
 
 Measured (plain closed loop, the robustness study's scenario: 20 N step at
-0.5 s, 3 s, fc = 0.5 Hz; prototype of this module): every case of plant L 0.6,
-0.7, 0.8, 1, 1.2, 1.5 x R 0.7, 1, 1.3 x the three modes held, at rest, the
-current back to zero in zero-power and semi-zero-power, with one adoption
-each, within 2.5 % of the plant's L and R, 35 to 280 ms after the start where
-the nominal design is unstable (at the step, 0.5 s, where it was stable); at
-Table 1's plant, with one magnet at 0.8 or 1.2, or the mass at 0.8 .. 1.5, no
-wrong adoption.
+0.5 s, 3 s, fc = 0.5 Hz, Gauss-Seidel and Jacobi): every corner of L 0.6 .. 1.5
+x R 0.7 .. 1.3 (and L 0.7, 0.8) in the three modes held, at rest, the current
+back to zero in zero-power and semi-zero-power, the coil within 5 % of the
+plant's; on Table 1's plant nothing is adopted (every experiment of
+``cosim report`` bit-identical); under 10 um rms gap noise on Table 1's plant
+(6 seeds x 3 modes) the magnet levitates and whatever is adopted ends within
+10 % of Table 1's (a transient 11.6 % was seen once, corrected 36 ms later).
+The cost: about 30 us a sample in Python (measured here: 26 -> 52 .. 60 us a
+controller step), 0.1 us in C.
 """
 from __future__ import annotations
 
@@ -51,15 +61,19 @@ import math
 from .timing import EXCITATION
 
 #: The regressions, each (samples between the two means it differences, samples in each mean,
-#: the part by which its factor must differ from the present one to be taken): a fast one, whose
-#: gap-noise bias (measured: up to 14 % in L under 10 um rms) a 25 % threshold keeps out, for a
-#: coil far off (the nominal design at L 0.6 is unstable within tens of milliseconds), and a slow
-#: one (bias about 1 %) for the rest.
-SCALES = ((10, 5, 0.25), (20, 10, 0.10))
+#: the part by which its factor must differ from the present one to be taken, the least mean
+#: squared voltage [V^2] of its data before it is taken), the fast one first. The fast one is the
+#: flux balance of each step: quick (the nominal design at L 0.6 is unstable within tens of
+#: milliseconds, and the Monte-Carlo's lift-off cases within 30 .. 80 ms), but under 10 um rms
+#: gap noise biased by 20 % in L (measured, the 10 % threshold would take it) while its voltages
+#: move by 0.21 V rms: it is taken only on data whose voltages reach 0.32 V rms (0.1 V^2), which a
+#: coil far off gives within milliseconds. The slow one (means of 10 samples 20 apart) is biased
+#: by about 1 % under that noise and serves the rest.
+SCALES = ((1, 1, 0.10, 0.1), (20, 10, 0.10, 0.0))
 #: The lengths of the means the regressions use, ascending [-].
-MEANS = tuple(sorted({m for _, m, _ in SCALES}))
+MEANS = tuple(sorted({sc[1] for sc in SCALES}))
 #: Per length of ``MEANS``: how many means back the regressions look [-].
-LOOKBACK = tuple(max(w for w, mm, _ in SCALES if mm == m) for m in MEANS)
+LOOKBACK = tuple(max(sc[0] for sc in SCALES if sc[1] == m) for m in MEANS)
 #: The running sums are summed afresh every this many samples (no rounding drift) [-].
 RESUM = 30
 #: A sample's running values: lambda (4 coils), f(g) (4), the integral of the last
@@ -118,41 +132,6 @@ def quantise(factor: float) -> float:
 def differs(a: float, b: float, tolerance: float = ADAPT_TOLERANCE) -> bool:
     """Whether two factors [-] differ by more than ``tolerance`` (as ratios)."""
     return abs(math.log(a / b)) > math.log(1.0 + tolerance)
-
-
-def quantise(factor: float) -> float:
-    """A factor [-] rounded to a whole power of ``FACTOR_STEP``."""
-    return FACTOR_STEP ** round(math.log(factor) / math.log(FACTOR_STEP))
-
-
-def differs(a: float, b: float, tolerance: float = ADAPT_TOLERANCE) -> bool:
-    """Whether two factors [-] differ by more than ``tolerance`` (as ratios)."""
-    return abs(math.log(a / b)) > math.log(1.0 + tolerance)
-
-
-def _mean_diff(now, then, field: int) -> float:
-    """Mean of scalar ``field`` over ``now`` minus its mean over ``then`` (added in order)."""
-    a = 0.0
-    for x in now:
-        a += x[field]
-    b = 0.0
-    for x in then:
-        b += x[field]
-    return a / len(now) - b / len(then)
-
-
-def _mean_diffs(now, then, field: int) -> tuple:
-    """Per coil: mean of ``field`` over ``now`` minus its mean over ``then`` (added in order)."""
-    out = []
-    for k in range(4):
-        a = 0.0
-        for x in now:
-            a += x[field][k]
-        b = 0.0
-        for x in then:
-            b += x[field][k]
-        out.append(a / len(now) - b / len(then))
-    return tuple(out)
 
 
 class CoilEstimator:
@@ -253,7 +232,7 @@ class CoilEstimator:
         lm = FORGETTING
         field = 12 if delay else 8
         S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
-        for j, (w, m, _) in enumerate(SCALES):
+        for j, (w, m, _, _) in enumerate(SCALES):
             hist = means[MEANS.index(m)]
             if len(hist) <= w:
                 continue
@@ -278,8 +257,11 @@ class CoilEstimator:
         self.S, self.q, self.yy, self.n = tuple(S_all), tuple(q_all), tuple(yy_all), tuple(n_all)
 
     def informed(self, scale: int) -> bool:
-        """Every coil's data of regression ``scale`` hold ``INFORMATION`` in voltage and current."""
-        return all(s[0] > INFORMATION and s[3] > INFORMATION for s in self.S[scale])
+        """Every coil's data of regression ``scale`` hold ``INFORMATION`` in voltage and current,
+        and a mean squared voltage of the scale's least [V^2]."""
+        least = SCALES[scale][3]
+        return all(s[0] > INFORMATION and s[3] > INFORMATION and s[0] > least * n
+                   for s, n in zip(self.S[scale], self.n[scale]))
 
     def estimate(self, scale: int):
         """(L, R) of regression ``scale`` (an index of ``SCALES``): the coils' L and R as

@@ -183,9 +183,8 @@ class ControllerConfig:
         or with the preliminary gain of eq. (17) only (Fig. 6 (a)).
     adapt_coil : bool
         Identify the coils' L and R while running and design for them when
-        they differ from ``params``' by more than 10 % (``maglev.coil``), or
-        keep ``params``' throughout (the default: under 10 um rms gap-sensor
-        noise the identification is biased and loses the magnet).
+        they differ from ``params``' by more than 10 % (the default;
+        ``maglev.coil``), or keep ``params``' throughout.
     z_min, z_max : float
         Range of the gap command [m]; the semi-zero-power command is kept in it.
     i_min, i_max : float

@@ -198,10 +198,9 @@ CONTROLLER_PARAMETERS = ParameterTable([
           choices=(0, 1), integer=True),
     Param("integral", 1, "", "1 gap-length control with the integral of the gap deviation "
           "(eq. 18), 0 with the preliminary gain of eq. (17) only", choices=(0, 1), integer=True),
-    Param("adapt_coil", 0, "", "1 identify the coils' L and R while running and design for them "
-          "when they differ from L and R by more than 10 % (noise-free gap sensors only: 10 um rms "
-          "noise biases the identification), 0 keep L and R (the default)", choices=(0, 1),
-          integer=True),
+    Param("adapt_coil", 1, "", "1 identify the coils' L and R while running and design for them "
+          "when they differ from L and R by more than 10 % (the default), 0 keep L and R",
+          choices=(0, 1), integer=True),
     Param("z_min", 4e-3, "m", "lowest gap command", Range(GAP_TRACK, GAP_STOPS)),
     Param("z_max", 10e-3, "m", "highest gap command",
           Range(Bound("z_min", ("z_min",), lambda v: v["z_min"]), GAP_STOPS)),

@@ -118,7 +118,8 @@ def test_the_constants_of_the_c_law_are_the_python_s():
     # the regressions, the means they difference and their bookkeeping
     n = int(h["MGL_COIL_N_SCALES"])
     assert tuple((h[f"MGL_COIL_SCALE{j}_WINDOW"], h[f"MGL_COIL_SCALE{j}_MEAN"],
-                  h[f"MGL_COIL_SCALE{j}_TOLERANCE"]) for j in range(n)) == coil.SCALES
+                  h[f"MGL_COIL_SCALE{j}_TOLERANCE"], h[f"MGL_COIL_SCALE{j}_LEAST"])
+                 for j in range(n)) == coil.SCALES
     n = int(h["MGL_COIL_N_MEANS"])
     assert tuple(h[f"MGL_COIL_MEAN{j}"] for j in range(n)) == coil.MEANS
     assert tuple(h[f"MGL_COIL_LOOKBACK{j}"] for j in range(n)) == coil.LOOKBACK
@@ -301,8 +302,8 @@ SCENARIOS = {
         [1e-3, 2e-3, 3e-3] * 400, REVERSE),
     "reverse Gauss-Seidel, constant 1 ms, zero-power, 20 N": (
         1.5, {}, {}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, REVERSE),
-    "adapt_coil 0 (default), plant L x1.2 R x1.3, zero-power": (
-        1.5, {}, {"params": P.with_(L=P.L * 1.2, R=P.R * 1.3)},
+    "adapt_coil 0, plant L x1.2 R x1.3, zero-power": (
+        1.5, {"adapt_coil": 0}, {"params": P.with_(L=P.L * 1.2, R=P.R * 1.3)},
         {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 0),
 }
 
@@ -461,8 +462,8 @@ def test_under_gap_noise_the_coils_adopted_are_the_same_and_near_table_1s(lib, n
 
 
 def test_without_adapt_coil_no_coil_is_adopted(lib):
-    """The default, adapt_coil = 0, on a plant of another L and R: (1, 1) throughout in both."""
-    r = compare_runs(lib, "adapt_coil 0 (default), plant L x1.2 R x1.3, zero-power")
+    """adapt_coil = 0 on a plant of another L and R: (1, 1) throughout in both."""
+    r = compare_runs(lib, "adapt_coil 0, plant L x1.2 R x1.3, zero-power")
     assert (r["ref"][:, 15:17] == 1.0).all() and (r["got"][:, 15:17] == 1.0).all()
     assert not [m for _, m in r["events"] if m.startswith("coil:")]
 

@@ -34,6 +34,7 @@ tradeoff = ["gap_dev_peak", "i_peak"]
 [set]
 "scenario.stop_time" = 1.0
 "disturbance.t_step" = 0.3
+"controller.adapt_coil" = 0      # Table 1's coil throughout: L 0.6 falls (a fall is a result)
 [grid]
 "plant.L" = { values = [0.6, 1.0], relative = true }
 "controller.mode" = [1, 2]

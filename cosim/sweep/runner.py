@@ -29,6 +29,7 @@ import os
 import sys
 import tempfile
 import time
+import uuid
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -158,9 +159,14 @@ def _duration(s: float) -> str:
 
 
 def _code_zip(folder: Path) -> Path:
-    """A zip of the project's Python packages, for workers that do not have them."""
+    """A zip of the project's Python packages, for workers that do not have them.
+
+    Its name is new for every sweep: two sweeps on one cluster that uploaded files of one name
+    raced on the workers' copy of it (a KeyError in ``upload_file``, seen here twice in about
+    ten runs of tests/test_sweep.py), and the newest upload comes first on the workers' path anyway.
+    """
     root = Path(__file__).resolve().parents[2]
-    path = folder / "cosim_sweep_code.zip"
+    path = folder / f"cosim_sweep_code_{uuid.uuid4().hex[:12]}.zip"
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         for pkg in CODE_PACKAGES:
             for f in (root / pkg).rglob("*.py"):

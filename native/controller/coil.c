@@ -13,6 +13,7 @@ static const int WINDOW[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_WINDOW, MGL_COIL_S
 static const int MEAN_OF[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_MEAN, MGL_COIL_SCALE1_MEAN};
 static const double TOLERANCE[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_TOLERANCE,
                                                     MGL_COIL_SCALE1_TOLERANCE};
+static const double LEAST[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_LEAST, MGL_COIL_SCALE1_LEAST};
 static const int MEANS[MGL_COIL_N_MEANS] = {MGL_COIL_MEAN0, MGL_COIL_MEAN1};
 static const int LOOKBACK[MGL_COIL_N_MEANS] = {MGL_COIL_LOOKBACK0, MGL_COIL_LOOKBACK1};
 
@@ -195,7 +196,8 @@ int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale)
 {
     int k;
     for (k = 0; k < 4; k++)
-        if (!(e->S[scale][k][0] > MGL_COIL_INFORMATION && e->S[scale][k][3] > MGL_COIL_INFORMATION))
+        if (!(e->S[scale][k][0] > MGL_COIL_INFORMATION && e->S[scale][k][3] > MGL_COIL_INFORMATION
+              && e->S[scale][k][0] > LEAST[scale] * e->n[scale][k]))
             return 0;
     return 1;
 }

@@ -6,21 +6,23 @@
 #define MGL_COIL_H
 
 /* coil.SCALES: per regression (samples between the two means it differences, samples in each
- * mean, the part by which its factor must differ from the present one to be taken); the fast
- * one first. */
+ * mean, the part by which its factor must differ from the present one to be taken, the least
+ * mean squared voltage [V^2] of its data before it is taken); the fast one first. */
 #define MGL_COIL_N_SCALES 2
-#define MGL_COIL_SCALE0_WINDOW 10
-#define MGL_COIL_SCALE0_MEAN 5
-#define MGL_COIL_SCALE0_TOLERANCE 0.25
+#define MGL_COIL_SCALE0_WINDOW 1
+#define MGL_COIL_SCALE0_MEAN 1
+#define MGL_COIL_SCALE0_TOLERANCE 0.10
+#define MGL_COIL_SCALE0_LEAST 0.1
 #define MGL_COIL_SCALE1_WINDOW 20
 #define MGL_COIL_SCALE1_MEAN 10
 #define MGL_COIL_SCALE1_TOLERANCE 0.10
+#define MGL_COIL_SCALE1_LEAST 0.0
 /* coil.MEANS: the lengths of the means the regressions use, ascending [-]; coil.LOOKBACK: per
  * length, how many means back the regressions look [-]. */
 #define MGL_COIL_N_MEANS 2
-#define MGL_COIL_MEAN0 5
+#define MGL_COIL_MEAN0 1
 #define MGL_COIL_MEAN1 10
-#define MGL_COIL_LOOKBACK0 10
+#define MGL_COIL_LOOKBACK0 1
 #define MGL_COIL_LOOKBACK1 20
 /** The longest mean (MEANS[-1]) and the longest look back (max of LOOKBACK) [-]. */
 #define MGL_COIL_MEAN_MAX 10

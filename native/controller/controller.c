@@ -29,7 +29,7 @@ void mgl_controller_default_params(MglControllerParams *p)
     p->delay_steps = MGL_DELAY_AUTO;
     p->observer = 1;
     p->integral = 1;
-    p->adapt_coil = 0;
+    p->adapt_coil = 1;
     p->z_min = 4e-3;
     p->z_max = 10e-3;
     p->i_min = -0.8 * p->nominal.E_PM / p->nominal.N;

@@ -48,7 +48,7 @@
     X(delay_steps, INTEGER, PARAMETER, FIXED, "", -1, -1, 1, 0, "computational delay the design assumes: -1 auto (the default: found from the measurements, starting at 0), 0 (Gauss-Seidel master, voltages act at once) or 1 (Jacobi master, one sample late); an explicit 0 or 1 the measurements contradict is logged as a warning") \
     X(observer, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)") \
     X(integral, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 gap-length control with the integral of the gap deviation (eq. 18), 0 with the preliminary gain of eq. (17) only") \
-    X(adapt_coil, INTEGER, PARAMETER, FIXED, "", 0, 0, 1, 0, "1 identify the coils' L and R while running and design for them when they differ from L and R by more than 10 % (noise-free gap sensors only: 10 um rms noise biases the identification), 0 keep L and R (the default)") \
+    X(adapt_coil, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 identify the coils' L and R while running and design for them when they differ from L and R by more than 10 % (the default), 0 keep L and R") \
     X(z_min, REAL, PARAMETER, FIXED, "m", 0.004, 0.0, 0.012, FMU_MIN_EXCLUSIVE, "lowest gap command") \
     X(z_max, REAL, PARAMETER, FIXED, "m", 0.01, 0.0, 0.012, FMU_MIN_EXCLUSIVE, "highest gap command") \
     X(i_min, REAL, PARAMETER, FIXED, "A", -11.904000000000002, -INFINITY, 0.0, 0, "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)") \
