@@ -100,8 +100,10 @@ FACTOR_RANGE = (0.4, 2.5)
 def _solve3(S, q):
     """x of (S + RIDGE I) x = q, S the 6 entries of a symmetric 3x3 by rows (upper), q 3 entries.
 
-    Gaussian elimination without pivoting (the matrix is positive definite), written out so that
-    the C twin (``native/controller/coil.c``) does the same operations in the same order.
+    Gaussian elimination without pivoting (the matrix is positive definite), written out: the
+    operations of ``maglev.timing._solve`` with ``RIDGE`` in the same order (equal to the bit;
+    the C twin runs that loop, ``mgl_solve_ridged``), unrolled because the estimate solves it up
+    to 8 times a sample and the loop costs 3.7 times as much (measured: 1.0 us against 3.7 us).
     """
     a00, a01, a02, a11, a12, a22 = S
     a00 += RIDGE

@@ -161,10 +161,12 @@ PERSISTENCE = 3
 def _solve4(S, q):
     """x of (S + RIDGE I) x = q, S the 10 entries of a symmetric 4x4 by rows (upper), q 4 entries.
 
-    Gaussian elimination without pivoting (the matrix is positive definite), written out so
-    that the C twin (native/controller/timing.c) does the same operations in the same order.
-    Measured here (timeit, best of 5): 0.6 us a call, against 3.7 us for ``numpy.linalg.solve``
-    of the same system (7.7 us with the matrix built from the 10 entries), which agrees to 1e-16.
+    Gaussian elimination without pivoting (the matrix is positive definite), written out: the
+    operations of ``_solve`` in the same order (equal to the bit), which the C twin runs as
+    ``mgl_solve_ridged``.
+    Measured here (timeit, best of 7, idle machine): 2.0 us a call, against 5.6 us for the loop
+    of ``_solve`` and 3.6 us for ``numpy.linalg.solve`` of the same system with the matrix
+    already built (which agrees to 1e-16).
     """
     a00, a01, a02, a03, a11, a12, a13, a22, a23, a33 = S
     a00 += RIDGE
@@ -204,18 +206,22 @@ def _solve4(S, q):
     return x0, x1, x2, x3
 
 
-def _solve(S, q):
-    """x of (S + RIDGE I) x = q, S the upper triangle by rows of a symmetric n x n, q n entries.
+def _solve(S, q, ridge: float = RIDGE):
+    """x of (S + ridge I) x = q, S the upper triangle by rows of a symmetric n x n, q n entries.
 
     Gaussian elimination without pivoting (the matrix is positive definite) on the upper
-    triangle, in loops that the C twin (native/controller/timing.c, ``solve_n``) runs in the
-    same order; for n = 5 (``DelayEstimator``'s interval test).
+    triangle, in loops that the C twin (native/controller/timing.c, ``mgl_solve_ridged``, which
+    serves the C delay, interval and coil regressions alike) runs in the same order; here for
+    n = 5 (``DelayEstimator``'s interval test). ``_solve4`` and ``maglev.coil._solve3`` are the
+    same operations unrolled (equal to the bit, tests/test_timing.py) for the per-sample paths,
+    where this loop costs about three times as much (measured here, best of 7: 5.6 us against
+    2.0 us for n = 4, 3.7 us against 1.0 us for n = 3).
     """
     n = len(q)
     A, r = [], 0
     for i in range(n):
         A.append([0.0] * i + list(S[r:r + n - i]))
-        A[i][i] += RIDGE
+        A[i][i] += ridge
         r += n - i
     b = list(q)
     for k in range(n):

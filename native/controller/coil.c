@@ -17,29 +17,6 @@ static const double LEAST[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_LEAST, MGL_COIL_
 static const int MEANS[MGL_COIL_N_MEANS] = {MGL_COIL_MEAN0, MGL_COIL_MEAN1};
 static const int LOOKBACK[MGL_COIL_N_MEANS] = {MGL_COIL_LOOKBACK0, MGL_COIL_LOOKBACK1};
 
-/* x of (S + RIDGE I) x = q: the Python's _solve3, the same operations in the same order. */
-static void solve3(const double S[6], const double q[3], double x[3])
-{
-    double a00 = S[0], a01 = S[1], a02 = S[2], a11 = S[3], a12 = S[4], a22 = S[5];
-    double b0 = q[0], b1 = q[1], b2 = q[2], l1, l2;
-    a00 += MGL_COIL_RIDGE;
-    a11 += MGL_COIL_RIDGE;
-    a22 += MGL_COIL_RIDGE;
-    l1 = a01 / a00;
-    l2 = a02 / a00;
-    a11 -= l1 * a01;
-    a12 -= l1 * a02;
-    b1 -= l1 * b0;
-    a22 -= l2 * a02;
-    b2 -= l2 * b0;
-    l2 = a12 / a11;
-    a22 -= l2 * a12;
-    b2 -= l2 * b1;
-    x[2] = b2 / a22;
-    x[1] = (b1 - a12 * x[2]) / a11;
-    x[0] = (b0 - a01 * x[1] - a02 * x[2]) / a00;
-}
-
 /* MEANS.index(m) */
 static int mean_index(int m)
 {
@@ -209,7 +186,7 @@ int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L,
     if (!mgl_coil_estimator_informed(e, scale)) return 0;
     for (k = 0; k < 4; k++) {
         double kappa, rho;
-        solve3(e->S[scale][k], e->q[scale][k], x);
+        mgl_solve_ridged(3, e->S[scale][k], e->q[scale][k], MGL_COIL_RIDGE, x);
         kappa = x[0];
         rho = x[1];
         if (!(kappa > 0.0 && rho > 0.0 && isfinite(kappa) && isfinite(rho))) return 0;
@@ -248,16 +225,16 @@ void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, do
         const double *s = e->S[scale][k], *b = e->q[scale][k];
         double yy = e->yy[scale][k], n = e->n[scale][k];
         double x[3], c0[3], c1[3], kappa, rho, delta, rss, var, i00, i10, i11, gk, gr;
-        solve3(s, b, x);
+        mgl_solve_ridged(3, s, b, MGL_COIL_RIDGE, x);
         kappa = x[0];
         rho = x[1];
         delta = x[2];
         rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2]);
         var = (rss > 0.0 ? rss : 0.0) / (n > 4.0 ? n - 3.0 : 1.0);
-        solve3(s, U0, c0);
+        mgl_solve_ridged(3, s, U0, MGL_COIL_RIDGE, c0);
         i00 = c0[0];
         i10 = c0[1];
-        solve3(s, U1, c1);
+        mgl_solve_ridged(3, s, U1, MGL_COIL_RIDGE, c1);
         i11 = c1[1];
         vL += var * i00 / (kappa * kappa * kappa * kappa);
         gk = -rho / (kappa * kappa * R0);

@@ -42,53 +42,13 @@ int mgl_step_refusal(double h, double Ts, double h_min, double h_max, char *msg,
     return 1;
 }
 
-/* x of (S + RIDGE I) x = q: the Python's _solve4, the same operations in the same order. */
-static void solve4(const double S[10], const double q[4], double x[4])
+void mgl_solve_ridged(int n, const double *S, const double *q, double ridge, double *x)
 {
-    double a00 = S[0], a01 = S[1], a02 = S[2], a03 = S[3], a11 = S[4], a12 = S[5], a13 = S[6];
-    double a22 = S[7], a23 = S[8], a33 = S[9], b0 = q[0], b1 = q[1], b2 = q[2], b3 = q[3];
-    double l1, l2, l3;
-    a00 += MGL_RIDGE;
-    a11 += MGL_RIDGE;
-    a22 += MGL_RIDGE;
-    a33 += MGL_RIDGE;
-    l1 = a01 / a00;
-    l2 = a02 / a00;
-    l3 = a03 / a00;
-    a11 -= l1 * a01;
-    a12 -= l1 * a02;
-    a13 -= l1 * a03;
-    b1 -= l1 * b0;
-    a22 -= l2 * a02;
-    a23 -= l2 * a03;
-    b2 -= l2 * b0;
-    a33 -= l3 * a03;
-    b3 -= l3 * b0;
-    l2 = a12 / a11;
-    l3 = a13 / a11;
-    a22 -= l2 * a12;
-    a23 -= l2 * a13;
-    b2 -= l2 * b1;
-    a33 -= l3 * a13;
-    b3 -= l3 * b1;
-    l3 = a23 / a22;
-    a33 -= l3 * a23;
-    b3 -= l3 * b2;
-    x[3] = b3 / a33;
-    x[2] = (b2 - a23 * x[3]) / a22;
-    x[1] = (b1 - a12 * x[2] - a13 * x[3]) / a11;
-    x[0] = (b0 - a01 * x[1] - a02 * x[2] - a03 * x[3]) / a00;
-}
-
-/* x of (S + RIDGE I) x = q, S the upper triangle by rows of a symmetric n x n (n <= 5): the
- * Python's _solve, the same operations in the same order. */
-static void solve_n(int n, const double *S, const double *q, double *x)
-{
-    double A[5][5], b[5];
+    double A[MGL_SOLVE_MAX][MGL_SOLVE_MAX], b[MGL_SOLVE_MAX];
     int i, j, k, r = 0;
     for (i = 0; i < n; i++) {
         for (j = i; j < n; j++) A[i][j] = S[r++];
-        A[i][i] += MGL_RIDGE;
+        A[i][i] += ridge;
         b[i] = q[i];
     }
     for (k = 0; k < n; k++)
@@ -188,7 +148,7 @@ static void interval_test(MglDelayEstimator *e, const double g0[4], const double
     memcpy(S, S_new, sizeof S_new);
     memcpy(q, q_new, sizeof q_new);
     e->late_updates++;
-    solve_n(5, S, q, th);
+    mgl_solve_ridged(5, S, q, MGL_RIDGE, th);
     pe = th[0];
     pl = th[1];
     m = pe > pl ? pe : pl;
@@ -249,7 +209,7 @@ int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
     }
     if (!informed) return 0;
     e->updates++;
-    solve4(S, q, th);
+    mgl_solve_ridged(4, S, q, MGL_RIDGE, th);
     a = th[0];
     b = th[1];
     m = a > b ? a : b;
@@ -279,5 +239,5 @@ void mgl_delay_estimator_output(MglDelayEstimator *e, const double v[4])
 
 void mgl_delay_estimator_coefficients(const MglDelayEstimator *e, double th[4])
 {
-    solve4(e->S, e->q, th);
+    mgl_solve_ridged(4, e->S, e->q, MGL_RIDGE, th);
 }

@@ -26,6 +26,17 @@
 /** Informative samples in a row that must favour the other delay before it is taken (reported). */
 #define MGL_PERSISTENCE 3
 
+/** The largest system mgl_solve_ridged solves. */
+#define MGL_SOLVE_MAX 5
+
+/** x of (S + ridge I) x = q, S the upper triangle by rows of a symmetric positive definite n x n
+ *  (n <= MGL_SOLVE_MAX), q n entries: Gaussian elimination without pivoting on the upper
+ *  triangle. The Python's timing._solve, the same operations in the same order, and so equal to
+ *  the bit to its written-out timing._solve4 and coil._solve3 (the same operations, unrolled
+ *  there because a Python loop costs about three times as much; tests/test_timing.py checks it). One
+ *  routine for the delay (n = 4), interval (n = 5) and coil (n = 3) regressions. */
+void mgl_solve_ridged(int n, const double *S, const double *q, double ridge, double *x);
+
 /** The shortest and longest step served [s] (timing.served_steps). */
 void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max);
 /** The period designed for when stepped by h [s] (timing.design_period). */
