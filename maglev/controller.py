@@ -541,15 +541,18 @@ class MaglevController:
     # -- scheduling -------------------------------------------------------------------------
     def _set_model(self) -> None:
         """The configuration of the coil adopted (``state.coil``): designs, limiter, operating point."""
-        coil = self.state.coil
-        m = self._models.get(coil)
-        if m is None:
-            m = self._models[coil] = self.config.with_coil(coil)
-        self._model = m
+        self._model = m = self._model_of(self.state.coil)
         p = m.params
         a = p.L / CURRENT_LIMIT_TAU
         self._limit_line = (p.R - a, a * m.i_min, a * m.i_max)
         self._sync_designs()
+
+    def _model_of(self, coil: tuple[float, float]) -> ControllerConfig:
+        """``config.with_coil(coil)``, memoised; ValueError for a coil beyond the parameters' ranges."""
+        m = self._models.get(coil)
+        if m is None:
+            m = self._models[coil] = self.config.with_coil(coil)
+        return m
 
     def _sync_designs(self):
         """The operating point of the present cell; its designs are made on first use."""
@@ -665,9 +668,8 @@ class MaglevController:
             if found is None:
                 continue
             coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
-            p = self.config.params
             try:
-                p.with_(L=p.L * coil[0], R=p.R * coil[1]).validate()
+                self._model_of(coil)
             except ValueError:
                 return      # a coil beyond the parameters' ranges (a nominal near its end): kept
             self._adopt_coil(coil, found)
