@@ -4,6 +4,7 @@
     python -m cosim run NAME [--out DIR] [--set instance.var=VALUE ...] [--fmus DIR] [--quiet]
     python -m cosim report [NAME ...] [--out DIR] [--set ...] [--fmus DIR] [--quiet]
     python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR] (cosim.sweep.cli)
+    python -m cosim app [--fmus DIR] [--host ADDRESS] [--port N] [--out DIR] (cosim.app.server)
 
 Exit status: 0 every run completed and every finding holds; 1 an FMU error
 (or another error) stopped a run; 2 a usage error (unknown experiment, bad
@@ -77,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     common(rep)
     from .sweep.cli import add_parser as add_sweep
     add_sweep(sub)
+    from .app.server import add_parser as add_app
+    add_app(sub)
     return ap
 
 
@@ -86,6 +89,9 @@ def main(argv=None) -> int:
     if args.command == "sweep":
         from .sweep.cli import main as sweep
         return sweep(args)
+    if args.command == "app":
+        from .app.server import main as app
+        return app(args)
     from .paper.experiments import EXPERIMENTS
     if args.command == "list":
         width = max(len(n) for n in EXPERIMENTS)

@@ -9,6 +9,27 @@ import numpy as np
 CHUNK = 4096
 
 
+def write_header(file, columns) -> None:
+    """The CSV's first line: the quoted column names."""
+    file.write(",".join(f'"{c}"' for c in columns) + "\n")
+
+
+def write_rows(file, rows) -> None:
+    """Rows (a 2-D float array) as CSV lines, every double to its 16 significant digits."""
+    np.savetxt(file, rows, fmt="%.16g", delimiter=",")
+
+
+def write_csv(path, data) -> Path:
+    """A run's rows (``Result.data``, a structured array) to ``path`` as the master streams them."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = data.dtype.names
+    with open(path, "w") as fh:
+        write_header(fh, names)
+        write_rows(fh, np.column_stack([np.asarray(data[c], dtype=float) for c in names]))
+    return path
+
+
 class Recorder:
     """Rows of the result, streamed to CSV in fmpy's layout, optionally kept."""
 
@@ -21,7 +42,7 @@ class Recorder:
         if csv is not None:
             csv.parent.mkdir(parents=True, exist_ok=True)
             self.file = open(csv, "w")
-            self.file.write(",".join(f'"{c}"' for c in columns) + "\n")
+            write_header(self.file, columns)
 
     def row(self):
         if self.n == CHUNK:
@@ -34,7 +55,7 @@ class Recorder:
         if self.n:
             chunk = self.buf[: self.n]
             if self.file:
-                np.savetxt(self.file, chunk, fmt="%.16g", delimiter=",")
+                write_rows(self.file, chunk)
             if self.kept is not None:
                 self.kept.append(chunk.copy())
             self.n = 0

@@ -44,7 +44,7 @@ from maglev.modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import Z0
 from maglev.plant import MaglevPlant
 
-from .experiment import Finding, Outcome
+from .experiment import Finding, Outcome, current_hooks
 from .overrides import apply_overrides
 from cosim.engine.master import simulate
 from system.scenario import Scenario
@@ -307,12 +307,17 @@ def measure(fmu_dir, pl: Plan) -> Point:
     whole scenario): the gap-length and zero-power points of Fig. 14 are those
     of Fig. 13.
     """
+    hooks = current_hooks()
+    if hooks.on_start is not None:
+        hooks.on_start(pl.scenario)
     key = _cache_key(fmu_dir, pl.scenario)
     if key in _CACHE:
         return _CACHE[key]
     w0 = time.perf_counter()
-    res = simulate(pl.scenario, fmu_dir)
+    res = simulate(pl.scenario, fmu_dir, step_hook=hooks.step_hook)
     wall = time.perf_counter() - w0
+    if hooks.on_result is not None:
+        hooks.on_result(res)
     d = res.data
     t = d["time"]
     gap = d["plant.z"]
@@ -594,11 +599,14 @@ def bode_figure(name: str, fc: float, freqs: dict, fmu_dir, out_dir,
         title += " (" + ", ".join(f"{k}={v}" for k, v in sorted(overrides.items())) + ")"
     png, c_csv, p_csv = (out_dir / f"{name}.png", out_dir / f"{name}_curves.csv",
                          out_dir / f"{name}_points.csv")
-    _plot(png, title, fc, CURVE_F, cur, points)
+    figures = []
+    if current_hooks().figures:
+        _plot(png, title, fc, CURVE_F, cur, points)
+        figures.append(png)
     _write_curves(c_csv, CURVE_F, cur)
     _write_points(p_csv, points)
     fnd, metrics = findings(fc, cur, points)
-    return Outcome(name, title, [png], [c_csv, p_csv], fnd, metrics)
+    return Outcome(name, title, figures, [c_csv, p_csv], fnd, metrics)
 
 
 def fig13(fmu_dir, out_dir, overrides: dict | None = None) -> Outcome:

@@ -1,6 +1,8 @@
 """What an experiment is and what it gives back (shared by ``cosim.paper.experiments`` and ``cosim.paper.report``)."""
 from __future__ import annotations
 
+import contextlib
+import contextvars
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -52,3 +54,53 @@ class Experiment:
     name: str
     title: str
     run: Callable[[Path, Path, dict], Outcome]
+
+
+@dataclass(frozen=True)
+class RunHooks:
+    """What a caller of an experiment wants told, or left out, of its co-simulations.
+
+    Set for the calling thread with ``run_hooks`` (a context variable, so that
+    experiments run in several threads at once each see their own).
+
+    Attributes
+    ----------
+    step_hook : callable (steps, t) or None
+        Passed to every ``cosim.engine.master.simulate`` of the experiment
+        (``cosim.engine.hooks``): a ``CosimError`` it raises stops the run.
+    on_start : callable (Scenario) or None
+        Told each scenario, after the overrides, just before it runs (a Bode point that
+        ``cosim.paper.bode`` remembers from an earlier run too).
+    on_result : callable (Result) or None
+        Given each run's ``Result`` (with its rows) once it completed.
+    figures : bool
+        Write the PNG figures (False: the findings, metrics and CSVs only).
+    csv : bool
+        Stream each run's rows to a CSV file (False: the rows are kept in the
+        ``Result`` only, and ``cosim.engine.record.write_csv`` writes them
+        later in the same layout; the Bode figures' small CSVs are written).
+    """
+
+    step_hook: Callable | None = None
+    on_start: Callable | None = None
+    on_result: Callable | None = None
+    figures: bool = True
+    csv: bool = True
+
+
+_HOOKS: contextvars.ContextVar = contextvars.ContextVar("cosim_run_hooks", default=RunHooks())
+
+
+def current_hooks() -> RunHooks:
+    """The ``RunHooks`` in force in this thread (by default none, figures written)."""
+    return _HOOKS.get()
+
+
+@contextlib.contextmanager
+def run_hooks(**kwargs):
+    """Within this context the experiments run in this thread use ``RunHooks(**kwargs)``."""
+    token = _HOOKS.set(RunHooks(**kwargs))
+    try:
+        yield
+    finally:
+        _HOOKS.reset(token)

@@ -52,7 +52,7 @@ from maglev.plant import MaglevPlant
 from system import scenarios
 
 from . import bode, plots
-from .experiment import Experiment, Finding, Outcome
+from .experiment import Experiment, Finding, Outcome, current_hooks
 from .overrides import apply_overrides, free_inputs
 from cosim.engine.master import Result, simulate
 from system.scenario import Scenario
@@ -91,20 +91,31 @@ def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = N
     sc = apply_overrides(sc, overrides, free_inputs(fmu_dir) if overrides else ())
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv", keep=True, progress=_progress)
+    hooks = current_hooks()
+    if hooks.on_start is not None:
+        hooks.on_start(sc)
+    res = simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv" if hooks.csv else None, keep=True,
+                   progress=_progress, step_hook=hooks.step_hook)
+    if hooks.on_result is not None:
+        hooks.on_result(res)
+    return res
 
 
 def single_run(name: str, sc: Scenario, fmu_dir, out_dir, overrides=None) -> tuple[Outcome, Result]:
     """A new ``Outcome`` of experiment ``name`` and its one run, of ``sc`` (CSV recorded)."""
     out = Outcome(name, TITLES[name])
     res = simulate_scenario(sc, fmu_dir, out_dir, overrides)
-    out.csvs.append(res.csv)
+    if res.csv is not None:
+        out.csvs.append(res.csv)
     return out, res
 
 
 def save_figure(out: Outcome, fig, out_dir, axes=None) -> None:
     """Write ``fig`` as out_dir/<experiment>.png, after labelling the time axes of ``axes``'
-    bottom row (``plots.finish``) if given."""
+    bottom row (``plots.finish``) if given; drops it where the run's hooks say no figures
+    (``cosim.paper.experiment.run_hooks``)."""
+    if not current_hooks().figures:     # a Figure without pyplot: nothing to close
+        return
     if axes is not None:
         plots.finish(axes)
     out.figures.append(plots.save(fig, Path(out_dir) / f"{out.name}.png"))
@@ -382,7 +393,7 @@ def fig6(fmu_dir, out_dir, overrides=None) -> Outcome:
     out = Outcome("fig6", TITLES["fig6"])
     runs = [simulate_scenario(scenarios.fig6(integral), fmu_dir, out_dir, overrides)
             for integral in (False, True)]
-    out.csvs += [r.csv for r in runs]
+    out.csvs += [r.csv for r in runs if r.csv is not None]
     res = {}
     for tag, r in zip("ab", runs):
         t_load, stop = param(r, "disturbance.t_load"), r.scenario.stop_time
@@ -480,7 +491,7 @@ def fig9(fmu_dir, out_dir, overrides=None) -> Outcome:
     """
     out = Outcome("fig9", TITLES["fig9"])
     runs = [simulate_scenario(scenarios.fig9(dob), fmu_dir, out_dir, overrides) for dob in (False, True)]
-    out.csvs += [r.csv for r in runs]
+    out.csvs += [r.csv for r in runs if r.csv is not None]
     vals = {}
     for tag, r in zip("ab", runs):
         t_load, t_unload = param(r, "disturbance.t_load"), param(r, "disturbance.t_unload", -1.0)
@@ -602,7 +613,7 @@ def fig12(fmu_dir, out_dir, overrides=None) -> Outcome:
     out = Outcome("fig12", TITLES["fig12"])
     modes = ((scenarios.SEMI_ZERO_POWER, "semi-zero-power"), (scenarios.ZERO_POWER, "zero-power"))
     runs = [simulate_scenario(scenarios.fig12(mode), fmu_dir, out_dir, overrides) for mode, _ in modes]
-    out.csvs += [r.csv for r in runs]
+    out.csvs += [r.csv for r in runs if r.csv is not None]
     vals = []
     for r in runs:
         f, t_p, fc = param(r, "disturbance.f_dist"), param(r, "disturbance.t_periodic"), param(r, "controller.fc", 0.5)
@@ -728,7 +739,7 @@ def fig19(fmu_dir, out_dir, overrides=None) -> Outcome:
     out = Outcome("fig19", TITLES["fig19"])
     ra = simulate_scenario(scenarios.fig19a(), fmu_dir, out_dir, overrides)
     rb = simulate_scenario(scenarios.fig19b(), fmu_dir, out_dir, overrides)
-    out.csvs += [ra.csv, rb.csv]
+    out.csvs += [r.csv for r in (ra, rb) if r.csv is not None]
     # (a) step
     t_cmd = (command_changes(ra) or [0.0])[0]
     cmd = ra["controller.z_ref"]
