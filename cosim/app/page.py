@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from bokeh.layouts import column, row
-from bokeh.models import (Button, ColumnDataSource, Div, RadioButtonGroup, Select, Slider, Spacer,
+from bokeh.models import (Button, ColumnDataSource, Div, RadioButtonGroup, Select, Slider, TabPanel, Tabs,
                           TextInput)
 from bokeh.plotting import figure
 
@@ -176,18 +176,19 @@ class Page:
         self.experiment = Select(title="experiment of the paper", value=self.config.experiment,
                                  options=opts, width=330, name="experiment")
         self.experiment.on_change("value", self._on_experiment)
-        self.widgets, self.fields, self.group_boxes = {}, {}, {}
-        boxes = []
+        self.widgets, self.fields, self.group_tabs = {}, {}, {}
+        tabs = []
         for group in K.GROUPS:
             items = [k for k in self.knobs.values() if k.spec.group == group]
             if not items:
                 continue
-            rows = [Div(text=f"<b>{html.escape(group)}</b>", margin=(8, 5, 0, 5))]
-            for k in items:
-                rows.append(self._knob_widgets(k))
-            box = column(*rows)
-            self.group_boxes[group] = box
-            boxes.append(box)
+            head, _, note = group.partition(" (")
+            rows = [Div(text=f'<i style="color:#57606a">{html.escape(note.rstrip(")"))}</i>')] if note else []
+            rows += [self._knob_widgets(k) for k in items]
+            tab = TabPanel(child=column(*rows), title=head)
+            self.group_tabs[group] = tab
+            tabs.append(tab)
+        self.tabs = Tabs(tabs=tabs, width=340, name="groups")
         self.save = Button(label="save CSV + command line", button_type="primary", width=200, name="save")
         self.save.on_click(self._on_save)
         self.reset = Button(label="experiment's values", width=120, name="reset")
@@ -196,7 +197,7 @@ class Page:
                           styles={"white-space": "pre-wrap", "font-size": "12px"})
         self.command = Div(text="", width=330, name="command",
                            styles={"font-family": "monospace", "font-size": "11px", "word-break": "break-all"})
-        left = column(self.experiment, row(self.save, self.reset), self.status, *boxes, self.command,
+        left = column(self.experiment, row(self.save, self.reset), self.status, self.tabs, self.command,
                       width=350)
         self.source = ColumnDataSource(_empty_series(), name="series")
         self.run_pick = RadioButtonGroup(labels=["-"], active=0, name="run", visible=False)
@@ -206,7 +207,7 @@ class Page:
         self.bode_points = ColumnDataSource({k: [] for k in ("mode", "f", "gap_dB", "current_dB", "gap_deg",
                                                              "current_deg", "colour")}, name="bode_points")
         self.bode = self._bode_plots()
-        self.claims = Div(text="", width=560, name="claims")
+        self.claims = Div(text="", width=430, name="claims")
         right = column(self.run_pick, self.plots, self.bode)
         self.layout = row(left, right, self.claims)
 
@@ -229,7 +230,7 @@ class Page:
         return row(w, f)
 
     def _time_plots(self):
-        kw = dict(width=620, height=190, tools="pan,box_zoom,wheel_zoom,reset,save",
+        kw = dict(width=700, height=215, tools="pan,box_zoom,wheel_zoom,reset,save",
                   toolbar_location="right")
         gaps = figure(title="gaps (poles 1-4), command, schedule cell", y_axis_label="gap [mm]", **kw)
         kw["x_range"] = gaps.x_range
@@ -249,17 +250,12 @@ class Page:
         force.line("t", "Fd_hat", source=self.source, color="#d62728", line_dash="dashed",
                    legend_label="Fd_hat")
         for p in (gaps, cur, volt, force):
-            p.legend.location = "top_right"
-            p.legend.label_text_font_size = "9px"
-            p.legend.spacing = 0
-            p.legend.padding = 2
-            p.legend.orientation = "horizontal"
-            p.title.text_font_size = "12px"
+            _legend_outside(p)
         return column(gaps, cur, volt, force)
 
     def _bode_plots(self):
         from maglev.modes import MODES
-        kw = dict(width=620, x_axis_type="log", tools="pan,box_zoom,wheel_zoom,reset,save")
+        kw = dict(width=700, x_axis_type="log", tools="pan,box_zoom,wheel_zoom,reset,save")
         gm = figure(title="F_d to gap: magnitude", y_axis_label="dB re 1 m/N", height=210, **kw)
         kw["x_range"] = gm.x_range
         gp = figure(title="F_d to gap: phase", y_axis_label="deg", height=140, **kw)
@@ -276,13 +272,7 @@ class Page:
             p.scatter("f", col, source=self.bode_points, color="colour", fill_color=None, size=8,
                       legend_label="co-simulated FMUs")
         for p in (gm, gp, cm, cp):
-            p.legend.label_text_font_size = "9px"
-            p.legend.location = "bottom_left"
-            p.legend.padding = 2
-            p.legend.spacing = 0
-            p.title.text_font_size = "12px"
-        for p in (gp, cp):
-            p.legend.visible = False
+            _legend_outside(p)
         return column(gm, gp, cm, cp, visible=False)
 
     # -- changes ---------------------------------------------------------------------------
@@ -296,8 +286,8 @@ class Page:
         self.form = K.Form(self.knobs)
         self.baseline_pending = True
         bode = is_bode(name)
-        for group, box in self.group_boxes.items():
-            box.visible = not (bode and group == K.GROUPS[1])   # a Bode figure plans its own force
+        for group, tab in self.group_tabs.items():
+            tab.disabled = bode and group == K.GROUPS[1]        # a Bode figure plans its own force
         self._request()
 
     def _on_slider(self, name, attr, old, new) -> None:
@@ -447,6 +437,16 @@ class Page:
         line = K.shell_line(argv)
         (folder / "command.sh").write_text("#!/bin/sh\n# the run saved here, again with cosim run\n" + line + "\n")
         self._say(f"saved {len(paths)} CSV file(s) and command.sh in {K.relative(folder)}")
+
+
+def _legend_outside(p) -> None:
+    """The plot's legend to the right of its frame, small; a click on an entry hides its line."""
+    legend = p.legend[0]
+    legend.label_text_font_size = "10px"
+    legend.spacing, legend.padding, legend.margin = 0, 2, 2
+    legend.click_policy = "hide"
+    p.add_layout(legend, "right")
+    p.title.text_font_size = "12px"
 
 
 def _nice_step(x: float) -> float:

@@ -11,6 +11,7 @@ only when the page saves them.
 from __future__ import annotations
 
 import shutil
+import sys
 import tempfile
 import threading
 import time
@@ -124,6 +125,7 @@ class Runner:
         self.running = 0             # simulations of this runner running now (0 or 1)
         self.max_running = 0         # the most there ever were at once
         self.runs_started = 0
+        self.cancelled: list = []    # (experiment, simulated time reached [s]) of each cancelled run
         self._work = Path(tempfile.mkdtemp(prefix="cosim-app-"))
         self._last_folder: Path | None = None
         self._thread = threading.Thread(target=self._loop, name="cosim-app-runner", daemon=True)
@@ -173,12 +175,14 @@ class Runner:
             try:
                 with self.limit:
                     outcome = self._run(gen, request) if gen == self._generation else None
+                if outcome is not None and gen == self._generation:
+                    self.on_done(outcome)
+            except Exception as err:  # noqa: BLE001 - the page's callback failed: say so, keep serving
+                print(f"cosim app: {type(err).__name__}: {err}", file=sys.stderr)
             finally:
                 with self._cv:
                     self.running -= 1
                     self._cv.notify_all()
-            if outcome is not None and gen == self._generation:
-                self.on_done(outcome)
 
     def _run(self, gen: int, request: Request):
         t0 = time.perf_counter()
@@ -207,7 +211,8 @@ class Runner:
             with run_hooks(step_hook=step_hook, on_start=started, on_result=results.append,
                            figures=False, csv=False):
                 outcome = exp.run(self.fmu_dir, folder, dict(request.overrides))
-        except Cancelled:
+        except Cancelled as err:
+            self.cancelled.append((request.name, err.time))
             shutil.rmtree(folder, ignore_errors=True)
             return None
         except ScenarioError as err:
