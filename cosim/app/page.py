@@ -32,7 +32,7 @@ from . import knobs as K
 from .runner import Failure, Request, RunOutput, Runner, is_bode
 
 #: Most points of a trace sent to the browser (longer runs are thinned evenly).
-MAX_POINTS = 6000
+MAX_POINTS = 3000
 POLE_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
 MODE_COLOURS = {0: "#1f77b4", 1: "#d62728", 2: "#2ca02c"}
 AS_EXPERIMENT = "as the experiment has it"

@@ -3,7 +3,9 @@
 A page hands each change to ``Runner.submit``. The runner keeps at most one request waiting: a
 new one replaces the waiting one and cancels the one running (its ``step_hook`` raises
 ``Cancelled`` at the next communication step, ``cosim.engine.hooks``), so a flood of changes
-costs one run, never a queue of them. Across pages a shared semaphore (``Runner.limit``) caps
+costs one run, never a queue of them. A page's runs share one set of FMU instances (made at its
+first run, reset before each: ``simulate(fmus=...)``, bit for bit a fresh instance's run; freed
+after an FMU error and with the page). Across pages a shared semaphore (``Runner.limit``) caps
 the simulations running at once. The experiment runs without figures and without streaming its
 CSVs (``cosim.paper.experiment.run_hooks``); its runs' rows are kept for the plots and written
 only when the page saves them.
@@ -126,6 +128,7 @@ class Runner:
         self.max_running = 0         # the most there ever were at once
         self.runs_started = 0
         self.cancelled: list = []    # (experiment, simulated time reached [s]) of each cancelled run
+        self._fmus: dict | None = None   # the page's instances, made at its first run, reset for each
         self._work = Path(tempfile.mkdtemp(prefix="cosim-app-"))
         self._last_folder: Path | None = None
         self._thread = threading.Thread(target=self._loop, name="cosim-app-runner", daemon=True)
@@ -146,7 +149,35 @@ class Runner:
             self._generation += 1
             self._cv.notify()
         self._thread.join(timeout=30.0)
+        if not self._thread.is_alive():
+            self._free()
         shutil.rmtree(self._work, ignore_errors=True)
+
+    def _instances(self) -> dict:
+        """The page's FMU instances (``simulate(fmus=...)``), made on first use."""
+        if self._fmus is None:
+            from cosim.engine.fmu import CheckedFMU
+            from system.wiring import ORDER, fmu_paths
+            paths = fmu_paths(self.fmu_dir)
+            made = {}
+            try:
+                for inst in ORDER:
+                    made[inst] = CheckedFMU(paths[inst], inst)
+            except Exception:
+                for f in made.values():
+                    f.free()
+                raise
+            self._fmus = made
+        return self._fmus
+
+    def _free(self) -> None:
+        """Free the page's instances (made anew at the next run)."""
+        for f in (self._fmus or {}).values():
+            try:
+                f.free()
+            except Exception:  # noqa: BLE001 - an instance that cannot be freed is dropped all the same
+                pass
+        self._fmus = None
 
     def idle(self, timeout: float = 60.0) -> bool:
         """Wait until nothing runs or waits (for tests and the command line); False on timeout."""
@@ -209,7 +240,7 @@ class Runner:
         from cosim.engine.validation import ScenarioError
         try:
             with run_hooks(step_hook=step_hook, on_start=started, on_result=results.append,
-                           figures=False, csv=False):
+                           figures=False, csv=False, fmus=self._instances()):
                 outcome = exp.run(self.fmu_dir, folder, dict(request.overrides))
         except Cancelled as err:
             self.cancelled.append((request.name, err.time))
@@ -219,9 +250,11 @@ class Runner:
             shutil.rmtree(folder, ignore_errors=True)
             return Failure(request, "input", str(err))
         except CosimError as err:
+            self._free()                 # an instance that failed is not lent again
             shutil.rmtree(folder, ignore_errors=True)
             return Failure(request, "fmu", f"an FMU stopped the run:\n{err}")
         except Exception as err:  # noqa: BLE001 - the page says what stopped it and keeps the last result
+            self._free()
             shutil.rmtree(folder, ignore_errors=True)
             return Failure(request, "error", f"{type(err).__name__}: {err}")
         if self._last_folder is not None and self._last_folder != folder:

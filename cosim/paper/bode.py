@@ -314,7 +314,7 @@ def measure(fmu_dir, pl: Plan) -> Point:
     if key in _CACHE:
         return _CACHE[key]
     w0 = time.perf_counter()
-    res = simulate(pl.scenario, fmu_dir, step_hook=hooks.step_hook)
+    res = simulate(pl.scenario, fmu_dir, step_hook=hooks.step_hook, fmus=hooks.fmus)
     wall = time.perf_counter() - w0
     if hooks.on_result is not None:
         hooks.on_result(res)

@@ -75,6 +75,10 @@ class RunHooks:
         Given each run's ``Result`` (with its rows) once it completed.
     figures : bool
         Write the PNG figures (False: the findings, metrics and CSVs only).
+    fmus : dict or None
+        Instances to run on (``simulate(fmus=...)``: instance -> ``CheckedFMU``, reset
+        before each run and left alive), so that a caller running many experiments
+        instantiates the FMUs once; None: each run instantiates and frees its own.
     csv : bool
         Stream each run's rows to a CSV file (False: the rows are kept in the
         ``Result`` only, and ``cosim.engine.record.write_csv`` writes them
@@ -85,6 +89,7 @@ class RunHooks:
     on_start: Callable | None = None
     on_result: Callable | None = None
     figures: bool = True
+    fmus: dict | None = None
     csv: bool = True
 
 

@@ -95,7 +95,7 @@ def simulate_scenario(sc: Scenario, fmu_dir, out_dir, overrides: dict | None = N
     if hooks.on_start is not None:
         hooks.on_start(sc)
     res = simulate(sc, fmu_dir, csv=out_dir / f"{sc.name}.csv" if hooks.csv else None, keep=True,
-                   progress=_progress, step_hook=hooks.step_hook)
+                   progress=_progress, step_hook=hooks.step_hook, fmus=hooks.fmus)
     if hooks.on_result is not None:
         hooks.on_result(res)
     return res

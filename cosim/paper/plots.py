@@ -13,6 +13,31 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+class _Undrawn:
+    """Stands for a figure or its axes when the run's hooks want no figures
+    (``cosim.paper.experiment.run_hooks(figures=False)``): every attribute, call and
+    index gives itself back, so an experiment's plotting code runs without drawing."""
+
+    def __getattr__(self, name):
+        if name.startswith("__"):       # numpy's and copy's protocol probes: not a drawing call
+            raise AttributeError(name)
+        return self
+
+    def __call__(self, *args, **kwargs):
+        return self
+
+    def __getitem__(self, key):
+        return self
+
+
+UNDRAWN = _Undrawn()
+
+
+def _drawing() -> bool:
+    from .experiment import current_hooks
+    return current_hooks().figures
+
+
 #: Colours of poles 1..4 and of the compared runs, the same in every figure.
 POLE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 RUN_COLOURS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
@@ -37,7 +62,13 @@ def new_figure(rows: int, cols: int = 1, title: str = "", width: float = 7.0,
     -------
     fig : matplotlib.figure.Figure
     axes : numpy.ndarray of Axes, shape (rows, cols)
+
+    Where the run's hooks want no figures, ``UNDRAWN`` and an array of it.
     """
+    if not _drawing():
+        axes = np.empty((rows, cols), dtype=object)
+        axes.fill(UNDRAWN)
+        return UNDRAWN, axes
     fig = Figure(figsize=(width, 0.6 + row_height * rows), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, sharex="col" if sharex else False, squeeze=False)
@@ -67,7 +98,11 @@ def mosaic_figure(mosaic, size, title: str = "", **kw):
     -------
     fig : matplotlib.figure.Figure
     axes : dict of name -> Axes
+
+    Where the run's hooks want no figures, ``UNDRAWN`` for both.
     """
+    if not _drawing():
+        return UNDRAWN, UNDRAWN
     fig = Figure(figsize=size, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplot_mosaic(mosaic, **kw)
