@@ -197,7 +197,7 @@ class Page:
                           styles={"white-space": "pre-wrap", "font-size": "12px"})
         self.command = Div(text="", width=330, name="command",
                            styles={"font-family": "monospace", "font-size": "11px", "word-break": "break-all"})
-        left = column(self.experiment, row(self.save, self.reset), self.status, self.tabs, self.command,
+        left = column(self.experiment, row(self.save, self.reset), self.status, self.command, self.tabs,
                       width=350)
         self.source = ColumnDataSource(_empty_series(), name="series")
         self.run_pick = RadioButtonGroup(labels=["-"], active=0, name="run", visible=False)
@@ -208,7 +208,8 @@ class Page:
                                                              "current_deg", "colour")}, name="bode_points")
         self.bode = self._bode_plots()
         self.claims = Div(text="", width=430, name="claims")
-        right = column(self.run_pick, self.plots, self.bode)
+        self.heading = Div(text="", width=700, name="heading", styles={"font-size": "14px"})
+        right = column(self.heading, self.run_pick, self.plots, self.bode)
         self.layout = row(left, right, self.claims)
 
     def _knob_widgets(self, k: K.Knob):
@@ -376,6 +377,8 @@ class Page:
             self.run_pick.active = active
             self._show_run(active)
         self.claims.text = claims_html(out.outcome)
+        title = EXPERIMENTS[out.request.name].title
+        self.heading.text = f"<b>{html.escape(out.request.name)}</b>: {html.escape(title)}"
         self.last_redraw = time.perf_counter() - self.requested_at
         self.command.text = html.escape(K.shell_line(self.command_argv()))
         self._say(f"{out.request.name}: ran in {out.wall_time:.2f} s (change to new data: "

@@ -4,9 +4,10 @@
 
 Starts ``python -m cosim app`` on a free loopback port, loads the page in headless Chromium,
 and types alternately two values of a field (``--knob``, default controller.tau: 0.06 and 0.05 s)
-``--changes`` times. For each change it takes the browser's clock when the field's change event
+``--changes`` times (even: the page ends at the second value, the experiment's own). For each change it takes the browser's clock when the field's change event
 fires (Enter) and when the plotted data source changes, and prints each time, their median and
-largest, with the date, the machine and its load. ``--screenshot`` writes a PNG of the page as
+largest, with the date, the machine and its load, and the server's own time of each run
+(the rest is the page: widgets, transfer, drawing). ``--screenshot`` writes a PNG of the page as
 left at the end (the experiment's own values again).
 """
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import re
 import statistics
 import sys
 import tempfile
@@ -48,17 +50,18 @@ def measure(experiment: str, knob: str, values, changes: int, screenshot=None) -
         d.execute_script("arguments[0].addEventListener('change', () => { window.__sent = performance.now(); });",
                          field)
         B.watch(d)
-        for k in range(changes + 1):
-            value = values[k % 2] if k < changes else values[0]
+        for k in range(changes):
+            value = values[k % 2]
             field.clear()
             t0 = B.now(d)
             field.send_keys(value, Keys.ENTER)
             if not B.wait_for(lambda: B.changed_since(d, t0), 120.0):
                 raise RuntimeError(f"no new data after setting {knob} = {value}")
             sent, got = d.execute_script("return [window.__sent, window.__changed];")
-            if k < changes:
-                times.append((got - sent) / 1e3)
-                print(f"  change {k + 1}: {knob} = {value}: {times[-1]:.3f} s", flush=True)
+            times.append((got - sent) / 1e3)
+            ran = B.wait_for(lambda: re.search(r"ran in ([0-9.]+) s", B.model_text(d, "status") or ""), 30.0)
+            print(f"  change {k + 1}: {knob} = {value}: {times[-1]:.3f} s (the experiment's run on the "
+                  f"server: {ran.group(1) if ran else '?'} s)", flush=True)
             time.sleep(0.3)
         if screenshot:
             time.sleep(0.5)
