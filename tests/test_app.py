@@ -169,6 +169,18 @@ def test_the_next_change_cancels_a_long_run():
     assert "fig21: run 1 (fig21) at t = " in progress[0]
 
 
+def test_a_run_past_its_wall_time_limit_stops_with_a_message():
+    done = []
+    r = Runner(NATIVE, done.append)
+    r.run_limit = 0.05
+    try:
+        r.submit(Request("fig21"))
+        assert r.idle(60.0)
+    finally:
+        r.close()
+    assert len(done) == 1 and done[0].kind == "error" and "wall time" in done[0].message
+
+
 def _wait(predicate, timeout=60.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -258,6 +270,7 @@ def test_it_listens_on_loopback_unless_told_and_warns_when_told(monkeypatch, cap
     assert S.host_warning("::1") is None
     warning = S.host_warning("0.0.0.0")
     assert "WARNING" in warning and "anyone" in warning and "simulations" in warning
+    assert S.origin_hosts("127.0.0.1") == ["127.0.0.1", "localhost"]
     srv = S.make_server(NATIVE, port=0)
     try:
         addresses = {s.getsockname()[0] for s in srv._http._sockets.values()}

@@ -167,7 +167,8 @@ class Page:
         self._build()
         doc.add_root(self.layout)
         doc.title = "maglev tuning page"
-        doc.on_session_destroyed(lambda ctx: self.runner.close())
+        # closed off the server's thread: closing waits for a cancelled run to stop
+        doc.on_session_destroyed(lambda ctx: threading.Thread(target=self.runner.close, daemon=True).start())
         self._start(config.experiment)
 
     # -- the widgets ---------------------------------------------------------------------
@@ -295,7 +296,8 @@ class Page:
         if self.quiet:
             return
         k = self.knobs[name]
-        self._set(name, repr(float(new)), field_text=k.shown(float(new) / k.spec.scale))
+        new = float(f"{float(new):.10g}")           # the slider's steps, without binary noise
+        self._set(name, repr(new), field_text=k.shown(new / k.spec.scale))
 
     def _on_field(self, name, attr, old, new) -> None:
         if self.quiet:

@@ -21,13 +21,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.engine.fmu import CosimError
-from cosim.engine.hooks import MASTER
+from cosim.engine.hooks import MASTER, TimeLimitExceeded
 from cosim.engine.record import write_csv
 from cosim.paper.experiment import Outcome, run_hooks
 from cosim.paper.experiments import EXPERIMENTS
 
 #: Least wall time between two progress reports of a run [s].
 PROGRESS_EVERY = 0.25
+#: Longest wall time a request may take (all its runs) [s]; past it the run stops with a message.
+RUN_LIMIT = 300.0
 
 
 def is_bode(name: str) -> bool:
@@ -114,12 +116,16 @@ class Runner:
         Called in the worker thread with a line of progress, at most every PROGRESS_EVERY s.
     limit : threading.Semaphore or None
         Shared by the pages of a server: the simulations running at once.
+
+    A request that takes more than ``run_limit`` (RUN_LIMIT) seconds of wall time is stopped
+    and reported as a failure.
     """
 
     def __init__(self, fmu_dir, on_done, on_progress=None, limit=None):
         self.fmu_dir = Path(fmu_dir)
         self.on_done, self.on_progress = on_done, on_progress
         self.limit = limit if limit is not None else threading.Semaphore(1)
+        self.run_limit = RUN_LIMIT
         self._cv = threading.Condition()
         self._pending: tuple | None = None
         self._generation = 0
@@ -228,6 +234,8 @@ class Runner:
             if self._generation != gen:
                 raise Cancelled(t)
             now = time.perf_counter()
+            if now - t0 > self.run_limit:
+                raise TimeLimitExceeded(t, self.run_limit)
             if self.on_progress is not None and now - last[0] >= PROGRESS_EVERY:
                 last[0] = now
                 sc = runs[-1]
@@ -249,6 +257,10 @@ class Runner:
         except ScenarioError as err:
             shutil.rmtree(folder, ignore_errors=True)
             return Failure(request, "input", str(err))
+        except TimeLimitExceeded as err:
+            shutil.rmtree(folder, ignore_errors=True)
+            return Failure(request, "error", f"{request.name} stopped at t = {err.time:.3g} s: it took more "
+                           f"than {self.run_limit:g} s of wall time")
         except CosimError as err:
             self._free()                 # an instance that failed is not lent again
             shutil.rmtree(folder, ignore_errors=True)

@@ -48,6 +48,20 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+def origin_hosts(host: str) -> list[str]:
+    """The host names a page served on ``host`` is loaded from (its websocket's allowed origins).
+
+    A loopback address: itself and "localhost"; an address of every interface (0.0.0.0, ::):
+    this machine's name, its full name and the loopback names; any other: itself.
+    """
+    if is_loopback(host):
+        return [host, "localhost"] if host != "localhost" else ["localhost", LOOPBACK]
+    if host in ("0.0.0.0", "::", ""):
+        names = [socket.gethostname(), socket.getfqdn(), LOOPBACK, "localhost"]
+        return list(dict.fromkeys(n for n in names if n))
+    return [host]
+
+
 def host_warning(host: str) -> str | None:
     """The warning for listening on ``host`` (None on a loopback address)."""
     if is_loopback(host):
@@ -93,7 +107,7 @@ def make_server(fmu_dir, host: str = LOOPBACK, port: int = DEFAULT_PORT, out_dir
         with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
             probe.bind((host, 0))
             port = probe.getsockname()[1]
-    allowed = [f"{host}:{port}"] + ([f"localhost:{port}"] if is_loopback(host) else []) + list(origins)
+    allowed = [f"{h}:{port}" for h in origin_hosts(host)] + list(origins)
     app = Application(FunctionHandler(lambda doc: Page(doc, config)))
     server = Server({"/": app}, port=port, address=host, allow_websocket_origin=allowed,
                     unused_session_lifetime_milliseconds=60_000, check_unused_sessions_milliseconds=10_000)
