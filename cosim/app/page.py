@@ -359,8 +359,13 @@ class Page:
         if out.request.name != self.experiment.value:
             return
         self.good = out
-        if self.baseline_pending and not out.request.overrides:
-            self.form.baseline = K.baseline_of(self.knobs, out.scenarios)
+        if self.baseline_pending:
+            # the experiment's values, from its runs; a knob the visitor moved before this first
+            # result came stays "as the experiment has it" (its value in the runs was the visitor's)
+            base = K.baseline_of(self.knobs, out.scenarios)
+            for name in self.form.values:
+                base[name] = None
+            self.form.baseline = base
             self.baseline_pending = False
             self._show_values()
         bode = is_bode(out.request.name)
