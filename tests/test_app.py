@@ -284,3 +284,28 @@ def test_it_listens_on_loopback_unless_told_and_warns_when_told(monkeypatch, cap
     args = _parser().parse_args(["app", "--host", "0.0.0.0", "--fmus", str(NATIVE)])
     assert S.main(args) == 2
     assert warning in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_another_experiment_brings_its_runs_and_a_bode_figure_its_view(page):
+    from cosim.paper.bode import TOL_DB
+    page.experiment.value = "fig12"
+    assert page.runner.idle(120.0)
+    assert page.good.request.name == "fig12" and "3 of 3" in page.claims.text
+    assert page.run_pick.visible and page.run_pick.labels == ["fig12_mode2", "fig12_mode1"]
+    assert page.form.baseline["controller.mode"] is None       # the two runs differ in it
+    assert page.widgets["controller.mode"].value == ""
+    first = page.source.data
+    page.run_pick.active = 1
+    assert page.source.data is not first
+    assert page.source.data["e1"] is page.series["fig12_mode1"]["e1"]
+    page.experiment.value = "fig13"
+    assert page.runner.idle(300.0)
+    assert page.bode.visible and not page.plots.visible
+    pts, cur = page.bode_points.data, page.bode_curves.data
+    assert len(pts["f"]) == 16 and "7 of 7" in page.claims.text
+    # each co-simulated point lies on its mode's curve, within the figure's tolerance
+    for mode, f, g, c in zip(pts["mode"], pts["f"], pts["gap_dB"], pts["current_dB"]):
+        for value, col in ((g, f"{mode}_gap_dB_re_1m_per_N"), (c, f"{mode}_current_dB_re_1A_per_N")):
+            on_curve = np.interp(np.log(f), np.log(cur["f"]), cur[col])
+            assert abs(value - on_curve) < TOL_DB, (mode, f, col)
