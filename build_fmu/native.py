@@ -21,12 +21,18 @@ law ``native/controller``), listed in modelDescription.xml's ``SourceFiles`` (FM
 the machine it runs on. Here the binary is compiled by the system's C compiler (``$CC``, else
 ``cc``, else ``gcc``); with none, ``build`` says so and writes no native FMU.
 
+Other platforms: the FMI 3.0 FMUs also carry ``binaries/aarch64-linux/<model>.so``, cross-compiled
+from the same sources with the same flags by Debian's ``aarch64-linux-gnu-gcc``
+(``gcc-aarch64-linux-gnu``) where it is installed (``CROSS_TARGETS``, ``add_cross_binaries``);
+where it is not, the build says so once and the FMUs carry the machine's own binary only.
+
 The variables come from the model's ``config.h`` (its ``MODEL_VARIABLES`` table: the C code
 and the modelDescription.xml are made from the same rows).
 """
 from __future__ import annotations
 
 import datetime
+import functools
 import html
 import math
 import os
@@ -353,6 +359,50 @@ def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict
         return _run(cmd, out.name)
 
 
+#: Platforms (FMI 3.0 platform tuples) the FMI 3.0 FMUs carry a binary for besides the machine's
+#: own, each with the cross compiler that builds it (``$CC_<tuple>``, e.g. ``CC_aarch64_linux``,
+#: else the Debian cross compiler's name).
+CROSS_TARGETS = {"aarch64-linux": "aarch64-linux-gnu-gcc"}
+
+
+@functools.lru_cache(maxsize=None)
+def cross_compilers() -> dict[str, str]:
+    """{platform tuple: cross compiler} of the ``CROSS_TARGETS`` that can be built here.
+
+    A target whose compiler is missing is skipped, and the first call says so on stderr; the
+    machine's own platform needs no cross compiler and is skipped too.
+    """
+    own = _platform(3)[0]
+    found = {}
+    for target, default in CROSS_TARGETS.items():
+        cc = os.environ.get("CC_" + target.replace("-", "_"), default)
+        if target == own:
+            continue
+        if shutil.which(cc.split()[0]):
+            found[target] = cc
+        else:
+            print(f"no {cc}: the FMI 3.0 native FMUs carry no binaries/{target} (on Debian: "
+                  f"apt-get install gcc-{default.rsplit('-', 1)[0]})", file=sys.stderr)
+    return found
+
+
+def add_cross_binaries(fmu: Path, model: str, identifier: str, strict: bool = False) -> list[str]:
+    """Add ``binaries/<tuple>/<identifier>.so`` for each platform of ``cross_compilers()`` to the
+    FMI 3.0 FMU ``fmu``, compiled from the sources it carries (``source_files(model, 3)``) with
+    the build's ``CFLAGS``; returns the platforms added."""
+    added = []
+    for target, cc in cross_compilers().items():
+        with tempfile.TemporaryDirectory(prefix=f"cross_{identifier}_") as tmp:
+            lib = Path(tmp) / f"{identifier}.so"
+            warnings = compile_binary(source_files(model, 3), lib, cc=cc, strict=strict)
+            if warnings:
+                print(f"warnings compiling {identifier} for {target}:\n{warnings}", file=sys.stderr)
+            with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:
+                z.write(lib, f"binaries/{target}/{identifier}.so")
+        added.append(target)
+    return added
+
+
 def _write_fmu(path: Path, cfg: ModelConfig, identifier: str, twin: str, fmi_version: int,
                files: list[Path], lib: Path) -> None:
     folder, suffix = _platform(fmi_version)
@@ -398,6 +448,8 @@ def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None
             warnings = "\n".join(x for x in (warnings, w) if x)
             path = Path(out_dir) / f"{identifier}.fmu"
             _write_fmu(path, cfg, identifier, twin, v, source_files(model, v), lib)
+            if v == 3:
+                add_cross_binaries(path, model, identifier, strict)
             out.append(path)
     if warnings:
         print(f"warnings compiling {name}:\n{warnings}", file=sys.stderr)

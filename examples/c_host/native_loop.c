@@ -3,14 +3,20 @@
  *
  *   native_loop PLANT_DIR CONTROLLER_DIR DISTURBANCE_DIR STOP_TIME STEP [options] [inst.var=value ...]
  *
- * Each *_DIR is an extracted FMI 2.0 native FMU (MaglevPlantC.fmu, MaglevControllerC.fmu,
- * LinearMotorDisturbanceC.fmu unzipped). The host reads each modelDescription.xml (GUID, model
- * identifier, value references: a plain text search, enough for these files), dlopens
- * binaries/linux64/<modelIdentifier>.so, sets the given parameters and inputs (inst is plant,
- * controller or disturbance; Integer variables are recognised), initialises, and steps the FMUs
+ * Each *_DIR is an extracted native FMU, FMI 2.0 (MaglevPlantC.fmu, MaglevControllerC.fmu,
+ * LinearMotorDisturbanceC.fmu unzipped) or FMI 3.0 (MaglevPlantC3.fmu, ...), each FMU either.
+ * The host reads each modelDescription.xml (version, GUID or token, model identifier, value
+ * references: fmu_loader.c), dlopens the binary of the platform it was compiled for
+ * (binaries/linux64 or binaries/x86_64-linux; compiled for aarch64: binaries/aarch64-linux;
+ * FMI 3.0 without Event Mode, as a plain co-simulation host), sets the given parameters and
+ * inputs (inst is plant, controller or disturbance; Integer variables are recognised),
+ * initialises, and steps the FMUs
  * Gauss-Seidel as the project's master does (disturbance, controller, plant at each
  * communication point, each getting the values its predecessors just computed; the wiring of
  * ../../shared/interface.md).
+ *
+ * Build: cc -std=c99 -O2 -Inative/fmi -o native_loop examples/c_host/native_loop.c
+ *        examples/c_host/fmu_loader.c -ldl   (build_fmu.c_host.compile_host does this)
  *
  * Options:
  *   --every N     print a CSV row every N steps (default 1; 0: none) to stdout: time, the plant's
@@ -28,164 +34,233 @@
  */
 #define _DEFAULT_SOURCE
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
-#include <limits.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
-#include "fmi2FunctionTypes.h"
+#include "fmu_loader.h"
 
+/* One FMU: its files and, for its FMI version, the calls this host makes. */
 typedef struct {
+    FmuFiles files;
     const char *inst;
-    char dir[PATH_MAX];
-    char *xml;
-    void *lib;
-    fmi2Component c;
-    fmi2InstantiateTYPE *instantiate;
-    fmi2FreeInstanceTYPE *freeInstance;
-    fmi2SetupExperimentTYPE *setupExperiment;
-    fmi2EnterInitializationModeTYPE *enterInit;
-    fmi2ExitInitializationModeTYPE *exitInit;
-    fmi2TerminateTYPE *terminate;
-    fmi2GetRealTYPE *getReal;
-    fmi2SetRealTYPE *setReal;
-    fmi2GetIntegerTYPE *getInteger;
-    fmi2SetIntegerTYPE *setInteger;
-    fmi2GetStringTYPE *getString;
-    fmi2DoStepTYPE *doStep;
-    fmi2GetFMUstateTYPE *getState;
-    fmi2SetFMUstateTYPE *setState;
-    fmi2FreeFMUstateTYPE *freeState;
-    fmi2SerializedFMUstateSizeTYPE *stateSize;
-    fmi2SerializeFMUstateTYPE *serialize;
-    fmi2DeSerializeFMUstateTYPE *deserialize;
-    char guid[128], id[128];
+    void *c;
+    struct {
+        fmi2InstantiateTYPE *instantiate;
+        fmi2FreeInstanceTYPE *freeInstance;
+        fmi2SetupExperimentTYPE *setupExperiment;
+        fmi2EnterInitializationModeTYPE *enterInit;
+        fmi2ExitInitializationModeTYPE *exitInit;
+        fmi2TerminateTYPE *terminate;
+        fmi2GetRealTYPE *getReal;
+        fmi2SetRealTYPE *setReal;
+        fmi2SetIntegerTYPE *setInteger;
+        fmi2GetStringTYPE *getString;
+        fmi2DoStepTYPE *doStep;
+        fmi2GetFMUstateTYPE *getState;
+        fmi2SetFMUstateTYPE *setState;
+        fmi2FreeFMUstateTYPE *freeState;
+        fmi2SerializedFMUstateSizeTYPE *stateSize;
+        fmi2SerializeFMUstateTYPE *serialize;
+        fmi2DeSerializeFMUstateTYPE *deserialize;
+    } v2;
+    struct {
+        fmi3InstantiateCoSimulationTYPE *instantiate;
+        fmi3InstantiateModelExchangeTYPE *instantiateME;
+        fmi3FreeInstanceTYPE *freeInstance;
+        fmi3EnterInitializationModeTYPE *enterInit;
+        fmi3ExitInitializationModeTYPE *exitInit;
+        fmi3TerminateTYPE *terminate;
+        fmi3GetFloat64TYPE *getReal;
+        fmi3SetFloat64TYPE *setReal;
+        fmi3SetInt32TYPE *setInteger;
+        fmi3GetStringTYPE *getString;
+        fmi3DoStepTYPE *doStep;
+        fmi3GetFMUStateTYPE *getState;
+        fmi3SetFMUStateTYPE *setState;
+        fmi3FreeFMUStateTYPE *freeState;
+        fmi3SerializedFMUStateSizeTYPE *stateSize;
+        fmi3SerializeFMUStateTYPE *serialize;
+        fmi3DeserializeFMUStateTYPE *deserialize;
+    } v3;
 } Fmu;
 
-static const char *STATUS[] = {"OK", "Warning", "Discard", "Error", "Fatal", "Pending"};
-static int quiet_errors = 0;
-
-static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                   fmi2String category, fmi2String message, ...)
-{
-    va_list args;
-    (void)env;
-    (void)category;
-    if (quiet_errors && status >= fmi2Error) return;
-    fprintf(stderr, "[%s] %s: ", status <= fmi2Pending ? STATUS[status] : "?", instance);
-    va_start(args, message);
-    vfprintf(stderr, message, args);
-    va_end(args);
-    fputc('\n', stderr);
-}
-
-static char *read_text(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    long n;
-    char *text;
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    text = malloc((size_t)n + 1);
-    if (!text || fread(text, 1, (size_t)n, f) != (size_t)n) n = 0;
-    if (text) text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-static int attribute(const char *from, const char *attr, char *out, size_t size)
-{
-    char key[128];
-    const char *p, *q;
-    snprintf(key, sizeof key, " %s=\"", attr);
-    p = strstr(from, key);
-    if (!p) return 0;
-    p += strlen(key);
-    q = strchr(p, '"');
-    if (!q || (size_t)(q - p) >= size) return 0;
-    memcpy(out, p, (size_t)(q - p));
-    out[q - p] = '\0';
-    return 1;
-}
-
-/* value reference of variable name and whether it is an Integer; -1 if there is none */
-static long value_reference(const Fmu *f, const char *name, int *integer)
-{
-    char key[512], vr[32];
-    const char *p, *end;
-    snprintf(key, sizeof key, "<ScalarVariable name=\"%s\"", name);
-    p = strstr(f->xml, key);
-    if (!p) return -1;
-    end = strstr(p, "</ScalarVariable>");
-    if (!end || !attribute(p, "valueReference", vr, sizeof vr)) return -1;
-    *integer = strstr(p, "<Integer") && strstr(p, "<Integer") < end;
-    return strtol(vr, NULL, 10);
-}
-
-#define SYM(field, name)                                                          \
-    do {                                                                          \
-        *(void **)(&f->field) = dlsym(f->lib, name);                              \
-        if (!f->field) { fprintf(stderr, "%s: no %s\n", f->dir, name); return 0; } \
+#define SYM(v, field, name)                                                  \
+    do {                                                                     \
+        *(void **)(&f->v.field) = fmu_symbol(&f->files, name);               \
+        if (!f->v.field) return 0;                                           \
     } while (0)
 
 static int load(Fmu *f, const char *inst, const char *dir)
 {
-    char path[PATH_MAX + 256];
-    const char *cs;
+    if (!fmu_open(&f->files, dir)) return 0;
     f->inst = inst;
-    if (!realpath(dir, f->dir)) { perror(dir); return 0; }
-    snprintf(path, sizeof path, "%s/modelDescription.xml", f->dir);
-    f->xml = read_text(path);
-    if (!f->xml) { perror(path); return 0; }
-    cs = strstr(f->xml, "<CoSimulation");
-    if (!attribute(f->xml, "guid", f->guid, sizeof f->guid) || !cs ||
-        !attribute(cs, "modelIdentifier", f->id, sizeof f->id)) {
-        fprintf(stderr, "%s: no guid or model identifier\n", path);
-        return 0;
+    if (f->files.version == 2) {
+        SYM(v2, instantiate, "fmi2Instantiate");
+        SYM(v2, freeInstance, "fmi2FreeInstance");
+        SYM(v2, setupExperiment, "fmi2SetupExperiment");
+        SYM(v2, enterInit, "fmi2EnterInitializationMode");
+        SYM(v2, exitInit, "fmi2ExitInitializationMode");
+        SYM(v2, terminate, "fmi2Terminate");
+        SYM(v2, getReal, "fmi2GetReal");
+        SYM(v2, setReal, "fmi2SetReal");
+        SYM(v2, setInteger, "fmi2SetInteger");
+        SYM(v2, getString, "fmi2GetString");
+        SYM(v2, doStep, "fmi2DoStep");
+        SYM(v2, getState, "fmi2GetFMUstate");
+        SYM(v2, setState, "fmi2SetFMUstate");
+        SYM(v2, freeState, "fmi2FreeFMUstate");
+        SYM(v2, stateSize, "fmi2SerializedFMUstateSize");
+        SYM(v2, serialize, "fmi2SerializeFMUstate");
+        SYM(v2, deserialize, "fmi2DeSerializeFMUstate");
+    } else {
+        SYM(v3, instantiate, "fmi3InstantiateCoSimulation");
+        SYM(v3, instantiateME, "fmi3InstantiateModelExchange");
+        SYM(v3, freeInstance, "fmi3FreeInstance");
+        SYM(v3, enterInit, "fmi3EnterInitializationMode");
+        SYM(v3, exitInit, "fmi3ExitInitializationMode");
+        SYM(v3, terminate, "fmi3Terminate");
+        SYM(v3, getReal, "fmi3GetFloat64");
+        SYM(v3, setReal, "fmi3SetFloat64");
+        SYM(v3, setInteger, "fmi3SetInt32");
+        SYM(v3, getString, "fmi3GetString");
+        SYM(v3, doStep, "fmi3DoStep");
+        SYM(v3, getState, "fmi3GetFMUState");
+        SYM(v3, setState, "fmi3SetFMUState");
+        SYM(v3, freeState, "fmi3FreeFMUState");
+        SYM(v3, stateSize, "fmi3SerializedFMUStateSize");
+        SYM(v3, serialize, "fmi3SerializeFMUState");
+        SYM(v3, deserialize, "fmi3DeserializeFMUState");
     }
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", f->dir, f->id);
-    f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!f->lib) { fprintf(stderr, "%s\n", dlerror()); return 0; }
-    SYM(instantiate, "fmi2Instantiate");
-    SYM(freeInstance, "fmi2FreeInstance");
-    SYM(setupExperiment, "fmi2SetupExperiment");
-    SYM(enterInit, "fmi2EnterInitializationMode");
-    SYM(exitInit, "fmi2ExitInitializationMode");
-    SYM(terminate, "fmi2Terminate");
-    SYM(getReal, "fmi2GetReal");
-    SYM(setReal, "fmi2SetReal");
-    SYM(getInteger, "fmi2GetInteger");
-    SYM(setInteger, "fmi2SetInteger");
-    SYM(getString, "fmi2GetString");
-    SYM(doStep, "fmi2DoStep");
-    SYM(getState, "fmi2GetFMUstate");
-    SYM(setState, "fmi2SetFMUstate");
-    SYM(freeState, "fmi2FreeFMUstate");
-    SYM(stateSize, "fmi2SerializedFMUstateSize");
-    SYM(serialize, "fmi2SerializeFMUstate");
-    SYM(deserialize, "fmi2DeSerializeFMUstate");
     return 1;
 }
 
-static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
-
-static fmi2Component instantiate(Fmu *f)
+static long value_reference(const Fmu *f, const char *name, int *integer)
 {
-    char uri[PATH_MAX + 32];
-    snprintf(uri, sizeof uri, "file://%s/resources", f->dir);
-    return f->instantiate(f->inst, fmi2CoSimulation, f->guid, uri, &CALLBACKS, fmi2False, fmi2False);
+    FmuType type;
+    long vr = fmu_value_reference(&f->files, name, &type);
+    *integer = type == FMU_INTEGER;
+    return vr;
+}
+
+/* The calls of the loop, for either FMI version (FMI 2.0 and 3.0 statuses share their values). */
+
+static const fmi2CallbackFunctions CALLBACKS = {fmu_log2, calloc, free, NULL, NULL};
+
+static void *instantiate_with(Fmu *f, const char *token)
+{
+    char where[PATH_MAX + 32];
+    if (f->files.version == 2) {
+        snprintf(where, sizeof where, "file://%s/resources", f->files.dir);
+        return f->v2.instantiate(f->inst, fmi2CoSimulation, token, where, &CALLBACKS, fmi2False, fmi2False);
+    }
+    snprintf(where, sizeof where, "%s/resources/", f->files.dir);     /* FMI 3.0: a path */
+    return f->v3.instantiate(f->inst, token, where, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0,
+                             (fmi3InstanceEnvironment)f->inst, fmu_log3, NULL);
+}
+
+static void *instantiate(Fmu *f) { return instantiate_with(f, f->files.token); }
+
+static void *instantiate_model_exchange(Fmu *f)
+{
+    if (f->files.version == 2)
+        return f->v2.instantiate(f->inst, fmi2ModelExchange, f->files.token, "file:///", &CALLBACKS, 0, 0);
+    return f->v3.instantiateME(f->inst, f->files.token, "/", fmi3False, fmi3False,
+                               (fmi3InstanceEnvironment)f->inst, fmu_log3);
+}
+
+static void free_instance(Fmu *f, void *c)
+{
+    if (f->files.version == 2) f->v2.freeInstance(c);
+    else f->v3.freeInstance(c);
+}
+
+static int enter_init(Fmu *f, double stop)
+{
+    if (f->files.version == 3) return (int)f->v3.enterInit(f->c, fmi3False, 0.0, 0.0, fmi3True, stop);
+    {
+        int s = f->v2.setupExperiment(f->c, fmi2False, 0.0, 0.0, fmi2True, stop);
+        return s > (int)fmi2Warning ? s : (int)f->v2.enterInit(f->c);
+    }
+}
+
+static int exit_init(Fmu *f, void *c)
+{
+    return f->files.version == 2 ? (int)f->v2.exitInit(c) : (int)f->v3.exitInit(c);
+}
+
+static int terminate(Fmu *f)
+{
+    return f->files.version == 2 ? (int)f->v2.terminate(f->c) : (int)f->v3.terminate(f->c);
+}
+
+static int do_step(Fmu *f, void *c, double t, double h)
+{
+    fmi3Boolean event = fmi3False, stop = fmi3False, early = fmi3False;
+    fmi3Float64 last = t;
+    if (f->files.version == 2) return (int)f->v2.doStep(c, t, h, fmi2True);
+    return (int)f->v3.doStep(c, t, h, fmi3True, &event, &stop, &early, &last);
+}
+
+static int get_real(Fmu *f, void *c, const unsigned *vr, size_t n, double *v)
+{
+    return f->files.version == 2 ? (int)f->v2.getReal(c, vr, n, v) : (int)f->v3.getReal(c, vr, n, v, n);
+}
+
+static int set_real(Fmu *f, void *c, const unsigned *vr, size_t n, const double *v)
+{
+    return f->files.version == 2 ? (int)f->v2.setReal(c, vr, n, v) : (int)f->v3.setReal(c, vr, n, v, n);
+}
+
+static int set_integer(Fmu *f, const unsigned *vr, size_t n, const int *v)
+{
+    return f->files.version == 2 ? (int)f->v2.setInteger(f->c, vr, n, v)
+                                 : (int)f->v3.setInteger(f->c, vr, n, v, n);
+}
+
+static int get_string(Fmu *f, void *c, const unsigned *vr, size_t n, const char **v)
+{
+    return f->files.version == 2 ? (int)f->v2.getString(c, vr, n, v) : (int)f->v3.getString(c, vr, n, v, n);
+}
+
+static int get_state(Fmu *f, void *c, void **st)
+{
+    return f->files.version == 2 ? (int)f->v2.getState(c, st) : (int)f->v3.getState(c, st);
+}
+
+static int set_state(Fmu *f, void *c, void *st)
+{
+    return f->files.version == 2 ? (int)f->v2.setState(c, st) : (int)f->v3.setState(c, st);
+}
+
+static int free_state(Fmu *f, void **st)
+{
+    return f->files.version == 2 ? (int)f->v2.freeState(f->c, st) : (int)f->v3.freeState(f->c, st);
+}
+
+static int state_size(Fmu *f, void *st, size_t *n)
+{
+    return f->files.version == 2 ? (int)f->v2.stateSize(f->c, st, n) : (int)f->v3.stateSize(f->c, st, n);
+}
+
+static int serialize(Fmu *f, void *st, void *bytes, size_t n)
+{
+    return f->files.version == 2 ? (int)f->v2.serialize(f->c, st, bytes, n)
+                                 : (int)f->v3.serialize(f->c, st, bytes, n);
+}
+
+static int deserialize(Fmu *f, void *c, const void *bytes, size_t n, void **st)
+{
+    return f->files.version == 2 ? (int)f->v2.deserialize(c, bytes, n, st)
+                                 : (int)f->v3.deserialize(c, bytes, n, st);
 }
 
 #define CHECK(call, what)                                                             \
     do {                                                                              \
-        fmi2Status s_ = (call);                                                       \
+        int s_ = (call);                                                              \
         if (s_ > fmi2Warning) {                                                       \
-            fprintf(stderr, "%s failed with status %s\n", what, STATUS[s_]);          \
+            fprintf(stderr, "%s failed with status %s\n", what, fmu_status_name(s_)); \
             return 3;                                                                 \
         }                                                                             \
     } while (0)
@@ -216,52 +291,53 @@ static long rss_kb(void)
 /* calls a host must not make: each must come back with an error status, none may crash */
 static int bad_calls(Fmu *f)
 {
-    fmi2ValueReference bad_vr = 100000, vr0 = 0;
-    fmi2Real r = 0.0;
-    fmi2String s = NULL;
-    fmi2FMUstate st = NULL;
-    fmi2Byte junk[64];
-    fmi2Component c;
+    unsigned bad_vr = 100000, vr0 = 0;
+    double r = 0.0;
+    const char *s = NULL;
+    void *st = NULL, *c;
+    unsigned char junk[64];
     int failures = 0;
-    quiet_errors = 1;
+    fmu_quiet_errors = 1;
 #define EXPECT_ERROR(call)                                                             \
     if ((call) < fmi2Error) { fprintf(stderr, "%s: not refused: %s\n", f->inst, #call); failures++; }
-    if (f->instantiate(f->inst, fmi2CoSimulation, "{wrong-guid}", "file:///", &CALLBACKS, 0, 0) != NULL) {
-        fprintf(stderr, "%s: a wrong GUID was accepted\n", f->inst);
+    if ((c = instantiate_with(f, "{wrong-token}")) != NULL) {
+        fprintf(stderr, "%s: a wrong %s was accepted\n", f->inst, f->files.version == 2 ? "GUID" : "token");
+        free_instance(f, c);
         failures++;
     }
-    if (f->instantiate(f->inst, fmi2ModelExchange, f->guid, "file:///", &CALLBACKS, 0, 0) != NULL) {
+    if ((c = instantiate_model_exchange(f)) != NULL) {
         fprintf(stderr, "%s: model exchange was accepted\n", f->inst);
+        free_instance(f, c);
         failures++;
     }
     c = instantiate(f);
     if (!c) return 1;
-    EXPECT_ERROR(f->doStep(c, 0.0, 1e-3, fmi2True))              /* before initialisation */
-    EXPECT_ERROR(f->exitInit(c))                                   /* not in initialisation mode */
-    EXPECT_ERROR(f->getReal(c, &vr0, 1, &r))                       /* instantiated: no get */
-    EXPECT_ERROR(f->setReal(c, &bad_vr, 1, &r))                    /* unknown value reference */
-    EXPECT_ERROR(f->setReal(c, NULL, 1, &r))                       /* NULL pointers */
-    EXPECT_ERROR(f->setReal(c, &vr0, 1, NULL))
-    EXPECT_ERROR(f->getString(c, &vr0, 1, &s))                     /* no String variables */
-    EXPECT_ERROR(f->getState(c, NULL))
-    EXPECT_ERROR(f->setState(c, NULL))
+    EXPECT_ERROR(do_step(f, c, 0.0, 1e-3))                        /* before initialisation */
+    EXPECT_ERROR(exit_init(f, c))                                  /* not in initialisation mode */
+    EXPECT_ERROR(get_real(f, c, &vr0, 1, &r))                      /* instantiated: no get */
+    EXPECT_ERROR(set_real(f, c, &bad_vr, 1, &r))                   /* unknown value reference */
+    EXPECT_ERROR(set_real(f, c, NULL, 1, &r))                      /* NULL pointers */
+    EXPECT_ERROR(set_real(f, c, &vr0, 1, NULL))
+    EXPECT_ERROR(get_string(f, c, &vr0, 1, &s))                    /* no String variables */
+    EXPECT_ERROR(get_state(f, c, NULL))
+    EXPECT_ERROR(set_state(f, c, NULL))
     memset(junk, 0x5a, sizeof junk);
-    EXPECT_ERROR(f->deserialize(c, junk, sizeof junk, &st))        /* not a state */
-    EXPECT_ERROR(f->deserialize(c, NULL, 10, &st))
+    EXPECT_ERROR(deserialize(f, c, junk, sizeof junk, &st))        /* not a state */
+    EXPECT_ERROR(deserialize(f, c, NULL, 10, &st))
     {
-        fmi2Real nan = strtod("nan", NULL);
+        double nan = strtod("nan", NULL);
         int integer;
         long in = -1;
         const char *inputs[] = {"e1", "gap1", NULL};
         int k;
         for (k = 0; inputs[k] && in < 0; k++) in = value_reference(f, inputs[k], &integer);
         if (in >= 0) {
-            fmi2ValueReference v = (fmi2ValueReference)in;
-            EXPECT_ERROR(f->setReal(c, &v, 1, &nan))               /* a NaN input */
+            unsigned v = (unsigned)in;
+            EXPECT_ERROR(set_real(f, c, &v, 1, &nan))              /* a NaN input */
         }
     }
-    f->freeInstance(c);
-    quiet_errors = 0;
+    free_instance(f, c);
+    fmu_quiet_errors = 0;
     return failures;
 }
 
@@ -275,23 +351,22 @@ static double now(void)
 /* move an instance's state into a fresh instance through bytes */
 static int move_state(Fmu *f)
 {
-    fmi2FMUstate st = NULL, st2 = NULL;
+    void *st = NULL, *st2 = NULL, *fresh;
     size_t n = 0;
-    fmi2Byte *bytes;
-    fmi2Component fresh;
-    CHECK(f->getState(f->c, &st), "fmi2GetFMUstate");
-    CHECK(f->stateSize(f->c, st, &n), "fmi2SerializedFMUstateSize");
+    unsigned char *bytes;
+    CHECK(get_state(f, f->c, &st), "GetFMUState");
+    CHECK(state_size(f, st, &n), "SerializedFMUStateSize");
     bytes = malloc(n);
     if (!bytes) return 3;
-    CHECK(f->serialize(f->c, st, bytes, n), "fmi2SerializeFMUstate");
-    CHECK(f->freeState(f->c, &st), "fmi2FreeFMUstate");
-    f->freeInstance(f->c);
+    CHECK(serialize(f, st, bytes, n), "SerializeFMUState");
+    CHECK(free_state(f, &st), "FreeFMUState");
+    free_instance(f, f->c);
     fresh = instantiate(f);
     if (!fresh) { free(bytes); return 3; }
     f->c = fresh;
-    CHECK(f->deserialize(f->c, bytes, n, &st2), "fmi2DeSerializeFMUstate");
-    CHECK(f->setState(f->c, st2), "fmi2SetFMUstate");
-    CHECK(f->freeState(f->c, &st2), "fmi2FreeFMUstate");
+    CHECK(deserialize(f, f->c, bytes, n, &st2), "DeserializeFMUState");
+    CHECK(set_state(f, f->c, st2), "SetFMUState");
+    CHECK(free_state(f, &st2), "FreeFMUState");
     free(bytes);
     return 0;
 }
@@ -306,8 +381,8 @@ int main(int argc, char **argv)
     const char *ct_in[8] = {"gap1", "gap2", "gap3", "gap4", "i1", "i2", "i3", "i4"};
     const char *ct_out[4] = {"e1", "e2", "e3", "e4"};
     const char *dist_out[6] = {"F_z", "T_alpha", "T_beta", "m_load", "x_load", "y_load"};
-    fmi2ValueReference vr_pl_out[8], vr_ct_in[8], vr_ct_out[4], vr_pl_e[4], vr_d_out[6], vr_pl_d[6];
-    fmi2Real y_pl[8], y_ct[4], y_d[6], stop, h, t, t0, wall;
+    unsigned vr_pl_out[8], vr_ct_in[8], vr_ct_out[4], vr_pl_e[4], vr_d_out[6], vr_pl_d[6];
+    double y_pl[8], y_ct[4], y_d[6], stop, h, t, t0, wall;
     long every = 1, n_steps, k, rss_early = -1, rss_end;
     int i, integer, bad = 0, state_move = 0, mapped;
 
@@ -324,16 +399,16 @@ int main(int argc, char **argv)
     if (!(h > 0.0) || !(stop >= 0.0)) { fprintf(stderr, "STOP_TIME >= 0 and STEP > 0, please\n"); return 1; }
 
     for (i = 0; i < 8; i++) {
-        vr_pl_out[i] = (fmi2ValueReference)value_reference(plant, pl_out[i], &integer);
-        vr_ct_in[i] = (fmi2ValueReference)value_reference(ctrl, ct_in[i], &integer);
+        vr_pl_out[i] = (unsigned)value_reference(plant, pl_out[i], &integer);
+        vr_ct_in[i] = (unsigned)value_reference(ctrl, ct_in[i], &integer);
     }
     for (i = 0; i < 4; i++) {
-        vr_ct_out[i] = (fmi2ValueReference)value_reference(ctrl, ct_out[i], &integer);
-        vr_pl_e[i] = (fmi2ValueReference)value_reference(plant, ct_out[i], &integer);
+        vr_ct_out[i] = (unsigned)value_reference(ctrl, ct_out[i], &integer);
+        vr_pl_e[i] = (unsigned)value_reference(plant, ct_out[i], &integer);
     }
     for (i = 0; i < 6; i++) {
-        vr_d_out[i] = (fmi2ValueReference)value_reference(dist, dist_out[i], &integer);
-        vr_pl_d[i] = (fmi2ValueReference)value_reference(plant, dist_out[i], &integer);
+        vr_d_out[i] = (unsigned)value_reference(dist, dist_out[i], &integer);
+        vr_pl_d[i] = (unsigned)value_reference(plant, dist_out[i], &integer);
     }
 
     for (i = 6; i < argc; i++) {
@@ -350,9 +425,8 @@ int main(int argc, char **argv)
 
     for (i = 0; i < 3; i++) {
         fmus[i].c = instantiate(&fmus[i]);
-        if (!fmus[i].c) { fprintf(stderr, "%s: fmi2Instantiate failed\n", names[i]); return 3; }
-        CHECK(fmus[i].setupExperiment(fmus[i].c, fmi2False, 0.0, 0.0, fmi2True, stop), "fmi2SetupExperiment");
-        CHECK(fmus[i].enterInit(fmus[i].c), "fmi2EnterInitializationMode");
+        if (!fmus[i].c) { fprintf(stderr, "%s: instantiation failed\n", names[i]); return 3; }
+        CHECK(enter_init(&fmus[i], stop), "EnterInitializationMode");
     }
     /* parameters and inputs: inst.var=value */
     for (i = 6; i < argc; i++) {
@@ -371,28 +445,28 @@ int main(int argc, char **argv)
         for (j = 0; j < 3; j++)
             if (strcmp(inst, names[j]) == 0) {
                 long v = value_reference(&fmus[j], var, &integer);
-                fmi2ValueReference vr = (fmi2ValueReference)v;
+                unsigned vr = (unsigned)v;
                 found = 1;
                 if (v < 0) { fprintf(stderr, "%s has no variable %s\n", inst, var); return 1; }
                 if (integer) {
-                    fmi2Integer x = (fmi2Integer)strtol(eq + 1, NULL, 10);
-                    CHECK(fmus[j].setInteger(fmus[j].c, &vr, 1, &x), argv[i]);
+                    int x = (int)strtol(eq + 1, NULL, 10);
+                    CHECK(set_integer(&fmus[j], &vr, 1, &x), argv[i]);
                 } else {
-                    fmi2Real x = strtod(eq + 1, NULL);
-                    CHECK(fmus[j].setReal(fmus[j].c, &vr, 1, &x), argv[i]);
+                    double x = strtod(eq + 1, NULL);
+                    CHECK(set_real(&fmus[j], fmus[j].c, &vr, 1, &x), argv[i]);
                 }
             }
         if (!found) { fprintf(stderr, "no instance %s (plant, controller, disturbance)\n", inst); return 1; }
     }
-    for (i = 0; i < 3; i++) CHECK(fmus[i].exitInit(fmus[i].c), "fmi2ExitInitializationMode");
+    for (i = 0; i < 3; i++) CHECK(exit_init(&fmus[i], fmus[i].c), "ExitInitializationMode");
 
     /* initial exchange, then Gauss-Seidel: disturbance, controller, plant */
-    CHECK(dist->getReal(dist->c, vr_d_out, 6, y_d), "disturbance fmi2GetReal");
-    CHECK(plant->setReal(plant->c, vr_pl_d, 6, y_d), "plant fmi2SetReal");
-    CHECK(plant->getReal(plant->c, vr_pl_out, 8, y_pl), "plant fmi2GetReal");
-    CHECK(ctrl->setReal(ctrl->c, vr_ct_in, 8, y_pl), "controller fmi2SetReal");
-    CHECK(ctrl->getReal(ctrl->c, vr_ct_out, 4, y_ct), "controller fmi2GetReal");
-    CHECK(plant->setReal(plant->c, vr_pl_e, 4, y_ct), "plant fmi2SetReal");
+    CHECK(get_real(dist, dist->c, vr_d_out, 6, y_d), "disturbance get");
+    CHECK(set_real(plant, plant->c, vr_pl_d, 6, y_d), "plant set");
+    CHECK(get_real(plant, plant->c, vr_pl_out, 8, y_pl), "plant get");
+    CHECK(set_real(ctrl, ctrl->c, vr_ct_in, 8, y_pl), "controller set");
+    CHECK(get_real(ctrl, ctrl->c, vr_ct_out, 4, y_ct), "controller get");
+    CHECK(set_real(plant, plant->c, vr_pl_e, 4, y_ct), "plant set");
     if (every > 0) {
         printf("time,plant.gap1,plant.gap2,plant.gap3,plant.gap4,plant.i1,plant.i2,plant.i3,plant.i4,"
                "controller.e1,controller.e2,controller.e3,controller.e4\n");
@@ -408,15 +482,15 @@ int main(int argc, char **argv)
         if (state_move && k == n_steps / 2)
             for (i = 0; i < 3; i++)
                 if (move_state(&fmus[i])) return 3;
-        CHECK(dist->doStep(dist->c, t, h, fmi2True), "disturbance fmi2DoStep");
-        CHECK(dist->getReal(dist->c, vr_d_out, 6, y_d), "disturbance fmi2GetReal");
-        CHECK(plant->setReal(plant->c, vr_pl_d, 6, y_d), "plant fmi2SetReal");
-        CHECK(ctrl->doStep(ctrl->c, t, h, fmi2True), "controller fmi2DoStep");
-        CHECK(ctrl->getReal(ctrl->c, vr_ct_out, 4, y_ct), "controller fmi2GetReal");
-        CHECK(plant->setReal(plant->c, vr_pl_e, 4, y_ct), "plant fmi2SetReal");
-        CHECK(plant->doStep(plant->c, t, h, fmi2True), "plant fmi2DoStep");
-        CHECK(plant->getReal(plant->c, vr_pl_out, 8, y_pl), "plant fmi2GetReal");
-        CHECK(ctrl->setReal(ctrl->c, vr_ct_in, 8, y_pl), "controller fmi2SetReal");
+        CHECK(do_step(dist, dist->c, t, h), "disturbance DoStep");
+        CHECK(get_real(dist, dist->c, vr_d_out, 6, y_d), "disturbance get");
+        CHECK(set_real(plant, plant->c, vr_pl_d, 6, y_d), "plant set");
+        CHECK(do_step(ctrl, ctrl->c, t, h), "controller DoStep");
+        CHECK(get_real(ctrl, ctrl->c, vr_ct_out, 4, y_ct), "controller get");
+        CHECK(set_real(plant, plant->c, vr_pl_e, 4, y_ct), "plant set");
+        CHECK(do_step(plant, plant->c, t, h), "plant DoStep");
+        CHECK(get_real(plant, plant->c, vr_pl_out, 8, y_pl), "plant get");
+        CHECK(set_real(ctrl, ctrl->c, vr_ct_in, 8, y_pl), "controller set");
         if (every > 0 && (k + 1) % every == 0) {
             printf("%.17g", (double)(k + 1) * h);
             for (i = 0; i < 8; i++) printf(",%.17g", y_pl[i]);
@@ -428,17 +502,15 @@ int main(int argc, char **argv)
     wall = now() - t0;
     rss_end = rss_kb();
     for (i = 0; i < 3; i++) {
-        CHECK(fmus[i].terminate(fmus[i].c), "fmi2Terminate");
-        fmus[i].freeInstance(fmus[i].c);
+        CHECK(terminate(&fmus[i]), "Terminate");
+        free_instance(&fmus[i], fmus[i].c);
     }
     mapped = python_mapped();
     fprintf(stderr, "libpython mapped: %s\n", mapped ? "yes" : "no");
     fprintf(stderr, "rss_kb after 10%%: %ld, at end: %ld\n", rss_early, rss_end);
     fprintf(stderr, "steps: %ld, wall: %.6f s, real-time factor: %.1f\n", n_steps, wall,
             wall > 0.0 ? (double)n_steps * h / wall : 0.0);
-    for (i = 0; i < 3; i++) {
-        dlclose(fmus[i].lib);
-        free(fmus[i].xml);
-    }
+    fprintf(stderr, "FMI %d.0, binaries/%s\n", plant->files.version, fmu_platform(plant->files.version));
+    for (i = 0; i < 3; i++) fmu_close(&fmus[i].files);
     return mapped ? 5 : 0;
 }
