@@ -24,11 +24,10 @@ import pytest
 import scipy
 from fmpy import simulate_fmu
 
+from build_fmu.c_host import compile_host
 from build_fmu.container import CONTAINER_NAME
 from system_runs import assert_same
 
-ROOT = Path(__file__).resolve().parent.parent
-SOURCE = ROOT / "examples" / "c_host" / "c_host.c"
 
 pytestmark = pytest.mark.skipif(
     shutil.which("gcc") is None or platform.system() != "Linux" or platform.machine() != "x86_64",
@@ -45,10 +44,7 @@ def _libpython():
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory):
-    out = tmp_path_factory.mktemp("c_host") / "c_host"
-    subprocess.run(["gcc", "-std=c99", "-D_DEFAULT_SOURCE", "-O2", "-Wall", "-Wextra", "-Werror",
-                    "-o", str(out), str(SOURCE), "-ldl"], check=True)
-    return out
+    return compile_host("c_host", tmp_path_factory.mktemp("c_host") / "c_host", flags=("-Werror",))
 
 
 def _extract(fmu: Path, where: Path) -> Path:

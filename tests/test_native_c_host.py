@@ -16,13 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from build_fmu.c_host import compile_host
 from build_fmu.native import CFLAGS, source_files, MODELS
 from cosim.engine.master import simulate
 from system import scenarios
 from system.wiring import FmuSet
 
-ROOT = Path(__file__).resolve().parent.parent
-HOST = ROOT / "examples" / "c_host" / "native_loop.c"
 FMUS = {"plant": "MaglevPlantC", "controller": "MaglevControllerC", "disturbance": "LinearMotorDisturbanceC"}
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g"]
 
@@ -32,9 +31,7 @@ pytestmark = pytest.mark.skipif(
 
 
 def _host(out: Path, flags=()) -> Path:
-    subprocess.run(["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", *flags,
-                    f"-I{ROOT / 'native' / 'fmi'}", "-o", str(out), str(HOST), "-ldl"], check=True)
-    return out
+    return compile_host("native_loop", out, flags=("-Werror", *flags))
 
 
 def _extract(fmu_dir: Path, where: Path) -> list[str]:

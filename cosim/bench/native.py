@@ -28,12 +28,11 @@ import time
 import zipfile
 from pathlib import Path
 
+from build_fmu.c_host import compile_host
 from build_fmu.native import MODELS, find_compiler, read_config, source_files, NATIVE
 from system import scenarios
 from system.wiring import COMPONENTS, DEFAULT_FMU_DIR, FmuSet
 
-ROOT = Path(__file__).resolve().parents[2]
-HOST = ROOT / "examples" / "c_host" / "native_loop.c"
 
 
 def build_null_set(fmu_dir: Path, out: Path) -> Path:
@@ -76,9 +75,7 @@ def _master_rtfs(runs: dict, repeat: int) -> dict:
 
 
 def _c_loop_rtf(fmu_dir: Path, stop: float, repeat: int, work: Path) -> float:
-    host = work / "native_loop"
-    subprocess.run(["gcc", "-std=c99", "-O2", f"-I{ROOT / 'native' / 'fmi'}", "-o", str(host), str(HOST), "-ldl"],
-                   check=True)
+    host = compile_host("native_loop", work / "native_loop")
     dirs = []
     for model in COMPONENTS.values():
         d = work / (model + "C")

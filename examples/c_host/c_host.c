@@ -3,10 +3,10 @@
  *
  *   c_host FMU_DIR STOP_TIME STEP VAR [VAR ...]
  *
- * FMU_DIR is an extracted FMU (e.g. MaglevClosedLoop.fmu unzipped). The host reads the GUID,
- * the model identifier and the value references of the Real variables VAR from its
- * modelDescription.xml (a plain text search: enough for the files this project writes),
- * dlopens binaries/linux64/<modelIdentifier>.so, instantiates it, initialises it with its
+ * FMU_DIR is an extracted FMI 2.0 FMU (e.g. MaglevClosedLoop.fmu unzipped). The host reads the
+ * GUID, the model identifier and the value references of the Real variables VAR from its
+ * modelDescription.xml and dlopens binaries/linux64/<modelIdentifier>.so (fmu_loader.c, shared
+ * with native_loop.c), instantiates it, initialises it with its
  * default parameters, calls fmi2DoStep(t, STEP) until STOP_TIME and prints "time,VAR,..." as CSV
  * after every step (values printed with 17 significant digits).
  *
@@ -16,161 +16,78 @@
  *
  *   LD_PRELOAD=/path/to/libpython3.11.so.1.0 PYTHONHOME=/path/to/python-prefix \
  *   PYTHONPATH=/path/to/site-packages-with-numpy-and-scipy ./c_host FMU_DIR 1.5 0.001 plant.z
+ *
+ * Build: cc -std=c99 -O2 -Inative/fmi -o c_host examples/c_host/c_host.c examples/c_host/fmu_loader.c -ldl
  */
-#include <dlfcn.h>
-#include <limits.h>
-#include <stdarg.h>
+#define _DEFAULT_SOURCE
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-/* the FMI 2.0 types this host needs (fmi2TypesPlatform.h / fmi2FunctionTypes.h) */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef const char *fmi2String;
-typedef int fmi2Boolean;
-typedef double fmi2Real;
-typedef unsigned int fmi2ValueReference;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef struct {
-    void (*logger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
+#include "fmu_loader.h"
 
-typedef fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                     const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-typedef fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
-typedef fmi2Status (*Simple)(fmi2Component);
-typedef void (*FreeInstance)(fmi2Component);
-typedef fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
-typedef fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-
-static const char *STATUS[] = {"OK", "Warning", "Discard", "Error", "Fatal", "Pending"};
-
-static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    va_list args;
-    (void)env;
-    (void)category;
-    fprintf(stderr, "[%s] %s: ", status <= fmi2Pending ? STATUS[status] : "?", instance);
-    va_start(args, message);
-    vfprintf(stderr, message, args);
-    va_end(args);
-    fputc('\n', stderr);
-}
-
-static char *read_file(const char *path) {
-    FILE *f = fopen(path, "rb");
-    long n;
-    char *text;
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    text = malloc(n + 1);
-    if (fread(text, 1, n, f) != (size_t)n) n = 0;
-    text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-/* the value of attribute `attr` in the text from `from` on, copied to out */
-static int attribute(const char *from, const char *attr, char *out, size_t size) {
-    char key[128];
-    const char *p, *q;
-    snprintf(key, sizeof key, " %s=\"", attr);
-    p = strstr(from, key);
-    if (!p) return 0;
-    p += strlen(key);
-    q = strchr(p, '"');
-    if (!q || (size_t)(q - p) >= size) return 0;
-    memcpy(out, p, q - p);
-    out[q - p] = '\0';
-    return 1;
-}
-
-/* value reference of the Real variable `name`; -1 if there is none */
-static long value_reference(const char *xml, const char *name) {
-    char key[512], vr[32];
-    const char *p, *end;
-    snprintf(key, sizeof key, "<ScalarVariable name=\"%s\"", name);
-    p = strstr(xml, key);
-    if (!p) return -1;
-    end = strstr(p, "</ScalarVariable>");
-    if (!attribute(p, "valueReference", vr, sizeof vr) || !end || !strstr(p, "<Real") || strstr(p, "<Real") > end)
-        return -1;
-    return strtol(vr, NULL, 10);
-}
-
-#define CHECK(call, what)                                              \
-    do {                                                               \
-        fmi2Status s_ = (call);                                        \
-        if (s_ > fmi2Warning) {                                        \
-            fprintf(stderr, "%s failed with status %s\n", what, STATUS[s_]); \
-            return 3;                                                  \
-        }                                                              \
+#define CHECK(call, what)                                                                 \
+    do {                                                                                  \
+        fmi2Status s_ = (call);                                                           \
+        if (s_ > fmi2Warning) {                                                           \
+            fprintf(stderr, "%s failed with status %s\n", what, fmu_status_name(s_));     \
+            return 3;                                                                     \
+        }                                                                                 \
     } while (0)
 
 int main(int argc, char **argv) {
-    char dir[PATH_MAX], path[PATH_MAX + 256], uri[PATH_MAX + 32], guid[128], id[128];
-    char *xml, *cs;
-    void *lib;
+    char uri[PATH_MAX + 32];
+    FmuFiles fmu;
     fmi2ValueReference *vrs;
     fmi2Real *values, stop, h, t;
-    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    fmi2CallbackFunctions callbacks = {fmu_log2, calloc, free, NULL, NULL};
     fmi2Component c;
     int nvars, i;
     long k, n;
+    fmi2InstantiateTYPE *instantiate;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter;
+    fmi2ExitInitializationModeTYPE *exit_;
+    fmi2TerminateTYPE *terminate;
+    fmi2FreeInstanceTYPE *free_instance;
+    fmi2GetRealTYPE *get_real;
+    fmi2DoStepTYPE *do_step;
 
     if (argc < 5) {
         fprintf(stderr, "usage: %s FMU_DIR STOP_TIME STEP VAR [VAR ...]\n", argv[0]);
         return 1;
     }
-    if (!realpath(argv[1], dir)) { perror(argv[1]); return 1; }
+    if (!fmu_open(&fmu, argv[1])) return 2;
+    if (fmu.version != 2) {
+        fprintf(stderr, "%s: an FMI %d.0 FMU; this host runs FMI 2.0 (native_loop.c runs 3.0)\n", argv[1], fmu.version);
+        return 2;
+    }
     stop = atof(argv[2]);
     h = atof(argv[3]);
     nvars = argc - 4;
-
-    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
-    xml = read_file(path);
-    if (!xml) { perror(path); return 1; }
-    cs = strstr(xml, "<CoSimulation");
-    if (!attribute(xml, "guid", guid, sizeof guid) || !cs || !attribute(cs, "modelIdentifier", id, sizeof id)) {
-        fprintf(stderr, "%s: no guid or co-simulation model identifier\n", path);
-        return 1;
-    }
     vrs = calloc(nvars, sizeof *vrs);
     values = calloc(nvars, sizeof *values);
     for (i = 0; i < nvars; i++) {
-        long vr = value_reference(xml, argv[4 + i]);
-        if (vr < 0) { fprintf(stderr, "no Real variable %s\n", argv[4 + i]); return 1; }
+        FmuType type;
+        long vr = fmu_value_reference(&fmu, argv[4 + i], &type);
+        if (vr < 0 || type != FMU_REAL) { fprintf(stderr, "no Real variable %s\n", argv[4 + i]); return 1; }
         vrs[i] = (fmi2ValueReference)vr;
     }
-
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
-    lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
-    Instantiate instantiate = (Instantiate)dlsym(lib, "fmi2Instantiate");
-    SetupExperiment setup = (SetupExperiment)dlsym(lib, "fmi2SetupExperiment");
-    Simple enter = (Simple)dlsym(lib, "fmi2EnterInitializationMode");
-    Simple exit_ = (Simple)dlsym(lib, "fmi2ExitInitializationMode");
-    Simple terminate = (Simple)dlsym(lib, "fmi2Terminate");
-    FreeInstance free_instance = (FreeInstance)dlsym(lib, "fmi2FreeInstance");
-    GetReal get_real = (GetReal)dlsym(lib, "fmi2GetReal");
-    DoStep do_step = (DoStep)dlsym(lib, "fmi2DoStep");
-    if (!instantiate || !setup || !enter || !exit_ || !terminate || !free_instance || !get_real || !do_step) {
-        fprintf(stderr, "%s lacks an FMI 2.0 co-simulation function\n", path);
+    *(void **)&instantiate = fmu_symbol(&fmu, "fmi2Instantiate");
+    *(void **)&setup = fmu_symbol(&fmu, "fmi2SetupExperiment");
+    *(void **)&enter = fmu_symbol(&fmu, "fmi2EnterInitializationMode");
+    *(void **)&exit_ = fmu_symbol(&fmu, "fmi2ExitInitializationMode");
+    *(void **)&terminate = fmu_symbol(&fmu, "fmi2Terminate");
+    *(void **)&free_instance = fmu_symbol(&fmu, "fmi2FreeInstance");
+    *(void **)&get_real = fmu_symbol(&fmu, "fmi2GetReal");
+    *(void **)&do_step = fmu_symbol(&fmu, "fmi2DoStep");
+    if (!instantiate || !setup || !enter || !exit_ || !terminate || !free_instance || !get_real || !do_step)
         return 2;
-    }
 
-    snprintf(uri, sizeof uri, "file://%s/resources", dir);
+    snprintf(uri, sizeof uri, "file://%s/resources", fmu.dir);
     /* loggingOn: C_HOST_LOGGING=1 (a container FMU then logs every call of its components) */
-    c = instantiate(id, fmi2CoSimulation, guid, uri, &callbacks, 0,
+    c = instantiate(fmu.id, fmi2CoSimulation, fmu.token, uri, &callbacks, 0,
                     getenv("C_HOST_LOGGING") && strcmp(getenv("C_HOST_LOGGING"), "1") == 0);
     if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 3; }
     CHECK(setup(c, 0, 0.0, 0.0, 1, stop), "fmi2SetupExperiment");
@@ -191,7 +108,6 @@ int main(int argc, char **argv) {
     }
     terminate(c);
     free_instance(c);
-    free(xml);
     free(vrs);
     free(values);
     /* Leave without running the exit handlers. pythonfmu 0.7.0's library cannot be unloaded
