@@ -360,9 +360,9 @@ def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict
 
 
 #: Platforms (FMI 3.0 platform tuples) the FMI 3.0 FMUs carry a binary for besides the machine's
-#: own, each with the cross compiler that builds it (``$CC_<tuple>``, e.g. ``CC_aarch64_linux``,
-#: else the Debian cross compiler's name).
-CROSS_TARGETS = {"aarch64-linux": "aarch64-linux-gnu-gcc"}
+#: own: {tuple: (cross compiler, the Debian packages that bring it)}. ``$CC_<tuple>`` (e.g.
+#: ``CC_aarch64_linux``) names another compiler for a tuple.
+CROSS_TARGETS = {"aarch64-linux": ("aarch64-linux-gnu-gcc", "gcc-aarch64-linux-gnu libc6-dev-arm64-cross")}
 
 
 @functools.lru_cache(maxsize=None)
@@ -374,7 +374,7 @@ def cross_compilers() -> dict[str, str]:
     """
     own = _platform(3)[0]
     found = {}
-    for target, default in CROSS_TARGETS.items():
+    for target, (default, packages) in CROSS_TARGETS.items():
         cc = os.environ.get("CC_" + target.replace("-", "_"), default)
         if target == own:
             continue
@@ -382,19 +382,26 @@ def cross_compilers() -> dict[str, str]:
             found[target] = cc
         else:
             print(f"no {cc}: the FMI 3.0 native FMUs carry no binaries/{target} (on Debian: "
-                  f"apt-get install gcc-{default.rsplit('-', 1)[0]})", file=sys.stderr)
+                  f"apt-get install {packages})", file=sys.stderr)
     return found
 
 
 def add_cross_binaries(fmu: Path, model: str, identifier: str, strict: bool = False) -> list[str]:
     """Add ``binaries/<tuple>/<identifier>.so`` for each platform of ``cross_compilers()`` to the
     FMI 3.0 FMU ``fmu``, compiled from the sources it carries (``source_files(model, 3)``) with
-    the build's ``CFLAGS``; returns the platforms added."""
+    the build's ``CFLAGS``; returns the platforms added. A compilation that fails is said on
+    stderr and skipped (with ``strict``: raised, as any warning is)."""
     added = []
     for target, cc in cross_compilers().items():
         with tempfile.TemporaryDirectory(prefix=f"cross_{identifier}_") as tmp:
             lib = Path(tmp) / f"{identifier}.so"
-            warnings = compile_binary(source_files(model, 3), lib, cc=cc, strict=strict)
+            try:
+                warnings = compile_binary(source_files(model, 3), lib, cc=cc, strict=strict)
+            except RuntimeError as err:     # e.g. a cross compiler without its C library
+                if strict:
+                    raise
+                print(f"{identifier}.fmu carries no binaries/{target}: {err}", file=sys.stderr)
+                continue
             if warnings:
                 print(f"warnings compiling {identifier} for {target}:\n{warnings}", file=sys.stderr)
             with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:

@@ -46,12 +46,6 @@ def parse_set(items) -> dict:
     return out
 
 
-def missing_fmus(fmu_dir) -> list[Path]:
-    """The FMUs the master needs that are not in ``fmu_dir``."""
-    from system.wiring import fmu_paths
-    return [p for p in fmu_paths(fmu_dir).values() if not p.is_file()]
-
-
 def _parser() -> argparse.ArgumentParser:
     from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
     ap = argparse.ArgumentParser(prog="cosim", description="Co-simulate the paper's experiments on the "
@@ -102,11 +96,10 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"cosim: {err}", file=sys.stderr)
         return USAGE
-    missing = missing_fmus(args.fmus)
-    if missing:
-        print(f"cosim: FMUs not found in {args.fmus} (missing {', '.join(p.name for p in missing)}).\n"
-              f"Build them with `python -m build_fmu` (or `python -m build_fmu --out DIR` and pass "
-              f"--fmus DIR).", file=sys.stderr)
+    from system.wiring import fmus_not_found
+    not_found = fmus_not_found(args.fmus)
+    if not_found:
+        print(f"cosim: {not_found}", file=sys.stderr)
         return USAGE
     if args.command == "run":
         return _run(args.name, args.fmus, args.out or Path("results") / args.name, overrides, not args.quiet)

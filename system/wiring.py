@@ -110,3 +110,19 @@ def blocks():
     for s, sv, d, dv in CONNECTIONS:
         groups.setdefault((s, d), []).append((sv, dv))
     return [(s, d, pairs) for (s, d), pairs in groups.items()]
+
+
+def missing_fmus(fmu_dir) -> list[Path]:
+    """The FMUs the master needs that are not in ``fmu_dir`` (a folder or an ``FmuSet``)."""
+    return [p for p in fmu_paths(fmu_dir).values() if not p.is_file()]
+
+
+def fmus_not_found(fmu_dir) -> str | None:
+    """What a command line tool says when ``fmu_dir`` lacks FMUs the master needs (None if it
+    has them all): which are missing, and how to build them."""
+    missing = missing_fmus(fmu_dir)
+    if not missing:
+        return None
+    return (f"FMUs not found in {fmu_dir} (missing {', '.join(p.name for p in missing)}).\n"
+            f"Build them with `python -m build_fmu` (or `python -m build_fmu --out DIR` and pass "
+            f"--fmus DIR).")

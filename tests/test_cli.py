@@ -99,3 +99,19 @@ def test_report_on_a_subset(tmp_path, fmu_dir, capsys):
     assert "| The paper | The co-simulation | |" in text
     assert text.count("✅ pass") >= 2 + 9 and "**fail**" not in text
     assert "scenario.stop_time = 2" in text
+
+
+def test_sweep_cli_says_which_fmus_are_missing_without_importing_cosim_main(tmp_path):
+    """No import circle: ``cosim.__main__`` imports ``cosim.sweep.cli``, which takes the FMU check
+    from ``system.wiring`` (not from ``cosim.__main__``); both say the same of missing FMUs."""
+    code = ("import argparse, sys\n"
+            "from cosim.sweep.cli import main\n"
+            f"args = argparse.Namespace(workers=None, scheduler=None, fmus={str(tmp_path / 'none')!r}, "
+            "spec='studies/none.toml', quiet=True)\n"
+            "rc = main(args)\n"
+            "print(rc, 'cosim.__main__' in sys.modules)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parent.parent)
+    assert proc.stdout.split() == [str(USAGE), "False"], proc.stderr
+    assert "cosim sweep: FMUs not found in" in proc.stderr and "MaglevPlant.fmu" in proc.stderr
+    assert "python -m build_fmu" in proc.stderr

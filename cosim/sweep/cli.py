@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
 
 def main(args) -> int:
     """Run the ``sweep`` subcommand for parsed ``args``; returns the exit status."""
-    from cosim.__main__ import missing_fmus
+    from system.wiring import fmus_not_found
     from .spec import SpecError, load_spec
     if args.workers is not None and args.workers < 1:
         print("cosim sweep: --workers must be at least 1", file=sys.stderr)
@@ -40,10 +40,9 @@ def main(args) -> int:
         print("cosim sweep: --workers sizes the local cluster; with --scheduler the cluster's own "
               "workers run the cases", file=sys.stderr)
         return USAGE
-    missing = missing_fmus(args.fmus)
-    if missing:
-        print(f"cosim sweep: FMUs not found in {args.fmus} (missing {', '.join(p.name for p in missing)}).\n"
-              f"Build them with `python -m build_fmu` or pass --fmus DIR.", file=sys.stderr)
+    not_found = fmus_not_found(args.fmus)
+    if not_found:
+        print(f"cosim sweep: {not_found}", file=sys.stderr)
         return USAGE
     try:
         spec = load_spec(args.spec, args.fmus)
