@@ -50,6 +50,8 @@ from xml.etree import ElementTree
 from . import model_description
 
 SOURCE = Path(__file__).resolve().parent / "guard" / "fmi2_guard.c"
+#: The FMI 2.0 headers of the standard the guard includes (those the native FMUs are built with).
+FMI_HEADERS = Path(__file__).resolve().parent.parent / "native" / "fmi"
 #: The value-reference type letters of the guard's table.
 TYPE_LETTERS = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S", "Enumeration": "I"}
 
@@ -89,7 +91,7 @@ def compile_guard(xml: bytes, out: Path, cc: str = "cc") -> None:
         header = Path(tmp) / "guard_config.h"
         header.write_text(config_header(xml))
         cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-format-truncation",
-               "-fvisibility=hidden", f"-DGUARD_CONFIG=\"{header}\"", str(SOURCE), "-o", str(out),
+               "-fvisibility=hidden", f"-I{FMI_HEADERS}", f"-DGUARD_CONFIG=\"{header}\"", str(SOURCE), "-o", str(out),
                "-ldl"]
         try:
             done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)

@@ -41,35 +41,12 @@
 
 #include GUARD_CONFIG
 
-/* --- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h of the standard) ------- */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char *fmi2String;
-typedef char fmi2Byte;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-typedef struct {
-    fmi2CallbackLogger logger;
-    fmi2CallbackAllocateMemory allocateMemory;
-    fmi2CallbackFreeMemory freeMemory;
-    fmi2StepFinished stepFinished;
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-#define fmi2True 1
-#define fmi2False 0
+/* --- FMI 2.0: the standard's headers (native/fmi, the ones the native FMUs are built with):
+ * the types, the prototypes of the functions this front defines (so the compiler checks each
+ * against the standard) and the function types of those it calls in the stock library. */
+#include "fmi2Functions.h"
 
-#define EXPORT __attribute__((visibility("default")))
+#define EXPORT FMI2_Export
 
 /* --- one instance: the host's callbacks, the stock instance, what was logged --------- */
 typedef struct {
@@ -211,9 +188,6 @@ static void free_guard(Guard *g) {
 }
 
 /* --- the FMI 2.0 functions ------------------------------------------------------------ */
-typedef fmi2Component (*InstantiateT)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                      const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 
@@ -268,7 +242,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         free(uri); free_guard(g);
         return NULL;
     }
-    InstantiateT inst = (InstantiateT)stock_symbol("fmi2Instantiate");
+    fmi2InstantiateTYPE *inst = (fmi2InstantiateTYPE *)stock_symbol("fmi2Instantiate");
     if (inst == NULL) {
         guard_log(g, fmi2Error, "fmi2Instantiate failed: pythonfmu's library has no fmi2Instantiate");
         free(uri); free_guard(g);
@@ -289,11 +263,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     return g;
 }
 
-typedef void (*FreeT)(fmi2Component);
 EXPORT void fmi2FreeInstance(fmi2Component c) {
     Guard *g = (Guard *)c;
     if (g == NULL) return;
-    FreeT f = (FreeT)stock_symbol("fmi2FreeInstance");
+    fmi2FreeInstanceTYPE *f = (fmi2FreeInstanceTYPE *)stock_symbol("fmi2FreeInstance");
     if (f != NULL && g->stock != NULL) f(g->stock);
     free_guard(g);
 }
@@ -320,11 +293,12 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, si
     return fmi2OK;
 }
 
-/* Forward a call returning fmi2Status: look the function up, clear what was logged, call.
- * CALL_STOCK uses the Guard *g of the caller; FORWARD declares it from c first. */
-#define CALL_STOCK(NAME, TYPE, ...)                                                          \
+/* Forward a call returning fmi2Status: look the function up (its type: the standard's
+ * NAME##TYPE), clear what was logged, call. CALL_STOCK uses the Guard *g of the caller;
+ * FORWARD declares it from c first. */
+#define CALL_STOCK(NAME, ...)                                                                \
     do {                                                                                     \
-        TYPE f_ = (TYPE)stock_symbol(#NAME);                                                 \
+        NAME##TYPE *f_ = (NAME##TYPE *)stock_symbol(#NAME);                                  \
         if (f_ == NULL) {                                                                    \
             guard_log(g, fmi2Error, #NAME " is missing from pythonfmu's library");          \
             return fmi2Error;                                                                \
@@ -334,23 +308,21 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, si
         return outcome(g, status_);                                                          \
     } while (0)
 
-#define FORWARD(NAME, TYPE, ...)                                                             \
+#define FORWARD(NAME, ...)                                                                   \
     Guard *g = (Guard *)c;                                                                   \
     if (g == NULL) return fmi2Error;                                                         \
-    CALL_STOCK(NAME, TYPE, ##__VA_ARGS__);
+    CALL_STOCK(NAME, ##__VA_ARGS__);
 
-typedef fmi2Status (*SetupT)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                       fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    FORWARD(fmi2SetupExperiment, SetupT, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)
+    FORWARD(fmi2SetupExperiment, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime)
 }
 
-typedef fmi2Status (*VoidT)(fmi2Component);
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD(fmi2EnterInitializationMode, VoidT) }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD(fmi2ExitInitializationMode, VoidT) }
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(fmi2Terminate, VoidT) }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD(fmi2Reset, VoidT) }
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD(fmi2CancelStep, VoidT) }
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD(fmi2EnterInitializationMode) }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD(fmi2ExitInitializationMode) }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(fmi2Terminate) }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD(fmi2Reset) }
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD(fmi2CancelStep) }
 
 /* The value references' types: refuse a reference of another type before Python sees it. */
 static const char TYPES[] = GUARD_TYPES;
@@ -381,7 +353,6 @@ static int check_refs(Guard *g, const char *call, char type, const fmi2ValueRefe
 }
 
 #define GETTER(NAME, CTYPE, LETTER, ZERO)                                                    \
-    typedef fmi2Status (*NAME##T)(fmi2Component, const fmi2ValueReference[], size_t, CTYPE[]); \
     EXPORT fmi2Status NAME(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,       \
                            CTYPE value[]) {                                                  \
         Guard *g = (Guard *)c;                                                               \
@@ -396,11 +367,10 @@ static int check_refs(Guard *g, const char *call, char type, const fmi2ValueRefe
             return fmi2Error;                                                                \
         }                                                                                    \
         if (nvr == 0) return fmi2OK;                                                         \
-        CALL_STOCK(NAME, NAME##T, vr, nvr, value);                                           \
+        CALL_STOCK(NAME, vr, nvr, value);                                           \
     }
 
 #define SETTER(NAME, CTYPE, LETTER)                                                          \
-    typedef fmi2Status (*NAME##T)(fmi2Component, const fmi2ValueReference[], size_t, const CTYPE[]); \
     EXPORT fmi2Status NAME(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,       \
                            const CTYPE value[]) {                                            \
         Guard *g = (Guard *)c;                                                               \
@@ -412,7 +382,7 @@ static int check_refs(Guard *g, const char *call, char type, const fmi2ValueRefe
         }                                                                                    \
         if (!check_refs(g, #NAME, LETTER, vr, nvr)) return fmi2Error;                        \
         if (nvr == 0) return fmi2OK;                                                         \
-        CALL_STOCK(NAME, NAME##T, vr, nvr, value);                                           \
+        CALL_STOCK(NAME, vr, nvr, value);                                           \
     }
 
 GETTER(fmi2GetReal, fmi2Real, 'R', 0.0)
@@ -423,7 +393,6 @@ SETTER(fmi2SetReal, fmi2Real, 'R')
 SETTER(fmi2SetInteger, fmi2Integer, 'I')
 SETTER(fmi2SetBoolean, fmi2Boolean, 'B')
 
-typedef fmi2Status (*SetStringT)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2String[]);
 EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                 const fmi2String value[]) {
     Guard *g = (Guard *)c;
@@ -440,58 +409,51 @@ EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], 
             return fmi2Error;
         }
     if (nvr == 0) return fmi2OK;
-    CALL_STOCK(fmi2SetString, SetStringT, vr, nvr, value);
+    CALL_STOCK(fmi2SetString, vr, nvr, value);
 }
 
-typedef fmi2Status (*StatePtrT)(fmi2Component, fmi2FMUstate *);
-typedef fmi2Status (*StateT)(fmi2Component, fmi2FMUstate);
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     if (c != NULL && state == NULL) {
         guard_log((Guard *)c, fmi2Error, "fmi2GetFMUstate refused: no place for the state");
         return fmi2Error;
     }
-    FORWARD(fmi2GetFMUstate, StatePtrT, state)
+    FORWARD(fmi2GetFMUstate, state)
 }
 EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     if (c != NULL && state == NULL) {
         guard_log((Guard *)c, fmi2Error, "fmi2SetFMUstate refused: no state given (NULL)");
         return fmi2Error;
     }
-    FORWARD(fmi2SetFMUstate, StateT, state)
+    FORWARD(fmi2SetFMUstate, state)
 }
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
     if (c != NULL && (state == NULL || *state == NULL)) return fmi2OK;   /* nothing to free */
-    FORWARD(fmi2FreeFMUstate, StatePtrT, state)
+    FORWARD(fmi2FreeFMUstate, state)
 }
 
-typedef fmi2Status (*SizeT)(fmi2Component, fmi2FMUstate, size_t *);
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
     if (c != NULL && (state == NULL || size == NULL)) {
         guard_log((Guard *)c, fmi2Error, "fmi2SerializedFMUstateSize refused: no state or no size");
         return fmi2Error;
     }
-    FORWARD(fmi2SerializedFMUstateSize, SizeT, state, size)
+    FORWARD(fmi2SerializedFMUstateSize, state, size)
 }
-typedef fmi2Status (*SerializeT)(fmi2Component, fmi2FMUstate, fmi2Byte[], size_t);
 EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
     if (c != NULL && (state == NULL || (size > 0 && bytes == NULL))) {
         guard_log((Guard *)c, fmi2Error, "fmi2SerializeFMUstate refused: no state or no buffer");
         return fmi2Error;
     }
-    FORWARD(fmi2SerializeFMUstate, SerializeT, state, bytes, size)
+    FORWARD(fmi2SerializeFMUstate, state, bytes, size)
 }
-typedef fmi2Status (*DeSerializeT)(fmi2Component, const fmi2Byte[], size_t, fmi2FMUstate *);
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                           fmi2FMUstate *state) {
     if (c != NULL && (state == NULL || (size > 0 && bytes == NULL))) {
         guard_log((Guard *)c, fmi2Error, "fmi2DeSerializeFMUstate refused: no bytes or no place for the state");
         return fmi2Error;
     }
-    FORWARD(fmi2DeSerializeFMUstate, DeSerializeT, bytes, size, state)
+    FORWARD(fmi2DeSerializeFMUstate, bytes, size, state)
 }
 
-typedef fmi2Status (*DirT)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2ValueReference[],
-                           size_t, const fmi2Real[], fmi2Real[]);
 EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                                const fmi2ValueReference z[], size_t nz,
                                                const fmi2Real dv[], fmi2Real dz[]) {
@@ -521,19 +483,17 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
     return fmi2Error;
 }
 
-typedef fmi2Status (*DoStepT)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
-    FORWARD(fmi2DoStep, DoStepT, t, h, noSetPrior)
+    FORWARD(fmi2DoStep, t, h, noSetPrior)
 }
 
 #define STATUS(NAME, CTYPE)                                                                  \
-    typedef fmi2Status (*NAME##T)(fmi2Component, const fmi2StatusKind, CTYPE *);             \
     EXPORT fmi2Status NAME(fmi2Component c, const fmi2StatusKind kind, CTYPE *value) {       \
         if (c != NULL && value == NULL) {                                                    \
             guard_log((Guard *)c, fmi2Error, #NAME " refused: no place for the value");      \
             return fmi2Error;                                                                \
         }                                                                                    \
-        FORWARD(NAME, NAME##T, kind, value)                                                  \
+        FORWARD(NAME, kind, value)                                                  \
     }
 STATUS(fmi2GetStatus, fmi2Status)
 STATUS(fmi2GetRealStatus, fmi2Real)
