@@ -27,15 +27,6 @@
 
 #include "fmu_loader.h"
 
-#define CHECK(call, what)                                                                 \
-    do {                                                                                  \
-        fmi2Status s_ = (call);                                                           \
-        if (s_ > fmi2Warning) {                                                           \
-            fprintf(stderr, "%s failed with status %s\n", what, fmu_status_name(s_));     \
-            return 3;                                                                     \
-        }                                                                                 \
-    } while (0)
-
 int main(int argc, char **argv) {
     char uri[PATH_MAX + 32];
     FmuFiles fmu;
@@ -90,9 +81,9 @@ int main(int argc, char **argv) {
     c = instantiate(fmu.id, fmi2CoSimulation, fmu.token, uri, &callbacks, 0,
                     getenv("C_HOST_LOGGING") && strcmp(getenv("C_HOST_LOGGING"), "1") == 0);
     if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 3; }
-    CHECK(setup(c, 0, 0.0, 0.0, 1, stop), "fmi2SetupExperiment");
-    CHECK(enter(c), "fmi2EnterInitializationMode");
-    CHECK(exit_(c), "fmi2ExitInitializationMode");
+    FMU_CHECK(setup(c, 0, 0.0, 0.0, 1, stop), "fmi2SetupExperiment");
+    FMU_CHECK(enter(c), "fmi2EnterInitializationMode");
+    FMU_CHECK(exit_(c), "fmi2ExitInitializationMode");
 
     printf("time");
     for (i = 0; i < nvars; i++) printf(",%s", argv[4 + i]);
@@ -100,11 +91,11 @@ int main(int argc, char **argv) {
     n = (long)(stop / h + 0.5);
     for (k = 0; k <= n; k++) {
         t = k * h;
-        CHECK(get_real(c, vrs, nvars, values), "fmi2GetReal");
+        FMU_CHECK(get_real(c, vrs, nvars, values), "fmi2GetReal");
         printf("%.17g", t);
         for (i = 0; i < nvars; i++) printf(",%.17g", values[i]);
         printf("\n");
-        if (k < n) CHECK(do_step(c, t, h, 1), "fmi2DoStep");
+        if (k < n) FMU_CHECK(do_step(c, t, h, 1), "fmi2DoStep");
     }
     terminate(c);
     free_instance(c);

@@ -76,4 +76,15 @@ void fmu_log3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String categor
 /* "OK", "Warning", "Discard", "Error", "Fatal", "Pending" (FMI 2.0 and 3.0 share the values). */
 const char *fmu_status_name(int status);
 
+/* In a host's function returning int: a call whose status is worse than Warning is said on
+   stderr (with what), and the function returns 3. */
+#define FMU_CHECK(call, what)                                                             \
+    do {                                                                                  \
+        int s_ = (int)(call);                                                             \
+        if (s_ > (int)fmi2Warning) {                                                      \
+            fprintf(stderr, "%s failed with status %s\n", what, fmu_status_name(s_));     \
+            return 3;                                                                     \
+        }                                                                                 \
+    } while (0)
+
 #endif

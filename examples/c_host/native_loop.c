@@ -256,15 +256,6 @@ static int deserialize(Fmu *f, void *c, const void *bytes, size_t n, void **st)
                                  : (int)f->v3.deserialize(c, bytes, n, st);
 }
 
-#define CHECK(call, what)                                                             \
-    do {                                                                              \
-        int s_ = (call);                                                              \
-        if (s_ > fmi2Warning) {                                                       \
-            fprintf(stderr, "%s failed with status %s\n", what, fmu_status_name(s_)); \
-            return 3;                                                                 \
-        }                                                                             \
-    } while (0)
-
 /* Is a Python library mapped into this process? */
 static int python_mapped(void)
 {
@@ -354,19 +345,19 @@ static int move_state(Fmu *f)
     void *st = NULL, *st2 = NULL, *fresh;
     size_t n = 0;
     unsigned char *bytes;
-    CHECK(get_state(f, f->c, &st), "GetFMUState");
-    CHECK(state_size(f, st, &n), "SerializedFMUStateSize");
+    FMU_CHECK(get_state(f, f->c, &st), "GetFMUState");
+    FMU_CHECK(state_size(f, st, &n), "SerializedFMUStateSize");
     bytes = malloc(n);
     if (!bytes) return 3;
-    CHECK(serialize(f, st, bytes, n), "SerializeFMUState");
-    CHECK(free_state(f, &st), "FreeFMUState");
+    FMU_CHECK(serialize(f, st, bytes, n), "SerializeFMUState");
+    FMU_CHECK(free_state(f, &st), "FreeFMUState");
     free_instance(f, f->c);
     fresh = instantiate(f);
     if (!fresh) { free(bytes); return 3; }
     f->c = fresh;
-    CHECK(deserialize(f, f->c, bytes, n, &st2), "DeserializeFMUState");
-    CHECK(set_state(f, f->c, st2), "SetFMUState");
-    CHECK(free_state(f, &st2), "FreeFMUState");
+    FMU_CHECK(deserialize(f, f->c, bytes, n, &st2), "DeserializeFMUState");
+    FMU_CHECK(set_state(f, f->c, st2), "SetFMUState");
+    FMU_CHECK(free_state(f, &st2), "FreeFMUState");
     free(bytes);
     return 0;
 }
@@ -426,7 +417,7 @@ int main(int argc, char **argv)
     for (i = 0; i < 3; i++) {
         fmus[i].c = instantiate(&fmus[i]);
         if (!fmus[i].c) { fprintf(stderr, "%s: instantiation failed\n", names[i]); return 3; }
-        CHECK(enter_init(&fmus[i], stop), "EnterInitializationMode");
+        FMU_CHECK(enter_init(&fmus[i], stop), "EnterInitializationMode");
     }
     /* parameters and inputs: inst.var=value */
     for (i = 6; i < argc; i++) {
@@ -450,23 +441,23 @@ int main(int argc, char **argv)
                 if (v < 0) { fprintf(stderr, "%s has no variable %s\n", inst, var); return 1; }
                 if (integer) {
                     int x = (int)strtol(eq + 1, NULL, 10);
-                    CHECK(set_integer(&fmus[j], &vr, 1, &x), argv[i]);
+                    FMU_CHECK(set_integer(&fmus[j], &vr, 1, &x), argv[i]);
                 } else {
                     double x = strtod(eq + 1, NULL);
-                    CHECK(set_real(&fmus[j], fmus[j].c, &vr, 1, &x), argv[i]);
+                    FMU_CHECK(set_real(&fmus[j], fmus[j].c, &vr, 1, &x), argv[i]);
                 }
             }
         if (!found) { fprintf(stderr, "no instance %s (plant, controller, disturbance)\n", inst); return 1; }
     }
-    for (i = 0; i < 3; i++) CHECK(exit_init(&fmus[i], fmus[i].c), "ExitInitializationMode");
+    for (i = 0; i < 3; i++) FMU_CHECK(exit_init(&fmus[i], fmus[i].c), "ExitInitializationMode");
 
     /* initial exchange, then Gauss-Seidel: disturbance, controller, plant */
-    CHECK(get_real(dist, dist->c, vr_d_out, 6, y_d), "disturbance get");
-    CHECK(set_real(plant, plant->c, vr_pl_d, 6, y_d), "plant set");
-    CHECK(get_real(plant, plant->c, vr_pl_out, 8, y_pl), "plant get");
-    CHECK(set_real(ctrl, ctrl->c, vr_ct_in, 8, y_pl), "controller set");
-    CHECK(get_real(ctrl, ctrl->c, vr_ct_out, 4, y_ct), "controller get");
-    CHECK(set_real(plant, plant->c, vr_pl_e, 4, y_ct), "plant set");
+    FMU_CHECK(get_real(dist, dist->c, vr_d_out, 6, y_d), "disturbance get");
+    FMU_CHECK(set_real(plant, plant->c, vr_pl_d, 6, y_d), "plant set");
+    FMU_CHECK(get_real(plant, plant->c, vr_pl_out, 8, y_pl), "plant get");
+    FMU_CHECK(set_real(ctrl, ctrl->c, vr_ct_in, 8, y_pl), "controller set");
+    FMU_CHECK(get_real(ctrl, ctrl->c, vr_ct_out, 4, y_ct), "controller get");
+    FMU_CHECK(set_real(plant, plant->c, vr_pl_e, 4, y_ct), "plant set");
     if (every > 0) {
         printf("time,plant.gap1,plant.gap2,plant.gap3,plant.gap4,plant.i1,plant.i2,plant.i3,plant.i4,"
                "controller.e1,controller.e2,controller.e3,controller.e4\n");
@@ -482,15 +473,15 @@ int main(int argc, char **argv)
         if (state_move && k == n_steps / 2)
             for (i = 0; i < 3; i++)
                 if (move_state(&fmus[i])) return 3;
-        CHECK(do_step(dist, dist->c, t, h), "disturbance DoStep");
-        CHECK(get_real(dist, dist->c, vr_d_out, 6, y_d), "disturbance get");
-        CHECK(set_real(plant, plant->c, vr_pl_d, 6, y_d), "plant set");
-        CHECK(do_step(ctrl, ctrl->c, t, h), "controller DoStep");
-        CHECK(get_real(ctrl, ctrl->c, vr_ct_out, 4, y_ct), "controller get");
-        CHECK(set_real(plant, plant->c, vr_pl_e, 4, y_ct), "plant set");
-        CHECK(do_step(plant, plant->c, t, h), "plant DoStep");
-        CHECK(get_real(plant, plant->c, vr_pl_out, 8, y_pl), "plant get");
-        CHECK(set_real(ctrl, ctrl->c, vr_ct_in, 8, y_pl), "controller set");
+        FMU_CHECK(do_step(dist, dist->c, t, h), "disturbance DoStep");
+        FMU_CHECK(get_real(dist, dist->c, vr_d_out, 6, y_d), "disturbance get");
+        FMU_CHECK(set_real(plant, plant->c, vr_pl_d, 6, y_d), "plant set");
+        FMU_CHECK(do_step(ctrl, ctrl->c, t, h), "controller DoStep");
+        FMU_CHECK(get_real(ctrl, ctrl->c, vr_ct_out, 4, y_ct), "controller get");
+        FMU_CHECK(set_real(plant, plant->c, vr_pl_e, 4, y_ct), "plant set");
+        FMU_CHECK(do_step(plant, plant->c, t, h), "plant DoStep");
+        FMU_CHECK(get_real(plant, plant->c, vr_pl_out, 8, y_pl), "plant get");
+        FMU_CHECK(set_real(ctrl, ctrl->c, vr_ct_in, 8, y_pl), "controller set");
         if (every > 0 && (k + 1) % every == 0) {
             printf("%.17g", (double)(k + 1) * h);
             for (i = 0; i < 8; i++) printf(",%.17g", y_pl[i]);
@@ -502,7 +493,7 @@ int main(int argc, char **argv)
     wall = now() - t0;
     rss_end = rss_kb();
     for (i = 0; i < 3; i++) {
-        CHECK(terminate(&fmus[i]), "Terminate");
+        FMU_CHECK(terminate(&fmus[i]), "Terminate");
         free_instance(&fmus[i], fmus[i].c);
     }
     mapped = python_mapped();
