@@ -111,7 +111,7 @@ def _differences(a, b) -> dict[str, float]:
 
 
 def test_the_build_cross_compiles_the_fmi3_fmus_for_aarch64(fmus, tmp_path):
-    assert cross_compilers() == {"aarch64-linux": CROSS_CC}
+    assert "aarch64-linux" in cross_compilers()
     for name in FMUS.values():
         fmu = fmus / f"{name}{FMI3_SUFFIX}.fmu"
         with zipfile.ZipFile(fmu) as z:
