@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from build_fmu.c_host import compile_host
-from build_fmu.native import CFLAGS, source_files, MODELS
+from build_fmu.native import CFLAGS, FMI3_SUFFIX, source_files, MODELS
 from cosim.engine.master import simulate
 from system import scenarios
 from system.wiring import FmuSet
@@ -34,11 +34,12 @@ def _host(out: Path, flags=()) -> Path:
     return compile_host("native_loop", out, flags=("-Werror", *flags))
 
 
-def _extract(fmu_dir: Path, where: Path) -> list[str]:
+def _extract(fmu_dir: Path, where: Path, suffix: str = "") -> list[str]:
+    """The three FMUs extracted (suffix FMI3_SUFFIX: the FMI 3.0 ones)."""
     dirs = []
     for inst, name in FMUS.items():
-        d = where / name
-        with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
+        d = where / f"{name}{suffix}"
+        with zipfile.ZipFile(fmu_dir / f"{name}{suffix}.fmu") as z:
             z.extractall(d)
         dirs.append(str(d))
     return dirs
@@ -70,14 +71,16 @@ def test_closed_loop_in_c_without_python(fmu_dir, tmp_path):
         assert np.array_equal(res[col], ref[col]), col
 
 
-def test_under_address_and_undefined_behaviour_sanitizers(fmu_dir, tmp_path):
+@pytest.mark.parametrize("version", [2, 3], ids=["FMI 2.0", "FMI 3.0"])
+def test_under_address_and_undefined_behaviour_sanitizers(fmu_dir, tmp_path, version):
     host = _host(tmp_path / "native_loop_asan", SANITIZE)
-    dirs = _extract(fmu_dir, tmp_path)
+    suffix, folder = ("", "linux64") if version == 2 else (FMI3_SUFFIX, "x86_64-linux")
+    dirs = _extract(fmu_dir, tmp_path, suffix)
     for inst, name in FMUS.items():      # the FMUs' binaries rebuilt from their sources, sanitized
         model = MODELS[name][0]
-        lib = tmp_path / name / "binaries" / "linux64" / f"{name}.so"
-        files = [str(f) for f in source_files(model, 2) if f.suffix == ".c"]
-        incl = sorted({f"-I{f.parent}" for f in source_files(model, 2)})
+        lib = tmp_path / f"{name}{suffix}" / "binaries" / folder / f"{name}{suffix}.so"
+        files = [str(f) for f in source_files(model, version) if f.suffix == ".c"]
+        incl = sorted({f"-I{f.parent}" for f in source_files(model, version)})
         subprocess.run(["gcc", *CFLAGS, "-Werror", *SANITIZE, *incl, "-o", str(lib), *files, "-lm"], check=True)
     env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
     proc = subprocess.run([str(host), *dirs, "2", "0.001", "--every", "100", "--bad-calls", "--state",

@@ -191,3 +191,11 @@ def test_aarch64_build_refuses_bad_calls_and_moves_its_state(hosts, extracted):
     plain, _ = _run(hosts, "aarch64", extracted[3], ["--every", "100"], stop=2.0)
     for col in plain.dtype.names:
         assert np.array_equal(moved[col], plain[col]), col
+
+
+def test_a_host_for_aarch64_names_the_binary_an_fmu_lacks(hosts, extracted):
+    """The FMI 2.0 FMUs carry linux64 only: the aarch64 host refuses them, naming what is missing."""
+    proc = subprocess.run([QEMU, "-L", str(SYSROOT), str(hosts["aarch64"]), *extracted[2], "0.01", "0.001"],
+                          env={}, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1 and proc.stdout == ""
+    assert "binaries/aarch64-linux/MaglevPlantC.so" in proc.stderr and "no binary for aarch64-linux" in proc.stderr
