@@ -117,11 +117,11 @@ def make_server(fmu_dir, host: str = LOOPBACK, port: int = DEFAULT_PORT, out_dir
 
 def main(args) -> int:
     """``python -m cosim app``: serve the page until interrupted; returns the exit status."""
-    from cosim.__main__ import USAGE, missing_fmus
-    missing = missing_fmus(args.fmus)
-    if missing:
-        print(f"cosim app: FMUs not found in {args.fmus} (missing {', '.join(p.name for p in missing)}); "
-              "build them with `python -m build_fmu`", file=sys.stderr)
+    from cosim.__main__ import USAGE
+    from system.wiring import fmus_not_found
+    not_found = fmus_not_found(args.fmus)
+    if not_found:
+        print(f"cosim app: {not_found}", file=sys.stderr)
         return USAGE
     warning = host_warning(args.host)
     if warning:
