@@ -309,3 +309,21 @@ def test_another_experiment_brings_its_runs_and_a_bode_figure_its_view(page):
         for value, col in ((g, f"{mode}_gap_dB_re_1m_per_N"), (c, f"{mode}_current_dB_re_1A_per_N")):
             on_curve = np.interp(np.log(f), np.log(cur["f"]), cur[col])
             assert abs(value - on_curve) < TOL_DB, (mode, f, col)
+
+
+def test_a_server_opens_at_most_its_pages(knobs, tmp_path):
+    from bokeh.document import Document
+
+    from cosim.app.page import AppConfig, PageLimit, make_page
+    cfg = AppConfig(NATIVE, tmp_path, "fig7", threading.Semaphore(1), knobs)
+    pages = PageLimit(1)
+    first = make_page(Document(), cfg, pages)
+    try:
+        full = Document()
+        assert make_page(full, cfg, pages) is None
+        assert "open 1 times already" in full.get_model_by_name("full").text
+    finally:
+        first.runner.idle(60.0)
+        first.runner.close()
+    pages.give()                      # the first page's session ended
+    assert pages.take()

@@ -63,6 +63,36 @@ class AppConfig:
     knobs: dict = field(default_factory=dict)
 
 
+class PageLimit:
+    """Counts a server's open pages and refuses one past ``most`` (each page holds a thread, a
+    set of FMU instances and its last result)."""
+
+    def __init__(self, most: int):
+        self.most, self.open = int(most), 0
+        self._lock = threading.Lock()
+
+    def take(self) -> bool:
+        with self._lock:
+            if self.open >= self.most:
+                return False
+            self.open += 1
+            return True
+
+    def give(self) -> None:
+        with self._lock:
+            self.open -= 1
+
+
+def make_page(doc, config: AppConfig, pages: PageLimit, schedule=None):
+    """The page for a new session in ``doc``: a ``Page``, or a note when ``pages`` are all open."""
+    if not pages.take():
+        doc.add_root(Div(text=f"<b>The tuning page is open {pages.most} times already</b>, as many as this "
+                              "server serves. Close one and load this page again.", name="full"))
+        return None
+    doc.on_session_destroyed(lambda ctx: pages.give())
+    return Page(doc, config)
+
+
 def series_of(res) -> dict:
     """The columns the plots draw from one run (mm for gaps, SI otherwise), thinned to MAX_POINTS."""
     d = res.data

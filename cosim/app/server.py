@@ -2,8 +2,8 @@
 
 The server listens on 127.0.0.1 unless ``--host`` says otherwise; any other address gets a
 warning (``host_warning``): whoever reaches the page can make the machine run simulations. Each
-page runs one simulation at a time (``cosim.app.runner``), and ``--max-parallel`` caps those of
-all pages together.
+page runs one simulation at a time (``cosim.app.runner``), ``--max-parallel`` caps those of
+all pages together, and ``--max-pages`` the pages open at once.
 """
 from __future__ import annotations
 
@@ -34,6 +34,8 @@ def add_parser(sub) -> None:
     p.add_argument("--experiment", default="fig11", help="the experiment a new page opens with (default fig11)")
     p.add_argument("--max-parallel", type=int, default=1,
                    help="simulations running at once, all pages together (default 1)")
+    p.add_argument("--max-pages", type=int, default=8,
+                   help="pages open at once; a further one is told to wait (default 8)")
     p.add_argument("--allow-origin", action="append", default=[], metavar="HOST[:PORT]",
                    help="a further origin the page may be loaded from (behind a proxy; repeatable)")
 
@@ -72,7 +74,7 @@ def host_warning(host: str) -> str | None:
 
 
 def make_server(fmu_dir, host: str = LOOPBACK, port: int = DEFAULT_PORT, out_dir=Path("results/app"),
-                experiment: str = "fig11", max_parallel: int = 1, origins=()):
+                experiment: str = "fig11", max_parallel: int = 1, origins=(), max_pages: int = 8):
     """A started (not yet serving) ``bokeh.server.server.Server`` of the tuning page.
 
     Parameters
@@ -89,6 +91,8 @@ def make_server(fmu_dir, host: str = LOOPBACK, port: int = DEFAULT_PORT, out_dir
         Simulations at once across the pages (>= 1).
     origins : iterable of str
         Further websocket origins to allow.
+    max_pages : int
+        Pages open at once (a further one gets a note instead).
     """
     from bokeh.application import Application
     from bokeh.application.handlers.function import FunctionHandler
@@ -96,11 +100,11 @@ def make_server(fmu_dir, host: str = LOOPBACK, port: int = DEFAULT_PORT, out_dir
 
     from cosim.paper.experiments import EXPERIMENTS
 
-    from .page import AppConfig, Page
+    from .page import AppConfig, PageLimit, make_page
     if experiment not in EXPERIMENTS:
         raise ValueError(f"no experiment {experiment!r}; see python -m cosim list")
-    if max_parallel < 1:
-        raise ValueError(f"--max-parallel must be >= 1, got {max_parallel}")
+    if max_parallel < 1 or max_pages < 1:
+        raise ValueError(f"--max-parallel and --max-pages must be >= 1, got {max_parallel}, {max_pages}")
     config = AppConfig(Path(fmu_dir).resolve(), Path(out_dir).resolve(), experiment,
                        threading.BoundedSemaphore(max_parallel), K.knobs_for(fmu_dir))
     if port == 0:       # a free port, known before the server starts, so that its origin is allowed
@@ -108,7 +112,8 @@ def make_server(fmu_dir, host: str = LOOPBACK, port: int = DEFAULT_PORT, out_dir
             probe.bind((host, 0))
             port = probe.getsockname()[1]
     allowed = [f"{h}:{port}" for h in origin_hosts(host)] + list(origins)
-    app = Application(FunctionHandler(lambda doc: Page(doc, config)))
+    pages = PageLimit(max_pages)
+    app = Application(FunctionHandler(lambda doc: make_page(doc, config, pages)))
     server = Server({"/": app}, port=port, address=host, allow_websocket_origin=allowed,
                     unused_session_lifetime_milliseconds=60_000, check_unused_sessions_milliseconds=10_000)
     server.start()
@@ -128,7 +133,7 @@ def main(args) -> int:
         print(warning, file=sys.stderr)
     try:
         server = make_server(args.fmus, args.host, args.port, args.out, args.experiment, args.max_parallel,
-                             args.allow_origin)
+                             args.allow_origin, args.max_pages)
     except (ValueError, OSError) as err:
         print(f"cosim app: {err}", file=sys.stderr)
         return USAGE
