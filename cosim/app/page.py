@@ -423,7 +423,7 @@ class Page:
 
     def _show_run(self, index: int) -> None:
         names = list(self.series)
-        if names:
+        if names and isinstance(index, int) and index >= 0:     # the browser's index, checked
             self.source.data = self.series[names[min(index, len(names) - 1)]]
 
     def _show_values(self) -> None:
