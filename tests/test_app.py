@@ -215,6 +215,7 @@ def test_bad_input_shows_its_message_and_keeps_the_last_good_result(page):
     # a field out of its range: refused on the page, nothing run
     page.fields["plant.m"].value = "5000"
     assert "out of its range" in _status(page) and "last good result" in _status(page)
+    assert page.fields["plant.m"].value == "6.7" and "plant.m" not in page.form.values
     page.fields["controller.tau"].value = "os.system('true')"
     assert "is not a number" in _status(page)
     assert page.runner.runs_started == 1
@@ -222,6 +223,8 @@ def test_bad_input_shows_its_message_and_keeps_the_last_good_result(page):
     page.fields["scenario.step"].value = "50"        # ms
     assert page.runner.idle(60.0)
     assert "refused" in _status(page) and "not served by the controller" in _status(page)
+    # the knobs are back where the shown result was made
+    assert "scenario.step" not in page.form.values and page.fields["scenario.step"].value == "1"
     # an FMU error (z_min above z_max: the controller refuses to start)
     page.runner.submit(Request("fig7", {"controller.z_min": 0.0105}))
     assert page.runner.idle(60.0)

@@ -67,4 +67,5 @@ def test_moving_a_slider_redraws_the_plots_and_the_claims_follow(tmp_path):
         field.send_keys("5000", Keys.ENTER)
         assert B.wait_for(lambda: "out of its range" in (B.model_text(d, "status") or ""), 30.0)
         assert B.column(d, "series", "gap1") == pytest.approx(gap0, abs=0.0)
+        assert B.wait_for(lambda: field.get_attribute("value") == "6.7", 10.0)   # back at the value in force
         d.save_screenshot(str(tmp_path / "app.png"))

@@ -4,7 +4,8 @@
 checked (``cosim.app.knobs``); a refused value puts its message on the page and changes nothing
 else. An accepted one goes to the page's ``Runner``, whose result comes back on the document's
 own thread (``doc.add_next_tick_callback``) and replaces the plotted data and the claims; a run
-that fails (refused step, FMU error) shows its message and the last good result stays.
+that fails (refused step, FMU error) shows its message, the last good result stays, and the knobs
+go back to the values that made it.
 
 Names of the models a browser can look up (``Bokeh.documents[0].get_model_by_name``): "series"
 (the traces of the shown run), "claims" (a Div; each claim's mark is "PASS" or "FAIL"), "status",
@@ -189,6 +190,8 @@ class Page:
         self.knobs = config.knobs
         self.form = K.Form(self.knobs)
         self.good: RunOutput | None = None      # the last good result, shown
+        self.good_values: dict = {}             # the form's values that gave it
+        self.sent_values: dict = {}             # the form's values of the newest request
         self.series: dict = {}
         self.quiet = False
         self.requested_at = 0.0
@@ -330,7 +333,7 @@ class Page:
         self._set(name, repr(new), field_text=k.shown(new / k.spec.scale))
 
     def _on_field(self, name, attr, old, new) -> None:
-        if self.quiet:
+        if self.quiet or not str(new).strip():      # a field emptied on the way to a new value
             return
         self._set(name, new, field_text=None)
 
@@ -348,6 +351,7 @@ class Page:
             value = self.form.set(name, text)
         except K.FormError as err:
             self._say(f"{err}\n(nothing was run; the plots show the last good result)", error=True)
+            self._show_values()            # the widget back at the value in force
             return
         self.quiet = True
         try:
@@ -371,6 +375,7 @@ class Page:
         name = self.experiment.value
         overrides = self.form.overrides()
         self.requested_at = time.perf_counter()
+        self.sent_values = dict(self.form.values)
         self.runner.submit(Request(name, overrides))
         self._say(f"running {name} ...")
 
@@ -383,12 +388,16 @@ class Page:
 
     def _show(self, out) -> None:
         if isinstance(out, Failure):
+            # back to the knobs of the last good result, which the plots show
+            self.form.values = dict(self.good_values)
+            self._show_values()
             head = {"input": "refused", "fmu": "FMU error", "error": "error"}[out.kind]
-            self._say(f"{head}: {out.message}\n(the plots show the last good result)", error=True)
+            self._say(f"{head}: {out.message}\n(the knobs and plots are back at the last good result)",
+                      error=True)
             return
         if out.request.name != self.experiment.value:
             return
-        self.good = out
+        self.good, self.good_values = out, dict(self.sent_values)
         if self.baseline_pending:
             # the experiment's values, from its runs; a knob the visitor moved before this first
             # result came stays "as the experiment has it" (its value in the runs was the visitor's)
