@@ -330,7 +330,7 @@ class Page:
             return
         k = self.knobs[name]
         new = float(f"{float(new):.10g}")           # the slider's steps, without binary noise
-        self._set(name, repr(new), field_text=k.shown(new / k.spec.scale))
+        self._set(name, repr(new), field_text=k.shown(new / k.spec.scale), from_slider=True)
 
     def _on_field(self, name, attr, old, new) -> None:
         if self.quiet or not str(new).strip():      # a field emptied on the way to a new value
@@ -346,7 +346,7 @@ class Page:
             return
         self._set(name, new, field_text=None)
 
-    def _set(self, name: str, text, field_text) -> None:
+    def _set(self, name: str, text, field_text, from_slider: bool = False) -> None:
         try:
             value = self.form.set(name, text)
         except K.FormError as err:
@@ -359,8 +359,9 @@ class Page:
             if not k.is_choice:
                 shown = value * k.spec.scale
                 w = self.widgets[name]
-                w.start, w.end = min(w.start, shown), max(w.end, shown)
-                w.value = shown
+                if not from_slider:                # a slider being dragged is not set back
+                    w.start, w.end = min(w.start, shown), max(w.end, shown)
+                    w.value = shown
                 self.fields[name].value = field_text if field_text is not None else k.shown(value)
         finally:
             self.quiet = False
