@@ -95,7 +95,8 @@ def make_page(doc, config: AppConfig, pages: PageLimit, schedule=None):
 
 
 def series_of(res) -> dict:
-    """The columns the plots draw from one run (mm for gaps, SI otherwise), thinned to MAX_POINTS."""
+    """The columns the plots draw from one run (mm for gaps, SI otherwise), thinned to MAX_POINTS,
+    in single precision."""
     d = res.data
     names = d.dtype.names
     step = max(1, int(np.ceil(len(d) / MAX_POINTS)))
@@ -107,7 +108,6 @@ def series_of(res) -> dict:
         out[f"e{k}"] = d[f"controller.e{k}"][pick]
     out["z_ref"] = 1e3 * (d["controller.z_ref"][pick] if "controller.z_ref" in names else
                           np.full(len(out["t"]), np.nan))
-    out["z_star"] = 1e3 * d["controller.z_star"][pick]
     out["Fd_hat"] = d["controller.Fd_hat"][pick]
     out["F_applied"] = d["disturbance.F_z"][pick] + 9.81 * d["disturbance.m_load"][pick]
     if "controller.g_op" in names and "controller.i_op" in names:     # an output carries the cell
@@ -115,11 +115,12 @@ def series_of(res) -> dict:
     else:                                                             # the controller's rule, replayed
         g_op, i_op = scheduled_operating_points(res)
     out["g_op"], out["i_op"] = 1e3 * np.asarray(g_op)[pick], np.asarray(i_op)[pick]
-    return out
+    # single precision to the browser: half the bytes, seven digits are more than a plot shows
+    return {k: np.asarray(v, dtype=np.float32) for k, v in out.items()}
 
 
 def _empty_series() -> dict:
-    cols = ["t", "z_ref", "z_star", "Fd_hat", "F_applied", "g_op", "i_op"]
+    cols = ["t", "z_ref", "Fd_hat", "F_applied", "g_op", "i_op"]
     cols += [f"{v}{k}" for v in ("gap", "i", "e") for k in range(1, 5)]
     return {c: [] for c in cols}
 
