@@ -175,7 +175,8 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None,
     (``build_fmu.ssp``) and the container FMU ``MaglevClosedLoop.fmu``
     (``build_fmu.container``), both with the demo experiment's settings as
     their defaults; with the native FMUs built, the same two made from them
-    (``MaglevSystemC.ssp``, ``MaglevClosedLoopC.fmu``).
+    (``MaglevSystemC.ssp``, ``MaglevClosedLoopC.fmu``) and the SSP of the native FMI 3.0 FMUs
+    (``MaglevSystemC3.ssp``).
     """
     from pythonfmu.builder import FmuBuilder
 
@@ -225,4 +226,9 @@ def build(out: Path = DEFAULT_OUT, names=None, system: bool | None = None,
             native_set = FmuSet(out, "native")
             built[system_name("native")] = write_ssp(native_set)
             built[model_name("native")] = write_container(native_set)
+        from .ssp import SYSTEM_FMI3_NAME, native_fmi3_fmus
+        if native and all(f.exists() for f in native_fmi3_fmus(out).values()):
+            # the FMI 3.0 native FMUs as an SSP: MaglevSystemC3.ssp
+            built[SYSTEM_FMI3_NAME] = write_ssp(out, out / f"{SYSTEM_FMI3_NAME}.ssp",
+                                                fmus=native_fmi3_fmus(out))
     return built

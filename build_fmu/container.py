@@ -9,17 +9,19 @@ What the container (fmpy 0.3.32) does, read in its source and checked here:
 
 - At instantiation it sets every container variable that has a start value
   (``setStartValues``): those are the defaults of this FMU, the experiment's
-  settings (``build_fmu.ssp.experiment()``: the demo experiment, Jacobi,
-  ``controller.delay_steps`` = 1) and the components' own defaults for the
-  rest of their parameters.
+  settings (``build_fmu.ssp.experiment()``: the demo experiment) and the
+  components' own defaults for the rest of their parameters, among them
+  ``controller.delay_steps`` = -1 (auto).
 - exitInitializationMode first copies every connection (the components'
   values in initialisation mode, i.e. their start values), then exits the
   components' initialisation.
 - doStep(t, h) needs h to be a whole multiple of the fixed step (the
   controller's Ts) and t equal to its own clock (start + n * step); each
   fixed step calls doStep on every component with the same inputs, then
-  copies every connection: Jacobi, so the controller needs delay_steps = 1
-  (the contract's Timing section) and gets it by default.
+  copies every connection: Jacobi, so the voltages act one sample late; the
+  controller's default delay_steps, -1 (auto), finds that from its
+  measurements (an explicit 1 would lose the magnet under a host that
+  steps the container's components Gauss-Seidel).
 - Its value reference 0 is the time: the model description lists a
   variable ``time`` first. Variable k (k >= 1) of the model description is
   entry k - 1 of the configuration's variables.
@@ -135,8 +137,9 @@ def configuration(fmu_dir, scenario=None):
         fmiVersion="2.0", modelName=model_name(getattr(fmu_dir, "native", ())), instantiationToken=guid,
         description=("The maglev closed loop (plant, controller, disturbances of system/wiring.py) as one "
                      f"co-simulation FMU, made with fmpy.container_fmu; its defaults are the experiment "
-                     f"{scenario.name} stepped Jacobi-like (controller.delay_steps = "
-                     f"{constants.get('controller.delay_steps')})."),
+                     f"{scenario.name}, stepped Jacobi-like (controller.delay_steps = "
+                     f"{constants.get('controller.delay_steps', variables['controller']['delay_steps'].start)}"
+                     ", -1 = auto)."),
         author="maglev-fmu project", license="MIT", generationTool="maglev-fmu build_fmu.container (fmpy.container_fmu)",
         variableNamingConvention="structured",
         defaultExperiment=DefaultExperiment(startTime=repr(float(scenario.start_time)),
@@ -180,7 +183,8 @@ voltages and disturbances to the plant). It steps them Jacobi-like with a fixed 
 controller sample: doStep sizes must be whole multiples of it. Every parameter and every
 unconnected input of the three is a variable of the container, named instance.name, and every
 output is an output. The defaults are the experiment {html.escape(scenario.name)}
-({html.escape(settings)}); for Jacobi stepping the controller's delay_steps is 1. {kinds}</p>"""
+({html.escape(settings)}); the controller's delay_steps is its default, -1 (auto): it finds
+that its voltages act one sample late under this Jacobi stepping. {kinds}</p>"""
 
 
 def write_container(fmu_dir, out=None, scenario=None) -> Path:

@@ -43,8 +43,9 @@ What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
   variable with initial exact/approx, inputs included).
 - The stepping is Jacobi, whatever the order of the components: all
   components step with the inputs of the previous exchange, then all
-  connections are applied. The controller therefore needs delay_steps = 1,
-  which this file's parameter set includes.
+  connections are applied. The controller's voltages therefore act one
+  sample late; its delay_steps stays at the default, -1 (auto), which finds
+  that from the measurements, so the same file serves a Gauss-Seidel host.
 - The first doStep of every component sees 0 on its connected inputs: the
   controller's first sample is gaps = 0 and currents = 0, not the plant's
   start values. The controller takes that for "no measurement yet" (every
@@ -63,7 +64,17 @@ What fmpy 0.3.32 does with such a file (read in ``fmpy/ssp/``):
   ``simulate_ssp(..., input={name: f(t)})``; fmpy applies such a value one
   step late and starts it at 0.
 
-What the other hosts do with it (tests/test_hosts.py runs both):
+What the other hosts do with it (tests/test_hosts.py and tests/test_omsimulator.py run them):
+
+- OMSimulator (OpenModelica's master, ``oms_importFile``) builds its
+  model from the SSD only when the ``ssd:System`` carries an
+  ``org.openmodelica`` annotation with ``oms:SimulationInformation``
+  naming its master and step (without it: "[NewSystem] internal error").
+  The file carries one (``oms:FixedStepMaster``, the step of the
+  experiment), which the SSP 1.0 schema allows (an ``ssc:Annotation``
+  holds any content) and which fmpy, libcosim and fmucontainer skip. It
+  reads the per-component parameter bindings and the ``DefaultExperiment``
+  (start and stop time) and steps its weakly coupled master, Jacobi-like.
 
 - libcosim (libcosimpy 0.0.6, ``src/cosim/ssp/ssp_parser.cpp``) reads the
   components, their connectors and their parameter bindings, and takes
@@ -104,6 +115,8 @@ from xml.etree import ElementTree as ET
 
 SSP_NAME = "MaglevSystem.ssp"
 SYSTEM_NAME = "MaglevSystem"
+#: The system (and file stem) of the SSP of the native FMI 3.0 FMUs.
+SYSTEM_FMI3_NAME = "MaglevSystemC3"
 
 
 def system_name(native=()) -> str:
@@ -123,12 +136,17 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
+#: OMSimulator's namespace and annotation type: the ``ssd:System`` must carry its
+#: ``oms:SimulationInformation`` (a master and its step) for ``oms_importFile`` to take the file.
+OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+OMS_ANNOTATION_TYPE = "org.openmodelica"
 #: Namespace of this project's annotations.
 ANNOTATION_NS = "urn:maglev-fmu:ssp"
 ANNOTATION_TYPE = "org.maglev-fmu.experiment"
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
 ET.register_namespace("mfmu", ANNOTATION_NS)
+ET.register_namespace("oms", OMS_NS)     # OMSimulator matches the prefix "oms:" literally
 
 #: Units of the FMUs' variables in SI base units (kg, m, s, A, rad exponents).
 SI_UNITS = {
@@ -151,19 +169,21 @@ def _fmt(value) -> str:
 def experiment(scenario=None, order: str | None = None):
     """The Scenario the SSP's and container's defaults are made of.
 
-    The demo experiment (``system.scenarios.DEMO()``), stepped in ``order``
-    (default: Jacobi, what fmpy.ssp and fmpy's container do), with the
-    controller's ``delay_steps`` set to match it (1 for Jacobi, 0 for
-    Gauss-Seidel) unless the scenario sets it itself.
+    The demo experiment (``system.scenarios.DEMO()``), in ``order`` (default:
+    Jacobi, what fmpy.ssp and fmpy's container do; the order only labels the
+    file's annotation). The controller's ``delay_steps`` is left at its
+    default, -1 (auto: it finds from its measurements whether its voltages act
+    at once or one sample late), so the defaults levitate the magnet under any
+    master order: Jacobi (fmpy.ssp, the containers, libcosim, OMSimulator's
+    weakly coupled master) and Gauss-Seidel alike. An explicit 1 (what these
+    files shipped before) loses the magnet within 0.1 s under Gauss-Seidel.
+    A scenario that sets ``delay_steps`` itself keeps its value.
     """
     from system import scenarios
-    from maglev.timing import GAUSS_SEIDEL, JACOBI
+    from maglev.timing import JACOBI
 
     scenario = scenario if scenario is not None else scenarios.DEMO()
-    order = order or JACOBI
-    params = dict(scenario.parameters)
-    params.setdefault("controller.delay_steps", 0 if order == GAUSS_SEIDEL else 1)
-    return dataclasses.replace(scenario, parameters=params, order=order)
+    return dataclasses.replace(scenario, order=order or JACOBI)
 
 
 def split_settings(scenario):
@@ -187,14 +207,23 @@ def split_settings(scenario):
     return constants, schedules
 
 
-def _variables(fmu_dir) -> dict:
-    """Instance -> {name: fmpy ModelVariable} of its FMU."""
+def _variables(fmus: dict) -> dict:
+    """Instance -> {name: fmpy ModelVariable} of its FMU (``fmus``: instance -> path)."""
     from fmpy import read_model_description
 
+    return {inst: {v.name: v for v in read_model_description(str(path)).modelVariables}
+            for inst, path in fmus.items()}
+
+
+def native_fmi3_fmus(fmu_dir) -> dict:
+    """Instance -> path of the native FMI 3.0 FMUs in ``fmu_dir`` (``MaglevPlantC3.fmu`` ...),
+    the FMUs of ``MaglevSystemC3.ssp``."""
     from system.wiring import fmu_paths
 
-    return {inst: {v.name: v for v in read_model_description(str(path)).modelVariables}
-            for inst, path in fmu_paths(fmu_dir).items()}
+    from .native import FMI3_SUFFIX
+
+    return {inst: p.with_name(f"{p.stem}{FMI3_SUFFIX}.fmu")
+            for inst, p in fmu_paths(fmu_dir, "native").items()}
 
 
 def _units_element(parent, tag_prefix: str, units) -> None:
@@ -204,16 +233,24 @@ def _units_element(parent, tag_prefix: str, units) -> None:
         ET.SubElement(unit, _q("ssc", "BaseUnit"), {k: str(v) for k, v in SI_UNITS[u].items()})
 
 
+#: SSP 1.0 type of each FMI 2.0 and FMI 3.0 variable type the FMUs use.
+SSP_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
+             "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
+
+
+def _ssp_type(var) -> str:
+    try:
+        return SSP_TYPES[var.type]
+    except KeyError:
+        raise ValueError(f"{var.name}: type {var.type} is not supported") from None
+
+
 def _type_element(parent, var, prefix="ssc", value=None) -> None:
     attrs = {} if value is None else {"value": value}
-    if var.type == "Real":
-        if var.unit:
-            attrs["unit"] = var.unit
-        ET.SubElement(parent, _q(prefix, "Real"), attrs)
-    elif var.type in ("Integer", "Boolean", "String"):
-        ET.SubElement(parent, _q(prefix, var.type), attrs)
-    else:
-        raise ValueError(f"{var.name}: type {var.type} is not supported")
+    typ = _ssp_type(var)
+    if typ == "Real" and var.unit:
+        attrs["unit"] = var.unit
+    ET.SubElement(parent, _q(prefix, typ), attrs)
 
 
 def parameter_set_xml(constants: dict, variables: dict, name: str, instance: str | None = None) -> bytes:
@@ -231,7 +268,7 @@ def parameter_set_xml(constants: dict, variables: dict, name: str, instance: str
         if instance is not None and inst != instance:
             continue
         p = ET.SubElement(params, _q("ssv", "Parameter"), name=full if instance is None else vname)
-        if var.type == "Real":
+        if _ssp_type(var) == "Real":
             _type_element(p, var, "ssv", repr(float(value)))
             if var.unit:
                 units.add(var.unit)
@@ -242,13 +279,17 @@ def parameter_set_xml(constants: dict, variables: dict, name: str, instance: str
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 
-def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario, native=()) -> bytes:
+def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario, native=(), fmus=None,
+            name=None) -> bytes:
     """SystemStructure.ssd of the closed loop made of the FMU set whose native instances are
-    ``native`` (``system.wiring.native_instances``; default none: the pythonfmu FMUs)."""
+    ``native`` (``system.wiring.native_instances``; default none: the pythonfmu FMUs), or of the
+    FMUs ``fmus`` (instance -> path) if given; ``name``: the system's (default
+    ``system_name(native)``)."""
     from system.wiring import CONNECTIONS, ORDER, fmu_paths
 
-    name = system_name(native)
-    sources = {inst: f"resources/{path.name}" for inst, path in fmu_paths(".", native).items()}
+    name = name or system_name(native)
+    sources = {inst: f"resources/{Path(path).name}"
+               for inst, path in (fmus or fmu_paths(".", native)).items()}
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=name,
                       generationTool="maglev-fmu build_fmu.ssp")
     system = ET.SubElement(root, _q("ssd", "System"), name=name,
@@ -296,44 +337,61 @@ def ssd_xml(variables: dict, constants: dict, schedules: dict, scenario, native=
         inst, _, vname = full.partition(".")
         ET.SubElement(connections, _q("ssd", "Connection"), startConnector=cname,
                       endElement=inst, endConnector=vname)
+    step = scenario.step if scenario.step is not None else float(
+        constants.get("controller.Ts", variables["controller"]["Ts"].start))
+    oms_annotation(system, step)
     _units_element(root, "ssd", units)
     de = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(float(scenario.start_time)),
                        stopTime=repr(float(scenario.stop_time)))
     ann = ET.SubElement(ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
                         type=ANNOTATION_TYPE)
-    step = scenario.step if scenario.step is not None else float(
-        constants.get("controller.Ts", variables["controller"]["Ts"].start))
     ET.SubElement(ann, f"{{{ANNOTATION_NS}}}Experiment", name=scenario.name, stepSize=repr(float(step)),
                   order=scenario.order,
-                  note="fixed-step master; the parameter set is made for this order "
-                       "(controller.delay_steps = 1 for Jacobi, 0 for Gauss-Seidel)")
+                  note="fixed-step master; the order fmpy.ssp steps in (the parameter set serves any "
+                       "order: controller.delay_steps is the controller's default, -1 = auto)")
     return ET.tostring(root, xml_declaration=True, encoding="UTF-8")
 
 
-def write_ssp(fmu_dir, out=None, scenario=None) -> Path:
+def oms_annotation(system, step: float) -> None:
+    """Append to the ``ssd:System`` element ``system`` OMSimulator's annotation: its fixed-step
+    (weakly coupled) master with the communication step ``step`` [s].
+
+    The SSP 1.0 schema puts ``ssd:Annotations`` last in a System; ``oms_importFile`` refuses a
+    system without ``oms:SimulationInformation`` ("[NewSystem] internal error").
+    """
+    anns = ET.SubElement(system, _q("ssd", "Annotations"))
+    ann = ET.SubElement(anns, _q("ssc", "Annotation"), type=OMS_ANNOTATION_TYPE)
+    info = ET.SubElement(ET.SubElement(ann, f"{{{OMS_NS}}}Annotations"), f"{{{OMS_NS}}}SimulationInformation")
+    ET.SubElement(info, f"{{{OMS_NS}}}FixedStepMaster", description="oms-ma", stepSize=repr(float(step)))
+
+
+def write_ssp(fmu_dir, out=None, scenario=None, fmus=None) -> Path:
     """Write ``MaglevSystem.ssp`` from the FMUs in ``fmu_dir``; returns its path.
 
     ``fmu_dir`` is a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet`` (e.g.
-    ``FmuSet(out, "native")``: the native FMUs, ``MaglevSystemC.ssp``, made from them).
-    ``out`` is the file (default: ``fmu_dir/<system_name>.ssp``), ``scenario``
-    the experiment whose settings are the defaults (default: ``experiment()``,
-    the demo experiment in Jacobi order).
+    ``FmuSet(out, "native")``: the native FMUs, ``MaglevSystemC.ssp``, made from them);
+    ``fmus`` (instance -> path), if given, are the FMUs instead (``native_fmi3_fmus``: the
+    FMI 3.0 ones, ``MaglevSystemC3.ssp``). ``out`` is the file (default:
+    ``fmu_dir/<system_name>.ssp``; the system is named after the file), ``scenario`` the
+    experiment whose settings are the defaults (default: ``experiment()``, the demo
+    experiment).
     """
     from system.wiring import fmu_paths
 
     scenario = scenario if scenario is not None else experiment()
     native = getattr(fmu_dir, "native", ())      # an FmuSet's selection; a folder: none
     out = Path(out) if out is not None else Path(fmu_dir) / f"{system_name(native)}.ssp"
-    variables = _variables(fmu_dir)
+    fmus = {inst: Path(p) for inst, p in (fmus or fmu_paths(fmu_dir)).items()}
+    variables = _variables(fmus)
     constants, schedules = split_settings(scenario)
-    ssd = ssd_xml(variables, constants, schedules, scenario, native)
+    ssd = ssd_xml(variables, constants, schedules, scenario, native, fmus=fmus, name=out.stem)
     tmp = out.with_suffix(".ssp.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)
         for inst in sorted({full.partition(".")[0] for full in constants}):
             z.writestr(ssv_resource(inst), parameter_set_xml(constants, variables,
                                                              f"{scenario.name}.{inst}", inst))
-        for path in fmu_paths(fmu_dir).values():
+        for path in fmus.values():
             z.write(path, f"resources/{path.name}")
     tmp.replace(out)
     return out

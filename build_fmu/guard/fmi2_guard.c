@@ -146,7 +146,9 @@ static int load_stock(void) {
         const char *why = dlerror();
         snprintf(stock_error, sizeof stock_error,
                  "cannot load pythonfmu's library %s: %s (a pythonfmu FMU runs in a Python "
-                 "process, or in a host started with LD_PRELOAD of the libpython it was built for)",
+                 "process, or in a host started with LD_PRELOAD of the libpython it was built for; "
+                 "the project's native FMUs, *C.fmu and the container MaglevClosedLoopC.fmu, need "
+                 "no Python)",
                  path, why ? why : "unknown error");
         return 0;
     }
@@ -265,6 +267,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     free(path);
     if (!load_stock()) {
         guard_log(g, fmi2Error, "fmi2Instantiate failed: %s", stock_error);
+        /* and on stderr: a host (or a container FMU in it, fmpy's aborts right after a failed
+           fmi2Instantiate of a component) may never show the logged message; without
+           libpython nothing else can tell the user why */
+        fprintf(stderr, "%s: fmi2Instantiate failed: %s\n", g->name, stock_error);
+        fflush(stderr);
         free(uri); free_guard(g);
         return NULL;
     }
