@@ -12,9 +12,8 @@ import os
 import numpy as np
 
 from build_fmu.ssp import experiment
-from system import scenarios
 from cosim.engine.master import simulate
-from maglev.timing import GAUSS_SEIDEL, JACOBI
+from maglev.timing import JACOBI
 from system.wiring import FmuSet
 
 #: Signals compared between the masters (all Real outputs that matter for the claim).
@@ -39,18 +38,17 @@ REL_TOL = 1e-9
 
 @functools.lru_cache(maxsize=None)
 def _run(fmu_dir: str, native: tuple, order: str, stop_time: float | None):
-    if order == JACOBI:
-        scenario = experiment()                    # delay_steps = 1
-    else:
-        scenario = dataclasses.replace(scenarios.DEMO(), order=GAUSS_SEIDEL)   # delay_steps = 0
+    # the SSP's and the container's defaults (delay_steps: the controller's default, auto)
+    scenario = experiment(order=order)
     if stop_time is not None:
         scenario = dataclasses.replace(scenario, stop_time=stop_time)
     return simulate(scenario, FmuSet(fmu_dir, native))
 
 
 def master_run(fmu_dir, order: str = JACOBI, stop_time: float | None = None):
-    """cosim.engine.master's run of the demo experiment (Jacobi: delay_steps = 1; Gauss-Seidel: 0)
-    on the FMUs in ``fmu_dir``: a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet``."""
+    """cosim.engine.master's run of the demo experiment in ``order`` with the controller's default
+    delay_steps (-1, auto), the defaults of the SSP and the container, on the FMUs in ``fmu_dir``:
+    a folder (the pythonfmu FMUs) or a ``system.wiring.FmuSet``."""
     return _run(os.fspath(fmu_dir), getattr(fmu_dir, "native", ()), order, stop_time)
 
 

@@ -1,0 +1,148 @@
+"""Outside co-simulation hosts: finding them, the environment they need, reading what they write.
+
+The hosts are OMSimulator (OpenModelica's FMI/SSP master: a Lua-scripted command line) and
+fmusim (the Modelica Association's reference importer), built from their public sources (see
+``../shared/tools/README.md`` in this project's CI); none is a Python package. They are found
+through environment variables, ``OMSIMULATOR`` and ``FMUSIM`` (the executables), which
+``.ci/run`` sets when ``../shared/tools/`` holds them.
+
+A host that is not a Python process runs the pythonfmu FMUs only with a shared libpython
+preloaded (``python_host_env``); the native FMUs need nothing. ``docs/hosts.md`` is the table of
+which host runs which FMU set, written from ``tests/test_omsimulator.py``, ``tests/test_fmusim.py``
+and ``tests/test_hosts.py``.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+
+#: Environment variable -> (what it names, how to get it).
+TOOLS = {
+    "OMSIMULATOR": ("OMSimulator's command line (bin/OMSimulator)",
+                    "built from github.com/OpenModelica/OMSimulator; .ci/run sets it from "
+                    "../shared/tools/omsimulator when present"),
+    "FMUSIM": ("fmusim (Reference-FMUs v0.0.39, the C one)",
+               "built from github.com/modelica/Reference-FMUs; .ci/run sets it from "
+               "../shared/tools/fmusim when present; it needs the Debian packages libminizip1 "
+               "and libsundials-cvode6"),
+}
+
+
+class HostMissing(RuntimeError):
+    """A host is not there (or cannot start): the message says what is missing."""
+
+
+def find_tool(var: str) -> Path:
+    """The executable named by the environment variable ``var`` (a key of ``TOOLS``), checked to
+    start; raises ``HostMissing`` saying what is missing otherwise."""
+    what, how = TOOLS[var]
+    value = os.environ.get(var)
+    if not value:
+        raise HostMissing(f"{what} not found: ${var} is not set ({how})")
+    path = Path(value)
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise HostMissing(f"{what} not found: ${var} = {value} is not an executable file ({how})")
+    probe = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=60)
+    if "error while loading shared libraries" in probe.stderr:
+        raise HostMissing(f"{what} at {path} cannot start: {probe.stderr.strip()} ({how})")
+    return path
+
+
+def libpython() -> Path:
+    """This Python's shared libpython (what a non-Python host preloads for a pythonfmu FMU)."""
+    name, libdir = sysconfig.get_config_var("INSTSONAME"), sysconfig.get_config_var("LIBDIR")
+    path = Path(libdir or "", name or "")
+    if not name or not name.startswith("libpython") or not path.exists():
+        raise HostMissing(f"this Python ({sys.executable}) has no shared libpython: it cannot serve "
+                          "a host that is not a Python process")
+    return path
+
+
+def python_host_env(base=None) -> dict:
+    """The environment in which a host that is not a Python process runs the pythonfmu FMUs.
+
+    LD_PRELOAD = this Python's libpython (pythonfmu's library calls into it without linking it),
+    PYTHONHOME = its installation (the embedded interpreter finds its standard library there),
+    PYTHONPATH = where numpy and scipy are. ``base``: the environment to extend (default: a PATH).
+    """
+    import numpy
+    import scipy
+
+    env = dict(base) if base is not None else {"PATH": "/usr/bin:/bin"}
+    env["LD_PRELOAD"] = str(libpython())
+    env["PYTHONHOME"] = sys.base_prefix
+    env["PYTHONPATH"] = os.pathsep.join(sorted({str(Path(m.__file__).parent.parent)
+                                                for m in (numpy, scipy)}))
+    return env
+
+
+def run(cmd, cwd, env=None, timeout=600) -> subprocess.CompletedProcess:
+    """Run a host's command line; returns the completed process (text output)."""
+    env = env if env is not None else {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    return subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def exit_signal(returncode: int) -> int:
+    """The signal that ended a process (0: none): a negative return code, or 128 + n from a shell."""
+    if returncode < 0:
+        return -returncode
+    return returncode - 128 if returncode > 128 else 0
+
+
+def read_oms_mat(path) -> dict:
+    """OMSimulator's result file (OpenModelica's MAT v4 trajectory format) as {name: array}.
+
+    The weakly coupled master writes two rows per communication point (the outputs after the
+    step, then the inputs after the exchange), and the stop time once more; the last row of each
+    time is kept, so the arrays hold one value per communication point. Parameters (``data_1``) come out constant.
+    """
+    from scipy.io import loadmat
+
+    m = loadmat(str(path), chars_as_strings=False)
+    chars = m["name"]
+    names = ["".join(chars[:, j]).rstrip("\x00 ") for j in range(chars.shape[1])]
+    info = m["dataInfo"]
+    data1, data2 = m["data_1"], m["data_2"]
+    time = data2[0]
+    # rows of one communication point: equal times, or (at the stop time, which OMSimulator
+    # writes once more) times a rounding apart
+    keep = np.r_[np.diff(time) > 1e-9 * max(float(np.max(np.abs(time))), 1.0), True]
+    out = {}
+    for j, name in enumerate(names):
+        matrix, index = int(info[0, j]), int(info[1, j])
+        if matrix == 1:
+            out[name] = np.full(int(keep.sum()), np.sign(index) * data1[abs(index) - 1, 0])
+        else:
+            out[name] = (np.sign(index) * data2[abs(index) - 1])[keep]
+    return out
+
+
+def read_csv(path):
+    """fmusim's result file as a structured array (names as written: ``plant.z`` ...)."""
+    return np.genfromtxt(str(path), delimiter=",", names=True, deletechars="", dtype=float,
+                         ndmin=1)
+
+
+def write_input_csv(path, columns: dict) -> Path:
+    """An input file for fmusim: ``columns`` = {"time": times, name: values, ...}."""
+    names = list(columns)
+    rows = np.column_stack([np.asarray(columns[n], float) for n in names])
+    with open(path, "w") as f:
+        f.write(",".join(f'"{n}"' for n in names) + "\n")
+        for row in rows:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    return Path(path)
+
+
+def copy_fmus(paths, where) -> list[Path]:
+    """Copy FMUs into ``where`` (a host's working folder); returns the copies."""
+    where = Path(where)
+    where.mkdir(parents=True, exist_ok=True)
+    return [Path(shutil.copy2(p, where / Path(p).name)) for p in paths]
