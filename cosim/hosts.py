@@ -130,17 +130,6 @@ def read_csv(path):
                          ndmin=1)
 
 
-def write_input_csv(path, columns: dict) -> Path:
-    """An input file for fmusim: ``columns`` = {"time": times, name: values, ...}."""
-    names = list(columns)
-    rows = np.column_stack([np.asarray(columns[n], float) for n in names])
-    with open(path, "w") as f:
-        f.write(",".join(f'"{n}"' for n in names) + "\n")
-        for row in rows:
-            f.write(",".join(repr(float(v)) for v in row) + "\n")
-    return Path(path)
-
-
 def copy_fmus(paths, where) -> list[Path]:
     """Copy FMUs into ``where`` (a host's working folder); returns the copies."""
     where = Path(where)
