@@ -2,9 +2,11 @@
 fmpy.simulate_fmu to the result of the project's master.
 
 The container steps its components Jacobi-like (all doStep with the inputs of the last
-exchange, then every connection copied), so its default is controller.delay_steps = 1 and the
-reference is cosim.engine.master in Jacobi order with delay_steps = 1: they agree to the bit. How far
-that is from the Gauss-Seidel run (delay_steps = 0, the voltages act without delay) is measured
+exchange, then every connection copied); its controller.delay_steps is the controller's
+default, -1 (auto), which finds the one-sample delay from the measurements, so the same
+defaults serve a Gauss-Seidel host (tests/test_ssp.py runs them in both orders). The
+reference is cosim.engine.master in Jacobi order with the same defaults: they agree to the
+bit. How far that is from the Gauss-Seidel run (the voltages act without delay) is measured
 and bounded too.
 """
 from __future__ import annotations
@@ -81,9 +83,10 @@ def test_container_model_description(container, fmu_set):
             else:
                 want = constants.get(full, v.start)
                 assert float(cv.start) == float(want), full
-    # the demo experiment's settings are the defaults, made for Jacobi stepping
+    # the demo experiment's settings are the defaults; delay_steps is auto, for any order
     assert variables["controller.mode"].start == str(scenarios.SEMI_ZERO_POWER)
-    assert variables["controller.delay_steps"].start == "1"
+    assert variables["controller.delay_steps"].start == "-1"
+    assert "controller.delay_steps" not in constants
     demo = scenarios.DEMO()
     assert float(md.defaultExperiment.stopTime) == demo.stop_time
     assert float(md.defaultExperiment.stepSize) == 1e-3
@@ -117,15 +120,16 @@ def test_container_matches_the_jacobi_master(container_run, fmu_set):
 
 @pytest.mark.slow
 def test_container_against_the_gauss_seidel_master(container_run, fmu_set, capsys):
-    """One sample of computational delay, designed for (delay_steps = 1), against none: the
-    transient after the 20 N step differs by about 0.1 mm (measured 0.08 to 0.1 mm as the
-    controller evolved; a Jacobi run with delay_steps = 0 differs by 0.78 mm), the end state
-    not at all."""
+    """One sample of computational delay (Jacobi; the auto delay finds it and designs for it)
+    against none (Gauss-Seidel): the transient after the 20 N step differs by a fraction of a
+    millimetre (measured 0.037 mm; 0.08 to 0.1 mm when the files set delay_steps = 1; a Jacobi
+    run with an explicit delay_steps = 0 differs by 0.78 mm),
+    the end state not at all."""
     gs = master_run(fmu_set, GAUSS_SEIDEL).data
     ref = _aligned(container_run, gs)
     d = max_differences(container_run, ref, ("plant.z", "plant.i1", "controller.Fd_hat", "controller.e1"))
     with capsys.disabled():
-        print("\ncontainer (Jacobi, delay_steps 1) vs Gauss-Seidel master (delay_steps 0): "
+        print("\ncontainer (Jacobi, delay_steps auto) vs Gauss-Seidel master (auto): "
               + ", ".join(f"max |d {n}| = {v:.3g}" for n, (v, _) in d.items()))
     assert 1e-6 < d["plant.z"][0] < 0.25e-3         # differs, by a fraction of a millimetre
     assert d["plant.i1"][0] < 1.0                   # A, during the transient

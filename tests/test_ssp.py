@@ -6,7 +6,8 @@ What fmpy.ssp (0.3.32) honours is checked here, not assumed:
 - it ignores the file's parameter bindings and applies only its parameter_set argument;
 - start values baked into a copy's modelDescription.xml do nothing (pythonfmu takes them from
   the Python slave), so the parameter set is the only way in;
-- it steps Jacobi (the controller needs delay_steps = 1) and its rows are shifted: time = the
+- it steps Jacobi (the controller's voltages act one sample late: its default delay_steps,
+  -1 = auto, finds that, so the file's settings leave it) and its rows are shifted: time = the
   start of the step, values = its end;
 - it starts every connector at 0: the controller's first sample is gaps = 0 (the magnet
   touching the track) and currents = 0; the controller takes that for no measurement and
@@ -32,10 +33,11 @@ from build_fmu.ssp import SSP_NAME, experiment, split_settings, ssv_resource
 from system import scenarios
 from maglev.magnet import zero_power_gap
 from maglev.parameters import G, MagnetParameters
-from maglev.timing import JACOBI
+from maglev.timing import GAUSS_SEIDEL, JACOBI
 from build_fmu.native import find_compiler
 from system.wiring import CONNECTIONS, NATIVE_SUFFIX, ORDER, FmuSet, fmu_paths
 from system_runs import assert_same, master_run
+from host_table import check
 
 
 @pytest.fixture(scope="module", params=["pythonfmu", "native"])
@@ -102,9 +104,8 @@ def test_parameter_bindings_are_the_demo_experiment(ssp_path):
             values.update({f"{element.name}.{p.name}": (p.type, p.value) for p in pset.parameters})
     expected, schedules = split_settings(experiment())
     assert not schedules
-    # the demo's own settings, plus delay_steps = 1 for fmpy.ssp's Jacobi stepping
-    assert set(expected) == set(demo.parameters) | set(demo.inputs) | {"controller.delay_steps"}
-    assert expected["controller.delay_steps"] == 1
+    # the demo's own settings and nothing else: delay_steps stays the controller's default (auto)
+    assert set(expected) == set(demo.parameters) | set(demo.inputs)
     for name, value in expected.items():
         typ, text = values[name]
         assert (float(text) if typ == "Real" else int(text)) == value, name
@@ -167,8 +168,8 @@ def test_start_values_baked_into_model_description_do_nothing(fmu_dir, tmp_path)
 @pytest.mark.slow
 def test_simulate_ssp_matches_the_master(ssp_path, fmu_set):
     """The whole demo experiment: fmpy.ssp (parameter set, step and stop time from the file,
-    connectors primed) against cosim.engine.master on the same FMU set in Jacobi order with
-    delay_steps = 1."""
+    connectors primed) against cosim.engine.master on the same FMU set in Jacobi order, the
+    controller's delay_steps at its default (auto) in both."""
     res = ssp.simulate(ssp_path)
     ref = master_run(fmu_set, JACOBI).data
     h = ssp.default_experiment(ssp_path)["stepSize"]
@@ -215,3 +216,51 @@ def test_time_varying_inputs_become_system_input_connectors(fmu_dir, tmp_path):
     res = ssp.simulate(path, stop_time=0.005, input=inputs)
     assert np.allclose(res["controller_z_ref"], 5e-3) and np.allclose(res["controller.z_ref"], 5e-3)
     assert not res["plant.contact"].any()
+
+
+def _levitates(data):
+    """No contact; at the end the gap at the zero-power gap for m g + 20 N, the current gone."""
+    P, F = MagnetParameters(), scenarios.DEMO().parameters["disturbance.F_step"]
+    assert not data["plant.contact"].any()
+    assert abs(data["plant.z"][-1] - zero_power_gap(P, P.m * G + F)) < 0.02e-3
+    assert max(abs(data[f"plant.i{k}"][-1]) for k in range(1, 5)) < 0.05
+    return float(data["plant.z"][-1])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("order", [GAUSS_SEIDEL, JACOBI])
+def test_the_files_settings_levitate_under_either_master_order(ssp_path, fmu_set, order):
+    """The SSP's settings (and the container's: tests/test_container.py checks they are the
+    same) in the master stepping Gauss-Seidel and Jacobi: both levitate, because they leave
+    delay_steps at the controller's default, auto. fmpy.ssp, fmpy's container, libcosim and
+    OMSimulator step Jacobi; the master and fmucontainer's -sequential container step
+    Gauss-Seidel."""
+    from fmpy.ssp.ssd import read_ssd
+
+    ssd = read_ssd(str(ssp_path), validate=True)
+    settings = {f"{e.name}.{p.name}": float(p.value) for e in ssd.system.elements
+                for b in e.parameterBindings for ps in b.parameterValues for p in ps.parameters}
+    assert "controller.delay_steps" not in settings
+    assert settings == {k: float(v) for k, v in split_settings(experiment())[0].items()}
+    z = _levitates(master_run(fmu_set, order).data)
+    check(f"master/{ssp_path.stem}-{order}", "levitates", gap=z)
+
+
+@pytest.mark.parametrize("order", [GAUSS_SEIDEL, JACOBI])
+def test_the_old_setting_delay_steps_1_loses_the_magnet_under_gauss_seidel(fmu_set, order):
+    """What the files shipped before: delay_steps = 1 is a design for Jacobi only; under
+    Gauss-Seidel the magnet is lost within 0.1 s (it hits the track or the current runs away),
+    under Jacobi it levitates."""
+    import dataclasses
+
+    from cosim.engine.master import simulate
+
+    sc = experiment(order=order)
+    sc = dataclasses.replace(sc, stop_time=0.3, parameters={**sc.parameters, "controller.delay_steps": 1})
+    data = simulate(sc, fmu_set).data
+    lost = data["plant.contact"].any() or np.abs(data["plant.z"] - 5.49e-3).max() > 0.5e-3
+    if order == GAUSS_SEIDEL:
+        first = np.argmax((data["plant.contact"] > 0) | (np.abs(data["plant.z"] - 5.49e-3) > 0.5e-3))
+        assert lost and data["time"][first] < 0.1, "delay_steps = 1 under Gauss-Seidel held the magnet"
+    else:
+        assert not lost
