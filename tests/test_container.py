@@ -27,6 +27,11 @@ from maglev.parameters import G, MagnetParameters
 from maglev.timing import GAUSS_SEIDEL, JACOBI
 from system.wiring import CONNECTIONS, ORDER, FmuSet, fmu_paths
 from system_runs import assert_same, master_run, max_differences
+from host_table import check
+
+
+def fmu_set_name(fmu_set) -> str:
+    return model_name(fmu_set.native)
 
 
 @pytest.fixture(scope="module", params=["pythonfmu", "native"])
@@ -116,6 +121,7 @@ def test_container_matches_the_jacobi_master(container_run, fmu_set):
     assert not container_run["plant.contact"].any()
     P, F = MagnetParameters(), scenarios.DEMO().parameters["disturbance.F_step"]
     assert abs(container_run["plant.z"][-1] - zero_power_gap(P, P.m * G + F)) < 0.02e-3
+    check(f"fmpy/{fmu_set_name(fmu_set)}", "levitates", gap=float(container_run["plant.z"][-1]))
 
 
 @pytest.mark.slow

@@ -3,7 +3,7 @@
 - libcosim co-simulates the three FMUs (connected here through its API) and the SSP file (its own
   loader, the parameter bindings per component) and matches cosim.engine.master in the same
   order: libcosim's fixed-step algorithm is Jacobi (every slave steps, then the connections are
-  transferred), so the reference is the master's Jacobi run with controller.delay_steps = 1.
+  transferred), so the reference is the master's Jacobi run (delay_steps: auto in both).
   Equal to the bit is what is measured (system_runs.REL_TOL is the tolerance).
 - ``fmutool -check`` (fmu-manipulation-toolbox) passes every FMU the build writes, the container
   FMU included; its ``fmucontainer`` reads the SSP file and makes an FMU that passes the check too.
@@ -29,10 +29,11 @@ from fmpy import read_model_description
 
 from build_fmu.container import model_name
 from build_fmu.native import FMI3_SUFFIX, find_compiler
-from build_fmu.ssp import SSP_NAME, experiment, split_settings, system_name
+from build_fmu.ssp import SYSTEM_FMI3_NAME, SYSTEM_NAME, experiment, split_settings, system_name
 from maglev.timing import JACOBI
 from system.wiring import COMPONENTS, CONNECTIONS, NATIVE_SUFFIX, FmuSet, fmu_paths
 from system_runs import SIGNALS, assert_same, master_run
+from host_table import check
 
 ROOT = Path(__file__).resolve().parent.parent
 STOP = 1.0          # s: the demo experiment's first second (settling, the 20 N step at 0.1 s ...)
@@ -121,8 +122,9 @@ def _libcosim(fmu_dir, tmp_path, ssp: bool):
 @pytest.mark.parametrize("ssp", [False, True], ids=["three FMUs", "SSP file"])
 @pytest.mark.parametrize("kind", ["pythonfmu", "native"])
 def test_libcosim_matches_the_master_in_jacobi_order(fmu_dir, tmp_path, ssp, kind):
-    """libcosim (Jacobi) and cosim.engine.master (Jacobi, delay_steps = 1): the same run, for
-    the pythonfmu set (MaglevSystem.ssp) and the native one (MaglevSystemC.ssp).
+    """libcosim (Jacobi) and cosim.engine.master (Jacobi), the controller's delay_steps at its
+    default (auto) in both: the same run, for the pythonfmu set (MaglevSystem.ssp) and the
+    native one (MaglevSystemC.ssp)
 
     libcosim's row k is the state after step k, the master's row k + 1. From the SSP file the
     settings come from the per-component parameter bindings, which libcosim reads (bound at the
@@ -132,13 +134,15 @@ def test_libcosim_matches_the_master_in_jacobi_order(fmu_dir, tmp_path, ssp, kin
         pytest.skip("no C compiler: no native FMUs")
     fmu_set = FmuSet(fmu_dir, kind)
     got = _libcosim(fmu_set, tmp_path, ssp)
-    ref = master_run(fmu_set, JACOBI, stop_time=STOP).data
     n = len(got["time"])
+    ref = master_run(fmu_set, JACOBI).data[:n + 1]      # the whole demo's run, shared with other tests
     assert n == round(STOP / 1e-3) and len(ref) == n + 1
     assert np.allclose(got["time"], ref["time"][1:], rtol=0, atol=1e-12)
     assert_same(got, ref[1:])
     assert np.array_equal(got["plant.contact"], ref["plant.contact"][1:])
     assert not got["plant.contact"].any()
+    if ssp:
+        check(f"libcosim/{system_name(fmu_set.native)}", "runs")
 
 
 # --- fmu-manipulation-toolbox ------------------------------------------------------------------
@@ -179,22 +183,77 @@ def test_fmutool_check_passes_every_fmu_the_build_writes(fmu_dir, toolbox, name)
     assert "ERROR" not in out and "WARNING" not in out, out
 
 
-def test_fmucontainer_reads_the_ssp_into_an_fmu_that_passes_the_check(fmu_dir, toolbox, tmp_path):
-    """fmucontainer (its SSP reader is 'alpha') makes a container of the SSP's three FMUs and
-    connections; that FMU passes ``fmutool -check``. The reader takes no parameter bindings and
-    reports the two inputs that the SSP sets through them (controller.z_ref, controller.mode) as
-    not connected - the only errors it reports. It would take them from system connectors, but a
-    connection from a system connector stops libcosim's SSP loader (build_fmu/ssp.py says what
-    each host reads), so the SSP keeps the bindings and these two errors stay."""
-    shutil.copy2(fmu_dir / SSP_NAME, tmp_path / SSP_NAME)
+#: The SSPs the build writes: (kind of FMU set, file stem).
+SSPS = {"pythonfmu": SYSTEM_NAME, "native": system_name("native"), "native3": SYSTEM_FMI3_NAME}
+
+
+def _ssp_of(fmu_dir, kind) -> Path:
+    if kind != "pythonfmu" and find_compiler() is None:
+        pytest.skip("no C compiler: no native FMUs")
+    return fmu_dir / f"{SSPS[kind]}.ssp"
+
+
+@pytest.mark.parametrize("kind", list(SSPS))
+def test_fmucontainer_reads_each_ssp_into_an_fmu_that_runs(fmu_dir, toolbox, tmp_path, kind):
+    """fmucontainer (its SSP reader is 'alpha') makes a container of each SSP's three FMUs and
+    connections, the annotations (OMSimulator's, this project's) skipped; that FMU passes
+    ``fmutool -check`` and runs in fmpy. The reader takes no parameter binding, exposes no
+    parameter or unconnected input of the FMUs (for an SSP it switches auto_input,
+    auto_output and auto_parameter off) and ignores ``-sequential`` (always its parallel,
+    Jacobi-like mode), so no host can give the container the file's settings: it reports the two
+    inputs the bindings set (controller.z_ref, controller.mode) as not connected - the only
+    errors it reports - and runs the FMUs' defaults, gap-length control at 5.49 mm with no
+    disturbance: the magnet holds its gap. (It would take those inputs from system
+    connectors, but a connection from a system connector stops libcosim's SSP loader:
+    build_fmu/ssp.py says what each host reads.)"""
+    from fmpy import simulate_fmu
+
+    src = _ssp_of(fmu_dir, kind)
+    shutil.copy2(src, tmp_path / src.name)
     exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
-    proc = subprocess.run([exe, "-container", f"{SSP_NAME}:0.001", "-fmu-directory", str(tmp_path)],
+    proc = subprocess.run([exe, "-container", f"{src.name}:0.001", "-fmu-directory", str(tmp_path)],
                           cwd=tmp_path, capture_output=True, text=True, timeout=600)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     errors = [line for line in out.splitlines() if line.startswith("ERROR")]
-    assert sorted(errors) == ["ERROR    | Input 'Port MaglevController.fmu/mode' is not connected",
-                              "ERROR    | Input 'Port MaglevController.fmu/z_ref' is not connected"], out
-    built = tmp_path / "MaglevSystem.fmu"
-    check = _fmutool(built)
-    assert check.returncode == 0 and "No semantic error" in check.stdout + check.stderr, check.stdout
+    controller = fmu_paths(FmuSet(fmu_dir, "native" if kind != "pythonfmu" else ()))["controller"].stem
+    controller += FMI3_SUFFIX if kind == "native3" else ""
+    assert sorted(errors) == [f"ERROR    | Input 'Port {controller}.fmu/mode' is not connected",
+                              f"ERROR    | Input 'Port {controller}.fmu/z_ref' is not connected"], out
+    built = tmp_path / f"{src.stem}.fmu"
+    check_proc = _fmutool(built)
+    assert check_proc.returncode == 0 and "No semantic error" in check_proc.stdout + check_proc.stderr, \
+        check_proc.stdout
+    plant = controller.replace("MaglevController", "MaglevPlant").lower()
+    names = [f"{plant}.gap{k}" for k in range(1, 5)] + [f"{controller.lower()}.e{k}" for k in range(1, 5)]
+    res = simulate_fmu(str(built), stop_time=0.3, output_interval=1e-3, output=names)
+    assert len(res) == 301
+    for k in range(1, 5):
+        assert np.abs(res[f"{plant}.gap{k}"] - 5.49e-3).max() < 1e-6
+        assert np.abs(res[f"{controller.lower()}.e{k}"]).max() < 1e-3
+    check(f"fmucontainer/{src.stem}", "runs")
+
+
+def test_libcosim_and_the_fmi3_ssp(fmu_dir):
+    """libcosim (libcosimpy 0.0.6) supports FMI 1.0 and 2.0 only: an FMI 3.0 FMU crashes it with
+    a segmentation fault and no message (measured), so MaglevSystemC3.ssp is not run there."""
+    _ssp_of(fmu_dir, "native3")
+    pytest.skip("libcosim supports FMI 1.0 and 2.0 only (an FMI 3.0 FMU segfaults it): "
+                "MaglevSystemC3.ssp is not run in libcosim; docs/hosts.md says so")
+
+
+def test_fmpy_ssp_reads_the_fmi3_ssp_but_simulates_fmi2_only(fmu_dir):
+    """fmpy 0.3.32's ``read_ssd(validate=True)`` accepts MaglevSystemC3.ssp (the annotations are
+    valid SSP 1.0), but ``simulate_ssp`` loads every FMU that is not FMI 1.0 as FMI 2.0
+    (``fmpy/ssp/simulation.py``: FMU2Slave) and so looks for the FMI 3.0 FMUs' binaries under the
+    FMI 2.0 platform name: it refuses the file. Should fmpy learn FMI 3.0 here, this test fails
+    and docs/hosts.md's row must say so."""
+    from fmpy.ssp.ssd import read_ssd
+
+    from build_fmu import ssp
+
+    path = _ssp_of(fmu_dir, "native3")
+    assert read_ssd(str(path), validate=True).system.name == SYSTEM_FMI3_NAME
+    with pytest.raises(Exception, match=r"Cannot find shared library .*/binaries/linux64/\w+C3\.so"):
+        ssp.simulate(path, stop_time=0.01)
+    check(f"fmpy.ssp/{SYSTEM_FMI3_NAME}", "not supported")

@@ -183,6 +183,7 @@ def test_simulate_ssp_matches_the_master(ssp_path, fmu_set):
     P, F = MagnetParameters(), scenarios.DEMO().parameters["disturbance.F_step"]
     assert abs(res["plant.z"][-1] - zero_power_gap(P, P.m * G + F)) < 0.02e-3
     assert max(abs(res[f"plant.i{k}"][-1]) for k in range(1, 5)) < 0.05
+    check(f"fmpy.ssp/{ssp_path.stem}", "levitates", gap=float(res["plant.z"][-1]))
 
 
 def test_fmpy_zero_start_is_waited_out_by_the_controller(ssp_path):
