@@ -170,7 +170,12 @@ def notes_html(scenario, fmu_dir=None) -> str:
     inside = [paths[inst].stem for inst in ORDER]
     native = getattr(fmu_dir, "native", ())
     kinds = ("The nested FMUs are pythonfmu FMUs, so the host requirements above apply to the "
-             "container too." if not native else
+             "container too. In a host that is not a Python process and has no libpython "
+             "preloaded, a nested FMU cannot instantiate and fmpy's container runtime then aborts "
+             "the process (a panic: not yet implemented), right after the FMU's message naming "
+             "the cause on stderr; there, use " + html.escape(model_name("native")) + ".fmu, the "
+             "same closed loop of the native FMUs, which needs no Python (docs/hosts.md)."
+             if not native else
              "The nested FMUs " + ", ".join(html.escape(paths[i].stem) for i in ORDER if i in native) +
              " are native C FMUs with a linux64 binary: they need no Python (the pythonfmu "
              "requirements above apply only to a pythonfmu FMU inside, if any); on another "

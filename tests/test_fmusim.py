@@ -14,7 +14,7 @@ and the containers.
   stderr before it: the guard prints it there as well as to the logger, because the container
   never passes the logged message on before it aborts. With LD_PRELOAD, PYTHONHOME and
   PYTHONPATH it runs and equals the master; the process may then crash at exit (pythonfmu
-  0.7.0: measured 6 of 20 runs, ``scripts/exit_crash_rate.py``), after its result is written.
+  0.7.0: measured 13 of 40 runs, ``scripts/exit_crash_rate.py``), after its result is written.
 
 Without ``$FMUSIM`` (or its runtime libraries, Debian's libminizip1 and libsundials-cvode6)
 these tests skip, saying which.
