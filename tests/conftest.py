@@ -27,6 +27,27 @@ def fmu_dir(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def native(fmu_dir) -> Path:
+    """The FMU folder, where the native FMUs are built (skips without a C compiler)."""
+    from build_fmu.native import find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler: no native FMUs")
+    return fmu_dir
+
+
+def host_tool(var: str) -> Path:
+    """The outside host named by the environment variable ``var`` (``cosim.hosts.TOOLS``), or a
+    skip that says what is missing."""
+    from cosim import hosts
+
+    try:
+        return hosts.find_tool(var)
+    except hosts.HostMissing as err:
+        pytest.skip(str(err))
+
+
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     """End the session without the interpreter's exit handlers (see cosim.engine.fmu.exit_process):

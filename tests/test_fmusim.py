@@ -26,13 +26,14 @@ import pytest
 from fmpy import simulate_fmu
 
 from build_fmu.container import model_name
-from build_fmu.native import FMI3_SUFFIX, find_compiler
+from build_fmu.native import FMI3_SUFFIX
 from cosim import hosts
 from maglev.magnet import zero_power_gap
 from maglev.parameters import G, MagnetParameters
 from maglev.timing import JACOBI
 from system.wiring import NATIVE_SUFFIX, FmuSet
 from host_table import check
+from conftest import host_tool
 from system_runs import SIGNALS, assert_same, master_run
 
 STOP, H = 0.05, 1e-3
@@ -50,17 +51,7 @@ ALONE = {
 
 @pytest.fixture(scope="module")
 def fmusim():
-    try:
-        return hosts.find_tool("FMUSIM")
-    except hosts.HostMissing as err:
-        pytest.skip(str(err))
-
-
-@pytest.fixture(scope="module")
-def native(fmu_dir):
-    if find_compiler() is None:
-        pytest.skip("no C compiler: no native FMUs")
-    return fmu_dir
+    return host_tool("FMUSIM")
 
 
 def _fmusim(fmusim, fmu, cwd, outputs, stop=None, start=None, env=None, exit_crash_allowed=False):

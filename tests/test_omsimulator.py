@@ -43,6 +43,7 @@ from maglev.timing import JACOBI
 from system import scenarios
 from system.wiring import COMPONENTS, CONNECTIONS, NATIVE_SUFFIX, FmuSet
 from host_table import check
+from conftest import host_tool
 from system_runs import SIGNALS, assert_same, master_run
 
 LOOSE_LUA = """
@@ -83,17 +84,7 @@ print("run done")
 
 @pytest.fixture(scope="module")
 def omsimulator():
-    try:
-        return hosts.find_tool("OMSIMULATOR")
-    except hosts.HostMissing as err:
-        pytest.skip(str(err))
-
-
-@pytest.fixture(scope="module")
-def native(fmu_dir):
-    if find_compiler() is None:
-        pytest.skip("no C compiler: no native FMUs")
-    return fmu_dir
+    return host_tool("OMSIMULATOR")
 
 
 def _run(omsimulator, script: str, cwd, env=None, exit_crash_allowed=False):
