@@ -1,7 +1,7 @@
 """Put the FMI guard (``build_fmu/guard/fmi2_guard.c``) in front of pythonfmu's binary in an FMU.
 
 Why. pythonfmu 0.7.0's export library (the C++ layer every pythonfmu FMU
-ships as ``binaries/<platform>/<model>.so``) is where five of the host-facing
+ships as ``binaries/<platform>/<model>.so``) is where six of the host-facing
 faults live, measured here:
 
 - its logger drops every message, errors included, when the host
@@ -16,7 +16,9 @@ faults live, measured here:
   GetString also hands a NULL string on);
 - the GUID and the FMU type given to ``fmi2Instantiate`` are not checked;
 - the resource URI is used as written after ``file://``: percent-encoded
-  (a folder ``Modèle``), it names no folder, and the library crashes.
+  (a folder ``Modèle``), it names no folder, and the library crashes;
+- in a host that is not a Python process and has not preloaded libpython it cannot
+  even be loaded (undefined Python symbols).
 
 How. The sdist of pythonfmu 0.7.0 on PyPI carries only the built libraries
 (``pip download --no-binary :all: pythonfmu==0.7.0``: no C++ source), so the
@@ -27,7 +29,10 @@ as the FMU's library; pythonfmu's library goes beside it as
 ``<model>_pythonfmu.so`` and gets every call the guard lets through. The
 guard always instantiates it with logging on and forwards errors whatever
 the host's setting; turns a call during which the slave logged an error
-into fmi2Error; refuses wrong value references and types, a wrong GUID and
+into fmi2Error; when pythonfmu's library cannot be loaded (no libpython),
+fails fmi2Instantiate with the loader's message, logged and printed on
+stderr (fmpy's container FMU aborts the host before it passes a logged
+message on: docs/hosts.md); refuses wrong value references and types, a wrong GUID and
 a bad resource location with fmi2Error and a message; decodes the resource
 URI. The slave's Python code decides what is an error (``fmu_src/fmi_slave``);
 the guard only carries its status to the host.

@@ -25,7 +25,9 @@
  *    and the stock library crashes: decoded here (RFC 3986 percent-encoding, file:/,
  *    file:/// and file://localhost/ forms), checked, and passed on as a plain path;
  *  - a host without the Python library cannot load the stock binary: this front
- *    loads without it and fmi2Instantiate fails with the loader's message.
+ *    loads without it and fmi2Instantiate fails with the loader's message, logged and
+ *    printed on stderr (fmpy's container FMU aborts the host as soon as a component's
+ *    fmi2Instantiate fails, before any logged message is passed on).
  *
  * Build (build_fmu.guard): cc -shared -fPIC -O2 -DGUARD_CONFIG='"config.h"' ... -ldl,
  * where config.h defines GUARD_GUID, GUARD_STOCK (file name of the stock library)
