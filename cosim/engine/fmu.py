@@ -27,8 +27,10 @@ def exit_process(code: int = 0) -> None:
 
     pythonfmu 0.7.0's library registers a destructor that runs at process
     exit and reads memory that is already freed (valgrind shows it for every
-    host); about one process in twenty that has loaded one of its FMUs then
-    aborts after all its work is done ("corrupted double-linked list"). The
+    host); a process that has loaded one of its FMUs then may crash after all its
+    work is done ("corrupted double-linked list", SIGABRT or SIGSEGV): measured 1 of
+    60 Python processes, 13 of 40 fmusim runs with LD_PRELOAD of libpython
+    (scripts/exit_crash_rate.py, docs/hosts.md). The
     command-line entry points and the test session end through here, after
     flushing their output, so their exit status is the one they meant.
     """
