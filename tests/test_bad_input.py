@@ -357,7 +357,7 @@ if __name__ == "__main__":  # pragma: no cover
     sys.path.insert(0, str(ROOT))
     _child(sys.argv[1])
     # all the work is done and printed: leave without pythonfmu 0.7.0's exit-time destructor,
-    # which aborts about one process in twenty (cosim.engine.fmu.exit_process); a crash during the
+    # which crashes some processes at exit (cosim.engine.fmu.exit_process); a crash during the
     # cases still shows as a non-zero status and a missing record
     from cosim.engine.fmu import exit_process
     exit_process(0)
