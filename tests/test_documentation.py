@@ -110,3 +110,18 @@ def assert_allowed_agrees_with_min_max(what, allowed, v):
         else:
             assert declared is not None and float(declared) == bound, \
                 f"{what}: min/max {declared} but allowed {allowed!r}"
+
+
+def test_the_host_page_has_one_row_per_key_each_with_a_status():
+    """docs/hosts.md: the rows the host tests check (tests/host_table.py) are unique and each
+    starts its result with one of the statuses."""
+    from host_table import PAGE, STATUSES, rows
+
+    lines = [line for line in PAGE.read_text().splitlines() if line.startswith("| `")]
+    table = rows()
+    assert len(table) == len(lines) > 20
+    for key, row in table.items():
+        cells = [c.strip() for c in row.split("|")]
+        assert len(cells) == 4, key                 # host, set, settings, result
+        said = re.findall(r"\*\*([a-z ]+)\*\*", cells[-1])
+        assert said and said[0] in STATUSES, key
