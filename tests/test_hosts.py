@@ -33,10 +33,12 @@ from build_fmu.ssp import SYSTEM_FMI3_NAME, SYSTEM_NAME, experiment, split_setti
 from maglev.timing import JACOBI
 from system.wiring import COMPONENTS, CONNECTIONS, NATIVE_SUFFIX, FmuSet, fmu_paths
 from system_runs import SIGNALS, assert_same, master_run
+from maglev.magnet import zero_power_gap
+from maglev.parameters import G, MagnetParameters
 from host_table import check
 
 ROOT = Path(__file__).resolve().parent.parent
-STOP = 1.0          # s: the demo experiment's first second (settling, the 20 N step at 0.1 s ...)
+STOP = 1.0          # s: the demo experiment's first second, for the three FMUs wired through the API
 
 pytest.importorskip("libcosimpy", reason="libcosimpy (pip install -e '.[test]')")
 
@@ -93,7 +95,7 @@ LIBCOSIM_CHILD = textwrap.dedent('''
 ''')
 
 
-def _libcosim(fmu_dir, tmp_path, ssp: bool):
+def _libcosim(fmu_dir, tmp_path, ssp: bool, stop: float = STOP):
     """libcosim's run of the FMUs in ``fmu_dir`` (a folder, or an ``FmuSet``: its SSP is
     ``<system_name>.ssp``, e.g. MaglevSystemC.ssp of the native set)."""
     paths = {inst: str(p) for inst, p in fmu_paths(fmu_dir).items()}
@@ -105,7 +107,7 @@ def _libcosim(fmu_dir, tmp_path, ssp: bool):
     settings = {name: (types[name.split(".")[0]][name.split(".", 1)[1]], value)
                 for name, value in constants.items()}
     cfg = {"fmus": paths, "connections": [list(c) for c in CONNECTIONS], "settings": settings,
-           "step": 1e-3, "stop": STOP, "signals": [s for s in SIGNALS],
+           "step": 1e-3, "stop": stop, "signals": [s for s in SIGNALS],
            "ssp": str(Path(fmu_dir) / f"{system_name(getattr(fmu_dir, 'native', ()))}.ssp") if ssp else None}
     (tmp_path / "cfg.json").write_text(json.dumps(cfg))
     (tmp_path / "run.py").write_text(LIBCOSIM_CHILD)
@@ -133,16 +135,20 @@ def test_libcosim_matches_the_master_in_jacobi_order(fmu_dir, tmp_path, ssp, kin
     if kind == "native" and find_compiler() is None:
         pytest.skip("no C compiler: no native FMUs")
     fmu_set = FmuSet(fmu_dir, kind)
-    got = _libcosim(fmu_set, tmp_path, ssp)
+    stop = experiment().stop_time if ssp else STOP      # the SSP: its whole experiment (6 s)
+    got = _libcosim(fmu_set, tmp_path, ssp, stop)
     n = len(got["time"])
     ref = master_run(fmu_set, JACOBI).data[:n + 1]      # the whole demo's run, shared with other tests
-    assert n == round(STOP / 1e-3) and len(ref) == n + 1
+    assert n == round(stop / 1e-3) and len(ref) == n + 1
     assert np.allclose(got["time"], ref["time"][1:], rtol=0, atol=1e-12)
     assert_same(got, ref[1:])
     assert np.array_equal(got["plant.contact"], ref["plant.contact"][1:])
     assert not got["plant.contact"].any()
     if ssp:
-        check(f"libcosim/{system_name(fmu_set.native)}", "runs")
+        P = MagnetParameters()
+        z = float(got["plant.z"][-1])
+        assert abs(z - zero_power_gap(P, P.m * G + experiment().parameters["disturbance.F_step"])) < 0.02e-3
+        check(f"libcosim/{system_name(fmu_set.native)}", "levitates", gap=z)
 
 
 # --- fmu-manipulation-toolbox ------------------------------------------------------------------
