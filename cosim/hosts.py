@@ -34,6 +34,20 @@ TOOLS = {
 }
 
 
+#: Variables a host's process gets from this one (the numerics' settings: a pythonfmu FMU in the
+#: host then runs numpy's and OpenBLAS's kernels as this process does; where temporary files go).
+PASSED = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+          "HOME", "TMPDIR", "LANG", "LC_ALL")
+
+
+def base_env() -> dict:
+    """A host's environment: a PATH and the variables of ``PASSED`` that are set here; nothing
+    else (no LD_PRELOAD, PYTHONPATH ... of this process)."""
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    env.update({k: os.environ[k] for k in PASSED if k in os.environ})
+    return env
+
+
 class HostMissing(RuntimeError):
     """A host is not there (or cannot start): the message says what is missing."""
 
@@ -69,12 +83,13 @@ def python_host_env(base=None) -> dict:
 
     LD_PRELOAD = this Python's libpython (pythonfmu's library calls into it without linking it),
     PYTHONHOME = its installation (the embedded interpreter finds its standard library there),
-    PYTHONPATH = where numpy and scipy are. ``base``: the environment to extend (default: a PATH).
+    PYTHONPATH = where numpy and scipy are. ``base``: the environment to extend (default:
+    ``base_env()``).
     """
     import numpy
     import scipy
 
-    env = dict(base) if base is not None else {"PATH": "/usr/bin:/bin"}
+    env = dict(base) if base is not None else base_env()
     env["LD_PRELOAD"] = str(libpython())
     env["PYTHONHOME"] = sys.base_prefix
     env["PYTHONPATH"] = os.pathsep.join(sorted({str(Path(m.__file__).parent.parent)
@@ -83,8 +98,9 @@ def python_host_env(base=None) -> dict:
 
 
 def run(cmd, cwd, env=None, timeout=600) -> subprocess.CompletedProcess:
-    """Run a host's command line; returns the completed process (text output)."""
-    env = env if env is not None else {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    """Run a host's command line (``env``: default ``base_env()``); returns the completed process
+    (text output)."""
+    env = env if env is not None else base_env()
     return subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=timeout)
 
