@@ -6,12 +6,15 @@ The archive holds
   components of ``system.wiring.COMPONENTS`` (in the Gauss-Seidel order
   ``system.wiring.ORDER``), the connections of ``system.wiring.CONNECTIONS``,
   a connector for every connected input and for every output (fmpy.ssp
-  records connectors only), the units in SI base units, and a
-  ``DefaultExperiment`` (start, stop) with an annotation giving the
-  communication step and the stepping order the defaults were made for;
+  records connectors only), OMSimulator's annotation on the system (its
+  fixed-step master and the step: ``oms_annotation``), the units in SI base
+  units, and a ``DefaultExperiment`` (start, stop) with an annotation giving
+  the communication step and the stepping order of fmpy.ssp (the settings
+  serve any order: the controller's delay_steps stays auto);
 - ``resources/<FMU>.fmu``: the three FMUs of the set, unchanged, under their own names
   (``MaglevPlant.fmu`` ..., or ``MaglevPlantC.fmu`` ... for the native set: ``write_ssp`` of an
-  ``FmuSet`` writes ``MaglevSystemC.ssp``, system ``MaglevSystemC``);
+  ``FmuSet`` writes ``MaglevSystemC.ssp``, system ``MaglevSystemC``; the FMI 3.0 ones,
+  ``MaglevPlantC3.fmu`` ..., in ``MaglevSystemC3.ssp``: ``native_fmi3_fmus``);
 - ``resources/<instance>.ssv``: the experiment's settings of each component
   as an SSP parameter set (``fc``, ``mode``, ...), bound to that component by
   a ``ParameterBinding`` whose ``source`` references it. Bindings sit on the
