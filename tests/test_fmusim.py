@@ -122,6 +122,7 @@ def test_fmusim_pythonfmu_container_without_libpython_says_why_then_aborts(fmusi
     check(f"fmusim/{model_name()}-no-libpython", "aborts")
 
 
+@pytest.mark.slow
 def test_fmusim_runs_the_pythonfmu_container_with_libpython(fmusim, fmu_dir, tmp_path):
     """LD_PRELOAD, PYTHONHOME, PYTHONPATH: it runs (1.2 s: the 20 N step at 1 s included) and
     equals the master's Jacobi run on the pythonfmu FMUs; a crash at exit, after the result is

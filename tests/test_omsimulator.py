@@ -143,7 +143,7 @@ def test_omsimulator_runs_the_three_native_fmus(omsimulator, native, tmp_path, f
     check(f"omsimulator/fmus-C{'3' if fmi == '3.0' else ''}", "levitates", gap=z)
 
 
-@pytest.mark.parametrize("kind", ["pythonfmu", "native", "native3"])
+@pytest.mark.parametrize("kind", [pytest.param("pythonfmu", marks=pytest.mark.slow), "native", "native3"])
 def test_omsimulator_imports_and_runs_each_ssp(omsimulator, fmu_dir, tmp_path, kind):
     """The file as written: import, its bindings, its experiment (the demo: semi-zero-power,
     20 N from 1 s, 6 s) with the controller's default delay (auto); against the master's Jacobi
