@@ -25,7 +25,9 @@
  *    and the stock library crashes: decoded here (RFC 3986 percent-encoding, file:/,
  *    file:/// and file://localhost/ forms), checked, and passed on as a plain path;
  *  - a host without the Python library cannot load the stock binary: this front
- *    loads without it and fmi2Instantiate fails with the loader's message.
+ *    loads without it and fmi2Instantiate fails with the loader's message, logged and
+ *    printed on stderr (fmpy's container FMU aborts the host as soon as a component's
+ *    fmi2Instantiate fails, before any logged message is passed on).
  *
  * Build (build_fmu.guard): cc -shared -fPIC -O2 -DGUARD_CONFIG='"config.h"' ... -ldl,
  * where config.h defines GUARD_GUID, GUARD_STOCK (file name of the stock library)
@@ -123,7 +125,9 @@ static int load_stock(void) {
         const char *why = dlerror();
         snprintf(stock_error, sizeof stock_error,
                  "cannot load pythonfmu's library %s: %s (a pythonfmu FMU runs in a Python "
-                 "process, or in a host started with LD_PRELOAD of the libpython it was built for)",
+                 "process, or in a host started with LD_PRELOAD of the libpython it was built for; "
+                 "the project's native FMUs, *C.fmu and the container MaglevClosedLoopC.fmu, need "
+                 "no Python)",
                  path, why ? why : "unknown error");
         return 0;
     }
@@ -239,6 +243,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     free(path);
     if (!load_stock()) {
         guard_log(g, fmi2Error, "fmi2Instantiate failed: %s", stock_error);
+        /* and on stderr: a host (or a container FMU in it, fmpy's aborts right after a failed
+           fmi2Instantiate of a component) may never show the logged message; without
+           libpython nothing else can tell the user why */
+        fprintf(stderr, "%s: fmi2Instantiate failed: %s\n", g->name, stock_error);
+        fflush(stderr);
         free(uri); free_guard(g);
         return NULL;
     }
