@@ -442,7 +442,7 @@ def write_sets(out_dir: Path) -> dict[str, Path]:
             continue
         folder = out_dir / name
         folder.mkdir(exist_ok=True)
-        for inst, src in fmu_paths(out_dir, native=native).items():
+        for inst, src in fmu_paths(out_dir, native=name).items():
             link = folder / f"{COMPONENTS[inst]}.fmu"
             if link.is_symlink() or link.exists():
                 link.unlink()

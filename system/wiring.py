@@ -33,10 +33,16 @@ ORDER = ("disturbance", "controller", "plant")
 
 #: Suffix of a native (C) FMU's name: ``MaglevControllerC.fmu`` is ``MaglevController.fmu`` in C.
 NATIVE_SUFFIX = "C"
+#: Suffix after ``NATIVE_SUFFIX`` of the FMI 3.0 version of a native FMU (``MaglevControllerC3.fmu``).
+FMI3_SUFFIX = "3"
 #: Names of the FMU sets a tool can be asked for (``--fmus-kind``): pythonfmu, all native, or
-#: one native FMU in place of its pythonfmu twin.
+#: one native FMU in place of its pythonfmu twin; ``native3*`` the same with the FMI 3.0 native
+#: FMUs (``native3-controller``: the FMI 3.0 controller among the FMI 2.0 pythonfmu plant and
+#: disturbance). Each maps to the instances that take a native FMU.
 FMU_SETS = {"pythonfmu": (), "native": tuple(COMPONENTS),
-            **{f"native-{inst}": (inst,) for inst in COMPONENTS}}
+            **{f"native-{inst}": (inst,) for inst in COMPONENTS},
+            "native3": tuple(COMPONENTS),
+            **{f"native3-{inst}": (inst,) for inst in COMPONENTS}}
 
 
 class FmuSet(os.PathLike):
@@ -45,12 +51,15 @@ class FmuSet(os.PathLike):
     ``FmuSet(fmu_dir, native=("controller",))`` stands wherever a tool takes ``fmu_dir`` (it is
     an ``os.PathLike`` of the folder); ``fmu_paths`` reads the selection from it, so a tool that
     passes its ``fmu_dir`` on to ``fmu_paths`` runs the chosen set with no change of its own.
-    ``native`` is a collection of instance names, or a name of ``FMU_SETS``.
+    ``native`` is a collection of instance names, or a name of ``FMU_SETS``; ``fmi3``: the
+    instances among them that take the FMI 3.0 native FMU (``<model>C3.fmu``), True for all
+    of them; a ``native3*`` set name implies all.
     """
 
-    def __init__(self, fmu_dir, native=()):
+    def __init__(self, fmu_dir, native=(), fmi3=()):
         self.dir = Path(fmu_dir)
         self.native = native_instances(native)
+        self.fmi3 = fmi3_instances(native, fmi3)
 
     def __fspath__(self) -> str:
         return str(self.dir)
@@ -59,7 +68,7 @@ class FmuSet(os.PathLike):
         return self.dir / other
 
     def __repr__(self) -> str:
-        return f"FmuSet({str(self.dir)!r}, native={self.native!r})"
+        return f"FmuSet({str(self.dir)!r}, native={self.native!r}, fmi3={self.fmi3!r})"
 
 
 def native_instances(native) -> tuple:
@@ -77,31 +86,56 @@ def native_instances(native) -> tuple:
     return out
 
 
-def set_suffix(native) -> str:
+def fmi3_instances(native, fmi3=()) -> tuple:
+    """The instances of ``native`` (as ``native_instances`` takes it) that take the FMI 3.0 native
+    FMU: all of them for a ``native3*`` set name or ``fmi3=True``, else those named in ``fmi3``
+    (each must be native)."""
+    insts = native_instances(native)
+    if fmi3 is True or (isinstance(native, str) and native.startswith("native3")):
+        return insts
+    out = tuple(fmi3 or ())
+    bad = [i for i in out if i not in insts]
+    if bad:
+        raise ValueError(f"instance(s) {bad} cannot take an FMI 3.0 FMU: only a native FMU has one "
+                         f"(native here: {', '.join(insts) or 'none'})")
+    return out
+
+
+def set_suffix(native, fmi3=()) -> str:
     """The suffix that names what is made of an FMU set (``MaglevSystem<suffix>.ssp``,
     ``MaglevClosedLoop<suffix>.fmu``): "" for the pythonfmu set, ``NATIVE_SUFFIX`` for the all-native
     one, ``_native-<instance>[-<instance>]`` for a mixed set; ``native`` as ``native_instances``
-    takes it."""
+    takes it. With FMI 3.0 FMUs (``fmi3_instances``): ``NATIVE_SUFFIX + FMI3_SUFFIX`` for all
+    native FMI 3.0, ``_native3-...`` for a mixed set of them."""
     insts = native_instances(native)
+    v3 = fmi3_instances(native, fmi3)
     if not insts:
         return ""
+    if v3 and set(v3) != set(insts):
+        return ("_native-" + "-".join(i for i in COMPONENTS if i in insts and i not in v3) +
+                "_native3-" + "-".join(i for i in COMPONENTS if i in v3))
     if set(insts) == set(COMPONENTS):
-        return NATIVE_SUFFIX
-    return "_native-" + "-".join(i for i in COMPONENTS if i in insts)
+        return NATIVE_SUFFIX + (FMI3_SUFFIX if v3 else "")
+    return ("_native3-" if v3 else "_native-") + "-".join(i for i in COMPONENTS if i in insts)
 
 
-def fmu_paths(fmu_dir, native=None) -> dict[str, Path]:
+def fmu_paths(fmu_dir, native=None, fmi3=None) -> dict[str, Path]:
     """Instance name -> path of its FMU in ``fmu_dir``.
 
     ``native``: the instances that take the native FMU (``<model>C.fmu``) instead of the
-    pythonfmu one - instance names, a name of ``FMU_SETS`` or True for all; by default the
+    pythonfmu one - instance names, a name of ``FMU_SETS`` or True for all; ``fmi3``: those of
+    them that take its FMI 3.0 version (``<model>C3.fmu``; ``fmi3_instances``). By default the
     selection of an ``FmuSet`` passed as ``fmu_dir``, else none.
     """
     if native is None:
         native = getattr(fmu_dir, "native", ())
+        fmi3 = getattr(fmu_dir, "fmi3", ()) if fmi3 is None else fmi3
+    v3 = fmi3_instances(native, fmi3)
     native = native_instances(native)
-    return {inst: Path(fmu_dir) / f"{model}{NATIVE_SUFFIX if inst in native else ''}.fmu"
-            for inst, model in COMPONENTS.items()}
+
+    def suffix(inst):
+        return "" if inst not in native else NATIVE_SUFFIX + (FMI3_SUFFIX if inst in v3 else "")
+    return {inst: Path(fmu_dir) / f"{model}{suffix(inst)}.fmu" for inst, model in COMPONENTS.items()}
 
 
 def blocks():

@@ -1,9 +1,19 @@
-"""One FMU instance behind one checked door.
+"""One FMU instance behind one checked door, FMI 2.0 or FMI 3.0 co-simulation.
 
 Every call into an FMU goes through ``CheckedFMU.call``: it runs the fmpy call,
 and when the FMU answers with an error (or fatal or discard) status, or the
 call raises, it raises ``CosimError`` naming the FMU, the call, the simulated
 time and the FMU's own log messages. Warnings are kept in the log.
+
+The FMI version is read from the FMU's modelDescription.xml: an FMI 2.0 FMU is driven
+through fmpy's ``FMU2Slave``, an FMI 3.0 one through ``FMU3Slave``. What the master needs
+is the same for both and is asked of ``CheckedFMU`` in words of neither version: the
+variables' kinds (``kind``: Real, Integer, Boolean, String, Clock), the set-up calls
+(``initialization_calls``), the block calls (``read``, ``write``, ``do_step``; ``CALLS``
+names them as the version does, for a call hook) and the FMU state (``get_state``,
+``set_state``, ``free_state``, ``serialize_state``, ``deserialize_state``). An FMI 3.0
+FMU instantiated with ``event_mode=True`` (``eventModeUsed``) is driven through its clocks
+(``tick``).
 """
 from __future__ import annotations
 
@@ -14,6 +24,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 _LABELS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 _libc = ctypes.CDLL(None)
@@ -55,38 +66,106 @@ class CosimError(RuntimeError):
         super().__init__(f"{fmu}: {call}{when} failed: {detail}\nlog of {fmu}:\n{tail}")
 
 
+#: The kind of each variable type of FMI 2.0 and FMI 3.0, as the master handles it.
+KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real",
+         "Integer": "Integer", "Enumeration": "Integer", "Int8": "Integer", "UInt8": "Integer",
+         "Int16": "Integer", "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer",
+         "Int64": "Integer", "UInt64": "Integer", "Boolean": "Boolean", "String": "String",
+         "Binary": "Binary", "Clock": "Clock"}
+
+#: The names of the block calls and the state calls in each FMI version (fmpy's method names
+#: for the latter): what a call hook is told and what ``call`` runs.
+CALLS = {
+    2: {"do_step": "fmi2DoStep", "get_Real": "fmi2GetReal", "get_Integer": "fmi2GetInteger",
+        "set_Real": "fmi2SetReal", "set_Integer": "fmi2SetInteger",
+        "get_state": "getFMUstate", "set_state": "setFMUstate", "free_state": "freeFMUstate",
+        "serialize_state": "serializeFMUstate", "deserialize_state": "deSerializeFMUstate",
+        "Real": ("getReal", "setReal"), "Integer": ("getInteger", "setInteger"),
+        "Boolean": ("getBoolean", "setBoolean")},
+    3: {"do_step": "fmi3DoStep", "get_Real": "fmi3GetFloat64", "get_Integer": "fmi3GetInt32",
+        "set_Real": "fmi3SetFloat64", "set_Integer": "fmi3SetInt32",
+        "get_state": "getFMUState", "set_state": "setFMUState", "free_state": "freeFMUState",
+        "serialize_state": "serializeFMUState", "deserialize_state": "deserializeFMUState",
+        "Real": ("getFloat64", "setFloat64"), "Integer": ("getInt32", "setInt32"),
+        "Boolean": ("getBoolean", "setBoolean")},
+}
+
+
 class CheckedFMU:
-    """An instantiated FMU 2.0 co-simulation slave with checked calls and a captured log.
+    """An instantiated FMI 2.0 or FMI 3.0 co-simulation FMU with checked calls and a captured log.
 
     Parameters
     ----------
     path : path of the .fmu
     instance_name : name of the instance (used in messages)
     unzip_dir : an already extracted copy, or None to extract now
+    event_mode : bool
+        FMI 3.0 only: instantiate with ``eventModeUsed = true``, so that the FMU's input clocks
+        are driven by the host (``tick``). An FMI 2.0 FMU has no Event Mode in co-simulation:
+        asking for it raises ``CosimError``.
+
+    Attributes
+    ----------
+    version : int
+        2 or 3, from the modelDescription.xml.
+    calls : dict
+        ``CALLS[version]``: the names of the block calls as a call hook is told them.
     """
 
-    def __init__(self, path, instance_name: str, unzip_dir=None):
+    def __init__(self, path, instance_name: str, unzip_dir=None, event_mode: bool = False):
         self.path = Path(path)
         self.name = instance_name
         self.md = read_model_description(str(self.path))
-        self.unzip_dir = unzip_dir or extract(str(self.path))
-        self.vars = {v.name: v for v in self.md.modelVariables}
         self.log: list[str] = []
         self.time = None
+        self._alive = False
+        version = str(self.md.fmiVersion)
+        self.version = 3 if version.startswith("3.") else 2 if version == "2.0" else None
+        if self.version is None or self.md.coSimulation is None:
+            what = (f"an FMI {version} FMU" if self.version is None else
+                    f"an FMI {version} FMU without co-simulation")
+            raise CosimError(instance_name, "instantiate", None,
+                             f"{self.path.name} is {what}; the master runs FMI 2.0 and FMI 3.0 "
+                             f"co-simulation FMUs", [])
+        if event_mode and self.version != 3:
+            raise CosimError(instance_name, "instantiate", None,
+                             f"{self.path.name} is an FMI 2.0 FMU: Event Mode and clocks are FMI 3.0 "
+                             f"only (give an FMI 3.0 FMU, e.g. the native set native3)", [])
+        self.event_mode = bool(event_mode)
+        self.calls = CALLS[self.version]
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.unzip_dir = unzip_dir or extract(str(self.path))
+        ident = self.md.coSimulation.modelIdentifier
+        if self.version == 2:
+            def logger(env, instance, status, category, message):
+                self._log(status, message)
 
-        def logger(env, instance, status, category, message):
-            self.log.append(f"[{_LABELS[status] if 0 <= status < 6 else status}] "
-                            f"{message.decode('utf-8', 'replace')}")
+            self._callbacks = fmi2CallbackFunctions()
+            self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+            self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+            self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+            self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
+                                 modelIdentifier=ident, instanceName=instance_name)
+            self.call("instantiate", callbacks=self._callbacks, loggingOn=True)
+            self._get = {"Real": self.fmu.fmi2GetReal, "Integer": self.fmu.fmi2GetInteger}
+            self._set = {"Real": self.fmu.fmi2SetReal, "Integer": self.fmu.fmi2SetInteger}
+        else:
+            def logger(env, status, category, message):
+                self._log(status, message)
 
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip_dir,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=instance_name)
-        self.call("instantiate", callbacks=self._callbacks, loggingOn=True)
+            self.fmu = FMU3Slave(guid=self.md.instantiationToken, unzipDirectory=self.unzip_dir,
+                                 modelIdentifier=ident, instanceName=instance_name)
+            self.call("instantiate", loggingOn=True, eventModeUsed=self.event_mode, logMessage=logger)
+            self._get = {"Real": self.fmu.fmi3GetFloat64, "Integer": self.fmu.fmi3GetInt32}
+            self._set = {"Real": self.fmu.fmi3SetFloat64, "Integer": self.fmu.fmi3SetInt32}
+            # fmi3DoStep's output arguments, made once
+            self._step_out = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+            self._step_refs = tuple(ctypes.byref(x) for x in self._step_out)
         self._alive = True
+
+    def _log(self, status, message) -> None:
+        self.log.append(f"[{_LABELS[status] if 0 <= status < 6 else status}] "
+                        f"{message.decode('utf-8', 'replace')}")
 
     # -- the one door ------------------------------------------------------------
     def call(self, method: str, *args, **kwargs):
@@ -110,6 +189,20 @@ class CheckedFMU:
         # at exit)
         raise CosimError(self.name, method, self.time, detail, self.log)
 
+    def initialization_calls(self, start_time: float, stop_time: float | None) -> list:
+        """The calls, as (fmpy method, keyword arguments), that take the instance from
+        instantiated to Initialization Mode: FMI 2.0 ``setupExperiment`` and
+        ``enterInitializationMode``, FMI 3.0 ``enterInitializationMode`` with the times."""
+        if self.version == 2:
+            return [("setupExperiment", {"startTime": start_time, "stopTime": stop_time}),
+                    ("enterInitializationMode", {})]
+        return [("enterInitializationMode", {"startTime": start_time, "stopTime": stop_time})]
+
+    def initialize(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """Enter Initialization Mode (``initialization_calls``), checked."""
+        for method, kwargs in self.initialization_calls(start_time, stop_time):
+            self.call(method, **kwargs)
+
     # -- by name -----------------------------------------------------------------
     def vr(self, name: str) -> int:
         try:
@@ -120,25 +213,32 @@ class CheckedFMU:
     def type_of(self, name: str) -> str:
         return self.vars[name].type
 
+    def kind(self, name: str) -> str:
+        """Real, Integer, Boolean, String, Binary or Clock: the variable's type as the master
+        handles it (FMI 3.0 Float64 is Real, Int32 Integer, ...)."""
+        return KINDS.get(self.vars[name].type, self.vars[name].type)
+
+    def variables(self, causality: str, kind: str | None = None) -> list[str]:
+        """Names of the variables of ``causality`` (and ``kind``, if given), in the model
+        description's order; clocks never (they are not values)."""
+        return [v.name for v in self.md.modelVariables if v.causality == causality
+                and KINDS.get(v.type) != "Clock" and (kind is None or KINDS.get(v.type) == kind)]
+
     def set(self, values: dict) -> None:
         """Set variables by name, each with the call its type needs."""
-        reals = {self.vr(n): float(v) for n, v in values.items() if self.type_of(n) == "Real"}
-        ints = {self.vr(n): int(v) for n, v in values.items() if self.type_of(n) in ("Integer", "Enumeration")}
-        bools = {self.vr(n): bool(v) for n, v in values.items() if self.type_of(n) == "Boolean"}
-        if reals:
-            self.call("setReal", list(reals), list(reals.values()))
-        if ints:
-            self.call("setInteger", list(ints), list(ints.values()))
-        if bools:
-            self.call("setBoolean", list(bools), list(bools.values()))
+        for kind in ("Real", "Integer", "Boolean"):
+            conv = {"Real": float, "Integer": int, "Boolean": bool}[kind]
+            sel = {self.vr(n): conv(v) for n, v in values.items() if self.kind(n) == kind}
+            if sel:
+                self.call(self.calls[kind][1], list(sel), list(sel.values()))
 
     def get(self, names) -> dict:
         """Values of variables by name."""
         out = {}
-        for typ, getter in (("Real", "getReal"), ("Integer", "getInteger"), ("Boolean", "getBoolean")):
-            sel = [n for n in names if self.type_of(n) == typ]
+        for kind in ("Real", "Integer", "Boolean"):
+            sel = [n for n in names if self.kind(n) == kind]
             if sel:
-                out.update(zip(sel, self.call(getter, [self.vr(n) for n in sel])))
+                out.update(zip(sel, self.call(self.calls[kind][0], [self.vr(n) for n in sel])))
         return {n: out[n] for n in names}
 
     def link(self, names, kind: str = "Real"):
@@ -147,35 +247,68 @@ class CheckedFMU:
         The master moves values between FMUs through such blocks: the values
         array read from one FMU is passed as it is to the other, no copy.
         """
-        ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
+        ctype = ctypes.c_double if kind == "Real" else ctypes.c_int32
         vrs = (ctypes.c_uint * len(names))(*[self.vr(n) for n in names])
         return vrs, (ctype * len(names))()
 
     def read(self, block, kind: str = "Real") -> None:
-        """Fill a block's values from the FMU (fmi2GetReal / fmi2GetInteger)."""
+        """Fill a block's values from the FMU (fmi2GetReal / fmi2GetInteger, fmi3GetFloat64 /
+        fmi3GetInt32)."""
         vrs, vals = block
         try:
-            (self.fmu.fmi2GetReal if kind == "Real" else self.fmu.fmi2GetInteger)(
-                self.fmu.component, vrs, len(vrs), vals)
+            if self.version == 2:
+                self._get[kind](self.fmu.component, vrs, len(vrs), vals)
+            else:
+                self._get[kind](self.fmu.component, vrs, len(vrs), vals, len(vals))
         except FMICallException as err:
-            raise CosimError(self.name, "fmi2Get" + kind, self.time, str(err), self.log) from None
+            raise CosimError(self.name, self.calls["get_" + kind], self.time, str(err), self.log) from None
 
     def write(self, block, vals=None, kind: str = "Real") -> None:
         """Set a block's variables from ``vals`` (default: the block's own values)."""
         vrs, own = block
+        vals = own if vals is None else vals
         try:
-            (self.fmu.fmi2SetReal if kind == "Real" else self.fmu.fmi2SetInteger)(
-                self.fmu.component, vrs, len(vrs), own if vals is None else vals)
+            if self.version == 2:
+                self._set[kind](self.fmu.component, vrs, len(vrs), vals)
+            else:
+                self._set[kind](self.fmu.component, vrs, len(vrs), vals, len(vals))
         except FMICallException as err:
-            raise CosimError(self.name, "fmi2Set" + kind, self.time, str(err), self.log) from None
+            raise CosimError(self.name, self.calls["set_" + kind], self.time, str(err), self.log) from None
 
     def do_step(self, t: float, h: float) -> None:
-        """fmi2DoStep(t, h), checked."""
+        """fmi2DoStep(t, h) or fmi3DoStep(t, h), checked (an FMI 3.0 FMU that asks to end the
+        simulation or returns early fails the step: the master steps by fixed steps)."""
         self.time = t
         try:
-            self.fmu.fmi2DoStep(self.fmu.component, t, h, 1)
+            if self.version == 2:
+                self.fmu.fmi2DoStep(self.fmu.component, t, h, 1)
+                return
+            self.fmu.fmi3DoStep(self.fmu.component, t, h, True, *self._step_refs)
         except FMICallException as err:
-            raise CosimError(self.name, "fmi2DoStep", t, str(err), self.log) from None
+            raise CosimError(self.name, self.calls["do_step"], t, str(err), self.log) from None
+        _, terminate, early, last = self._step_out
+        if terminate.value or early.value:
+            why = "asked to terminate the simulation" if terminate.value else \
+                f"returned early at t = {last.value:.17g} s"
+            raise CosimError(self.name, "fmi3DoStep", t, f"the FMU {why}", self.log)
+
+    # -- FMU state ---------------------------------------------------------------
+    def get_state(self):
+        """The FMU's state (fmi2GetFMUstate / fmi3GetFMUState), checked."""
+        return self.call(self.calls["get_state"])
+
+    def set_state(self, state) -> None:
+        """Put a state got with ``get_state`` (or ``deserialize_state``) back."""
+        self.call(self.calls["set_state"], state)
+
+    def free_state(self, state) -> None:
+        self.call(self.calls["free_state"], state)
+
+    def serialize_state(self, state) -> bytes:
+        return self.call(self.calls["serialize_state"], state)
+
+    def deserialize_state(self, data: bytes):
+        return self.call(self.calls["deserialize_state"], data)
 
     def free(self) -> None:
         """Terminate (if possible) and free the instance; never raises."""

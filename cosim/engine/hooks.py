@@ -14,7 +14,11 @@ tells about every FMI call), ``cosim.engine.master.simulate`` takes
   parameters, and a scheduled input when its value changes), and the loop's
   block calls ``"fmi2DoStep"``, ``"fmi2GetReal"``, ``"fmi2GetInteger"``
   (the recorded outputs) and ``"fmi2SetReal"`` (a connection, reported for its
-  destination). The master reports its own stages as instance ``MASTER``:
+  destination); for an FMI 3.0 FMU the set-up is ``"enterInitializationMode"`` and
+  ``"exitInitializationMode"`` and the block calls are ``"fmi3DoStep"``,
+  ``"fmi3GetFloat64"``, ``"fmi3GetInt32"`` and ``"fmi3SetFloat64"``
+  (``cosim.engine.fmu.CALLS``), and a clocked controller adds ``"tick"``
+  (Event Mode, the clock, the discrete states, back to Step Mode). The master reports its own stages as instance ``MASTER``:
   ``"initialise"`` (instantiation to the first recorded row, once),
   ``"inputs"`` (the scheduled inputs at a communication point), ``"record"``
   (one row) and ``"step"`` (one whole communication step, everything in it).
@@ -79,17 +83,17 @@ class TimedFMU:
     def read(self, block, kind: str = "Real") -> None:
         t0 = time.perf_counter()
         self.fmu.read(block, kind)
-        self.hook(self.name, "fmi2Get" + kind, self.fmu.time, time.perf_counter() - t0)
+        self.hook(self.name, self.fmu.calls["get_" + kind], self.fmu.time, time.perf_counter() - t0)
 
     def write(self, block, vals=None, kind: str = "Real") -> None:
         t0 = time.perf_counter()
         self.fmu.write(block, vals, kind)
-        self.hook(self.name, "fmi2Set" + kind, self.fmu.time, time.perf_counter() - t0)
+        self.hook(self.name, self.fmu.calls["set_" + kind], self.fmu.time, time.perf_counter() - t0)
 
     def do_step(self, t: float, h: float) -> None:
         t0 = time.perf_counter()
         self.fmu.do_step(t, h)
-        self.hook(self.name, "fmi2DoStep", t, time.perf_counter() - t0)
+        self.hook(self.name, self.fmu.calls["do_step"], t, time.perf_counter() - t0)
 
 
 def timed_stage(stage, hook, name: str):

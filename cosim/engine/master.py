@@ -241,8 +241,8 @@ class _Loop:
         self.n_steps = max(0, round((sc.stop_time - sc.start_time) / self.h))
         for inst, door in self.doors.items():
             self.fmus[inst].time = t
-            door.call("setupExperiment", startTime=t, stopTime=sc.stop_time)
-            door.call("enterInitializationMode")
+            for method, kwargs in self.fmus[inst].initialization_calls(t, sc.stop_time):
+                door.call(method, **kwargs)
             door.set(params[inst])
             door.set({var: value_at(s, t) for d, var, s in self.inputs if d is door})
         for door in self.doors.values():
@@ -266,8 +266,8 @@ class _Loop:
         columns = ["time"]
         outputs, self.integer_outputs, self.segments = {}, [], []
         for inst, f in self.fmus.items():
-            reals = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type == "Real"]
-            ints = [v.name for v in f.md.modelVariables if v.causality == "output" and v.type != "Real"]
+            reals = f.variables("output", "Real")
+            ints = [n for n in f.variables("output") if f.kind(n) != "Real"]
             outputs[inst] = reals, f.link(reals)
             self._segment(outputs[inst][1][1], len(columns))
             columns += [f"{inst}.{n}" for n in reals]

@@ -11,6 +11,8 @@ from maglev.timing import ORDERS, STEP_SLACK, served_steps
 from system.scenario import Scenario
 from system.wiring import COMPONENTS, CONNECTIONS, fmu_paths
 
+from .fmu import KINDS
+
 
 class ScenarioError(ValueError):
     """A scenario that cannot run. ``problems``: one message per problem, each saying
@@ -94,10 +96,14 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
             problems.append(f"{key!r}: " + unknown_name("instance", inst, COMPONENTS))
             return None
         allowed = [n for n, v in mds[inst].items() if v.causality == causality and
-                   (causality != "input" or (inst, n) not in driven)]
+                   (causality != "input" or (inst, n) not in driven) and v.type != "Clock"]
         v = mds[inst].get(var)
         if v is None:
             problems.append(f"{key!r}: " + unknown_name(f"{causality} of {inst}", var, allowed))
+            return None
+        if v.type == "Clock":
+            problems.append(f"{key!r} is a clock: the master ticks it (simulate(..., clocked=True)), "
+                            f"a scenario cannot give it; allowed: {', '.join(sorted(allowed))}")
             return None
         if v.causality != causality:
             where = {"parameter": "parameters", "input": "inputs"}.get(v.causality)
@@ -113,9 +119,10 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
         return v
 
     def typed(key, v, value):
-        if not _type_ok(v.type, value):
+        kind = KINDS.get(v.type, v.type)
+        if not _type_ok(kind, value):
             problems.append(f"{key} = {value!r} ({type(value).__name__}): wrong type, "
-                            f"{key} is {v.type} and needs {_TYPE_NEEDS.get(v.type, v.type)}")
+                            f"{key} is {v.type} and needs {_TYPE_NEEDS.get(kind, kind)}")
 
     for key, value in scenario.parameters.items():
         v = lookup(key, "parameter")

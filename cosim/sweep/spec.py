@@ -222,11 +222,13 @@ def _finite(entry, what, x, positive=False):
 
 def _start_values(fmu_dir) -> dict:
     from fmpy import read_model_description
+
+    from cosim.engine.fmu import KINDS
     out = {}
     for inst, path in fmu_paths(fmu_dir).items():
         if path.is_file():
             for v in read_model_description(str(path)).modelVariables:
-                if v.start is not None and v.type in ("Real", "Integer"):
+                if v.start is not None and KINDS.get(v.type) in ("Real", "Integer"):
                     out[f"{inst}.{v.name}"] = float(v.start)
     return out
 

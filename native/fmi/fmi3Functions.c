@@ -105,7 +105,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
 {
     (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     refuse_instantiation("fmi3InstantiateModelExchange", instanceName, instanceEnvironment, logMessage,
-                         MODEL_NAME " is a co-simulation FMU only");
+                         MODEL_NAME_FMI3 " is a co-simulation FMU only");
     return NULL;
 }
 
@@ -122,12 +122,12 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     if (!logMessage) return NULL; /* nothing to say why through */
     if (eventModeUsed) {
         refuse_instantiation("fmi3InstantiateCoSimulation", instanceName, instanceEnvironment, logMessage,
-                             "eventModeUsed = true, but " MODEL_NAME " has no Event Mode (hasEventMode = false)");
+                             "eventModeUsed = true, but " MODEL_NAME_FMI3 " has no Event Mode (hasEventMode = false)");
         return NULL;
     }
     if (nRequiredIntermediateVariables > 0) {
         refuse_instantiation("fmi3InstantiateCoSimulation", instanceName, instanceEnvironment, logMessage,
-                             "intermediate variables are required, but " MODEL_NAME
+                             "intermediate variables are required, but " MODEL_NAME_FMI3
                              " provides no intermediate update (providesIntermediateUpdate = false)");
         return NULL;
     }
@@ -145,7 +145,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn; (void)clockUpdate;
     (void)lockPreemption; (void)unlockPreemption;
     refuse_instantiation("fmi3InstantiateScheduledExecution", instanceName, instanceEnvironment, logMessage,
-                         MODEL_NAME " is a co-simulation FMU only (no scheduled execution)");
+                         MODEL_NAME_FMI3 " is a co-simulation FMU only (no scheduled execution)");
     return NULL;
 }
 

@@ -17,6 +17,11 @@ const char *const fmu_categories[FMU_N_CATEGORIES] = {
 
 #define MSG_LEN 1024
 
+const char *fmu_model_name(const FmuInstance *inst)
+{
+    return inst && inst->fmi_version == 3 ? MODEL_NAME_FMI3 : MODEL_NAME;
+}
+
 /* ---------------------------------------------------------------------------------------- */
 /* logging                                                                                   */
 
@@ -124,7 +129,7 @@ FmuInstance *fmu_instantiate(int fmi_version, const char *name, const char *toke
                    "the %s \"%s\" is not this FMU's (%s expects \"%s\": an FMU's binary and its "
                    "modelDescription.xml must come from the same build)",
                    fmi_version == 2 ? "GUID" : "instantiationToken", token ? token : "(NULL)",
-                   MODEL_NAME, expected_token);
+                   fmu_model_name(&tmp), expected_token);
         return NULL;
     }
     inst = (FmuInstance *)calloc(1, sizeof *inst);
@@ -147,7 +152,7 @@ FmuInstance *fmu_instantiate(int fmi_version, const char *name, const char *toke
         return NULL;
     }
     set_start_values(&inst->core);
-    fmu_log(inst, FMU_OK, "logEvents", "instantiated %s (FMI %d.0 co-simulation)", MODEL_NAME,
+    fmu_log(inst, FMU_OK, "logEvents", "instantiated %s (FMI %d.0 co-simulation)", fmu_model_name(inst),
             fmi_version);
     return inst;
 }
@@ -274,7 +279,7 @@ FmuStatus fmu_exit_initialization(FmuInstance *inst, const char *call)
     if (initialize(inst, msg, sizeof msg)) {
         inst->core.state = FMU_ERROR_STATE;
         return fmu_refuse(inst, call, "%s: %s cannot start (reset the instance, then set valid "
-                          "parameters)", msg, MODEL_NAME);
+                          "parameters)", msg, fmu_model_name(inst));
     }
     inst->core.state = FMU_STEP_MODE;
     fmu_log(inst, FMU_OK, "logEvents", "initialised at t = %g s", inst->core.time);
@@ -343,7 +348,7 @@ static FmuStatus check_refs(FmuInstance *inst, const char *call, const unsigned 
     for (k = 0; k < nvr; k++) {
         if (vr[k] >= (unsigned)N_VARIABLES)
             return fmu_refuse(inst, call, "value reference %u (at index %zu) is not a variable of %s "
-                              "(value references 0 .. %d)", vr[k], k, MODEL_NAME, N_VARIABLES - 1);
+                              "(value references 0 .. %d)", vr[k], k, fmu_model_name(inst), N_VARIABLES - 1);
         if (fmu_variables[vr[k]].type != type)
             return fmu_refuse(inst, call, "%s (value reference %u) is of type %s, not %s",
                               fmu_variables[vr[k]].name, vr[k],
@@ -460,9 +465,9 @@ FmuStatus fmu_no_such_type(FmuInstance *inst, const char *call, const unsigned v
     if (vr[0] < (unsigned)N_VARIABLES)
         return fmu_refuse(inst, call, "%s (value reference %u) is of type %s, not %s; %s has no %s "
                           "variables", fmu_variables[vr[0]].name, vr[0],
-                          type_name(inst, fmu_variables[vr[0]].type), type, MODEL_NAME, type);
+                          type_name(inst, fmu_variables[vr[0]].type), type, fmu_model_name(inst), type);
     return fmu_refuse(inst, call, "value reference %u is not a variable of %s; it has no %s variables",
-                      vr[0], MODEL_NAME, type);
+                      vr[0], fmu_model_name(inst), type);
 }
 
 /* ---------------------------------------------------------------------------------------- */
@@ -494,7 +499,7 @@ static uint64_t fnv1a(const void *data, size_t n)
 static void blob_token(const FmuInstance *inst, char token[64])
 {
     memset(token, 0, 64);
-    snprintf(token, 64, "%s FMI %d.0", MODEL_NAME, inst->fmi_version);
+    snprintf(token, 64, "%s FMI %d.0", fmu_model_name(inst), inst->fmi_version);
 }
 
 /* 0 if blob is a valid state of this FMU, else logs and returns FMU_ERROR */
@@ -580,7 +585,7 @@ FmuStatus fmu_deserialize(FmuInstance *inst, const char *call, const unsigned ch
     if (!state) return fmu_refuse(inst, call, "the FMUstate pointer is NULL");
     if (size != sizeof(StateBlob))
         return fmu_refuse(inst, call, "%zu bytes are not an FMU state of %s (a state has %zu bytes)", size,
-                          MODEL_NAME, sizeof(StateBlob));
+                          fmu_model_name(inst), sizeof(StateBlob));
     /* copied first: the host's bytes need not be aligned for a StateBlob */
     blob = (StateBlob *)calloc(1, sizeof *blob);
     if (!blob) return fmu_refuse(inst, call, "out of memory");

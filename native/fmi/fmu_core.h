@@ -112,6 +112,15 @@ struct FmuInstance {
 #define R(name) (inst->core.r[VR_##name])
 #define I(name) (inst->core.i[VR_##name])
 
+/** The suffix of the FMI 3.0 version's model identifier (build_fmu.native.FMI3_SUFFIX): the FMI 2.0
+ *  FMU is MODEL_NAME, the FMI 3.0 one MODEL_NAME_FMI3 ("MaglevControllerC3"). */
+#define FMU_FMI3_SUFFIX "3"
+#define MODEL_NAME_FMI3 MODEL_NAME FMU_FMI3_SUFFIX
+
+/** The model identifier of the instance's FMU, the name its messages give: MODEL_NAME (FMI 2.0)
+ *  or MODEL_NAME_FMI3 (FMI 3.0). */
+const char *fmu_model_name(const FmuInstance *inst);
+
 /** Log categories, in the order of the modelDescription.xml's LogCategories. */
 #define FMU_N_CATEGORIES 6
 extern const char *const fmu_categories[FMU_N_CATEGORIES];
