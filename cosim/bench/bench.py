@@ -91,6 +91,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.engine.fmu import CALLS
 from cosim.engine.hooks import MASTER
 from cosim.engine.master import simulate
 from system.scenario import Scenario, schedule, value_at  # the master's input-schedule rule
@@ -363,9 +364,10 @@ class CallTimes:
         col = {c: j for j, c in enumerate(self.columns)}
         self.index = {(MASTER, c): col[c] for c in ("inputs", "record", "step")}
         for i in ORDER:
-            self.index[(i, "fmi2DoStep")] = col[f"doStep {i}"]
-            self.index[(i, "fmi2GetReal")] = self.index[(i, "fmi2GetInteger")] = col[f"get {i}"]
-            self.index[(i, "fmi2SetReal")] = col[f"set {i}"]
+            for calls in CALLS.values():        # FMI 2.0 and FMI 3.0 FMUs alike
+                self.index[(i, calls["do_step"])] = col[f"doStep {i}"]
+                self.index[(i, calls["get_Real"])] = self.index[(i, calls["get_Integer"])] = col[f"get {i}"]
+                self.index[(i, calls["set_Real"])] = col[f"set {i}"]
         self._zeros = [0.0] * len(self.columns)
         self._row = list(self._zeros)
         self.rows: list = []

@@ -6,7 +6,8 @@ zero-power experiment with a 20 N step (``system.scenarios.fig7``, stretched to
 
 - the three native FMUs in the project's master (``cosim.engine.master.simulate``, Gauss-Seidel)
   and three do-nothing native FMUs there (``native/models/null``: the same variables and generic
-  layer, no model), their ratio (target: at least 40x real time, at most 1.3x the floor);
+  layer, no model), their ratio (target: at least 40x real time, at most 1.3x the floor), and
+  the FMI 3.0 native FMUs there (the set ``native3``: the same models behind the FMI 3.0 layer);
 - the same closed loop in C (``examples/c_host/native_loop.c``, no Python in the process;
   target: at least 500x real time);
 - the pythonfmu set in the master beside them (a shorter run: it is slower).
@@ -110,7 +111,8 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
         tmp = Path(tmp)
         null = build_null_set(args.fmus, tmp / "null")
-        runs = {"native": (sc, FmuSet(args.fmus, "native")), "floor": (sc, null)}
+        runs = {"native": (sc, FmuSet(args.fmus, "native")), "native3": (sc, FmuSet(args.fmus, "native3")),
+                "floor": (sc, null)}
         if not args.no_pythonfmu:
             runs["pythonfmu"] = (dataclasses.replace(sc, stop_time=min(args.stop_time, 2.0)), args.fmus)
         rtf = _master_rtfs(runs, args.repeat)
@@ -118,6 +120,7 @@ def main(argv=None) -> int:
         c_loop = _c_loop_rtf(args.fmus, max(args.stop_time, 20.0), args.repeat, tmp)
     h = 1e-3
     rows = [("native FMUs, project's master", native, ">= 40x"),
+            ("native FMI 3.0 FMUs, project's master", rtf["native3"], ""),
             ("do-nothing native FMUs, project's master", floor, ""),
             ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 500x")]
     if py is not None:
