@@ -91,6 +91,16 @@ class Variable:
 
 
 @dataclass(frozen=True)
+class Clock:
+    """A model's periodic input clock (MODEL_CLOCK in config.h; FMI 3.0 only): its name, the Real
+    parameter that is its interval, its description."""
+
+    name: str
+    interval: str
+    description: str
+
+
+@dataclass(frozen=True)
 class ModelConfig:
     """What config.h says about a model."""
 
@@ -99,6 +109,7 @@ class ModelConfig:
     guid: str
     token: str
     variables: tuple
+    clock: Clock | None = None
 
 
 def _c_args(text: str) -> list[str]:
@@ -158,8 +169,15 @@ def read_config(model: str) -> ModelConfig:
             variability=a[3].lower(), unit=_c_string(a[4]), start=float(a[5]), min=_c_number(a[6]),
             max=_c_number(a[7]), min_exclusive="FMU_MIN_EXCLUSIVE" in a[8], description=_c_string(a[9]),
             value_reference=vr))
+    clock = None
+    m = re.search(r"^#define MODEL_CLOCK\(X\) X\((.*)\)\s*$", text, re.M)
+    if m:
+        name, interval, desc = _c_args(m.group(1))
+        if not any(v.name == interval and v.type == "Real" and v.causality == "parameter" for v in variables):
+            raise ValueError(f"config.h of {model}: the interval {interval} of clock {name} is not a Real parameter")
+        clock = Clock(name, interval, _c_string(desc))
     return ModelConfig(define("MODEL_NAME"), define("MODEL_DESCRIPTION"), define("MODEL_GUID"),
-                       define("MODEL_TOKEN"), tuple(variables))
+                       define("MODEL_TOKEN"), tuple(variables), clock)
 
 
 def source_files(model: str, fmi_version: int) -> list[Path]:
@@ -235,21 +253,34 @@ def model_description_fmi2(cfg: ModelConfig, identifier: str, sources: list[str]
 
 
 def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
-    """modelDescription.xml of the FMI 3.0 co-simulation FMU (``time`` is value reference N)."""
+    """modelDescription.xml of the FMI 3.0 co-simulation FMU (``time`` is value reference N).
+
+    A model with a clock (``cfg.clock``) has Event Mode and declares it as a periodic input
+    clock (value reference N + 1, ``intervalVariability="fixed"``, its interval the start value
+    of its interval parameter, which a host may set as it sets that parameter), and every
+    output as discrete and clocked by it.
+    """
     units = sorted({v.unit for v in cfg.variables if v.type == "Real" and v.unit} | {"s"})
+    clock = cfg.clock
+    clock_vr = len(cfg.variables) + 1
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="3.0"{_attrs(modelName=identifier, instantiationToken=cfg.token, description=cfg.description, author="maglev-fmu project", license="MIT", generationTool="maglev-fmu build_fmu.native", generationDateAndTime=_now(), variableNamingConvention="structured")}>',
-             f'  <CoSimulation{_attrs(modelIdentifier=identifier, needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true", canSerializeFMUState="true", providesDirectionalDerivatives="false", providesAdjointDerivatives="false", providesPerElementDependencies="false", canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0", providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false", canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="false", providesEvaluateDiscreteStates="false")}/>',
+             f'  <CoSimulation{_attrs(modelIdentifier=identifier, needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true", canSerializeFMUState="true", providesDirectionalDerivatives="false", providesAdjointDerivatives="false", providesPerElementDependencies="false", canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0", providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false", canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="true" if clock else "false", providesEvaluateDiscreteStates="false")}/>',
              "  <UnitDefinitions>", *(f"    <Unit{_attrs(name=u)}/>" for u in units), "  </UnitDefinitions>",
              "  <LogCategories>",
              *(f"    <Category{_attrs(name=n, description=d)}/>" for n, d in _LOG_CATEGORIES),
              "  </LogCategories>",
              '  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="0.001"/>', "  <ModelVariables>",
              f'    <Float64{_attrs(name="time", valueReference=len(cfg.variables), causality="independent", variability="continuous", unit="s", description="simulation time")}/>']
+    if clock:
+        interval = next(v for v in cfg.variables if v.name == clock.interval)
+        lines.append(f'    <Clock{_attrs(name=clock.name, valueReference=clock_vr, description=clock.description, causality="input", variability="discrete", intervalVariability="fixed", intervalDecimal=_num(interval.start))}/>')
     for v in cfg.variables:
         tag = "Float64" if v.type == "Real" else "Int32"
+        clocked = clock is not None and v.causality == "output"
         a = dict(name=v.name, valueReference=v.value_reference, description=v.description,
-                 causality=v.causality, variability=v.variability,
+                 causality=v.causality, variability="discrete" if clocked else v.variability,
+                 clocks=clock_vr if clocked else None,
                  initial="calculated" if v.causality == "output" else None,
                  start=None if v.causality == "output" else _num(v.start, v.type == "Integer"),
                  unit=v.unit if v.type == "Real" and v.unit else None, **_range_attrs(v))

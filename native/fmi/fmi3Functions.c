@@ -1,9 +1,10 @@
 /* FMI 3.0 Co-Simulation on the generic layer (fmu_core.h): the state table and the calls.
  *
- * Which call is allowed in which state (FMI 3.0, section 4.2, for a co-simulation FMU with
- * hasEventMode = false: no Event Mode, no clocks, no Configuration Mode, no early return). Any
- * other call order is refused with fmi3Error and a logged "CALL refused: not allowed in state S
- * (allowed in: ...)", and changes nothing.
+ * Which call is allowed in which state (FMI 3.0, section 4.2, for a co-simulation FMU without
+ * Configuration Mode or early return; Event Mode and one periodic input clock only for a clocked
+ * model, MODEL_CLOCK in config.h: hasEventMode = true). Any other call order is refused with
+ * fmi3Error and a logged "CALL refused: not allowed in state S (allowed in: ...)", and changes
+ * nothing.
  *
  *   call                                   allowed in
  *   fmi3GetVersion                         any (no instance needed)
@@ -27,11 +28,24 @@
  *   fmi3SerializedFMUStateSize,            state with it)
  *   fmi3SerializeFMUState,
  *   fmi3DeserializeFMUState
- *   fmi3EnterEventMode, fmi3EnterStepMode, none: hasEventMode = false
- *   fmi3UpdateDiscreteStates,
- *   fmi3EvaluateDiscreteStates
+ *   A clocked model (MODEL_CLOCK), instantiated with eventModeUsed = true (fmu_core.h):
+ *   fmi3ExitInitializationMode             Initialization Mode      -> Event Mode
+ *   fmi3EnterEventMode                     Step Mode                -> Event Mode
+ *   fmi3SetClock                           Event Mode (at a tick: start time + k * interval)
+ *   fmi3UpdateDiscreteStates               Event Mode (runs an activated clock's tick)
+ *   fmi3EnterStepMode                      Event Mode, once the tick has run -> Step Mode
+ *   fmi3Terminate                          Step Mode, Event Mode    -> Terminated
+ *   fmi3Get/SetFloat64, Int32              also in Event Mode (fixed parameters never)
+ *   fmi3GetIntervalDecimal                 Initialization Mode, Event Mode, Step Mode
+ *   fmi3SetIntervalDecimal                 Instantiated, Initialization Mode (the interval is
+ *                                          the interval parameter, e.g. Ts: it must equal it)
+ *   fmi3GetShiftDecimal                    Initialization Mode, Event Mode (the shift is 0)
+ *   fmi3GetClock                           none: the clock is an input clock
+ *   the same calls of a model without a clock, or of an instance made with eventModeUsed =
+ *   false: refused (hasEventMode = false, or eventModeUsed = false: doStep samples every step)
+ *   fmi3EvaluateDiscreteStates             none: providesEvaluateDiscreteStates = false
  *   fmi3Enter/ExitConfigurationMode        none: no structural parameters
- *   clocks, intervals, shifts,             none: no clocks, scheduled execution or model
+ *   fractions, other shifts,               none: no fractions, scheduled execution or model
  *   fmi3ActivateModelPartition,            exchange
  *   Model Exchange calls
  *   fmi3GetOutputDerivatives               none: maxOutputDerivativeOrder = 0
@@ -40,7 +54,8 @@
  *   fmi3GetNumberOfVariableDependencies,   providesPerElementDependencies = false
  *   fmi3GetVariableDependencies
  *
- * The independent variable time has the value reference N_VARIABLES (after the model's).
+ * The independent variable time has the value reference N_VARIABLES (after the model's), the
+ * clock (if any) N_VARIABLES + 1.
  */
 #include <stdio.h>
 #include <string.h>
@@ -52,13 +67,21 @@
 #define M_EnterInitializationMode FMU_INSTANTIATED
 #define M_ExitInitializationMode FMU_INIT_MODE
 #define M_DoStep FMU_STEP_MODE
-#define M_Terminate FMU_STEP_MODE
-#define M_Get (FMU_INIT_MODE | FMU_STEP_MODE | FMU_TERMINATED | FMU_ERROR_STATE)
-#define M_Set (FMU_INSTANTIATED | FMU_INIT_MODE | FMU_STEP_MODE)
+#define M_Terminate (FMU_STEP_MODE | FMU_EVENT_MODE)
+#define M_EnterEventMode FMU_STEP_MODE
+#define M_EnterStepMode FMU_EVENT_MODE
+#define M_SetClock FMU_EVENT_MODE
+#define M_UpdateDiscreteStates FMU_EVENT_MODE
+#define M_GetInterval (FMU_INIT_MODE | FMU_EVENT_MODE | FMU_STEP_MODE)
+#define M_SetInterval (FMU_INSTANTIATED | FMU_INIT_MODE)
+#define M_GetShift (FMU_INIT_MODE | FMU_EVENT_MODE)
+#define M_Get (FMU_INIT_MODE | FMU_STEP_MODE | FMU_EVENT_MODE | FMU_TERMINATED | FMU_ERROR_STATE)
+#define M_Set (FMU_INSTANTIATED | FMU_INIT_MODE | FMU_STEP_MODE | FMU_EVENT_MODE)
 #define M_State ALL
 #define M_None 0u
 
 #define VR_TIME ((unsigned)N_VARIABLES)
+#define VR_CLOCK ((unsigned)N_VARIABLES + 1u)
 
 #define INST ((FmuInstance *)instance)
 #define CHECK(name, mask) \
@@ -120,19 +143,25 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
 {
     (void)visible; (void)earlyReturnAllowed; (void)requiredIntermediateVariables; (void)intermediateUpdate;
     if (!logMessage) return NULL; /* nothing to say why through */
+#ifndef MODEL_CLOCK
     if (eventModeUsed) {
         refuse_instantiation("fmi3InstantiateCoSimulation", instanceName, instanceEnvironment, logMessage,
                              "eventModeUsed = true, but " MODEL_NAME_FMI3 " has no Event Mode (hasEventMode = false)");
         return NULL;
     }
+#endif
     if (nRequiredIntermediateVariables > 0) {
         refuse_instantiation("fmi3InstantiateCoSimulation", instanceName, instanceEnvironment, logMessage,
                              "intermediate variables are required, but " MODEL_NAME_FMI3
                              " provides no intermediate update (providesIntermediateUpdate = false)");
         return NULL;
     }
-    return (fmi3Instance)fmu_instantiate(3, instanceName, instantiationToken, MODEL_TOKEN, resourcePath, emit,
-                                         (FmuHostFunction)logMessage, instanceEnvironment, loggingOn);
+    {
+        FmuInstance *inst = fmu_instantiate(3, instanceName, instantiationToken, MODEL_TOKEN, resourcePath, emit,
+                                            (FmuHostFunction)logMessage, instanceEnvironment, loggingOn);
+        if (inst) inst->event_mode_used = eventModeUsed != 0;
+        return (fmi3Instance)inst;
+    }
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -346,20 +375,10 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         return fmi3Error;                       \
     }
 
-REFUSED(fmi3EnterEventMode, (fmi3Instance instance), (void)0)
-REFUSED(fmi3EnterStepMode, (fmi3Instance instance), (void)0)
 REFUSED(fmi3EnterConfigurationMode, (fmi3Instance instance), (void)0)
 REFUSED(fmi3ExitConfigurationMode, (fmi3Instance instance), (void)0)
 REFUSED(fmi3EvaluateDiscreteStates, (fmi3Instance instance), (void)0)
 REFUSED(fmi3EnterContinuousTimeMode, (fmi3Instance instance), (void)0)
-REFUSED(fmi3UpdateDiscreteStates,
-        (fmi3Instance instance, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c, fmi3Boolean *d, fmi3Boolean *e,
-         fmi3Float64 *f),
-        (void)a; (void)b; (void)c; (void)d; (void)e; (void)f)
-REFUSED(fmi3GetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock v[]),
-        (void)vr; (void)n; (void)v)
-REFUSED(fmi3SetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[]),
-        (void)vr; (void)n; (void)v)
 REFUSED(fmi3GetNumberOfVariableDependencies, (fmi3Instance instance, fmi3ValueReference vr, size_t *n),
         (void)vr; (void)n)
 REFUSED(fmi3GetVariableDependencies,
@@ -374,21 +393,13 @@ REFUSED(fmi3GetAdjointDerivative,
         (fmi3Instance instance, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], size_t nk,
          const fmi3Float64 s[], size_t ns, fmi3Float64 r[], size_t nr),
         (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)r; (void)nr)
-REFUSED(fmi3GetIntervalDecimal,
-        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[], fmi3IntervalQualifier q[]),
-        (void)vr; (void)n; (void)a; (void)q)
 REFUSED(fmi3GetIntervalFraction,
         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[], fmi3UInt64 b[],
          fmi3IntervalQualifier q[]),
         (void)vr; (void)n; (void)a; (void)b; (void)q)
-REFUSED(fmi3GetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[]),
-        (void)vr; (void)n; (void)a)
 REFUSED(fmi3GetShiftFraction,
         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3UInt64 a[], fmi3UInt64 b[]),
         (void)vr; (void)n; (void)a; (void)b)
-REFUSED(fmi3SetIntervalDecimal,
-        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[]),
-        (void)vr; (void)n; (void)a)
 REFUSED(fmi3SetIntervalFraction,
         (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 a[], const fmi3UInt64 b[]),
         (void)vr; (void)n; (void)a; (void)b)
@@ -413,3 +424,129 @@ REFUSED(fmi3GetOutputDerivatives,
         (void)vr; (void)n; (void)o; (void)v; (void)nv)
 REFUSED(fmi3ActivateModelPartition, (fmi3Instance instance, fmi3ValueReference clock, fmi3Float64 t),
         (void)clock; (void)t)
+
+/* --- Event Mode and the clock ------------------------------------------------------------ */
+#ifdef MODEL_CLOCK
+#define CLOCK_DESC "clock " MODEL_CLOCK(FMU_CLOCK_NAME_ROW)
+
+/* every value reference is the clock's; 0 if so, else refused */
+static int not_the_clock(FmuInstance *inst, const char *call, const fmi3ValueReference vr[], size_t n,
+                         const void *values)
+{
+    size_t k;
+    if (n == 0) return 0;
+    if (!vr || !values) return fmu_refuse(inst, call, "a NULL array for %zu value references", n) != FMU_OK;
+    for (k = 0; k < n; k++)
+        if (vr[k] != VR_CLOCK)
+            return fmu_refuse(inst, call, "value reference %u is not a clock of %s (its one clock, %s, has "
+                              "value reference %u)", vr[k], MODEL_NAME_FMI3, CLOCK_DESC, VR_CLOCK) != FMU_OK;
+    return 0;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance)
+{
+    CHECK("fmi3EnterEventMode", M_EnterEventMode);
+    return (fmi3Status)fmu_enter_event_mode(INST, "fmi3EnterEventMode");
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance)
+{
+    CHECK("fmi3EnterStepMode", M_EnterStepMode);
+    return (fmi3Status)fmu_enter_step_mode(INST, "fmi3EnterStepMode");
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock values[])
+{
+    size_t k;
+    int active = 0;
+    CHECK("fmi3SetClock", M_SetClock);
+    if (not_the_clock(INST, "fmi3SetClock", vr, n, values)) return fmi3Error;
+    for (k = 0; k < n; k++) active |= values[k] != fmi3ClockInactive;
+    return n ? (fmi3Status)fmu_set_clock(INST, "fmi3SetClock", active) : fmi3OK;
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock values[])
+{
+    CHECK("fmi3GetClock", M_Get);
+    if (not_the_clock(INST, "fmi3GetClock", vr, n, values)) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    return (fmi3Status)fmu_refuse(INST, "fmi3GetClock", "%s is an input clock: the host activates it with "
+                                  "fmi3SetClock; only output clocks are got", CLOCK_DESC);
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation,
+                                    fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime)
+{
+    fmi3Status status;
+    CHECK("fmi3UpdateDiscreteStates", M_UpdateDiscreteStates);
+    if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
+        !valuesOfContinuousStatesChanged || !nextEventTimeDefined || !nextEventTime)
+        return (fmi3Status)fmu_refuse(INST, "fmi3UpdateDiscreteStates", "an output argument is NULL");
+    status = (fmi3Status)fmu_update_discrete_states(INST, "fmi3UpdateDiscreteStates");
+    *discreteStatesNeedUpdate = fmi3False;
+    *terminateSimulation = fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = fmi3False;
+    /* an input clock: the host knows its ticks; the FMU has no time events of its own */
+    *nextEventTimeDefined = fmi3False;
+    *nextEventTime = 0.0;
+    return status;
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                  fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+{
+    size_t k;
+    CHECK("fmi3GetIntervalDecimal", M_GetInterval);
+    if (not_the_clock(INST, "fmi3GetIntervalDecimal", vr, n, intervals)) return fmi3Error;
+    if (n && !qualifiers) return (fmi3Status)fmu_refuse(INST, "fmi3GetIntervalDecimal", "qualifiers is NULL");
+    for (k = 0; k < n; k++) {
+        intervals[k] = fmu_clock_interval(INST);
+        /* fixed: known from the initialisation on, the same at every event */
+        qualifiers[k] = INST->core.state == FMU_INIT_MODE ? fmi3IntervalChanged : fmi3IntervalUnchanged;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                                  const fmi3Float64 intervals[])
+{
+    size_t k;
+    CHECK("fmi3SetIntervalDecimal", M_SetInterval);
+    if (not_the_clock(INST, "fmi3SetIntervalDecimal", vr, n, intervals)) return fmi3Error;
+    for (k = 0; k < n; k++)
+        if (fmu_set_clock_interval(INST, "fmi3SetIntervalDecimal", intervals[k]) != FMU_OK) return fmi3Error;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 shifts[])
+{
+    size_t k;
+    CHECK("fmi3GetShiftDecimal", M_GetShift);
+    if (not_the_clock(INST, "fmi3GetShiftDecimal", vr, n, shifts)) return fmi3Error;
+    for (k = 0; k < n; k++) shifts[k] = 0.0;   /* the first tick is at the start time */
+    return fmi3OK;
+}
+#else
+REFUSED(fmi3EnterEventMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3EnterStepMode, (fmi3Instance instance), (void)0)
+REFUSED(fmi3UpdateDiscreteStates,
+        (fmi3Instance instance, fmi3Boolean *a, fmi3Boolean *b, fmi3Boolean *c, fmi3Boolean *d, fmi3Boolean *e,
+         fmi3Float64 *f),
+        (void)a; (void)b; (void)c; (void)d; (void)e; (void)f)
+REFUSED(fmi3GetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Clock v[]),
+        (void)vr; (void)n; (void)v)
+REFUSED(fmi3SetClock, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[]),
+        (void)vr; (void)n; (void)v)
+REFUSED(fmi3GetIntervalDecimal,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[], fmi3IntervalQualifier q[]),
+        (void)vr; (void)n; (void)a; (void)q)
+REFUSED(fmi3GetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 a[]),
+        (void)vr; (void)n; (void)a)
+REFUSED(fmi3SetIntervalDecimal,
+        (fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 a[]),
+        (void)vr; (void)n; (void)a)
+#endif

@@ -17,6 +17,14 @@ const char *const fmu_categories[FMU_N_CATEGORIES] = {
 
 #define MSG_LEN 1024
 
+#ifdef MODEL_CLOCK
+static const char CLOCK_NAME[] = MODEL_CLOCK(FMU_CLOCK_NAME_ROW);
+#define CLOCK_INTERVAL_VR ((unsigned)(MODEL_CLOCK(FMU_CLOCK_INTERVAL_ROW)))
+static double tick_time(const FmuInstance *inst, int64_t n);
+static double tick_tolerance(const FmuInstance *inst);
+static int out_of_range(const FmuVariable *v, double value, char *msg, size_t len);
+#endif
+
 const char *fmu_model_name(const FmuInstance *inst)
 {
     return inst && inst->fmi_version == 3 ? MODEL_NAME_FMI3 : MODEL_NAME;
@@ -208,6 +216,7 @@ const char *fmu_state_name(const FmuInstance *inst, FmuState state)
     case FMU_STEP_FAILED: return v2 ? "stepFailed" : "Step Mode after a discarded step";
     case FMU_TERMINATED: return v2 ? "terminated" : "Terminated";
     case FMU_ERROR_STATE: return v2 ? "error" : "error (after fmi3Error)";
+    case FMU_EVENT_MODE: return "Event Mode";
     }
     return "?";
 }
@@ -220,7 +229,7 @@ FmuStatus fmu_check_state(FmuInstance *inst, const char *call, unsigned mask)
     if (!inst || inst->magic != FMU_MAGIC) return FMU_ERROR; /* nothing to log through */
     if (inst->core.state & mask) return FMU_OK;
     allowed[0] = '\0';
-    for (bit = 1; bit <= FMU_ERROR_STATE; bit <<= 1)
+    for (bit = 1; bit <= FMU_LAST_STATE; bit <<= 1)
         if (mask & bit && used < sizeof allowed)
             used += (size_t)snprintf(allowed + used, sizeof allowed - used, "%s%s", used ? ", " : "",
                                      fmu_state_name(inst, (FmuState)bit));
@@ -270,6 +279,8 @@ FmuStatus fmu_enter_initialization(FmuInstance *inst, const char *call, double s
     inst->core.stop_time_defined = stop_time_defined != 0;
     inst->core.state = FMU_INIT_MODE;
     inst->core.dirty = 1;
+    inst->core.ticks = 0;
+    inst->core.clock_active = 0;
     return FMU_OK;
 }
 
@@ -281,8 +292,9 @@ FmuStatus fmu_exit_initialization(FmuInstance *inst, const char *call)
         return fmu_refuse(inst, call, "%s: %s cannot start (reset the instance, then set valid "
                           "parameters)", msg, fmu_model_name(inst));
     }
-    inst->core.state = FMU_STEP_MODE;
-    fmu_log(inst, FMU_OK, "logEvents", "initialised at t = %g s", inst->core.time);
+    inst->core.state = inst->event_mode_used ? FMU_EVENT_MODE : FMU_STEP_MODE;
+    fmu_log(inst, FMU_OK, "logEvents", "initialised at t = %g s%s", inst->core.time,
+            inst->event_mode_used ? ", in Event Mode (eventModeUsed)" : "");
     return FMU_OK;
 }
 
@@ -296,6 +308,20 @@ FmuStatus fmu_do_step(FmuInstance *inst, const char *call, double t, double h)
     if (inst->core.stop_time_defined && t + h > inst->core.stop_time + 1e-9 * (1.0 + fabs(inst->core.stop_time)))
         return fmu_refuse(inst, call, "the step from t = %.17g s by %g s ends after the stop time %.17g s "
                           "given at initialisation", t, h, inst->core.stop_time);
+#ifdef MODEL_CLOCK
+    if (inst->event_mode_used) {
+        /* clocked: the state changes at the ticks only; a step may reach the next tick, not pass it */
+        double next = tick_time(inst, inst->core.ticks);
+        if (t + h > next + tick_tolerance(inst))
+            return fmu_refuse(inst, call, "the step from t = %.17g s by %g s passes the tick of clock %s at "
+                              "t = %.17g s, which was not activated (eventModeUsed = true: the host enters "
+                              "Event Mode, activates the clock with fmi3SetClock and calls "
+                              "fmi3UpdateDiscreteStates at every tick, start time + k * %g s)",
+                              t, h, CLOCK_NAME, next, fmu_clock_interval(inst));
+        inst->core.time = t + h;
+        return FMU_OK;
+    }
+#endif
     inst->saved = inst->core;
     if (model_do_step(inst, t, h, msg, sizeof msg)) {
         inst->core = inst->saved;
@@ -316,6 +342,107 @@ FmuStatus fmu_do_step(FmuInstance *inst, const char *call, double t, double h)
     inst->core.time = t + h;
     return FMU_OK;
 }
+
+#ifdef MODEL_CLOCK
+/* ---------------------------------------------------------------------------------------- */
+/* the clock                                                                                 */
+
+double fmu_clock_interval(const FmuInstance *inst) { return inst->core.r[CLOCK_INTERVAL_VR]; }
+
+static double tick_time(const FmuInstance *inst, int64_t n)
+{
+    return inst->core.start_time + (double)n * fmu_clock_interval(inst);
+}
+
+/* how far from a tick's time a host's time may be and still be that tick [s] */
+static double tick_tolerance(const FmuInstance *inst) { return 1e-6 * fmu_clock_interval(inst); }
+
+FmuStatus fmu_set_clock_interval(FmuInstance *inst, const char *call, double interval)
+{
+    const FmuVariable *p = &fmu_variables[CLOCK_INTERVAL_VR];
+    char msg[MSG_LEN], v[40], now[40];
+    repr_double(interval, v, sizeof v);
+    repr_double(inst->core.r[CLOCK_INTERVAL_VR], now, sizeof now);
+    if (out_of_range(p, interval, msg, sizeof msg))
+        return fmu_refuse(inst, call, "the interval %s s of clock %s is the %s; %s; the interval %s s is kept",
+                          v, CLOCK_NAME, p->name, msg, now);
+    if (inst->core.interval_param_set && interval != inst->core.r[CLOCK_INTERVAL_VR])
+        return fmu_refuse(inst, call, "the interval %s s of clock %s differs from %s = %s s: the clock's "
+                          "interval is %s (set one of them, or both to the same value); %s = %s s is kept",
+                          v, CLOCK_NAME, p->name, now, p->name, p->name, now);
+    inst->core.r[CLOCK_INTERVAL_VR] = interval;
+    inst->core.interval_set = 1;
+    inst->core.dirty = 1;
+    return FMU_OK;
+}
+
+FmuStatus fmu_set_clock(FmuInstance *inst, const char *call, int active)
+{
+    double t = inst->core.time, next, interval = fmu_clock_interval(inst);
+    if (!active) {
+        inst->core.clock_active = 0;
+        return FMU_OK;
+    }
+    if (inst->core.clock_active) return FMU_OK;
+    next = tick_time(inst, inst->core.ticks);
+    if (fabs(t - next) > tick_tolerance(inst)) {
+        double k = (t - inst->core.start_time) / interval;
+        if (fabs(k - floor(k + 0.5)) * interval <= tick_tolerance(inst) && t < next)
+            return fmu_refuse(inst, call, "clock %s already ticked at t = %.17g s; its next tick is at "
+                              "t = %.17g s (the clock stays inactive)", CLOCK_NAME, t, next);
+        return fmu_refuse(inst, call, "clock %s activated at t = %.17g s, which is not a multiple of its "
+                          "interval %s = %g s from the start time %g s (its next tick is at t = %.17g s); "
+                          "the clock stays inactive", CLOCK_NAME, t, fmu_variables[CLOCK_INTERVAL_VR].name,
+                          interval, inst->core.start_time, next);
+    }
+    inst->core.clock_active = 1;
+    return FMU_OK;
+}
+
+FmuStatus fmu_update_discrete_states(FmuInstance *inst, const char *call)
+{
+    char msg[MSG_LEN];
+    int bad;
+    if (!inst->core.clock_active) return FMU_OK;
+    inst->saved = inst->core;
+    if (model_clock_tick(inst, inst->core.time, fmu_clock_interval(inst), msg, sizeof msg)) {
+        inst->core = inst->saved;
+        return fmu_refuse(inst, call, "tick of clock %s at t = %.17g s: %s; the state before it is kept",
+                          CLOCK_NAME, inst->core.time, msg);
+    }
+    bad = non_finite_output(inst);
+    if (bad >= 0) {
+        char v[40];
+        repr_double(inst->core.r[bad], v, sizeof v);
+        inst->core = inst->saved;
+        return fmu_refuse(inst, call, "tick of clock %s at t = %.17g s would give output %s = %s; the state "
+                          "before it is kept", CLOCK_NAME, inst->core.time, fmu_variables[bad].name, v);
+    }
+    inst->core.clock_active = 0;
+    inst->core.ticks++;
+    return FMU_OK;
+}
+
+FmuStatus fmu_enter_step_mode(FmuInstance *inst, const char *call)
+{
+    if (inst->core.clock_active)
+        return fmu_refuse(inst, call, "clock %s was activated at t = %.17g s but its tick has not run: call "
+                          "fmi3UpdateDiscreteStates first (or deactivate the clock); the instance stays in "
+                          "Event Mode", CLOCK_NAME, inst->core.time);
+    inst->core.state = FMU_STEP_MODE;
+    return FMU_OK;
+}
+
+FmuStatus fmu_enter_event_mode(FmuInstance *inst, const char *call)
+{
+    if (!inst->event_mode_used)
+        return fmu_refuse(inst, call, "the instance was made with eventModeUsed = false: it has no Event Mode "
+                          "and samples at every fmi3DoStep (instantiate it with eventModeUsed = true to drive "
+                          "clock %s)", CLOCK_NAME);
+    inst->core.state = FMU_EVENT_MODE;
+    return FMU_OK;
+}
+#endif
 
 FmuStatus fmu_terminate(FmuInstance *inst, const char *call)
 {
@@ -434,8 +561,23 @@ FmuStatus fmu_set_real(FmuInstance *inst, const char *call, const unsigned vr[],
             repr_double(inst->core.r[vr[k]], kept, sizeof kept);
             return fmu_refuse(inst, call, "%s; the last valid value %s is kept", msg, kept);
         }
+#ifdef MODEL_CLOCK
+        if (vr[k] == CLOCK_INTERVAL_VR && inst->core.interval_set && values[k] != inst->core.r[vr[k]]) {
+            char v[40];
+            repr_double(values[k], v, sizeof v);
+            repr_double(inst->core.r[vr[k]], kept, sizeof kept);
+            return fmu_refuse(inst, call, "%s = %s s differs from the interval %s s set for clock %s "
+                              "(fmi3SetIntervalDecimal): %s is the clock's interval; %s s is kept",
+                              fmu_variables[vr[k]].name, v, kept, CLOCK_NAME, fmu_variables[vr[k]].name, kept);
+        }
+#endif
     }
-    for (k = 0; k < nvr; k++) inst->core.r[vr[k]] = values[k];
+    for (k = 0; k < nvr; k++) {
+        inst->core.r[vr[k]] = values[k];
+#ifdef MODEL_CLOCK
+        if (vr[k] == CLOCK_INTERVAL_VR) inst->core.interval_param_set = 1;
+#endif
+    }
     if (nvr) inst->core.dirty = 1;
     return FMU_OK;
 }

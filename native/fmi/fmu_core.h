@@ -54,10 +54,27 @@ typedef enum {
     FMU_STEP_MODE = 1 << 2,
     FMU_STEP_FAILED = 1 << 3,
     FMU_TERMINATED = 1 << 4,
-    FMU_ERROR_STATE = 1 << 5
+    FMU_ERROR_STATE = 1 << 5,
+    FMU_EVENT_MODE = 1 << 6     /* FMI 3.0 only: Event Mode (an instance with eventModeUsed) */
 } FmuState;
 #define FMU_ANY_STATE (FMU_INSTANTIATED | FMU_INIT_MODE | FMU_STEP_MODE | FMU_STEP_FAILED | \
-                       FMU_TERMINATED | FMU_ERROR_STATE)
+                       FMU_TERMINATED | FMU_ERROR_STATE | FMU_EVENT_MODE)
+#define FMU_LAST_STATE FMU_EVENT_MODE
+
+/* A clocked model (FMI 3.0): config.h defines MODEL_CLOCK(X) as one row
+ *     X(name, interval, description)
+ * declaring a periodic input clock `name` (value reference FMU_VR_CLOCK) whose interval is the
+ * Real parameter `interval` of MODEL_VARIABLES (the clock's interval and that parameter are one
+ * value), and model.c defines model_clock_tick. Every output of a clocked model is clocked by it.
+ * An instance made with eventModeUsed = true then changes its state only at the clock's ticks:
+ * Event Mode, fmi3SetClock (at a multiple of the interval from the start time), and
+ * fmi3UpdateDiscreteStates, which runs model_clock_tick; its fmi3DoStep only advances the time,
+ * and may not pass a tick that was not activated. Without eventModeUsed the model steps as an
+ * unclocked one (model_do_step at every step). */
+#ifdef MODEL_CLOCK
+#define FMU_CLOCK_INTERVAL_ROW(name, interval, desc) VR_##interval
+#define FMU_CLOCK_NAME_ROW(name, interval, desc) #name
+#endif
 
 /* value reference of each variable: VR_<name> = its index in MODEL_VARIABLES */
 #define FMU_VR_ENUM(name, type, causality, variability, unit, start, min, max, flags, desc) VR_##name,
@@ -83,6 +100,11 @@ typedef struct {
     int stop_time_defined;
     double r[N_VARIABLES];      /* Real values, by value reference */
     int32_t i[N_VARIABLES];     /* Integer values, by value reference */
+    /* the clock (MODEL_CLOCK; unused otherwise) */
+    int clock_active;           /* activated in this Event Mode, its tick not yet run */
+    int64_t ticks;              /* ticks run: the next is at start_time + ticks * interval */
+    int interval_set;           /* the host set the clock's interval (fmi3SetIntervalDecimal) */
+    int interval_param_set;     /* the host set the interval's parameter (fmi3SetFloat64) */
     ModelData model;
 } FmuCore;
 
@@ -101,6 +123,7 @@ struct FmuInstance {
     FmuHostFunction host_logger; /* the host's callback, used by emit */
     void *host_env;
     int logging_on;
+    int event_mode_used;        /* FMI 3.0: instantiated with eventModeUsed = true (a clocked model) */
     unsigned categories;        /* enabled informational categories (bits of FMU_CATEGORIES) */
     FmuCore core;
     FmuCore saved;              /* the state before the present step (rollback of a refused step) */
@@ -132,6 +155,13 @@ int model_initialize(FmuInstance *inst, char *msg, size_t len);
 /** Advance the model from t by h > 0 with the inputs held and set the outputs. 0: done;
  *  nonzero: refused, msg says why (the caller restores the state before the step). */
 int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len);
+
+#ifdef MODEL_CLOCK
+/** A tick of the clock at t: sample the inputs and update the model's state and outputs, for
+ *  the interval `interval` until the next tick. 0: done; nonzero: refused, msg says why (the
+ *  caller restores the state before the tick). */
+int model_clock_tick(FmuInstance *inst, double t, double interval, char *msg, size_t len);
+#endif
 
 /* --- the generic layer (fmu_core.c) ----------------------------------------------------- */
 /** Log a message with the instance's name. OK-status (informational) messages only when the
@@ -170,6 +200,23 @@ FmuStatus fmu_enter_initialization(FmuInstance *inst, const char *call, double s
 FmuStatus fmu_exit_initialization(FmuInstance *inst, const char *call);
 FmuStatus fmu_do_step(FmuInstance *inst, const char *call, double t, double h);
 FmuStatus fmu_terminate(FmuInstance *inst, const char *call);
+
+#ifdef MODEL_CLOCK
+/** The clock's interval [s]: the value of its interval parameter. */
+double fmu_clock_interval(const FmuInstance *inst);
+/** Set the clock's interval (Instantiated, Initialization Mode): it is the interval parameter's
+ *  value, so it is refused if the host set that parameter to another value. */
+FmuStatus fmu_set_clock_interval(FmuInstance *inst, const char *call, double interval);
+/** Activate (active != 0) or deactivate the clock in Event Mode at the instance's time; refused
+ *  if that time is not the next tick, start_time + ticks * interval. */
+FmuStatus fmu_set_clock(FmuInstance *inst, const char *call, int active);
+/** Run the tick of an activated clock (model_clock_tick); nothing if none is active. */
+FmuStatus fmu_update_discrete_states(FmuInstance *inst, const char *call);
+/** Event Mode -> Initialization done, Step Mode: refused while an activated tick has not run. */
+FmuStatus fmu_enter_step_mode(FmuInstance *inst, const char *call);
+/** Step Mode -> Event Mode (eventModeUsed only). */
+FmuStatus fmu_enter_event_mode(FmuInstance *inst, const char *call);
+#endif
 
 /** Get/set of Real (FMI 3: Float64) and Integer (FMI 3: Int32) values, with every check.
  *  nvalues: the length of values (FMI 3 passes it; FMI 2 passes nvr). */

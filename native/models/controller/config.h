@@ -68,6 +68,11 @@
     X(d, REAL, PARAMETER, FIXED, "m", 0.075, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "nominal plant for the design: distance of each pole from the tilt axes (not in the paper: corners of a uniform square plate with Table 1's m and J)") \
     X(k_force, REAL, PARAMETER, FIXED, "1", 0.5678657245124976, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "nominal plant for the design: force calibration for leakage and fringing: m g / f_z(z0, 0) of eq. (3), so that the permanent magnets alone hold m at z0")
 
+/** FMI 3.0: the sample clock, a periodic input clock whose interval is Ts (fmu_core.h). A host that
+ *  uses Event Mode ticks it, and the controller samples at the ticks only; every output is clocked
+ *  by it. The FMI 2.0 FMU, and an FMI 3.0 instance without Event Mode, sample at every doStep. */
+#define MODEL_CLOCK(X) X(sample, Ts, "the controller's sample clock: a periodic input clock, interval Ts (fixed); the controller samples its inputs and updates its commands and estimates at each tick")
+
 /** The controller's whole state: the law's plain struct (no pointers). */
 typedef struct {
     MglController law;

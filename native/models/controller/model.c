@@ -6,6 +6,8 @@
  * h (mgl_controller_step: a step outside the served range is refused, a tiny one is a hold); the
  * voltages it then outputs hold over [t, t + h]. The outputs do not
  * depend on the inputs within a step. Until the first step the outputs keep their start values.
+ * FMI 3.0 with Event Mode: the sample is at each tick of the clock `sample` instead (the same
+ * call, for h = Ts), and doStep only advances the time (fmu_core.h, MODEL_CLOCK).
  */
 #include <string.h>
 
@@ -60,7 +62,8 @@ int model_initialize(FmuInstance *inst, char *msg, size_t len)
     return 0;
 }
 
-int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len)
+/* one sample at t, its voltages held for h: the inputs read, the law stepped, the outputs set */
+static int sample(FmuInstance *inst, double t, double h, char *msg, size_t len)
 {
     MglController *c = &inst->core.model.law;
     MglControllerOutputs o;
@@ -85,4 +88,15 @@ int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len)
     while (mgl_controller_next_event(c, event, sizeof event))
         fmu_log(inst, FMU_WARNING, "logStatusWarning", "t = %g s: %s", t, event);
     return 0;
+}
+
+int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len)
+{
+    return sample(inst, t, h, msg, len);
+}
+
+/* FMI 3.0 with Event Mode: a tick of the sample clock at t is a sample for the interval Ts */
+int model_clock_tick(FmuInstance *inst, double t, double interval, char *msg, size_t len)
+{
+    return sample(inst, t, interval, msg, len);
 }
