@@ -288,7 +288,8 @@ def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
     outputs = [v.value_reference for v in cfg.variables if v.causality == "output"]
     lines += ["  </ModelVariables>", "  <ModelStructure>",
               *(f'    <Output valueReference="{r}" dependencies=""/>' for r in outputs),
-              *(f'    <InitialUnknown valueReference="{r}"/>' for r in outputs),
+              # clocked outputs are set at the first tick, not initial unknowns (optional in FMI 3.0)
+              *(f'    <InitialUnknown valueReference="{r}"/>' for r in (outputs if clock is None else ())),
               "  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 

@@ -33,6 +33,12 @@ class Scenario:
     order : str
         "gauss-seidel" or "jacobi".
     start_time : float
+    clocked : bool
+        Drive the FMUs' input clocks (FMI 3.0 with Event Mode: the native FMI 3.0 controller's
+        sample clock, whose interval is its Ts): at each tick the master enters Event Mode,
+        activates the clock and updates the discrete states, and between ticks the FMUs step at
+        ``step``, which must divide the interval (multi-rate: a plant at 0.25 ms, the controller
+        at 1 ms). False: no Event Mode, a clocked FMU samples at every step, as in FMI 2.0.
     """
 
     name: str
@@ -42,6 +48,7 @@ class Scenario:
     step: float | None = None
     order: str = GAUSS_SEIDEL
     start_time: float = 0.0
+    clocked: bool = False
 
     def parameters_of(self, instance: str) -> dict:
         """The parameters the scenario sets on ``instance``, by variable name (what that FMU's

@@ -91,6 +91,32 @@ CALLS = {
 }
 
 
+#: fmpy's methods that exist in one FMI version only, and what the other version calls instead.
+ONLY_IN = {
+    2: {"setupExperiment": "enterInitializationMode(startTime=..., stopTime=...)",
+        "getReal": "getFloat64", "setReal": "setFloat64", "getInteger": "getInt32",
+        "setInteger": "setInt32", "getFMUstate": "getFMUState", "setFMUstate": "setFMUState",
+        "freeFMUstate": "freeFMUState", "serializeFMUstate": "serializeFMUState",
+        "deSerializeFMUstate": "deserializeFMUState", "getTypesPlatform": "getVersion"},
+    3: {"enterEventMode": None, "enterStepMode": None, "setClock": None, "getClock": None,
+        "updateDiscreteStates": None, "getIntervalDecimal": None, "setIntervalDecimal": None,
+        "getShiftDecimal": None, "getFloat64": "getReal", "setFloat64": "setReal",
+        "getInt32": "getInteger", "setInt32": "setInteger", "getFMUState": "getFMUstate",
+        "setFMUState": "setFMUstate", "freeFMUState": "freeFMUstate",
+        "serializeFMUState": "serializeFMUstate", "deserializeFMUState": "deSerializeFMUstate"},
+}
+
+
+#: The mode an instance with Event Mode is in after each of these calls succeeded (True: Event Mode).
+_MODE_AFTER = {"exitInitializationMode": True, "enterEventMode": True, "enterStepMode": False,
+               "reset": False}
+
+
+def input_clocks(md) -> list:
+    """The input clocks of a model description (FMI 3.0 ``<Clock causality="input">``)."""
+    return [v for v in md.modelVariables if v.type == "Clock" and v.causality == "input"]
+
+
 class CheckedFMU:
     """An instantiated FMI 2.0 or FMI 3.0 co-simulation FMU with checked calls and a captured log.
 
@@ -101,8 +127,9 @@ class CheckedFMU:
     unzip_dir : an already extracted copy, or None to extract now
     event_mode : bool
         FMI 3.0 only: instantiate with ``eventModeUsed = true``, so that the FMU's input clocks
-        are driven by the host (``tick``). An FMI 2.0 FMU has no Event Mode in co-simulation:
-        asking for it raises ``CosimError``.
+        are driven by the host (``tick_calls``). An FMI 2.0 FMU has no Event Mode in
+        co-simulation, an FMU without an input clock nothing to tick: asking for it raises
+        ``CosimError``.
 
     Attributes
     ----------
@@ -131,7 +158,15 @@ class CheckedFMU:
             raise CosimError(instance_name, "instantiate", None,
                              f"{self.path.name} is an FMI 2.0 FMU: Event Mode and clocks are FMI 3.0 "
                              f"only (give an FMI 3.0 FMU, e.g. the native set native3)", [])
+        self.clocks = input_clocks(self.md)
+        if event_mode and not self.clocks:
+            raise CosimError(instance_name, "instantiate", None,
+                             f"{self.path.name} has no input clock: the master has nothing to tick in its "
+                             f"Event Mode", [])
         self.event_mode = bool(event_mode)
+        #: in Event Mode now (an instance with ``event_mode``): after exitInitializationMode and
+        #: enterEventMode, until enterStepMode
+        self.in_event_mode = False
         self.calls = CALLS[self.version]
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.unzip_dir = unzip_dir or extract(str(self.path))
@@ -171,6 +206,14 @@ class CheckedFMU:
     def call(self, method: str, *args, **kwargs):
         """Call ``method`` of the fmpy FMU object; raise CosimError if it fails."""
         before = len(self.log)
+        other = 3 if self.version == 2 else 2
+        if method in ONLY_IN[other]:
+            instead = ONLY_IN[other][method]
+            raise CosimError(self.name, method, self.time,
+                             f"{method} is an FMI {other}.0 call and {self.path.name} is an FMI "
+                             f"{self.version}.0 FMU" + (f": call {instead} instead" if instead else
+                                                         f": FMI {self.version}.0 has no such call") +
+                             " (nothing was called: the FMU's state is as it was)", self.log)
         try:
             result = getattr(self.fmu, method)(*args, **kwargs)
             # pythonfmu cannot return fmi2Error from every call (e.g.
@@ -178,6 +221,8 @@ class CheckedFMU:
             # return; an error logged during a call is that call's failure.
             errors = [m for m in self.log[before:] if m.startswith(("[ERROR]", "[FATAL]"))]
             if not errors:
+                if method in _MODE_AFTER and self.event_mode:
+                    self.in_event_mode = _MODE_AFTER[method]
                 return result
             detail = f"the FMU logged an error: {errors[0]}"
         except FMICallException as err:
@@ -197,6 +242,30 @@ class CheckedFMU:
             return [("setupExperiment", {"startTime": start_time, "stopTime": stop_time}),
                     ("enterInitializationMode", {})]
         return [("enterInitializationMode", {"startTime": start_time, "stopTime": stop_time})]
+
+    def tick_calls(self) -> list:
+        """The calls, as (fmpy method, positional arguments), of one tick of every input clock
+        (an instance with ``event_mode``): Event Mode (unless in it already: after the
+        initialisation), ``setClock``, ``updateDiscreteStates``, and back to Step Mode."""
+        calls = [] if self.in_event_mode else [("enterEventMode", ())]
+        vrs = [c.valueReference for c in self.clocks]
+        return calls + [("setClock", (vrs, [True] * len(vrs))), ("updateDiscreteStates", ()),
+                        ("enterStepMode", ())]
+
+    def tick(self) -> None:
+        """One tick of the input clocks (``tick_calls``), checked."""
+        for method, args in self.tick_calls():
+            self.call(method, *args)
+
+    def clock_intervals(self, call=None) -> list[float]:
+        """The input clocks' intervals [s] (fmi3GetIntervalDecimal: in Initialization Mode they
+        follow the parameters set, e.g. the controller's Ts), through ``call`` (default: this
+        door; a master passes its own, so that a call hook sees it)."""
+        n = len(self.clocks)
+        vrs = (ctypes.c_uint * n)(*[c.valueReference for c in self.clocks])
+        intervals, qualifiers = (ctypes.c_double * n)(), (ctypes.c_int * n)()
+        (call or self.call)("getIntervalDecimal", vrs, intervals, qualifiers)
+        return list(intervals)
 
     def initialize(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
         """Enter Initialization Mode (``initialization_calls``), checked."""

@@ -13,6 +13,17 @@ them with a fixed communication step (default: the controller's Ts), either
 The controller's default ``delay_steps`` (auto) finds which from its
 measurements (``maglev.timing``).
 
+FMI 2.0 and FMI 3.0 co-simulation FMUs run alike, mixed as the folder holds them
+(``cosim.engine.fmu.CheckedFMU``). With ``scenario.clocked`` the master drives the
+FMUs' input clocks (FMI 3.0, Event Mode: the native FMI 3.0 controller's sample
+clock, whose interval is its Ts, read with fmi3GetIntervalDecimal at initialisation):
+such an FMU is instantiated with ``eventModeUsed = true``, and at each tick, in its
+place in the order, the master enters its Event Mode, activates the clock, updates
+the discrete states (the controller samples), reads its outputs, hands them on and
+returns it to Step Mode; between ticks every FMU steps at the communication step,
+which must divide the interval (multi-rate: the plant at 0.25 ms, the controller
+sampling at 1 ms), and the clocked FMU's doStep only advances its time.
+
 Before anything is loaded, ``validate_scenario`` checks the scenario against
 the FMUs' modelDescription.xml: an unknown instance or variable, a value of
 the wrong type, an input that a connection drives, or a step the controller
@@ -203,7 +214,11 @@ class _Loop:
         self.fmus: dict[str, CheckedFMU] = {}
         self.doors: dict = {}
         gs = scenario.order == GAUSS_SEIDEL
-        self.advance = self.step_gauss_seidel if gs else self.step_jacobi
+        self.clocked = bool(getattr(scenario, "clocked", False))
+        if self.clocked:
+            self.advance = self.step_gauss_seidel_clocked if gs else self.step_jacobi_clocked
+        else:
+            self.advance = self.step_gauss_seidel if gs else self.step_jacobi
         if call_hook is not None:       # the same stages, timed
             self.apply_inputs = timed_stage(self.apply_inputs, call_hook, "inputs")
             self.record = timed_stage(self.record, call_hook, "record")
@@ -218,9 +233,13 @@ class _Loop:
         for inst in ORDER:
             t0 = time.perf_counter()
             if self.lent is None:
-                f, what = CheckedFMU(self.paths[inst], inst), "instantiate"
+                f = CheckedFMU(self.paths[inst], inst, event_mode=self.clocked and _has_clock(self.paths[inst]))
+                what = "instantiate"
             else:
                 f, what = self.lent[inst], _renew(self.lent[inst])
+                if f.event_mode != (self.clocked and bool(f.clocks)):
+                    raise ValueError(f"fmus[{inst!r}] was instantiated with event_mode={f.event_mode}; a run "
+                                     f"with clocked={self.clocked} needs event_mode={not f.event_mode}")
             self.fmus[inst] = f
             self.doors[inst] = f if hook is None else TimedFMU(f, hook)
             if hook is not None and what is not None:
@@ -245,6 +264,12 @@ class _Loop:
                 door.call(method, **kwargs)
             door.set(params[inst])
             door.set({var: value_at(s, t) for d, var, s in self.inputs if d is door})
+        #: instances whose clocks the master ticks, and every how many steps
+        self.tick_every = {}
+        for inst, f in self.fmus.items():
+            if f.event_mode:
+                self.tick_every[inst] = _steps_per_tick(f, self.doors[inst].call, self.h)
+        self._k = 0
         for door in self.doors.values():
             door.call("exitInitializationMode")
         rec = Recorder(self._wire(), csv, keep)
@@ -291,6 +316,9 @@ class _Loop:
             sends[src].append(link)
         #: per instance in ORDER: (door, its Real output block, the links it feeds)
         self.chain = [(self.doors[inst], outputs[inst][1], sends[inst]) for inst in ORDER]
+        #: the same with, for a clocked instance, every how many steps it ticks (else 0)
+        self.clocked_chain = [(d, out, links, self.tick_every.get(inst, 0))
+                              for inst, (d, out, links) in zip(ORDER, self.chain)]
         return columns
 
     def _segment(self, values, start: int) -> None:
@@ -339,6 +367,54 @@ class _Loop:
             door.read(block, "Integer")
         self.record(t + h)
 
+    def _tick(self, door) -> None:
+        for method, args in door.tick_calls():
+            door.call(method, *args)
+
+    def step_gauss_seidel_clocked(self, t: float, h: float) -> None:
+        """Gauss-Seidel with the clocks driven: a clocked FMU, at a tick, ticks (Event Mode, the
+        clock, the discrete states, Step Mode) and hands its outputs on before its doStep; between
+        ticks it only steps (its outputs hold, the destinations keep the values they have)."""
+        k = self._k
+        self._k += 1
+        self.apply_inputs(t)
+        for door, out, links, every in self.clocked_chain:
+            if every:
+                if k % every == 0:
+                    self._tick(door)
+                    door.read(out)
+                    for link in links:
+                        link.send(t + h)
+                door.do_step(t, h)
+            else:
+                door.do_step(t, h)
+                door.read(out)
+                for link in links:
+                    link.send(t + h)
+        for door, block in self.integer_outputs:
+            door.read(block, "Integer")
+        self.record(t + h)
+
+    def step_jacobi_clocked(self, t: float, h: float) -> None:
+        """Jacobi with the clocks driven: the clocked FMUs tick (at a tick) on the values of t, then
+        every FMU steps over [t, t + h], then all values are exchanged."""
+        k = self._k
+        self._k += 1
+        self.apply_inputs(t)
+        for door, _, _, every in self.clocked_chain:
+            if every and k % every == 0:
+                self._tick(door)
+        for door, _, _ in self.chain:
+            door.do_step(t, h)
+        for door, out, _ in self.chain:
+            door.read(out)
+        for _, _, links in self.chain:
+            for link in links:
+                link.send(t + h)
+        for door, block in self.integer_outputs:
+            door.read(block, "Integer")
+        self.record(t + h)
+
     # -- the end ----------------------------------------------------------------------------
     def free(self) -> None:
         """Free the instances the loop made; the caller's (``self.lent``) stay alive."""
@@ -348,6 +424,27 @@ class _Loop:
 
     def logs(self) -> dict:
         return {inst: list(f.log) for inst, f in self.fmus.items()}
+
+
+def _has_clock(path) -> bool:
+    """Has the FMU at ``path`` an input clock (FMI 3.0)?"""
+    from fmpy import read_model_description
+
+    from .fmu import input_clocks
+    return bool(input_clocks(read_model_description(str(path))))
+
+
+def _steps_per_tick(f: CheckedFMU, call, h: float) -> int:
+    """Communication steps of ``h`` per tick of ``f``'s input clock (its interval, from the FMU
+    in Initialization Mode, through ``call``: the door, so a call hook sees it); the interval
+    must be a whole number of steps (``validate_scenario`` checks it with the parameters)."""
+    (interval,) = f.clock_intervals(call)
+    n = round(interval / h)
+    if n < 1 or abs(n * h - interval) > 1e-9 * interval:
+        raise CosimError(f.name, "getIntervalDecimal", f.time,
+                         f"the clock interval {interval!r} s is not a whole number of communication steps "
+                         f"of {h!r} s", f.log)
+    return n
 
 
 def _renew(f: CheckedFMU):

@@ -69,8 +69,8 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
     missing = [str(p) for p in paths.values() if not p.is_file()]
     if missing:
         raise ScenarioError(name, [f"no FMU {p} (build them with python -m build_fmu)" for p in missing])
-    mds = {inst: {v.name: v for v in read_model_description(str(p)).modelVariables}
-           for inst, p in paths.items()}
+    described = {inst: read_model_description(str(p)) for inst, p in paths.items()}
+    mds = {inst: {v.name: v for v in md.modelVariables} for inst, md in described.items()}
     driven = {(d, dv): f"{s}.{sv}" for s, sv, d, dv in CONNECTIONS}
 
     def number(what, value, positive=False):
@@ -150,12 +150,31 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
         var = mds["controller"].get(name)
         return scenario.parameters.get(f"controller.{name}", var.start if var is not None else None)
 
+    clocked = getattr(scenario, "clocked", False)
+    if not isinstance(clocked, bool):
+        problems.append(f"clocked = {clocked!r}: must be True or False")
+        clocked = False
+    clocks = {inst: [v for v in md.modelVariables if v.type == "Clock" and v.causality == "input"]
+              for inst, md in described.items()}
+    if clocked and not any(clocks.values()):
+        problems.append("clocked = True, but no FMU of the set has an input clock (clocks are FMI 3.0: "
+                        + ", ".join(f"{inst} is {p.name}, FMI {described[inst].fmiVersion}"
+                                    for inst, p in paths.items())
+                        + "); the native FMI 3.0 controller has one (the FMU set native3)")
     try:
         ts, h = float(ts), float(h)
-        h_min, h_max = served_steps(ts, float(setting("tau")), float(setting("fc")))
-        if not h_min * (1.0 - STEP_SLACK) <= h <= h_max * (1.0 + STEP_SLACK):
-            problems.append(f"step = {h!r} s is not served by the controller: with Ts = {ts!r} s "
-                            f"it serves steps from {h_min!r} s to {h_max!r} s")
+        if clocked and clocks["controller"]:
+            # the controller samples at its clock's ticks, every Ts: the steps must fit in it
+            n = round(ts / h)
+            if n < 1 or abs(n * h - ts) > 1e-9 * ts:
+                problems.append(f"step = {h!r} s does not divide the controller's clock interval Ts = "
+                                f"{ts!r} s: with clocked = True the master ticks the clock every whole "
+                                f"number of steps (e.g. step = {ts / 4!r} s, 4 steps a tick)")
+        else:
+            h_min, h_max = served_steps(ts, float(setting("tau")), float(setting("fc")))
+            if not h_min * (1.0 - STEP_SLACK) <= h <= h_max * (1.0 + STEP_SLACK):
+                problems.append(f"step = {h!r} s is not served by the controller: with Ts = {ts!r} s "
+                                f"it serves steps from {h_min!r} s to {h_max!r} s")
     except (TypeError, ValueError, ZeroDivisionError, OverflowError):
         pass   # reported above as a bad number
     if problems:
