@@ -317,7 +317,7 @@ class _Loop:
         #: per instance in ORDER: (door, its Real output block, the links it feeds)
         self.chain = [(self.doors[inst], outputs[inst][1], sends[inst]) for inst in ORDER]
         #: the same with, for a clocked instance, every how many steps it ticks (else 0)
-        self.clocked_chain = [(d, out, links, self.tick_every.get(inst, 0))
+        self.clocked_chain = [(d, out, links, self.tick_every.get(inst, 0), self.fmus[inst])
                               for inst, (d, out, links) in zip(ORDER, self.chain)]
         return columns
 
@@ -367,7 +367,10 @@ class _Loop:
             door.read(block, "Integer")
         self.record(t + h)
 
-    def _tick(self, door) -> None:
+    @staticmethod
+    def _tick(door, fmu: CheckedFMU, t: float) -> None:
+        """One tick of ``fmu``'s clocks at ``t``, through its door."""
+        fmu.time = t
         for method, args in door.tick_calls():
             door.call(method, *args)
 
@@ -378,10 +381,10 @@ class _Loop:
         k = self._k
         self._k += 1
         self.apply_inputs(t)
-        for door, out, links, every in self.clocked_chain:
+        for door, out, links, every, fmu in self.clocked_chain:
             if every:
                 if k % every == 0:
-                    self._tick(door)
+                    self._tick(door, fmu, t)
                     door.read(out)
                     for link in links:
                         link.send(t + h)
@@ -401,9 +404,9 @@ class _Loop:
         k = self._k
         self._k += 1
         self.apply_inputs(t)
-        for door, _, _, every in self.clocked_chain:
+        for door, _, _, every, fmu in self.clocked_chain:
             if every and k % every == 0:
-                self._tick(door)
+                self._tick(door, fmu, t)
         for door, _, _ in self.chain:
             door.do_step(t, h)
         for door, out, _ in self.chain:

@@ -1,0 +1,357 @@
+"""FMI 3.0 in the project's master: the native FMI 3.0 set, mixed sets, the hooks, FMU state,
+the controller's sample clock driven in Event Mode (one rate and multi-rate), the names in the
+FMUs' messages, and the bad input of the new paths.
+
+The FMI 3.0 native FMUs are the FMI 2.0 ones behind the other FMI layer: the same C of the
+models, the same calls with the same values, so the same floating-point operations. Their
+trajectories are therefore expected equal to the bit (measured: equal on every experiment), and
+are asserted so; a clocked loop at the controller's own period makes the very same calls of the
+law (a tick is the sample a doStep of Ts makes), so it too is asserted equal to the bit.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from build_fmu.native import find_compiler
+from cosim.engine.fmu import CheckedFMU, CosimError
+from cosim.engine.hooks import MASTER
+from cosim.engine.master import simulate
+from cosim.engine.validation import ScenarioError
+from maglev.timing import JACOBI
+from system import scenarios
+from system.scenario import Scenario
+from system.wiring import COMPONENTS, FmuSet
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: no native FMUs")
+
+GAP_TOL, CURRENT_TOL, VOLTAGE_TOL = 10e-9, 10e-6, 1e-3      # m, A, V: the twins' tolerances
+
+
+def assert_equal_runs(a, b):
+    assert a.data.dtype.names == b.data.dtype.names
+    for name in a.data.dtype.names:
+        assert np.array_equal(a[name], b[name]), name
+
+
+@pytest.mark.parametrize("make", [scenarios.fig7, scenarios.fig11, scenarios.fig19a, scenarios.fig21])
+def test_the_fmi3_set_gives_the_fmi2_native_trajectories_to_the_bit(fmu_dir, make):
+    sc = make()
+    assert_equal_runs(simulate(sc, FmuSet(fmu_dir, "native")), simulate(sc, FmuSet(fmu_dir, "native3")))
+
+
+def test_a_mixed_set_fmi3_controller_among_fmi2_pythonfmu_fmus(fmu_dir):
+    """The FMI 3.0 controller between the pythonfmu (FMI 2.0) plant and disturbance, under Jacobi
+    too: the run of its FMI 2.0 twin in the same place."""
+    for sc in (scenarios.fig7(), dataclasses.replace(scenarios.fig7(), order=JACOBI, stop_time=1.5)):
+        mixed = FmuSet(fmu_dir, "native3-controller")
+        assert_equal_runs(simulate(sc, FmuSet(fmu_dir, "native-controller")), simulate(sc, mixed))
+
+
+def test_the_folder_set_native3_holds_the_fmi3_fmus_under_the_plain_names(fmu_dir):
+    from fmpy import read_model_description
+    for inst, model in COMPONENTS.items():
+        md = read_model_description(str(fmu_dir / "native3" / f"{model}.fmu"))
+        assert md.fmiVersion == "3.0" and md.coSimulation.modelIdentifier == f"{model}C3", inst
+
+
+def _calls(fmu_dir, fmu_set, sc):
+    calls = []
+    r = simulate(sc, FmuSet(fmu_dir, fmu_set), call_hook=lambda *c: calls.append(c[:2]))
+    return r, calls
+
+
+def test_the_call_hook_sees_the_fmi3_calls_as_it_sees_the_fmi2_ones(fmu_dir):
+    """The same calls in the same order, under each version's names (set-up: no setupExperiment
+    in FMI 3.0), and the same results with and without the hook."""
+    sc = Scenario("hooked", 0.02, inputs={"controller.mode": [(0.0, 0), (0.01, 2)]})
+    r2, c2 = _calls(fmu_dir, "native", sc)
+    r3, c3 = _calls(fmu_dir, "native3", sc)
+    assert_equal_runs(r3, simulate(sc, FmuSet(fmu_dir, "native3")))
+    rename = {"fmi2DoStep": "fmi3DoStep", "fmi2GetReal": "fmi3GetFloat64", "fmi2GetInteger": "fmi3GetInt32",
+              "fmi2SetReal": "fmi3SetFloat64"}
+    assert [(i, rename.get(c, c)) for i, c in c2 if c != "setupExperiment"] == c3
+    assert ("controller", "fmi3DoStep") in c3 and ("plant", "fmi3SetFloat64") in c3
+    assert c3.count((MASTER, "step")) == r3.steps == 20
+
+
+def test_the_exchange_hook_works_on_fmi3_destinations(fmu_dir):
+    """+1 mm on the gaps the FMI 3.0 controller is sent: the magnet settles 1 mm closer, exactly as
+    with the FMI 2.0 native set."""
+    def offset(t, src, dst, names, values):
+        if (src, dst) == ("plant", "controller"):
+            values[:4] += 1e-3
+
+    sc = Scenario("offset", 1.5)
+    r3 = simulate(sc, FmuSet(fmu_dir, "native3"), exchange_hook=offset)
+    assert r3["plant.z"][-1] == pytest.approx(5.49e-3 - 1e-3, abs=2e-6)
+    assert_equal_runs(simulate(sc, FmuSet(fmu_dir, "native"), exchange_hook=offset), r3)
+
+
+def _stepped(f, n, h=1e-3, t0=0.0):
+    for k in range(n):
+        f.do_step(t0 + k * h, h)
+    return t0 + n * h
+
+
+@pytest.mark.parametrize("suffix", ["C", "C3"])
+@pytest.mark.parametrize("model", ["MaglevPlant", "MaglevController"])
+def test_fmu_state_get_set_serialize_rolls_back_to_the_bit(fmu_dir, model, suffix):
+    """Get a state, step on, set it back: the steps repeat to the bit; its serialised bytes put
+    into a fresh instance give the same steps again (FMI 2.0 and FMI 3.0 the same)."""
+    inputs = ({"e1": 1.0, "e2": -0.5} if model == "MaglevPlant" else {"gap1": 5.6e-3, "gap3": 5.4e-3})
+    a = CheckedFMU(fmu_dir / f"{model}{suffix}.fmu", "a")
+    b = CheckedFMU(fmu_dir / f"{model}{suffix}.fmu", "b")
+    outs = [n for n in ("gap1", "z", "i1", "e1", "e2", "Fd_hat") if n in a.variables("output")]
+    try:
+        for f in (a, b):
+            f.initialize(0.0, None)
+            f.call("exitInitializationMode")
+        a.set(inputs)
+        t = _stepped(a, 30)
+        state = a.get_state()
+        data = a.serialize_state(state)
+        first = []
+        for k in range(20):
+            a.do_step(t + k * 1e-3, 1e-3)
+            first.append(a.get(outs))
+        a.set_state(state)
+        again = []
+        for k in range(20):
+            a.do_step(t + k * 1e-3, 1e-3)
+            again.append(a.get(outs))
+        b.set_state(b.deserialize_state(data))
+        other = []
+        for k in range(20):
+            b.do_step(t + k * 1e-3, 1e-3)
+            other.append(b.get(outs))
+        assert first == again == other
+        assert first[0] != first[-1]          # the steps do something
+        a.free_state(state)
+    finally:
+        a.free()
+        b.free()
+
+
+# -- the clock -------------------------------------------------------------------------------
+def _clocked(sc, **kw):
+    return dataclasses.replace(sc, clocked=True, **kw)
+
+
+@pytest.mark.parametrize("order", ["gauss-seidel", JACOBI])
+def test_the_clocked_loop_equals_the_unclocked_one_at_the_same_period(fmu_dir, order):
+    """Plant and controller both at 1 ms: driving the clock (a tick, then a doStep that only holds)
+    gives the loop in which the controller samples in its doStep, to the bit."""
+    sc = dataclasses.replace(scenarios.fig7(), order=order, stop_time=2.0 if order == JACOBI else 3.0)
+    plain = simulate(sc, FmuSet(fmu_dir, "native3"))
+    ticked = simulate(_clocked(sc), FmuSet(fmu_dir, "native3"))
+    for k in range(1, 5):
+        assert np.max(np.abs(plain[f"plant.gap{k}"] - ticked[f"plant.gap{k}"])) <= GAP_TOL
+        assert np.max(np.abs(plain[f"plant.i{k}"] - ticked[f"plant.i{k}"])) <= CURRENT_TOL
+        assert np.max(np.abs(plain[f"controller.e{k}"] - ticked[f"controller.e{k}"])) <= VOLTAGE_TOL
+    assert_equal_runs(plain, ticked)
+    assert "in Event Mode (eventModeUsed)" in " ".join(ticked.logs["controller"])
+
+
+def test_the_master_ticks_the_clock_in_event_mode_every_interval(fmu_dir):
+    """Multi-rate, 0.25 ms steps: per tick (every 4th step) Event Mode, the clock, the discrete
+    states and Step Mode, in the controller's place in the order, before its doStep."""
+    calls = []
+    sc = _clocked(Scenario("ticks", 0.004), step=0.25e-3)
+    simulate(sc, FmuSet(fmu_dir, "native3"), call_hook=lambda i, c, t, s: calls.append((i, c, t)))
+    ticks = [(c, t) for i, c, t in calls if i == "controller" and c in
+             ("enterEventMode", "setClock", "updateDiscreteStates", "enterStepMode")]
+    sets = [t for c, t in ticks if c == "setClock"]
+    assert sets == pytest.approx([0.0, 0.001, 0.002, 0.003])
+    # the first tick is in the Event Mode that initialisation ends in: no enterEventMode then
+    assert [c for c, _ in ticks][:3] == ["setClock", "updateDiscreteStates", "enterStepMode"]
+    assert [c for c, _ in ticks][3:7] == ["enterEventMode", "setClock", "updateDiscreteStates", "enterStepMode"]
+    assert sum(1 for i, c, _ in calls if (i, c) == ("controller", "fmi3DoStep")) == 16
+    assert ("controller", "getIntervalDecimal", 0.0) in calls
+
+
+def test_the_multi_rate_loop_levitates_and_meets_the_zero_power_findings(fmu_dir, tmp_path):
+    """The plant at 0.25 ms, the controller ticked at 1 ms: the paper's zero-power experiment
+    (Fig. 7, 20 N) with all its findings; the coil currents back to zero and the gap where the
+    magnets alone hold m g + 20 N. The trajectory is not the 1 ms loop's: under Gauss-Seidel the
+    disturbance's 20 N step reaches the plant one communication step before t_step (the
+    disturbance steps first), so 0.75 ms later here (measured: 30 um of gap after the step at 1 ms
+    steps, 12 um at 0.5 ms, 4 um at 0.25 ms against 0.125 ms, first order in the step); asserted:
+    the multi-rate runs converge as the plant's step shrinks, at least first order."""
+    from cosim.paper.experiments import EXPERIMENTS
+    out = EXPERIMENTS["fig7"].run(fmu_dir / "native3", tmp_path,
+                                  {"scenario.clocked": 1, "scenario.step": 0.25e-3})
+    assert out.findings and all(f.ok for f in out.findings), [(f.claim, f.measured) for f in out.findings]
+    sc = scenarios.fig7()
+    runs = {h: simulate(_clocked(sc, step=h), FmuSet(fmu_dir, "native3")) for h in (1e-3, 0.5e-3, 0.25e-3)}
+    fast = runs[0.25e-3]
+    assert len(fast.data) == 4 * (len(runs[1e-3].data) - 1) + 1
+    assert max(abs(fast[f"plant.i{k}"][-1]) for k in range(1, 5)) < 1e-3
+    assert fast["plant.gap1"][-1] == pytest.approx(4.5335e-3, abs=5e-6)
+
+    def gap_difference(h):      # at the common samples, every 1 ms
+        a, b = runs[h].data[::round(1e-3 / h)], fast.data[::4]
+        assert np.allclose(a["time"], b["time"], rtol=0, atol=1e-12)
+        return max(float(np.max(np.abs(a[f"plant.gap{k}"] - b[f"plant.gap{k}"]))) for k in range(1, 5))
+    assert gap_difference(0.5e-3) < 0.5 * gap_difference(1e-3)
+
+
+# -- names -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("model", list(COMPONENTS.values()))
+@pytest.mark.parametrize("suffix", ["C", "C3"])
+def test_each_native_fmu_names_its_own_model(fmu_dir, model, suffix):
+    """The instantiation message and a refusal name the FMU's own model identifier
+    (MaglevControllerC3 in the FMI 3.0 one), never its twin's."""
+    f = CheckedFMU(fmu_dir / f"{model}{suffix}.fmu", "named")
+    try:
+        ident = f.md.coSimulation.modelIdentifier
+        assert ident == f"{model}{suffix}"
+        assert f"instantiated {ident} (FMI" in f.log[0]
+        f.initialize(0.0, None)
+        with pytest.raises(CosimError) as err:
+            f.call(f.calls["Real"][0], [10_000])
+        assert f"is not a variable of {ident} " in str(err.value)
+        twin = f"{model}C" if suffix == "C3" else f"{model}C3"
+        assert not any(f"{twin} " in m or m.endswith(twin) for m in f.log), f.log
+    finally:
+        f.free()
+
+
+# -- bad input -------------------------------------------------------------------------------
+CLOCK = 49      # the controller's clock: value reference N_VARIABLES + 1 (checked below)
+
+
+def _controller(fmu_dir, event_mode=True, params=None):
+    f = CheckedFMU(fmu_dir / "MaglevControllerC3.fmu", "controller", event_mode=event_mode)
+    assert [(c.name, c.valueReference) for c in f.clocks] == [("sample", CLOCK)]
+    f.initialize(0.0, None)
+    if params:
+        f.set(params)
+    return f
+
+
+def _snapshot(f) -> bytes:
+    s = f.get_state()
+    try:
+        return f.serialize_state(s)
+    finally:
+        f.free_state(s)
+
+
+def _refused(f, fragment, method, *args):
+    """``method`` is refused with a message holding ``fragment``, and the FMU state is the same."""
+    before = _snapshot(f)
+    with pytest.raises(CosimError) as err:
+        f.call(method, *args)
+    assert fragment in str(err.value), str(err.value)
+    assert _snapshot(f) == before, f"{method} changed the state"
+    return str(err.value)
+
+
+def test_a_clock_activated_off_its_ticks_is_refused_and_nothing_lost(fmu_dir):
+    f, ref = _controller(fmu_dir), _controller(fmu_dir)
+    try:
+        for g in (f, ref):
+            g.call("exitInitializationMode")
+            g.set({"gap1": 5.6e-3})
+            g.tick()                                  # t = 0
+            g.do_step(0.0, 0.5e-3)
+        f.call("enterEventMode")
+        msg = _refused(f, "not a multiple of its interval Ts = 0.001 s", "setClock", [CLOCK], [True])
+        assert "next tick is at t = 0.001" in msg
+        f.call("enterStepMode")                       # the refused call left nothing pending
+        for g in (f, ref):
+            g.do_step(0.5e-3, 0.5e-3)
+            g.tick()                                  # t = 1 ms
+            g.do_step(1e-3, 1e-3)
+        assert f.get(["e1", "e2", "z_hat"]) == ref.get(["e1", "e2", "z_hat"])
+        assert f.get(["e1"]) != {"e1": 0.0}
+    finally:
+        f.free()
+        ref.free()
+
+
+def _interval_call(f, value):
+    import ctypes
+    vrs, vals = (ctypes.c_uint * 1)(CLOCK), (ctypes.c_double * 1)(value)
+    return "setIntervalDecimal", vrs, vals
+
+
+def test_a_clock_interval_that_differs_from_ts_is_refused(fmu_dir):
+    # Ts set first, then another interval: refused, Ts and the interval stay 2 ms
+    f = _controller(fmu_dir, params={"Ts": 0.002})
+    try:
+        method, *args = _interval_call(f, 0.001)
+        msg = _refused(f, "differs from Ts = 0.002 s", method, *args)
+        assert "the clock's interval is Ts" in msg
+        assert f.clock_intervals() == [0.002] and f.get(["Ts"]) == {"Ts": 0.002}
+    finally:
+        f.free()
+    # the interval set first, then another Ts: refused the same
+    f = _controller(fmu_dir)
+    try:
+        f.call(*_interval_call(f, 0.002))
+        assert f.get(["Ts"]) == {"Ts": 0.002}        # the interval is Ts: settable as Ts is
+        _refused(f, "Ts = 0.0005 s differs from the interval 0.002 s", "setFloat64", [f.vr("Ts")], [0.0005])
+        f.call("exitInitializationMode")
+        assert f.clock_intervals() == [0.002]
+    finally:
+        f.free()
+
+
+def test_event_mode_calls_out_of_order_are_refused_and_nothing_lost(fmu_dir):
+    f = _controller(fmu_dir)
+    try:
+        _refused(f, "not allowed in state Initialization Mode", "enterEventMode")
+        f.call("exitInitializationMode")              # -> Event Mode (eventModeUsed)
+        _refused(f, "fmi3DoStep refused: not allowed in state Event Mode", "doStep", 0.0, 1e-3)
+        f.call("setClock", [CLOCK], [True])
+        _refused(f, "its tick has not run: call fmi3UpdateDiscreteStates first", "enterStepMode")
+        f.call("updateDiscreteStates")
+        _refused(f, "already ticked at t = 0", "setClock", [CLOCK], [True])
+        f.call("enterStepMode")
+        _refused(f, "not allowed in state Step Mode (allowed in: Event Mode)", "updateDiscreteStates")
+        _refused(f, "not allowed in state Step Mode (allowed in: Event Mode)", "setClock", [CLOCK], [True])
+        _refused(f, "passes the tick of clock sample at t = 0.001", "doStep", 0.0, 2e-3)
+        _refused(f, "is an input clock", "getClock", [CLOCK])
+        f.do_step(0.0, 1e-3)                          # and on it goes
+        f.tick()
+    finally:
+        f.free()
+    g = _controller(fmu_dir, event_mode=False)
+    try:
+        g.call("exitInitializationMode")
+        _refused(g, "eventModeUsed = false", "enterEventMode")
+        g.do_step(0.0, 1e-3)                          # today's behaviour: it samples in doStep
+    finally:
+        g.free()
+
+
+def test_an_fmi3_fmu_given_an_fmi2_only_option_is_refused(fmu_dir, tmp_path):
+    f = CheckedFMU(fmu_dir / "MaglevPlantC3.fmu", "plant")
+    try:
+        with pytest.raises(CosimError) as err:
+            f.call("setupExperiment", startTime=0.0)
+        assert "setupExperiment is an FMI 2.0 call and MaglevPlantC3.fmu is an FMI 3.0 FMU" in str(err.value)
+        assert "call enterInitializationMode(startTime=..., stopTime=...) instead" in str(err.value)
+        with pytest.raises(CosimError) as err:
+            f.call("getFMUstate")
+        assert "call getFMUState instead" in str(err.value)
+        f.initialize(0.0, None)                       # nothing was lost: the instance goes on
+        f.call("exitInitializationMode")
+        f.do_step(0.0, 1e-3)
+    finally:
+        f.free()
+    # and the other way: Event Mode is FMI 3.0 only
+    with pytest.raises(CosimError) as err:
+        CheckedFMU(fmu_dir / "MaglevControllerC.fmu", "controller", event_mode=True)
+    assert "is an FMI 2.0 FMU: Event Mode and clocks are FMI 3.0 only" in str(err.value)
+    with pytest.raises(ScenarioError) as err:
+        simulate(_clocked(scenarios.fig7()), FmuSet(fmu_dir, "native"), csv=tmp_path / "x.csv")
+    assert "no FMU of the set has an input clock" in str(err.value)
+    assert not (tmp_path / "x.csv").exists()
+    with pytest.raises(ScenarioError) as err:
+        simulate(_clocked(scenarios.fig7(), step=0.3e-3), FmuSet(fmu_dir, "native3"))
+    assert "does not divide the controller's clock interval Ts = 0.001 s" in str(err.value)
