@@ -82,12 +82,15 @@ def test_same_variables_as_the_pythonfmu_twin(fmu_dir, name):
         assert md.fmiVersion == version
         assert md.coSimulation.modelIdentifier == native_name != twin.coSimulation.modelIdentifier
         assert (md.guid or md.instantiationToken) not in (twin.guid, None)
-        mine = [v for v in md.modelVariables if v.causality != "independent"]
+        # FMI 3.0: time and the controller's clock are not variables of the twin
+        mine = [v for v in md.modelVariables if v.causality != "independent" and v.type != "Clock"]
         assert [v.name for v in mine] == [v.name for v in twin.modelVariables]
         for a, b in zip(mine, twin.modelVariables):
             where = f"{native_name}.{a.name}"
             assert a.valueReference == b.valueReference, where
-            assert a.causality == b.causality and a.variability == b.variability, where
+            # a clocked output is discrete in FMI 3.0 (it changes at the clock's ticks only)
+            assert a.causality == b.causality, where
+            assert a.variability == ("discrete" if a.clocks else b.variability), where
             assert {"Float64": "Real", "Int32": "Integer"}.get(a.type, a.type) == b.type, where
             assert (a.unit or None) == (b.unit or None), where
             assert a.description == b.description, where
@@ -367,7 +370,7 @@ def test_fmi3_state_round_trip_and_simulate(fmu_dir):
         for k in range(n):
             f.setFloat64(ins, [5.49e-3 + 1e-5 * math.sin(k / 5.0)] * 4 + [0.01 * k] * 4)
             f.doStep(t0 + k * 1e-3, 1e-3)
-            out.append(f.getFloat64([vr["e1"], vr["e2"], vr["Fd_hat"], vr["z_hat"], len(md.modelVariables) - 1]))
+            out.append(f.getFloat64([vr["e1"], vr["e2"], vr["Fd_hat"], vr["z_hat"], vr["time"]]))
         return np.array(out)
 
     run(a, 30, 0.0)
