@@ -74,21 +74,23 @@ KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real",
          "Binary": "Binary", "Clock": "Clock"}
 
 #: The names of the block calls and the state calls in each FMI version (fmpy's method names
-#: for the latter): what a call hook is told and what ``call`` runs.
-CALLS = {
-    2: {"do_step": "fmi2DoStep", "get_Real": "fmi2GetReal", "get_Integer": "fmi2GetInteger",
-        "set_Real": "fmi2SetReal", "set_Integer": "fmi2SetInteger",
-        "get_state": "getFMUstate", "set_state": "setFMUstate", "free_state": "freeFMUstate",
-        "serialize_state": "serializeFMUstate", "deserialize_state": "deSerializeFMUstate",
-        "Real": ("getReal", "setReal"), "Integer": ("getInteger", "setInteger"),
-        "Boolean": ("getBoolean", "setBoolean")},
-    3: {"do_step": "fmi3DoStep", "get_Real": "fmi3GetFloat64", "get_Integer": "fmi3GetInt32",
-        "set_Real": "fmi3SetFloat64", "set_Integer": "fmi3SetInt32",
-        "get_state": "getFMUState", "set_state": "setFMUState", "free_state": "freeFMUState",
-        "serialize_state": "serializeFMUState", "deserialize_state": "deserializeFMUState",
-        "Real": ("getFloat64", "setFloat64"), "Integer": ("getInt32", "setInt32"),
-        "Boolean": ("getBoolean", "setBoolean")},
-}
+#: for the latter): what a call hook is told and what ``call`` runs. Rows: (key, FMI 2.0, FMI 3.0).
+_CALL_NAMES = (
+    ("do_step", "fmi2DoStep", "fmi3DoStep"),
+    ("get_Real", "fmi2GetReal", "fmi3GetFloat64"),
+    ("get_Integer", "fmi2GetInteger", "fmi3GetInt32"),
+    ("set_Real", "fmi2SetReal", "fmi3SetFloat64"),
+    ("set_Integer", "fmi2SetInteger", "fmi3SetInt32"),
+    ("get_state", "getFMUstate", "getFMUState"),
+    ("set_state", "setFMUstate", "setFMUState"),
+    ("free_state", "freeFMUstate", "freeFMUState"),
+    ("serialize_state", "serializeFMUstate", "serializeFMUState"),
+    ("deserialize_state", "deSerializeFMUstate", "deserializeFMUState"),
+    ("Real", ("getReal", "setReal"), ("getFloat64", "setFloat64")),
+    ("Integer", ("getInteger", "setInteger"), ("getInt32", "setInt32")),
+    ("Boolean", ("getBoolean", "setBoolean"), ("getBoolean", "setBoolean")),
+)
+CALLS = {version: {row[0]: row[version - 1] for row in _CALL_NAMES} for version in (2, 3)}
 
 
 #: fmpy's methods that exist in one FMI version only, and what the other version calls instead.

@@ -356,6 +356,10 @@ class _Loop:
     def step_jacobi(self, t: float, h: float) -> None:
         """Step every FMU over [t, t + h] with the values of t, then exchange."""
         self.apply_inputs(t)
+        self._jacobi(t, h)
+
+    def _jacobi(self, t: float, h: float) -> None:
+        """Jacobi's step after the inputs: every FMU stepped, then every value exchanged, recorded."""
         for door, _, _ in self.chain:
             door.do_step(t, h)
         for door, out, _ in self.chain:
@@ -382,18 +386,14 @@ class _Loop:
         self._k += 1
         self.apply_inputs(t)
         for door, out, links, every, fmu in self.clocked_chain:
-            if every:
-                if k % every == 0:
-                    self._tick(door, fmu, t)
-                    door.read(out)
-                    for link in links:
-                        link.send(t + h)
+            if not every:
                 door.do_step(t, h)
-            else:
-                door.do_step(t, h)
-                door.read(out)
-                for link in links:
-                    link.send(t + h)
+                _hand_on(door, out, links, t + h)
+                continue
+            if k % every == 0:
+                self._tick(door, fmu, t)
+                _hand_on(door, out, links, t + h)
+            door.do_step(t, h)
         for door, block in self.integer_outputs:
             door.read(block, "Integer")
         self.record(t + h)
@@ -407,16 +407,7 @@ class _Loop:
         for door, _, _, every, fmu in self.clocked_chain:
             if every and k % every == 0:
                 self._tick(door, fmu, t)
-        for door, _, _ in self.chain:
-            door.do_step(t, h)
-        for door, out, _ in self.chain:
-            door.read(out)
-        for _, _, links in self.chain:
-            for link in links:
-                link.send(t + h)
-        for door, block in self.integer_outputs:
-            door.read(block, "Integer")
-        self.record(t + h)
+        self._jacobi(t, h)
 
     # -- the end ----------------------------------------------------------------------------
     def free(self) -> None:
@@ -427,6 +418,13 @@ class _Loop:
 
     def logs(self) -> dict:
         return {inst: list(f.log) for inst, f in self.fmus.items()}
+
+
+def _hand_on(door, out, links, t: float) -> None:
+    """Read ``door``'s Real outputs into ``out`` and send them on every link it feeds (for ``t``)."""
+    door.read(out)
+    for link in links:
+        link.send(t)
 
 
 def _has_clock(path) -> bool:
