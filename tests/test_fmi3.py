@@ -355,3 +355,80 @@ def test_an_fmi3_fmu_given_an_fmi2_only_option_is_refused(fmu_dir, tmp_path):
     with pytest.raises(ScenarioError) as err:
         simulate(_clocked(scenarios.fig7(), step=0.3e-3), FmuSet(fmu_dir, "native3"))
     assert "does not divide the controller's clock interval Ts = 0.001 s" in str(err.value)
+
+
+# -- which hosts drive the clock (docs/fmi3.md's table) --------------------------------------
+def _fmusim():
+    import os
+    import shutil
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    for exe in (os.environ.get("FMUSIM"), root.parent / "shared" / "tools" / "fmusim" / "fmusim",
+                shutil.which("fmusim")):
+        if exe and Path(exe).is_file():
+            return str(exe)
+    pytest.skip("no fmusim: set FMUSIM or put Reference-FMUs' fmusim in ../shared/tools/fmusim/")
+
+
+NOT_TICKED = "passes the tick of clock sample at t = 0 s, which was not activated"
+
+
+def test_fmpy_simulate_fmu_does_not_drive_the_clock(fmu_dir):
+    """fmpy's simulate_fmu asks for Event Mode when told to but never activates an input clock:
+    the controller says so at its first step; without Event Mode it samples at every step."""
+    from fmpy import simulate_fmu
+    log = []
+    path = str(fmu_dir / "MaglevControllerC3.fmu")
+    with pytest.raises(Exception):
+        simulate_fmu(path, stop_time=0.01, output_interval=1e-3, use_event_mode=True,
+                     logger=lambda *a: log.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
+    assert any(NOT_TICKED in m for m in log), log
+    r = simulate_fmu(path, stop_time=0.01, output_interval=1e-3, logger=lambda *a: None)
+    assert len(r) == 11 and np.all(np.isfinite(r["e1"]))
+
+
+def test_fmusim_does_not_drive_the_clock(fmu_dir, tmp_path):
+    import subprocess
+    exe = _fmusim()
+    base = [exe, "--interface-type", "cs", "--stop-time", "0.01", "--output-interval", "0.001"]
+    ticked = subprocess.run([*base, "--event-mode-used", "--log-fmi-calls", "--output-file",
+                             str(tmp_path / "a.csv"), str(fmu_dir / "MaglevControllerC3.fmu")],
+                            capture_output=True, text=True, timeout=120)
+    out = ticked.stdout + ticked.stderr
+    if "error while loading shared libraries" in out:
+        pytest.skip(f"fmusim cannot start here: {out.strip()} (apt-get install -y libminizip1 libsundials-cvode6)")
+    assert ticked.returncode != 0 and NOT_TICKED in out, out
+    assert "fmi3SetClock(" not in out                  # it never activates the clock
+    plain = subprocess.run([*base, "--output-file", str(tmp_path / "b.csv"),
+                            str(fmu_dir / "MaglevControllerC3.fmu")], capture_output=True, text=True, timeout=120)
+    assert plain.returncode == 0, plain.stdout + plain.stderr
+
+
+def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
+    """fmu-manipulation-toolbox's FMI 3.0 container of the FMI 3.0 loop: it schedules only
+    countdown (LS-BUS) clocks, cannot route the clocked voltages to the plant, and its embedded
+    controller, instantiated with Event Mode, refuses the first step."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from fmpy import simulate_fmu
+    from system.wiring import CONNECTIONS
+    names = {inst: f"{model}C3.fmu" for inst, model in COMPONENTS.items()}
+    for n in names.values():
+        shutil.copy2(fmu_dir / n, tmp_path / n)
+    rows = ["rule;from_fmu;from_port;to_fmu;to_port", *(f"FMU;{n};;;" for n in names.values()),
+            *(f"LINK;{names[s]};{sv};{names[d]};{dv}" for s, sv, d, dv in CONNECTIONS)]
+    (tmp_path / "loop3.csv").write_text("\n".join(rows) + "\n")
+    exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
+    proc = subprocess.run([exe, "-container", "loop3.csv:0.001", "-fmi", "3", "-fmu-directory", str(tmp_path)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    for k in range(1, 5):
+        assert f"Cannot expose clocked output: Port MaglevControllerC3.fmu/e{k}" in out, out
+    log = []
+    with pytest.raises(Exception):
+        simulate_fmu(str(tmp_path / "loop3.fmu"), stop_time=0.01, output_interval=1e-3,
+                     logger=lambda *a: log.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
+    assert any(NOT_TICKED in m for m in log), log
