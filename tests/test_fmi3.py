@@ -432,3 +432,18 @@ def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
         simulate_fmu(str(tmp_path / "loop3.fmu"), stop_time=0.01, output_interval=1e-3,
                      logger=lambda *a: log.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
     assert any(NOT_TICKED in m for m in log), log
+
+
+def test_a_sweep_pool_serves_clocked_and_unclocked_cases_of_the_fmi3_set(fmu_dir):
+    """The sweep's reused instances: Event Mode is chosen at instantiation, so the pool makes the
+    controller anew when a case needs the other mode; each case gives simulate's own result."""
+    from cosim.sweep.pool import FMUPool
+    sc = dataclasses.replace(scenarios.fig7(), stop_time=1.2)
+    cases = [sc, _clocked(sc, step=0.5e-3), _clocked(sc, step=0.5e-3), sc]
+    pool = FMUPool(fmu_dir / "native3")
+    try:
+        for case in cases:
+            assert_equal_runs(simulate(case, fmu_dir / "native3"), pool.simulate(case))
+        assert pool.replaced == 2                        # into Event Mode, and out of it
+    finally:
+        pool.close()

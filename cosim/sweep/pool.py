@@ -57,18 +57,22 @@ class FMUPool:
                 extract(str(path), unzipdir=str(unzip))
             self.fmus[inst] = CheckedFMU(path, inst, unzip_dir=str(unzip))
 
-    def _replace(self, inst: str) -> None:
-        """Free instance ``inst`` and instantiate it anew (it refused fmi2Reset)."""
+    def _replace(self, inst: str, event_mode: bool | None = None) -> None:
+        """Free instance ``inst`` and instantiate it anew (it refused fmi2Reset, or a case needs
+        the other ``event_mode``: Event Mode is chosen at instantiation, FMI 3.0)."""
         old = self.fmus[inst]
         old.free()
-        self.fmus[inst] = CheckedFMU(old.path, inst, unzip_dir=old.unzip_dir)
+        mode = old.event_mode if event_mode is None else event_mode
+        self.fmus[inst] = CheckedFMU(old.path, inst, unzip_dir=old.unzip_dir, event_mode=mode)
         self.replaced += 1
 
     def simulate(self, scenario, time_limit: float | None = None, keep: bool = True, csv=None):
         """``master.simulate(scenario, fmus=...)`` on the pooled instances.
 
         An instance that refuses the master's fmi2Reset is freed, instantiated
-        anew and the case started again (once).
+        anew and the case started again (once); so is an FMU with an input clock
+        whose Event Mode (FMI 3.0, chosen at instantiation) is not the one the
+        case needs (``scenario.clocked``).
 
         Parameters
         ----------
@@ -84,6 +88,10 @@ class FMUPool:
         cosim.engine.master.Result
         """
         self.cases += 1
+        clocked = bool(getattr(scenario, "clocked", False))
+        for inst, f in list(self.fmus.items()):     # the clocked FMUs: Event Mode as the case needs
+            if f.clocks and f.event_mode != clocked:
+                self._replace(inst, clocked)
         for attempt in (1, 2):
             hook = None if time_limit is None else TimeLimit(time_limit)
             try:
