@@ -304,6 +304,22 @@ def build_description(identifier: str, sources: list[str]) -> str:
         "    </SourceFileSet>", "  </BuildConfiguration>", "</fmiBuildDescription>", ""])
 
 
+def clock_section(cfg: ModelConfig) -> str:
+    """documentation/index.html's section on the clock of an FMI 3.0 FMU ("" without one)."""
+    if cfg.clock is None:
+        return ""
+    c = cfg.clock
+    return f"""<h2>Clock</h2>
+<p>{html.escape(c.name)} (value reference {len(cfg.variables) + 1}) is a periodic input clock whose interval is the
+parameter {html.escape(c.interval)} (intervalVariability fixed, first tick at the start time); every output is
+clocked by it. A host that instantiates the FMU with eventModeUsed = true ticks it at each multiple of
+{html.escape(c.interval)}: Event Mode, fmi3SetClock, fmi3UpdateDiscreteStates (the model samples), fmi3EnterStepMode;
+fmi3DoStep then only advances the time and may not pass a tick that was not activated. Set the interval as
+{html.escape(c.interval)} is set (fmi3SetFloat64, or fmi3SetIntervalDecimal, which must then agree with it). Without
+eventModeUsed the model samples at every fmi3DoStep, as the FMI 2.0 version does.</p>
+"""
+
+
 def documentation(cfg: ModelConfig, identifier: str, twin: str, fmi_version: int) -> str:
     """documentation/index.html: what the FMU is and its variables."""
     rows = "\n".join(
@@ -323,7 +339,7 @@ FMU state (the whole state, parameters included), reset and any number of instan
 <h2>Binaries</h2>
 <p>The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}).
 For another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).</p>
-<h2>Errors</h2>
+{clock_section(cfg) if fmi_version == 3 else ""}<h2>Errors</h2>
 <p>Every refused call returns an error status and logs, whatever the logging setting, which call was
 refused and why (the state it was called in, the variable and its allowed range). Ranges (min/max) are
 checked when a value is set.</p>

@@ -355,6 +355,9 @@ def test_an_fmi3_fmu_given_an_fmi2_only_option_is_refused(fmu_dir, tmp_path):
     with pytest.raises(ScenarioError) as err:
         simulate(_clocked(scenarios.fig7(), step=0.3e-3), FmuSet(fmu_dir, "native3"))
     assert "does not divide the controller's clock interval Ts = 0.001 s" in str(err.value)
+    with pytest.raises(ScenarioError) as err:
+        simulate(Scenario("clock as input", 0.01, inputs={"controller.sample": 1}), FmuSet(fmu_dir, "native3"))
+    assert "'controller.sample' is a clock: the master ticks it" in str(err.value)
 
 
 # -- which hosts drive the clock (docs/fmi3.md's table) --------------------------------------
