@@ -82,10 +82,36 @@ def _convert(typ: str, text):
     return float(text)
 
 
+#: FMI 3.0 variable elements and the FMI 2.0 type the floor gives them.
+_FMI3_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+
+
+def _interface_fmi3(root) -> tuple[list, str]:
+    """The variable table and an FMI 2.0 ModelStructure of an FMI 3.0 model description: its
+    variables in their order (time and clocks left out: a floor FMU is FMI 2.0, with no clock),
+    so an FMI 3.0 set is benchmarked against pythonfmu FMUs of the same variables."""
+    table = []
+    for v in root.find("ModelVariables"):
+        if v.get("causality") == "independent" or v.tag == "Clock":
+            continue
+        typ = _FMI3_TYPES.get(v.tag)
+        if typ is None:
+            raise ValueError(f"variable {v.get('name')} of type {v.tag} is not supported")
+        table.append((v.get("name"), typ, v.get("causality", "local"), v.get("variability"),
+                      v.get("initial"), _convert(typ, v.get("start"))))
+    outputs = [k + 1 for k, row in enumerate(table) if row[2] == "output"]
+    unknowns = "".join(f'<Unknown index="{k}"/>' for k in outputs)
+    return table, f"<ModelStructure><Outputs>{unknowns}</Outputs><InitialUnknowns>{unknowns}</InitialUnknowns></ModelStructure>"
+
+
 def interface(fmu_path) -> tuple[str, list, str]:
-    """(model name, variable table, ModelStructure XML) of an FMU, from its modelDescription.xml."""
+    """(model name, variable table, ModelStructure XML) of an FMU, from its modelDescription.xml
+    (FMI 2.0; an FMI 3.0 one as ``_interface_fmi3`` reads it)."""
     with zipfile.ZipFile(fmu_path) as z:
         root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    if root.get("fmiVersion", "").startswith("3."):
+        table, structure = _interface_fmi3(root)
+        return root.get("modelName"), table, structure
     table = []
     for sv in root.find("ModelVariables"):
         typ = sv[0]
