@@ -450,3 +450,43 @@ def test_a_sweep_pool_serves_clocked_and_unclocked_cases_of_the_fmi3_set(fmu_dir
         assert pool.replaced == 2                        # into Event Mode, and out of it
     finally:
         pool.close()
+
+
+def test_a_clocked_controller_rolls_back_across_ticks_and_modes(fmu_dir):
+    """States got in Step Mode and in Event Mode (before a tick), set back after more ticks, or
+    serialised into a fresh instance: the ticks that follow repeat to the bit."""
+    def run(f, t0, n):
+        out = []
+        for k in range(n):
+            t = t0 + k * 1e-3
+            f.set({"gap1": 5.49e-3 + 1e-5 * k, "gap3": 5.5e-3})
+            f.tick()
+            f.do_step(t, 1e-3)
+            out.append(f.get(["e1", "e2", "z_hat", "Fd_hat"]))
+        return out
+
+    f, g = _controller(fmu_dir), _controller(fmu_dir)
+    try:
+        for x in (f, g):
+            x.call("exitInitializationMode")
+        run(f, 0.0, 5)
+        in_step = f.get_state()
+        data = f.serialize_state(in_step)
+        first = run(f, 5e-3, 5)
+        f.call("enterEventMode")
+        in_event = f.get_state()
+        f.tick()
+        f.do_step(10e-3, 1e-3)
+        f.set_state(in_step)                       # back to Step Mode at 5 ms
+        assert run(f, 5e-3, 5) == first
+        f.set_state(in_event)                      # back to Event Mode at 10 ms: the tick is due
+        assert not f.tick_calls()[0][0] == "enterEventMode"
+        after = run(f, 10e-3, 3)
+        g.set_state(g.deserialize_state(data))     # another instance, from the bytes
+        assert run(g, 5e-3, 5) == first
+        g.call("enterEventMode")
+        assert run(g, 10e-3, 3) == after
+        assert first[0] != first[-1]
+    finally:
+        f.free()
+        g.free()

@@ -114,6 +114,15 @@ _MODE_AFTER = {"exitInitializationMode": True, "enterEventMode": True, "enterSte
                "reset": False}
 
 
+#: hash of serialised FMU state bytes -> was that state in Event Mode (``serialize_state``)
+_SERIALIZED_MODES: dict = {}
+
+
+def _handle(state):
+    """A hashable key of an fmpy FMU state (a ctypes pointer: its address)."""
+    return getattr(state, "value", None) or id(state)
+
+
 def input_clocks(md) -> list:
     """The input clocks of a model description (FMI 3.0 ``<Clock causality="input">``)."""
     return [v for v in md.modelVariables if v.type == "Clock" and v.causality == "input"]
@@ -169,6 +178,8 @@ class CheckedFMU:
         #: in Event Mode now (an instance with ``event_mode``): after exitInitializationMode and
         #: enterEventMode, until enterStepMode
         self.in_event_mode = False
+        #: the mode (in Event Mode or not) of each FMU state got or serialised, by its handle
+        self._state_modes: dict = {}
         self.calls = CALLS[self.version]
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.unzip_dir = unzip_dir or extract(str(self.path))
@@ -366,20 +377,34 @@ class CheckedFMU:
     # -- FMU state ---------------------------------------------------------------
     def get_state(self):
         """The FMU's state (fmi2GetFMUstate / fmi3GetFMUState), checked."""
-        return self.call(self.calls["get_state"])
+        state = self.call(self.calls["get_state"])
+        self._state_modes[_handle(state)] = self.in_event_mode
+        return state
 
     def set_state(self, state) -> None:
-        """Put a state got with ``get_state`` (or ``deserialize_state``) back."""
+        """Put a state got with ``get_state`` (or ``deserialize_state``) back. The state brings
+        its mode with it (Event or Step Mode), and ``tick_calls`` follows it: a deserialised
+        state is in the mode of the state a ``CheckedFMU`` of this process serialised it from
+        (bytes from elsewhere: taken to be in the mode the instance is in)."""
         self.call(self.calls["set_state"], state)
+        self.in_event_mode = self._state_modes.get(_handle(state), self.in_event_mode)
 
     def free_state(self, state) -> None:
+        key = _handle(state)
         self.call(self.calls["free_state"], state)
+        self._state_modes.pop(key, None)
 
     def serialize_state(self, state) -> bytes:
-        return self.call(self.calls["serialize_state"], state)
+        data = self.call(self.calls["serialize_state"], state)
+        _SERIALIZED_MODES[hash(bytes(data))] = self._state_modes.get(_handle(state), self.in_event_mode)
+        return data
 
     def deserialize_state(self, data: bytes):
-        return self.call(self.calls["deserialize_state"], data)
+        state = self.call(self.calls["deserialize_state"], data)
+        mode = _SERIALIZED_MODES.get(hash(bytes(data)))
+        if mode is not None:
+            self._state_modes[_handle(state)] = mode
+        return state
 
     def free(self) -> None:
         """Terminate (if possible) and free the instance; never raises."""
