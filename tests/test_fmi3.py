@@ -490,3 +490,18 @@ def test_a_clocked_controller_rolls_back_across_ticks_and_modes(fmu_dir):
     finally:
         f.free()
         g.free()
+
+
+@pytest.mark.slow
+def test_every_experiment_on_the_fmi3_set_is_the_fmi2_native_sets_to_the_bit(fmu_dir, tmp_path):
+    """All 11 experiments of ``python -m cosim report`` on build/fmus/native3 and on
+    build/fmus/native: the same findings, and every CSV the same to the bit."""
+    from cosim.paper.experiments import EXPERIMENTS
+    for name, exp in EXPERIMENTS.items():
+        two = exp.run(fmu_dir / "native", tmp_path / "native" / name, {})
+        three = exp.run(fmu_dir / "native3", tmp_path / "native3" / name, {})
+        assert [(f.claim, f.ok) for f in three.findings] == [(f.claim, f.ok) for f in two.findings], name
+        assert all(f.ok for f in three.findings), name
+        assert [c.name for c in two.csvs] == [c.name for c in three.csvs]
+        for a, b in zip(two.csvs, three.csvs):
+            assert a.read_bytes() == b.read_bytes(), (name, a.name)
