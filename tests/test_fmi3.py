@@ -504,4 +504,13 @@ def test_every_experiment_on_the_fmi3_set_is_the_fmi2_native_sets_to_the_bit(fmu
         assert all(f.ok for f in three.findings), name
         assert [c.name for c in two.csvs] == [c.name for c in three.csvs]
         for a, b in zip(two.csvs, three.csvs):
-            assert a.read_bytes() == b.read_bytes(), (name, a.name)
+            assert _without_wall_time(a) == _without_wall_time(b), (name, a.name)
+
+
+def _without_wall_time(path) -> list:
+    """A CSV's rows as text, without its wall-clock columns (the Bode points' wall_time_s)."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    keep = [k for k, h in enumerate(rows[0]) if "wall_time" not in h]
+    return [[r[k] for k in keep] for r in rows]
