@@ -161,13 +161,12 @@ def test_the_master_ticks_the_clock_in_event_mode_every_interval(fmu_dir):
     calls = []
     sc = _clocked(Scenario("ticks", 0.004), step=0.25e-3)
     simulate(sc, FmuSet(fmu_dir, "native3"), call_hook=lambda i, c, t, s: calls.append((i, c, t)))
-    ticks = [(c, t) for i, c, t in calls if i == "controller" and c in
-             ("enterEventMode", "setClock", "updateDiscreteStates", "enterStepMode")]
-    sets = [t for c, t in ticks if c == "setClock"]
+    tick = ["fmi3EnterEventMode", "fmi3SetClock", "fmi3UpdateDiscreteStates", "fmi3EnterStepMode"]
+    ticks = [(c, t) for i, c, t in calls if i == "controller" and c in tick]
+    sets = [t for c, t in ticks if c == "fmi3SetClock"]
     assert sets == pytest.approx([0.0, 0.001, 0.002, 0.003])
-    # the first tick is in the Event Mode that initialisation ends in: no enterEventMode then
-    assert [c for c, _ in ticks][:3] == ["setClock", "updateDiscreteStates", "enterStepMode"]
-    assert [c for c, _ in ticks][3:7] == ["enterEventMode", "setClock", "updateDiscreteStates", "enterStepMode"]
+    # the first tick is in the Event Mode that initialisation ends in: no fmi3EnterEventMode then
+    assert [c for c, _ in ticks] == tick[1:] + tick * 3
     assert sum(1 for i, c, _ in calls if (i, c) == ("controller", "fmi3DoStep")) == 16
     assert ("controller", "getIntervalDecimal", 0.0) in calls
 

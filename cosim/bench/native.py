@@ -7,7 +7,9 @@ zero-power experiment with a 20 N step (``system.scenarios.fig7``, stretched to
 - the three native FMUs in the project's master (``cosim.engine.master.simulate``, Gauss-Seidel)
   and three do-nothing native FMUs there (``native/models/null``: the same variables and generic
   layer, no model), their ratio (target: at least 40x real time, at most 1.3x the floor), and
-  the FMI 3.0 native FMUs there (the set ``native3``: the same models behind the FMI 3.0 layer);
+  the FMI 3.0 native FMUs there (the set ``native3``: the same models behind the FMI 3.0 layer),
+  unclocked, with the controller's clock ticked by the master (``scenario.clocked``) at 1 ms
+  steps, and multi-rate (all FMUs at 0.25 ms, the clock at 1 ms; its "us per step" is per 1 ms);
 - the same closed loop in C (``examples/c_host/native_loop.c``, no Python in the process;
   target: at least 500x real time);
 - the pythonfmu set in the master beside them (a shorter run: it is slower).
@@ -108,7 +110,10 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
         tmp = Path(tmp)
         null = build_null_set(args.fmus, tmp / "null")
-        runs = {"native": (sc, FmuSet(args.fmus, "native")), "native3": (sc, FmuSet(args.fmus, "native3")),
+        v3 = FmuSet(args.fmus, "native3")
+        runs = {"native": (sc, FmuSet(args.fmus, "native")), "native3": (sc, v3),
+                "clocked": (dataclasses.replace(sc, clocked=True), v3),
+                "multi-rate": (dataclasses.replace(sc, clocked=True, step=0.25e-3), v3),
                 "floor": (sc, null)}
         if not args.no_pythonfmu:
             runs["pythonfmu"] = (dataclasses.replace(sc, stop_time=min(args.stop_time, 2.0)), args.fmus)
@@ -118,6 +123,8 @@ def main(argv=None) -> int:
     h = 1e-3
     rows = [("native FMUs, project's master", native, ">= 40x"),
             ("native FMI 3.0 FMUs, project's master", rtf["native3"], ""),
+            ("  the same, clock ticked in Event Mode every 1 ms step", rtf["clocked"], ""),
+            ("  clocked, plant at 0.25 ms (4 steps a tick)", rtf["multi-rate"], ""),
             ("do-nothing native FMUs, project's master", floor, ""),
             ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 500x")]
     if py is not None:

@@ -101,6 +101,8 @@ ONLY_IN = {
         "freeFMUstate": "freeFMUState", "serializeFMUstate": "serializeFMUState",
         "deSerializeFMUstate": "deserializeFMUState", "getTypesPlatform": "getVersion"},
     3: {"enterEventMode": None, "enterStepMode": None, "setClock": None, "getClock": None,
+        "fmi3EnterEventMode": None, "fmi3EnterStepMode": None, "fmi3SetClock": None,
+        "fmi3UpdateDiscreteStates": None,
         "updateDiscreteStates": None, "getIntervalDecimal": None, "setIntervalDecimal": None,
         "getShiftDecimal": None, "getFloat64": "getReal", "setFloat64": "setReal",
         "getInt32": "getInteger", "setInt32": "setInteger", "getFMUState": "getFMUstate",
@@ -111,7 +113,7 @@ ONLY_IN = {
 
 #: The mode an instance with Event Mode is in after each of these calls succeeded (True: Event Mode).
 _MODE_AFTER = {"exitInitializationMode": True, "enterEventMode": True, "enterStepMode": False,
-               "reset": False}
+               "fmi3EnterEventMode": True, "fmi3EnterStepMode": False, "reset": False}
 
 
 #: hash of serialised FMU state bytes -> was that state in Event Mode (``serialize_state``)
@@ -180,6 +182,7 @@ class CheckedFMU:
         self.in_event_mode = False
         #: the mode (in Event Mode or not) of each FMU state got or serialised, by its handle
         self._state_modes: dict = {}
+        self._tick_args = None      # tick_calls' arguments, made at the first tick
         self.calls = CALLS[self.version]
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.unzip_dir = unzip_dir or extract(str(self.path))
@@ -257,13 +260,23 @@ class CheckedFMU:
         return [("enterInitializationMode", {"startTime": start_time, "stopTime": stop_time})]
 
     def tick_calls(self) -> list:
-        """The calls, as (fmpy method, positional arguments), of one tick of every input clock
-        (an instance with ``event_mode``): Event Mode (unless in it already: after the
-        initialisation), ``setClock``, ``updateDiscreteStates``, and back to Step Mode."""
-        calls = [] if self.in_event_mode else [("enterEventMode", ())]
-        vrs = [c.valueReference for c in self.clocks]
-        return calls + [("setClock", (vrs, [True] * len(vrs))), ("updateDiscreteStates", ()),
-                        ("enterStepMode", ())]
+        """The calls, as (fmpy function, positional arguments), of one tick of every input clock
+        (an instance with ``event_mode``): ``fmi3EnterEventMode`` (unless in Event Mode already:
+        after the initialisation), ``fmi3SetClock``, ``fmi3UpdateDiscreteStates`` and
+        ``fmi3EnterStepMode``, their arguments made once (the C functions, called through
+        ``call`` as every other: a tick costs four FMI calls and no allocation)."""
+        if self._tick_args is None:
+            n, c = len(self.clocks), self.fmu.component
+            vrs = (ctypes.c_uint * n)(*[clock.valueReference for clock in self.clocks])
+            flags = tuple(fmi3Boolean() for _ in range(5))
+            self._tick_args = (
+                [("fmi3EnterEventMode", (c,))],
+                [("fmi3SetClock", (c, vrs, n, (fmi3Boolean * n)(*[True] * n))),
+                 ("fmi3UpdateDiscreteStates", (c, *(ctypes.byref(x) for x in flags),
+                                               ctypes.byref(fmi3Float64()))),
+                 ("fmi3EnterStepMode", (c,))])
+        enter, rest = self._tick_args
+        return rest if self.in_event_mode else enter + rest
 
     def tick(self) -> None:
         """One tick of the input clocks (``tick_calls``), checked."""

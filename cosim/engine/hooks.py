@@ -18,9 +18,9 @@ tells about every FMI call), ``cosim.engine.master.simulate`` takes
   ``"exitInitializationMode"`` and the block calls are ``"fmi3DoStep"``,
   ``"fmi3GetFloat64"``, ``"fmi3GetInt32"`` and ``"fmi3SetFloat64"``
   (``cosim.engine.fmu.CALLS``); a run with ``scenario.clocked`` adds, for a clocked
-  FMU, ``"getIntervalDecimal"`` at initialisation and, at each tick, ``"enterEventMode"``
-  (not at the first: initialisation ends in Event Mode), ``"setClock"``,
-  ``"updateDiscreteStates"`` and ``"enterStepMode"``, each with the tick's time. The master reports its own stages as instance ``MASTER``:
+  FMU, ``"getIntervalDecimal"`` at initialisation and, at each tick, ``"fmi3EnterEventMode"``
+  (not at the first: initialisation ends in Event Mode), ``"fmi3SetClock"``,
+  ``"fmi3UpdateDiscreteStates"`` and ``"fmi3EnterStepMode"``, each with the tick's time. The master reports its own stages as instance ``MASTER``:
   ``"initialise"`` (instantiation to the first recorded row, once),
   ``"inputs"`` (the scheduled inputs at a communication point), ``"record"``
   (one row) and ``"step"`` (one whole communication step, everything in it).

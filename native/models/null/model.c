@@ -23,3 +23,10 @@ int model_do_step(FmuInstance *inst, double t, double h, char *msg, size_t len)
     (void)len;
     return 0;
 }
+
+#ifdef MODEL_CLOCK
+int model_clock_tick(FmuInstance *inst, double t, double interval, char *msg, size_t len)
+{
+    return model_do_step(inst, t, interval, msg, len);
+}
+#endif
