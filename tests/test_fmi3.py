@@ -513,3 +513,24 @@ def _without_wall_time(path) -> list:
         rows = list(csv.reader(f))
     keep = [k for k, h in enumerate(rows[0]) if "wall_time" not in h]
     return [[r[k] for k in keep] for r in rows]
+
+
+def test_a_host_that_reads_the_clock_as_float64_gets_its_state_and_one_warning(fmu_dir):
+    """OMSimulator (acb56d9) reads every variable of a type it does not know with fmi3GetFloat64
+    for its result file, the input clock included: answered with the clock's state (0: no tick
+    pending) and one warning naming the clock, not an error that would stop its run."""
+    import ctypes
+    f = _controller(fmu_dir)
+    try:
+        f.call("exitInitializationMode")
+        vrs, vals = (ctypes.c_uint * 2)(CLOCK, f.vr("Ts")), (ctypes.c_double * 2)(-1.0, -1.0)
+        for _ in range(3):
+            f.call("fmi3GetFloat64", f.fmu.component, vrs, 2, vals, 2)
+            assert list(vals) == [0.0, 0.001]
+        warnings = [m for m in f.log if "is not a Float64" in m]
+        assert len(warnings) == 1 and warnings[0].startswith("[WARNING]") and "clock sample" in warnings[0]
+        with pytest.raises(CosimError) as err:      # any other misuse of the clock's reference stays an error
+            f.call("fmi3SetFloat64", f.fmu.component, (ctypes.c_uint * 1)(CLOCK), 1, (ctypes.c_double * 1)(1.0), 1)
+        assert "value reference 49" in str(err.value)
+    finally:
+        f.free()

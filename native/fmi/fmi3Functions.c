@@ -221,11 +221,48 @@ static int has_time(const fmi3ValueReference vr[], size_t nvr)
     return 0;
 }
 
+#ifdef MODEL_CLOCK
+/* Some hosts (OMSimulator acb56d9: "Unknown FMI3 base type for var : sample") read every
+ * variable they do not know the type of with fmi3GetFloat64 for their result file, the input
+ * clock included. Such a read is answered with the clock's state (1 while an activated tick
+ * is pending, else 0), status OK, and a logged warning once per instance, instead of an error
+ * that stops them. */
+static int clock_read_as_float64(FmuInstance *inst, const fmi3ValueReference vr[], size_t nvr,
+                                 fmi3Float64 values[], size_t nValues)
+{
+    size_t k;
+    int found = 0;
+    if (!vr || !values || nValues != nvr) return 0;
+    for (k = 0; k < nvr; k++) found |= vr[k] == VR_CLOCK;
+    if (!found) return 0;
+    if (!inst->clock_read_warned) {
+        inst->clock_read_warned = 1;
+        fmu_log(inst, FMU_WARNING, "logStatusWarning", "fmi3GetFloat64 of clock %s (value reference %u): a "
+                "Clock is not a Float64; answered with its state (1 activated, 0 not), here and from now on "
+                "without a warning", MODEL_CLOCK(FMU_CLOCK_NAME_ROW), VR_CLOCK);
+    }
+    return 1;
+}
+#endif
+
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[],
                           size_t nValues)
 {
     size_t k;
     CHECK("fmi3GetFloat64", M_Get);
+#ifdef MODEL_CLOCK
+    if (clock_read_as_float64(INST, vr, nvr, values, nValues)) {
+        for (k = 0; k < nvr; k++) {
+            if (vr[k] == VR_CLOCK)
+                values[k] = INST->core.clock_active ? 1.0 : 0.0;
+            else if (vr[k] == VR_TIME)
+                values[k] = INST->core.time;
+            else if (fmu_get_real(INST, "fmi3GetFloat64", &vr[k], 1, &values[k], 1) != FMU_OK)
+                return fmi3Error;
+        }
+        return fmi3OK;   /* a warning status makes such a host drop the read all the same */
+    }
+#endif
     if (!has_time(vr, nvr)) return (fmi3Status)fmu_get_real(INST, "fmi3GetFloat64", vr, nvr, values, nValues);
     if (!values) return (fmi3Status)fmu_refuse(INST, "fmi3GetFloat64", "the value array is NULL (nvr = %zu)", nvr);
     if (nValues != nvr)

@@ -124,6 +124,7 @@ struct FmuInstance {
     void *host_env;
     int logging_on;
     int event_mode_used;        /* FMI 3.0: instantiated with eventModeUsed = true (a clocked model) */
+    int clock_read_warned;      /* FMI 3.0: the clock was read as a Float64 (warned once) */
     unsigned categories;        /* enabled informational categories (bits of FMU_CATEGORIES) */
     FmuCore core;
     FmuCore saved;              /* the state before the present step (rollback of a refused step) */
