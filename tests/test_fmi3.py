@@ -434,6 +434,15 @@ def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
         simulate_fmu(str(tmp_path / "loop3.fmu"), stop_time=0.01, output_interval=1e-3,
                      logger=lambda *a: log.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
     assert any(NOT_TICKED in m for m in log), log
+    try:
+        exe = _fmusim()
+    except pytest.skip.Exception:
+        return                                   # fmpy's part is measured; fmusim is not here
+    run = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.01", "--output-interval", "0.001",
+                          "--output-file", str(tmp_path / "c.csv"), str(tmp_path / "loop3.fmu")],
+                         capture_output=True, text=True, timeout=120)
+    if "error while loading shared libraries" not in run.stdout + run.stderr:
+        assert run.returncode != 0 and NOT_TICKED in run.stdout + run.stderr, run.stdout + run.stderr
 
 
 def test_a_sweep_pool_serves_clocked_and_unclocked_cases_of_the_fmi3_set(fmu_dir):
