@@ -655,7 +655,7 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
             log("building the FMUs from this checkout ...")
             fmu_dir = tmp / "fmus"
             _subprocess([sys.executable, "-m", "build_fmu", "--out", str(fmu_dir)])
-        fmu_dir = Path(fmu_dir)
+        fmu_dir = Path(fmu_dir).resolve()     # the floor is built in a subprocess elsewhere
         log("building the floor FMUs ...")
         floor_dir = tmp / "floor"
         _subprocess([sys.executable, "-c", "import sys; from cosim.bench.floor import build_floor; "
