@@ -62,6 +62,7 @@ oms_instantiate("m")
 oms_initialize("m")
 oms_simulate("m")
 oms_terminate("m")
+io.stderr:write("terminated\\n")
 oms_delete("m")
 print("run done")
 """
@@ -77,6 +78,7 @@ oms_instantiate(model)
 oms_initialize(model)
 oms_simulate(model)
 oms_terminate(model)
+io.stderr:write("terminated\\n")
 oms_delete(model)
 print("run done")
 """
@@ -87,15 +89,29 @@ def omsimulator():
     return host_tool("OMSIMULATOR")
 
 
-def _run(omsimulator, script: str, cwd, env=None, exit_crash_allowed=False):
+#: OMSimulator (acb56d9) aborts in ``oms_delete`` for any FMI 3.0 FMU with a ``<Clock>`` variable
+#: (the FMI 3.0 controller's sample clock): glibc's "double free or corruption", which valgrind
+#: places in OMSimulator's own FMI 3.0 model-description reader; a copy of the controller's
+#: description without the ``<Clock>`` element exits 0. The run before it is complete.
+OMS_CLOCK_EXIT = "double free or corruption"
+
+
+def _run(omsimulator, script: str, cwd, env=None, exit_crash_allowed=False, clock_exit_allowed=False):
     """Run the Lua script; with ``exit_crash_allowed`` (pythonfmu FMUs), a crash after the script's
     last line is accepted: pythonfmu 0.7.0's library reads freed memory at process exit
-    (glibc: "corrupted double-linked list", SIGABRT, or SIGSEGV), after the work is done."""
+    (glibc: "corrupted double-linked list", SIGABRT, or SIGSEGV), after the work is done; with
+    ``clock_exit_allowed`` (FMI 3.0 sets), OMSimulator's own abort at ``oms_delete`` after the
+    script's last line (``OMS_CLOCK_EXIT``), and only that one."""
     (cwd / "run.lua").write_text(script)
     proc = hosts.run([omsimulator, "run.lua"], cwd, env=env, timeout=900)
     out = proc.stdout + proc.stderr
-    finished = "run done" in proc.stdout and "error:" not in out
-    ok = proc.returncode == 0 or (exit_crash_allowed and hosts.exit_signal(proc.returncode) > 0)
+    crashed_at_exit = hosts.exit_signal(proc.returncode) > 0
+    # the clock's abort comes in oms_delete: the run got as far as oms_terminate ("terminated",
+    # on unbuffered stderr), and the result file is written
+    clock_abort = (clock_exit_allowed and crashed_at_exit and OMS_CLOCK_EXIT in out
+                   and "terminated" in proc.stderr)
+    finished = ("run done" in proc.stdout or clock_abort) and "error:" not in out
+    ok = proc.returncode == 0 or (exit_crash_allowed and crashed_at_exit) or clock_abort
     assert finished and ok, f"OMSimulator failed ({proc.returncode}):\n{out[-3000:]}"
     return out
 
@@ -134,7 +150,7 @@ def test_omsimulator_runs_the_three_native_fmus(omsimulator, native, tmp_path, f
         connections="\n".join(f'oms_addConnection("m.root.{s}.{sv}", "m.root.{d}.{dv}")'
                               for s, sv, d, dv in CONNECTIONS),
         result="res.mat", stop=scenario.stop_time, step=h, settings="\n".join(settings))
-    _run(omsimulator, script, tmp_path)
+    _run(omsimulator, script, tmp_path, clock_exit_allowed=fmi == "3.0")
     res = hosts.read_oms_mat(tmp_path / "res.mat")
     prefix = "m.root."
     assert res[prefix + "controller.delay_steps"][-1] == -1          # the default: auto
@@ -160,7 +176,7 @@ def test_omsimulator_imports_and_runs_each_ssp(omsimulator, fmu_dir, tmp_path, k
         except hosts.HostMissing as err:
             pytest.skip(str(err))
     out = _run(omsimulator, SSP_LUA.format(ssp=f"{name}.ssp", result="res.mat", step=1e-3), tmp_path, env,
-               exit_crash_allowed=kind == "pythonfmu")
+               exit_crash_allowed=kind == "pythonfmu", clock_exit_allowed=kind == "native3")
     assert f"imported model {name}" in out
     res = hosts.read_oms_mat(tmp_path / "res.mat")
     prefix = f"{name}.{name}."
