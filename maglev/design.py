@@ -235,7 +235,7 @@ def _tup(a) -> tuple:
 
 def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
                delay_steps: int = 0, disturbance_observer: bool = True,
-               integral: bool = True) -> DofDesign:
+               integral: bool = True, observer_speeds=OBSERVER_SPEEDS) -> DofDesign:
     """Design the discrete controller and observer of one degree of freedom.
 
     Parameters
@@ -256,6 +256,10 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
     integral : bool
         With the integral state (default) or, in gap-length mode only, with
         the preliminary gain of eq. (17) instead (Fig. 6 (a)).
+    observer_speeds : sequence of float
+        The observer's poles as multiples of |Kessler pole| [-] (default
+        ``OBSERVER_SPEEDS``; ``maglev.config.ControllerConfig.observer_speeds``);
+        an observer of n states takes the first n.
     """
     A, B, E, C = model.matrices()
     Phi, Gam = c2d(A, B, Ts)
@@ -305,7 +309,7 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
     Phio, GEo = c2d(Ao, np.hstack([Bo, np.vstack([-E, np.zeros((no - 3, 1))])]), Ts)
     Gamo, offo = GEo[:, :1], GEo[:, 1] * model.f_off
     wc = abs(poles_c[0])
-    obs = np.exp(-wc * np.array(OBSERVER_SPEEDS[:no]) * Ts)
+    obs = np.exp(-wc * np.array(observer_speeds[:no]) * Ts)
     with warnings.catch_warnings():
         # KNV0 places the poles exactly; with five states it may stop its
         # optimisation of the eigenvectors' conditioning early, and says so

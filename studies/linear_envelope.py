@@ -16,7 +16,7 @@ It writes these tables:
    plant's (its Phi, Gam, M from a design for the true L, R) while the state feedback keeps
    its nominal gains, the other way round, and the state feedback alone acting on the true
    states (``maglev.design.closed_loop_poles``, observer left out);
-3. re-tuned designs (observer pole speeds ``maglev.design.OBSERVER_SPEEDS``, tau, and the
+3. re-tuned designs (observer pole speeds ``ControllerConfig.observer_speeds``, tau, and the
    coil L, R the controller is designed with - all settings of the present structure): their
    worst radius over the target box L 0.6 .. 1.5 x R 0.7 .. 1.3 in each mode, on a grid finer
    than the search's; ``CANDIDATES`` are designs ``--search`` found (Nelder-Mead on the worst
@@ -24,13 +24,13 @@ It writes these tables:
    ``--search``: the search itself again (minutes), its result added to the table;
 4. the present observer speeds scaled uniformly (0.25 .. 3 x) by tau: the worst radius.
 
-The observer speeds are module constants of ``maglev.design`` (not FMU parameters): this
-script sets them for its own computations only (``observer_speeds``) and restores them.
+The observer speeds are a setting of the controller's configuration
+(``maglev.config.ControllerConfig.observer_speeds``, part of the design cache's key): a
+candidate's controller is made with its own.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import sys
 from pathlib import Path
@@ -41,7 +41,6 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from maglev import controller as _controller  # noqa: E402
 from maglev import design as _design  # noqa: E402
 from maglev.analysis import closed_loop, operating_point  # noqa: E402
 from maglev.controller import MaglevController, design_law  # noqa: E402
@@ -76,19 +75,6 @@ CANDIDATES = {
 def plant(L: float = 1.0, R: float = 1.0, m: float = 1.0) -> MagnetParameters:
     """Table 1 with L, R and m scaled by these factors."""
     return dataclasses.replace(P, L=P.L * L, R=P.R * R, m=P.m * m)
-
-
-@contextlib.contextmanager
-def observer_speeds(speeds):
-    """``maglev.design.OBSERVER_SPEEDS`` set to ``speeds`` (the design cache emptied) within the block."""
-    old = _design.OBSERVER_SPEEDS
-    _design.OBSERVER_SPEEDS = tuple(float(s) for s in speeds)
-    _controller.cell_designs.cache_clear()
-    try:
-        yield
-    finally:
-        _design.OBSERVER_SPEEDS = old
-        _controller.cell_designs.cache_clear()
 
 
 class Hybrid:
@@ -170,13 +156,13 @@ def attribution_table(R_list=(1.0, 0.7, 1.3)) -> list:
 def worst(c: dict, box, modes=tuple(MODES)) -> dict:
     """Mode -> (worst radius, (L, R) where) of design ``c`` over ``box``; 'nominal': its radius at Table 1."""
     out = {}
-    with observer_speeds(c["speeds"]):
-        ctl = MaglevController(plant(c["L"], c["R"]), tau=c["tau"])
-        for mode in modes:
-            r = [(radius(mode, plant(L, R), ctl), (L, R)) for L, R in box]
-            out[mode] = max(r)
-        out["nominal"] = max(radius(mode, P, ctl) for mode in modes)
-        out["m 1.5"] = max(radius(mode, plant(m=1.5), ctl) for mode in modes)
+    ctl = MaglevController(plant(c["L"], c["R"]), tau=c["tau"],
+                           observer_speeds=tuple(float(s) for s in c["speeds"]))
+    for mode in modes:
+        r = [(radius(mode, plant(L, R), ctl), (L, R)) for L, R in box]
+        out[mode] = max(r)
+    out["nominal"] = max(radius(mode, P, ctl) for mode in modes)
+    out["m 1.5"] = max(radius(mode, plant(m=1.5), ctl) for mode in modes)
     return out
 
 

@@ -163,17 +163,22 @@ def _immutable(value) -> bool:
 
 
 def test_state_holds_only_immutable_values_so_its_copy_is_exact():
-    """get_state copies the fields of ControllerState only: that is a copy of it all only while
-    every value is immutable (a list in it would be shared by the copy and changed under it)."""
+    """get_state copies the fields of ControllerState (the supervisor's) and of its LawState (the
+    law's) only: that is a copy of it all only while every value is immutable (a list in it would
+    be shared by the copy and changed under it)."""
     from dataclasses import fields
     c = MaglevController()
     run(0.3, controller=c, mode=2, disturbance=disturbance(F_step=5.0, load_mass=0.4, load_x=-P.d))
     own, _, timing_state, coil_state = c.get_state()
-    for f in fields(own):
-        assert _immutable(getattr(own, f.name)), f"ControllerState.{f.name} = {getattr(own, f.name)!r}"
+    for part, name in ((own, "ControllerState"), (own.law, "LawState")):
+        for f in fields(part):
+            if part is own and f.name == "law":
+                continue
+            value = getattr(part, f.name)
+            assert _immutable(value), f"{name}.{f.name} = {value!r}"
     assert _immutable(timing_state), f"DelayEstimator state {timing_state!r}"
     assert _immutable(coil_state), f"CoilEstimator state {coil_state!r}"
-    assert own == c.state and own is not c.state
+    assert own == c.state and own is not c.state and own.law is not c.state.law
 
 
 def test_config_from_fmu_parameters_is_the_keyword_construction():

@@ -1,0 +1,299 @@
+"""The controller's settings: ``ControllerConfig``, one frozen value, also the design cache's key.
+
+It holds the FMU's parameters (``maglev.parameters.CONTROLLER_PARAMETERS``:
+sample period, tau, fc, limits, flags) and the design's tunables that are not
+FMU parameters: the observers' pole speeds, the gain schedule's grid and
+filter, the current limiter's time constant. Their defaults are the module
+constants below; a study that re-tunes them sets the fields
+(``dataclasses.replace(config, observer_speeds=...)``), and since the
+configuration is the key of the design cache (``maglev.supervisor``), a
+re-tuned design never meets a cached nominal one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from . import timing
+from .design import OBSERVER_SPEEDS, VOLTAGE_DISTURBANCE
+from .metadata import refuse_unknown
+from .parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, MagnetParameters, default_i_min
+
+#: Grid of the gain schedule: gap [m] and current [A] per cell.
+CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
+#: A cell is left when the operating point is this many cell widths from its centre.
+HYSTERESIS = 0.75
+#: Gaps the schedule has cells for [m]: a gap beyond them uses the nearest cell.
+SCHEDULE_GAPS = (3e-3, 11e-3)
+#: Time constant of the low-pass filter on the scheduling variables [s]. The
+#: schedule must follow the magnet closely: with 2 ms a 5 mm -> 7 mm step
+#: overshoots by 6.7 % (Kessler's linear response: 6.2 %), with 20 ms by 9 %.
+SCHEDULE_TAU = 2e-3
+#: Time constant with which the current limiter lets a current approach its limit [s].
+CURRENT_LIMIT_TAU = 2e-3
+
+
+# -- the gain schedule's rule ---------------------------------------------------------------
+def schedule_coefficient(Ts: float, tau: float = SCHEDULE_TAU) -> float:
+    """Gain a of the scheduling low-pass, x += a (measured - x), for sample period Ts [s] [-]."""
+    return 1.0 - math.exp(-Ts / tau)
+
+
+def schedule_cell(gap: float, current: float, i_min: float, i_max: float,
+                  cell_gap: float = CELL_GAP, cell_current: float = CELL_CURRENT,
+                  gaps: tuple = SCHEDULE_GAPS) -> tuple[int, int]:
+    """The cell (gap index, current index) of an operating point (gap [m], current [A]).
+
+    The gap is held to ``gaps`` [m] and the current to [i_min, i_max] first.
+    """
+    g = min(max(gap, gaps[0]), gaps[1])
+    i = min(max(current, i_min), i_max)
+    return (round(g / cell_gap), round(i / cell_current))
+
+
+def cell_centre(cell: tuple[int, int], cell_gap: float = CELL_GAP,
+                cell_current: float = CELL_CURRENT) -> tuple[float, float]:
+    """Operating point (g_op [m], i_op [A]) a cell's design is made at."""
+    return cell[0] * cell_gap, cell[1] * cell_current
+
+
+def within_cell(cell: tuple[int, int], gap: float, current: float, cell_gap: float = CELL_GAP,
+                cell_current: float = CELL_CURRENT, hysteresis: float = HYSTERESIS) -> bool:
+    """Whether the schedule stays in ``cell`` at the (low-passed) point (gap [m], current [A]).
+
+    It stays while both are within ``hysteresis`` cell widths of the centre (a NaN
+    leaves the cell).
+    """
+    g_c, i_c = cell_centre(cell, cell_gap, cell_current)
+    return abs(gap - g_c) <= hysteresis * cell_gap and abs(current - i_c) <= hysteresis * cell_current
+
+
+def lpf_coefficient(fc: float, Ts: float) -> float:
+    """Gain of the semi-zero-power low-pass at cut-off fc [Hz] and sample period Ts [s] [-]."""
+    return 1.0 - math.exp(-2.0 * math.pi * fc * Ts)
+
+
+# -- settings -------------------------------------------------------------------------------
+#: The defaults of the settings: the controller FMU's (``maglev.parameters.CONTROLLER_PARAMETERS``).
+_DEFAULT = CONTROLLER_PARAMETERS.defaults()
+#: The settings checked one by one against their declared ranges, in this order (the gap
+#: sensors' range, a pair, is checked after them).
+_CHECKED = ("Ts", "tau", "fc", "e_max", "delay_steps", "i_min", "i_max", "z_min", "z_max")
+#: FMU parameters whose ``ControllerConfig`` field has another name (and is a bool).
+_FLAGS = {"observer": "disturbance_observer", "integral": "integral", "adapt_coil": "adapt_coil"}
+
+
+def _positive(name: str, value) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"setting {name} = {value!r} is out of range: allowed > 0")
+    return value
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Every setting of the controller, checked; also the key of its design cache.
+
+    Parameters
+    ----------
+    params : MagnetParameters
+        Nominal plant the design uses (Table 1 by default).
+    Ts : float
+        Sample period of the design at initialisation and for a host that
+        steps by Ts [s]; a host step h in ``served_steps`` is served with a
+        design for h (``MaglevController.step``).
+    tau : float
+        Kessler equivalent time constant [s].
+    fc : float
+        Cut-off of the semi-zero-power low-pass filter [Hz].
+    e_max : float
+        Amplifier voltage limit per coil [V].
+    delay_steps : int
+        Computational delay the design assumes: 0 (the voltage computed from
+        the samples at t acts from t, as under a Gauss-Seidel master), 1 (it
+        acts one sample later, as under a Jacobi master) or ``timing.AUTO``
+        = -1 (the default: start at 0 and follow what the measurements say,
+        ``maglev.timing.DelayEstimator``). With 0 or 1 the estimator still
+        runs and a contradiction is reported (``MaglevController.drain_events``).
+    disturbance_observer : bool
+        Use the disturbance observer of eq. (22) (default) or the plain
+        Luenberger observer of eq. (12).
+    integral : bool
+        Gap-length control with the integral of the gap deviation (default)
+        or with the preliminary gain of eq. (17) only (Fig. 6 (a)).
+    adapt_coil : bool
+        Identify the coils' L and R while running and design for them when
+        they differ from ``params``' by more than 10 % (the default;
+        ``maglev.coil``), or keep ``params``' throughout.
+    z_min, z_max : float
+        Range of the gap command [m]; the semi-zero-power command is kept in it.
+    i_min, i_max : float
+        Coil current limits [A]; i_min must stay above -E_PM / N. i_min None
+        (the default) is ``default_i_min(params)``, resolved at construction:
+        ``dataclasses.replace`` of ``params`` alone keeps the old value.
+    gap_sensor_min, gap_sensor_max : float
+        Range of the gap sensors [m] (``maglev.sensors``); a reading outside is invalid.
+    observer_speeds : tuple of 5 float
+        Observer poles as multiples of the magnitude of the controller's Kessler
+        poles [-] (``maglev.design.OBSERVER_SPEEDS``); an observer of n states takes
+        the first n.
+    cell_gap, cell_current : float
+        The gain schedule's cell: gap [m] and current [A] (``CELL_GAP``, ``CELL_CURRENT``).
+    hysteresis : float
+        A cell is left when the low-passed operating point is this many cell widths
+        from its centre [-] (``HYSTERESIS``; at least 0.5).
+    schedule_gaps : tuple of 2 float
+        Gaps the schedule has cells for [m] (``SCHEDULE_GAPS``).
+    schedule_tau : float
+        Time constant of the scheduling variables' low-pass [s] (``SCHEDULE_TAU``).
+    current_limit_tau : float
+        Time constant with which the current limiter lets a current approach its
+        limit [s] (``CURRENT_LIMIT_TAU``).
+
+    Raises
+    ------
+    ValueError
+        Naming the first setting out of its range.
+    """
+
+    params: MagnetParameters = field(default_factory=MagnetParameters)
+    Ts: float = _DEFAULT["Ts"]
+    tau: float = _DEFAULT["tau"]
+    fc: float = _DEFAULT["fc"]
+    e_max: float = _DEFAULT["e_max"]
+    delay_steps: int = _DEFAULT["delay_steps"]
+    disturbance_observer: bool = bool(_DEFAULT["observer"])
+    integral: bool = bool(_DEFAULT["integral"])
+    adapt_coil: bool = bool(_DEFAULT["adapt_coil"])
+    z_min: float = _DEFAULT["z_min"]
+    z_max: float = _DEFAULT["z_max"]
+    i_min: float | None = None
+    i_max: float = _DEFAULT["i_max"]
+    gap_sensor_min: float = _DEFAULT["gap_sensor_min"]
+    gap_sensor_max: float = _DEFAULT["gap_sensor_max"]
+    observer_speeds: tuple = OBSERVER_SPEEDS
+    cell_gap: float = CELL_GAP
+    cell_current: float = CELL_CURRENT
+    hysteresis: float = HYSTERESIS
+    schedule_gaps: tuple = SCHEDULE_GAPS
+    schedule_tau: float = SCHEDULE_TAU
+    current_limit_tau: float = CURRENT_LIMIT_TAU
+
+    def __post_init__(self):
+        p = self.params
+        if not isinstance(p, MagnetParameters):
+            raise TypeError(f"ControllerConfig.params must be MagnetParameters, not {type(p).__name__}")
+        p.validate()
+        # every range is the declared one (CONTROLLER_PARAMETERS); i_min's lower end is the
+        # nominal plant's flux reversal, so its E_PM and N go with the values
+        i_min = default_i_min(p) if self.i_min is None else self.i_min
+        values = {name: getattr(self, name) for name in CONTROLLER_PARAMETERS.names()
+                  if name not in _FLAGS}
+        values.update(i_min=i_min, E_PM=p.E_PM, N=p.N)
+        for name in _CHECKED:
+            CONTROLLER_PARAMETERS.check(name, values[name], values)
+        lo, hi = self.gap_sensor_min, self.gap_sensor_max
+        if not (CONTROLLER_PARAMETERS["gap_sensor_min"].ok(lo, values)
+                and CONTROLLER_PARAMETERS["gap_sensor_max"].ok(hi, values)):
+            raise ValueError(f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are out "
+                             f"of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
+        speeds = tuple(_positive("observer_speeds", s) for s in self.observer_speeds)
+        if len(speeds) != len(OBSERVER_SPEEDS):
+            raise ValueError(f"setting observer_speeds = {self.observer_speeds!r} is out of range: "
+                             f"allowed {len(OBSERVER_SPEEDS)} numbers > 0")
+        for name in ("cell_gap", "cell_current", "schedule_tau", "current_limit_tau"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        if not (float(self.hysteresis) >= 0.5 and math.isfinite(self.hysteresis)):
+            raise ValueError(f"setting hysteresis = {self.hysteresis!r} is out of range: allowed "
+                             f">= 0.5 (a cell keeps the points nearest to its centre)")
+        gaps = tuple(float(g) for g in self.schedule_gaps)
+        if not (len(gaps) == 2 and 0.0 < gaps[0] < gaps[1] and math.isfinite(gaps[1])):
+            raise ValueError(f"setting schedule_gaps = {self.schedule_gaps!r} is out of range: "
+                             f"allowed (lo, hi) with 0 < lo < hi [m]")
+        object.__setattr__(self, "observer_speeds", speeds)
+        object.__setattr__(self, "schedule_gaps", gaps)
+        object.__setattr__(self, "hysteresis", float(self.hysteresis))
+        object.__setattr__(self, "i_min", i_min)
+        object.__setattr__(self, "delay_steps", int(self.delay_steps))
+        object.__setattr__(self, "disturbance_observer", bool(self.disturbance_observer))
+        object.__setattr__(self, "integral", bool(self.integral))
+        object.__setattr__(self, "adapt_coil", bool(self.adapt_coil))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, float]) -> "ControllerConfig":
+        """The configuration of the controller FMU's parameter values.
+
+        The one mapping from the FMU's parameters to the model, used by the
+        controller FMU (``fmu_src/maglev_controller_slave.py``, through
+        ``MaglevController.from_parameters``) and by every plain-Python or
+        linear model of a scenario (``cosim.bench``, ``cosim.paper``).
+
+        Parameters
+        ----------
+        values : mapping
+            FMU parameter name -> value: the names of
+            ``maglev.parameters.CONTROLLER_PARAMETERS`` (``observer`` and
+            ``integral`` 0 or 1) and the nominal plant's ``MAGNET_PARAMETERS``.
+            A name left out takes its default.
+
+        Raises
+        ------
+        ValueError
+            For a name the controller FMU does not have, or a value out of range.
+        """
+        refuse_unknown(values, (CONTROLLER_PARAMETERS, MAGNET_PARAMETERS), "controller")
+        settings = CONTROLLER_PARAMETERS.pick(values)
+        for name, flag in _FLAGS.items():
+            if name in settings:
+                CONTROLLER_PARAMETERS.check(name, settings[name])
+                settings[flag] = bool(settings.pop(name))
+        params = MagnetParameters(**{name: float(value) for name, value
+                                     in MAGNET_PARAMETERS.pick(values).items()})
+        return cls(params=params, **settings)
+
+    @property
+    def observer_states(self) -> int:
+        """Number of states of each degree of freedom's observer."""
+        return (5 if VOLTAGE_DISTURBANCE else 4) if self.disturbance_observer else 3
+
+    @property
+    def lpf_coefficient(self) -> float:
+        """Gain a of the semi-zero-power low-pass, F += a (F_d_hat - F): 1 - exp(-2 pi fc Ts) [-]."""
+        return lpf_coefficient(self.fc, self.Ts)
+
+    @property
+    def served_steps(self) -> tuple[float, float]:
+        """Shortest and longest communication step served [s] (``maglev.timing.served_steps``)."""
+        return timing.served_steps(self.Ts, self.tau, self.fc)
+
+    @property
+    def initial_delay(self) -> int:
+        """The delay the design assumes at the start: delay_steps, or 0 for auto."""
+        return 0 if self.delay_steps == timing.AUTO else self.delay_steps
+
+    # the gain schedule of this configuration's grid
+    def schedule_cell(self, gap: float, current: float) -> tuple[int, int]:
+        """The cell of an operating point (gap [m], current [A]) (``schedule_cell``)."""
+        return schedule_cell(gap, current, self.i_min, self.i_max, self.cell_gap,
+                             self.cell_current, self.schedule_gaps)
+
+    def cell_centre(self, cell: tuple[int, int]) -> tuple[float, float]:
+        """Operating point (g_op [m], i_op [A]) of a cell (``cell_centre``)."""
+        return cell_centre(cell, self.cell_gap, self.cell_current)
+
+    def within_cell(self, cell: tuple[int, int], gap: float, current: float) -> bool:
+        """Whether the schedule stays in ``cell`` at (gap [m], current [A]) (``within_cell``)."""
+        return within_cell(cell, gap, current, self.cell_gap, self.cell_current, self.hysteresis)
+
+    def schedule_coefficient(self, Ts: float) -> float:
+        """Gain of the scheduling low-pass at sample period Ts [s] (``schedule_coefficient``)."""
+        return schedule_coefficient(Ts, self.schedule_tau)
+
+    def with_coil(self, coil: tuple[float, float]) -> "ControllerConfig":
+        """This configuration with its nominal plant's L and R times ``coil`` = (L, R) factors [-]."""
+        if coil == (1.0, 1.0):
+            return self
+        p = self.params
+        return dataclasses.replace(self, params=p.with_(L=p.L * coil[0], R=p.R * coil[1]))

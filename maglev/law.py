@@ -1,0 +1,281 @@
+"""The law: one sample of the paper's controller for a given design.
+
+``sample(design, state, gv, iv, currents, z_ref, mode, bumpless)`` runs, per
+degree of freedom (z, alpha, beta; ``maglev.geometry``), in this order:
+
+1. ``correct``: the observer (Luenberger, eq. 12, or the disturbance observer
+   of eq. 22) corrected with the measured lift and current deviation (a
+   current estimator, x_hat = x_bar + M (y - C x_bar));
+2. ``lift_references``: the lift the gap-length loop follows: the gap command
+   (gap-length control, eq. 18) or, in semi-zero-power control (Fig. 10,
+   eq. 25), the lift at which the low-passed disturbance estimate would be
+   carried with zero current;
+3. ``control_law``: each virtual voltage by state feedback (``feedback``) with
+   the integral of the gap deviation (eq. 18), of the current (zero-power
+   control, eq. 21), or with the preliminary gain of eq. (17) only; on a
+   change of mode the integral starts where it gives the voltage just applied
+   (bumpless);
+4. ``limit``: the coil voltages composed with eq. (1), within the amplifier's
+   +/- e_max and so that no current is driven past i_min or i_max within
+   ``CURRENT_LIMIT_TAU``;
+5. ``integrate``: the integrators advanced with the limited voltages fed back
+   (back-calculation: no wind-up);
+6. ``predict``: the observers predict the next sample with the voltage that
+   acts over it (this sample's, or the last one's under a one-sample delay);
+7. ``record``: what the sample leaves in the state.
+
+The law knows nothing of why its design is what it is: the supervisor
+(``maglev.supervisor``) chooses the design (operating-point cell, sample
+period, delay, coil) and carries the law over a change of it
+(``maglev.supervisor.switch_design``). The C twin is ``native/controller/law.c``,
+function for function.
+
+Coordinates are the paper's: lift = g_op - gap (positive when the magnet
+rises), current deviation di = i - i_op, F_d positive downward.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from operator import mul
+
+from . import geometry
+from .design import DofDesign
+from .modes import SEMI_ZERO_POWER, ZERO_POWER
+
+
+@dataclass(frozen=True, slots=True)
+class Design:
+    """Everything one sample of the law needs, for one operating point, period, delay and coil.
+
+    Attributes
+    ----------
+    dofs : tuple of 3 DofDesign
+        The degrees of freedom's controllers and observers (``maglev.design``).
+    g_op, i_op : tuple of 3 float
+        Operating point per degree of freedom: (gap [m], 0, 0) and (current [A], 0, 0).
+    e_op : tuple of 3 float
+        Virtual voltage of the operating point, (R i_op, 0, 0) [V].
+    period : float
+        Sample period the design is made for [s].
+    delay : int
+        Delay the design assumes (0 or 1): which voltage acts over the coming sample.
+    lpf : float
+        Gain of the semi-zero-power low-pass, 1 - exp(-2 pi fc period) [-].
+    limit : tuple of 3 float
+        The current limiter's line (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU:
+        the voltage bounds of a coil carrying i are slope i + lo0 and slope i + hi0 [V].
+    e_max : float
+        Amplifier voltage limit per coil [V].
+    z_min, z_max : float
+        Range of the gap command [m].
+    disturbance_observer : bool
+        Whether the observer estimates F_d (eq. 22): semi-zero-power control needs it.
+    """
+
+    dofs: tuple
+    g_op: tuple
+    i_op: tuple
+    e_op: tuple
+    period: float
+    delay: int
+    lpf: float
+    limit: tuple
+    e_max: float
+    z_min: float
+    z_max: float
+    disturbance_observer: bool
+
+
+@dataclass(slots=True)
+class LawState:
+    """What one sample of the law leaves for the next (every value immutable).
+
+    Attributes
+    ----------
+    mode : int or None
+        Mode of the last sample (None before the first).
+    xbar : tuple
+        Observer predictions for the coming sample, per degree of freedom
+        (lift, lift rate, di[, F_d, voltage]).
+    xhat : tuple
+        Observer estimates of the last sample.
+    uI : tuple
+        Integral part of each virtual voltage [V].
+    e_prev : tuple
+        Virtual voltage applied last [V].
+    Flpf : tuple
+        Low-passed disturbance estimates of semi-zero-power control [N].
+    z_star : float
+        Gap command the gap-length loop followed [m] (the gap, in zero-power mode).
+    Fd : float
+        Estimated vertical disturbance force, downward positive [N].
+    out : tuple of 4 float
+        Coil voltages of the last sample [V].
+    """
+
+    mode: int | None
+    xbar: tuple
+    xhat: tuple
+    uI: tuple
+    e_prev: tuple
+    Flpf: tuple
+    z_star: float
+    Fd: float
+    out: tuple
+
+    def copy(self) -> "LawState":
+        """An exact, independent copy (the values are immutable)."""
+        return LawState(self.mode, self.xbar, self.xhat, self.uI, self.e_prev, self.Flpf,
+                        self.z_star, self.Fd, self.out)
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def feedback(D: DofDesign, xh, de_prev: float) -> float:
+    """Proportional part F x of one degree of freedom [V]: estimate ``xh``, last voltage
+    deviation ``de_prev`` = e_prev - e_op [V] (the delay design's state)."""
+    return D.Fx[0] * xh[0] + D.Fx[1] * xh[1] + D.Fx[2] * xh[2] + D.Fu * de_prev
+
+
+def predict(design: Design, xhat, acting) -> tuple:
+    """Observer predictions over the coming sample, x_bar+ = Phi x_hat + Gam de + off, with
+    ``acting`` the virtual voltage [V] that acts over it."""
+    e_op = design.e_op
+    xbar = []
+    for j, D in enumerate(design.dofs):
+        de = acting[j] - e_op[j]
+        xh = xhat[j]
+        xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
+                           for row, g, o in zip(D.Phi, D.Gam, D.off)]))
+    return tuple(xbar)
+
+
+def correct(design: Design, xbar, gv, iv) -> tuple:
+    """Observer correction (current estimator): x_hat = x_bar + M (y - C x_bar)."""
+    g_op, i_op = design.g_op, design.i_op
+    xhat = []
+    for j, D in enumerate(design.dofs):
+        xb = xbar[j]
+        r0 = g_op[j] - gv[j] - xb[0]        # measured lift minus predicted
+        r1 = iv[j] - i_op[j] - xb[2]        # measured current deviation minus predicted
+        xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
+    return tuple(xhat)
+
+
+def lift_references(design: Design, st: LawState, xhat, z_ref: float, mode: int,
+                    bumpless: bool) -> list:
+    """The lift each degree of freedom's gap-length loop follows [m] (``st.Flpf`` advanced)."""
+    g_op, i_op = design.g_op, design.i_op
+    if mode == SEMI_ZERO_POWER and design.disturbance_observer:
+        flpf = list(st.Flpf)
+        lift_ref = [0.0, 0.0, 0.0]
+        a = design.lpf
+        for j, D in enumerate(design.dofs):
+            if bumpless:
+                # the command starts where the last one was
+                last = st.z_star if j == 0 else -(st.xhat[j][0])
+                flpf[j] = D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last)
+            flpf[j] += a * (xhat[j][3] - flpf[j])
+            # eq. (25): the lift at which the current would be i* = 0
+            zs = g_op[j] - (flpf[j] - D.f_off + D.K_B * i_op[j]) / D.K_A
+            if j == 0:
+                zs = _clamp(zs, design.z_min, design.z_max)
+            lift_ref[j] = g_op[j] - zs
+        st.Flpf = tuple(flpf)
+        return lift_ref
+    zs = _clamp(z_ref, design.z_min, design.z_max) if math.isfinite(z_ref) else st.z_star
+    return [g_op[0] - zs, 0.0, 0.0]
+
+
+def control_law(design: Design, st: LawState, xhat, lift_ref, bumpless: bool) -> list:
+    """Virtual voltage deviations e - e_op before the limits [V] (``st.uI`` reset when bumpless)."""
+    e_op, e_prev = design.e_op, st.e_prev
+    uI = list(st.uI)
+    e_cmd = [0.0, 0.0, 0.0]
+    for j, D in enumerate(design.dofs):
+        fb = feedback(D, xhat[j], e_prev[j] - e_op[j])
+        if D.Fw == 0.0:        # eq. (17): preliminary gain, no integral
+            e_cmd[j] = D.Kr * lift_ref[j] - fb
+        else:
+            if bumpless:
+                # the integral part that gives the voltage just applied
+                uI[j] = (e_prev[j] - e_op[j]) + fb
+            e_cmd[j] = uI[j] - fb
+    st.uI = tuple(uI)
+    return e_cmd
+
+
+def limit(design: Design, e_cmd, currents) -> tuple:
+    """Coil voltages of eq. (1), within +/- e_max and the current limits [V]."""
+    e_op = design.e_op
+    coil = geometry.to_poles(e_cmd[0] + e_op[0], e_cmd[1] + e_op[1], e_cmd[2] + e_op[2])
+    emax = design.e_max
+    slope, lo0, hi0 = design.limit
+    lim = []
+    for ek, i in zip(coil, currents):
+        # the voltage that would take the current to its limit in CURRENT_LIMIT_TAU
+        lo_raw = slope * i + lo0
+        hi_raw = slope * i + hi0
+        lo = lo_raw if lo_raw > -emax else -emax
+        hi = hi_raw if hi_raw < emax else emax
+        if lo > hi:
+            # a current so far beyond a limit that even the full voltage cannot bring it
+            # back in CURRENT_LIMIT_TAU: the full voltage against it
+            lo = hi = -emax if hi_raw < -emax else emax
+        lim.append(lo if ek < lo else (hi if ek > hi else ek))
+    return tuple(lim)
+
+
+def integrate(design: Design, st: LawState, ev, e_cmd, gv, iv, lift_ref, mode: int) -> None:
+    """Back-calculation: the integral part that gives the limited voltage ``ev``, then the
+    integral of the current (zero-power, command 0) or of the lift error."""
+    e_op, g_op, Ts = design.e_op, design.g_op, design.period
+    zero_power = mode == ZERO_POWER
+    uI = list(st.uI)
+    for j, D in enumerate(design.dofs):
+        if D.Fw != 0.0:
+            err = iv[j] if zero_power else (g_op[j] - gv[j]) - lift_ref[j]
+            uI[j] += (ev[j] - e_op[j]) - e_cmd[j] - D.Fw * Ts * err
+    st.uI = tuple(uI)
+
+
+def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: int,
+           bumpless: bool) -> tuple:
+    """One sample of the law: the four coil voltages [V]; ``st`` advanced.
+
+    Parameters
+    ----------
+    design : Design
+        The design of this sample (for ``mode``'s kind: zero-power or gap-length).
+    st : LawState
+        What the last sample left; replaced field by field.
+    gv, iv : sequence of 3 float
+        Measured virtual gaps [m, rad] and currents [A] (eq. 1).
+    currents : sequence of 4 float
+        Measured coil currents [A] (the current limiter's).
+    z_ref : float
+        Gap command of gap-length mode [m] (not finite: the last one).
+    mode : int
+        0 gap-length, 1 zero-power, 2 semi-zero-power.
+    bumpless : bool
+        The mode changed (or this is the first sample): start the integrals and the
+        semi-zero-power command where they give the voltage and command just applied.
+    """
+    xhat = correct(design, st.xbar, gv, iv)                                 # 1
+    lift_ref = lift_references(design, st, xhat, z_ref, mode, bumpless)     # 2
+    e_cmd = control_law(design, st, xhat, lift_ref, bumpless)               # 3
+    coil = limit(design, e_cmd, currents)                                   # 4
+    ev = geometry.to_virtual(coil)
+    integrate(design, st, ev, e_cmd, gv, iv, lift_ref, mode)                # 5
+    st.xbar = predict(design, xhat, st.e_prev if design.delay else ev)      # 6
+    # 7: what the sample leaves
+    st.xhat = xhat
+    st.e_prev = ev
+    st.z_star = gv[0] if mode == ZERO_POWER else design.g_op[0] - lift_ref[0]
+    st.Fd = xhat[0][3] if design.disturbance_observer else 0.0
+    st.mode = mode
+    st.out = coil
+    return coil

@@ -1,0 +1,480 @@
+"""The supervisor: which design the law runs with, chosen from what the estimators report.
+
+A design (``maglev.law.Design``) is made for a key: the gain schedule's cell
+(the operating point), the sample period, the delay assumed, the coil (L, R)
+and the mode's kind (zero-power or gap-length). The supervisor runs one
+sample (``Supervisor.sample``) in these stages:
+
+1. ``awaiting_measurement``: before the first measurement it waits, with zero
+   voltage (unconnected inputs read 0);
+2. the sensor monitor (``maglev.sensors.GapSensorMonitor``) checks the gaps:
+   a stuck, jumped or out-of-range gap sensor is replaced by its
+   reconstruction from the other three; the gaps and currents are decomposed
+   into virtual (z, alpha, beta) quantities (eq. 1);
+3. ``_start``: on the first measurement the law's observers start at it;
+4. ``_check_timing``: the timing estimator (``maglev.timing.DelayEstimator``)
+   reports which voltage the coils responded to and whether the host samples
+   late; with delay_steps auto a persistent answer switches the delay
+   (``_repredict``: the last prediction made again with the voltage that
+   acted), with an explicit 0 or 1 it is reported (``events``);
+5. ``_retime``: the design of the host's step and of the delay found;
+6. ``_identify_coil`` (with adapt_coil): the coil estimator
+   (``maglev.coil.CoilEstimator``) is given the sample, the voltages the
+   supervisor output and whether the timing estimator confirms the delay they
+   are paired with; a coil it proposes is adopted (``_adopt_coil``);
+7. the law (``maglev.law.sample``): one sample of the paper's controller;
+8. ``_reschedule``: the low-passed operating point selects the cell, with
+   hysteresis.
+
+Every change of design, whatever its reason (cell, period, delay, coil), goes
+through ``switch_design``: the law carried over bumplessly. The estimators
+report to the supervisor and read nothing of each other.
+
+The C twin is ``native/controller/supervisor.c``, stage for stage.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+from . import coil as coil_id
+from . import geometry, law, timing
+from .config import ControllerConfig, lpf_coefficient
+from .design import DofDesign, design_dof, dof_model
+from .law import Design, LawState, feedback
+from .modes import GAP_LENGTH, MODES, ZERO_POWER
+from .parameters import GAP_TRACK
+from .sensors import NONE, GapSensorMonitor
+
+
+def design_law(mode: int) -> int:
+    """The design a mode uses: ZERO_POWER, or GAP_LENGTH (also for semi-zero-power)."""
+    return ZERO_POWER if mode == ZERO_POWER else GAP_LENGTH
+
+
+@lru_cache(maxsize=4096)
+def cell_designs(config: ControllerConfig, cell: tuple[int, int], kind: int,
+                 Ts: float | None = None,
+                 delay: int | None = None) -> tuple[DofDesign, DofDesign, DofDesign]:
+    """The three degrees of freedom's designs at a cell's centre, memoised.
+
+    ``kind`` is ``design_law(mode)``; ``Ts`` the sample period [s] and ``delay``
+    the delay assumed (0 or 1), by default the configuration's. The two tilts
+    share one design when their models are equal (J_alpha = J_beta).
+    """
+    Ts = config.Ts if Ts is None else Ts
+    delay = config.initial_delay if delay is None else delay
+    g_op, i_op = config.cell_centre(cell)
+    integral = config.integral or kind == ZERO_POWER
+    made: dict = {}
+    designs = []
+    for dof in range(3):
+        model = dof_model(config.params, dof, g_op, i_op)
+        if model not in made:
+            made[model] = design_dof(model, Ts, config.tau, kind, delay,
+                                     config.disturbance_observer, integral,
+                                     config.observer_speeds)
+        designs.append(made[model])
+    return tuple(designs)
+
+
+@lru_cache(maxsize=4096)
+def law_design(model: ControllerConfig, cell: tuple[int, int], kind: int, period: float,
+               delay: int) -> Design:
+    """The law's design for a key: ``model`` the configuration with the coil adopted, the
+    schedule's ``cell``, the mode's ``kind`` (``design_law``), ``period`` [s], ``delay`` (0/1)."""
+    g_op, i_op = model.cell_centre(cell)
+    p = model.params
+    a = p.L / model.current_limit_tau
+    return Design(dofs=cell_designs(model, cell, kind, period, delay),
+                  g_op=(g_op, 0.0, 0.0), i_op=(i_op, 0.0, 0.0), e_op=(p.R * i_op, 0.0, 0.0),
+                  period=period, delay=delay, lpf=lpf_coefficient(model.fc, period),
+                  limit=(p.R - a, a * model.i_min, a * model.i_max), e_max=model.e_max,
+                  z_min=model.z_min, z_max=model.z_max,
+                  disturbance_observer=model.disturbance_observer)
+
+
+def switch_design(old: Design, new: Design, st: LawState) -> None:
+    """Carry the law over from design ``old`` to ``new`` (bumpless; the velocity form).
+
+    The voltage is e = e_op + uI - F x_hat. The vertical estimates are
+    re-expressed about the new operating point, and uI moves so that the new
+    law, with the last estimates, gives the voltage just applied:
+    uI += F_new x_hat - F_old x_hat + e_op_old - e_op_new. The next voltage then
+    differs from it only by the new law's increment. The one carry-over of every
+    change of design: of cell, sample period, delay and coil.
+    """
+    xhat, e_prev = st.xhat, st.e_prev
+    old_fb = [feedback(old.dofs[j], xhat[j], e_prev[j] - old.e_op[j]) for j in range(3)]
+    dg, di = new.g_op[0] - old.g_op[0], old.i_op[0] - new.i_op[0]
+    xb, xh = st.xbar[0], xhat[0]
+    st.xbar = ((xb[0] + dg, xb[1], xb[2] + di, *xb[3:]), *st.xbar[1:])
+    st.xhat = xhat = ((xh[0] + dg, xh[1], xh[2] + di, *xh[3:]), *xhat[1:])
+    st.uI = tuple(st.uI[j] + (feedback(new.dofs[j], xhat[j], e_prev[j] - new.e_op[j]) - old_fb[j]
+                              + old.e_op[j] - new.e_op[j]) for j in range(3))
+
+
+def awaiting_measurement(gaps, currents) -> bool:
+    """Whether the inputs are what unconnected inputs read: every gap at or below 0, no current."""
+    return max(gaps) <= GAP_TRACK and not any(currents)
+
+
+@dataclass(slots=True)
+class ControllerState:
+    """What one sample leaves for the next: the supervisor's choices and the law's state.
+
+    Every value is immutable (numbers, None, tuples): the samples replace
+    values, never change them in place, so ``copy`` is an exact copy.
+
+    Attributes
+    ----------
+    started : bool
+        A measurement has come and the observers started at it.
+    cell : tuple of 2 int
+        The gain schedule's cell (``ControllerConfig.schedule_cell``).
+    sched : tuple of 2 float
+        Low-passed scheduling gap [m] and current [A].
+    period : float
+        Sample period the present design is made for [s] (``timing.design_period``).
+    delay : int
+        Delay the present design assumes (0 or 1).
+    h_last : float
+        The communication step of the last sample [s]: the time to this one.
+    coil : tuple of 2 float
+        The coils' (L, R) the designs are made for, as factors of the
+        configuration's nominal plant (``maglev.coil``; (1, 1) until adopted).
+    late : bool
+        The host samples late (``maglev.timing``, reverse Gauss-Seidel): the
+        time since the last sample is the present step, not ``h_last``.
+    outputs : tuple
+        The coil voltages [V] output by the last sample and the one before,
+        newest first (fewer at the start).
+    law : LawState
+        The law's state (``maglev.law``).
+    """
+
+    started: bool
+    cell: tuple
+    sched: tuple
+    period: float
+    delay: int
+    h_last: float
+    coil: tuple
+    late: bool
+    outputs: tuple
+    law: LawState
+
+    def copy(self) -> "ControllerState":
+        """An exact, independent copy (the values are immutable)."""
+        return ControllerState(self.started, self.cell, self.sched, self.period, self.delay,
+                               self.h_last, self.coil, self.late, self.outputs, self.law.copy())
+
+
+class Supervisor:
+    """The law, the estimators, and the choice of design between them.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The settings.
+
+    Attributes
+    ----------
+    config : ControllerConfig
+        The settings.
+    state : ControllerState
+        What the last sample left.
+    sensors : GapSensorMonitor
+        Plausibility of the gap readings (``maglev.sensors``).
+    timing : maglev.timing.DelayEstimator
+        Which voltage the coils respond to, and when the host samples.
+    coil : maglev.coil.CoilEstimator
+        The coils' L and R from the data.
+    events : list of str
+        Messages of the timing check and the coil adoption since the last drain.
+    g_op, i_op : float
+        Operating point of the present cell [m], [A].
+    e_op : tuple of 3 float
+        Virtual voltage of the operating point [V].
+    """
+
+    def __init__(self, config: ControllerConfig):
+        self.config = c = config
+        p = c.params
+        self._served = c.served_steps
+        self._rates = {}
+        self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
+                                        i_min=c.i_min, i_max=c.i_max)
+        self.timing = timing.DelayEstimator(p)
+        self.coil = coil_id.CoilEstimator(p)
+        self.events: list[str] = []
+        self._models = {}
+        self.reset()
+
+    # -- the state --------------------------------------------------------------------------
+    def reset(self, gap: float | None = None, current: float = 0.0) -> None:
+        """Start afresh, at rest at ``gap`` (default z0) with ``current``, waiting for a measurement."""
+        c = self.config
+        R = c.params.R
+        gap = c.params.z0 if gap is None else gap
+        n = c.observer_states
+        cell = c.schedule_cell(gap, current)
+        g_op, i_op = c.cell_centre(cell)
+        zeros = (0.0,) * n
+        xbar_z = (g_op - gap, 0.0, current - i_op) + (0.0,) * (n - 3)
+        self.state = ControllerState(
+            started=False, cell=cell, sched=(gap, current), period=c.Ts, delay=c.initial_delay,
+            h_last=c.Ts, coil=(1.0, 1.0), late=False, outputs=(),
+            law=LawState(mode=None, xbar=(xbar_z, zeros, zeros), xhat=(xbar_z, zeros, zeros),
+                         uI=(0.0, 0.0, 0.0), e_prev=(R * current, 0.0, 0.0),
+                         Flpf=(0.0, 0.0, 0.0), z_star=gap, Fd=0.0, out=(R * current,) * 4))
+        self.timing.reset()
+        self.coil.reset()
+        self._set_model()
+
+    # -- the key of the design ----------------------------------------------------------------
+    def _set_model(self) -> None:
+        """The configuration of the coil adopted (``state.coil``): the designs are made for it."""
+        self._model = self._model_of(self.state.coil)
+        self._set_key()
+
+    def _model_of(self, coil: tuple[float, float]) -> ControllerConfig:
+        """``config.with_coil(coil)``, memoised; ValueError for a coil beyond the parameters' ranges."""
+        m = self._models.get(coil)
+        if m is None:
+            m = self._models[coil] = self.config.with_coil(coil)
+        return m
+
+    def _set_key(self) -> None:
+        """The present cell's operating point, the period's coefficients; designs on first use."""
+        st = self.state
+        self.g_op, self.i_op = self.config.cell_centre(st.cell)
+        self.e_op = (self._model.params.R * self.i_op, 0.0, 0.0)
+        self._designs = {}
+        period = st.period
+        a = self._rates.get(period)
+        if a is None:
+            a = self._rates[period] = self.config.schedule_coefficient(period)
+        self._sched = a
+        self.sensors.set_period(period)
+
+    def design(self, mode: int) -> Design:
+        """The law's design for ``mode`` in the present cell, period, delay and coil."""
+        d = self._designs.get(mode)
+        if d is None:
+            st = self.state
+            d = self._designs[mode] = law_design(self._model, st.cell, design_law(mode),
+                                                 st.period, st.delay)
+        return d
+
+    def designs(self, mode: int) -> tuple:
+        """The three degrees of freedom's designs (``DofDesign``) for ``mode`` at present."""
+        return self.design(mode).dofs
+
+    def _switch(self, change) -> None:
+        """Change the key (``change()`` does) and carry the law over (``switch_design``)."""
+        mode = self.state.law.mode
+        old = self.design(mode) if mode is not None else None
+        change()
+        if old is not None:
+            switch_design(old, self.design(mode), self.state.law)
+
+    # -- one sample ---------------------------------------------------------------------------
+    def sample(self, gaps, currents, z_ref: float, mode: int, period: float | None = None,
+               h: float | None = None):
+        """One controller sample: measurements in, four coil voltages [V] out.
+
+        The stages of the module docstring, numbered beside each call.
+
+        Parameters
+        ----------
+        gaps : sequence of 4 float
+            Measured gaps of poles 1..4 [m].
+        currents : sequence of 4 float
+            Measured coil currents [A].
+        z_ref : float
+            Gap command of gap-length mode [m].
+        mode : int
+            0 gap-length, 1 zero-power, 2 semi-zero-power.
+        period : float, optional
+            Sample period to design for [s] (default: the present one).
+        h : float, optional
+            Time to the next sample [s] (default: ``period``).
+        """
+        if mode not in MODES:
+            raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
+        st = self.state
+        if not st.started and awaiting_measurement(gaps, currents):           # stage 1
+            # Unconnected inputs (fmpy.ssp starts every connector at 0): starting the observers
+            # there and seeing the magnet 5 mm away a sample later would read as a fall at
+            # 5 m/s; the controller waits, with zero voltage, for a measurement.
+            return st.law.out
+        period = st.period if period is None else period
+        if period != self.sensors.Ts:
+            self.sensors.set_period(period)
+        gaps = self.sensors.check(gaps, currents)                              # stage 2
+        currents = tuple(currents)
+        gv = geometry.to_virtual(gaps)
+        iv = geometry.to_virtual(currents)
+        if not st.started:
+            self._start(gv, iv)                                                # stage 3
+            st = self.state
+        h = period if h is None else h
+        delay = self._check_timing(gaps, currents, h)                          # stage 4
+        # what the timing estimator reports of the pairing: the delay its data favour
+        favour = self.timing.favour
+        # the time since the last sample: the last step, or this one when the host samples late
+        interval = h if st.late else st.h_last
+        last = st.period
+        self._retime(period, delay)                                            # stage 5
+        if st.late and st.period != last:
+            # sampled late: the prediction for this sample was made over the last step, but the
+            # coils saw this one
+            self._repredict(st.delay)
+        if self.config.adapt_coil:                                             # stage 6
+            self._identify_coil(gaps, currents, interval, favour == st.delay)
+        bumpless = st.law.mode != mode     # includes the first sample: start bumpless
+        coil = law.sample(self.design(mode), st.law, gv, iv, currents, z_ref, mode,
+                          bumpless)                                            # stage 7
+        self._reschedule(gv[0], iv[0], mode)                                   # stage 8
+        st.h_last = h
+        st.outputs = (coil, st.outputs[0]) if st.outputs else (coil,)
+        self.timing.output(coil)
+        return coil
+
+    def _start(self, gv, iv) -> None:
+        """First measurement: start the observers, the schedule and the command at it."""
+        self.reset(gv[0], iv[0])
+        st = self.state.law
+        pad = (0.0,) * (self.config.observer_states - 3)
+        st.xbar = (st.xbar[0], (-gv[1], 0.0, iv[1]) + pad, (-gv[2], 0.0, iv[2]) + pad)
+        st.z_star = gv[0]
+        self.state.started = True
+
+    def _check_timing(self, gaps, currents, h) -> int:
+        """Stage 4: what the timing estimator says of the delay and of the sampling; the delay
+        to design for (0/1). ``state.late`` follows the sampling found."""
+        st = self.state
+        est = self.timing
+        contradicted = est.observe(gaps, currents, st.h_last, st.delay, h, st.late)
+        if est.late_found:
+            st.late = not st.late
+            est.resampled()
+            self.coil.reset()       # its data were regressed over the other interval
+            return st.delay
+        if not contradicted:
+            return st.delay
+        other = 1 - st.delay
+        if self.config.delay_steps == timing.AUTO:
+            est.switched()
+            self._repredict(other)
+            self.coil.restart()     # its regression paired the currents with the other voltage
+            return other
+        if est.count == timing.PERSISTENCE:     # once, when the contradiction is found
+            said = ("the sample before the last (one sample of delay: a Jacobi master)" if other
+                    else "the last sample (no delay: a Gauss-Seidel master)")
+            self.events.append(
+                f"timing: the coil currents follow the voltage of {said} on {timing.PERSISTENCE} "
+                f"informative samples in a row, but delay_steps = {st.delay}; the magnet may be "
+                f"lost: set delay_steps = {other}, or -1 (auto) to follow the host")
+        return st.delay
+
+    def _repredict(self, delay: int) -> None:
+        """The observers' last prediction made again with the voltage that acted under ``delay``.
+
+        On a switch of the delay assumed the prediction for this sample was made
+        with the other voltage (the last sample's, or the one before); it is made
+        again, with the design it was made with, from the last estimates.
+        """
+        st = self.state
+        if st.law.mode is None or len(st.outputs) < 2:
+            return
+        acting = geometry.to_virtual(st.outputs[1] if delay else st.outputs[0])
+        st.law.xbar = law.predict(self.design(st.law.mode), st.law.xhat, acting)
+
+    def _retime(self, period: float, delay: int) -> None:
+        """Stage 5: the design for another sample period [s] or delay (0/1) (``switch_design``).
+
+        A mode change's reset instead, which holds the voltage for a sample,
+        would hold it on every step of a host with mixed steps.
+        """
+        st = self.state
+        if period == st.period and delay == st.delay:
+            return
+
+        def change():
+            st.period, st.delay = period, delay
+            self._set_key()
+        self._switch(change)
+
+    def _identify_coil(self, gaps, currents, interval: float, paired: bool) -> None:
+        """Stage 6: the coils' L and R from the data; the designs follow a coil 10 % away.
+
+        ``interval``: the time since the last sample [s]; ``paired``: the timing
+        estimator's data favour the delay the voltages are paired with.
+        """
+        st, est = self.state, self.coil
+        if self.sensors.fault != NONE:
+            # a reconstructed gap carries its sensor's fault into the flux balance
+            est.interrupt()
+            return
+        out = st.outputs
+        est.observe(gaps, currents, interval, st.delay, out[0] if out else None,
+                    out[1] if len(out) > 1 else None)
+        if st.law.mode is None or not paired:
+            # only once the data say the voltage paired with the currents is the one that acted
+            return
+        for scale in range(len(coil_id.SCALES)):
+            found = est.proposal(scale, st.coil)
+            if found is None:
+                continue
+            coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
+            try:
+                self._model_of(coil)
+            except ValueError:
+                return      # a coil beyond the parameters' ranges (a nominal near its end): kept
+            self._adopt_coil(coil, found)
+            return
+
+    def _adopt_coil(self, coil, found) -> None:
+        """Designs for the coil ``coil`` = (L, R) factors [-] (``switch_design``)."""
+        st = self.state
+        if coil == st.coil:
+            return
+
+        def change():
+            st.coil = coil
+            self._set_model()
+        self._switch(change)
+        p = self.config.params
+        self.events.append(
+            f"coil: the measurements give L = {1e3 * p.L * found[0]:.4g} mH and R = "
+            f"{p.R * found[1]:.4g} ohm ({found[0]:.3g} and {found[1]:.3g} of the nominal "
+            f"{1e3 * p.L:.4g} mH, {p.R:.4g} ohm): the designs are now made for "
+            f"{coil[0]:.4g} and {coil[1]:.4g} of them")
+
+    def _reschedule(self, gz, iz, mode) -> bool:
+        """Stage 8: follow the operating point; on a change of cell, ``switch_design``."""
+        st, c = self.state, self.config
+        a = self._sched
+        sg, si = st.sched
+        sg += a * (gz - sg)
+        si += a * (iz - si)
+        st.sched = (sg, si)
+        if not c.integral and mode != ZERO_POWER:
+            # The law without integral (eq. 17) is positional, e = e_op + Kr lift_ref - F x,
+            # with no integral state to absorb a change of cell: a schedule that follows the
+            # magnet would cancel its own feedback (a 1 kg payload sets off a growing
+            # oscillation). It keeps the design of the cell it started in.
+            return False
+        if c.within_cell(st.cell, sg, si):
+            return False
+        new = c.schedule_cell(sg, si)
+        if new == st.cell:
+            return False
+
+        def change():
+            st.cell = new
+            self._set_key()
+        self._switch(change)
+        return True
