@@ -1,5 +1,7 @@
-/* The native controller law: the C twin of maglev.controller.MaglevController (with the gap sensor
- * monitor of maglev.sensors as the pythonfmu MaglevController FMU configures it).
+/* The native controller: the C twin of maglev.controller.MaglevController (with the gap sensor
+ * monitor of maglev.sensors as the pythonfmu MaglevController FMU configures it), made as the
+ * Python is of the law (law.h, maglev/law.py), the supervisor (supervisor.h, maglev/supervisor.py)
+ * and the estimators (sensors.h, timing.h, coil.h); this header is the facade (controller.c).
  *
  * Observers (Luenberger, or the disturbance observer with the extra voltage state), gap-length
  * control with or without integral, zero-power and semi-zero-power control, gain scheduling over
@@ -24,6 +26,7 @@
 
 #include "coil.h"
 #include "design.h"
+#include "law.h"
 #include "maglev_params.h"
 #include "sensors.h"
 #include "timing.h"
@@ -31,6 +34,9 @@
 /** Grid of the gain schedule: gap [m] and current [A] per cell (maglev.controller). */
 #define MGL_CELL_GAP 0.25e-3
 #define MGL_CELL_CURRENT 0.5
+/** Gaps the schedule has cells for [m]: a gap beyond them uses the nearest cell. */
+#define MGL_SCHEDULE_GAP_MIN 3e-3
+#define MGL_SCHEDULE_GAP_MAX 11e-3
 /** A cell is left when the operating point is this many cell widths from its centre. */
 #define MGL_HYSTERESIS 0.75
 /** Time constant of the low-pass filter on the scheduling variables [s]. */
@@ -59,51 +65,49 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 5
+#define MGL_CONTROLLER_STATE_VERSION 6
 
 /** Coil adoptions kept for mgl_controller_next_event between drains (more are dropped). */
 #define MGL_COIL_EVENTS 4
 
-/** The whole state of one controller. Plain data, no pointers: copy it with memcpy. */
+/** The whole state of one controller: the supervisor's (supervisor.h), the law's (law.h) and the
+ *  estimators'. Plain data, no pointers: copy it with memcpy. */
 typedef struct MglController {
     MglControllerParams p;
     /* constants derived at initialisation */
-    double lpf;                  /**< 1 - exp(-2 pi fc period) */
-    double sched_a;              /**< 1 - exp(-period / SCHEDULE_TAU) */
     double h_min, h_max;         /**< the steps served [s] (mgl_served_steps) */
-    /* the model the designs are made for: nominal with the adopted coil's L and R */
-    double coil[2];              /**< adopted (L, R) as factors of the nominal [-]; (1, 1) at first */
-    MglPlantParams model;        /**< nominal with L, R times coil (designs, e_op = R i_op, limit) */
-    double limit[3];             /**< (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU, of model */
     int no;                      /**< observer states per degree of freedom (3 or 5) */
-    /* gain schedule: the present cell and its designs ([0] gap-length kind, [1] zero-power) */
-    int cell[2];
-    double g_op, i_op, e_op[3];
-    int design_valid[2];
-    MglDofDesign design[2][3];
-    /* the law's state */
-    int initialised;
-    int mode;                    /**< mode of the last sample, -1 none yet */
-    long count;                  /**< samples run */
-    double xbar[3][MGL_NO_MAX];  /**< observer predictions */
-    double xhat[3][MGL_NO_MAX];  /**< observer estimates of the last sample */
-    double uI[3];                /**< integral part of each virtual voltage [V] */
-    double e_prev[3];            /**< virtual voltage applied last [V] */
-    double Flpf[3];              /**< low-passed disturbance estimates [N] */
-    double sched[2];             /**< low-passed scheduling variables (gap [m], current [A]) */
-    double out[4];               /**< coil voltages of the last sample [V] */
-    double zstar;                /**< gap command followed [m] */
-    double Fd;                   /**< estimated vertical disturbance force [N] */
-    long n_designs;              /**< designs of one degree of freedom computed so far */
+    /* the supervisor: the key of the present design */
+    int cell[2];                 /**< the gain schedule's cell */
     double period;               /**< sample period of the present designs [s] */
     int delay;                   /**< delay the present designs assume: 0 or 1 */
+    double coil[2];              /**< adopted (L, R) as factors of the nominal [-]; (1, 1) at first */
+    /* ... what the key gives: the model, the operating point, the designs ([0] gap-length, [1]
+     * zero-power kind), made on first use */
+    MglPlantParams model;        /**< nominal with L, R times coil (designs, e_op = R i_op, limiter) */
+    double g_op, i_op, e_op[3];
+    double sched_a;              /**< 1 - exp(-period / schedule_tau) */
+    int design_valid[2];
+    MglLawDesign design[2];
+    long n_designs;              /**< designs of one degree of freedom computed so far */
+    /* the supervisor's state */
+    int initialised;             /**< a measurement has come and the observers started at it */
+    long count;                  /**< samples run */
+    double sched[2];             /**< low-passed scheduling variables (gap [m], current [A]) */
     double h_last;               /**< the step of the last sample [s]: the time to this one */
     int late;                    /**< the host samples late: the time since the last sample is
                                       the present step (reverse Gauss-Seidel), not h_last */
+    int n_outputs;               /**< voltages output so far, at most 2 */
+    double outputs[2][4];        /**< the coil voltages output by the last sample and the one
+                                      before [V], newest first */
+    /* the law's state */
+    MglLawState law;
+    /* the estimators */
     MglDelayEstimator timing;
-    int timing_event;            /**< a contradiction to report: 1 + the delay assumed, 0 none */
     MglGapSensorMonitor sensors;
     MglCoilEstimator coil_est;   /**< the coils' L and R from the data (adapt_coil) */
+    /* events */
+    int timing_event;            /**< a contradiction to report: 1 + the delay assumed, 0 none */
     int n_coil_events;           /**< coil adoptions to report */
     double coil_event[MGL_COIL_EVENTS][4];  /**< each: found (L, R), adopted (L, R) factors [-] */
 } MglController;

@@ -1,0 +1,359 @@
+/* The supervisor (supervisor.h), as maglev/supervisor.py: the key of the design from the
+ * estimators' reports, one switch_design for every change of it, and the stages of one sample. */
+#include "supervisor.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "geometry.h"
+
+void mgl_switch_design(const MglLawDesign *old, const MglLawDesign *new_design, MglLawState *s)
+{
+    double old_fb[3], dg = new_design->g_op[0] - old->g_op[0];
+    double di = old->i_op[0] - new_design->i_op[0];
+    int j;
+    for (j = 0; j < 3; j++)
+        old_fb[j] = mgl_law_feedback(&old->dofs[j], s->xhat[j], s->e_prev[j] - old->e_op[j]);
+    /* the vertical estimates re-expressed about the new operating point */
+    s->xbar[0][0] += dg;
+    s->xbar[0][2] += di;
+    s->xhat[0][0] += dg;
+    s->xhat[0][2] += di;
+    for (j = 0; j < 3; j++) {
+        double new_fb = mgl_law_feedback(&new_design->dofs[j], s->xhat[j],
+                                         s->e_prev[j] - new_design->e_op[j]);
+        s->uI[j] += new_fb - old_fb[j] + old->e_op[j] - new_design->e_op[j];
+    }
+}
+
+/* ---- the key of the design ---------------------------------------------------------------- */
+
+/* The cell of an operating point (ControllerConfig.schedule_cell): min(max(x, lo), hi) as the
+ * Python's, then round() (half to even). */
+static void schedule_cell(const MglController *c, double gap, double current, int cell[2])
+{
+    double g = gap, i = current;
+    g = MGL_SCHEDULE_GAP_MIN > g ? MGL_SCHEDULE_GAP_MIN : g;
+    g = MGL_SCHEDULE_GAP_MAX < g ? MGL_SCHEDULE_GAP_MAX : g;
+    i = c->p.i_min > i ? c->p.i_min : i;
+    i = c->p.i_max < i ? c->p.i_max : i;
+    cell[0] = (int)nearbyint(g / MGL_CELL_GAP);
+    cell[1] = (int)nearbyint(i / MGL_CELL_CURRENT);
+}
+
+/* The present key's model, operating point and period coefficients; the designs are made on
+ * first use (Supervisor._set_model and _set_key: the L and R of ControllerConfig.with_coil's
+ * dataclasses.replace(params, L=p.L * coil[0], R=p.R * coil[1])). */
+static void set_key(MglController *c)
+{
+    const MglPlantParams *n = &c->p.nominal;
+    c->model = *n;
+    if (!(c->coil[0] == 1.0 && c->coil[1] == 1.0)) {
+        c->model.L = n->L * c->coil[0];
+        c->model.R = n->R * c->coil[1];
+    }
+    c->g_op = c->cell[0] * MGL_CELL_GAP;
+    c->i_op = c->cell[1] * MGL_CELL_CURRENT;
+    c->e_op[0] = c->model.R * c->i_op;
+    c->e_op[1] = 0.0;
+    c->e_op[2] = 0.0;
+    c->design_valid[0] = c->design_valid[1] = 0;
+    c->sched_a = 1.0 - exp(-c->period / MGL_SCHEDULE_TAU);
+    mgl_sensors_set_period(&c->sensors, c->period);
+}
+
+const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg, size_t len)
+{
+    int kind = mode == MGL_ZERO_POWER;
+    MglLawDesign *d = &c->design[kind];
+    if (!c->design_valid[kind]) {
+        const MglControllerParams *p = &c->p;
+        int integral = p->integral || mode == MGL_ZERO_POWER, j;
+        double a = c->model.L / MGL_CURRENT_LIMIT_TAU;
+        MglDofModel md[3];
+        for (j = 0; j < 3; j++) {
+            mgl_dof_model(&c->model, j, c->g_op, c->i_op, &md[j]);
+            /* the tilts share their design when their models are equal (as the Python's cache) */
+            if (j == 2 && memcmp(&md[2], &md[1], sizeof md[1]) == 0) {
+                d->dofs[2] = d->dofs[1];
+                continue;
+            }
+            if (mgl_design_dof(&md[j], c->period, p->tau, kind ? MGL_ZERO_POWER : MGL_GAP_LENGTH,
+                               c->delay, p->observer, integral, &d->dofs[j], msg, len))
+                return NULL;
+            c->n_designs++;
+        }
+        d->g_op[0] = c->g_op;
+        d->i_op[0] = c->i_op;
+        d->g_op[1] = d->g_op[2] = d->i_op[1] = d->i_op[2] = 0.0;
+        memcpy(d->e_op, c->e_op, sizeof d->e_op);
+        d->period = c->period;
+        d->delay = c->delay;
+        d->lpf = 1.0 - exp(-2.0 * 3.141592653589793 * p->fc * c->period);
+        d->limit[0] = c->model.R - a;
+        d->limit[1] = a * p->i_min;
+        d->limit[2] = a * p->i_max;
+        d->e_max = p->e_max;
+        d->z_min = p->z_min;
+        d->z_max = p->z_max;
+        d->observer = p->observer;
+        d->no = c->no;
+        c->design_valid[kind] = 1;
+    }
+    return d;
+}
+
+/* Change the key to (cell, period, delay, coil) and carry the law over (Supervisor._switch). On a
+ * design that fails the old key is kept (its designs are made again on the next sample). */
+static int switch_key(MglController *c, const int cell[2], double period, int delay,
+                      const double coil[2], char *msg, size_t len)
+{
+    MglLawDesign old;
+    const MglLawDesign *D;
+    int old_cell[2] = {c->cell[0], c->cell[1]}, old_delay = c->delay, mode = c->law.mode;
+    double old_period = c->period, old_coil[2] = {c->coil[0], c->coil[1]};
+    if (mode >= 0) {
+        D = mgl_supervisor_design(c, mode, msg, len);
+        if (!D) return 1;
+        old = *D;
+    }
+    c->cell[0] = cell[0];
+    c->cell[1] = cell[1];
+    c->period = period;
+    c->delay = delay;
+    c->coil[0] = coil[0];
+    c->coil[1] = coil[1];
+    set_key(c);
+    if (mode < 0) return 0;
+    D = mgl_supervisor_design(c, mode, msg, len);
+    if (!D) {
+        c->cell[0] = old_cell[0];
+        c->cell[1] = old_cell[1];
+        c->period = old_period;
+        c->delay = old_delay;
+        c->coil[0] = old_coil[0];
+        c->coil[1] = old_coil[1];
+        set_key(c);
+        return 1;
+    }
+    mgl_switch_design(&old, D, &c->law);
+    return 0;
+}
+
+/* ---- the state ------------------------------------------------------------------------------ */
+
+void mgl_supervisor_reset(MglController *c, double gap, double current)
+{
+    MglLawState *s = &c->law;
+    int j, k;
+    schedule_cell(c, gap, current, c->cell);
+    c->period = c->p.Ts;
+    c->delay = c->p.delay_steps == MGL_DELAY_AUTO ? 0 : c->p.delay_steps;
+    c->coil[0] = c->coil[1] = 1.0;
+    c->initialised = 0;
+    c->count = 0;
+    c->sched[0] = gap;
+    c->sched[1] = current;
+    c->h_last = c->p.Ts;
+    c->late = 0;
+    c->n_outputs = 0;
+    memset(s, 0, sizeof *s);
+    s->mode = -1;
+    s->xbar[0][0] = c->cell[0] * MGL_CELL_GAP - gap;
+    s->xbar[0][2] = current - c->cell[1] * MGL_CELL_CURRENT;
+    memcpy(s->xhat, s->xbar, sizeof s->xhat);
+    for (j = 0; j < 3; j++) s->uI[j] = s->e_prev[j] = s->Flpf[j] = 0.0;
+    s->e_prev[0] = c->p.nominal.R * current;
+    s->zstar = gap;
+    s->Fd = 0.0;
+    for (k = 0; k < 4; k++) s->out[k] = c->p.nominal.R * current;
+    mgl_delay_estimator_reset(&c->timing);
+    mgl_coil_estimator_reset(&c->coil_est);
+    set_key(c);
+}
+
+/* Stage 3: the first measurement: start the observers, the schedule and the command at it. */
+static void start(MglController *c, const double gv[3], const double iv[3])
+{
+    mgl_supervisor_reset(c, gv[0], iv[0]);
+    c->law.xbar[1][0] = -gv[1];
+    c->law.xbar[2][0] = -gv[2];
+    c->law.xbar[1][2] = iv[1];
+    c->law.xbar[2][2] = iv[2];
+    c->law.zstar = gv[0];
+    c->initialised = 1;
+}
+
+/* ---- the stages ------------------------------------------------------------------------------ */
+
+/* The observers' last prediction made again with the voltage that acted under delay
+ * (Supervisor._repredict). */
+static int repredict(MglController *c, int delay, char *msg, size_t len)
+{
+    const MglLawDesign *D;
+    double acting[3];
+    if (c->law.mode < 0 || c->n_outputs < 2) return 0;
+    D = mgl_supervisor_design(c, c->law.mode, msg, len);
+    if (!D) return 1;
+    mgl_to_virtual(delay ? c->outputs[1] : c->outputs[0], acting);
+    mgl_law_predict(D, c->law.xhat, acting, c->law.xbar);
+    return 0;
+}
+
+/* Stage 4: what the timing estimator says of the delay and of the sampling (c->late follows the
+ * sampling found); the delay to design for in *delay (Supervisor._check_timing). */
+static int check_timing(MglController *c, const double gaps[4], const double currents[4],
+                        double h, int *delay, char *msg, size_t len)
+{
+    int contradicted;
+    *delay = c->delay;
+    contradicted = mgl_delay_estimator_observe(&c->timing, gaps, currents, c->h_last, c->delay, h,
+                                               c->late);
+    if (c->timing.late_found) {
+        c->late = !c->late;
+        mgl_delay_estimator_resampled(&c->timing);
+        /* its data were regressed over the other interval */
+        mgl_coil_estimator_reset(&c->coil_est);
+        return 0;
+    }
+    if (!contradicted) return 0;
+    if (c->p.delay_steps == MGL_DELAY_AUTO) {
+        c->timing.count = 0;   /* DelayEstimator.switched */
+        mgl_delay_estimator_reset_interval(&c->timing);
+        if (repredict(c, 1 - c->delay, msg, len)) return 1;
+        /* its regression paired the currents with the other voltage */
+        mgl_coil_estimator_restart(&c->coil_est);
+        *delay = 1 - c->delay;
+    } else if (c->timing.count == MGL_PERSISTENCE) {
+        c->timing_event = 1 + c->delay;
+    }
+    return 0;
+}
+
+/* Stage 5: the design for another sample period [s] or delay (Supervisor._retime). */
+static int retime(MglController *c, double period, int delay, char *msg, size_t len)
+{
+    if (period == c->period && delay == c->delay) return 0;
+    return switch_key(c, c->cell, period, delay, c->coil, msg, len);
+}
+
+/* Designs for the coil (cL, cR) factors [-], found (fL, fR) (Supervisor._adopt_coil). */
+static int adopt_coil(MglController *c, double cL, double cR, double fL, double fR, char *msg,
+                      size_t len)
+{
+    const double coil[2] = {cL, cR};
+    if (cL == c->coil[0] && cR == c->coil[1]) return 0;
+    if (switch_key(c, c->cell, c->period, c->delay, coil, msg, len)) return 1;
+    if (c->n_coil_events < MGL_COIL_EVENTS) {
+        double *ev = c->coil_event[c->n_coil_events++];
+        ev[0] = fL;
+        ev[1] = fR;
+        ev[2] = cL;
+        ev[3] = cR;
+    }
+    return 0;
+}
+
+/* Stage 6: the coils' L and R from the data; the designs follow a coil 10 % away
+ * (Supervisor._identify_coil): the regressions of MGL_COIL_SCALES asked in turn, the fast one
+ * first, the first proposal taken. interval: the time since the last sample [s]; paired: the
+ * timing estimator's data favour the delay the voltages are paired with. */
+static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
+                         double interval, int paired, char *msg, size_t len)
+{
+    const double *e1 = c->n_outputs >= 1 ? c->outputs[0] : NULL;
+    const double *e2 = c->n_outputs >= 2 ? c->outputs[1] : NULL;
+    int scale;
+    if (c->sensors.fault != MGL_FAULT_NONE) {
+        /* a reconstructed gap carries its sensor's fault into the flux balance */
+        mgl_coil_estimator_interrupt(&c->coil_est);
+        return 0;
+    }
+    mgl_coil_estimator_observe(&c->coil_est, gaps, currents, interval, c->delay, e1, e2);
+    /* only once the data say the voltage paired with the currents is the one that acted */
+    if (c->law.mode < 0 || !paired) return 0;
+    for (scale = 0; scale < MGL_COIL_N_SCALES; scale++) {
+        double L, R, cL, cR;
+        MglPlantParams scaled = c->p.nominal;
+        char why[8];
+        if (!mgl_coil_estimator_proposal(&c->coil_est, scale, c->coil, &L, &R)) continue;
+        cL = mgl_coil_quantise(L);
+        cR = mgl_coil_quantise(R);
+        scaled.L = c->p.nominal.L * cL;
+        scaled.R = c->p.nominal.R * cR;
+        /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
+        if (mgl_plant_params_validate(&scaled, why, sizeof why)) return 0;
+        return adopt_coil(c, cL, cR, L, R, msg, len);
+    }
+    return 0;
+}
+
+/* Stage 8: follow the operating point; on a change of cell, switch_design
+ * (Supervisor._reschedule). */
+static int reschedule(MglController *c, double gz, double iz, int mode, char *msg, size_t len)
+{
+    double a = c->sched_a, g_c, i_c;
+    int nw[2];
+    c->sched[0] += a * (gz - c->sched[0]);
+    c->sched[1] += a * (iz - c->sched[1]);
+    if (!c->p.integral && mode != MGL_ZERO_POWER)
+        return 0;   /* the law without integral keeps the design of the cell it started in */
+    g_c = c->cell[0] * MGL_CELL_GAP;
+    i_c = c->cell[1] * MGL_CELL_CURRENT;
+    if (fabs(c->sched[0] - g_c) <= MGL_HYSTERESIS * MGL_CELL_GAP &&
+        fabs(c->sched[1] - i_c) <= MGL_HYSTERESIS * MGL_CELL_CURRENT)
+        return 0;
+    schedule_cell(c, c->sched[0], c->sched[1], nw);
+    if (nw[0] == c->cell[0] && nw[1] == c->cell[1]) return 0;
+    return switch_key(c, nw, c->period, c->delay, c->coil, msg, len) ? -1 : 1;
+}
+
+/* ---- one sample ------------------------------------------------------------------------------- */
+
+int mgl_supervisor_sample(MglController *c, const double gaps_in[4], const double currents[4],
+                          double z_ref, int mode, double period, double h, char *msg, size_t len)
+{
+    const MglLawDesign *D;
+    double gaps[4], gv[3], iv[3], coil[4], interval, last;
+    int k, delay, paired, bumpless;
+    if (!c->initialised) {                                                  /* stage 1 */
+        double gmax = gaps_in[0];
+        int any_current = 0;
+        for (k = 1; k < 4; k++)
+            if (gaps_in[k] > gmax) gmax = gaps_in[k];
+        for (k = 0; k < 4; k++)
+            if (currents[k] != 0.0) any_current = 1;
+        /* no measurement yet (unconnected inputs read 0): wait, with the voltages as they are */
+        if (gmax <= MGL_GAP_TRACK && !any_current) return 0;
+    }
+    if (period != c->sensors.Ts) mgl_sensors_set_period(&c->sensors, period);
+    mgl_sensors_check(&c->sensors, gaps_in, currents, gaps);                /* stage 2 */
+    mgl_to_virtual(gaps, gv);
+    mgl_to_virtual(currents, iv);
+    if (!c->initialised) start(c, gv, iv);                                  /* stage 3 */
+    if (check_timing(c, gaps, currents, h, &delay, msg, len)) return 1;     /* stage 4 */
+    /* what the timing estimator reports of the pairing: the delay its data favour */
+    paired = c->timing.favour;
+    /* the time since the last sample: the last step, or this one when the host samples late */
+    interval = c->late ? h : c->h_last;
+    last = c->period;
+    if (retime(c, period, delay, msg, len)) return 1;                       /* stage 5 */
+    /* sampled late: the prediction for this sample was made over the last step, but the coils
+     * saw this one */
+    if (c->late && c->period != last && repredict(c, c->delay, msg, len)) return 1;
+    if (c->p.adapt_coil &&                                                  /* stage 6 */
+        identify_coil(c, gaps, currents, interval, paired == c->delay, msg, len))
+        return 1;
+    bumpless = c->law.mode != mode;   /* includes the first sample: start bumpless */
+    D = mgl_supervisor_design(c, mode, msg, len);
+    if (!D) return 1;
+    mgl_law_sample(D, &c->law, gv, iv, currents, z_ref, mode, bumpless, coil);   /* stage 7 */
+    c->count += 1;
+    if (reschedule(c, gv[0], iv[0], mode, msg, len) < 0) return 1;          /* stage 8 */
+    c->h_last = h;
+    memcpy(c->outputs[1], c->outputs[0], sizeof c->outputs[1]);
+    memcpy(c->outputs[0], coil, sizeof c->outputs[0]);
+    if (c->n_outputs < 2) c->n_outputs++;
+    mgl_delay_estimator_output(&c->timing, coil);
+    return 0;
+}
