@@ -22,7 +22,9 @@ the machine it runs on. Here the binary is compiled by the system's C compiler (
 ``cc``, else ``gcc``); with none, ``build`` says so and writes no native FMU.
 
 The variables come from the model's ``config.h`` (its ``MODEL_VARIABLES`` table: the C code
-and the modelDescription.xml are made from the same rows).
+and the modelDescription.xml are made from the same rows); the controller's own parameters'
+rows and their range checks are generated from ``maglev.parameters`` at build time
+(``build_fmu.controller_table``).
 """
 from __future__ import annotations
 
@@ -137,6 +139,22 @@ def _c_number(token: str) -> float | None:
     return float(token)
 
 
+def _expand_tables(text: str, model: str) -> str:
+    """config.h's text with each line ``NAME(X) \\`` replaced by the rows of ``#define NAME(X)``
+    in a header beside it (a generated table: ``build_fmu.controller_table``)."""
+    folder = NATIVE / "models" / model
+
+    def rows(m):
+        name = m.group(1)
+        for header in sorted(folder.glob("*.h")):
+            d = re.search(rf"^#define {name}\(X\) \\\n((?:.*\\\n)*.*)$", header.read_text(encoding="utf-8"),
+                          re.M)
+            if d:
+                return d.group(1).rstrip("\n") + " \\"
+        raise ValueError(f"native/models/{model}: no header defines the table {name}(X)")
+    return re.sub(r"^\s*(MGL_\w+)\(X\)\s*\\\s*$", rows, text, flags=re.M)
+
+
 def read_config(model: str) -> ModelConfig:
     """Parse ``native/models/<model>/config.h``: identity and the variable table."""
     text = (NATIVE / "models" / model / "config.h").read_text(encoding="utf-8")
@@ -147,7 +165,7 @@ def read_config(model: str) -> ModelConfig:
             raise ValueError(f"native/models/{model}/config.h defines no {name}")
         return _c_string(m.group(1))
 
-    rows = re.findall(r"^\s*X\((.*)\)\s*\\?\s*$", text, re.M)
+    rows = re.findall(r"^\s*X\((.*)\)\s*\\?\s*$", _expand_tables(text, model), re.M)
     variables = []
     for vr, row in enumerate(rows):
         a = _c_args(row)
@@ -418,6 +436,9 @@ def build_native(out_dir: Path, names=None, versions=(2, 3), cc: str | None = No
     """Build the native FMUs into ``out_dir``; {FMU name: path}. Raises ``NoCompiler``."""
     cc = _need_compiler(cc)
     names = list(names or available_models())
+    # the controller's parameter table and range checks, from maglev.parameters
+    from .controller_table import write as write_controller_table
+    write_controller_table()
     with ThreadPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1))) as pool:
         paths = [p for ps in pool.map(lambda n: build_native_model(n, out_dir, versions, cc, strict), names)
                  for p in ps]

@@ -39,11 +39,20 @@ class Bound:
     value : callable
         ``value(values)`` with ``values`` a mapping name -> value of (at
         least) ``names``; returns the bound in the parameter's unit.
+    c : str
+        The same bound as a C expression on the native controller's
+        parameters ``p`` (``MglControllerParams``; ``build_fmu.parameters``
+        generates the C range checks from it).
+    static : float or None
+        The constant end the FMU declares where this bound stands (the bound
+        never passes it), or None: unbounded.
     """
 
     text: str
     names: tuple
     value: Callable[[Mapping], float]
+    c: str = ""
+    static: float | None = None
 
 
 @dataclass(frozen=True)

@@ -186,9 +186,9 @@ def default_i_min(p: MagnetParameters) -> float:
 CONTROLLER_PARAMETERS = ParameterTable([
     Param("Ts", 1e-3, "s", "sample period", Range(0.0, 0.01)),
     Param("tau", 0.05, "s", "Kessler equivalent time constant of the controller poles",
-          Range(Bound("10 Ts", ("Ts",), lambda v: 10 * v["Ts"]), 10.0)),
+          Range(Bound("10 Ts", ("Ts",), lambda v: 10 * v["Ts"], c="10 * p->Ts", static=0.0), 10.0)),
     Param("fc", 0.5, "Hz", "cut-off of the semi-zero-power low-pass filter",
-          Range(0.0, Bound("0.5 / Ts", ("Ts",), lambda v: 0.5 / v["Ts"]), lo_inclusive=True)),
+          Range(0.0, Bound("0.5 / Ts", ("Ts",), lambda v: 0.5 / v["Ts"], c="0.5 / p->Ts"), lo_inclusive=True)),
     Param("e_max", 24.0, "V", "amplifier voltage limit per coil", Range(0.0, 1e4)),
     Param("delay_steps", -1, "", "computational delay the design assumes: -1 auto (the default: "
           "found from the measurements, starting at 0), 0 (Gauss-Seidel master, voltages act at "
@@ -203,19 +203,20 @@ CONTROLLER_PARAMETERS = ParameterTable([
           choices=(0, 1), integer=True),
     Param("z_min", 4e-3, "m", "lowest gap command", Range(GAP_TRACK, GAP_STOPS)),
     Param("z_max", 10e-3, "m", "highest gap command",
-          Range(Bound("z_min", ("z_min",), lambda v: v["z_min"]), GAP_STOPS)),
+          Range(Bound("z_min", ("z_min",), lambda v: v["z_min"], c="p->z_min", static=0.0), GAP_STOPS)),
     Param("i_min", default_i_min(MagnetParameters()), "A",
           "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)",
           Range(Bound("-E_PM / N", ("E_PM", "N"),
-                      lambda v: flux_reversal(MagnetParameters(E_PM=v["E_PM"], N=v["N"]))), 0.0)),
+                      lambda v: flux_reversal(MagnetParameters(E_PM=v["E_PM"], N=v["N"])),
+                      c="-p->nominal.E_PM / p->nominal.N"), 0.0)),
     Param("i_max", 15.0, "A", "highest coil current the controller drives to", Range(0.0, 1e3)),
     Param("gap_sensor_min", SENSOR_MIN, "m", "lower end of the gap sensors' range; a reading below "
           "it is invalid", Range(0.0, Bound("gap_sensor_max", ("gap_sensor_max",),
-                                            lambda v: v["gap_sensor_max"]),
+                                            lambda v: v["gap_sensor_max"], c="p->gap_sensor_max"),
                                  lo_inclusive=True, hi_inclusive=False)),
     Param("gap_sensor_max", SENSOR_MAX, "m", "upper end of the gap sensors' range; a reading above "
           "it is invalid", Range(Bound("gap_sensor_min", ("gap_sensor_min",),
-                                       lambda v: v["gap_sensor_min"]), None)),
+                                       lambda v: v["gap_sensor_min"], c="p->gap_sensor_min", static=0.0), None)),
 ])
 
 _TABLES = (MAGNET_PARAMETERS, PLANT_PARAMETERS, CONTROLLER_PARAMETERS)

@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "parameter_checks.h"
 #include "supervisor.h"
 
 /* "input NAMEk = VALUE is not a finite number" */
@@ -42,50 +43,12 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
 {
     MglControllerParams p = *p_in;
     const MglPlantParams *n = &p.nominal;
-    double flux_reversal;
     if (msg && len) msg[0] = '\0';
-    /* in the order the pythonfmu controller checks them */
-    if (p.observer != 0 && p.observer != 1) {
-        if (msg && len)
-            snprintf(msg, len, "parameter observer = %d is out of range: allowed 0 or 1", p.observer);
-        return 1;
-    }
-    if (p.integral != 0 && p.integral != 1) {
-        if (msg && len)
-            snprintf(msg, len, "parameter integral = %d is out of range: allowed 0 or 1", p.integral);
-        return 1;
-    }
-    if (p.adapt_coil != 0 && p.adapt_coil != 1) {
-        if (msg && len)
-            snprintf(msg, len, "parameter adapt_coil = %d is out of range: allowed 0 or 1",
-                     p.adapt_coil);
-        return 1;
-    }
+    /* in the order the pythonfmu controller checks them; the checks are generated from
+     * maglev.parameters (parameter_checks.h, build_fmu/controller_table.py) */
+    if (mgl_check_controller_flags(&p, msg, len)) return 1;
     if (mgl_plant_params_validate(n, msg, len)) return 1;
-    if (mgl_check_range("Ts", p.Ts, 0.0, 0.01, 0, msg, len)) return 1;
-    if (mgl_check_range("tau", p.tau, 10 * p.Ts, 10.0, 0, msg, len)) return 1;
-    if (mgl_check_range("fc", p.fc, 0.0, 0.5 / p.Ts, 1, msg, len)) return 1;
-    if (mgl_check_range("e_max", p.e_max, 0.0, 1e4, 0, msg, len)) return 1;
-    if (p.delay_steps != MGL_DELAY_AUTO && p.delay_steps != 0 && p.delay_steps != 1) {
-        if (msg && len)
-            snprintf(msg, len, "parameter delay_steps = %d is out of range: allowed -1, 0 or 1",
-                     p.delay_steps);
-        return 1;
-    }
-    flux_reversal = -n->E_PM / n->N;
-    if (mgl_check_range("i_min", p.i_min, flux_reversal, 0.0, 0, msg, len)) return 1;
-    if (mgl_check_range("i_max", p.i_max, 0.0, 1e3, 0, msg, len)) return 1;
-    if (mgl_check_range("z_min", p.z_min, MGL_GAP_TRACK, MGL_GAP_STOPS, 0, msg, len)) return 1;
-    if (mgl_check_range("z_max", p.z_max, p.z_min, MGL_GAP_STOPS, 0, msg, len)) return 1;
-    if (!(0.0 <= p.gap_sensor_min && p.gap_sensor_min < p.gap_sensor_max)) {
-        char lo[40], hi[40];
-        mgl_repr_double(p.gap_sensor_min, lo, sizeof lo);
-        mgl_repr_double(p.gap_sensor_max, hi, sizeof hi);
-        if (msg && len)
-            snprintf(msg, len, "parameters gap_sensor_min = %s, gap_sensor_max = %s are out of "
-                     "range: allowed 0 <= gap_sensor_min < gap_sensor_max", lo, hi);
-        return 1;
-    }
+    if (mgl_check_controller_settings(&p, msg, len)) return 1;
     memset(c, 0, sizeof *c);
     c->p = p;
     mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);

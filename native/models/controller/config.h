@@ -2,7 +2,9 @@
  * thin adapter to the native law (native/controller/maglev_controller.h).
  *
  * Identity and variables of the native twin of the pythonfmu MaglevController; see
- * native/models/plant/config.h for the table's columns. Ranges that depend on other parameters
+ * native/models/plant/config.h for the table's columns. The controller's own parameters' rows,
+ * MGL_CONTROLLER_PARAMETERS, are generated from maglev.parameters (parameters.h, written by
+ * build_fmu/controller_table.py); the nominal plant's follow. Ranges that depend on other parameters
  * (tau > 10 Ts, fc <= 0.5 / Ts, i_min > -E_PM / N, z_max > z_min, gap_sensor_min <
  * gap_sensor_max) are checked at the end of initialisation, in the law's words.
  */
@@ -12,6 +14,7 @@
 #include <math.h>
 
 #include "maglev_controller.h"
+#include "parameters.h"
 
 #define MODEL_NAME "MaglevControllerC"
 #define MODEL_DESCRIPTION "Discrete 3-degree-of-freedom controller of the 4-pole hybrid electromagnet: Luenberger or disturbance observer, gap-length, zero-power and semi-zero-power control, Kessler poles, gain-scheduled over the operating point. Native C twin of MaglevController: the design is computed in C at initialisation and when the schedule enters a new cell, so every parameter stays settable."
@@ -41,20 +44,7 @@
     X(T_beta_hat, REAL, OUTPUT, CONTINUOUS, "N.m", 0.0, -INFINITY, INFINITY, 0, "estimated disturbance torque about the beta axis") \
     X(sensor_fault, INTEGER, OUTPUT, DISCRETE, "", 0, -INFINITY, INFINITY, 0, "gap sensors: 0 all four used; k = 1..4 gap sensor k excluded (out of range, stuck or jumped) and its gap reconstructed from the other three (gap1 - gap2 + gap3 - gap4 = 0); 5 two or more invalid or not isolable, all used as read") \
     X(gap_residual, REAL, OUTPUT, CONTINUOUS, "m", 0.0, -INFINITY, INFINITY, 0, "parity of the measured gaps, gap1 - gap2 + gap3 - gap4 (0 for a rigid magnet and sound sensors)") \
-    X(Ts, REAL, PARAMETER, FIXED, "s", 0.001, 0.0, 0.01, FMU_MIN_EXCLUSIVE, "sample period") \
-    X(tau, REAL, PARAMETER, FIXED, "s", 0.05, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "Kessler equivalent time constant of the controller poles") \
-    X(fc, REAL, PARAMETER, FIXED, "Hz", 0.5, 0.0, INFINITY, 0, "cut-off of the semi-zero-power low-pass filter") \
-    X(e_max, REAL, PARAMETER, FIXED, "V", 24.0, 0.0, 1e4, FMU_MIN_EXCLUSIVE, "amplifier voltage limit per coil") \
-    X(delay_steps, INTEGER, PARAMETER, FIXED, "", -1, -1, 1, 0, "computational delay the design assumes: -1 auto (the default: found from the measurements, starting at 0), 0 (Gauss-Seidel master, voltages act at once) or 1 (Jacobi master, one sample late); an explicit 0 or 1 the measurements contradict is logged as a warning") \
-    X(observer, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 disturbance observer (eq. 22), 0 Luenberger observer (eq. 12)") \
-    X(integral, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 gap-length control with the integral of the gap deviation (eq. 18), 0 with the preliminary gain of eq. (17) only") \
-    X(adapt_coil, INTEGER, PARAMETER, FIXED, "", 1, 0, 1, 0, "1 identify the coils' L and R while running and design for them when they differ from L and R by more than 10 % (the default), 0 keep L and R") \
-    X(z_min, REAL, PARAMETER, FIXED, "m", 0.004, 0.0, 0.012, FMU_MIN_EXCLUSIVE, "lowest gap command") \
-    X(z_max, REAL, PARAMETER, FIXED, "m", 0.01, 0.0, 0.012, FMU_MIN_EXCLUSIVE, "highest gap command") \
-    X(i_min, REAL, PARAMETER, FIXED, "A", -11.904000000000002, -INFINITY, 0.0, 0, "lowest coil current the controller drives to (above the flux reversal at -E_PM/N)") \
-    X(i_max, REAL, PARAMETER, FIXED, "A", 15.0, 0.0, 1e3, FMU_MIN_EXCLUSIVE, "highest coil current the controller drives to") \
-    X(gap_sensor_min, REAL, PARAMETER, FIXED, "m", 0.004, 0.0, INFINITY, 0, "lower end of the gap sensors' range; a reading below it is invalid") \
-    X(gap_sensor_max, REAL, PARAMETER, FIXED, "m", 0.01, 0.0, INFINITY, FMU_MIN_EXCLUSIVE, "upper end of the gap sensors' range; a reading above it is invalid") \
+    MGL_CONTROLLER_PARAMETERS(X) \
     X(m, REAL, PARAMETER, FIXED, "kg", 6.7, 0.0, 1e3, FMU_MIN_EXCLUSIVE, "nominal plant for the design: mass of the magnet without payload (Table 1)") \
     X(J_alpha, REAL, PARAMETER, FIXED, "kg.m2", 0.0195, 0.0, 1e2, FMU_MIN_EXCLUSIVE, "nominal plant for the design: moment of inertia about the alpha axis (Table 1)") \
     X(J_beta, REAL, PARAMETER, FIXED, "kg.m2", 0.0195, 0.0, 1e2, FMU_MIN_EXCLUSIVE, "nominal plant for the design: moment of inertia about the beta axis (Table 1)") \
