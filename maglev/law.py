@@ -143,24 +143,27 @@ def feedback(D: DofDesign, xh, de_prev: float) -> float:
 def predict(design: Design, xhat, acting) -> tuple:
     """Observer predictions over the coming sample, x_bar+ = Phi x_hat + Gam de + off, with
     ``acting`` the virtual voltage [V] that acts over it."""
-    e_op = design.e_op
     xbar = []
-    for j, D in enumerate(design.dofs):
-        de = acting[j] - e_op[j]
-        xh = xhat[j]
-        xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
-                           for row, g, o in zip(D.Phi, D.Gam, D.off)]))
+    for D, xh, a, eo in zip(design.dofs, xhat, acting, design.e_op):
+        de = a - eo
+        if len(xh) == 5:
+            # the disturbance observer's five states written out: the same sums, in the same
+            # order, as the general case (a third of its cost)
+            x0, x1, x2, x3, x4 = xh
+            xbar.append(tuple([p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3 + p4 * x4 + g * de + o
+                               for (p0, p1, p2, p3, p4), g, o in zip(D.Phi, D.Gam, D.off)]))
+        else:
+            xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
+                               for row, g, o in zip(D.Phi, D.Gam, D.off)]))
     return tuple(xbar)
 
 
 def correct(design: Design, xbar, gv, iv) -> tuple:
     """Observer correction (current estimator): x_hat = x_bar + M (y - C x_bar)."""
-    g_op, i_op = design.g_op, design.i_op
     xhat = []
-    for j, D in enumerate(design.dofs):
-        xb = xbar[j]
-        r0 = g_op[j] - gv[j] - xb[0]        # measured lift minus predicted
-        r1 = iv[j] - i_op[j] - xb[2]        # measured current deviation minus predicted
+    for D, xb, g_op, g, i, i_op in zip(design.dofs, xbar, design.g_op, gv, iv, design.i_op):
+        r0 = g_op - g - xb[0]        # measured lift minus predicted
+        r1 = i - i_op - xb[2]        # measured current deviation minus predicted
         xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
     return tuple(xhat)
 
