@@ -103,6 +103,19 @@ const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg,
     return d;
 }
 
+/* The key (cell, period, delay, coil) taken, and what it gives (set_key). */
+static void take_key(MglController *c, const int cell[2], double period, int delay,
+                     const double coil[2])
+{
+    c->cell[0] = cell[0];
+    c->cell[1] = cell[1];
+    c->period = period;
+    c->delay = delay;
+    c->coil[0] = coil[0];
+    c->coil[1] = coil[1];
+    set_key(c);
+}
+
 /* Change the key to (cell, period, delay, coil) and carry the law over (Supervisor._switch). On a
  * design that fails the old key is kept (its designs are made again on the next sample). */
 static int switch_key(MglController *c, const int cell[2], double period, int delay,
@@ -117,23 +130,11 @@ static int switch_key(MglController *c, const int cell[2], double period, int de
         if (!D) return 1;
         old = *D;
     }
-    c->cell[0] = cell[0];
-    c->cell[1] = cell[1];
-    c->period = period;
-    c->delay = delay;
-    c->coil[0] = coil[0];
-    c->coil[1] = coil[1];
-    set_key(c);
+    take_key(c, cell, period, delay, coil);
     if (mode < 0) return 0;
     D = mgl_supervisor_design(c, mode, msg, len);
     if (!D) {
-        c->cell[0] = old_cell[0];
-        c->cell[1] = old_cell[1];
-        c->period = old_period;
-        c->delay = old_delay;
-        c->coil[0] = old_coil[0];
-        c->coil[1] = old_coil[1];
-        set_key(c);
+        take_key(c, old_cell, old_period, old_delay, old_coil);
         return 1;
     }
     mgl_switch_design(&old, D, &c->law);
