@@ -78,6 +78,8 @@ the three modes, a 20 N step or a 5 -> 7 mm step) made it switch.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 REVERSE_GAUSS_SEIDEL = "reverse-gauss-seidel"
@@ -156,10 +158,122 @@ RIDGE = 1e-4
 MARGIN = 0.5
 #: Informative samples in a row that must favour the other delay before it is taken (or reported).
 PERSISTENCE = 3
+#: Dead band on the relative lead: a sample favours a delay (or a sampling) only when its lead
+#: exceeds MARGIN by more than this [-]; within it the sample is a tie and decides nothing. Far
+#: above what rounding does to the lead (1e-16 here, 1e-11 between the twins' runs,
+#: ``docs/decisions.md``) and far below the leads of data that tell (0.8 to 1 and more).
+DEAD_BAND = 1e-3
+#: With a value above 0, a regression decides only when every regressor varies by more than
+#: this part of its own variation independently of the ones before it (the smallest pivot of
+#: the normal equations' elimination over its diagonal entry, ``_identification``) [-]: data of
+#: too few samples (a rank-one first sample, one step ratio only) give 1e-13 and less, the
+#: ridge's solution is then proportional to the regressor and its lead says nothing of the data
+#: (a first sample after a 1 -> 2 ms step leads by exactly MARGIN: issue 16); informed data give
+#: 1e-5 to 0.3. Off (0) by default: measured with 1e-6, the Jacobi switch at h = 3 ms comes two
+#: samples later (samples 3 and 4, rank-deficient, no longer count) and the magnet touches in
+#: gap-length control, and late sampling under reverse Gauss-Seidel is found 5 interval updates
+#: later, with larger transients (``docs/decisions.md``). The dead band alone keeps the ties.
+IDENTIFIED = 0.0
 
 
-def _solve4(S, q):
-    """x of (S + RIDGE I) x = q, S the 10 entries of a symmetric 4x4 by rows (upper), q 4 entries.
+@dataclass(frozen=True)
+class TimingSettings:
+    """The thresholds of ``DelayEstimator`` (defaults: the module's constants).
+
+    Parameters
+    ----------
+    excitation : float
+        A coil's sample informs the regressions only when its voltage changed by more than this [V].
+    forgetting : float
+        Forgetting factor per coil update [-].
+    ridge : float
+        Ridge on the normal equations [-].
+    margin : float
+        A sample favours a delay when its coefficient exceeds the other's by this part of the larger [-].
+    dead_band : float
+        The lead must exceed ``margin`` by more than this [-] (a tie decides nothing).
+    identified : float
+        Smallest pivot ratio of the normal equations for the data to decide anything [-]
+        (0: no such gate).
+    persistence : int
+        Informative samples in a row that must favour the other delay (or sampling).
+    """
+
+    excitation: float = EXCITATION
+    forgetting: float = FORGETTING
+    ridge: float = RIDGE
+    margin: float = MARGIN
+    dead_band: float = DEAD_BAND
+    identified: float = IDENTIFIED
+    persistence: int = PERSISTENCE
+
+    def __post_init__(self):
+        checks = (("excitation", self.excitation >= 0.0), ("forgetting", 0.0 < self.forgetting <= 1.0),
+                  ("ridge", self.ridge > 0.0), ("margin", 0.0 <= self.margin < 1.0),
+                  ("dead_band", 0.0 <= self.dead_band < 1.0), ("identified", 0.0 <= self.identified < 1.0),
+                  ("persistence", isinstance(self.persistence, int) and self.persistence >= 1))
+        for name, ok in checks:
+            if not ok:
+                raise ValueError(f"timing setting {name} = {getattr(self, name)!r} is out of range")
+
+
+def lead(a: float, b: float) -> float:
+    """The relative lead of b over a, (b - a) / max(a, b) [-]; NaN when max(a, b) <= 0 (a tie:
+    neither coefficient carries the response)."""
+    m = a if a > b else b
+    return (b - a) / m if m > 0.0 else float("nan")
+
+
+def favoured(a: float, b: float, info: float, s: TimingSettings):
+    """What (a, b) favour: 1 (b), 0 (a) or None, by the lead beyond margin + dead band (and, when
+    ``s.identified`` > 0, on data whose identification ``info`` exceeds it); and the lead [-]."""
+    d = lead(a, b)
+    if s.identified > 0.0 and not info > s.identified:
+        return None, d
+    t = s.margin + s.dead_band
+    if d > t:
+        return 1, d
+    if d < -t:
+        return 0, d
+    return None, d
+
+
+def _identification(S, n: int, least: float) -> float:
+    """How well the data determine every coefficient [-]: the smallest ratio of a pivot of the
+    (unridged) normal equations' elimination to its diagonal entry, S the upper triangle by rows
+    of a symmetric n x n; 0 for a diagonal entry that is not positive.
+
+    The ratio of coefficient k is the part of its regressor's variation that the regressors
+    before it do not explain (1 - R^2): about 1e-16 for data that cannot tell the coefficients
+    apart, 1e-5 to 0.3 for data that can. Stops at the first ratio not above ``least`` and
+    returns it (the rest need not be computed). The C twin, ``mgl_identification``, runs the
+    same loops.
+    """
+    A, r = [], 0
+    for i in range(n):
+        A.append([0.0] * i + list(S[r:r + n - i]))
+        r += n - i
+    diag = [A[i][i] for i in range(n)]
+    worst = 1.0
+    for k in range(n):
+        Ak = A[k]
+        if not diag[k] > 0.0:
+            return 0.0
+        ratio = Ak[k] / diag[k]
+        if ratio < worst:
+            worst = ratio
+        if not ratio > least:
+            return worst
+        for i in range(k + 1, n):
+            Ai = A[i]
+            l = Ak[i] / Ak[k]
+            for j in range(i, n):
+                Ai[j] -= l * Ak[j]
+    return worst
+
+
+def _solve4(S, q, ridge: float = RIDGE):
+    """x of (S + ridge I) x = q, S the 10 entries of a symmetric 4x4 by rows (upper), q 4 entries.
 
     Gaussian elimination without pivoting (the matrix is positive definite), written out: the
     operations of ``_solve`` in the same order (equal to the bit), which the C twin runs as
@@ -169,10 +283,10 @@ def _solve4(S, q):
     already built (which agrees to 1e-16).
     """
     a00, a01, a02, a03, a11, a12, a13, a22, a23, a33 = S
-    a00 += RIDGE
-    a11 += RIDGE
-    a22 += RIDGE
-    a33 += RIDGE
+    a00 += ridge
+    a11 += ridge
+    a22 += ridge
+    a33 += ridge
     b0, b1, b2, b3 = q
     # eliminate column 0
     l1 = a01 / a00
@@ -262,12 +376,18 @@ class DelayEstimator:
     modes with the plant's L x0.8 and x1.5, R x1.3, m x1.3 and one pole's PM flux
     x0.8: the sign of a - b right on every informative sample but the first.
 
-    A sample favours delay 1 when b - a > ``MARGIN`` max(a, b), delay 0 when
-    a - b > MARGIN max(a, b). ``PERSISTENCE`` informative samples in a row that
-    favour the delay other than the one assumed make ``contradicted`` true (the
-    controller then switches, in auto, or reports it, with an explicit
-    delay_steps); one that favours the one assumed clears the count, an
-    ambiguous one leaves it.
+    A sample favours delay 1 when the lead (b - a) / max(a, b) exceeds
+    ``MARGIN`` + ``DEAD_BAND``, delay 0 when it is below -(MARGIN + DEAD_BAND),
+    and only when the data determine a and b (``_identification`` above
+    ``IDENTIFIED``: a regression of too few samples is the ridge's, proportional
+    to its regressor, and its lead says nothing of the data); otherwise it is
+    ambiguous (``favoured``; ``docs/decisions.md``). ``PERSISTENCE`` informative
+    samples in a row that favour the delay other than the one assumed make
+    ``contradicted`` true (the controller then switches, in auto, or reports it,
+    with an explicit delay_steps); one that favours the one assumed clears the
+    count, an ambiguous one leaves it. ``lead`` and ``info`` (``late_lead``,
+    ``late_info`` for the interval test) keep the last informative sample's
+    statistics, for a report of how far a decision stood from its threshold.
 
     After a change of step (``observe``'s h_step != h) the interval test
     (``_interval_test``) tells early sampling from late by the same rule:
@@ -278,13 +398,17 @@ class DelayEstimator:
     ----------
     params : MagnetParameters
         Nominal plant (flux_constant, l_PM, E_PM, N).
+    settings : TimingSettings, optional
+        The thresholds (default: the module's constants).
     """
 
-    __slots__ = ("f0", "lPM", "pm", "prev", "e1", "e2", "S", "q", "count", "favour", "updates",
-                 "S5", "q5", "late_count", "late_favour", "late_updates", "late_found")
+    __slots__ = ("f0", "lPM", "pm", "settings", "prev", "e1", "e2", "S", "q", "count", "favour",
+                 "updates", "lead", "info", "S5", "q5", "late_count", "late_favour",
+                 "late_updates", "late_found", "late_lead", "late_info")
 
-    def __init__(self, params):
+    def __init__(self, params, settings: TimingSettings | None = None):
         self.f0, self.lPM, self.pm = params.flux_constant, params.l_PM, params.E_PM / params.N
+        self.settings = TimingSettings() if settings is None else settings
         self.reset()
 
     def reset(self) -> None:
@@ -296,6 +420,7 @@ class DelayEstimator:
         self.count = 0              # informative samples in a row against the delay assumed
         self.favour = None          # the delay the last informative sample favoured
         self.updates = 0            # coil updates so far
+        self.lead = self.info = float("nan")    # the last informative sample's lead, identification
         self.reset_interval()
 
     def reset_interval(self) -> None:
@@ -306,19 +431,22 @@ class DelayEstimator:
         self.late_favour = None     # what the last informative one favoured: True late, False not
         self.late_updates = 0       # its informative samples so far
         self.late_found = False     # the last observe found the other sampling (not state)
+        self.late_lead = self.late_info = float("nan")
 
     def get_state(self):
         return (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates,
-                self.S5, self.q5, self.late_count, self.late_favour, self.late_updates)
+                self.S5, self.q5, self.late_count, self.late_favour, self.late_updates,
+                self.lead, self.info, self.late_lead, self.late_info)
 
     def set_state(self, state) -> None:
         (self.prev, self.e1, self.e2, self.S, self.q, self.count, self.favour, self.updates,
-         self.S5, self.q5, self.late_count, self.late_favour, self.late_updates) = state
+         self.S5, self.q5, self.late_count, self.late_favour, self.late_updates,
+         self.lead, self.info, self.late_lead, self.late_info) = state
 
     @property
     def coefficients(self) -> tuple:
         """(a, b, c, d) of the regression so far."""
-        return _solve4(self.S, self.q)
+        return _solve4(self.S, self.q, self.settings.ridge)
 
     def observe(self, gaps, currents, h: float, assumed: int, h_step: float | None = None,
                 late: bool = False) -> bool:
@@ -345,7 +473,7 @@ class DelayEstimator:
         -------
         bool
             Whether this sample informed the estimate and the data has favoured
-            the delay other than ``assumed`` on ``PERSISTENCE`` or more
+            the delay other than ``assumed`` on ``persistence`` or more
             informative samples in a row (``count``: exactly PERSISTENCE when
             the contradiction is new).
         """
@@ -359,13 +487,14 @@ class DelayEstimator:
         if prev is None or e2 is None:
             return False
         g0, i0 = prev
-        f0, lPM, pm, lam = self.f0, self.lPM, self.pm, FORGETTING
+        st = self.settings
+        f0, lPM, pm, lam, excitation = self.f0, self.lPM, self.pm, st.forgetting, st.excitation
         s00, s01, s02, s03, s11, s12, s13, s22, s23, s33 = self.S
         q0, q1, q2, q3 = self.q
         informed = False
         for k in range(4):
             x0, x1 = e1[k], e2[k]
-            if abs(x0 - x1) <= EXCITATION:
+            if abs(x0 - x1) <= excitation:
                 continue
             informed = True
             fa, fb = f0 / (gaps[k] + lPM), f0 / (g0[k] + lPM)
@@ -391,20 +520,16 @@ class DelayEstimator:
         self.S = (s00, s01, s02, s03, s11, s12, s13, s22, s23, s33)
         self.q = (q0, q1, q2, q3)
         self.updates += 1
-        a, b, _, _ = _solve4(self.S, self.q)
-        m = a if a > b else b
-        favour = None
-        if m > 0.0:
-            if b - a > MARGIN * m:
-                favour = 1
-            elif a - b > MARGIN * m:
-                favour = 0
+        a, b, _, _ = _solve4(self.S, self.q, st.ridge)
+        if st.identified > 0.0:
+            self.info = _identification(self.S, 4, st.identified)
+        favour, self.lead = favoured(a, b, self.info, st)
         self.favour = favour
         if favour is not None:
             self.count = 0 if favour == assumed else self.count + 1
         if h_step != h_early and favour == assumed:
             self._interval_test(g0, i0, gaps, currents, h_early, h_step, e2 if assumed else e1, late)
-        return self.count >= PERSISTENCE
+        return self.count >= st.persistence
 
     def _interval_test(self, g0, i0, gaps, currents, h_early, h_late, acting, late) -> None:
         """Which step the coils saw, the last (early sampling) or this one (late sampling).
@@ -419,18 +544,21 @@ class DelayEstimator:
 
         regressed as ``observe``'s (forgetting, ridge): early sampling gives
         p ~= kappa, q ~= 0, late sampling p ~= 0, q ~= kappa. The rule on (p, q)
-        is ``observe``'s on (a, b): ``late_favour``, ``late_count``, and
-        ``late_found`` when PERSISTENCE informative samples in a row favour the
-        sampling other than ``late``.
+        is ``observe``'s on (a, b) (``favoured``: lead beyond margin and dead
+        band, on data that determine all five coefficients: with one step ratio
+        only, r_e e and r_l e are proportional and p and q cannot be told apart):
+        ``late_favour``, ``late_count``, and ``late_found`` when ``persistence``
+        informative samples in a row favour the sampling other than ``late``.
         """
-        f0, lPM, pm, lam = self.f0, self.lPM, self.pm, FORGETTING
+        st = self.settings
+        f0, lPM, pm, lam, excitation = self.f0, self.lPM, self.pm, st.forgetting, st.excitation
         hm = (h_early + h_late) / 2.0
         re, rl = h_early / hm, h_late / hm
         S = list(self.S5)
         q = list(self.q5)
         informed = False
         for k in range(4):
-            if abs(self.e1[k] - self.e2[k]) <= EXCITATION:
+            if abs(self.e1[k] - self.e2[k]) <= excitation:
                 continue
             informed = True
             fa, fb = f0 / (gaps[k] + lPM), f0 / (g0[k] + lPM)
@@ -448,18 +576,15 @@ class DelayEstimator:
             return
         self.S5, self.q5 = tuple(S), tuple(q)
         self.late_updates += 1
-        p_e, p_l = _solve(self.S5, self.q5)[:2]
-        m = p_e if p_e > p_l else p_l
-        favour = None
-        if m > 0.0:
-            if p_l - p_e > MARGIN * m:
-                favour = True
-            elif p_e - p_l > MARGIN * m:
-                favour = False
+        p_e, p_l = _solve(self.S5, self.q5, st.ridge)[:2]
+        if st.identified > 0.0:
+            self.late_info = _identification(self.S5, 5, st.identified)
+        favour, self.late_lead = favoured(p_e, p_l, self.late_info, st)
+        favour = None if favour is None else favour == 1
         self.late_favour = favour
         if favour is not None:
             self.late_count = 0 if favour == late else self.late_count + 1
-            self.late_found = self.late_count >= PERSISTENCE
+            self.late_found = self.late_count >= st.persistence
 
     def output(self, voltages) -> None:
         """Record the voltages [V] the sample output (they act from now, or a sample later)."""

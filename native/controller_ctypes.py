@@ -1,7 +1,9 @@
 """The native controller law (native/controller, native/common) driven from Python through ctypes.
 
 For the equivalence tests: ``build()`` compiles the C sources into a shared library
-(``cc -shared -fPIC``, the flags the FMUs use plus optional sanitizers), ``CController`` has the
+(``cc -shared -fPIC``, the flags the FMUs use plus optional sanitizers; the optimisation level
+``-O2`` unless ``build(opt=...)`` or the environment's ``MAGLEV_C_OPT`` says another, so that the
+twin tests run against ``-O0`` too), ``CController`` has the
 interface of ``maglev.controller.MaglevController`` that the tests and ``maglev.closed_loop`` use
 (``step``, ``sample``, ``voltages``, ``Fd_hat``, ``z_star``, ``gap_hat``, ...), and
 ``c_design_dof`` returns the C design of one degree of freedom as a dict of the fields of
@@ -24,7 +26,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 SOURCES = sorted((HERE / "common").glob("*.c")) + sorted((HERE / "controller").glob("*.c"))
 HEADERS = sorted((HERE / "common").glob("*.h")) + sorted((HERE / "controller").glob("*.h"))
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-O2")
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-ffp-contract=off", "-O2")
+#: Optimisation levels ``build`` accepts (``opt``, or ``MAGLEV_C_OPT``).
+OPT_LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
 SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=all")
 
 # a few lines the test library adds: the size of the state, for copies from Python
@@ -39,6 +43,19 @@ void mgl_test_controller_coil(const MglController *c, double out[2])
     out[0] = c->coil[0];
     out[1] = c->coil[1];
 }
+size_t mgl_test_timing_size(void) { return sizeof(MglDelayEstimator); }
+const MglDelayEstimator *mgl_test_timing(const MglController *c) { return &c->timing; }
+void mgl_test_controller_timing(const MglController *c, int out[3])
+{
+    out[0] = c->delay;
+    out[1] = c->late;
+    out[2] = c->cell[0] * 1000 + c->cell[1];
+}
+void mgl_test_controller_sched(const MglController *c, double out[2])
+{
+    out[0] = c->sched[0];
+    out[1] = c->sched[1];
+}
 """
 
 
@@ -50,31 +67,44 @@ def compiler() -> str | None:
     return None
 
 
-def compile_command(out: Path, sanitize: bool = False, extra=()) -> list[str]:
-    """The command that builds the shared library ``out`` from the sources."""
+def opt_level(opt: str | None = None) -> str:
+    """The optimisation flag: ``opt``, else ``$MAGLEV_C_OPT``, else -O2; ValueError if unknown."""
+    opt = opt or os.environ.get("MAGLEV_C_OPT") or "-O2"
+    if opt not in OPT_LEVELS:
+        raise ValueError(f"optimisation level {opt!r} is not one of {', '.join(OPT_LEVELS)}")
+    return opt
+
+
+def compile_command(out: Path, sanitize: bool = False, extra=(), opt: str | None = None) -> list[str]:
+    """The command that builds the shared library ``out`` from the sources (``opt``: the
+    optimisation flag, ``opt_level``)."""
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
-    return [cc, *CFLAGS, *(SANITIZE if sanitize else ()), "-shared", "-fPIC",
+    flags = [f for f in CFLAGS if not f.startswith("-O")] + [opt_level(opt)]
+    return [cc, *flags, *(SANITIZE if sanitize else ()), "-shared", "-fPIC",
             f"-I{HERE / 'common'}", f"-I{HERE / 'controller'}", *map(str, SOURCES), *extra,
             "-o", str(out), "-lm"]
 
 
-def build(out_dir: Path | None = None, sanitize: bool = False) -> tuple[Path, str]:
+def build(out_dir: Path | None = None, sanitize: bool = False,
+          opt: str | None = None) -> tuple[Path, str]:
     """Compile the law into a shared library; returns (path, compiler's warnings/errors text).
 
-    The library's name carries a hash of the sources, so a changed source is rebuilt.
+    The library's name carries a hash of the sources, the flags and the compiler, so a changed
+    source or another optimisation level (``opt_level(opt)``) is built apart.
     """
+    opt = opt_level(opt)
     digest = hashlib.sha1()
     for f in (*SOURCES, *HEADERS):
         digest.update(f.read_bytes())
-    digest.update(_SHIM.encode() + bytes(sanitize))
+    digest.update(_SHIM.encode() + bytes(sanitize) + opt.encode() + str(compiler()).encode())
     out_dir = Path(out_dir or tempfile.gettempdir()) / "maglev_native_test"
     out_dir.mkdir(parents=True, exist_ok=True)
     lib = out_dir / f"libmaglev_controller_{digest.hexdigest()[:12]}{'_san' if sanitize else ''}.so"
-    shim = out_dir / "shim.c"
+    shim = out_dir / f"shim_{digest.hexdigest()[:12]}.c"   # one per build: builds may run at once
     shim.write_text(_SHIM)
-    cmd = compile_command(lib, sanitize, extra=(str(shim),))
+    cmd = compile_command(lib, sanitize, extra=(str(shim),), opt=opt)
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{res.stderr}")
@@ -107,6 +137,25 @@ class DofDesign(C.Structure):
                [(n, C.c_double) for n in ("Fu", "Fw", "Kr", "K_A", "K_B", "f_off")]
 
 
+class TimingSettings(C.Structure):
+    """MglTimingSettings (maglev.timing.TimingSettings)."""
+    _fields_ = [(n, C.c_double) for n in ("excitation", "forgetting", "ridge", "margin",
+                                          "dead_band", "identified")] + [("persistence", C.c_int)]
+
+
+class DelayEstimator(C.Structure):
+    """MglDelayEstimator (maglev.timing.DelayEstimator), read for the decisions' statistics."""
+    _fields_ = [("f0", C.c_double), ("lPM", C.c_double), ("pm", C.c_double),
+                ("settings", TimingSettings), ("has_prev", C.c_int),
+                ("prev_g", C.c_double * 4), ("prev_i", C.c_double * 4), ("n_out", C.c_int),
+                ("e1", C.c_double * 4), ("e2", C.c_double * 4), ("S", C.c_double * 10),
+                ("q", C.c_double * 4), ("count", C.c_int), ("favour", C.c_int),
+                ("updates", C.c_long), ("lead", C.c_double), ("info", C.c_double),
+                ("S5", C.c_double * 15), ("q5", C.c_double * 5), ("late_count", C.c_int),
+                ("late_favour", C.c_int), ("late_updates", C.c_long), ("late_found", C.c_int),
+                ("late_lead", C.c_double), ("late_info", C.c_double)]
+
+
 class Outputs(C.Structure):
     _fields_ = [("e", C.c_double * 4)] + \
                [(n, C.c_double) for n in ("Fd_hat", "z_star", "z_hat", "dz_hat", "T_alpha_hat",
@@ -135,12 +184,17 @@ class Library:
             "mgl_test_params_size": (S, []),
             "mgl_test_design_size": (S, []),
             "mgl_test_controller_coil": (None, [P, P]),
+            "mgl_test_timing_size": (S, []),
+            "mgl_test_timing": (C.POINTER(DelayEstimator), [P]),
+            "mgl_test_controller_timing": (None, [P, P]),
+            "mgl_test_controller_sched": (None, [P, P]),
         }
         for name, (res, args) in sig.items():
             f = getattr(lib, name)
             f.restype, f.argtypes = res, args
         assert lib.mgl_test_params_size() == C.sizeof(ControllerParams)
         assert lib.mgl_test_design_size() == C.sizeof(DofDesign)
+        assert lib.mgl_test_timing_size() == C.sizeof(DelayEstimator)
         self.state_size = lib.mgl_test_controller_size()
 
 
@@ -214,6 +268,26 @@ class CController:
         """The adopted coil's (L, R) as factors of the nominal [-] (``ControllerState.coil``)."""
         out = (C.c_double * 2)()
         self._lib.lib.mgl_test_controller_coil(self._buf, out)
+        return (out[0], out[1])
+
+    @property
+    def timing(self) -> DelayEstimator:
+        """A copy of the delay estimator's struct (its counts, favours, leads, identifications)."""
+        p = self._lib.lib.mgl_test_timing(self._buf)
+        return DelayEstimator.from_buffer_copy(p.contents)
+
+    @property
+    def schedule(self) -> tuple[int, int, int]:
+        """(delay, late, cell as 1000 gap index + current index) the present designs are for."""
+        out = (C.c_int * 3)()
+        self._lib.lib.mgl_test_controller_timing(self._buf, out)
+        return tuple(out)
+
+    @property
+    def sched(self) -> tuple[float, float]:
+        """The low-passed scheduling variables (gap [m], current [A])."""
+        out = (C.c_double * 2)()
+        self._lib.lib.mgl_test_controller_sched(self._buf, out)
         return (out[0], out[1])
 
     def drain_events(self) -> list[str]:

@@ -343,10 +343,79 @@ NOISE = {
 SCENARIOS.update(NOISE)
 
 
-def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
+# -- the discrete decisions, sample by sample ------------------------------------------------------
+def _tri(v) -> int:
+    """A favour as the C has it: -1 none, 0, 1 (True late, False early)."""
+    return -1 if v is None else int(v)
+
+
+def decision_record(ctrl) -> tuple:
+    """The controller's discrete decisions after a sample and the statistics they are taken on:
+    (decisions, statistics), each a dict, read from either law."""
+    if isinstance(ctrl, MaglevController):
+        st, t, sen = ctrl.state, ctrl.timing, ctrl.sensors
+        cell, sched = st.cell, st.sched
+        dec = {"delay": st.delay, "late": int(st.late), "favour": _tri(t.favour),
+               "late_favour": _tri(t.late_favour), "count": t.count, "late_count": t.late_count,
+               "sensor fault": sen.fault, "cell": tuple(cell)}
+        stat = {"lead": t.lead, "info": t.info, "late_lead": t.late_lead, "late_info": t.late_info,
+                "residual": sen.residual, "sched": tuple(sched)}
+    else:
+        t = ctrl.timing
+        delay, late, code = ctrl.schedule     # code: 1000 gap index + current index
+        g = round(code / 1000)
+        dec = {"delay": delay, "late": late, "favour": t.favour, "late_favour": t.late_favour,
+               "count": t.count, "late_count": t.late_count, "sensor fault": ctrl.sensor_fault,
+               "cell": (g, code - 1000 * g)}
+        stat = {"lead": t.lead, "info": t.info, "late_lead": t.late_lead, "late_info": t.late_info,
+                "residual": ctrl.gap_residual, "sched": ctrl.sched}
+    return dec, stat
+
+
+def _threshold_report(name, stat_py, stat_c) -> str:
+    """How far the statistic of decision ``name`` stood from its threshold(s) in each law."""
+    import maglev.controller as ctl
+    from maglev import sensors, timing
+    if name in ("favour", "count", "delay", "late_favour", "late_count", "late"):
+        pre = "late_" if name.startswith("late") else ""
+        s = timing.TimingSettings()
+        t = s.margin + s.dead_band
+        lp, lc = stat_py[pre + "lead"], stat_c[pre + "lead"]
+        ip, ic = stat_py[pre + "info"], stat_c[pre + "info"]
+        return (f"{pre}lead (b - a) / max(a, b): Python {lp!r}, C {lc!r}, thresholds +/-{t!r} "
+                f"(distance {abs(lp) - t:.3g} / {abs(lc) - t:.3g}); {pre}identification: Python "
+                f"{ip!r}, C {ic!r}, threshold {s.identified!r} (distance {ip - s.identified:.3g} / "
+                f"{ic - s.identified:.3g})")
+    if name == "sensor fault":
+        rp, rc = stat_py["residual"], stat_c["residual"]
+        t = sensors.PARITY_TOL
+        return (f"parity residual: Python {rp!r}, C {rc!r}, thresholds {t!r} and {0.5 * t!r} "
+                f"(distance {abs(rp) - t:.3g} / {abs(rc) - t:.3g} m)")
+    if name == "cell":
+        out = []
+        for who, (g, i) in (("Python", stat_py["sched"]), ("C", stat_c["sched"])):
+            out.append(f"{who} schedule point ({g!r} m, {i!r} A)")
+        return ("; ".join(out) + f"; a cell is left {ctl.HYSTERESIS} cell widths from its centre "
+                f"({ctl.HYSTERESIS * ctl.CELL_GAP!r} m, {ctl.HYSTERESIS * ctl.CELL_CURRENT!r} A)")
+    return ""
+
+
+def first_decision_difference(trace_py, trace_c) -> str | None:
+    """None when both laws took every decision on the same samples; else which decision parted
+    first, on which sample, and how far its statistic stood from its threshold in each law."""
+    for k, ((dp, sp), (dc, sc)) in enumerate(zip(trace_py, trace_c)):
+        for name in dp:
+            if dp[name] != dc[name]:
+                return (f"decision '{name}' differs first at sample {k}: Python {dp[name]!r}, C "
+                        f"{dc[name]!r}; {_threshold_report(name, sp, sc)}")
+    return None
+
+
+def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0, trace=None):
     """The plain-Python plant under ``ctrl``: per step the plant's gaps and currents, the
     controller's voltages, Fd_hat, z_star, sensor fault code and messages. ``wait`` steps of
-    unconnected inputs (all zero) come first."""
+    unconnected inputs (all zero) come first. ``trace``, a list, gets each step's
+    ``decision_record``."""
     plant = MaglevPlant(**plant_kw)
     dist = LinearMotorDisturbance(DisturbanceParameters(**dist_kw))
     mode_at = mode if callable(mode) else (lambda t: mode)
@@ -385,27 +454,32 @@ def run(ctrl, seconds, plant_kw, dist_kw, mode, z_ref, fault, h, delay, wait=0):
                    *coil())
         events.extend((k, m) for m in drain())
         contact = max(contact, plant.contact)
+        if trace is not None:
+            trace.append(decision_record(ctrl))
     return rows, events, contact
 
 
 def compare_runs(lib, name):
     seconds, ckw, pkw, dkw, mode, z_ref, fault, h, delay = SCENARIOS[name]
+    trace_ref, trace_got = [], []
     ref, ev_ref, contact = run(python_controller(**ckw), seconds, pkw, dkw, mode, z_ref, fault,
-                                 h, delay)
+                                 h, delay, trace=trace_ref)
     got, ev_got, _ = run(cc.CController(lib, P, **ckw), seconds, pkw, dkw, mode, z_ref,
-                                 fault, h, delay)
+                                 fault, h, delay, trace=trace_got)
     diff = np.abs(got - ref)
     return {"gap": diff[:, 0:4].max(), "current": diff[:, 4:8].max(), "voltage": diff[:, 8:12].max(),
             "Fd_hat": diff[:, 12].max(), "z_star": diff[:, 13].max(),
             "fault codes equal": bool((got[:, 14] == ref[:, 14]).all()),
             "events equal": ev_got == ev_ref, "events": ev_ref, "ref": ref, "got": got,
             "coil equal": bool((got[:, 15:17] == ref[:, 15:17]).all()),
-            "contact": contact}
+            "contact": contact,
+            "decisions": first_decision_difference(trace_ref, trace_got)}
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
 def test_closed_loop_sample_by_sample(lib, name):
     r = compare_runs(lib, name)
+    assert r["decisions"] is None, r["decisions"]
     assert r["gap"] <= 10e-9, f"gaps differ by {r['gap']:.3g} m"
     assert r["current"] <= 10e-6, f"currents differ by {r['current']:.3g} A"
     assert r["voltage"] <= 1e-3, f"voltages differ by {r['voltage']:.3g} V"

@@ -237,7 +237,7 @@ static int check_timing(MglController *c, const double gaps[4], const double cur
         /* its regression paired the currents with the other voltage */
         mgl_coil_estimator_restart(&c->coil_est);
         *delay = 1 - c->delay;
-    } else if (c->timing.count == MGL_PERSISTENCE) {
+    } else if (c->timing.count == c->timing.settings.persistence) {
         c->timing_event = 1 + c->delay;
     }
     return 0;
@@ -637,6 +637,6 @@ int mgl_controller_next_event(MglController *c, char *msg, size_t len)
                  "= %d, or -1 (auto) to follow the host",
                  delay ? "the last sample (no delay: a Gauss-Seidel master)"
                        : "the sample before the last (one sample of delay: a Jacobi master)",
-                 MGL_PERSISTENCE, delay, 1 - delay);
+                 c->timing.settings.persistence, delay, 1 - delay);
     return 1;
 }

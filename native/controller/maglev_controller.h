@@ -59,7 +59,7 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 5
+#define MGL_CONTROLLER_STATE_VERSION 6
 
 /** Coil adoptions kept for mgl_controller_next_event between drains (more are dropped). */
 #define MGL_COIL_EVENTS 4

@@ -64,6 +64,54 @@ void mgl_solve_ridged(int n, const double *S, const double *q, double ridge, dou
     }
 }
 
+double mgl_identification(int n, const double *S, double least)
+{
+    double A[MGL_SOLVE_MAX][MGL_SOLVE_MAX], diag[MGL_SOLVE_MAX], worst = 1.0, ratio;
+    int i, j, k, r = 0;
+    for (i = 0; i < n; i++) {
+        for (j = i; j < n; j++) A[i][j] = S[r++];
+        diag[i] = A[i][i];
+    }
+    for (k = 0; k < n; k++) {
+        if (!(diag[k] > 0.0)) return 0.0;
+        ratio = A[k][k] / diag[k];
+        if (ratio < worst) worst = ratio;
+        if (!(ratio > least)) return worst;
+        for (i = k + 1; i < n; i++) {
+            double l = A[k][i] / A[k][k];
+            for (j = i; j < n; j++) A[i][j] -= l * A[k][j];
+        }
+    }
+    return worst;
+}
+
+int mgl_favoured(double a, double b, double info, const MglTimingSettings *s, double *lead)
+{
+    double m = a > b ? a : b, d = m > 0.0 ? (b - a) / m : NAN, t;
+    *lead = d;
+    if (s->identified > 0.0 && !(info > s->identified)) return -1;
+    t = s->margin + s->dead_band;
+    if (d > t) return 1;
+    if (d < -t) return 0;
+    return -1;
+}
+
+void mgl_timing_settings_default(MglTimingSettings *s)
+{
+    s->excitation = MGL_EXCITATION;
+    s->forgetting = MGL_FORGETTING;
+    s->ridge = MGL_RIDGE;
+    s->margin = MGL_MARGIN;
+    s->dead_band = MGL_DEAD_BAND;
+    s->identified = MGL_IDENTIFIED;
+    s->persistence = MGL_PERSISTENCE;
+}
+
+void mgl_delay_estimator_configure(MglDelayEstimator *e, const MglTimingSettings *s)
+{
+    e->settings = *s;
+}
+
 void mgl_delay_estimator_reset_interval(MglDelayEstimator *e)
 {
     int k;
@@ -73,6 +121,7 @@ void mgl_delay_estimator_reset_interval(MglDelayEstimator *e)
     e->late_favour = -1;
     e->late_updates = 0;
     e->late_found = 0;
+    e->late_lead = e->late_info = NAN;
 }
 
 void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm)
@@ -80,6 +129,7 @@ void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double
     e->f0 = flux_constant;
     e->lPM = l_PM;
     e->pm = pm;
+    mgl_timing_settings_default(&e->settings);
     mgl_delay_estimator_reset(e);
 }
 
@@ -97,6 +147,7 @@ void mgl_delay_estimator_reset(MglDelayEstimator *e)
     e->count = 0;
     e->favour = -1;
     e->updates = 0;
+    e->lead = e->info = NAN;
     mgl_delay_estimator_reset_interval(e);
 }
 
@@ -115,8 +166,9 @@ static void interval_test(MglDelayEstimator *e, const double g0[4], const double
                           const double gaps[4], const double currents[4], double h_early,
                           double h_late, const double acting[4], int late)
 {
-    double *S = e->S5, *q = e->q5, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = MGL_FORGETTING;
-    double hm = (h_early + h_late) / 2.0, re, rl, th[5], S_new[15], q_new[5], pe, pl, m;
+    const MglTimingSettings *st = &e->settings;
+    double *S = e->S5, *q = e->q5, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = st->forgetting;
+    double hm = (h_early + h_late) / 2.0, re, rl, th[5], S_new[15], q_new[5];
     int k, i, j, r, informed = 0, favour;
     re = h_early / hm;
     rl = h_late / hm;
@@ -124,7 +176,7 @@ static void interval_test(MglDelayEstimator *e, const double g0[4], const double
     memcpy(q_new, q, sizeof q_new);
     for (k = 0; k < 4; k++) {
         double fa, fb, y, im, z[5];
-        if (fabs(e->e1[k] - e->e2[k]) <= MGL_EXCITATION) continue;
+        if (fabs(e->e1[k] - e->e2[k]) <= st->excitation) continue;
         informed = 1;
         fa = f0 / (gaps[k] + lPM);
         fb = f0 / (g0[k] + lPM);
@@ -148,21 +200,13 @@ static void interval_test(MglDelayEstimator *e, const double g0[4], const double
     memcpy(S, S_new, sizeof S_new);
     memcpy(q, q_new, sizeof q_new);
     e->late_updates++;
-    mgl_solve_ridged(5, S, q, MGL_RIDGE, th);
-    pe = th[0];
-    pl = th[1];
-    m = pe > pl ? pe : pl;
-    favour = -1;
-    if (m > 0.0) {
-        if (pl - pe > MGL_MARGIN * m)
-            favour = 1;
-        else if (pe - pl > MGL_MARGIN * m)
-            favour = 0;
-    }
+    mgl_solve_ridged(5, S, q, st->ridge, th);
+    if (st->identified > 0.0) e->late_info = mgl_identification(5, S, st->identified);
+    favour = mgl_favoured(th[0], th[1], e->late_info, st, &e->late_lead);
     e->late_favour = favour;
     if (favour >= 0) {
         e->late_count = favour == late ? 0 : e->late_count + 1;
-        e->late_found = e->late_count >= MGL_PERSISTENCE;
+        e->late_found = e->late_count >= st->persistence;
     }
 }
 
@@ -170,8 +214,9 @@ int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
                                 const double currents[4], double h, int assumed, double h_step,
                                 int late)
 {
-    double g0[4], i0[4], th[4], a, b, m, h_early = h;
-    double *S = e->S, *q = e->q, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = MGL_FORGETTING;
+    const MglTimingSettings *st = &e->settings;
+    double g0[4], i0[4], th[4], h_early = h;
+    double *S = e->S, *q = e->q, f0 = e->f0, lPM = e->lPM, pm = e->pm, lam = st->forgetting;
     int k, informed = 0, had = e->has_prev, favour;
     e->late_found = 0;
     if (late) h = h_step;
@@ -185,7 +230,7 @@ int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
     if (!had || e->n_out < 2) return 0;
     for (k = 0; k < 4; k++) {
         double x0 = e->e1[k], x1 = e->e2[k], x2, x3, fa, fb, y;
-        if (fabs(x0 - x1) <= MGL_EXCITATION) continue;
+        if (fabs(x0 - x1) <= st->excitation) continue;
         informed = 1;
         fa = f0 / (gaps[k] + lPM);
         fb = f0 / (g0[k] + lPM);
@@ -209,22 +254,14 @@ int mgl_delay_estimator_observe(MglDelayEstimator *e, const double gaps[4],
     }
     if (!informed) return 0;
     e->updates++;
-    mgl_solve_ridged(4, S, q, MGL_RIDGE, th);
-    a = th[0];
-    b = th[1];
-    m = a > b ? a : b;
-    favour = -1;
-    if (m > 0.0) {
-        if (b - a > MGL_MARGIN * m)
-            favour = 1;
-        else if (a - b > MGL_MARGIN * m)
-            favour = 0;
-    }
+    mgl_solve_ridged(4, S, q, st->ridge, th);
+    if (st->identified > 0.0) e->info = mgl_identification(4, S, st->identified);
+    favour = mgl_favoured(th[0], th[1], e->info, st, &e->lead);
     e->favour = favour;
     if (favour >= 0) e->count = favour == assumed ? 0 : e->count + 1;
     if (h_step != h_early && favour == assumed)
         interval_test(e, g0, i0, gaps, currents, h_early, h_step, assumed ? e->e2 : e->e1, late);
-    return e->count >= MGL_PERSISTENCE;
+    return e->count >= st->persistence;
 }
 
 void mgl_delay_estimator_output(MglDelayEstimator *e, const double v[4])
@@ -239,5 +276,5 @@ void mgl_delay_estimator_output(MglDelayEstimator *e, const double v[4])
 
 void mgl_delay_estimator_coefficients(const MglDelayEstimator *e, double th[4])
 {
-    mgl_solve_ridged(4, e->S, e->q, MGL_RIDGE, th);
+    mgl_solve_ridged(4, e->S, e->q, e->settings.ridge, th);
 }

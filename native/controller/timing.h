@@ -25,6 +25,21 @@
 #define MGL_MARGIN 0.5
 /** Informative samples in a row that must favour the other delay before it is taken (reported). */
 #define MGL_PERSISTENCE 3
+/** Dead band on the relative lead beyond MGL_MARGIN: within it a sample is a tie (timing.DEAD_BAND). */
+#define MGL_DEAD_BAND 1e-3
+/** Smallest pivot ratio of the normal equations for the data to decide, 0 no such gate
+ *  (timing.IDENTIFIED: off by default, see there). */
+#define MGL_IDENTIFIED 0.0
+
+/** timing.TimingSettings: the delay estimator's thresholds (mgl_timing_settings_default: the
+ *  constants above). */
+typedef struct {
+    double excitation, forgetting, ridge, margin, dead_band, identified;
+    int persistence;
+} MglTimingSettings;
+
+/** The defaults of timing.TimingSettings. */
+void mgl_timing_settings_default(MglTimingSettings *s);
 
 /** The largest system mgl_solve_ridged solves. */
 #define MGL_SOLVE_MAX 5
@@ -37,6 +52,15 @@
  *  routine for the delay (n = 4), interval (n = 5) and coil (n = 3) regressions. */
 void mgl_solve_ridged(int n, const double *S, const double *q, double ridge, double *x);
 
+/** timing._identification: the smallest ratio of a pivot of the unridged elimination of S (upper
+ *  triangle by rows, n x n) to its diagonal entry, stopping at the first not above least. */
+double mgl_identification(int n, const double *S, double least);
+
+/** timing.favoured: 1 (b), 0 (a) or -1 (neither) by the lead (b - a) / max(a, b) beyond margin +
+ *  dead band, on data whose identification info exceeds the setting; the lead (NaN when
+ *  max(a, b) <= 0) in *lead. */
+int mgl_favoured(double a, double b, double info, const MglTimingSettings *s, double *lead);
+
 /** The shortest and longest step served [s] (timing.served_steps). */
 void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max);
 /** The period designed for when stepped by h [s] (timing.design_period). */
@@ -47,6 +71,7 @@ int mgl_step_refusal(double h, double Ts, double h_min, double h_max, char *msg,
 /** timing.DelayEstimator: plain data. */
 typedef struct {
     double f0, lPM, pm;          /**< flux_constant, l_PM, E_PM / N of the nominal plant */
+    MglTimingSettings settings;  /**< the thresholds */
     int has_prev;
     double prev_g[4], prev_i[4]; /**< gaps [m] and currents [A] of the last sample */
     int n_out;                   /**< voltages recorded: 0, 1, 2 (e1, then e2 too) */
@@ -55,15 +80,20 @@ typedef struct {
     int count;                   /**< informative samples in a row against the delay assumed */
     int favour;                  /**< the delay the last informative sample favoured, -1 none */
     long updates;                /**< informative samples so far */
+    double lead, info;           /**< the last informative sample's lead and identification */
     /* the interval test (DelayEstimator._interval_test): early or late sampling */
     double S5[15], q5[5];        /**< its normal equations, upper triangle by rows */
     int late_count;              /**< informative samples in a row against the sampling assumed */
     int late_favour;             /**< what the last informative one favoured: 1 late, 0 early, -1 none */
     long late_updates;           /**< its informative samples so far */
     int late_found;              /**< the last observe found the other sampling */
+    double late_lead, late_info; /**< the interval test's last lead and identification */
 } MglDelayEstimator;
 
+/** Set up with the default settings and reset. */
 void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm);
+/** Other settings (DelayEstimator(params, settings)); the history is kept. */
+void mgl_delay_estimator_configure(MglDelayEstimator *e, const MglTimingSettings *s);
 void mgl_delay_estimator_reset(MglDelayEstimator *e);
 /** DelayEstimator.observe: 1 when this sample informed the estimate and count >= PERSISTENCE.
  *  h the last step, h_step this one [s], late the sampling assumed (the flux balance is regressed
