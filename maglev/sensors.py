@@ -69,6 +69,8 @@ Plain Python and cheap: ``check`` costs a few microseconds per sample.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 #: Range of the gap sensors [m] (paper, section 3.1: 4 mm .. 10 mm).
 SENSOR_MIN, SENSOR_MAX = 4e-3, 10e-3
 #: Tolerance of the range's ends [m]: a reading is invalid once it is more than this beyond an
@@ -91,6 +93,50 @@ FROZEN_EPS = 1e-12
 MOVE_EPS = 1e-9
 #: Times [s] for the stuck rule, re-admission and an unisolated inconsistency.
 FROZEN_TIME, RECOVER_TIME, PERSIST_TIME = 0.01, 0.1, 0.05
+
+
+
+@dataclass(frozen=True)
+class SensorSettings:
+    """The thresholds of ``GapSensorMonitor`` (defaults: the module's constants). Each decision
+    and its dead band: ``docs/decisions.md``.
+
+    Parameters
+    ----------
+    range_tol : float
+        Tolerance band of the range's ends [m] (hysteresis: invalid beyond it, valid inside the range).
+    parity_tol : float
+        Parity residual above which the four gaps disagree [m] (re-admission below half of it).
+    jump_tol : float
+        A one-sample change no rigid motion of one pole gives [m] (the others within half of it).
+    frozen_eps : float
+        A reading that changed by no more than this did not change [m].
+    move_eps : float
+        Another reading moved when it changed by more than this [m].
+    frozen_time, recover_time, persist_time : float
+        Times of the stuck rule, of re-admission and of an unisolated inconsistency [s].
+    """
+
+    range_tol: float = RANGE_TOL
+    parity_tol: float = PARITY_TOL
+    jump_tol: float = JUMP_TOL
+    frozen_eps: float = FROZEN_EPS
+    move_eps: float = MOVE_EPS
+    frozen_time: float = FROZEN_TIME
+    recover_time: float = RECOVER_TIME
+    persist_time: float = PERSIST_TIME
+
+    def __post_init__(self):
+        for name in ("range_tol", "parity_tol", "jump_tol", "frozen_eps", "move_eps",
+                     "frozen_time", "recover_time", "persist_time"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 <= v < float("inf")):
+                raise ValueError(f"sensor setting {name} = {v!r} is out of range: a finite "
+                                 f"value >= 0")
+        if not self.frozen_eps < self.move_eps:
+            raise ValueError(f"sensor settings frozen_eps = {self.frozen_eps!r}, move_eps = "
+                             f"{self.move_eps!r}: frozen_eps must be below move_eps")
+
 
 NONE, SEVERAL = 0, 5
 #: Signs of the parity relation r = sum s_k gap_k.
@@ -119,18 +165,23 @@ class GapSensorMonitor:
         Range of the gap sensors [m].
     i_min, i_max : float or None
         Rating of the coil currents [A] (None: not checked).
-    parity_tol, jump_tol : float
-        Thresholds of the parity residual and of a one-sample jump [m].
+    parity_tol, jump_tol : float, optional
+        Thresholds of the parity residual and of a one-sample jump [m] (default: the settings').
+    settings : SensorSettings, optional
+        The thresholds (default: the module's constants).
     """
 
     def __init__(self, Ts: float = 1e-3, lo: float = SENSOR_MIN, hi: float = SENSOR_MAX,
                  i_min: float | None = None, i_max: float | None = None,
-                 parity_tol: float = PARITY_TOL, jump_tol: float = JUMP_TOL):
+                 parity_tol: float | None = None, jump_tol: float | None = None,
+                 settings: SensorSettings | None = None):
         if not (0.0 <= lo < hi):
             raise ValueError(f"gap sensor range {lo!r} .. {hi!r} m is not 0 <= lo < hi")
+        self.settings = st = SensorSettings() if settings is None else settings
         self.lo, self.hi = lo, hi
         self.i_min, self.i_max = i_min, i_max
-        self.parity_tol, self.jump_tol = parity_tol, jump_tol
+        self.parity_tol = st.parity_tol if parity_tol is None else parity_tol
+        self.jump_tol = st.jump_tol if jump_tol is None else jump_tol
         self.set_period(Ts)
         self.events: list[str] = []
         #: False: pass the readings through unchecked (for comparisons).
@@ -140,9 +191,10 @@ class GapSensorMonitor:
     def set_period(self, Ts: float) -> None:
         """Count the rules' times in samples of Ts [s] from now on (the history is kept)."""
         self.Ts = Ts
-        self.n_frozen = max(3, round(FROZEN_TIME / Ts))
-        self.n_recover = max(3, round(RECOVER_TIME / Ts))
-        self.n_persist = max(3, round(PERSIST_TIME / Ts))
+        st = self.settings
+        self.n_frozen = max(3, round(st.frozen_time / Ts))
+        self.n_recover = max(3, round(st.recover_time / Ts))
+        self.n_persist = max(3, round(st.persist_time / Ts))
 
     def reset(self) -> None:
         """Forget the history: all sensors valid, no fault."""
@@ -184,12 +236,13 @@ class GapSensorMonitor:
         if not self.enabled:
             return gaps
         g = tuple(gaps)
-        lo, hi = self.lo, self.hi
+        lo, hi, st = self.lo, self.hi, self.settings
+        tol, frozen_eps, move_eps = st.range_tol, st.frozen_eps, st.move_eps
         r = g[0] - g[1] + g[2] - g[3]
         self.residual = r
         # range of each reading, with the tolerance band at the ends (events on a change only):
         # a valid reading becomes invalid beyond the band, an invalid one valid inside the range
-        out = [not (lo <= x <= hi) if was else not (lo - RANGE_TOL <= x <= hi + RANGE_TOL)
+        out = [not (lo <= x <= hi) if was else not (lo - tol <= x <= hi + tol)
                for x, was in zip(g, self.out_gap)]
         if out != self.out_gap:
             for k in range(4):
@@ -207,21 +260,21 @@ class GapSensorMonitor:
         if prev is not None:
             d = [abs(g[k] - prev[k]) for k in range(4)]
             dmax = max(d)
-            if dmax > MOVE_EPS:
+            if dmax > move_eps:
                 for k in range(4):
-                    if d[k] > FROZEN_EPS:
+                    if d[k] > frozen_eps:
                         self.frozen[k] = 0
-                    elif max(d[j] for j in _OTHERS[k]) > MOVE_EPS:
+                    elif max(d[j] for j in _OTHERS[k]) > move_eps:
                         self.frozen[k] += 1
             else:
                 for k in range(4):
-                    if d[k] > FROZEN_EPS:
+                    if d[k] > frozen_eps:
                         self.frozen[k] = 0
             if dmax > self.jump_tol:
                 big = [k for k in range(4) if d[k] > self.jump_tol]
                 if len(big) == 1 and all(d[j] <= 0.5 * self.jump_tol for j in _OTHERS[big[0]]):
                     jump = big[0]
-            if self.excluded and d[self.excluded - 1] > FROZEN_EPS:
+            if self.excluded and d[self.excluded - 1] > frozen_eps:
                 self.moved = True
         self.prev = g
         n_out = out.count(True)

@@ -382,10 +382,13 @@ def _threshold_report(name, stat_py, stat_c) -> str:
         t = s.margin + s.dead_band
         lp, lc = stat_py[pre + "lead"], stat_c[pre + "lead"]
         ip, ic = stat_py[pre + "info"], stat_c[pre + "info"]
-        return (f"{pre}lead (b - a) / max(a, b): Python {lp!r}, C {lc!r}, thresholds +/-{t!r} "
-                f"(distance {abs(lp) - t:.3g} / {abs(lc) - t:.3g}); {pre}identification: Python "
-                f"{ip!r}, C {ic!r}, threshold {s.identified!r} (distance {ip - s.identified:.3g} / "
-                f"{ic - s.identified:.3g})")
+        out = (f"{pre}lead (b - a) / max(a, b): Python {lp!r}, C {lc!r}, thresholds +/-{t!r} "
+               f"(distance {abs(lp) - t:.3g} / {abs(lc) - t:.3g})")
+        if s.identified > 0.0:
+            out += (f"; {pre}identification: Python {ip!r}, C {ic!r}, threshold "
+                    f"{s.identified!r} (distance {ip - s.identified:.3g} / "
+                    f"{ic - s.identified:.3g})")
+        return out
     if name == "sensor fault":
         rp, rc = stat_py["residual"], stat_c["residual"]
         t = sensors.PARITY_TOL

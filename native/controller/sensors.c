@@ -71,20 +71,42 @@ int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, do
     s->hi = hi;
     s->i_min = i_min;
     s->i_max = i_max;
-    s->parity_tol = MGL_PARITY_TOL;
-    s->jump_tol = MGL_JUMP_TOL;
+    mgl_sensor_settings_default(&s->settings);
+    s->parity_tol = s->settings.parity_tol;
+    s->jump_tol = s->settings.jump_tol;
     mgl_sensors_set_period(s, Ts);
     s->enabled = 1;
     mgl_sensors_reset(s);
     return 0;
 }
 
+void mgl_sensor_settings_default(MglSensorSettings *s)
+{
+    s->range_tol = MGL_RANGE_TOL;
+    s->parity_tol = MGL_PARITY_TOL;
+    s->jump_tol = MGL_JUMP_TOL;
+    s->frozen_eps = MGL_FROZEN_EPS;
+    s->move_eps = MGL_MOVE_EPS;
+    s->frozen_time = MGL_FROZEN_TIME;
+    s->recover_time = MGL_RECOVER_TIME;
+    s->persist_time = MGL_PERSIST_TIME;
+}
+
+void mgl_sensors_configure(MglGapSensorMonitor *s, const MglSensorSettings *settings)
+{
+    s->settings = *settings;
+    s->parity_tol = settings->parity_tol;
+    s->jump_tol = settings->jump_tol;
+    mgl_sensors_set_period(s, s->Ts);
+}
+
 void mgl_sensors_set_period(MglGapSensorMonitor *s, double Ts)
 {
+    const MglSensorSettings *st = &s->settings;
     s->Ts = Ts;
-    s->n_frozen = max3(3, round_half_even(MGL_FROZEN_TIME / Ts));
-    s->n_recover = max3(3, round_half_even(MGL_RECOVER_TIME / Ts));
-    s->n_persist = max3(3, round_half_even(MGL_PERSIST_TIME / Ts));
+    s->n_frozen = max3(3, round_half_even(st->frozen_time / Ts));
+    s->n_recover = max3(3, round_half_even(st->recover_time / Ts));
+    s->n_persist = max3(3, round_half_even(st->persist_time / Ts));
 }
 
 void mgl_sensors_reset(MglGapSensorMonitor *s)
@@ -254,7 +276,8 @@ static void check_currents(MglGapSensorMonitor *s, const double currents[4])
 void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const double currents[4],
                        double used[4])
 {
-    double g[4], r, lo = s->lo, hi = s->hi;
+    double g[4], r, lo = s->lo, hi = s->hi, tol = s->settings.range_tol;
+    double frozen_eps = s->settings.frozen_eps, move_eps = s->settings.move_eps;
     int out[4], k, jump = -1, n_out = 0;
     memcpy(g, gaps, sizeof g);
     if (!s->enabled) {
@@ -267,7 +290,7 @@ void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const doubl
      * a valid reading becomes invalid beyond the band, an invalid one valid inside the range */
     for (k = 0; k < 4; k++)
         out[k] = s->out_gap[k] ? !(lo <= g[k] && g[k] <= hi)
-                               : !(lo - MGL_RANGE_TOL <= g[k] && g[k] <= hi + MGL_RANGE_TOL);
+                               : !(lo - tol <= g[k] && g[k] <= hi + tol);
     for (k = 0; k < 4; k++)
         if (out[k] != s->out_gap[k]) {
             char a[24], b[24], c[24];
@@ -290,18 +313,18 @@ void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const doubl
         dmax = d[0];
         for (k = 1; k < 4; k++)
             if (d[k] > dmax) dmax = d[k];
-        if (dmax > MGL_MOVE_EPS) {
+        if (dmax > move_eps) {
             for (k = 0; k < 4; k++) {
                 const int *o = OTHERS[k];
                 double om = d[o[0]];
                 if (d[o[1]] > om) om = d[o[1]];
                 if (d[o[2]] > om) om = d[o[2]];
-                if (d[k] > MGL_FROZEN_EPS) s->frozen[k] = 0;
-                else if (om > MGL_MOVE_EPS) s->frozen[k] += 1;
+                if (d[k] > frozen_eps) s->frozen[k] = 0;
+                else if (om > move_eps) s->frozen[k] += 1;
             }
         } else {
             for (k = 0; k < 4; k++)
-                if (d[k] > MGL_FROZEN_EPS) s->frozen[k] = 0;
+                if (d[k] > frozen_eps) s->frozen[k] = 0;
         }
         if (dmax > s->jump_tol) {
             int nbig = 0, big = -1;
@@ -316,7 +339,7 @@ void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const doubl
                 if (d[o[0]] <= half && d[o[1]] <= half && d[o[2]] <= half) jump = big;
             }
         }
-        if (s->excluded && d[s->excluded - 1] > MGL_FROZEN_EPS) s->moved = 1;
+        if (s->excluded && d[s->excluded - 1] > frozen_eps) s->moved = 1;
     }
     memcpy(s->prev, g, sizeof g);
     s->has_prev = 1;

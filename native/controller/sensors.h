@@ -25,8 +25,19 @@
 #define MGL_EVENT_MAX 8
 #define MGL_EVENT_LEN 352
 
+/** sensors.SensorSettings: the monitor's thresholds (mgl_sensor_settings_default: the constants
+ *  above). */
+typedef struct {
+    double range_tol, parity_tol, jump_tol, frozen_eps, move_eps;
+    double frozen_time, recover_time, persist_time;
+} MglSensorSettings;
+
+/** The defaults of sensors.SensorSettings. */
+void mgl_sensor_settings_default(MglSensorSettings *s);
+
 typedef struct {
     /* parameters */
+    MglSensorSettings settings;
     double Ts, lo, hi, i_min, i_max, parity_tol, jump_tol;
     int n_frozen, n_recover, n_persist;
     int enabled;                 /**< 0: readings passed through unchecked */
@@ -48,6 +59,9 @@ typedef struct {
 /** Set up (parameters as GapSensorMonitor(Ts, lo, hi, i_min=, i_max=)) and reset. 0 ok, else msg. */
 int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, double i_min,
                      double i_max, char *msg, size_t len);
+/** Other settings (GapSensorMonitor(settings=)): parity_tol and jump_tol from them, the rules'
+ *  counts for the present Ts; the history is kept. */
+void mgl_sensors_configure(MglGapSensorMonitor *s, const MglSensorSettings *settings);
 /** Count the rules' times in samples of Ts [s] from now on (GapSensorMonitor.set_period). */
 void mgl_sensors_set_period(MglGapSensorMonitor *s, double Ts);
 /** Forget the history: all sensors valid, no fault (the events are kept). */
