@@ -1,0 +1,63 @@
+"""The back-to-back twin tests under other numeric configurations (issue 16, item 5).
+
+The Python law's designs go through numpy and scipy (``maglev.design``: matrix products and
+solves on OpenBLAS, numpy's SIMD loops), whose rounding depends on the kernel OpenBLAS picks for
+the CPU (``OPENBLAS_CORETYPE``) and on the SIMD numpy dispatches to (``NPY_DISABLE_CPU_FEATURES``);
+the C law's on the compiler's optimisation level. The two laws agree to 1e-15 sample by sample
+until a discrete decision is taken on a different sample, so each configuration below runs the
+scenarios of ``tests/test_native_controller.py`` that take decisions (the delay switch, late
+sampling, the sensor exclusion, coil adoption, cells of the schedule) in a subprocess of its own
+(the variables must be set before numpy is imported). A failure names the decision that parted
+and how far its statistic stood from its threshold in each law (``first_decision_difference``).
+
+The numpy feature names are numpy 2's (``numpy.show_runtime()``: X86_V3 is AVX2 with FMA3, X86_V4
+the AVX512 family); names this numpy does not know make it refuse to start, which the test
+reports.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: The scenarios that exercise decisions (a few minutes in all on two cores per configuration).
+SCENARIOS = ("Jacobi master, delay_steps auto (switches to 1)",
+             "Jacobi master, auto, h = 3 ms, gap step",
+             "mixed steps under Jacobi, auto, stuck sensor",
+             "reverse Gauss-Seidel, mixed steps, semi-zero-power, 1 kg, stuck sensor",
+             "gap sensor 3 out of range (0 mm)",
+             "adapt_coil, L x0.6 R x0.7, zero-power, 20 N")
+
+#: name: environment variables of the subprocess.
+CONFIGURATIONS = {
+    "OpenBLAS Prescott": {"OPENBLAS_CORETYPE": "Prescott"},
+    "OpenBLAS Haswell": {"OPENBLAS_CORETYPE": "Haswell"},
+    "OpenBLAS SkylakeX": {"OPENBLAS_CORETYPE": "SkylakeX"},
+    "OpenBLAS Zen": {"OPENBLAS_CORETYPE": "Zen"},
+    "numpy without AVX2, FMA3, AVX512": {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"},
+    "C law at -O0, OpenBLAS Haswell": {"MAGLEV_C_OPT": "-O0", "OPENBLAS_CORETYPE": "Haswell"},
+}
+
+
+def _node(name: str) -> str:
+    return f"tests/test_native_controller.py::test_closed_loop_sample_by_sample[{name}]"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("config", list(CONFIGURATIONS))
+def test_the_twins_take_every_decision_on_the_same_sample_under(config):
+    env = dict(os.environ, **CONFIGURATIONS[config])
+    env.pop("PYTEST_ADDOPTS", None)
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                          "--no-header", "-rf", *map(_node, SCENARIOS)],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+    tail = "\n".join(line for line in res.stdout.splitlines()
+                     if line.startswith(("E ", "FAILED", "ERROR")) or " passed" in line
+                     or " failed" in line)
+    assert res.returncode == 0, f"under {config} ({CONFIGURATIONS[config]}):\n{tail}\n{res.stderr[-2000:]}"
+    assert f"{len(SCENARIOS)} passed" in res.stdout, res.stdout[-2000:]
