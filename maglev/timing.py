@@ -20,17 +20,23 @@ at h) when it first sees it. Running h / Ts samples with the inputs held, the
 old rule, drops the magnet for every h >= 2 Ts (prototype measurement, issue
 10). It serves h from ``MIN_STEP_FRACTION`` Ts up to tau / 10 (and 0.01 s, and
 0.5 / fc, the ends ``ControllerConfig`` puts on Ts): at tau / 10 the Kessler
-poles, |s| = 1 / (2 tau) ... 1.14 / tau, lie at |s| h <= 0.12 and the
-observer's (4 to 6 times faster) at <= 0.7, so the discrete design still
-behaves like the continuous one (measured with delay 0/1, tau = 0.05 s: a 5 -> 7
+poles, |s| = 2 / tau (third order: gap-length control without integral) to
+2 sqrt(2) / tau = 2.83 / tau (fourth order), lie at |s| h = 0.20 to 0.28, and
+the observer's (4 to 6 times the largest Kessler |s|, ``maglev.design.OBSERVER_SPEEDS``)
+at |s| h = 0.8 to 1.7 (computed from ``maglev.design.kessler_poles``), so the
+discrete design still behaves like the continuous one (measured with delay 0/1, tau = 0.05 s: a 5 -> 7
 mm step overshoots 7.2 / 8.5 % at h = 5 ms; at 10 ms the delay-1 design falls
 in zero-power). Below Ts / 10 the poles exp(s h) crowd at 1 and the design's
 numerics, not the loop, would set the limit; no host needs it. A step shorter
 than ``HOLD_FRACTION`` Ts (hosts that add up time end on steps of about
 1e-13 s) is a hold: no sample, the voltages unchanged. Designs are made for h
 rounded to a multiple of Ts / ``PERIOD_GRID`` (1 us at Ts = 1 ms: a host whose
-steps differ in their last bits reuses one design; the 0.05 % mismatch at
-most is far inside the design's margin) and a step equal to Ts within that
+steps differ in their last bits reuses one design). The design's period is then
+off the step by at most half a grid step, 0.5 us: 0.05 % of h at h = Ts, 0.5 %
+at the shortest step served, Ts / 10 (0.4975 % at h = 0.1005 ms, computed with
+``design_period``); each discrete pole exp(s hd) then differs from exp(s h) by a
+factor exp(s (hd - h)), |s| |hd - h| <= 2.83 / tau * 0.5 us = 2.8e-5 at tau = 0.05 s
+for the Kessler poles (1.7e-4 for the observer's). A step equal to Ts within that
 rounding uses Ts itself (the paper's runs are unchanged).
 
 Late sampling (``DelayEstimator`` interval test, ``ControllerState.late``).
