@@ -175,10 +175,12 @@ DEAD_BAND = 1e-3
 #: too few samples (a rank-one first sample, one step ratio only) give 1e-13 and less, the
 #: ridge's solution is then proportional to the regressor and its lead says nothing of the data
 #: (a first sample after a 1 -> 2 ms step leads by exactly MARGIN: issue 16); informed data give
-#: 1e-5 to 0.3. Off (0) by default: measured with 1e-6, the Jacobi switch at h = 3 ms comes two
-#: samples later (samples 3 and 4, rank-deficient, no longer count) and the magnet touches in
-#: gap-length control, and late sampling under reverse Gauss-Seidel is found 5 interval updates
-#: later, with larger transients (``docs/decisions.md``). The dead band alone keeps the ties.
+#: 1e-5 to 0.3. Off (0) by default: measured with 1e-6 (``studies/decision_gate.py``), the
+#: Jacobi switch at h = 3 ms comes at 24 ms instead of 18 (two rank-deficient samples no longer
+#: count) and the magnet touches in gap-length control; under reverse Gauss-Seidel with 1, 2,
+#: 3 ms in turn late sampling is found at 61 ms instead of 31 (zero-power) and 79 instead of 42
+#: (semi-zero-power), and the magnet touches (``docs/decisions.md``). The dead band alone keeps
+#: the ties from deciding.
 IDENTIFIED = 0.0
 
 

@@ -37,10 +37,9 @@ SCENARIOS = ("Jacobi master, delay_steps auto (switches to 1)",
 CONFIGURATIONS = {
     "OpenBLAS Prescott": {"OPENBLAS_CORETYPE": "Prescott"},
     "OpenBLAS Haswell": {"OPENBLAS_CORETYPE": "Haswell"},
-    "OpenBLAS SkylakeX": {"OPENBLAS_CORETYPE": "SkylakeX"},
-    "OpenBLAS Zen": {"OPENBLAS_CORETYPE": "Zen"},
     "numpy without AVX2, FMA3, AVX512": {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"},
-    "C law at -O0, OpenBLAS Haswell": {"MAGLEV_C_OPT": "-O0", "OPENBLAS_CORETYPE": "Haswell"},
+    "C law at -O0, OpenBLAS SkylakeX": {"MAGLEV_C_OPT": "-O0", "OPENBLAS_CORETYPE": "SkylakeX"},
+    "C law at -O2, OpenBLAS Zen": {"MAGLEV_C_OPT": "-O2", "OPENBLAS_CORETYPE": "Zen"},
 }
 
 
