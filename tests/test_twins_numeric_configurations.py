@@ -10,9 +10,10 @@ sampling, the sensor exclusion, coil adoption, cells of the schedule) in a subpr
 (the variables must be set before numpy is imported). A failure names the decision that parted
 and how far its statistic stood from its threshold in each law (``first_decision_difference``).
 
-The numpy feature names are numpy 2's (``numpy.show_runtime()``: X86_V3 is AVX2 with FMA3, X86_V4
-the AVX512 family); names this numpy does not know make it refuse to start, which the test
-reports.
+The numpy feature names are numpy 2's dispatch targets (``numpy.show_runtime()``: X86_V3 is AVX2
+with FMA3, X86_V4 the AVX512 family). numpy 2.4 ignores names it does not know without a word
+(``AVX2 FMA3 AVX512F`` switch nothing of its dispatch off), so the test first checks in the
+subprocess that every target named is off.
 """
 from __future__ import annotations
 
@@ -47,11 +48,25 @@ def _node(name: str) -> str:
     return f"tests/test_native_controller.py::test_closed_loop_sample_by_sample[{name}]"
 
 
+_FEATURES = """
+import os, sys
+from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+off = os.environ["NPY_DISABLE_CPU_FEATURES"].split()
+on = [n for n in off if n not in __cpu_features__ or __cpu_features__[n]]
+print("still on or unknown:", on, "dispatch targets:", __cpu_dispatch__)
+sys.exit(1 if on else 0)
+"""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("config", list(CONFIGURATIONS))
 def test_the_twins_take_every_decision_on_the_same_sample_under(config):
     env = dict(os.environ, **CONFIGURATIONS[config])
     env.pop("PYTEST_ADDOPTS", None)
+    if "NPY_DISABLE_CPU_FEATURES" in CONFIGURATIONS[config]:
+        res = subprocess.run([sys.executable, "-c", _FEATURES], env=env, capture_output=True,
+                             text=True, timeout=120)
+        assert res.returncode == 0, f"numpy did not switch its SIMD off: {res.stdout}{res.stderr}"
     res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
                           "--no-header", "-rf", *map(_node, SCENARIOS)],
                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
