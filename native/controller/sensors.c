@@ -82,14 +82,10 @@ int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, do
 
 void mgl_sensor_settings_default(MglSensorSettings *s)
 {
-    s->range_tol = MGL_RANGE_TOL;
-    s->parity_tol = MGL_PARITY_TOL;
-    s->jump_tol = MGL_JUMP_TOL;
-    s->frozen_eps = MGL_FROZEN_EPS;
-    s->move_eps = MGL_MOVE_EPS;
-    s->frozen_time = MGL_FROZEN_TIME;
-    s->recover_time = MGL_RECOVER_TIME;
-    s->persist_time = MGL_PERSIST_TIME;
+    static const MglSensorSettings defaults = {MGL_RANGE_TOL, MGL_PARITY_TOL, MGL_JUMP_TOL,
+                                               MGL_FROZEN_EPS, MGL_MOVE_EPS, MGL_FROZEN_TIME,
+                                               MGL_RECOVER_TIME, MGL_PERSIST_TIME};
+    *s = defaults;
 }
 
 void mgl_sensors_configure(MglGapSensorMonitor *s, const MglSensorSettings *settings)

@@ -98,13 +98,10 @@ int mgl_favoured(double a, double b, double info, const MglTimingSettings *s, do
 
 void mgl_timing_settings_default(MglTimingSettings *s)
 {
-    s->excitation = MGL_EXCITATION;
-    s->forgetting = MGL_FORGETTING;
-    s->ridge = MGL_RIDGE;
-    s->margin = MGL_MARGIN;
-    s->dead_band = MGL_DEAD_BAND;
-    s->identified = MGL_IDENTIFIED;
-    s->persistence = MGL_PERSISTENCE;
+    static const MglTimingSettings defaults = {MGL_EXCITATION, MGL_FORGETTING, MGL_RIDGE,
+                                               MGL_MARGIN, MGL_DEAD_BAND, MGL_IDENTIFIED,
+                                               MGL_PERSISTENCE};
+    *s = defaults;
 }
 
 void mgl_delay_estimator_configure(MglDelayEstimator *e, const MglTimingSettings *s)
