@@ -8,7 +8,7 @@ This script runs the plain-Python closed loop (``maglev.closed_loop``) on the ho
 timing decision, with the gate off (the default) and on, and prints when the delay switch and
 late sampling come, whether the magnet touched, and the largest gap excursion.
 
-    python studies/decision_gate.py [--identified 1e-6]
+    python studies/decision_gate.py [--identified 1e-6] [--persistence 3]
 """
 from __future__ import annotations
 
@@ -75,16 +75,19 @@ def run(case, settings: TimingSettings) -> dict:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--identified", type=float, default=1e-6, help="the gate's threshold (> 0)")
+    ap.add_argument("--persistence", type=int, default=TimingSettings().persistence,
+                    help="the persistence with the gate on")
     args = ap.parse_args(argv)
-    gates = {"off (default)": TimingSettings(), f"identified {args.identified:g}":
-             TimingSettings(identified=args.identified)}
+    gates = {"off (default)": TimingSettings(),
+             f"identified {args.identified:g}, persistence {args.persistence}":
+             TimingSettings(identified=args.identified, persistence=args.persistence)}
     ms = lambda t: "-" if t is None else f"{1e3 * t:.0f} ms"                # noqa: E731
-    print(f"{'case':52s} {'gate':18s} {'delay 1 at':>10s} {'late at':>8s} {'contact':>7s} "
+    print(f"{'case':52s} {'gate':34s} {'delay 1 at':>10s} {'late at':>8s} {'contact':>7s} "
           f"{'max |gap - command| after 0.25 s':>34s}")
     for name, case in CASES.items():
         for gate, s in gates.items():
             r = run(case, s)
-            print(f"{name:52s} {gate:18s} {ms(r['delay 1 at']):>10s} {ms(r['late at']):>8s} "
+            print(f"{name:52s} {gate:34s} {ms(r['delay 1 at']):>10s} {ms(r['late at']):>8s} "
                   f"{r['contact']:7d} {1e3 * r['excursion']:31.3f} mm")
 
 
