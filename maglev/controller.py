@@ -643,11 +643,12 @@ class MaglevController:
             self._repredict(other)
             self.coil.restart()     # its regression paired the currents with the other voltage
             return other
-        if est.count == est.settings.persistence:     # once, when the contradiction is found
+        n = est.settings.persistence
+        if est.count == n:     # once, when the contradiction is found
             said = ("the sample before the last (one sample of delay: a Jacobi master)" if other
                     else "the last sample (no delay: a Gauss-Seidel master)")
             self.events.append(
-                f"timing: the coil currents follow the voltage of {said} on {est.settings.persistence} "
+                f"timing: the coil currents follow the voltage of {said} on {n} "
                 f"informative samples in a row, but delay_steps = {st.delay}; the magnet may be "
                 f"lost: set delay_steps = {other}, or -1 (auto) to follow the host")
         return st.delay
