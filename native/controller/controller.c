@@ -146,6 +146,6 @@ int mgl_controller_next_event(MglController *c, char *msg, size_t len)
                  "= %d, or -1 (auto) to follow the host",
                  delay ? "the last sample (no delay: a Gauss-Seidel master)"
                        : "the sample before the last (one sample of delay: a Jacobi master)",
-                 MGL_PERSISTENCE, delay, 1 - delay);
+                 c->timing.settings.persistence, delay, 1 - delay);
     return 1;
 }

@@ -225,7 +225,7 @@ static int check_timing(MglController *c, const double gaps[4], const double cur
         /* its regression paired the currents with the other voltage */
         mgl_coil_estimator_restart(&c->coil_est);
         *delay = 1 - c->delay;
-    } else if (c->timing.count == MGL_PERSISTENCE) {
+    } else if (c->timing.count == c->timing.settings.persistence) {
         c->timing_event = 1 + c->delay;
     }
     return 0;
