@@ -8,11 +8,12 @@ import argparse
 import sys
 
 from build_fmu import DEFAULT_OUT, FMUS, build
+from system.wiring import given_path
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m build_fmu", description=__doc__)
-    ap.add_argument("--out", default=str(DEFAULT_OUT), help="folder for the FMUs")
+    ap.add_argument("--out", type=given_path, default=DEFAULT_OUT, help="folder for the FMUs")
     ap.add_argument("--no-system", action="store_true",
                     help="do not write MaglevSystem.ssp, MaglevClosedLoop.fmu (nor their native *C versions)")
     ap.add_argument("--no-native", action="store_true",

@@ -53,14 +53,14 @@ def missing_fmus(fmu_dir) -> list[Path]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT
+    from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT, given_path
     ap = argparse.ArgumentParser(prog="cosim", description="Co-simulate the paper's experiments on the "
                                  "maglev FMUs, check its claims, write figures, data and a report.")
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the experiments, by name, with their titles")
 
     def common(p):
-        p.add_argument("--fmus", type=Path, default=DEFAULT_OUT,
+        p.add_argument("--fmus", type=given_path, default=DEFAULT_OUT,
                        help=f"folder of the FMUs (default: {DEFAULT_OUT}; build with python -m build_fmu)")
         p.add_argument("--set", dest="overrides", action="append", default=[], metavar="INSTANCE.VAR=VALUE",
                        help="replace a parameter or scheduled input of the scenario, e.g. plant.m=7.5, "
@@ -69,11 +69,11 @@ def _parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run one experiment")
     run.add_argument("name", help="experiment name (see: python -m cosim list)")
-    run.add_argument("--out", type=Path, default=None, help="output folder (default: results/NAME)")
+    run.add_argument("--out", type=given_path, default=None, help="output folder (default: results/NAME)")
     common(run)
     rep = sub.add_parser("report", help="run experiments (default: all) and write DIR/report.md")
     rep.add_argument("names", nargs="*", help="experiments to include (default: all)")
-    rep.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
+    rep.add_argument("--out", type=given_path, default=Path("results"), help="output folder (default: results)")
     common(rep)
     from .sweep.cli import add_parser as add_sweep
     add_sweep(sub)

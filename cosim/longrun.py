@@ -37,6 +37,7 @@ from pathlib import Path
 
 from cosim.engine.master import simulate
 from system.scenario import Scenario
+from system.wiring import given_path
 
 SEMI_ZERO_POWER = 2
 #: Mover speed [m/s], slot pitch [m], pole pitch [m] and ripple amplitudes [N].
@@ -258,9 +259,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m cosim.longrun", description=__doc__.split("\n\n")[0])
     ap.add_argument("--hours", type=float, default=None, help="simulated hours (default 1)")
     ap.add_argument("--seconds", type=float, default=None, help="simulated seconds instead of hours")
-    ap.add_argument("--fmu-dir", default=None,
+    ap.add_argument("--fmu-dir", type=given_path, default=None,
                     help="folder with the FMUs (default: build them afresh from this checkout)")
-    ap.add_argument("--csv", default=None, help="CSV file of the results, kept (default: a temporary "
+    ap.add_argument("--csv", type=given_path, default=None, help="CSV file of the results, kept (default: a temporary "
                                                 "file, deleted; one hour is about 2 GB)")
     ap.add_argument("--window", type=float, default=None,
                     help="window of the means [s] (default 60 s for long runs, 12 s for short)")

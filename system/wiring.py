@@ -1,7 +1,7 @@
 """Which FMUs make up the closed loop, how they are wired, in which order they step.
 
-This is the one place the wiring of ``../shared/interface.md`` is written; the
-master, the SSP file and the container FMU are all made from it.
+This is the one place the wiring of the FMU interface (``docs/interface.md``) is
+written; the master, the SSP file and the container FMU are all made from it.
 """
 from __future__ import annotations
 
@@ -10,6 +10,18 @@ from pathlib import Path
 
 #: Where ``python -m build_fmu`` writes the FMUs and the tools look for them by default.
 DEFAULT_FMU_DIR = Path(__file__).resolve().parent.parent / "build" / "fmus"
+
+
+
+def given_path(text) -> Path:
+    """A path given on a command line, made absolute against the folder the command was started in.
+
+    Every path option of the project's commands goes through this (``argparse`` ``type=``), so
+    that a tool that later runs a child in another folder (the benchmark's floor build, the
+    memory run) still finds ``build/fmus`` given as a relative path.
+    """
+    return Path(os.path.expanduser(os.fspath(text))).resolve()
+
 
 #: Instance name -> FMU (model) name.
 COMPONENTS = {

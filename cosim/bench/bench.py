@@ -95,9 +95,10 @@ from cosim.engine.hooks import MASTER
 from cosim.engine.master import simulate
 from system.scenario import Scenario, schedule, value_at  # the master's input-schedule rule
 from system.scenarios import fig7
-from system.wiring import ORDER, fmu_paths
+from system.wiring import ORDER, fmu_paths, given_path
 
-ROOT = Path(__file__).resolve().parent.parent
+#: The checkout: the children (FMU builds, the memory run) run there, on its sources.
+ROOT = Path(__file__).resolve().parents[2]
 
 #: The targets: (key, label, comparison, limit, unit).
 TARGETS = (
@@ -653,7 +654,7 @@ def run_benchmark(stop_time: float = 10.0, step: float = 1e-3, quick: bool = Fal
             log("building the FMUs from this checkout ...")
             fmu_dir = tmp / "fmus"
             _subprocess([sys.executable, "-m", "build_fmu", "--out", str(fmu_dir)])
-        fmu_dir = Path(fmu_dir)
+        fmu_dir = Path(fmu_dir).resolve()    # the floor is built in a child that runs in ROOT
         log("building the floor FMUs ...")
         floor_dir = tmp / "floor"
         _subprocess([sys.executable, "-c", "import sys; from cosim.bench.floor import build_floor; "
@@ -895,7 +896,7 @@ def main(argv=None) -> int:
                     help="simulated hours of the memory run (default 1; 0.001 with --quick; 0: skip)")
     ap.add_argument("--stop-time", type=float, default=10.0, help="simulated seconds of the timed runs")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
-    ap.add_argument("--fmu-dir", default=None, help="use these FMUs instead of building them from the checkout")
+    ap.add_argument("--fmu-dir", type=given_path, default=None, help="use these FMUs instead of building them from the checkout")
     ap.add_argument("--ref-method", default="DOP853", choices=["DOP853", "Radau"])
     ap.add_argument("--profile", dest="profile", action="store_true", default=None,
                     help="always print the profile (default: when a target is missed)")
@@ -904,9 +905,9 @@ def main(argv=None) -> int:
                     help="timed runs of 1, 2 and the floor, interleaved; the fastest counts (default 3; 1 with --quick)")
     ap.add_argument("--no-radau", dest="ref_checks", action="store_false",
                     help="skip the cross-check of the reference with the other solve_ivp method")
-    ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--json", type=given_path, default=None, help="also write the figures to this JSON file")
     ap.add_argument("--memory-child", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--csv", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--csv", type=given_path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.hours is None:
         args.hours = 0.001 if args.quick else 1.0

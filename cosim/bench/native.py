@@ -30,7 +30,7 @@ from pathlib import Path
 
 from build_fmu.native import MODELS, find_compiler, read_config, source_files, NATIVE
 from system import scenarios
-from system.wiring import COMPONENTS, DEFAULT_FMU_DIR, FmuSet
+from system.wiring import COMPONENTS, DEFAULT_FMU_DIR, FmuSet, given_path
 
 ROOT = Path(__file__).resolve().parents[2]
 HOST = ROOT / "examples" / "c_host" / "native_loop.c"
@@ -97,7 +97,7 @@ def _c_loop_rtf(fmu_dir: Path, stop: float, repeat: int, work: Path) -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m cosim.bench.native", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
+    ap.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR, help="folder of the built FMUs")
     ap.add_argument("--stop-time", type=float, default=10.0, help="simulated seconds of the master runs")
     ap.add_argument("--repeat", type=int, default=5, help="interleaved runs; the fastest counts")
     ap.add_argument("--no-pythonfmu", action="store_true", help="leave out the pythonfmu set")

@@ -34,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from system.wiring import DEFAULT_FMU_DIR
+from system.wiring import DEFAULT_FMU_DIR, given_path
 
 
 def _spec_text(n: int, stop: float, phase: int = 0) -> str:
@@ -118,7 +118,8 @@ def main(argv=None) -> int:
     ap.add_argument("--stop", type=float, default=1.0, help="simulated seconds per case (default 1)")
     ap.add_argument("--big", type=int, default=1000, help="cases of the end-to-end sweep (0: skip)")
     ap.add_argument("--big-stop", type=float, default=0.3, help="simulated seconds per big-sweep case")
-    ap.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR)
+    ap.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
+                    help="folder of the built FMUs")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         spec = _spec(args.cases, args.stop, args.fmus, tmp)

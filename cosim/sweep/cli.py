@@ -15,16 +15,16 @@ OK, ERROR, USAGE = 0, 1, 2
 
 def add_parser(sub) -> None:
     """Add the ``sweep`` subcommand to ``cosim``'s subparsers."""
-    from system.wiring import DEFAULT_FMU_DIR
+    from system.wiring import DEFAULT_FMU_DIR, given_path
     p = sub.add_parser("sweep", help="run a parameter study or Monte-Carlo spec (TOML) on Dask")
-    p.add_argument("spec", type=Path, help="the study's spec file, e.g. studies/robustness.toml")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: results/sweeps/NAME); "
+    p.add_argument("spec", type=given_path, help="the study's spec file, e.g. studies/robustness.toml")
+    p.add_argument("--out", type=given_path, default=None, help="output folder (default: results/sweeps/NAME); "
                    "a folder holding a table already is resumed: only missing cases run")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler, e.g. tcp://HOST:8786 (default: a local cluster)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
-    p.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR,
+    p.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
                    help=f"folder of the FMU set (default: {DEFAULT_FMU_DIR}; build with python -m build_fmu)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
