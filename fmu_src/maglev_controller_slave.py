@@ -1,6 +1,6 @@
 """FMU slave of the discrete controller, ``MaglevController``: a thin adapter around maglev.controller.
 
-Timing (``../shared/interface.md``): doStep(t, h) samples the inputs once, at
+Timing (``docs/timing.md``): doStep(t, h) samples the inputs once, at
 t, with the design for h (``MaglevController.step``: h from Ts / 10 to tau / 10
 is served, a step shorter than 1e-6 Ts is a hold, any other is refused with a
 message naming Ts and the steps served); the voltages it then outputs hold over

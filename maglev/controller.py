@@ -54,7 +54,7 @@ discrete design behaves like the paper's continuous one while a sample stays
 cheap enough for a software controller.
 
 Gain scheduling. A design made only at z0 = 5.49 mm is unstable at 7 mm and
-beyond in gap-length mode (see ``../shared/design-notes.md``); the linear
+beyond in gap-length mode (``docs/modelling.md``, gain scheduling); the linear
 model depends on the gap and on the current. The controller therefore
 designs at the operating point it is at: the measured centre gap and common
 current, low-passed (``schedule_coefficient``), select a cell of a grid

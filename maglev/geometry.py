@@ -1,7 +1,7 @@
 """Geometry of the 4-pole magnet and the virtual quantities of eq. (1).
 
 Pole k sits at (x_k, y_k) = d (s_a[k], s_b[k]) in the magnet's plane. For small
-angles its gap is gap_k = z - x_k theta - y_k phi (``../shared/interface.md``).
+angles its gap is gap_k = z - x_k theta - y_k phi (``docs/interface.md``).
 Eq. (1) maps the three virtual currents (i_z, i_alpha, i_beta) onto the four
 coils, i = T (i_z, i_alpha, i_beta), row k of T being (1, s_a[k], s_b[k])
 (``to_poles``). The columns of T are orthogonal with norm

@@ -1,4 +1,4 @@
-"""The controller's three modes, by number (the ``mode`` input of ``../shared/interface.md``)."""
+"""The controller's three modes, by number (the ``mode`` input of ``docs/interface.md``)."""
 
 GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER = 0, 1, 2
 

@@ -5,7 +5,7 @@ communication point, each getting the values its predecessors just computed
 (Gauss-Seidel: disturbance, controller, plant), or exchanges all values first
 and then steps every FMU (Jacobi). Under Gauss-Seidel the voltages the
 controller computes from the samples at t act on the plant over [t, t + h];
-under Jacobi they act one sample late (``../shared/interface.md``, Timing).
+under Jacobi they act one sample late (``docs/timing.md``).
 Reverse Gauss-Seidel (plant before controller, ``maglev.closed_loop`` only)
 samples the plant at t + h and applies the voltages over the next step: for
 the controller that is no delay, as Gauss-Seidel, but it samples *late*: in

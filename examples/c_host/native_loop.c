@@ -10,7 +10,7 @@
  * controller or disturbance; Integer variables are recognised), initialises, and steps the FMUs
  * Gauss-Seidel as the project's master does (disturbance, controller, plant at each
  * communication point, each getting the values its predecessors just computed; the wiring of
- * ../../shared/interface.md).
+ * docs/interface.md).
  *
  * Options:
  *   --every N     print a CSV row every N steps (default 1; 0: none) to stdout: time, the plant's

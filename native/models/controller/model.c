@@ -2,7 +2,7 @@
  * (native/controller/maglev_controller.h), as fmu_src/maglev_controller_slave.py is to
  * maglev.controller.
  *
- * Timing (../shared/interface.md): doStep(t, h) samples the inputs once, at t, with the design for
+ * Timing (docs/timing.md): doStep(t, h) samples the inputs once, at t, with the design for
  * h (mgl_controller_step: a step outside the served range is refused, a tiny one is a hold); the
  * voltages it then outputs hold over [t, t + h]. The outputs do not
  * depend on the inputs within a step. Until the first step the outputs keep their start values.
