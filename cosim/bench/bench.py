@@ -906,6 +906,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-radau", dest="ref_checks", action="store_false",
                     help="skip the cross-check of the reference with the other solve_ivp method")
     ap.add_argument("--json", type=given_path, default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--markdown", type=given_path, default=None, metavar="FILE",
+                    help="also write the printout, with date, machine and load, to this Markdown file "
+                         "(default: docs/results/bench.md; none with --quick)")
+    ap.add_argument("--no-markdown", action="store_true", help="write no Markdown result file")
     ap.add_argument("--memory-child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--csv", type=given_path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -915,9 +919,14 @@ def main(argv=None) -> int:
         args.repeat = 1 if args.quick else 3
     if args.memory_child:
         return _memory_child(args)
-    figs = run_benchmark(args.stop_time, args.step, args.quick, args.hours, args.fmu_dir, args.ref_method,
-                         args.profile, ref_checks=args.ref_checks, repeat=args.repeat, log=lambda msg: print(msg, file=sys.stderr, flush=True))
-    print(report(figs))
+    from .result import RESULTS, recorded
+    md = None if args.no_markdown or (args.quick and args.markdown is None) else \
+        (args.markdown or RESULTS / "bench.md")
+    with recorded(md, "Benchmark: the FMUs against plain Python and the floor", argv):
+        figs = run_benchmark(args.stop_time, args.step, args.quick, args.hours, args.fmu_dir, args.ref_method,
+                             args.profile, ref_checks=args.ref_checks, repeat=args.repeat,
+                             log=lambda msg: print(msg, file=sys.stderr, flush=True))
+        print(report(figs))
     if args.json:
         Path(args.json).write_text(json.dumps(_jsonable(figs), indent=1))
     return 0

@@ -101,33 +101,40 @@ def main(argv=None) -> int:
     ap.add_argument("--stop-time", type=float, default=10.0, help="simulated seconds of the master runs")
     ap.add_argument("--repeat", type=int, default=5, help="interleaved runs; the fastest counts")
     ap.add_argument("--no-pythonfmu", action="store_true", help="leave out the pythonfmu set")
+    ap.add_argument("--markdown", type=given_path, default=None, metavar="FILE",
+                    help="also write the printout, with date, machine and load, to this Markdown file "
+                         "(default: docs/results/bench-native.md)")
+    ap.add_argument("--no-markdown", action="store_true", help="write no Markdown result file")
     args = ap.parse_args(argv)
     if find_compiler() is None or shutil.which("gcc") is None:
         print("cosim.bench.native: needs a C compiler (gcc)", file=sys.stderr)
         return 2
-    sc = dataclasses.replace(scenarios.fig7(), stop_time=args.stop_time)
-    load = open("/proc/loadavg").read().split()[0] if Path("/proc/loadavg").exists() else "?"
-    with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
-        tmp = Path(tmp)
-        null = build_null_set(args.fmus, tmp / "null")
-        runs = {"native": (sc, FmuSet(args.fmus, "native")), "floor": (sc, null)}
-        if not args.no_pythonfmu:
-            runs["pythonfmu"] = (dataclasses.replace(sc, stop_time=min(args.stop_time, 2.0)), args.fmus)
-        rtf = _master_rtfs(runs, args.repeat)
-        native, floor, py = rtf["native"], rtf["floor"], rtf.get("pythonfmu")
-        c_loop = _c_loop_rtf(args.fmus, max(args.stop_time, 20.0), args.repeat, tmp)
-    h = 1e-3
-    rows = [("native FMUs, project's master", native, ">= 40x"),
-            ("do-nothing native FMUs, project's master", floor, ""),
-            ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 500x")]
-    if py is not None:
-        rows.append(("pythonfmu FMUs, project's master", py, ""))
-    print(f"native FMUs: zero-power 20 N step, 1 ms steps, {args.stop_time:g} s in the master "
-          f"(fastest of {args.repeat}); load average at start {load} on {__import__('os').cpu_count()} cores")
-    print(f"{'run':52s} {'real-time factor':>17s} {'us per step':>12s}  target")
-    for name, rtf, target in rows:
-        print(f"{name:52s} {rtf:16.1f}x {1e6 * h / rtf:12.1f}  {target}")
-    print(f"{'native / do-nothing native in the master (cost ratio)':52s} {floor / native:16.2f}x {'':12s}  <= 1.3x")
+    from .result import RESULTS, recorded
+    md = None if args.no_markdown else (args.markdown or RESULTS / "bench-native.md")
+    with recorded(md, "Benchmark: the native FMUs", argv):
+        sc = dataclasses.replace(scenarios.fig7(), stop_time=args.stop_time)
+        load = open("/proc/loadavg").read().split()[0] if Path("/proc/loadavg").exists() else "?"
+        with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
+            tmp = Path(tmp)
+            null = build_null_set(args.fmus, tmp / "null")
+            runs = {"native": (sc, FmuSet(args.fmus, "native")), "floor": (sc, null)}
+            if not args.no_pythonfmu:
+                runs["pythonfmu"] = (dataclasses.replace(sc, stop_time=min(args.stop_time, 2.0)), args.fmus)
+            rtf = _master_rtfs(runs, args.repeat)
+            native, floor, py = rtf["native"], rtf["floor"], rtf.get("pythonfmu")
+            c_loop = _c_loop_rtf(args.fmus, max(args.stop_time, 20.0), args.repeat, tmp)
+        h = 1e-3
+        rows = [("native FMUs, project's master", native, ">= 40x"),
+                ("do-nothing native FMUs, project's master", floor, ""),
+                ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 500x")]
+        if py is not None:
+            rows.append(("pythonfmu FMUs, project's master", py, ""))
+        print(f"native FMUs: zero-power 20 N step, 1 ms steps, {args.stop_time:g} s in the master "
+              f"(fastest of {args.repeat}); load average at start {load} on {__import__('os').cpu_count()} cores")
+        print(f"{'run':52s} {'real-time factor':>17s} {'us per step':>12s}  target")
+        for name, rtf, target in rows:
+            print(f"{name:52s} {rtf:16.1f}x {1e6 * h / rtf:12.1f}  {target}")
+        print(f"{'native / do-nothing native in the master (cost ratio)':52s} {floor / native:16.2f}x {'':12s}  <= 1.3x")
     return 0
 
 

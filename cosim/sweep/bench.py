@@ -120,8 +120,14 @@ def main(argv=None) -> int:
     ap.add_argument("--big-stop", type=float, default=0.3, help="simulated seconds per big-sweep case")
     ap.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
                     help="folder of the built FMUs")
+    ap.add_argument("--markdown", type=given_path, default=None, metavar="FILE",
+                    help="also write the printout, with date, machine and load, to this Markdown file "
+                         "(default: docs/results/bench-sweep.md)")
+    ap.add_argument("--no-markdown", action="store_true", help="write no Markdown result file")
     args = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
+    from cosim.bench.result import RESULTS, recorded
+    md = None if args.no_markdown else (args.markdown or RESULTS / "bench-sweep.md")
+    with recorded(md, "Benchmark: sweeps on Dask", argv), tempfile.TemporaryDirectory() as tmp:
         spec = _spec(args.cases, args.stop, args.fmus, tmp)
         phases = iter(range(1, 100))
         print(f"{args.cases} cases of {args.stop:g} s simulated (semi-zero-power, 20 N step); "
