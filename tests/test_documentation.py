@@ -1,12 +1,17 @@
-"""Every .fmu carries documentation/index.html saying what it does, its variables (with units and
-defaults) and what a host needs."""
+"""The documentation: every .fmu carries documentation/index.html saying what it does, its
+variables (with units and defaults) and what a host needs; the README and docs/ pages have examples
+that run, links that resolve, and cite nothing outside the repository."""
 from __future__ import annotations
 
 import html
 import math
+import os
 import re
+import subprocess
+import sys
 import zipfile
 from html.parser import HTMLParser
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -110,3 +115,117 @@ def assert_allowed_agrees_with_min_max(what, allowed, v):
         else:
             assert declared is not None and float(declared) == bound, \
                 f"{what}: min/max {declared} but allowed {allowed!r}"
+
+
+# -- the README and docs/: examples that run, links that resolve, no citation of ../shared -------
+
+ROOT = Path(__file__).resolve().parent.parent
+#: The pages: the README and every Markdown file under docs/.
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+#: A fenced block right after this line is shown, not run (use sparingly, say why next to it).
+NO_RUN = "<!-- no-run -->"
+FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```", re.S | re.M)
+
+
+def _rel(path: Path) -> str:
+    return str(path.relative_to(ROOT))
+
+
+def python_examples():
+    """(page, line, code) of every fenced ```python block of the pages not marked no-run."""
+    out = []
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for m in FENCE.finditer(text):
+            if m.group(1) != "python":
+                continue
+            before = text[:m.start()].rstrip("\n").rsplit("\n", 1)[-1].strip()
+            if before == NO_RUN:
+                continue
+            out.append(pytest.param(page, text[:m.start()].count("\n") + 1, m.group(2),
+                                    id=f"{_rel(page)}:{text[:m.start()].count(chr(10)) + 1}"))
+    return out
+
+
+def test_the_pages_have_examples():
+    assert any(p.values[0].name == "README.md" for p in python_examples())
+
+
+@pytest.mark.parametrize("page, line, code", python_examples())
+def test_python_example_runs(fmu_dir, tmp_path, page, line, code):
+    """The example runs as written, from the repository's root, on the FMUs of this session
+    (its ``build/fmus`` is this session's build); it leaves through ``exit_process`` as the
+    project's tools do (pythonfmu 0.7.0's exit-time abort, ``cosim.engine.fmu``)."""
+    code = code.replace('"build/fmus', f'"{fmu_dir.as_posix()}')
+    script = tmp_path / "example.py"
+    script.write_text(code + "\n\nfrom cosim.engine.fmu import exit_process\nexit_process(0)\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, str(script)], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, f"{_rel(page)}, line {line}:\n{done.stdout}\n{done.stderr[-3000:]}"
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"[`*_]|<[^>]+>", "", heading).strip().lower()
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def anchors(page: Path) -> set:
+    text = FENCE.sub("", page.read_text(encoding="utf-8"))
+    return {_slug(m.group(1)) for m in re.finditer(r"^#+\s+(.*?)\s*#*$", text, re.M)}
+
+
+def links(page: Path) -> list:
+    """The targets of the page's Markdown links and images, code left out."""
+    text = FENCE.sub("", page.read_text(encoding="utf-8"))
+    text = re.sub(r"`[^`\n]*`", "", text)
+    return re.findall(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)", text)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=_rel)
+def test_relative_links_resolve(page):
+    bad = []
+    for target in links(page):
+        if re.match(r"[a-z][a-z0-9+.-]*:", target):       # http:, https:, mailto:
+            continue
+        path, _, anchor = target.partition("#")
+        dest = (page.parent / path).resolve() if path else page
+        if not dest.exists():
+            bad.append(f"{target}: no such file")
+        elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
+            bad.append(f"{target}: no heading #{anchor} in {_rel(dest)}")
+    assert not bad, f"{_rel(page)}: " + "; ".join(bad)
+
+
+def test_the_link_check_can_fail(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("# A title\n\n[ok](#a-title) [bad](#nothing) [gone](missing.md) `[code](x.md)`\n")
+    assert links(page) == ["#a-title", "#nothing", "missing.md"]
+    assert anchors(page) == {"a-title"}
+
+
+def test_the_readme_is_short_and_shows_the_two_commands_first():
+    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 250, f"README.md has {len(lines)} lines"
+    first_screen = "\n".join(lines[:60])
+    for needed in ("bash scripts/main.sh", "bash scripts/test.sh", "![", "docs/"):
+        assert needed in first_screen, needed
+
+
+#: Where the repository's files may not cite the folder beside the checkout (a clone lacks it).
+CITED_SUFFIXES = (".py", ".md", ".c", ".h", ".toml", ".sh")
+
+
+def test_no_file_outside_tests_cites_the_shared_folder():
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if tracked.returncode != 0:
+        pytest.skip("not a git checkout")
+    bad = []
+    for name in tracked.stdout.splitlines():
+        if name.startswith("tests/") or not name.endswith(CITED_SUFFIXES) or not (ROOT / name).is_file():
+            continue
+        for k, line in enumerate((ROOT / name).read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if "shared/" in line:
+                bad.append(f"{name}:{k}")
+    assert not bad, "cite docs/ (or the paper by its title), not ../shared/: " + ", ".join(bad)
