@@ -1,7 +1,8 @@
-"""The figures the README quotes, recomputed: a stale one fails here.
+"""The figures the README and the docs/ pages quote, recomputed: a stale one fails here.
 
-Each check finds a figure in README.md by the words around it (whitespace folded, so a figure may
-move across a line break) and compares it with the value this checkout computes:
+Each check finds a figure in README.md or a page of docs/ by the words around it (whitespace
+folded, so a figure may move across a line break) and compares it with the value this checkout
+computes:
 
 - about the experiments: the metrics (``Outcome.metrics``) of the experiments as
   ``python -m cosim report`` runs them (no overrides; ``paper_runs`` runs each once per session);
@@ -9,10 +10,10 @@ move across a line break) and compares it with the value this checkout computes:
   linear discrete closed loop as the controller implements it), ``maglev.design``,
   ``maglev.magnet``, ``maglev.closed_loop``.
 
-Tolerance: the README's figure must be the computed value rounded to the digits the README
+Tolerance: a page's figure must be the computed value rounded to the digits the page
 prints, i.e. within half a unit of its last digit (plus 1e-9 of it, for the last bits of a
-value on a rounding boundary). A figure the README no longer contains fails too: update the
-README and this file together.
+value on a rounding boundary). A figure the pages no longer contain fails too: update the page
+and this file together.
 """
 from __future__ import annotations
 
@@ -33,34 +34,37 @@ from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import G, MagnetParameters
 from maglev.timing import GAUSS_SEIDEL, JACOBI
 
-README = Path(__file__).resolve().parent.parent / "README.md"
-TEXT = " ".join(README.read_text(encoding="utf-8").split())
+ROOT = Path(__file__).resolve().parent.parent
+#: The pages that quote figures: the README and docs/ (the benchmark's result files are timings).
+PAGES = [ROOT / "README.md", *sorted(p for p in (ROOT / "docs").rglob("*.md") if "results" not in p.parts)]
+TEXT = " ".join(" ".join(p.read_text(encoding="utf-8").split()) for p in PAGES)
 P = MagnetParameters()
 NUM = r"(-?\d+(?:\.\d+)?)"
 
 
 def quoted(pattern: str) -> list[str]:
-    """The numbers (groups ``NUM``) of ``pattern`` in the README; fails if the README lacks it.
+    """The numbers (groups ``NUM``) of ``pattern`` in the pages; fails if none has it.
 
     ``pattern`` is literal text with ``{}`` where a number stands.
     """
     parts = pattern.split("{}")
     regex = NUM.join(re.escape(p) for p in parts)
     m = re.search(regex, TEXT)
-    assert m, f"README.md no longer says {pattern!r}: update it and tests/test_readme_figures.py together"
+    assert m, (f"neither README.md nor docs/ says {pattern!r} any more: update the page and "
+               f"tests/test_readme_figures.py together")
     return list(m.groups())
 
 
 def assert_figure(text: str, value: float, what: str) -> None:
-    """``text`` (as printed in the README) is ``value`` rounded to the digits printed."""
+    """``text`` (as printed on a page) is ``value`` rounded to the digits printed."""
     decimals = len(text.partition(".")[2])
     half = 0.5 * 10.0 ** -decimals
     assert abs(float(text) - value) <= half * (1.0 + 1e-9), (
-        f"README says {what} = {text}; this checkout computes {value:.{decimals + 3}f}")
+        f"the docs say {what} = {text}; this checkout computes {value:.{decimals + 3}f}")
 
 
 def check(pattern: str, *values_and_names) -> None:
-    """Each number of ``pattern`` in the README against its (value, what)."""
+    """Each number of ``pattern`` in the pages against its (value, what)."""
     texts = quoted(pattern)
     assert len(texts) == len(values_and_names)
     for text, (value, what) in zip(texts, values_and_names):
