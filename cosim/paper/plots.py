@@ -152,8 +152,9 @@ def pole_layout(ax, d: float, load_xy=None, load_text: str = "", side: float | N
     lim = 1.6 * d * 1e3
     ax.plot([-lim, lim], [0, 0], color="0.6", lw=0.6)
     ax.plot([0, 0], [-lim, lim], color="0.6", lw=0.6)
-    ax.text(lim, 0, " alpha", fontsize=7, va="center")
-    ax.text(0, lim, "beta", fontsize=7, ha="center", va="bottom")
+    # the axes' names inside the frame, clear of the title and of the tick labels
+    ax.text(0.97 * lim, 0, "alpha ", fontsize=7, ha="right", va="bottom", color="0.35")
+    ax.text(0, 0.97 * lim, " beta", fontsize=7, ha="left", va="top", color="0.35")
     if load_xy is not None:
         ax.plot(load_xy[0] * 1e3, load_xy[1] * 1e3, "kv", ms=9)
         ax.text(load_xy[0] * 1e3, load_xy[1] * 1e3 - 0.25 * d * 1e3, load_text, ha="center",

@@ -1,4 +1,7 @@
-"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR]``.
+"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR] [--replot]``.
+
+``--replot`` runs nothing: it draws the figures and writes the report again from the rows of
+``DIR/cases.parquet`` (a study's kept table), whatever FMU set computed them.
 
 Exit status: 0 every case of the spec has a row (whatever its outcome: a case
 that fell or whose FMU failed is a result); 1 the sweep itself could not run
@@ -27,6 +30,8 @@ def add_parser(sub) -> None:
     p.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
                    help=f"folder of the FMU set (default: {DEFAULT_FMU_DIR}; build with python -m build_fmu)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--replot", action="store_true",
+                   help="run nothing: redraw the figures and the report from DIR/cases.parquet")
 
 
 def main(args) -> int:
@@ -45,6 +50,8 @@ def main(args) -> int:
         print(f"cosim sweep: FMUs not found in {args.fmus} (missing {', '.join(p.name for p in missing)}).\n"
               f"Build them with `python -m build_fmu` or pass --fmus DIR.", file=sys.stderr)
         return USAGE
+    if args.replot:
+        return replot(args.spec, args.out, args.fmus)
     try:
         spec = load_spec(args.spec, args.fmus)
     except SpecError as err:
@@ -52,6 +59,35 @@ def main(args) -> int:
         return USAGE
     out = args.out or Path("results") / "sweeps" / spec.name
     return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet)
+
+
+def replot(spec_path, out, fmu_dir) -> int:
+    """Draw the figures and write the report of ``out`` again from its ``cases.parquet``
+    (``fmu_dir``: the FMUs the spec is checked against; no case runs)."""
+    import pandas as pd
+    from .figures import write_figures
+    from .report import write_report
+    from .runner import OUTCOMES, Summary
+    from .spec import SpecError, load_spec
+    try:
+        spec = load_spec(spec_path, fmu_dir)
+    except SpecError as err:
+        print(f"cosim sweep: {err}", file=sys.stderr)
+        return USAGE
+    out = out or Path("results") / "sweeps" / spec.name
+    table = Path(out) / "cases.parquet"
+    if not table.is_file():
+        print(f"cosim sweep: --replot needs {table}: run the sweep into {out} first", file=sys.stderr)
+        return USAGE
+    df = pd.read_parquet(table)
+    counts = {o: int((df["outcome"] == o).sum()) for o in OUTCOMES}
+    summary = Summary(Path(out), table, len(spec.cases), 0, counts, 0.0, 0.0, 0)
+    figures = write_figures(spec, df, out)
+    report = write_report(spec, summary, df, figures, out)
+    for f in figures:
+        print(f"  figure: {f}")
+    print(f"  report: {report}")
+    return OK if len(df) == len(spec.cases) else ERROR
 
 
 def run(spec, out, fmu_dir, scheduler=None, workers=None, progress=True) -> int:

@@ -25,13 +25,22 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
-from .metrics import METRICS  # noqa: E402
+from maglev.modes import MODES  # noqa: E402
+
+from .metrics import LEVELS, METRICS, RESOLUTION  # noqa: E402
 from .runner import OUTCOMES, rel_column  # noqa: E402
 
 #: Outcome -> colour of its cells and markers.
 COLOURS = {"levitated": "#2ca02c", "fell": "#d62728", "fmu_error": "#ff7f0e", "timed_out": "#9467bd",
            "crashed": "#000000", "error": "#7f7f7f"}
+#: Outcome -> what the legend calls it.
+OUTCOME_LABELS = {"levitated": "levitated", "fell": "fell (touched track or stops)", "fmu_error": "FMU error",
+                  "timed_out": "timed out", "crashed": "worker crashed", "error": "sweep error"}
+#: Colour of a metric's cell drawn "at zero" (below its resolution), and of a case that did not levitate.
+AT_ZERO, NOT_HELD = "white", "0.85"
 
 
 def axis_column(var) -> str:
@@ -55,7 +64,15 @@ def _facets(df, variables):
             target = x
             sel &= np.isclose(df[col].to_numpy(dtype=float), float(target)) if col != "scenario.order" \
                 else (df[col] == target).to_numpy()
-        yield ", ".join(f"{v.name} = {_fmt(x)}" for v, x in zip(variables, combo)), df[sel]
+        yield ", ".join(_value_text(v.name, x) for v, x in zip(variables, combo)), df[sel]
+
+
+def _value_text(name: str, x) -> str:
+    """``controller.mode = 1 (zero-power)``: a value, with the mode's name for a mode."""
+    text = f"{name} = {_fmt(x)}"
+    if name == "controller.mode" and int(float(x)) in MODES:
+        text += f" ({MODES[int(float(x))]})"
+    return text
 
 
 def _fmt(x) -> str:
@@ -67,15 +84,85 @@ def _unit(m):
     return "" if u == "1" else f" [{u}]"
 
 
+def _display(m):
+    """(factor, unit text) a metric is drawn in: gaps in mm, the rest in their SI unit."""
+    return (1e3, " [mm]") if METRICS[m][0] == "m" else (1.0, _unit(m))
+
+
+def _res_text(m) -> str:
+    """A metric's resolution as the figures' notes write it, e.g. ``0.1 um``, ``0.1 mA``."""
+    r, u = RESOLUTION[m], METRICS[m][0]
+    if u == "m":
+        return f"{r * 1e6:g} um"
+    if u == "A":
+        return f"{r * 1e3:g} mA"
+    if u == "1":
+        return f"{100 * r:g} %"
+    return f"{r:g} {u}"
+
+
+def _panel_display(m, values):
+    """(factor, unit text) of one map: gaps in mm, currents in mA when all are below 0.1 A."""
+    if METRICS[m][0] == "A":
+        finite = np.abs(values[np.isfinite(values)])
+        if finite.size and finite.max() < 0.1:
+            return 1e3, " [mA]"
+    return _display(m)
+
+
+def metric_map(fig, ax, m, values, held) -> str:
+    """Draw one metric map; returns a note for its title ("" if none).
+
+    ``values``: the metric per cell (NaN: no case); ``held``: the cells whose case levitated.
+    Cells whose case did not levitate are grey (their metric would set the scale for the
+    rest). A magnitude below its resolution (``metrics.RESOLUTION``) is drawn white with a
+    "0": at zero. Values that all lie within one resolution are drawn in one colour and named
+    in the title, not spread over a colour scale of noise.
+    """
+    res = RESOLUTION[m]
+    v = np.where(held, values, np.nan)
+    zero = held & np.isfinite(v) & (np.abs(v) < res) if m not in LEVELS else np.zeros_like(held)
+    shown = np.where(zero, np.nan, v)
+    finite = shown[np.isfinite(shown)]
+    scale, unit = _panel_display(m, shown)
+    ax.set_facecolor(NOT_HELD)
+    if zero.any():
+        ax.imshow(np.ma.masked_invalid(np.where(zero, 1.0, np.nan)), origin="lower", aspect="auto",
+                  cmap=ListedColormap([AT_ZERO]), vmin=0, vmax=2)
+        for i, j in zip(*np.nonzero(zero)):
+            ax.text(j, i, "0", ha="center", va="center", fontsize=7, color="0.4")
+    if not finite.size:
+        return f"all at zero (< {_res_text(m)})" if zero.any() else "no case levitated"
+    lo, hi = float(finite.min()), float(finite.max())
+    note = ""
+    if hi - lo < res:                                 # one value, up to noise
+        mid = 0.5 * (lo + hi)
+        shown = np.where(np.isfinite(shown), mid, np.nan)
+        lo, hi = mid - res, mid + res
+        note = f"all {mid * scale:.6g}{unit.strip(' []') and ' ' + unit.strip(' []')} (within {_res_text(m)})"
+    im = ax.imshow(np.ma.masked_invalid(shown * scale), origin="lower", aspect="auto",
+                   cmap=plt.get_cmap("viridis"), vmin=lo * scale, vmax=hi * scale)
+    if not note:
+        bar = fig.colorbar(im, ax=ax, fraction=0.046)
+        fmt = ScalarFormatter(useOffset=False)
+        fmt.set_scientific(False)
+        bar.ax.yaxis.set_major_formatter(fmt)
+        bar.ax.tick_params(labelsize=7)
+        bar.set_label(unit.strip(" []"), fontsize=7)
+    return note
+
+
 def grid_maps(spec, df, out_dir: Path) -> Path:
     """Outcome and metric maps over the first two grid variables, one row per facet."""
     xv, yv = spec.grid[0], spec.grid[1]
     facets = list(_facets(df, spec.grid[2:]))
     ncol = 1 + len(spec.maps)
-    fig, axes = plt.subplots(len(facets), ncol, figsize=(4.2 * ncol, 3.4 * len(facets)), squeeze=False)
+    fig, axes = plt.subplots(len(facets), ncol, figsize=(4.2 * ncol, 3.4 * len(facets) + 0.7),
+                             squeeze=False)
     xs, ys = list(xv.values), list(yv.values)
     code = {o: k for k, o in enumerate(OUTCOMES)}
     cmap = ListedColormap([COLOURS[o] for o in OUTCOMES])
+    seen = set()
     for r, (title, sub) in enumerate(facets):
         grid_o = np.full((len(ys), len(xs)), np.nan)
         grids = {m: np.full((len(ys), len(xs)), np.nan) for m in spec.maps}
@@ -85,34 +172,36 @@ def grid_maps(spec, df, out_dir: Path) -> Path:
             if i is None or j is None:
                 continue
             grid_o[i, j] = code[row["outcome"]]
-            for m in spec.maps:             # a case that did not levitate has no colour: its
-                if row["outcome"] == "levitated":   # metrics would set the scale for the rest
-                    grids[m][i, j] = row[m]
+            seen.add(row["outcome"])
+            for m in spec.maps:
+                grids[m][i, j] = row[m]
+        held = grid_o == code["levitated"]
         ax = axes[r, 0]
         ax.imshow(grid_o, cmap=cmap, vmin=-0.5, vmax=len(OUTCOMES) - 0.5, origin="lower", aspect="auto")
-        for i, j in itertools.product(range(len(ys)), range(len(xs))):
-            if np.isfinite(grid_o[i, j]):
-                ax.text(j, i, OUTCOMES[int(grid_o[i, j])].replace("_", "\n"), ha="center", va="center",
-                        fontsize=6, color="white")
         ax.set_title(f"outcome{' - ' + title if title else ''}", fontsize=8)
         for c, m in enumerate(spec.maps, start=1):
             ax = axes[r, c]
-            g = grids[m]
-            im = ax.imshow(np.ma.masked_invalid(g), origin="lower", aspect="auto",
-                           cmap=plt.get_cmap("viridis").with_extremes(bad="0.85"))
-            fig.colorbar(im, ax=ax, fraction=0.046)
+            note = metric_map(fig, ax, m, grids[m], held)
             for i, j in itertools.product(range(len(ys)), range(len(xs))):
-                if grid_o[i, j] != code["levitated"] and np.isfinite(grid_o[i, j]):
-                    ax.text(j, i, "x", ha="center", va="center", fontsize=9, color="red")
-            ax.set_title(f"{m}{_unit(m)}{' - ' + title if title else ''}", fontsize=8)
+                if np.isfinite(grid_o[i, j]) and not held[i, j]:
+                    ax.text(j, i, "x", ha="center", va="center", fontsize=9, color="0.45")
+            ax.set_title(f"{m}{' - ' + title if title else ''}" + (f"\n{note}" if note else ""),
+                         fontsize=8)
         for ax in axes[r]:
             ax.set_xticks(range(len(xs)), [_fmt(x) for x in xs], fontsize=7, rotation=45)
             ax.set_yticks(range(len(ys)), [_fmt(y) for y in ys], fontsize=7)
             ax.set_xlabel(axis_label(xv), fontsize=8)
             ax.set_ylabel(axis_label(yv), fontsize=8)
-    fig.suptitle(f"{spec.title}: outcome and {', '.join(spec.maps)} (grey x: not levitated, left out of "
-                 f"the colour scale)", fontsize=9)
-    fig.tight_layout()
+    handles = [Patch(color=COLOURS[o], label=OUTCOME_LABELS[o]) for o in OUTCOMES if o in seen]
+    handles += [Patch(facecolor=NOT_HELD, edgecolor="0.45", label="x: did not levitate (no metric)"),
+                Patch(facecolor=AT_ZERO, edgecolor="0.45",
+                      label="0: at zero (below " + ", ".join(f"{_res_text(m)} for {m}" for m in spec.maps
+                                                              if m not in LEVELS) + ")")]
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 4), fontsize=8, frameon=False)
+    over = f"{axis_label(xv)} (across) by {axis_label(yv)} (up)"
+    rows = f"; one row per {', '.join(v.name for v in spec.grid[2:])}" if spec.grid[2:] else ""
+    fig.suptitle(f"{spec.title}\nvaried: {over}{rows}", fontsize=9)
+    fig.tight_layout(rect=(0, 0.45 / (3.4 * len(facets) + 0.7), 1, 1))
     return _save(fig, out_dir / "maps.png")
 
 
@@ -150,10 +239,15 @@ def mc_figures(spec, df, out_dir: Path) -> list:
     for ax, m in zip(axes[0], spec.maps):
         vals = lev[m].to_numpy(dtype=float)
         vals = vals[np.isfinite(vals)]
-        if vals.size:
-            ax.hist(vals, bins=max(5, min(40, int(np.sqrt(vals.size)) + 1)), color=COLOURS["levitated"])
-        ax.set_xlabel(f"{m}{_unit(m)}", fontsize=8)
+        zero = np.zeros(vals.shape, bool) if m in LEVELS else np.abs(vals) < RESOLUTION[m]
+        rest = vals[~zero]
+        scale, unit = _panel_display(m, rest)
+        if rest.size:
+            ax.hist(rest * scale, bins=max(5, min(40, int(np.sqrt(rest.size)) + 1)), color=COLOURS["levitated"])
+        ax.set_xlabel(f"{m}{unit}", fontsize=8)
         ax.set_ylabel("cases", fontsize=8)
+        if zero.any():
+            ax.set_title(f"{int(zero.sum())} of {vals.size} at zero (< {_res_text(m)}), not drawn", fontsize=8)
     fig.suptitle(f"{spec.title}: {len(lev)} of {len(df)} cases levitated", fontsize=9)
     fig.tight_layout()
     out.append(_save(fig, out_dir / "histograms.png"))
@@ -162,15 +256,19 @@ def mc_figures(spec, df, out_dir: Path) -> list:
                              squeeze=False)
     for (r, m), (c, v) in itertools.product(enumerate(spec.maps), enumerate(mc)):
         ax = axes[r, c]
+        scale, unit = _display(m)
         for title, sub in _facets(lev, spec.grid):
-            ax.scatter(sub[axis_column(v)].to_numpy(), sub[m].to_numpy(), s=6, label=title or "levitated")
+            ax.scatter(sub[axis_column(v)].to_numpy(), sub[m].to_numpy() * scale, s=6, label=title or "levitated")
         ax.set_xlabel(axis_label(v), fontsize=7)
         if c == 0:
-            ax.set_ylabel(f"{m}{_unit(m)}", fontsize=7)
+            ax.set_ylabel(f"{m}{unit}", fontsize=7)
         ax.tick_params(labelsize=6)
-    axes[0, 0].legend(fontsize=6)
-    fig.suptitle(f"{spec.title}: metrics of the levitated cases against the sampled variables", fontsize=9)
-    fig.tight_layout()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=len(handles), fontsize=8, frameon=False,
+                   markerscale=2)
+    fig.suptitle(f"{spec.title}\nmetrics of the levitated cases against each sampled variable", fontsize=9)
+    fig.tight_layout(rect=(0, 0.35 / (2.8 * len(spec.maps)), 1, 1))
     out.append(_save(fig, out_dir / "scatter.png"))
     out.append(held_fractions(spec, df, out_dir))
     return out

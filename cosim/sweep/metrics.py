@@ -52,6 +52,21 @@ METRICS = {
 }
 
 
+#: Metric name -> its resolution, in its unit: the smallest difference the figures draw as one.
+#: A magnitude below it is drawn as "at zero", and a map whose values span less than it is drawn
+#: in one colour, so that numerical noise (a steady current of 1e-15 A, a peak-to-peak gap of
+#: 1e-17 m) is not shown as a result. They lie far below what the targets of the studies tell
+#: apart (``cosim.sweep.report``: 10 mA of steady current, 10 um peak to peak) and far above the
+#: integration's noise.
+RESOLUTION = {
+    "settled_gap": 1e-7, "gap_pp_end": 1e-7, "overshoot": 1e-4, "gap_dev_peak": 1e-7,
+    "settling_time": 1e-3, "i_steady": 1e-4, "i_peak": 1e-4, "i_rms": 1e-4, "e_peak": 1e-3,
+    "energy": 1e-6, "fd_error": 1e-3,
+}
+#: Metrics that are a level, not a magnitude: never "at zero" (a gap of 5 mm).
+LEVELS = ("settled_gap",)
+
+
 def event_time(scenario) -> float:
     """The event time t_e of the module docstring [s]."""
     p = scenario.parameters
