@@ -82,3 +82,23 @@ def test_every_metric_has_a_resolution():
     from cosim.sweep.metrics import METRICS
     assert set(RESOLUTION) == set(METRICS)
     assert all(r > 0 for r in RESOLUTION.values())
+
+
+def test_tradeoff_labels_do_not_overprint(monkeypatch, tmp_path):
+    """Lines that start at one point share one label; the colour bar names the coloured variable."""
+    spec = SimpleNamespace(grid=[_var("controller.tau", [0.03, 0.05, 0.1]), _var("controller.fc", [0.1, 0.5, 2.0])],
+                           maps=[], title="Tuning", name="tuning", tradeoff=[["gap_dev_peak", "i_peak"]])
+    rows = [{"controller.tau": tau, "controller.fc": fc, "outcome": "levitated",
+             "gap_dev_peak": 1e-3 * tau / 0.03, "i_peak": 4.0 * tau / 0.03}   # fc changes nothing
+            for tau in spec.grid[0].values for fc in spec.grid[1].values]
+    kept = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: kept.append(fig) or path)
+    figures.tradeoff_figure(spec, pd.DataFrame(rows), tmp_path)
+    fig = kept[0]
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert texts == ["fc 0.1, 0.5, 2"]
+    bar = fig.axes[-1]
+    assert bar.get_ylabel() == "controller.tau"
+    assert [t.get_text() for t in bar.get_yticklabels()] == ["0.03", "0.05", "0.1"]
+    assert "coloured by controller.tau" in fig._suptitle.get_text()
+    figures.plt.close(fig)

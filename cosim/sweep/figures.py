@@ -346,6 +346,7 @@ def tradeoff_figure(spec, df, out_dir: Path) -> Path:
             lev = sub[sub["outcome"] == "levitated"]
             groups = [(None, lev)] if lv is None else [
                 (x, lev[np.isclose(lev[axis_column(lv)].to_numpy(dtype=float), float(x))]) for x in lv.values]
+            marks = []                      # (x, y, value) where each line is labelled
             for k, (x, g) in enumerate(groups):
                 g = g.sort_values(axis_column(cv))
                 if not len(g):
@@ -353,10 +354,11 @@ def tradeoff_figure(spec, df, out_dir: Path) -> Path:
                 if len(g) > 1:
                     ax.plot(g[mx] * sx, g[my] * sy, "-", color="0.6", lw=0.8, zorder=1)
                 if x is not None:
-                    ax.annotate(f"{lv.name.split('.')[-1]} {_fmt(x)}", (g[mx].iloc[0] * sx, g[my].iloc[0] * sy),
-                                fontsize=6, color="0.3", xytext=(3, 2), textcoords="offset points")
+                    marks.append((g[mx].iloc[0] * sx, g[my].iloc[0] * sy, x))
                 ax.scatter(g[mx] * sx, g[my] * sy, c=g[axis_column(cv)].to_numpy(dtype=float), cmap=cmap,
                            norm=norm, s=22, zorder=2, edgecolors="k", linewidths=0.3)
+            if marks:
+                _line_labels(ax, marks, lv.name.split(".")[-1])
             n_bad = int((sub["outcome"] != "levitated").sum())
             ax.set_title((title or spec.name) + (f" ({n_bad} not held, left out)" if n_bad else ""),
                          fontsize=8)
@@ -364,10 +366,36 @@ def tradeoff_figure(spec, df, out_dir: Path) -> Path:
             ax.set_ylabel(my + uy, fontsize=8)
             ax.grid(True, lw=0.3)
             ax.tick_params(labelsize=7)
-    fig.tight_layout(rect=(0, 0, 0.92, 1))
-    cax = fig.add_axes((0.935, 0.15, 0.015, 0.7))
-    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax).set_label(axis_label(cv), fontsize=8)
+    joined = f", the cases of equal {lv.name} joined by a line" if lv is not None else ""
+    rows = f"; one panel per {', '.join(v.name for v in spec.grid[2:])}" if spec.grid[2:] else ""
+    fig.suptitle(f"{spec.title}\none point per levitated case, coloured by {axis_label(cv)}{joined}{rows}",
+                 fontsize=9)
+    fig.tight_layout(rect=(0, 0, 0.9, 1))
+    cax = fig.add_axes((0.915, 0.15, 0.015, 0.7))
+    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax)
+    bar.set_ticks(cvals, labels=[_fmt(x) for x in cv.values])
+    bar.minorticks_off()
+    bar.ax.tick_params(labelsize=7)
+    bar.set_label(axis_label(cv), fontsize=8)
     return _save(fig, Path(out_dir) / "tradeoff.png")
+
+
+def _line_labels(ax, marks, name: str, near: float = 0.05) -> None:
+    """Label each line at its first point; lines that start at one place (within ``near`` of the
+    axes' size) share one label, e.g. "fc 0.1, 0.2, 0.5", instead of overprinting."""
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    groups = []                           # [x, y, [values]] in axes fractions
+    for x, y, value in marks:
+        fx, fy = (x - x0) / ((x1 - x0) or 1.0), (y - y0) / ((y1 - y0) or 1.0)
+        for grp in groups:
+            if abs(grp[0] - fx) < near and abs(grp[1] - fy) < near:
+                grp[2].append(value)
+                break
+        else:
+            groups.append([fx, fy, [value]])
+    for fx, fy, values in groups:
+        ax.annotate(f"{name} " + ", ".join(_fmt(v) for v in values), (fx, fy), xycoords="axes fraction",
+                    fontsize=6, color="0.3", xytext=(4, 2), textcoords="offset points")
 
 
 def _save(fig, path: Path) -> Path:
