@@ -235,21 +235,31 @@ def mc_figures(spec, df, out_dir: Path) -> list:
     """Histograms of the chosen metrics and scatter plots against each sampled variable."""
     out = []
     lev = df[df["outcome"] == "levitated"]
-    fig, axes = plt.subplots(1, len(spec.maps), figsize=(4 * len(spec.maps), 3), squeeze=False)
+    fig, axes = plt.subplots(1, len(spec.maps), figsize=(4 * len(spec.maps), 3.4), squeeze=False)
     for ax, m in zip(axes[0], spec.maps):
         vals = lev[m].to_numpy(dtype=float)
-        vals = vals[np.isfinite(vals)]
-        zero = np.zeros(vals.shape, bool) if m in LEVELS else np.abs(vals) < RESOLUTION[m]
-        rest = vals[~zero]
+        ok = np.isfinite(vals)
+        zero = np.zeros(vals.shape, bool) if m in LEVELS else ok & (np.abs(vals) < RESOLUTION[m])
+        rest = vals[ok & ~zero]
         scale, unit = _panel_display(m, rest)
-        if rest.size:
-            ax.hist(rest * scale, bins=max(5, min(40, int(np.sqrt(rest.size)) + 1)), color=COLOURS["levitated"])
+        if rest.size:                   # one outline per facet (mode), on common bins
+            edges = np.histogram_bin_edges(rest * scale, bins=max(5, min(40, int(np.sqrt(rest.size)) + 1)))
+            for k, (title, sub) in enumerate(_facets(lev, spec.grid)):
+                v = sub[m].to_numpy(dtype=float)
+                v = v[np.isfinite(v) & ((np.abs(v) >= RESOLUTION[m]) | (m in LEVELS))]
+                if v.size:                  # a facet's colour is the same in every panel
+                    ax.hist(v * scale, bins=edges, histtype="step", lw=1.3, color=f"C{k}",
+                            label=title or "levitated")
         ax.set_xlabel(f"{m}{unit}", fontsize=8)
         ax.set_ylabel("cases", fontsize=8)
+        ax.tick_params(labelsize=7)
         if zero.any():
-            ax.set_title(f"{int(zero.sum())} of {vals.size} at zero (< {_res_text(m)}), not drawn", fontsize=8)
-    fig.suptitle(f"{spec.title}: {len(lev)} of {len(df)} cases levitated", fontsize=9)
-    fig.tight_layout()
+            ax.set_title(f"{int(zero.sum())} of {int(ok.sum())} at zero (< {_res_text(m)}), not drawn", fontsize=8)
+    handles, labels = _most_handles(axes)
+    if len(handles) > 1:
+        fig.legend(handles, labels, loc="lower center", ncol=len(handles), fontsize=8, frameon=False)
+    fig.suptitle(f"{spec.title}\nthe metrics of the {len(lev)} of {len(df)} cases that levitated", fontsize=9)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     out.append(_save(fig, out_dir / "histograms.png"))
     mc = spec.monte_carlo
     fig, axes = plt.subplots(len(spec.maps), len(mc), figsize=(3.2 * len(mc), 2.8 * len(spec.maps)),
@@ -257,13 +267,14 @@ def mc_figures(spec, df, out_dir: Path) -> list:
     for (r, m), (c, v) in itertools.product(enumerate(spec.maps), enumerate(mc)):
         ax = axes[r, c]
         scale, unit = _display(m)
-        for title, sub in _facets(lev, spec.grid):
-            ax.scatter(sub[axis_column(v)].to_numpy(), sub[m].to_numpy() * scale, s=6, label=title or "levitated")
+        for k, (title, sub) in enumerate(_facets(lev, spec.grid)):
+            ax.scatter(sub[axis_column(v)].to_numpy(), sub[m].to_numpy() * scale, s=6, color=f"C{k}",
+                       label=title or "levitated")
         ax.set_xlabel(axis_label(v), fontsize=7)
         if c == 0:
             ax.set_ylabel(f"{m}{unit}", fontsize=7)
         ax.tick_params(labelsize=6)
-    handles, labels = axes[0, 0].get_legend_handles_labels()
+    handles, labels = _most_handles(axes)
     if handles:
         fig.legend(handles, labels, loc="lower center", ncol=len(handles), fontsize=8, frameon=False,
                    markerscale=2)
@@ -272,6 +283,11 @@ def mc_figures(spec, df, out_dir: Path) -> list:
     out.append(_save(fig, out_dir / "scatter.png"))
     out.append(held_fractions(spec, df, out_dir))
     return out
+
+
+def _most_handles(axes):
+    """The legend entries of the panel that has the most (a facet may be empty elsewhere)."""
+    return max((ax.get_legend_handles_labels() for ax in np.ravel(axes)), key=lambda hl: len(hl[0]))
 
 
 #: Bins of a sampled variable in ``held_fractions``.
@@ -290,13 +306,13 @@ def held_fractions(spec, df, out_dir: Path) -> Path:
         x_all = df[axis_column(v)].to_numpy(dtype=float)
         edges = np.linspace(np.nanmin(x_all), np.nanmax(x_all), HELD_BINS + 1)
         mid = 0.5 * (edges[1:] + edges[:-1])
-        for title, sub in _facets(df, spec.grid):
+        for colour, (title, sub) in enumerate(_facets(df, spec.grid)):
             x = sub[axis_column(v)].to_numpy(dtype=float)
             held = (sub["outcome"] == "levitated").to_numpy()
             k = np.clip(np.digitize(x, edges) - 1, 0, HELD_BINS - 1)
             n = np.bincount(k, minlength=HELD_BINS)
             frac = np.bincount(k, weights=held, minlength=HELD_BINS) / np.maximum(n, 1)
-            ax.plot(mid[n > 0], frac[n > 0], "o-", ms=3, lw=1, label=title or "all")
+            ax.plot(mid[n > 0], frac[n > 0], "o-", ms=3, lw=1, color=f"C{colour}", label=title or "all")
         ax.set_xlabel(axis_label(v), fontsize=7)
         ax.set_ylim(-0.03, 1.03)
         ax.grid(True, lw=0.3)
