@@ -95,22 +95,23 @@ def label(ax, ylabel: str, panel: str | None = None, legend: bool = True):
 
 
 def events(ax, times, text=None):
-    """Dashed vertical lines at the times [s] of events (a load put on, a step ...)."""
+    """Dashed vertical lines at the times [s] of events (a load put on, a step ...), each named
+    by ``text`` just above the panel's frame, where no curve runs."""
     for k, t in enumerate(times):
         if t is None:
             continue
         ax.axvline(t, color="0.5", ls="--", lw=0.8)
         if text and k < len(text) and text[k]:
-            ax.text(t, 0.02, " " + text[k], transform=ax.get_xaxis_transform(), fontsize=7,
-                    color="0.35", va="bottom")
+            ax.text(t, 1.01, text[k], transform=ax.get_xaxis_transform(), fontsize=7,
+                    color="0.35", va="bottom", ha="center")
 
 
 def column(axes, ylabels, times=(), text=None, panel: str | None = None):
     """Finish a column of panels, top to bottom: on each, the event lines at ``times`` [s]
-    (``events``, with ``text``) and its y label from ``ylabels``; the panel letter on the top
-    one (``label``)."""
+    (``events``; named by ``text`` above the top one only) and its y label from ``ylabels``;
+    the panel letter on the top one (``label``)."""
     for k, (ax, ylabel) in enumerate(zip(axes, ylabels)):
-        events(ax, times, text)
+        events(ax, times, text if k == 0 else None)
         label(ax, ylabel, panel if k == 0 else None)
 
 
