@@ -576,15 +576,8 @@ def machine_load(before, after) -> dict | None:
 
 def machine() -> dict:
     """CPU model, cores, Python and library versions, load."""
-    cpu = platform.processor() or "unknown"
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    from .result import cpu_model
+    cpu = cpu_model()
     versions = {}
     for mod in ("numpy", "scipy", "fmpy", "pythonfmu"):
         try:
