@@ -19,7 +19,10 @@ from pathlib import Path
 
 #: The checkout; the result files live in its ``docs/results/``.
 ROOT = Path(__file__).resolve().parents[2]
-RESULTS = ROOT / "docs" / "results"
+#: Where the result files go by default: the checkout's ``docs/results/``; for an installed
+#: package (no checkout around it), ``results/`` in the current folder.
+RESULTS = ROOT / "docs" / "results" if (ROOT / "docs").is_dir() and (ROOT / "pyproject.toml").is_file() \
+    else Path("results").resolve()
 
 
 def cpu_model() -> str:
