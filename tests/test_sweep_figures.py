@@ -102,3 +102,28 @@ def test_tradeoff_labels_do_not_overprint(monkeypatch, tmp_path):
     assert [t.get_text() for t in bar.get_yticklabels()] == ["0.03", "0.05", "0.1"]
     assert "coloured by controller.tau" in fig._suptitle.get_text()
     figures.plt.close(fig)
+
+
+def test_replot_redraws_a_kept_study_without_running(fmu_dir, tmp_path):
+    """``--replot`` on a committed study: figures and report again from its cases.parquet, the
+    same verdicts, and no case run."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    study = root / "studies" / "results" / "robustness_payload"
+    out = tmp_path / "study"
+    shutil.copytree(study, out)
+    (out / "maps.png").unlink()
+    done = subprocess.run([sys.executable, "-m", "cosim", "sweep", "studies/robustness_payload.toml", "--out",
+                           str(out), "--replot", "--fmus", str(fmu_dir)], cwd=root, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert (out / "maps.png").is_file() and "dashboard" not in done.stdout
+    new, old = (out / "report.md").read_text(), (study / "report.md").read_text()
+    assert "0 cases computed in this run" in new
+
+    def verdicts(text):
+        return [line for line in text.splitlines() if line.startswith("| ") or line.startswith("- controller")]
+    assert verdicts(new) == verdicts(old)
