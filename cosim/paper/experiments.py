@@ -216,10 +216,9 @@ def plot_gap_and_command(ax, res: Result) -> None:
 
 
 def plot_coil_voltages(ax, res: Result) -> None:
-    """The four coil voltages of a run, in the poles' colours."""
-    for k in range(1, 5):
-        plots.trace(ax, res["time"], res[f"controller.e{k}"], f"e{k}",
-                    color=plots.POLE_COLOURS[k - 1], lw=0.9)
+    """The four coil voltages of a run, in the poles' colours (equal ones as one line)."""
+    plots.pole_traces(ax, res["time"], [res[f"controller.e{k}"] for k in range(1, 5)],
+                      [f"e{k}" for k in range(1, 5)], lw=0.9)
 
 
 # -- physics for the predictions and tolerances --------------------------------------
@@ -860,11 +859,9 @@ def fig21(fmu_dir, out_dir, overrides=None) -> Outcome:
     plots.pole_layout(ax["layout"], p.d, (x_l, y_l), f"{m_load:g} kg", side=math.sqrt(p.S))
     ax["layout"].set_title("(a) load position (plan view)", fontsize=9)
     t = r["time"]
-    for k in range(4):
-        plots.trace(ax["gap"], t, g[k], f"pole {k + 1}", 1e3, color=plots.POLE_COLOURS[k],
-                    ls="--" if k in (2, 3) else "-")
-        plots.trace(ax["cur"], t, r[f"plant.i{k + 1}"], f"pole {k + 1}", color=plots.POLE_COLOURS[k],
-                    ls="--" if k in (2, 3) else "-")
+    names = [f"pole {k + 1}" for k in range(4)]
+    plots.pole_traces(ax["gap"], t, g, names, 1e3)
+    plots.pole_traces(ax["cur"], t, [r[f"plant.i{k + 1}"] for k in range(4)], names)
     plots.column((ax["gap"], ax["cur"]), ("gap [mm]", "current [A]"),
                  [t_load, t_unload if t_unload > t_load else None], ["load on", "load off"], "(b)")
     ax["cur"].set_xlabel("time [s]", fontsize=8)

@@ -84,6 +84,27 @@ def trace(ax, t, y, label=None, scale: float = 1.0, **kw):
     ax.plot(t, np.asarray(y) * scale, label=label, lw=kw.pop("lw", 1.2), **kw)
 
 
+def pole_traces(ax, t, ys, names, scale: float = 1.0, colours=POLE_COLOURS, rel: float = 1e-6, **kw):
+    """Plot one trace per pole; poles whose traces are equal share one line and one label.
+
+    Traces that coincide (within ``rel`` of the largest trace's range, e.g. the four voltages of a
+    level magnet) would hide each other under the last one drawn: they are drawn once, named
+    "e1 = e2 = e3 = e4", in the first one's colour.
+    """
+    ys = [np.asarray(y, dtype=float) for y in ys]
+    span = max(float(np.ptp(y)) for y in ys) or 1.0
+    groups = []
+    for k, y in enumerate(ys):
+        for grp in groups:
+            if np.max(np.abs(ys[grp[0]] - y)) <= rel * span:
+                grp.append(k)
+                break
+        else:
+            groups.append([k])
+    for grp in groups:
+        trace(ax, t, ys[grp[0]], " = ".join(names[k] for k in grp), scale, color=colours[grp[0]], **kw)
+
+
 def label(ax, ylabel: str, panel: str | None = None, legend: bool = True):
     """Y label, a panel letter such as "(a)" in the top left corner, and a legend if any."""
     ax.set_ylabel(ylabel, fontsize=8)
