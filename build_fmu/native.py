@@ -21,12 +21,18 @@ law ``native/controller``), listed in modelDescription.xml's ``SourceFiles`` (FM
 the machine it runs on. Here the binary is compiled by the system's C compiler (``$CC``, else
 ``cc``, else ``gcc``); with none, ``build`` says so and writes no native FMU.
 
+Other platforms: the FMI 3.0 FMUs also carry ``binaries/aarch64-linux/<model>.so``, cross-compiled
+from the same sources with the same flags by Debian's ``aarch64-linux-gnu-gcc``
+(``gcc-aarch64-linux-gnu``) where it is installed (``CROSS_TARGETS``, ``add_cross_binaries``);
+where it is not, the build says so once and the FMUs carry the machine's own binary only.
+
 The variables come from the model's ``config.h`` (its ``MODEL_VARIABLES`` table: the C code
 and the modelDescription.xml are made from the same rows).
 """
 from __future__ import annotations
 
 import datetime
+import functools
 import html
 import math
 import os
@@ -91,6 +97,16 @@ class Variable:
 
 
 @dataclass(frozen=True)
+class Clock:
+    """A model's periodic input clock (MODEL_CLOCK in config.h; FMI 3.0 only): its name, the Real
+    parameter that is its interval, its description."""
+
+    name: str
+    interval: str
+    description: str
+
+
+@dataclass(frozen=True)
 class ModelConfig:
     """What config.h says about a model."""
 
@@ -99,6 +115,7 @@ class ModelConfig:
     guid: str
     token: str
     variables: tuple
+    clock: Clock | None = None
 
 
 def _c_args(text: str) -> list[str]:
@@ -158,8 +175,15 @@ def read_config(model: str) -> ModelConfig:
             variability=a[3].lower(), unit=_c_string(a[4]), start=float(a[5]), min=_c_number(a[6]),
             max=_c_number(a[7]), min_exclusive="FMU_MIN_EXCLUSIVE" in a[8], description=_c_string(a[9]),
             value_reference=vr))
+    clock = None
+    m = re.search(r"^#define MODEL_CLOCK\(X\) X\((.*)\)\s*$", text, re.M)
+    if m:
+        name, interval, desc = _c_args(m.group(1))
+        if not any(v.name == interval and v.type == "Real" and v.causality == "parameter" for v in variables):
+            raise ValueError(f"config.h of {model}: the interval {interval} of clock {name} is not a Real parameter")
+        clock = Clock(name, interval, _c_string(desc))
     return ModelConfig(define("MODEL_NAME"), define("MODEL_DESCRIPTION"), define("MODEL_GUID"),
-                       define("MODEL_TOKEN"), tuple(variables))
+                       define("MODEL_TOKEN"), tuple(variables), clock)
 
 
 def source_files(model: str, fmi_version: int) -> list[Path]:
@@ -235,21 +259,34 @@ def model_description_fmi2(cfg: ModelConfig, identifier: str, sources: list[str]
 
 
 def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
-    """modelDescription.xml of the FMI 3.0 co-simulation FMU (``time`` is value reference N)."""
+    """modelDescription.xml of the FMI 3.0 co-simulation FMU (``time`` is value reference N).
+
+    A model with a clock (``cfg.clock``) has Event Mode and declares it as a periodic input
+    clock (value reference N + 1, ``intervalVariability="fixed"``, its interval the start value
+    of its interval parameter, which a host may set as it sets that parameter), and every
+    output as discrete and clocked by it.
+    """
     units = sorted({v.unit for v in cfg.variables if v.type == "Real" and v.unit} | {"s"})
+    clock = cfg.clock
+    clock_vr = len(cfg.variables) + 1
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="3.0"{_attrs(modelName=identifier, instantiationToken=cfg.token, description=cfg.description, author="maglev-fmu project", license="MIT", generationTool="maglev-fmu build_fmu.native", generationDateAndTime=_now(), variableNamingConvention="structured")}>',
-             f'  <CoSimulation{_attrs(modelIdentifier=identifier, needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true", canSerializeFMUState="true", providesDirectionalDerivatives="false", providesAdjointDerivatives="false", providesPerElementDependencies="false", canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0", providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false", canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="false", providesEvaluateDiscreteStates="false")}/>',
+             f'  <CoSimulation{_attrs(modelIdentifier=identifier, needsExecutionTool="false", canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true", canSerializeFMUState="true", providesDirectionalDerivatives="false", providesAdjointDerivatives="false", providesPerElementDependencies="false", canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0", providesIntermediateUpdate="false", mightReturnEarlyFromDoStep="false", canReturnEarlyAfterIntermediateUpdate="false", hasEventMode="true" if clock else "false", providesEvaluateDiscreteStates="false")}/>',
              "  <UnitDefinitions>", *(f"    <Unit{_attrs(name=u)}/>" for u in units), "  </UnitDefinitions>",
              "  <LogCategories>",
              *(f"    <Category{_attrs(name=n, description=d)}/>" for n, d in _LOG_CATEGORIES),
              "  </LogCategories>",
              '  <DefaultExperiment startTime="0.0" stopTime="1.0" stepSize="0.001"/>', "  <ModelVariables>",
              f'    <Float64{_attrs(name="time", valueReference=len(cfg.variables), causality="independent", variability="continuous", unit="s", description="simulation time")}/>']
+    if clock:
+        interval = next(v for v in cfg.variables if v.name == clock.interval)
+        lines.append(f'    <Clock{_attrs(name=clock.name, valueReference=clock_vr, description=clock.description, causality="input", variability="discrete", intervalVariability="fixed", intervalDecimal=_num(interval.start))}/>')
     for v in cfg.variables:
         tag = "Float64" if v.type == "Real" else "Int32"
+        clocked = clock is not None and v.causality == "output"
         a = dict(name=v.name, valueReference=v.value_reference, description=v.description,
-                 causality=v.causality, variability=v.variability,
+                 causality=v.causality, variability="discrete" if clocked else v.variability,
+                 clocks=clock_vr if clocked else None,
                  initial="calculated" if v.causality == "output" else None,
                  start=None if v.causality == "output" else _num(v.start, v.type == "Integer"),
                  unit=v.unit if v.type == "Real" and v.unit else None, **_range_attrs(v))
@@ -257,7 +294,8 @@ def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
     outputs = [v.value_reference for v in cfg.variables if v.causality == "output"]
     lines += ["  </ModelVariables>", "  <ModelStructure>",
               *(f'    <Output valueReference="{r}" dependencies=""/>' for r in outputs),
-              *(f'    <InitialUnknown valueReference="{r}"/>' for r in outputs),
+              # clocked outputs are set at the first tick, not initial unknowns (optional in FMI 3.0)
+              *(f'    <InitialUnknown valueReference="{r}"/>' for r in (outputs if clock is None else ())),
               "  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(lines)
 
@@ -270,6 +308,22 @@ def build_description(identifier: str, sources: list[str]) -> str:
         '    <SourceFileSet language="C99">',
         *(f"      <SourceFile{_attrs(name=s)}/>" for s in sources if s.endswith(".c")),
         "    </SourceFileSet>", "  </BuildConfiguration>", "</fmiBuildDescription>", ""])
+
+
+def clock_section(cfg: ModelConfig) -> str:
+    """documentation/index.html's section on the clock of an FMI 3.0 FMU ("" without one)."""
+    if cfg.clock is None:
+        return ""
+    c = cfg.clock
+    return f"""<h2>Clock</h2>
+<p>{html.escape(c.name)} (value reference {len(cfg.variables) + 1}) is a periodic input clock whose interval is the
+parameter {html.escape(c.interval)} (intervalVariability fixed, first tick at the start time); every output is
+clocked by it. A host that instantiates the FMU with eventModeUsed = true ticks it at each multiple of
+{html.escape(c.interval)}: Event Mode, fmi3SetClock, fmi3UpdateDiscreteStates (the model samples), fmi3EnterStepMode;
+fmi3DoStep then only advances the time and may not pass a tick that was not activated. Set the interval as
+{html.escape(c.interval)} is set (fmi3SetFloat64, or fmi3SetIntervalDecimal, which must then agree with it). Without
+eventModeUsed the model samples at every fmi3DoStep, as the FMI 2.0 version does.</p>
+"""
 
 
 def documentation(cfg: ModelConfig, identifier: str, twin: str, fmi_version: int) -> str:
@@ -291,7 +345,7 @@ FMU state (the whole state, parameters included), reset and any number of instan
 <h2>Binaries</h2>
 <p>The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}).
 For another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).</p>
-<h2>Errors</h2>
+{clock_section(cfg) if fmi_version == 3 else ""}<h2>Errors</h2>
 <p>Every refused call returns an error status and logs, whatever the logging setting, which call was
 refused and why (the state it was called in, the variable and its allowed range). Ranges (min/max) are
 checked when a value is set.</p>
@@ -353,6 +407,57 @@ def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict
         return _run(cmd, out.name)
 
 
+#: Platforms (FMI 3.0 platform tuples) the FMI 3.0 FMUs carry a binary for besides the machine's
+#: own: {tuple: (cross compiler, the Debian packages that bring it)}. ``$CC_<tuple>`` (e.g.
+#: ``CC_aarch64_linux``) names another compiler for a tuple.
+CROSS_TARGETS = {"aarch64-linux": ("aarch64-linux-gnu-gcc", "gcc-aarch64-linux-gnu libc6-dev-arm64-cross")}
+
+
+@functools.lru_cache(maxsize=None)
+def cross_compilers() -> dict[str, str]:
+    """{platform tuple: cross compiler} of the ``CROSS_TARGETS`` that can be built here.
+
+    A target whose compiler is missing is skipped, and the first call says so on stderr; the
+    machine's own platform needs no cross compiler and is skipped too.
+    """
+    own = _platform(3)[0]
+    found = {}
+    for target, (default, packages) in CROSS_TARGETS.items():
+        cc = os.environ.get("CC_" + target.replace("-", "_"), default)
+        if target == own:
+            continue
+        if shutil.which(cc.split()[0]):
+            found[target] = cc
+        else:
+            print(f"no {cc}: the FMI 3.0 native FMUs carry no binaries/{target} (on Debian: "
+                  f"apt-get install {packages})", file=sys.stderr)
+    return found
+
+
+def add_cross_binaries(fmu: Path, model: str, identifier: str, strict: bool = False) -> list[str]:
+    """Add ``binaries/<tuple>/<identifier>.so`` for each platform of ``cross_compilers()`` to the
+    FMI 3.0 FMU ``fmu``, compiled from the sources it carries (``source_files(model, 3)``) with
+    the build's ``CFLAGS``; returns the platforms added. A compilation that fails is said on
+    stderr and skipped (with ``strict``: raised, as any warning is)."""
+    added = []
+    for target, cc in cross_compilers().items():
+        with tempfile.TemporaryDirectory(prefix=f"cross_{identifier}_") as tmp:
+            lib = Path(tmp) / f"{identifier}.so"
+            try:
+                warnings = compile_binary(source_files(model, 3), lib, cc=cc, strict=strict)
+            except RuntimeError as err:     # e.g. a cross compiler without its C library
+                if strict:
+                    raise
+                print(f"{identifier}.fmu carries no binaries/{target}: {err}", file=sys.stderr)
+                continue
+            if warnings:
+                print(f"warnings compiling {identifier} for {target}:\n{warnings}", file=sys.stderr)
+            with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:
+                z.write(lib, f"binaries/{target}/{identifier}.so")
+        added.append(target)
+    return added
+
+
 def _write_fmu(path: Path, cfg: ModelConfig, identifier: str, twin: str, fmi_version: int,
                files: list[Path], lib: Path) -> None:
     folder, suffix = _platform(fmi_version)
@@ -398,6 +503,8 @@ def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None
             warnings = "\n".join(x for x in (warnings, w) if x)
             path = Path(out_dir) / f"{identifier}.fmu"
             _write_fmu(path, cfg, identifier, twin, v, source_files(model, v), lib)
+            if v == 3:
+                add_cross_binaries(path, model, identifier, strict)
             out.append(path)
     if warnings:
         print(f"warnings compiling {name}:\n{warnings}", file=sys.stderr)
@@ -442,7 +549,7 @@ def write_sets(out_dir: Path) -> dict[str, Path]:
             continue
         folder = out_dir / name
         folder.mkdir(exist_ok=True)
-        for inst, src in fmu_paths(out_dir, native=native).items():
+        for inst, src in fmu_paths(out_dir, native=name).items():
             link = folder / f"{COMPONENTS[inst]}.fmu"
             if link.is_symlink() or link.exists():
                 link.unlink()

@@ -4,6 +4,7 @@
     python -m cosim run NAME [--out DIR] [--set instance.var=VALUE ...] [--fmus DIR] [--quiet]
     python -m cosim report [NAME ...] [--out DIR] [--set ...] [--fmus DIR] [--quiet]
     python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR] (cosim.sweep.cli)
+    python -m cosim app [--fmus DIR] [--host ADDRESS] [--port N] [--out DIR] (cosim.app.server)
 
 Exit status: 0 every run completed and every finding holds; 1 an FMU error
 (or another error) stopped a run; 2 a usage error (unknown experiment, bad
@@ -46,12 +47,6 @@ def parse_set(items) -> dict:
     return out
 
 
-def missing_fmus(fmu_dir) -> list[Path]:
-    """The FMUs the master needs that are not in ``fmu_dir``."""
-    from system.wiring import fmu_paths
-    return [p for p in fmu_paths(fmu_dir).values() if not p.is_file()]
-
-
 def _parser() -> argparse.ArgumentParser:
     from system.wiring import DEFAULT_FMU_DIR as DEFAULT_OUT, given_path
     ap = argparse.ArgumentParser(prog="cosim", description="Co-simulate the paper's experiments on the "
@@ -77,6 +72,8 @@ def _parser() -> argparse.ArgumentParser:
     common(rep)
     from .sweep.cli import add_parser as add_sweep
     add_sweep(sub)
+    from .app.server import add_parser as add_app
+    add_app(sub)
     return ap
 
 
@@ -86,6 +83,9 @@ def main(argv=None) -> int:
     if args.command == "sweep":
         from .sweep.cli import main as sweep
         return sweep(args)
+    if args.command == "app":
+        from .app.server import main as app
+        return app(args)
     from .paper.experiments import EXPERIMENTS
     if args.command == "list":
         width = max(len(n) for n in EXPERIMENTS)
@@ -102,11 +102,10 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"cosim: {err}", file=sys.stderr)
         return USAGE
-    missing = missing_fmus(args.fmus)
-    if missing:
-        print(f"cosim: FMUs not found in {args.fmus} (missing {', '.join(p.name for p in missing)}).\n"
-              f"Build them with `python -m build_fmu` (or `python -m build_fmu --out DIR` and pass "
-              f"--fmus DIR).", file=sys.stderr)
+    from system.wiring import fmus_not_found
+    not_found = fmus_not_found(args.fmus)
+    if not_found:
+        print(f"cosim: {not_found}", file=sys.stderr)
         return USAGE
     if args.command == "run":
         return _run(args.name, args.fmus, args.out or Path("results") / args.name, overrides, not args.quiet)
