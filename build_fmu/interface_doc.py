@@ -52,6 +52,13 @@ def slave_variables(name: str):
     return slave.VARIABLES, getattr(slave, "DESCRIPTION", "")
 
 
+def _clock(name: str):
+    """The clock the native FMI 3.0 twin of FMU ``name`` declares (``config.h``), or None."""
+    from build_fmu.native import MODELS, read_config
+    folder = next(v[0] for v in MODELS.values() if v[1] == name)
+    return read_config(folder).clock
+
+
 def _geometry() -> list:
     from maglev.geometry import S_A, S_B
     from maglev.parameters import MagnetParameters
@@ -112,6 +119,11 @@ def page() -> str:
             md += [f"| `{v.name}` | {'Integer' if v.integer else 'Real'} | {_cell(v.unit or '-')} | "
                    f"{_start(v)} | {_cell(v.allowed or '-')} | {_cell(v.description)} |" for v in vs]
             md += [""]
+        clock = _clock(name)
+        if clock is not None:
+            md += ["Clocks (the FMI 3.0 FMU only, `" + name + "C3.fmu`):", "",
+                   "| name | type | interval | description |", "|---|---|---|---|",
+                   f"| `{clock.name}` | input Clock | `{clock.interval}` | {_cell(clock.description)} |", ""]
         if NOTES.get(name):
             md += [_notes_markdown(NOTES[name]), ""]
     md += _wiring()

@@ -18,7 +18,7 @@ CONTRACT = ROOT.parent / "shared" / "interface.md"
 
 
 def page_tables(text: str) -> dict:
-    """FMU name -> {variable: (causality, unit)} of the page's tables."""
+    """FMU name -> {variable: (causality, unit)} of the page's tables (a clock: ("clock", ""))."""
     out, fmu, causality = {}, None, None
     for line in text.splitlines():
         if line.startswith("## "):
@@ -27,9 +27,12 @@ def page_tables(text: str) -> dict:
                 out[fmu] = {}
         elif fmu and re.fullmatch(r"(Input|Output|Parameter)s:", line.strip()):
             causality = line.strip()[:-2].lower()
+        elif fmu and line.startswith("Clocks"):
+            causality = "clock"
         elif fmu and causality and line.startswith("| `"):
             cells = [c.strip() for c in line.strip("|").split(" | ")]
-            out[fmu][cells[0].strip("`")] = (causality, "" if cells[2] == "-" else cells[2])
+            unit = "" if causality == "clock" or cells[2] == "-" else cells[2]
+            out[fmu][cells[0].strip("`")] = (causality, unit)
     return out
 
 
@@ -43,12 +46,17 @@ def test_the_page_lists_every_variable_of_the_built_fmus(fmu_dir):
     tables = page_tables(PAGE.read_text())
     assert set(tables) == set(FMUS)
     for name in FMUS:
+        clocks = {n for n, (c, _) in tables[name].items() if c == "clock"}
         for native in ("", "C", "C3"):
             md = read_model_description(str(fmu_dir / f"{name}{native}.fmu"))
             variables = {v.name: v for v in md.modelVariables if v.causality != "independent"}
-            assert set(variables) == set(tables[name]), f"{name}{native}"
+            listed = set(tables[name]) - (clocks if native != "C3" else set())
+            assert set(variables) == listed, f"{name}{native}"
             for v in variables.values():
                 causality, unit = tables[name][v.name]
+                if causality == "clock":            # FMI 3.0: an input Clock of the C3 FMU
+                    assert v.type == "Clock" and v.causality == "input", f"{name}{native}.{v.name}"
+                    continue
                 assert causality == v.causality, f"{name}{native}.{v.name}"
                 assert unit == (v.unit or ""), f"{name}{native}.{v.name}: {unit!r} vs {v.unit!r}"
 
