@@ -101,7 +101,8 @@ def test_the_command_line_gives_back_the_overrides(knobs):
     assert form.overrides() == want
     argv = shlex.split(K.shell_line(K.command_line("fig7", "build/fmus/native", form.overrides())))
     args = _parser().parse_args(argv[3:])
-    assert (args.command, args.name, str(args.fmus)) == ("run", "fig7", "build/fmus/native")
+    # a path option resolves against the folder the command is started in (issue 18.4)
+    assert (args.command, args.name, args.fmus) == ("run", "fig7", Path("build/fmus/native").resolve())
     assert parse_set(args.overrides) == want
 
 
