@@ -1,10 +1,10 @@
 """Outside co-simulation hosts: finding them, the environment they need, reading what they write.
 
 The hosts are OMSimulator (OpenModelica's FMI/SSP master: a Lua-scripted command line) and
-fmusim (the Modelica Association's reference importer), built from their public sources (see
-``../shared/tools/README.md`` in this project's CI); none is a Python package. They are found
+fmusim (the Modelica Association's reference importer), built from their public sources (the
+CI keeps them in a tools folder beside the checkout); none is a Python package. They are found
 through environment variables, ``OMSIMULATOR`` and ``FMUSIM`` (the executables), which
-``.ci/run`` sets when ``../shared/tools/`` holds them.
+``.ci/run`` sets when that folder holds them.
 
 A host that is not a Python process runs the pythonfmu FMUs only with a shared libpython
 preloaded (``python_host_env``); the native FMUs need nothing. ``docs/hosts.md`` is the table of
@@ -25,11 +25,11 @@ import numpy as np
 #: Environment variable -> (what it names, how to get it).
 TOOLS = {
     "OMSIMULATOR": ("OMSimulator's command line (bin/OMSimulator)",
-                    "built from github.com/OpenModelica/OMSimulator; .ci/run sets it from "
-                    "../shared/tools/omsimulator when present"),
+                    "built from github.com/OpenModelica/OMSimulator; .ci/run sets it when the CI's "
+                    "tools folder beside the checkout holds omsimulator"),
     "FMUSIM": ("fmusim (Reference-FMUs v0.0.39, the C one)",
-               "built from github.com/modelica/Reference-FMUs; .ci/run sets it from "
-               "../shared/tools/fmusim when present; it needs the Debian packages libminizip1 "
+               "built from github.com/modelica/Reference-FMUs; .ci/run sets it when the CI's "
+               "tools folder beside the checkout holds fmusim; it needs the Debian packages libminizip1 "
                "and libsundials-cvode6"),
 }
 

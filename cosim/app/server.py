@@ -21,15 +21,16 @@ DEFAULT_PORT = 5006
 
 def add_parser(sub) -> None:
     """The ``app`` sub-command of ``python -m cosim``."""
+    from system.wiring import given_path
     p = sub.add_parser("app", help="the tuning page: a local web page that re-runs an experiment as "
                                    "you move its knobs")
-    p.add_argument("--fmus", type=Path, default=Path("build/fmus/native"),
+    p.add_argument("--fmus", type=given_path, default=Path("build/fmus/native"),
                    help="folder of the FMUs (default: build/fmus/native, the native FMUs; build with "
                         "python -m build_fmu)")
     p.add_argument("--host", default=LOOPBACK,
                    help=f"address to listen on (default {LOOPBACK}: this machine only)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT}; 0: any free one)")
-    p.add_argument("--out", type=Path, default=Path("results/app"),
+    p.add_argument("--out", type=given_path, default=Path("results/app"),
                    help="where the page's save button writes (default: results/app)")
     p.add_argument("--experiment", default="fig11", help="the experiment a new page opens with (default fig11)")
     p.add_argument("--max-parallel", type=int, default=1,

@@ -119,6 +119,27 @@ def trace(ax, t, y, label=None, scale: float = 1.0, **kw):
     ax.plot(t, np.asarray(y) * scale, label=label, lw=kw.pop("lw", 1.2), **kw)
 
 
+def pole_traces(ax, t, ys, names, scale: float = 1.0, colours=POLE_COLOURS, rel: float = 1e-6, **kw):
+    """Plot one trace per pole; poles whose traces are equal share one line and one label.
+
+    Traces that coincide (within ``rel`` of the largest trace's range, e.g. the four voltages of a
+    level magnet) would hide each other under the last one drawn: they are drawn once, named
+    "e1 = e2 = e3 = e4", in the first one's colour.
+    """
+    ys = [np.asarray(y, dtype=float) for y in ys]
+    span = max(float(np.ptp(y)) for y in ys) or 1.0
+    groups = []
+    for k, y in enumerate(ys):
+        for grp in groups:
+            if np.max(np.abs(ys[grp[0]] - y)) <= rel * span:
+                grp.append(k)
+                break
+        else:
+            groups.append([k])
+    for grp in groups:
+        trace(ax, t, ys[grp[0]], " = ".join(names[k] for k in grp), scale, color=colours[grp[0]], **kw)
+
+
 def label(ax, ylabel: str, panel: str | None = None, legend: bool = True):
     """Y label, a panel letter such as "(a)" in the top left corner, and a legend if any."""
     ax.set_ylabel(ylabel, fontsize=8)
@@ -130,22 +151,23 @@ def label(ax, ylabel: str, panel: str | None = None, legend: bool = True):
 
 
 def events(ax, times, text=None):
-    """Dashed vertical lines at the times [s] of events (a load put on, a step ...)."""
+    """Dashed vertical lines at the times [s] of events (a load put on, a step ...), each named
+    by ``text`` just above the panel's frame, where no curve runs."""
     for k, t in enumerate(times):
         if t is None:
             continue
         ax.axvline(t, color="0.5", ls="--", lw=0.8)
         if text and k < len(text) and text[k]:
-            ax.text(t, 0.02, " " + text[k], transform=ax.get_xaxis_transform(), fontsize=7,
-                    color="0.35", va="bottom")
+            ax.text(t, 1.01, text[k], transform=ax.get_xaxis_transform(), fontsize=7,
+                    color="0.35", va="bottom", ha="center")
 
 
 def column(axes, ylabels, times=(), text=None, panel: str | None = None):
     """Finish a column of panels, top to bottom: on each, the event lines at ``times`` [s]
-    (``events``, with ``text``) and its y label from ``ylabels``; the panel letter on the top
-    one (``label``)."""
+    (``events``; named by ``text`` above the top one only) and its y label from ``ylabels``;
+    the panel letter on the top one (``label``)."""
     for k, (ax, ylabel) in enumerate(zip(axes, ylabels)):
-        events(ax, times, text)
+        events(ax, times, text if k == 0 else None)
         label(ax, ylabel, panel if k == 0 else None)
 
 
@@ -187,8 +209,9 @@ def pole_layout(ax, d: float, load_xy=None, load_text: str = "", side: float | N
     lim = 1.6 * d * 1e3
     ax.plot([-lim, lim], [0, 0], color="0.6", lw=0.6)
     ax.plot([0, 0], [-lim, lim], color="0.6", lw=0.6)
-    ax.text(lim, 0, " alpha", fontsize=7, va="center")
-    ax.text(0, lim, "beta", fontsize=7, ha="center", va="bottom")
+    # the axes' names inside the frame, clear of the title and of the tick labels
+    ax.text(0.97 * lim, 0, "alpha ", fontsize=7, ha="right", va="bottom", color="0.35")
+    ax.text(0, 0.97 * lim, " beta", fontsize=7, ha="left", va="top", color="0.35")
     if load_xy is not None:
         ax.plot(load_xy[0] * 1e3, load_xy[1] * 1e3, "kv", ms=9)
         ax.text(load_xy[0] * 1e3, load_xy[1] * 1e3 - 0.25 * d * 1e3, load_text, ha="center",

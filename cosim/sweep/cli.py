@@ -1,4 +1,7 @@
-"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR]``.
+"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR] [--replot]``.
+
+``--replot`` runs nothing: it draws the figures and writes the report again from the rows of
+``DIR/cases.parquet`` (a study's kept table), whatever FMU set computed them.
 
 Exit status: 0 every case of the spec has a row (whatever its outcome: a case
 that fell or whose FMU failed is a result); 1 the sweep itself could not run
@@ -15,18 +18,20 @@ OK, ERROR, USAGE = 0, 1, 2
 
 def add_parser(sub) -> None:
     """Add the ``sweep`` subcommand to ``cosim``'s subparsers."""
-    from system.wiring import DEFAULT_FMU_DIR
+    from system.wiring import DEFAULT_FMU_DIR, given_path
     p = sub.add_parser("sweep", help="run a parameter study or Monte-Carlo spec (TOML) on Dask")
-    p.add_argument("spec", type=Path, help="the study's spec file, e.g. studies/robustness.toml")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: results/sweeps/NAME); "
+    p.add_argument("spec", type=given_path, help="the study's spec file, e.g. studies/robustness.toml")
+    p.add_argument("--out", type=given_path, default=None, help="output folder (default: results/sweeps/NAME); "
                    "a folder holding a table already is resumed: only missing cases run")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler, e.g. tcp://HOST:8786 (default: a local cluster)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
-    p.add_argument("--fmus", type=Path, default=DEFAULT_FMU_DIR,
+    p.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
                    help=f"folder of the FMU set (default: {DEFAULT_FMU_DIR}; build with python -m build_fmu)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--replot", action="store_true",
+                   help="run nothing: redraw the figures and the report from DIR/cases.parquet")
 
 
 def main(args) -> int:
@@ -44,6 +49,8 @@ def main(args) -> int:
     if not_found:
         print(f"cosim sweep: {not_found}", file=sys.stderr)
         return USAGE
+    if args.replot:
+        return replot(args.spec, args.out, args.fmus)
     try:
         spec = load_spec(args.spec, args.fmus)
     except SpecError as err:
@@ -51,6 +58,35 @@ def main(args) -> int:
         return USAGE
     out = args.out or Path("results") / "sweeps" / spec.name
     return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet)
+
+
+def replot(spec_path, out, fmu_dir) -> int:
+    """Draw the figures and write the report of ``out`` again from its ``cases.parquet``
+    (``fmu_dir``: the FMUs the spec is checked against; no case runs)."""
+    import pandas as pd
+    from .figures import write_figures
+    from .report import write_report
+    from .runner import OUTCOMES, Summary
+    from .spec import SpecError, load_spec
+    try:
+        spec = load_spec(spec_path, fmu_dir)
+    except SpecError as err:
+        print(f"cosim sweep: {err}", file=sys.stderr)
+        return USAGE
+    out = out or Path("results") / "sweeps" / spec.name
+    table = Path(out) / "cases.parquet"
+    if not table.is_file():
+        print(f"cosim sweep: --replot needs {table}: run the sweep into {out} first", file=sys.stderr)
+        return USAGE
+    df = pd.read_parquet(table)
+    counts = {o: int((df["outcome"] == o).sum()) for o in OUTCOMES}
+    summary = Summary(Path(out), table, len(spec.cases), 0, counts, 0.0, 0.0, 0)
+    figures = write_figures(spec, df, out)
+    report = write_report(spec, summary, df, figures, out)
+    for f in figures:
+        print(f"  figure: {f}")
+    print(f"  report: {report}")
+    return OK if len(df) == len(spec.cases) else ERROR
 
 
 def run(spec, out, fmu_dir, scheduler=None, workers=None, progress=True) -> int:

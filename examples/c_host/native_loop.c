@@ -13,7 +13,7 @@
  * initialises, and steps the FMUs
  * Gauss-Seidel as the project's master does (disturbance, controller, plant at each
  * communication point, each getting the values its predecessors just computed; the wiring of
- * ../../shared/interface.md).
+ * docs/interface.md).
  *
  * Build: cc -std=c99 -O2 -Inative/fmi -o native_loop examples/c_host/native_loop.c
  *        examples/c_host/fmu_loader.c -ldl   (build_fmu.c_host.compile_host does this)
