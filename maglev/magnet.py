@@ -12,6 +12,21 @@ flux linkage is::
 
 which has Table 1's inductance L at z0 and whose linearisation at the
 operating point is eq. (10), motional term K_A L / K_B included.
+
+Leakage (the plant's ``leakage`` parameter, l in [0, 0.9), default 0). A real
+hybrid magnet's coil also drives flux through paths beside the air gap (pole
+to pole, coil to yoke). Such a path is in parallel with the gap, fed by the
+coil's MMF N i_k alone (the permanent magnet sits in the pole, in series with
+the gap), and its permeance does not depend on the gap. So it changes neither
+the gap's MMF E_k + N i_k nor the force above (it stores energy that does not
+change with the gap: no force), only the flux linkage::
+
+    lambda_k = L [(1 - l) (z0 + l_PM) / (gap_k + l_PM) (i_k + E_k / N) + l i_k]
+
+L stays the coil's whole inductance at z0 (what is measured: d lambda / d i
+there), of which the part l does not follow the 1/gap law; the motional
+term, d lambda / d gap at a constant current, is (1 - l) of the one without
+leakage. The controller's model has no leakage (l = 0).
 """
 from __future__ import annotations
 
@@ -32,17 +47,37 @@ def pole_force(p: MagnetParameters, gap: float, current: float,
 
 
 def current_from_flux(p: MagnetParameters, flux: float, gap: float,
-                      pm_scale: float = 1.0) -> float:
-    """Coil current [A] of a pole whose flux linkage is ``flux`` [Wb]."""
+                      pm_scale: float = 1.0, leakage: float = 0.0) -> float:
+    """Coil current [A] of a pole whose flux linkage is ``flux`` [Wb] (``leakage`` [-]: the
+    module docstring's l)."""
     g = gap if gap > 0.0 else 0.0
-    return flux * (g + p.l_PM) / p.flux_constant - pm_scale * p.E_PM / p.N
+    if leakage == 0.0:
+        return flux * (g + p.l_PM) / p.flux_constant - pm_scale * p.E_PM / p.N
+    return (leaky_mmf(p, flux, g + p.l_PM, pm_scale * p.E_PM, leakage)[0] - pm_scale * p.E_PM) / p.N
 
 
 def flux_from_current(p: MagnetParameters, current: float, gap: float,
-                      pm_scale: float = 1.0) -> float:
-    """Flux linkage [Wb] of a pole at ``gap`` [m] carrying ``current`` [A]."""
+                      pm_scale: float = 1.0, leakage: float = 0.0) -> float:
+    """Flux linkage [Wb] of a pole at ``gap`` [m] carrying ``current`` [A] (``leakage`` [-]:
+    the module docstring's l)."""
     g = gap if gap > 0.0 else 0.0
-    return p.flux_constant * (current + pm_scale * p.E_PM / p.N) / (g + p.l_PM)
+    if leakage == 0.0:
+        return p.flux_constant * (current + pm_scale * p.E_PM / p.N) / (g + p.l_PM)
+    return ((1.0 - leakage) * p.flux_constant * (current + pm_scale * p.E_PM / p.N) / (g + p.l_PM)
+            + leakage * p.L * current)
+
+
+def leaky_mmf(p: MagnetParameters, flux: float, reluctance_length: float, E: float,
+              leakage: float) -> tuple[float, float]:
+    """(E + N i [A], (E + N i) / (gap + l_PM) [A/m]) of a pole with leakage, from its flux linkage.
+
+    ``reluctance_length`` is gap + l_PM [m] (the gap clamped at 0), ``E`` the pole's
+    permanent-magnet MMF [A]. From lambda = (1 - l) F (E + N i) / (N g') + l L i, F the
+    flux constant, g' = gap + l_PM: (E + N i) / g' = (N lambda + l L E) / ((1 - l) F + l L g').
+    """
+    a = leakage * p.L
+    per_length = (p.N * flux + a * E) / ((1.0 - leakage) * p.flux_constant + a * reluctance_length)
+    return per_length * reluctance_length, per_length
 
 
 def equilibrium_current(p: MagnetParameters, gap: float, weight: float | None = None) -> float:

@@ -160,6 +160,9 @@ PLANT_PARAMETERS = ParameterTable([
     Param("z_start", Z0, "m", f"initial centre gap, at rest and level with zero current "
           f"(0 = track .. {GAP_STOPS:g} = stops)", Range(GAP_TRACK, GAP_STOPS, lo_inclusive=True)),
     Param("h_max", H_MAX, "s", "largest internal integration step (Runge-Kutta 4)", Range(0.0, 1e-3)),
+    Param("leakage", 0.0, "1", "fraction of each coil's inductance in a leakage path that does "
+          "not follow the 1/gap law (links the coil only, carries no force; L stays the total "
+          "at z0)", Range(0.0, 0.9, lo_inclusive=True, hi_inclusive=False)),
 ])
 
 

@@ -12,6 +12,10 @@ gaps gap_k = z - x_k theta - y_k phi: M q'' = Q, where a downward force F at
 m_load v v^T, v = (1, -x_load, -y_load), to the diagonal mass matrix
 diag(m, J_alpha, J_beta).
 
+The coils' flux linkage may have a leakage part (``leakage``, default 0; the
+flux linkage and force of ``maglev.magnet``): with it the current and the
+force come from the flux linkage through ``maglev.magnet.leaky_mmf``.
+
 Mechanical limits are stiff, damped per-pole contacts: at gap_k = 0 the pole
 touches the track, at gap_k = GAP_STOPS it rests on a landing stop. The
 contacts keep the state finite whatever the inputs do; their stiffness is
@@ -89,11 +93,15 @@ class MaglevPlant:
         coil current.
     h_max : float
         Largest internal integration step [s].
+    leakage : float
+        Part of each coil's inductance in a leakage path beside the gap [-]
+        (``maglev.magnet``: it links the coil and carries no force; 0, the default,
+        is the paper's model).
     """
 
     def __init__(self, params: MagnetParameters | None = None,
                  pm_scale=(1.0, 1.0, 1.0, 1.0), z_start: float | None = None,
-                 h_max: float = H_MAX):
+                 h_max: float = H_MAX, leakage: float = 0.0):
         self.p = params or MagnetParameters()
         self.p.validate()
         for k, s in enumerate(pm_scale):
@@ -102,7 +110,9 @@ class MaglevPlant:
         z_start = self.p.z0 if z_start is None else z_start
         PLANT_PARAMETERS.check("z_start", z_start)
         PLANT_PARAMETERS.check("h_max", h_max)
+        PLANT_PARAMETERS.check("leakage", leakage)
         self.h_max = h_max
+        self.leakage = float(leakage)
         p = self.p
         self._xk = tuple(p.d * s for s in S_A)
         self._yk = tuple(p.d * s for s in S_B)
@@ -111,9 +121,15 @@ class MaglevPlant:
         self._k = (p.l_PM, p.R, p.N / p.flux_constant, *self._Ek, p.force_constant, p.d)
         self._invN, self._weight = 1.0 / p.N, p.m * G
         self._inv_m, self._inv_Ja, self._inv_Jb = 1.0 / p.m, 1.0 / p.J_alpha, 1.0 / p.J_beta
+        # with leakage l: (E_k + N i_k) / (gap_k + l_PM) = (N lambda_k + l L E_k) / ((1 - l) F
+        # + l L (gap_k + l_PM)) (``maglev.magnet.leaky_mmf``); None without
+        a = self.leakage * p.L
+        self._leaky = ((p.N, tuple(a * E for E in self._Ek), (1.0 - self.leakage) * p.flux_constant,
+                        a) if self.leakage else None)
         self._mass_key = None
         self.inputs = PlantInputs()
-        flux = tuple(magnet.flux_from_current(p, 0.0, z_start, s) for s in self.pm_scale)
+        flux = tuple(magnet.flux_from_current(p, 0.0, z_start, s, self.leakage)
+                     for s in self.pm_scale)
         #: state: z, theta, phi, dz, dtheta, dphi, lambda_1..4
         self.x = [z_start, 0.0, 0.0, 0.0, 0.0, 0.0, *flux]
         self._out_of = None
@@ -146,7 +162,7 @@ class MaglevPlant:
         params = MagnetParameters(**{name: float(value) for name, value
                                      in MAGNET_PARAMETERS.pick(values).items()})
         return cls(params, [own[f"pm_scale{k}"] for k in range(1, 5)], z_start=own["z_start"],
-                   h_max=own["h_max"])
+                   h_max=own["h_max"], leakage=own["leakage"])
 
     # -- model ---------------------------------------------------------------
     def _inverse_mass(self, m_load, x_load, y_load):
@@ -187,14 +203,18 @@ class MaglevPlant:
         # gaps: s_a = (-1, +1, +1, -1), s_b = (-1, -1, +1, +1)
         a, b = d * th, d * ph
         g1, g2, g3, g4 = z + a + b, z - a + b, z - a - b, z + a - b
-        m1 = nf * l1 * ((g1 if g1 > 0.0 else 0.0) + lp)      # E_k + N i_k
-        m2 = nf * l2 * ((g2 if g2 > 0.0 else 0.0) + lp)
-        m3 = nf * l3 * ((g3 if g3 > 0.0 else 0.0) + lp)
-        m4 = nf * l4 * ((g4 if g4 > 0.0 else 0.0) + lp)
-        f1 = cf * (nf * l1) ** 2         # = c (E + N i)^2 / (gap + l_PM)^2
-        f2 = cf * (nf * l2) ** 2
-        f3 = cf * (nf * l3) ** 2
-        f4 = cf * (nf * l4) ** 2
+        if self._leaky is None:
+            m1 = nf * l1 * ((g1 if g1 > 0.0 else 0.0) + lp)      # E_k + N i_k
+            m2 = nf * l2 * ((g2 if g2 > 0.0 else 0.0) + lp)
+            m3 = nf * l3 * ((g3 if g3 > 0.0 else 0.0) + lp)
+            m4 = nf * l4 * ((g4 if g4 > 0.0 else 0.0) + lp)
+            f1 = cf * (nf * l1) ** 2         # = c (E + N i)^2 / (gap + l_PM)^2
+            f2 = cf * (nf * l2) ** 2
+            f3 = cf * (nf * l3) ** 2
+            f4 = cf * (nf * l4) ** 2
+        else:
+            (m1, f1), (m2, f2), (m3, f3), (m4, f4) = self._leaky_poles((l1, l2, l3, l4),
+                                                                       (g1, g2, g3, g4))
         invN = self._invN
         dl = (e1 - R * (m1 - E1) * invN, e2 - R * (m2 - E2) * invN,
               e3 - R * (m3 - E3) * invN, e4 - R * (m4 - E4) * invN)
@@ -216,6 +236,18 @@ class MaglevPlant:
                 m00 * Qz + m01 * Qa + m02 * Qb,
                 m10 * Qz + m11 * Qa + m12 * Qb,
                 m20 * Qz + m21 * Qa + m22 * Qb, *dl)
+
+    def _leaky_poles(self, fluxes, gaps):
+        """Per pole (E_k + N i_k [A], force [N]) from its flux linkage [Wb] and gap [m], with
+        leakage (``maglev.magnet.leaky_mmf``, its constants looked up once)."""
+        N, aE, F1, a = self._leaky
+        lp, cf = self.p.l_PM, self._k[7]
+        out = []
+        for lam, g, ae in zip(fluxes, gaps, aE):
+            gl = (g if g > 0.0 else 0.0) + lp
+            per_length = (N * lam + ae) / (F1 + a * gl)
+            out.append((per_length * gl, cf * per_length * per_length))
+        return out
 
     def step(self, h: float, u: PlantInputs | None = None) -> None:
         """Advance the state by ``h`` seconds with inputs ``u`` held constant."""
@@ -249,9 +281,14 @@ class MaglevPlant:
             a, b = d * th, d * ph
             gaps = (z + a + b, z - a + b, z - a - b, z + a - b)
             invN = self._invN
-            cur = tuple((nf * lam * ((g if g > 0.0 else 0.0) + lp) - E) * invN
-                        for lam, g, E in zip(x[6:], gaps, self._Ek))
-            forces = tuple(cf * (nf * lam) ** 2 for lam in x[6:])
+            if self._leaky is None:
+                cur = tuple((nf * lam * ((g if g > 0.0 else 0.0) + lp) - E) * invN
+                            for lam, g, E in zip(x[6:], gaps, self._Ek))
+                forces = tuple(cf * (nf * lam) ** 2 for lam in x[6:])
+            else:
+                poles = self._leaky_poles(x[6:], gaps)
+                cur = tuple((m - E) * invN for (m, _), E in zip(poles, self._Ek))
+                forces = tuple(f for _, f in poles)
             self._out = (gaps, cur, forces)
             self._out_of = x
         return self._out
