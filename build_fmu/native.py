@@ -87,6 +87,7 @@ class Variable:
     max: float | None
     min_exclusive: bool
     description: str
+    max_exclusive: bool = False
     value_reference: int
 
 
@@ -156,7 +157,8 @@ def read_config(model: str) -> ModelConfig:
         variables.append(Variable(
             name=a[0], type={"REAL": "Real", "INTEGER": "Integer"}[a[1]], causality=a[2].lower(),
             variability=a[3].lower(), unit=_c_string(a[4]), start=float(a[5]), min=_c_number(a[6]),
-            max=_c_number(a[7]), min_exclusive="FMU_MIN_EXCLUSIVE" in a[8], description=_c_string(a[9]),
+            max=_c_number(a[7]), min_exclusive="FMU_MIN_EXCLUSIVE" in a[8],
+            max_exclusive="FMU_MAX_EXCLUSIVE" in a[8], description=_c_string(a[9]),
             value_reference=vr))
     return ModelConfig(define("MODEL_NAME"), define("MODEL_DESCRIPTION"), define("MODEL_GUID"),
                        define("MODEL_TOKEN"), tuple(variables))
@@ -189,15 +191,16 @@ def _attrs(**kw) -> str:
 
 def _range_attrs(v: Variable) -> dict:
     """min and max as FMI declares them, inclusive: an exclusive lower end (FMU_MIN_EXCLUSIVE) is
-    declared as the next double above it, as the pythonfmu twins declare it (maglev.metadata's
-    Param.fmi_min)."""
+    declared as the next double above it, an exclusive upper one (FMU_MAX_EXCLUSIVE) as the next
+    below it, as the pythonfmu twins declare them (maglev.metadata's Param.fmi_min, fmi_max)."""
     integer = v.type == "Integer"
     out = {}
     if v.min is not None:
         low = math.nextafter(v.min, math.inf) if v.min_exclusive and not integer else v.min
         out["min"] = _num(low, integer)
     if v.max is not None:
-        out["max"] = _num(v.max, integer)
+        high = math.nextafter(v.max, -math.inf) if v.max_exclusive and not integer else v.max
+        out["max"] = _num(high, integer)
     return out
 
 
@@ -278,7 +281,8 @@ def documentation(cfg: ModelConfig, identifier: str, twin: str, fmi_version: int
         "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
             v.name, v.causality, v.type, v.unit, "" if v.causality == "output" else _num(v.start, v.type == "Integer"),
             "" if v.min is None else f"{'>' if v.min_exclusive else '>='} {v.min:g}",
-            "" if v.max is None else f"<= {v.max:g}", v.description)) + "</tr>" for v in cfg.variables)
+            "" if v.max is None else f"{'<' if v.max_exclusive else '<='} {v.max:g}", v.description))
+        + "</tr>" for v in cfg.variables)
     return f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{html.escape(identifier)}</title></head>
 <body>

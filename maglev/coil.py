@@ -56,20 +56,20 @@ controller step), 0.1 us in C.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from .timing import EXCITATION
 
-#: The regressions, each (samples between the two means it differences, samples in each mean,
-#: the part by which its factor must differ from the present one to be taken, the least mean
-#: squared voltage [V^2] of its data before it is taken), the fast one first. The fast one is the
-#: flux balance of each step: quick (the nominal design at L 0.6 is unstable within tens of
-#: milliseconds, and the Monte-Carlo's lift-off cases within 30 .. 80 ms), but under 10 um rms
-#: gap noise biased by 20 % in L (measured, the 10 % threshold would take it) while its voltages
-#: move by 0.21 V rms: it is taken only on data whose voltages reach 0.32 V rms (0.1 V^2), which a
-#: coil far off gives within milliseconds. The slow one (means of 10 samples 20 apart) is biased
-#: by about 1 % under that noise and serves the rest.
-SCALES = ((1, 1, 0.10, 0.1), (20, 10, 0.10, 0.0))
+#: The regressions, each (samples between the two means it differences, samples in each mean),
+#: the fast one first. The fast one is the flux balance of each step: quick (the nominal design at
+#: L 0.6 is unstable within tens of milliseconds, and the Monte-Carlo's lift-off cases within
+#: 30 .. 80 ms), but under 10 um rms gap noise biased by 20 % in L (measured, the 10 % threshold
+#: would take it), under 30 um by 7 .. 27 % with a standard error of 0.7 % (the bias of noise in a
+#: regressor, which the residual does not show). The slow one (means of 10 samples 20 apart) is
+#: biased by about 1 % under 10 um and 0 .. 6 % under 30 um, and serves the rest. Their thresholds
+#: are ``CoilSettings``'.
+SCALES = ((1, 1), (20, 10))
 #: The lengths of the means the regressions use, ascending [-].
 MEANS = tuple(sorted({sc[1] for sc in SCALES}))
 #: Per length of ``MEANS``: how many means back the regressions look [-].
@@ -79,22 +79,109 @@ RESUM = 30
 #: A sample's running values: lambda (4 coils), f(g) (4), the integral of the last
 #: voltage output (4) and of the one before (4), of the current (4), and time [-].
 _SAMPLE = 21
-#: Forgetting factor per coil update [-].
-FORGETTING = 0.995
-#: Ridge on the normal equations [-] (tiny: ``INFORMATION`` makes it negligible).
+#: Ridge on the normal equations [-] (tiny: ``CoilSettings.information`` makes it negligible).
 RIDGE = 1e-9
-#: Each coil's sums of squared voltage [V^2] and current [A^2] before an estimate is taken.
-INFORMATION = 1e-2
-#: The designs follow the identified coil when its L or R differs by more than this part.
-ADAPT_TOLERANCE = 0.1
 #: Identified factors are rounded to whole steps of this ratio (2.5 %): designs are reused.
 FACTOR_STEP = 1.025
-#: An identified factor is taken only this many standard errors from the present one [-].
-CONFIDENCE = 3.0
-#: The four coils' factors must agree within this part before they are taken [-].
-AGREEMENT = 0.1
-#: Identified factors outside this range of the nominal value are taken for bad data [-].
-FACTOR_RANGE = (0.4, 2.5)
+#: The designs follow the identified coil when its L or R differs by more than this part.
+ADAPT_TOLERANCE = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class CoilSettings:
+    """The thresholds of ``CoilEstimator``: when an estimate is taken and when it is adopted.
+
+    The defaults are the tuned values (measured in the module docstring).
+
+    Attributes
+    ----------
+    tolerance : tuple of float
+        Per regression of ``SCALES``: the part by which its factor must differ from the
+        present one to be proposed [-].
+    least : tuple of float
+        Per regression: the least mean squared voltage of its data before it is taken [V^2].
+        The fast one's 0.1 V^2 (0.32 V rms) a coil far off gives within milliseconds, while
+        10 um rms gap noise moves the voltages by 0.21 V rms.
+    forgetting : float
+        Forgetting factor per coil update [-].
+    information : float
+        Each coil's sums of squared voltage [V^2] and current [A^2] before an estimate is taken.
+    confidence : float
+        A factor is proposed only this many standard errors from the present one [-].
+    agreement : float
+        The four coils' factors must agree within this part before they are taken [-].
+    factor_range : tuple of 2 float
+        Identified factors outside this range of the nominal value are taken for bad data [-].
+    consistency : float
+        The fast and the slow regressions, when both give an estimate, must agree within
+        this part (L and R) before either is adopted [-]: where they do not, the data are
+        not the model's (noise in the gaps biases the fast one, a leakage inductance or any
+        flux path the 1/gap law does not describe biases them differently) and nothing is
+        adopted. The fast one alone decides only until the slow one has given its first
+        estimate (the start, when a coil far off destabilises the nominal loop).
+    evidence : tuple of float
+        Per regression: the evidence a proposal needs before it is adopted, for the first
+        adoption [-]: the
+        sum, over a run of samples that each propose a coil within ``tolerance`` of the
+        run's first, of how far beyond the dead band each proposal lies, |ln(L / L_present)|
+        - ln(1 + tolerance) (the larger of L's and R's; at most ``step_evidence`` a sample).
+        A coil far off is adopted within a few samples (L 0.6 at the start, by the fast
+        regression: 2), one near the band's edge only on a long run (L 0.88: 54), which gap
+        noise does not sustain (measured, 30 um rms at the 20 N step: runs of 13 .. 26
+        samples of L 0.86 .. 0.88, evidence 0.7 .. 1.2). Each adoption
+        doubles it for the next, up to ``evidence_max``: a coil adopted is kept until the
+        evidence for another is clearly stronger than the evidence it was adopted on.
+    evidence_max : float
+        The most evidence an adoption requires [-].
+    step_evidence : float
+        The most evidence one sample adds [-].
+    """
+
+    tolerance: tuple = (ADAPT_TOLERANCE, ADAPT_TOLERANCE)
+    least: tuple = (0.1, 0.0)
+    forgetting: float = 0.995
+    information: float = 1e-2
+    confidence: float = 3.0
+    agreement: float = 0.1
+    factor_range: tuple = (0.4, 2.5)
+    consistency: float = 0.1
+    evidence: tuple = (0.8, 1.5)
+    evidence_max: float = 64.0
+    step_evidence: float = 0.4
+
+    def __post_init__(self):
+        n = len(SCALES)
+        for name in ("tolerance", "least", "evidence"):
+            v = tuple(float(x) for x in getattr(self, name))
+            if len(v) != n or not all(math.isfinite(x) and x >= 0.0 for x in v):
+                raise ValueError(f"coil setting {name} = {getattr(self, name)!r}: {n} finite "
+                                 f"numbers >= 0 are needed")
+            object.__setattr__(self, name, v)
+        lo, hi = (float(x) for x in self.factor_range)
+        if not 0.0 < lo < 1.0 < hi:
+            raise ValueError(f"coil setting factor_range = {self.factor_range!r}: allowed "
+                             f"0 < lo < 1 < hi")
+        object.__setattr__(self, "factor_range", (lo, hi))
+        for name, ok in (("forgetting", 0.0 < self.forgetting <= 1.0),
+                         ("information", self.information >= 0.0),
+                         ("confidence", self.confidence >= 0.0),
+                         ("agreement", self.agreement >= 0.0),
+                         ("consistency", self.consistency >= 0.0),
+                         ("evidence", all(x > 0.0 for x in self.evidence)),
+                         ("evidence_max", self.evidence_max >= max(self.evidence)),
+                         ("step_evidence", self.step_evidence > 0.0)):
+            if not ok:
+                raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
+
+
+#: The tuned settings.
+DEFAULT_SETTINGS = CoilSettings()
+#: The default settings' values by their former names (the C header's MGL_COIL_* defaults).
+FORGETTING = DEFAULT_SETTINGS.forgetting
+INFORMATION = DEFAULT_SETTINGS.information
+CONFIDENCE = DEFAULT_SETTINGS.confidence
+AGREEMENT = DEFAULT_SETTINGS.agreement
+FACTOR_RANGE = DEFAULT_SETTINGS.factor_range
 
 
 def _solve3(S, q):
@@ -143,18 +230,24 @@ class CoilEstimator:
     ----------
     params : MagnetParameters
         The nominal plant (flux_constant, l_PM, E_PM, N, L, R) the factors are relative to.
+    settings : CoilSettings
+        The thresholds (default: the tuned ones).
     """
 
-    __slots__ = ("f0", "lPM", "pm", "R0", "prev", "ring", "sums", "means", "count",
-                 "S", "q", "yy", "n")
+    __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "means", "count",
+                 "S", "q", "yy", "n", "seen", "streak", "first", "adoptions")
 
-    def __init__(self, params):
+    def __init__(self, params, settings: CoilSettings = DEFAULT_SETTINGS):
+        if not isinstance(settings, CoilSettings):
+            raise TypeError(f"settings = {settings!r}: a maglev.coil.CoilSettings is needed")
         self.f0, self.lPM, self.pm = params.flux_constant, params.l_PM, params.E_PM / params.N
         self.R0 = params.R
+        self.settings = settings
         self.reset()
 
     def reset(self) -> None:
-        """Forget everything."""
+        """Forget everything, the adoptions counted too."""
+        self.adoptions = 0              # coils adopted since the reset (``adopted``)
         self.interrupt()
         self.restart()
 
@@ -165,6 +258,9 @@ class CoilEstimator:
         self.q = (((0.0,) * 3,) * 4,) * ns
         self.yy = ((0.0,) * 4,) * ns         # per scale and coil: sum of y^2, of the weights
         self.n = ((0.0,) * 4,) * ns
+        self.seen = False               # the slow regression has given an estimate
+        self.streak = 0.0               # evidence of the run of samples with a proposal
+        self.first = None               # the first proposal of the run, quantised
 
     def interrupt(self) -> None:
         """The data stop being usable (a sensor flagged): the running values start again."""
@@ -173,14 +269,16 @@ class CoilEstimator:
         self.sums = ((0.0,) * _SAMPLE,) * len(MEANS)    # running sums of the last m samples
         self.means = ((),) * len(MEANS)  # per m: the means of the last LOOKBACK[m] + 1 samples
         self.count = 0                  # samples in the running values
+        self.streak = 0.0
+        self.first = None
 
     def get_state(self):
         return (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q,
-                self.yy, self.n)
+                self.yy, self.n, self.seen, self.streak, self.first, self.adoptions)
 
     def set_state(self, state) -> None:
         (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q, self.yy,
-         self.n) = state
+         self.n, self.seen, self.streak, self.first, self.adoptions) = state
 
     def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
         """Take the sample's gaps [m] and currents [A], h [s] after the last one.
@@ -231,10 +329,10 @@ class CoilEstimator:
             if count >= m:
                 means[j] = means[j][-LOOKBACK[j]:] + (tuple([a / m for a in sums[j]]),)
         self.sums, self.means = tuple(sums), tuple(means)
-        lm = FORGETTING
+        lm = self.settings.forgetting
         field = 12 if delay else 8
         S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
-        for j, (w, m, _, _) in enumerate(SCALES):
+        for j, (w, m) in enumerate(SCALES):
             hist = means[MEANS.index(m)]
             if len(hist) <= w:
                 continue
@@ -259,10 +357,11 @@ class CoilEstimator:
         self.S, self.q, self.yy, self.n = tuple(S_all), tuple(q_all), tuple(yy_all), tuple(n_all)
 
     def informed(self, scale: int) -> bool:
-        """Every coil's data of regression ``scale`` hold ``INFORMATION`` in voltage and current,
-        and a mean squared voltage of the scale's least [V^2]."""
-        least = SCALES[scale][3]
-        return all(s[0] > INFORMATION and s[3] > INFORMATION and s[0] > least * n
+        """Every coil's data of regression ``scale`` hold the settings' ``information`` in
+        voltage and current, and a mean squared voltage of the scale's ``least`` [V^2]."""
+        st = self.settings
+        least, information = st.least[scale], st.information
+        return all(s[0] > information and s[3] > information and s[0] > least * n
                    for s, n in zip(self.S[scale], self.n[scale]))
 
     def estimate(self, scale: int):
@@ -271,8 +370,8 @@ class CoilEstimator:
         or None before ``informed``.
 
         None too when a coil's regression gives a kappa or rho that is not positive and finite,
-        or factors outside ``FACTOR_RANGE``: data that no coil of this magnet explains; and
-        None while the four coils disagree by more than ``AGREEMENT`` (a gap sensor's fault
+        or factors outside ``factor_range``: data that no coil of this magnet explains; and
+        None while the four coils disagree by more than ``agreement`` (a gap sensor's fault
         that the monitor has not found yet corrupts its coil's balance: measured, a sensor
         stuck at the gap it read, 0.3 s before the magnet moves and the monitor sees it).
         """
@@ -286,12 +385,13 @@ class CoilEstimator:
                 return None
             Ls.append(1.0 / kappa)
             Rs.append(rho / kappa / R0)
-        if max(Ls) > (1.0 + AGREEMENT) * min(Ls) or max(Rs) > (1.0 + AGREEMENT) * min(Rs):
+        agreement = self.settings.agreement
+        if max(Ls) > (1.0 + agreement) * min(Ls) or max(Rs) > (1.0 + agreement) * min(Rs):
             return None
         # left to right, as the C twin adds (Python 3.12's sum() of floats is compensated)
         L = (((Ls[0] + Ls[1]) + Ls[2]) + Ls[3]) / 4.0
         R = (((Rs[0] + Rs[1]) + Rs[2]) + Rs[3]) / 4.0
-        lo, hi = FACTOR_RANGE
+        lo, hi = self.settings.factor_range
         if not (lo <= L <= hi and lo <= R <= hi):
             return None
         return L, R
@@ -317,23 +417,82 @@ class CoilEstimator:
             vR += var * (gk * gk * i00 + 2.0 * gk * gr * i10 + gr * gr * i11)
         return math.sqrt(vL) / 4.0, math.sqrt(vR) / 4.0
 
-    def proposal(self, scale: int, present: tuple[float, float]):
+    def proposal(self, scale: int, present: tuple[float, float], found=None):
         """The coil (L, R) factors [-] regression ``scale`` says the designs should take, or None.
 
-        Its ``estimate``, when L or R is its ``SCALES`` tolerance away from
-        ``present`` (the coil the designs are made for) and by more than
-        ``CONFIDENCE`` standard errors.
+        Its ``estimate`` (or ``found``, that estimate already made), when L or R is its
+        ``tolerance`` away from ``present`` (the coil the designs are made for) and by more
+        than ``confidence`` standard errors.
         """
-        found = self.estimate(scale)
         if found is None:
-            return None
+            found = self.estimate(scale)
+            if found is None:
+                return None
         L, R = found
-        tolerance = SCALES[scale][2]
+        st = self.settings
+        tolerance = st.tolerance[scale]
         dL, dR = differs(L, present[0], tolerance), differs(R, present[1], tolerance)
         if not (dL or dR):
             return None
         se_L, se_R = self.standard_errors(scale)
-        if ((dL and abs(L - present[0]) > CONFIDENCE * se_L)
-                or (dR and abs(R - present[1]) > CONFIDENCE * se_R)):
+        if ((dL and abs(L - present[0]) > st.confidence * se_L)
+                or (dR and abs(R - present[1]) > st.confidence * se_R)):
             return L, R
         return None
+
+    def decision(self, present: tuple[float, float]):
+        """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
+
+        The slow regression (the last of ``SCALES``) proposes (``proposal``) once it gives
+        an estimate, the fast one until then; a proposal counts only while the other
+        regression, if it gives an estimate, agrees with it within ``consistency`` (data
+        the model explains); and it is adopted when the run of samples proposing it (each
+        within ``tolerance`` of the run's first, quantised) holds the evidence
+        ``required`` (``CoilSettings.evidence``). The caller says ``adopted`` when it has
+        taken one.
+        """
+        st = self.settings
+        last = len(SCALES) - 1
+        slow = self.estimate(last)
+        fast = self.estimate(0)
+        found = None
+        if slow is not None:
+            self.seen = True
+            c = st.consistency
+            if fast is None or not (differs(fast[0], slow[0], c) or differs(fast[1], slow[1], c)):
+                found = self.proposal(last, present, slow)
+            scale = last
+        elif fast is not None and not self.seen:
+            found = self.proposal(0, present, fast)
+            scale = 0
+        if found is None:
+            self.streak, self.first = 0.0, None
+            return None
+        coil = (quantise(found[0]), quantise(found[1]))
+        first, tolerance = self.first, st.tolerance[scale]
+        band = math.log(1.0 + tolerance)
+        step = max(abs(math.log(found[0] / present[0])), abs(math.log(found[1] / present[1])))
+        step = step - band
+        if step > st.step_evidence:
+            step = st.step_evidence
+        if (first is not None and not differs(coil[0], first[0], tolerance)
+                and not differs(coil[1], first[1], tolerance)):
+            self.streak += step
+        else:
+            self.streak, self.first = step, coil
+        return found if self.streak >= self.required(scale) else None
+
+    def required(self, scale: int) -> float:
+        """The evidence the next adoption on regression ``scale`` needs [-] (``decision``)."""
+        st = self.settings
+        need = st.evidence[scale]
+        for _ in range(self.adoptions):
+            need *= 2.0
+            if need >= st.evidence_max:
+                return st.evidence_max
+        return need
+
+    def adopted(self) -> None:
+        """The caller has adopted ``decision``'s coil: the next one needs a longer run."""
+        self.adoptions += 1
+        self.streak, self.first = 0.0, None

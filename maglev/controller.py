@@ -663,17 +663,17 @@ class MaglevController:
         if st.mode is None or t.favour != st.delay:
             # only once the data say the voltage paired with the currents is the one that acted
             return
-        for scale in range(len(coil_id.SCALES)):
-            found = est.proposal(scale, st.coil)
-            if found is None:
-                continue
-            coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
-            try:
-                self._model_of(coil)
-            except ValueError:
-                return      # a coil beyond the parameters' ranges (a nominal near its end): kept
-            self._adopt_coil(coil, found)
+        found = est.decision(st.coil)
+        if found is None:
             return
+        coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
+        try:
+            self._model_of(coil)
+        except ValueError:
+            return      # a coil beyond the parameters' ranges (a nominal near its end): kept
+        if coil != st.coil:
+            est.adopted()
+            self._adopt_coil(coil, found)
 
     def _adopt_coil(self, coil, found) -> None:
         """Designs for the coil ``coil`` = (L, R) factors [-]; the law carried over (velocity form).

@@ -117,9 +117,16 @@ def test_the_constants_of_the_c_law_are_the_python_s():
         assert h[name] == value, name
     # the regressions, the means they difference and their bookkeeping
     n = int(h["MGL_COIL_N_SCALES"])
-    assert tuple((h[f"MGL_COIL_SCALE{j}_WINDOW"], h[f"MGL_COIL_SCALE{j}_MEAN"],
-                  h[f"MGL_COIL_SCALE{j}_TOLERANCE"], h[f"MGL_COIL_SCALE{j}_LEAST"])
+    assert tuple((h[f"MGL_COIL_SCALE{j}_WINDOW"], h[f"MGL_COIL_SCALE{j}_MEAN"])
                  for j in range(n)) == coil.SCALES
+    # the defaults of the estimator's settings (mgl_coil_settings_default)
+    st = coil.DEFAULT_SETTINGS
+    for j in range(n):
+        assert h[f"MGL_COIL_SCALE{j}_TOLERANCE"] == st.tolerance[j]
+        assert h[f"MGL_COIL_SCALE{j}_LEAST"] == st.least[j]
+        assert h[f"MGL_COIL_SCALE{j}_EVIDENCE"] == st.evidence[j]
+    assert (h["MGL_COIL_CONSISTENCY"], h["MGL_COIL_EVIDENCE_MAX"], h["MGL_COIL_STEP_EVIDENCE"]) \
+        == (st.consistency, st.evidence_max, st.step_evidence)
     n = int(h["MGL_COIL_N_MEANS"])
     assert tuple(h[f"MGL_COIL_MEAN{j}"] for j in range(n)) == coil.MEANS
     assert tuple(h[f"MGL_COIL_LOOKBACK{j}"] for j in range(n)) == coil.LOOKBACK

@@ -10,16 +10,14 @@ double mgl_pole_force(const MglPlantParams *p, double gap, double current, doubl
     return mgl_force_constant(p) * mmf * mmf / ((g + p->l_PM) * (g + p->l_PM));
 }
 
-double mgl_current_from_flux(const MglPlantParams *p, double flux, double gap, double pm_scale)
+double mgl_flux_from_current(const MglPlantParams *p, double current, double gap, double pm_scale,
+                             double leakage)
 {
     double g = gap > 0.0 ? gap : 0.0;
-    return flux * (g + p->l_PM) / mgl_flux_constant(p) - pm_scale * p->E_PM / p->N;
-}
-
-double mgl_flux_from_current(const MglPlantParams *p, double current, double gap, double pm_scale)
-{
-    double g = gap > 0.0 ? gap : 0.0;
-    return mgl_flux_constant(p) * (current + pm_scale * p->E_PM / p->N) / (g + p->l_PM);
+    if (leakage == 0.0)
+        return mgl_flux_constant(p) * (current + pm_scale * p->E_PM / p->N) / (g + p->l_PM);
+    return (1.0 - leakage) * mgl_flux_constant(p) * (current + pm_scale * p->E_PM / p->N) /
+               (g + p->l_PM) + leakage * p->L * current;
 }
 
 double mgl_equilibrium_current(const MglPlantParams *p, double gap, double weight)

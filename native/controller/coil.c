@@ -11,9 +11,6 @@
 /* coil.SCALES, coil.MEANS and coil.LOOKBACK as tables. */
 static const int WINDOW[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_WINDOW, MGL_COIL_SCALE1_WINDOW};
 static const int MEAN_OF[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_MEAN, MGL_COIL_SCALE1_MEAN};
-static const double TOLERANCE[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_TOLERANCE,
-                                                    MGL_COIL_SCALE1_TOLERANCE};
-static const double LEAST[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_LEAST, MGL_COIL_SCALE1_LEAST};
 static const int MEANS[MGL_COIL_N_MEANS] = {MGL_COIL_MEAN0, MGL_COIL_MEAN1};
 static const int LOOKBACK[MGL_COIL_N_MEANS] = {MGL_COIL_LOOKBACK0, MGL_COIL_LOOKBACK1};
 
@@ -37,10 +34,33 @@ int mgl_coil_differs(double a, double b, double tolerance)
     return fabs(log(a / b)) > log(1.0 + tolerance);
 }
 
+void mgl_coil_settings_default(MglCoilSettings *s)
+{
+    s->tolerance[0] = MGL_COIL_SCALE0_TOLERANCE;
+    s->tolerance[1] = MGL_COIL_SCALE1_TOLERANCE;
+    s->least[0] = MGL_COIL_SCALE0_LEAST;
+    s->least[1] = MGL_COIL_SCALE1_LEAST;
+    s->forgetting = MGL_COIL_FORGETTING;
+    s->information = MGL_COIL_INFORMATION;
+    s->confidence = MGL_COIL_CONFIDENCE;
+    s->agreement = MGL_COIL_AGREEMENT;
+    s->factor_min = MGL_COIL_FACTOR_MIN;
+    s->factor_max = MGL_COIL_FACTOR_MAX;
+    s->consistency = MGL_COIL_CONSISTENCY;
+    s->evidence[0] = MGL_COIL_SCALE0_EVIDENCE;
+    s->evidence[1] = MGL_COIL_SCALE1_EVIDENCE;
+    s->evidence_max = MGL_COIL_EVIDENCE_MAX;
+    s->step_evidence = MGL_COIL_STEP_EVIDENCE;
+}
+
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
-                             double R)
+                             double R, const MglCoilSettings *settings)
 {
     memset(e, 0, sizeof *e);
+    if (settings)
+        e->settings = *settings;
+    else
+        mgl_coil_settings_default(&e->settings);
     e->f0 = flux_constant;
     e->lPM = l_PM;
     e->pm = pm;
@@ -50,6 +70,7 @@ void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l
 
 void mgl_coil_estimator_reset(MglCoilEstimator *e)
 {
+    e->adoptions = 0;
     mgl_coil_estimator_interrupt(e);
     mgl_coil_estimator_restart(e);
 }
@@ -60,6 +81,9 @@ void mgl_coil_estimator_restart(MglCoilEstimator *e)
     memset(e->q, 0, sizeof e->q);
     memset(e->yy, 0, sizeof e->yy);
     memset(e->n, 0, sizeof e->n);
+    e->seen = 0;
+    e->streak = 0.0;
+    e->has_first = 0;
 }
 
 void mgl_coil_estimator_interrupt(MglCoilEstimator *e)
@@ -72,13 +96,15 @@ void mgl_coil_estimator_interrupt(MglCoilEstimator *e)
     memset(e->n_means, 0, sizeof e->n_means);
     memset(e->means, 0, sizeof e->means);
     e->count = 0;
+    e->streak = 0.0;
+    e->has_first = 0;
 }
 
 void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const double currents[4],
                                 double h, int delay, const double *e1, const double *e2)
 {
     double newest[MGL_COIL_SAMPLE], prev[4], f0 = e->f0, lPM = e->lPM, pm = e->pm;
-    double lm = MGL_COIL_FORGETTING;
+    double lm = e->settings.forgetting;
     int k, j, had = e->has_prev, field = delay ? 12 : 8;
     long long count;
     memcpy(prev, e->prev, sizeof prev);
@@ -171,10 +197,11 @@ void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const
 
 int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale)
 {
+    double information = e->settings.information, least = e->settings.least[scale];
     int k;
     for (k = 0; k < 4; k++)
-        if (!(e->S[scale][k][0] > MGL_COIL_INFORMATION && e->S[scale][k][3] > MGL_COIL_INFORMATION
-              && e->S[scale][k][0] > LEAST[scale] * e->n[scale][k]))
+        if (!(e->S[scale][k][0] > information && e->S[scale][k][3] > information
+              && e->S[scale][k][0] > least * e->n[scale][k]))
             return 0;
     return 1;
 }
@@ -202,13 +229,13 @@ int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L,
         if (Rs[k] > Rmax) Rmax = Rs[k];
         if (Rs[k] < Rmin) Rmin = Rs[k];
     }
-    if (Lmax > (1.0 + MGL_COIL_AGREEMENT) * Lmin || Rmax > (1.0 + MGL_COIL_AGREEMENT) * Rmin)
+    if (Lmax > (1.0 + e->settings.agreement) * Lmin || Rmax > (1.0 + e->settings.agreement) * Rmin)
         return 0;
     /* left to right, as the Python writes it */
     Lm = (((Ls[0] + Ls[1]) + Ls[2]) + Ls[3]) / 4.0;
     Rm = (((Rs[0] + Rs[1]) + Rs[2]) + Rs[3]) / 4.0;
-    if (!(MGL_COIL_FACTOR_MIN <= Lm && Lm <= MGL_COIL_FACTOR_MAX && MGL_COIL_FACTOR_MIN <= Rm &&
-          Rm <= MGL_COIL_FACTOR_MAX))
+    if (!(e->settings.factor_min <= Lm && Lm <= e->settings.factor_max &&
+          e->settings.factor_min <= Rm && Rm <= e->settings.factor_max))
         return 0;
     *L = Lm;
     *R = Rm;
@@ -245,21 +272,95 @@ void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, do
     *se_R = sqrt(vR) / 4.0;
 }
 
-int mgl_coil_estimator_proposal(const MglCoilEstimator *e, int scale, const double present[2],
-                                double *L, double *R)
+/* proposal of an estimate (fL, fR) already made (CoilEstimator.proposal with found) */
+static int propose(const MglCoilEstimator *e, int scale, const double present[2], double fL,
+                   double fR, double *L, double *R)
 {
-    double fL, fR, se_L, se_R, tolerance = TOLERANCE[scale];
-    int dL, dR;
-    if (!mgl_coil_estimator_estimate(e, scale, &fL, &fR)) return 0;
-    dL = mgl_coil_differs(fL, present[0], tolerance);
-    dR = mgl_coil_differs(fR, present[1], tolerance);
+    double se_L, se_R, tolerance = e->settings.tolerance[scale], c = e->settings.confidence;
+    int dL = mgl_coil_differs(fL, present[0], tolerance);
+    int dR = mgl_coil_differs(fR, present[1], tolerance);
     if (!(dL || dR)) return 0;
     mgl_coil_estimator_standard_errors(e, scale, &se_L, &se_R);
-    if ((dL && fabs(fL - present[0]) > MGL_COIL_CONFIDENCE * se_L) ||
-        (dR && fabs(fR - present[1]) > MGL_COIL_CONFIDENCE * se_R)) {
+    if ((dL && fabs(fL - present[0]) > c * se_L) || (dR && fabs(fR - present[1]) > c * se_R)) {
         *L = fL;
         *R = fR;
         return 1;
     }
     return 0;
+}
+
+int mgl_coil_estimator_proposal(const MglCoilEstimator *e, int scale, const double present[2],
+                                double *L, double *R)
+{
+    double fL, fR;
+    if (!mgl_coil_estimator_estimate(e, scale, &fL, &fR)) return 0;
+    return propose(e, scale, present, fL, fR, L, R);
+}
+
+int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], double *L,
+                                double *R)
+{
+    const MglCoilSettings *st = &e->settings;
+    int last = MGL_COIL_N_SCALES - 1, scale = 0, has_slow, has_fast, found = 0;
+    double sL = 0.0, sR = 0.0, fL = 0.0, fR = 0.0, gL = 0.0, gR = 0.0, coil[2], band, step, s2;
+    double tolerance;
+    has_slow = mgl_coil_estimator_estimate(e, last, &sL, &sR);
+    has_fast = mgl_coil_estimator_estimate(e, 0, &fL, &fR);
+    if (has_slow) {
+        double c = st->consistency;
+        e->seen = 1;
+        if (!has_fast || !(mgl_coil_differs(fL, sL, c) || mgl_coil_differs(fR, sR, c)))
+            found = propose(e, last, present, sL, sR, &gL, &gR);
+        scale = last;
+    } else if (has_fast && !e->seen) {
+        found = propose(e, 0, present, fL, fR, &gL, &gR);
+        scale = 0;
+    }
+    if (!found) {
+        e->streak = 0.0;
+        e->has_first = 0;
+        return 0;
+    }
+    coil[0] = mgl_coil_quantise(gL);
+    coil[1] = mgl_coil_quantise(gR);
+    tolerance = st->tolerance[scale];
+    band = log(1.0 + tolerance);
+    step = fabs(log(gL / present[0]));
+    s2 = fabs(log(gR / present[1]));
+    if (s2 > step) step = s2;   /* max() of the Python's: the first of equal values */
+    step = step - band;
+    if (step > st->step_evidence) step = st->step_evidence;
+    if (e->has_first && !mgl_coil_differs(coil[0], e->first[0], tolerance) &&
+        !mgl_coil_differs(coil[1], e->first[1], tolerance)) {
+        e->streak += step;
+    } else {
+        e->streak = step;
+        e->has_first = 1;
+        e->first[0] = coil[0];
+        e->first[1] = coil[1];
+    }
+    if (e->streak >= mgl_coil_estimator_required(e, scale)) {
+        *L = gL;
+        *R = gR;
+        return 1;
+    }
+    return 0;
+}
+
+double mgl_coil_estimator_required(const MglCoilEstimator *e, int scale)
+{
+    double need = e->settings.evidence[scale];
+    int k;
+    for (k = 0; k < e->adoptions; k++) {
+        need *= 2.0;
+        if (need >= e->settings.evidence_max) return e->settings.evidence_max;
+    }
+    return need;
+}
+
+void mgl_coil_estimator_adopted(MglCoilEstimator *e)
+{
+    e->adoptions++;
+    e->streak = 0.0;
+    e->has_first = 0;
 }

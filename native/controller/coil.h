@@ -6,8 +6,9 @@
 #define MGL_COIL_H
 
 /* coil.SCALES: per regression (samples between the two means it differences, samples in each
- * mean, the part by which its factor must differ from the present one to be taken, the least
- * mean squared voltage [V^2] of its data before it is taken); the fast one first. */
+ * mean); and the defaults of coil.CoilSettings' tolerance (the part by which its factor must differ
+ * from the present one to be taken) and least (the least mean squared voltage [V^2] of its data
+ * before it is taken); the fast one first. */
 #define MGL_COIL_N_SCALES 2
 #define MGL_COIL_SCALE0_WINDOW 1
 #define MGL_COIL_SCALE0_MEAN 1
@@ -32,6 +33,7 @@
 /** A sample's running values (coil._SAMPLE): lambda (4 coils), f(g) (4), the integral of the last
  *  voltage output (4) and of the one before (4), of the current (4), and time [-]. */
 #define MGL_COIL_SAMPLE 21
+/* The defaults of coil.CoilSettings (mgl_coil_settings_default), then the fixed constants. */
 /** Forgetting factor per coil update [-] (coil.FORGETTING). */
 #define MGL_COIL_FORGETTING 0.995
 /** Ridge on the normal equations [-] (coil.RIDGE). */
@@ -49,10 +51,29 @@
 /** Identified factors outside [MIN, MAX] of the nominal value are taken for bad data [-]. */
 #define MGL_COIL_FACTOR_MIN 0.4
 #define MGL_COIL_FACTOR_MAX 2.5
+/** The fast and slow regressions must agree within this part before either is adopted [-]. */
+#define MGL_COIL_CONSISTENCY 0.1
+/** Per regression the evidence the first adoption needs; the most any needs, the most a sample
+ *  adds [-]. */
+#define MGL_COIL_SCALE0_EVIDENCE 0.8
+#define MGL_COIL_SCALE1_EVIDENCE 1.5
+#define MGL_COIL_EVIDENCE_MAX 64.0
+#define MGL_COIL_STEP_EVIDENCE 0.4
+
+/** coil.CoilSettings: the thresholds of the estimator (see its docstring). */
+typedef struct {
+    double tolerance[MGL_COIL_N_SCALES], least[MGL_COIL_N_SCALES];
+    double forgetting, information, confidence, agreement, factor_min, factor_max;
+    double evidence[MGL_COIL_N_SCALES], consistency, evidence_max, step_evidence;
+} MglCoilSettings;
+
+/** The tuned settings (coil.DEFAULT_SETTINGS). */
+void mgl_coil_settings_default(MglCoilSettings *s);
 
 /** coil.CoilEstimator: plain data (copied with memcpy). */
 typedef struct {
     double f0, lPM, pm, R0;      /**< flux_constant [H m], l_PM [m], E_PM / N [A], R [ohm] nominal */
+    MglCoilSettings settings;    /**< the thresholds */
     int has_prev;                /**< prev is not None */
     double prev[4];              /**< currents of the last sample [A] */
     int n_ring;                  /**< samples in ring (at most MGL_COIL_MEAN_MAX + 1) */
@@ -68,10 +89,17 @@ typedef struct {
     double q[MGL_COIL_N_SCALES][4][3];
     double yy[MGL_COIL_N_SCALES][4];
     double n[MGL_COIL_N_SCALES][4];
+    /* the decision (CoilEstimator.decision) */
+    int seen;                    /**< the slow regression has given an estimate */
+    double streak;               /**< evidence of the present run of proposals [-] */
+    int has_first;               /**< first is not None */
+    double first[2];             /**< the run's first proposal, quantised [-] */
+    int adoptions;               /**< coils adopted since the reset */
 } MglCoilEstimator;
 
+/** settings: NULL for the defaults (mgl_coil_settings_default). */
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
-                             double R);
+                             double R, const MglCoilSettings *settings);
 /** Forget everything (CoilEstimator.reset): the late-sampling switch, a reset of the law. */
 void mgl_coil_estimator_reset(MglCoilEstimator *e);
 /** Forget the regressions, keep the samples (CoilEstimator.restart): the delay switched. */
@@ -94,6 +122,13 @@ void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, do
  *  or 0 (None); present: the coil (L, R) factors the designs are made for. */
 int mgl_coil_estimator_proposal(const MglCoilEstimator *e, int scale, const double present[2],
                                 double *L, double *R);
+/** CoilEstimator.decision(present): 1 and the (L, R) factors [-] to adopt now, or 0 (None). */
+int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], double *L,
+                                double *R);
+/** CoilEstimator.required(scale): the evidence the next adoption on regression scale needs [-]. */
+double mgl_coil_estimator_required(const MglCoilEstimator *e, int scale);
+/** CoilEstimator.adopted: the caller has adopted the decision's coil. */
+void mgl_coil_estimator_adopted(MglCoilEstimator *e);
 /** coil.quantise: factor [-] rounded to a whole power of MGL_COIL_FACTOR_STEP. */
 double mgl_coil_quantise(double factor);
 /** coil.differs: whether two factors [-] differ by more than tolerance (as ratios). */

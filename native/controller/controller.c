@@ -283,15 +283,16 @@ static int adopt_coil(MglController *c, double cL, double cR, double fL, double 
 }
 
 /* Stage 2c: the coils' L and R from the data; the designs follow a coil 10 % away
- * (MaglevController._identify_coil): the regressions of MGL_COIL_SCALES asked in turn, the fast
- * one first, the first proposal taken. gaps: as the sensor monitor passed them; interval: the
+ * (MaglevController._identify_coil): the estimator's decision (mgl_coil_estimator_decision). gaps: as the sensor monitor passed them; interval: the
  * time since the last sample [s] (the last step, or this one when the host samples late). */
 static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
                          double interval, char *msg, size_t len)
 {
     const MglDelayEstimator *t = &c->timing;
     const double *e1 = t->n_out >= 1 ? t->e1 : NULL, *e2 = t->n_out >= 2 ? t->e2 : NULL;
-    int scale;
+    double L, R, cL, cR;
+    MglPlantParams scaled = c->p.nominal;
+    char why[8];
     if (c->sensors.fault != MGL_FAULT_NONE) {
         /* a reconstructed gap carries its sensor's fault into the flux balance */
         mgl_coil_estimator_interrupt(&c->coil_est);
@@ -300,20 +301,16 @@ static int identify_coil(MglController *c, const double gaps[4], const double cu
     mgl_coil_estimator_observe(&c->coil_est, gaps, currents, interval, c->delay, e1, e2);
     /* only once the data say the voltage paired with the currents is the one that acted */
     if (c->mode < 0 || t->favour != c->delay) return 0;
-    for (scale = 0; scale < MGL_COIL_N_SCALES; scale++) {
-        double L, R, cL, cR;
-        MglPlantParams scaled = c->p.nominal;
-        char why[8];
-        if (!mgl_coil_estimator_proposal(&c->coil_est, scale, c->coil, &L, &R)) continue;
-        cL = mgl_coil_quantise(L);
-        cR = mgl_coil_quantise(R);
-        scaled.L = c->p.nominal.L * cL;
-        scaled.R = c->p.nominal.R * cR;
-        /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
-        if (mgl_plant_params_validate(&scaled, why, sizeof why)) return 0;
-        return adopt_coil(c, cL, cR, L, R, msg, len);
-    }
-    return 0;
+    if (!mgl_coil_estimator_decision(&c->coil_est, c->coil, &L, &R)) return 0;
+    cL = mgl_coil_quantise(L);
+    cR = mgl_coil_quantise(R);
+    scaled.L = c->p.nominal.L * cL;
+    scaled.R = c->p.nominal.R * cR;
+    /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
+    if (mgl_plant_params_validate(&scaled, why, sizeof why)) return 0;
+    if (cL == c->coil[0] && cR == c->coil[1]) return 0;
+    mgl_coil_estimator_adopted(&c->coil_est);
+    return adopt_coil(c, cL, cR, L, R, msg, len);
 }
 
 /* ---- state ------------------------------------------------------------------------------------ */
@@ -406,7 +403,8 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
     mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N);
     /* the estimator's factors are of the nominal plant (its flux_constant), whatever is adopted */
-    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R);
+    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R,
+                            NULL);
     c->no = p.observer ? (MGL_VOLTAGE_DISTURBANCE ? 5 : 4) : 3;
     if (mgl_sensors_init(&c->sensors, p.Ts, p.gap_sensor_min, p.gap_sensor_max, p.i_min, p.i_max,
                          msg, len))

@@ -397,8 +397,9 @@ static FmuStatus check_settable(FmuInstance *inst, const char *call, unsigned vr
 /* is value within v's declared range? 0 if so, else msg in the Python model's words */
 static int out_of_range(const FmuVariable *v, double value, char *msg, size_t len)
 {
-    int lo_open = (v->flags & FMU_MIN_EXCLUSIVE) != 0;
-    int ok = isfinite(value) && (lo_open ? value > v->min : value >= v->min) && value <= v->max;
+    int lo_open = (v->flags & FMU_MIN_EXCLUSIVE) != 0, hi_open = (v->flags & FMU_MAX_EXCLUSIVE) != 0;
+    int ok = isfinite(value) && (lo_open ? value > v->min : value >= v->min) &&
+             (hi_open ? value < v->max : value <= v->max);
     char s[40];
     if (ok) return 0;
     if (v->type == FMU_INTEGER)
@@ -411,8 +412,8 @@ static int out_of_range(const FmuVariable *v, double value, char *msg, size_t le
         snprintf(msg, len, "%s %s = %s is out of range: allowed %s %g", causality_name(v->causality),
                  v->name, s, lo_open ? ">" : ">=", v->min);
     else
-        snprintf(msg, len, "%s %s = %s is out of range: allowed %c%g, %g]", causality_name(v->causality),
-                 v->name, s, lo_open ? '(' : '[', v->min, v->max);
+        snprintf(msg, len, "%s %s = %s is out of range: allowed %c%g, %g%c", causality_name(v->causality),
+                 v->name, s, lo_open ? '(' : '[', v->min, v->max, hi_open ? ')' : ']');
     return 1;
 }
 

@@ -42,8 +42,9 @@ typedef enum { FMU_OK = 0, FMU_WARNING = 1, FMU_DISCARD = 2, FMU_ERROR = 3, FMU_
 #define FMU_TUNABLE 2
 #define FMU_DISCRETE 3
 #define FMU_CONTINUOUS 4
-/* Flags: the lower bound is exclusive (the value must be > min). */
+/* Flags: the lower bound is exclusive (the value must be > min); the upper one (< max). */
 #define FMU_MIN_EXCLUSIVE 1
+#define FMU_MAX_EXCLUSIVE 2
 
 /* The instance's states, as bits so that a call's allowed states are a mask.
  * FMI 2.0 names: instantiated, initializationMode, stepComplete, stepFailed, terminated, error.

@@ -62,12 +62,15 @@
     X(pm_scale3, REAL, PARAMETER, FIXED, "1", 1.0, 0.0, 2.0, FMU_MIN_EXCLUSIVE, "relative strength of the permanent magnet of pole 3 (1 = nominal)") \
     X(pm_scale4, REAL, PARAMETER, FIXED, "1", 1.0, 0.0, 2.0, FMU_MIN_EXCLUSIVE, "relative strength of the permanent magnet of pole 4 (1 = nominal)") \
     X(z_start, REAL, PARAMETER, FIXED, "m", 0.00549, 0.0, 0.012, 0, "initial centre gap, at rest and level with zero current (0 = track .. 0.012 = stops)") \
-    X(h_max, REAL, PARAMETER, FIXED, "s", 0.001, 0.0, 0.001, FMU_MIN_EXCLUSIVE, "largest internal integration step (Runge-Kutta 4)")
+    X(h_max, REAL, PARAMETER, FIXED, "s", 0.001, 0.0, 0.001, FMU_MIN_EXCLUSIVE, "largest internal integration step (Runge-Kutta 4)") \
+    X(leakage, REAL, PARAMETER, FIXED, "1", 0.0, 0.0, 0.9, FMU_MAX_EXCLUSIVE, "fraction of each coil's inductance in a leakage path that does not follow the 1/gap law (links the coil only, carries no force; L stays the total at z0)")
 
 /** The plant's internal state and the constants derived from its parameters at initialisation. */
 typedef struct {
     double x[10];               /* z, theta, phi, dz, dtheta, dphi, lambda_1..4 */
     double lp, R, nf, E[4], cf, d; /* l_PM, R, N / flux constant, E_k, force constant, d */
+    /* leakage l (0: none, the paper's model), N, l L E_k, (1 - l) flux constant, l L */
+    double leak, N, aE[4], F1, a;
     double xk[4], yk[4];        /* pole positions [m] */
     double invN, weight, inv_m, inv_Ja, inv_Jb, h_max;
 } ModelData;

@@ -3,7 +3,8 @@
  * State: the pose (z, theta, phi), its rates and the four coils' flux linkages. Per pole: the
  * gap from the pose, the attractive force c (N lambda_k / (L (z0 + l_PM)))^2 (calibrated by
  * k_force, see native/common/magnet.h), the contact force of the track or a landing stop, the
- * coil's dlambda/dt = e - R i. Rigid body M q'' = Q with the payload's mass in M (Sherman-Morrison);
+ * coil's dlambda/dt = e - R i; with a leakage part of the inductance (parameter leakage, 0 the
+ * paper's model) the current and force come from the flux linkage as in maglev/magnet.py. Rigid body M q'' = Q with the payload's mass in M (Sherman-Morrison);
  * a payload that makes M not positive definite (a negative total mass) refuses the step.
  * A communication step h is cut into ceil(h / h_max) equal classical Runge-Kutta steps.
  */
@@ -91,6 +92,17 @@ static int inverse_mass(const FmuInstance *inst, Inputs *u, char *msg, size_t le
     return 0;
 }
 
+/* E_k + N i_k [A] and the force [N] of pole k with leakage, from its flux linkage lam [Wb] and gap
+ * g [m] (maglev.plant.MaglevPlant._leaky_poles: (E + N i) / (gap + l_PM) = (N lam + l L E_k) /
+ * ((1 - l) F + l L (gap + l_PM)), maglev/magnet.py's leaky_mmf) */
+static void leaky_pole(const ModelData *md, double lam, double g, int k, double *mmf, double *f)
+{
+    double gl = (g > 0.0 ? g : 0.0) + md->lp;
+    double per_length = (md->N * lam + md->aE[k]) / (md->F1 + md->a * gl);
+    *mmf = per_length * gl;
+    *f = md->cf * per_length * per_length;
+}
+
 static void derivative(const ModelData *md, const double *x, const Inputs *u, double *dx)
 {
     const double z = x[0], th = x[1], ph = x[2], dz = x[3], dth = x[4], dph = x[5];
@@ -103,9 +115,13 @@ static void derivative(const ModelData *md, const double *x, const Inputs *u, do
     g[2] = z - a - b;
     g[3] = z + a - b;
     for (k = 0; k < 4; k++) {
-        double nl = nf * x[6 + k];
-        mmf[k] = nl * ((g[k] > 0.0 ? g[k] : 0.0) + lp); /* E_k + N i_k */
-        f[k] = cf * (nl * nl);
+        if (md->leak == 0.0) {
+            double nl = nf * x[6 + k];
+            mmf[k] = nl * ((g[k] > 0.0 ? g[k] : 0.0) + lp); /* E_k + N i_k */
+            f[k] = cf * (nl * nl);
+        } else {
+            leaky_pole(md, x[6 + k], g[k], k, &mmf[k], &f[k]);
+        }
         dx[6 + k] = u->e[k] - Rc * (mmf[k] - md->E[k]) * invN;
     }
     if (!(MGL_GAP_TRACK <= g[0] && g[0] <= MGL_GAP_STOPS && MGL_GAP_TRACK <= g[1] && g[1] <= MGL_GAP_STOPS &&
@@ -141,9 +157,16 @@ static void outputs(FmuInstance *inst)
     g[2] = x[0] - a - b;
     g[3] = x[0] + a - b;
     for (k = 0; k < 4; k++) {
-        double nl = md->nf * x[6 + k];
-        cur[k] = (nl * ((g[k] > 0.0 ? g[k] : 0.0) + md->lp) - md->E[k]) * md->invN;
-        F += md->cf * (nl * nl);
+        if (md->leak == 0.0) {
+            double nl = md->nf * x[6 + k];
+            cur[k] = (nl * ((g[k] > 0.0 ? g[k] : 0.0) + md->lp) - md->E[k]) * md->invN;
+            F += md->cf * (nl * nl);
+        } else {
+            double mmf, f;
+            leaky_pole(md, x[6 + k], g[k], k, &mmf, &f);
+            cur[k] = (mmf - md->E[k]) * md->invN;
+            F += f;
+        }
         P += md->R * cur[k] * cur[k];
     }
     R(gap1) = g[0]; R(gap2) = g[1]; R(gap3) = g[2]; R(gap4) = g[3];
@@ -174,11 +197,16 @@ int model_initialize(FmuInstance *inst, char *msg, size_t len)
     md->nf = p.N / mgl_flux_constant(&p);
     md->cf = mgl_force_constant(&p);
     md->d = p.d;
+    md->leak = R(leakage);
+    md->N = p.N;
+    md->a = md->leak * p.L;
+    md->F1 = (1.0 - md->leak) * mgl_flux_constant(&p);
     for (k = 0; k < 4; k++) {
         md->E[k] = pm[k] * p.E_PM;
+        md->aE[k] = md->a * md->E[k];
         md->xk[k] = p.d * MGL_S_A[k];
         md->yk[k] = p.d * MGL_S_B[k];
-        md->x[6 + k] = mgl_flux_from_current(&p, 0.0, R(z_start), pm[k]);
+        md->x[6 + k] = mgl_flux_from_current(&p, 0.0, R(z_start), pm[k], md->leak);
     }
     md->invN = 1.0 / p.N;
     md->weight = p.m * MGL_G;
