@@ -86,8 +86,8 @@ class Variable:
     min: float | None
     max: float | None
     min_exclusive: bool
+    max_exclusive: bool
     description: str
-    max_exclusive: bool = False
     value_reference: int
 
 

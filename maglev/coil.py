@@ -113,28 +113,38 @@ class CoilSettings:
     factor_range : tuple of 2 float
         Identified factors outside this range of the nominal value are taken for bad data [-].
     consistency : float
-        The fast and the slow regressions, when both give an estimate, must agree within
-        this part (L and R) before either is adopted [-]: where they do not, the data are
-        not the model's (noise in the gaps biases the fast one, a leakage inductance or any
-        flux path the 1/gap law does not describe biases them differently) and nothing is
-        adopted. The fast one alone decides only until the slow one has given its first
-        estimate (the start, when a coil far off destabilises the nominal loop).
+        The fast and the slow regressions must both give an estimate, and agree within
+        this part (L and R), before the slow one's is adopted [-]: where they do not, the
+        data are not the model's (noise in the gaps biases the fast one, a leakage
+        inductance or any flux path the 1/gap law does not describe biases them
+        differently, a transient beyond the model's reach) and nothing is adopted. The fast
+        one alone decides only until the slow one has given its first estimate (the start,
+        when a coil far off destabilises the nominal loop).
     evidence : tuple of float
         Per regression: the evidence a proposal needs before it is adopted, for the first
-        adoption [-]: the
-        sum, over a run of samples that each propose a coil within ``tolerance`` of the
-        run's first, of how far beyond the dead band each proposal lies, |ln(L / L_present)|
-        - ln(1 + tolerance) (the larger of L's and R's; at most ``step_evidence`` a sample).
-        A coil far off is adopted within a few samples (L 0.6 at the start, by the fast
-        regression: 2), one near the band's edge only on a long run (L 0.88: 54), which gap
-        noise does not sustain (measured, 30 um rms at the 20 N step: runs of 13 .. 26
-        samples of L 0.86 .. 0.88, evidence 0.7 .. 1.2). Each adoption
-        doubles it for the next, up to ``evidence_max``: a coil adopted is kept until the
-        evidence for another is clearly stronger than the evidence it was adopted on.
+        adoption [-]. A sample proposing a coil within ``stability`` of the run's first
+        (quantised) adds ((d - b) / b)^2, d = |ln(L / L_present)| (or R's, the larger), b =
+        ln(1 + tolerance) the dead band: how far beyond the band the proposal lies, in
+        bands, squared, at most ``step_evidence``; a sample without one, or one beyond
+        ``stability``, ends the run. So a
+        coil far off is adopted at once (L 0.6: 18.9 a sample), one 20 % off within a few
+        samples (L 0.8: 1.8 a sample, 7 samples), one near the band's edge only on a long
+        run (L 0.88: 0.09 a sample), which gap noise does not sustain (measured, 30 um rms
+        at the 20 N step: runs of up to 26 samples proposing L 0.86 .. 0.88, evidence 2.3 ..
+        7.2). The fast regression, which decides only before the slow one has given an
+        estimate (a coil far off destabilising the nominal loop at the start or at the first
+        step), needs none. Each adoption doubles the evidence for the next, up to
+        ``evidence_max``, and halves what a sample may add: a coil adopted is kept until
+        the evidence for another is clearly stronger than the evidence it was adopted on,
+        and has lasted longer (the n-th adoption after the first on a run of at least
+        4^(n-1) / 2 samples, measured: with 60 % leakage the two regressions agreed on L
+        drifting from 1.2 to 1.9 over 50 ms of a 20 N step's swing, 1.6 times the plant's).
     evidence_max : float
         The most evidence an adoption requires [-].
     step_evidence : float
-        The most evidence one sample adds [-].
+        The most evidence one sample adds, before the first adoption [-].
+    stability : float
+        The part within which the proposals of a run must stay of its first (quantised) [-].
     """
 
     tolerance: tuple = (ADAPT_TOLERANCE, ADAPT_TOLERANCE)
@@ -145,9 +155,10 @@ class CoilSettings:
     agreement: float = 0.1
     factor_range: tuple = (0.4, 2.5)
     consistency: float = 0.1
-    evidence: tuple = (0.8, 1.5)
-    evidence_max: float = 64.0
-    step_evidence: float = 0.4
+    evidence: tuple = (0.0, 12.0)
+    evidence_max: float = 768.0
+    step_evidence: float = 16.0
+    stability: float = 0.05
 
     def __post_init__(self):
         n = len(SCALES)
@@ -167,9 +178,10 @@ class CoilSettings:
                          ("confidence", self.confidence >= 0.0),
                          ("agreement", self.agreement >= 0.0),
                          ("consistency", self.consistency >= 0.0),
-                         ("evidence", all(x > 0.0 for x in self.evidence)),
+                         ("evidence", all(x >= 0.0 for x in self.evidence)),
                          ("evidence_max", self.evidence_max >= max(self.evidence)),
-                         ("step_evidence", self.step_evidence > 0.0)):
+                         ("step_evidence", self.step_evidence > 0.0),
+                         ("stability", self.stability > 0.0)):
             if not ok:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
 
@@ -444,9 +456,10 @@ class CoilEstimator:
         """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
 
         The slow regression (the last of ``SCALES``) proposes (``proposal``) once it gives
-        an estimate, the fast one until then; a proposal counts only while the other
-        regression, if it gives an estimate, agrees with it within ``consistency`` (data
-        the model explains); and it is adopted when the run of samples proposing it (each
+        an estimate, the fast one until then; the slow one's proposal counts only while the
+        fast one gives an estimate too (its data hold ``least`` in voltage: the coil is
+        excited beyond the gap noise's reach) that agrees with it within ``consistency``
+        (data the model explains); and it is adopted when the run of samples proposing it (each
         within ``tolerance`` of the run's first, quantised) holds the evidence
         ``required`` (``CoilSettings.evidence``). The caller says ``adopted`` when it has
         taken one.
@@ -459,7 +472,8 @@ class CoilEstimator:
         if slow is not None:
             self.seen = True
             c = st.consistency
-            if fast is None or not (differs(fast[0], slow[0], c) or differs(fast[1], slow[1], c)):
+            if fast is not None and not (differs(fast[0], slow[0], c)
+                                         or differs(fast[1], slow[1], c)):
                 found = self.proposal(last, present, slow)
             scale = last
         elif fast is not None and not self.seen:
@@ -469,14 +483,18 @@ class CoilEstimator:
             self.streak, self.first = 0.0, None
             return None
         coil = (quantise(found[0]), quantise(found[1]))
-        first, tolerance = self.first, st.tolerance[scale]
-        band = math.log(1.0 + tolerance)
+        first, stability = self.first, st.stability
+        band = math.log(1.0 + st.tolerance[scale])
         step = max(abs(math.log(found[0] / present[0])), abs(math.log(found[1] / present[1])))
-        step = step - band
-        if step > st.step_evidence:
-            step = st.step_evidence
-        if (first is not None and not differs(coil[0], first[0], tolerance)
-                and not differs(coil[1], first[1], tolerance)):
+        step = (step - band) / band
+        step = step * step
+        cap = st.step_evidence
+        for _ in range(self.adoptions):
+            cap = cap / 2.0
+        if step > cap:
+            step = cap
+        if (first is not None and not differs(coil[0], first[0], stability)
+                and not differs(coil[1], first[1], stability)):
             self.streak += step
         else:
             self.streak, self.first = step, coil

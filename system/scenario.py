@@ -33,6 +33,11 @@ class Scenario:
     order : str
         "gauss-seidel" or "jacobi".
     start_time : float
+    gap_noise : float
+        White noise [m rms] the master adds to each gap the plant sends the controller (the
+        gap sensors' noise; 0: none). The plant's own outputs are recorded as they are.
+    noise_seed : int
+        Seed of that noise (numpy's default generator, one draw of 4 per exchange).
     """
 
     name: str
@@ -42,6 +47,8 @@ class Scenario:
     step: float | None = None
     order: str = GAUSS_SEIDEL
     start_time: float = 0.0
+    gap_noise: float = 0.0
+    noise_seed: int = 0
 
     def parameters_of(self, instance: str) -> dict:
         """The parameters the scenario sets on ``instance``, by variable name (what that FMU's

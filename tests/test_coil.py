@@ -128,3 +128,104 @@ def test_gap_sensor_noise_of_10_um_rms_adopts_no_coil_far_from_table_1s(mode):
             measure=lambda t, g: [x + 10e-6 * rng.standard_normal() for x in g])
     assert r["contact"].max() == 0
     assert all(abs(f - 1.0) <= 0.1 for f in c.state.coil), c.state.coil
+
+
+# -- the decision: settings, evidence, consistency (issue 16) -------------------------------------
+def test_the_settings_are_a_frozen_dataclass_whose_defaults_the_estimator_takes():
+    import dataclasses
+    st = coil.CoilSettings()
+    assert st == coil.DEFAULT_SETTINGS
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        st.confidence = 1.0
+    assert coil.CoilEstimator(P).settings is coil.DEFAULT_SETTINGS
+    for bad in ({"tolerance": (0.1,)}, {"least": (0.1, -1.0)}, {"factor_range": (1.2, 2.0)},
+                {"forgetting": 0.0}, {"evidence": (0.0, -1.0)}, {"evidence_max": 1.0},
+                {"stability": 0.0}, {"consistency": math.nan}):
+        with pytest.raises(ValueError, match="coil setting"):
+            coil.CoilSettings(**bad)
+    with pytest.raises(TypeError, match="CoilSettings"):
+        coil.CoilEstimator(P, {"confidence": 3.0})
+
+
+def test_settings_change_what_is_adopted():
+    """A dead band wider than the plant's error (tolerance 50 % against L x0.7): nothing is
+    adopted, where the default settings adopt L within 10 %."""
+    wide = coil.CoilSettings(tolerance=(0.5, 0.5))
+    for settings, adopts in ((coil.DEFAULT_SETTINGS, True), (wide, False)):
+        c = MaglevController(P, fc=0.5, adapt_coil=True)
+        c.coil = coil.CoilEstimator(c.config.params, settings)
+        run(0.6, plant=MaglevPlant(P.with_(L=P.L * 0.7)), controller=c, mode=ZERO_POWER)
+        assert (c.state.coil != (1.0, 1.0)) == adopts, c.state.coil
+
+
+def test_each_adoption_doubles_the_evidence_the_next_needs_and_halves_what_a_sample_adds():
+    est = coil.CoilEstimator(P)
+    st = est.settings
+    assert est.required(1) == st.evidence[1] and est.required(0) == st.evidence[0]
+    needs = []
+    for _ in range(10):
+        est.adopted()
+        needs.append(est.required(1))
+    assert needs[:3] == [2 * st.evidence[1], 4 * st.evidence[1], 8 * st.evidence[1]]
+    assert max(needs) == st.evidence_max and needs == sorted(needs)
+    est.reset()
+    assert est.adoptions == 0 and est.required(1) == st.evidence[1]
+
+
+def _noisy(rms, seed):
+    rng = np.random.default_rng(seed)
+    return lambda t, g: [x + rms * rng.standard_normal() for x in g]
+
+
+def _adoptions(c):
+    return [e for e in c.drain_events() if e.startswith("coil:")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", [GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER])
+def test_under_30_um_noise_on_table_1s_plant_nothing_is_adopted_in_6_s(mode):
+    """30 um rms on every gap (three times the fault tests'), the 20 N step at 0.5 s: no coil
+    adopted in 6 s (the data cannot support one: the fast regression's noise bias and the slow
+    one's disagree, and the runs of proposals near the dead band's edge are too short), the
+    magnet held, and in zero-power and semi-zero-power the mean current of the last second
+    within 10 mA of zero (the paper's target; measured 0.2 .. 2 mA)."""
+    for seed in (0, 1):
+        c = MaglevController(P, fc=0.5, adapt_coil=True)
+        d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
+        r = run(6.0, controller=c, disturbance=d, mode=mode, measure=_noisy(30e-6, seed))
+        assert r["contact"].max() == 0
+        assert _adoptions(c) == [] and c.state.coil == (1.0, 1.0)
+        if mode != GAP_LENGTH:
+            end = r["time"] > 5.0
+            i_z = (r["i1"] + r["i2"] + r["i3"] + r["i4"])[end] / 4
+            assert abs(i_z.mean()) < 10e-3, i_z.mean()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", [GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER])
+def test_under_30_um_noise_on_L_x07_one_coil_is_adopted_within_10_percent(mode):
+    """The plant's coil L x0.7 (the nominal design falls) under 30 um rms gap noise: exactly one
+    adoption, its L within 10 % of the plant's, and the magnet held for 4 s."""
+    c = MaglevController(P, fc=0.5, adapt_coil=True)
+    d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
+    r = run(4.0, plant=MaglevPlant(P.with_(L=P.L * 0.7)), controller=c, disturbance=d, mode=mode,
+            measure=_noisy(30e-6, 0))
+    assert r["contact"].max() == 0
+    assert len(_adoptions(c)) == 1
+    assert abs(math.log(c.state.coil[0] / 0.7)) < math.log(1.1), c.state.coil
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", [GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER])
+@pytest.mark.parametrize("L, R", [(0.6, 0.7), (0.6, 1.3), (1.5, 0.7), (1.5, 1.3), (1.0, 1.0)])
+def test_with_30_percent_leakage_the_coil_box_is_held_with_at_most_two_adoptions(L, R, mode):
+    """30 % of each coil's L in a leakage path (the plant's leakage; the controller's model has
+    none), at the corners of the coil box and on Table 1's coil: the magnet held through the
+    20 N step, at most two adoptions (the coil, and once its refinement), none on Table 1's."""
+    c = MaglevController(P, fc=0.5, adapt_coil=True)
+    d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
+    plant = MaglevPlant(P.with_(L=P.L * L, R=P.R * R), leakage=0.3)
+    r = run(3.0, plant=plant, controller=c, disturbance=d, mode=mode)
+    assert r["contact"].max() == 0
+    n = len(_adoptions(c))
+    assert n <= 2 and (n == 0) == (L == R == 1.0), n

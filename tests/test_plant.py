@@ -189,3 +189,47 @@ def test_check_range_keeps_its_signature():
         check("tau", 0.01, {"Ts": 1e-3})
     with pytest.raises(ValueError, match=r"allowed \(-1.488, 0\]"):
         check("i_min", -2.0, {"E_PM": 148.8, "N": 100.0})
+
+
+# -- the leakage part of the coils' inductance (plant parameter leakage) -------------------------
+@pytest.mark.parametrize("leak", [0.3, 0.6])
+def test_leakage_links_the_coil_carries_no_force_and_keeps_L_at_z0(leak):
+    """With a leakage part l of L (maglev.magnet): at a given gap and current the force is the
+    one without leakage (the leakage path is in parallel with the gap, fed by the coil alone);
+    d lambda / d i at z0 is Table 1's L; d lambda / d gap at a constant current is (1 - l) of
+    the one without leakage; the current read back from the flux is the one put in."""
+    plant = MaglevPlant(leakage=leak)
+    for gap, current in ((Z0, 0.0), (4.5e-3, 1.3), (7e-3, -2.0)):
+        lam = magnet.flux_from_current(P, current, gap, 1.0, leak)
+        assert magnet.current_from_flux(P, lam, gap, 1.0, leak) == pytest.approx(current, abs=1e-12)
+        plant.x = [gap, 0.0, 0.0, 0.0, 0.0, 0.0] + [lam] * 4
+        assert plant.currents == pytest.approx((current,) * 4, abs=1e-12)
+        assert plant.forces == pytest.approx((magnet.pole_force(P, gap, current),) * 4, rel=1e-12)
+        dg, di = 1e-7, 1e-5
+        motional = (magnet.flux_from_current(P, current, gap + dg, 1.0, leak)
+                    - magnet.flux_from_current(P, current, gap - dg, 1.0, leak)) / (2 * dg)
+        motional0 = (magnet.flux_from_current(P, current, gap + dg)
+                     - magnet.flux_from_current(P, current, gap - dg)) / (2 * dg)
+        assert motional == pytest.approx((1.0 - leak) * motional0, rel=1e-6)
+    L_z0 = (magnet.flux_from_current(P, di, Z0, 1.0, leak)
+            - magnet.flux_from_current(P, -di, Z0, 1.0, leak)) / (2 * di)
+    assert L_z0 == pytest.approx(P.L, rel=1e-9)
+    # the magnet at rest at z0 with zero current, as without leakage
+    acc = MaglevPlant(leakage=leak).derivative(MaglevPlant(leakage=leak).x, PlantInputs())
+    assert max(abs(a) for a in acc) < 1e-9
+
+
+def test_leakage_changes_the_coils_response_to_motion_only():
+    """Coil voltages held, the magnet let go from 6 mm: with leakage the currents differ (the
+    motional back-EMF is smaller) while at a fixed pose the current's response to a voltage is
+    the same at z0 (the whole L links the coil there)."""
+    u = PlantInputs((0.5,) * 4)
+    a, b = MaglevPlant(z_start=6e-3), MaglevPlant(z_start=6e-3, leakage=0.5)
+    a.step(0.02, u)
+    b.step(0.02, u)
+    assert abs(a.currents[0] - b.currents[0]) > 1e-3
+    # d i / d t at z0, at rest: e / L with or without leakage (over 1 us the magnet barely moves)
+    for leak in (0.0, 0.5):
+        pl = MaglevPlant(leakage=leak)
+        pl.step(1e-6, u)
+        assert pl.currents[0] / 1e-6 == pytest.approx(0.5 / P.L, rel=1e-3)

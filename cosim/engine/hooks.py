@@ -173,3 +173,31 @@ class InterceptedLink(Link):
         self.in_flight[:] = self.source
         self.hook(t, self.src, self.dst, self.names, self.in_flight)
         self.write(self.block, self.flight)
+
+
+class GapNoise:
+    """An exchange hook that adds the gap sensors' white noise to the gaps the plant sends the
+    controller (``Scenario.gap_noise``), then calls ``inner`` (another exchange hook, or None).
+
+    Parameters
+    ----------
+    rms : float
+        Standard deviation of the noise on each gap [m].
+    seed : int
+        Seed of numpy's default generator: 4 draws (gap1 .. gap4) per exchange, in order.
+    inner : callable or None
+        An exchange hook the noisy values go on to.
+    """
+
+    GAPS = ("gap1", "gap2", "gap3", "gap4")
+
+    def __init__(self, rms: float, seed: int = 0, inner=None):
+        self.rms, self.inner = float(rms), inner
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, t, src, dst, names, values):
+        if (src, dst) == ("plant", "controller"):
+            idx = [names.index(g) for g in self.GAPS]
+            values[idx] += self.rms * self.rng.standard_normal(4)
+        if self.inner is not None:
+            self.inner(t, src, dst, names, values)

@@ -55,7 +55,7 @@ from system.scenario import Scenario, schedule, value_at
 from system.wiring import ORDER, blocks, fmu_paths
 
 from .fmu import CheckedFMU, CosimError
-from .hooks import MASTER, InterceptedLink, Link, TimedFMU, timed_stage
+from .hooks import MASTER, GapNoise, InterceptedLink, Link, TimedFMU, timed_stage
 from .record import Recorder
 from .validation import validate_scenario
 
@@ -121,6 +121,8 @@ def simulate(scenario: Scenario, fmu_dir, csv=None, keep: bool = True, progress:
     validate_scenario(scenario, fmu_dir)
     csv = Path(csv) if csv is not None else None
     wall0 = time.perf_counter()
+    if scenario.gap_noise:
+        exchange_hook = GapNoise(scenario.gap_noise, scenario.noise_seed, exchange_hook)
     loop = _Loop(scenario, fmu_dir, call_hook, exchange_hook, fmus)
     rec = None
     done, error = 0, None

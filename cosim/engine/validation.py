@@ -78,6 +78,10 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
             problems.append(f"{what} = {value!r}: must be a finite{' positive' if positive else ''} number")
         return ok
 
+    if number("gap_noise", scenario.gap_noise) and scenario.gap_noise < 0.0:
+        problems.append(f"gap_noise = {scenario.gap_noise!r} m: must be >= 0 (rms of the noise)")
+    if not isinstance(scenario.noise_seed, numbers.Integral) or scenario.noise_seed < 0:
+        problems.append(f"noise_seed = {scenario.noise_seed!r}: must be an integer >= 0")
     if scenario.order not in ORDERS:
         problems.append(f"order {scenario.order!r}: allowed {' or '.join(map(repr, ORDERS))}")
     if (number("start_time", scenario.start_time) and number("stop_time", scenario.stop_time)

@@ -15,7 +15,7 @@ from system.scenario import Scenario
 from system.wiring import COMPONENTS
 
 #: Keys of the pseudo-instance "scenario" that overrides accept.
-SCENARIO_KEYS = ("stop_time", "step", "order")
+SCENARIO_KEYS = ("stop_time", "step", "order", "gap_noise", "noise_seed")
 
 
 def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario:
@@ -23,8 +23,8 @@ def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario
 
     A name that the scenario schedules as an input (controller.z_ref,
     controller.mode), or that is in ``inputs``, becomes that constant input;
-    "scenario.stop_time" [s], "scenario.step" [s] and "scenario.order" change
-    the run; every other name is set as a parameter before initialisation.
+    "scenario.stop_time" [s], "scenario.step" [s], "scenario.order",
+    "scenario.gap_noise" [m rms] and "scenario.noise_seed" change the run; every other name is set as a parameter before initialisation.
     ``sc`` itself is left alone.
 
     Parameters
@@ -52,7 +52,8 @@ def apply_overrides(sc: Scenario, overrides: dict | None, inputs=()) -> Scenario
         if inst == "scenario":
             if var not in SCENARIO_KEYS:
                 raise ScenarioError(sc.name, [unknown_name("setting of the scenario", var, SCENARIO_KEYS)])
-            run[var] = value if var == "order" else float(value)
+            run[var] = (value if var == "order" else int(value) if var == "noise_seed"
+                        else float(value))
         elif inst not in COMPONENTS or not var:
             raise ScenarioError(sc.name, [f"{name!r} is not 'instance.variable' with instance one of "
                                           f"{', '.join(sorted(COMPONENTS))} (or scenario)"])

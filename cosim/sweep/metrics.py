@@ -49,7 +49,12 @@ METRICS = {
     "energy": ("J", "copper energy, the integral of plant.P_coil over the run"),
     "fd_error": ("N", "mean of controller.Fd_hat minus the applied force (F_z + m_load g) over the "
                       "steady-state window"),
+    "coil_adoptions": ("1", "coils the controller adopted (maglev.coil: its log's 'coil: the "
+                            "measurements give' warnings; NaN without the log)"),
 }
+
+#: The text of the controller's log message on an adoption of a coil (``maglev.coil``).
+ADOPTION_MESSAGE = "coil: the measurements give"
 
 
 def event_time(scenario) -> float:
@@ -76,7 +81,7 @@ def _col(data, name):
     return np.asarray(data[name], dtype=float)
 
 
-def analyse(data, scenario, steady_window: float) -> tuple[str, float, dict]:
+def analyse(data, scenario, steady_window: float, logs=None) -> tuple[str, float, dict]:
     """Outcome, fall time and metrics of one run.
 
     Parameters
@@ -89,6 +94,9 @@ def analyse(data, scenario, steady_window: float) -> tuple[str, float, dict]:
         The scenario that was run (event times).
     steady_window : float
         Length of the steady-state window at the end of the run [s].
+    logs : dict, optional
+        Instance -> the messages its FMU logged (``Result.logs``): the controller's give
+        ``coil_adoptions``.
 
     Returns
     -------
@@ -144,5 +152,7 @@ def analyse(data, scenario, steady_window: float) -> tuple[str, float, dict]:
         "e_peak": float(np.max(np.abs(volt))),
         "energy": float(np.trapezoid(_col(data, "plant.P_coil"), t)),
         "fd_error": float(np.mean((_col(data, "controller.Fd_hat") - applied)[steady])),
+        "coil_adoptions": (math.nan if logs is None or "controller" not in logs else
+                           float(sum(ADOPTION_MESSAGE in m for m in logs["controller"]))),
     }
     return outcome, t_fall, metrics

@@ -137,7 +137,7 @@ def run_case(task: dict) -> dict:
         res = pool.simulate(sc, time_limit=task["time_limit"], keep=True)
         data = res.data
         row["t_reached"] = float(data["time"][-1])
-        outcome, t_fall, metrics = analyse(data, sc, task["steady_window"])
+        outcome, t_fall, metrics = analyse(data, sc, task["steady_window"], res.logs)
         row.update(outcome=outcome, t_fall=t_fall, **metrics)
         if outcome == "fell":
             row["message"] = _contact_message(data, t_fall)

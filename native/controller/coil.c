@@ -51,6 +51,7 @@ void mgl_coil_settings_default(MglCoilSettings *s)
     s->evidence[1] = MGL_COIL_SCALE1_EVIDENCE;
     s->evidence_max = MGL_COIL_EVIDENCE_MAX;
     s->step_evidence = MGL_COIL_STEP_EVIDENCE;
+    s->stability = MGL_COIL_STABILITY;
 }
 
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
@@ -303,13 +304,14 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
     const MglCoilSettings *st = &e->settings;
     int last = MGL_COIL_N_SCALES - 1, scale = 0, has_slow, has_fast, found = 0;
     double sL = 0.0, sR = 0.0, fL = 0.0, fR = 0.0, gL = 0.0, gR = 0.0, coil[2], band, step, s2;
-    double tolerance;
+    double cap;
+    int k;
     has_slow = mgl_coil_estimator_estimate(e, last, &sL, &sR);
     has_fast = mgl_coil_estimator_estimate(e, 0, &fL, &fR);
     if (has_slow) {
         double c = st->consistency;
         e->seen = 1;
-        if (!has_fast || !(mgl_coil_differs(fL, sL, c) || mgl_coil_differs(fR, sR, c)))
+        if (has_fast && !(mgl_coil_differs(fL, sL, c) || mgl_coil_differs(fR, sR, c)))
             found = propose(e, last, present, sL, sR, &gL, &gR);
         scale = last;
     } else if (has_fast && !e->seen) {
@@ -323,15 +325,17 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
     }
     coil[0] = mgl_coil_quantise(gL);
     coil[1] = mgl_coil_quantise(gR);
-    tolerance = st->tolerance[scale];
-    band = log(1.0 + tolerance);
+    band = log(1.0 + st->tolerance[scale]);
     step = fabs(log(gL / present[0]));
     s2 = fabs(log(gR / present[1]));
     if (s2 > step) step = s2;   /* max() of the Python's: the first of equal values */
-    step = step - band;
-    if (step > st->step_evidence) step = st->step_evidence;
-    if (e->has_first && !mgl_coil_differs(coil[0], e->first[0], tolerance) &&
-        !mgl_coil_differs(coil[1], e->first[1], tolerance)) {
+    step = (step - band) / band;
+    step = step * step;
+    cap = st->step_evidence;
+    for (k = 0; k < e->adoptions; k++) cap = cap / 2.0;
+    if (step > cap) step = cap;
+    if (e->has_first && !mgl_coil_differs(coil[0], e->first[0], st->stability) &&
+        !mgl_coil_differs(coil[1], e->first[1], st->stability)) {
         e->streak += step;
     } else {
         e->streak = step;

@@ -55,16 +55,18 @@
 #define MGL_COIL_CONSISTENCY 0.1
 /** Per regression the evidence the first adoption needs; the most any needs, the most a sample
  *  adds [-]. */
-#define MGL_COIL_SCALE0_EVIDENCE 0.8
-#define MGL_COIL_SCALE1_EVIDENCE 1.5
-#define MGL_COIL_EVIDENCE_MAX 64.0
-#define MGL_COIL_STEP_EVIDENCE 0.4
+#define MGL_COIL_SCALE0_EVIDENCE 0.0
+#define MGL_COIL_SCALE1_EVIDENCE 12.0
+#define MGL_COIL_EVIDENCE_MAX 768.0
+#define MGL_COIL_STEP_EVIDENCE 16.0
+/** The part within which the proposals of a run must stay of its first [-]. */
+#define MGL_COIL_STABILITY 0.05
 
 /** coil.CoilSettings: the thresholds of the estimator (see its docstring). */
 typedef struct {
     double tolerance[MGL_COIL_N_SCALES], least[MGL_COIL_N_SCALES];
     double forgetting, information, confidence, agreement, factor_min, factor_max;
-    double evidence[MGL_COIL_N_SCALES], consistency, evidence_max, step_evidence;
+    double evidence[MGL_COIL_N_SCALES], consistency, evidence_max, step_evidence, stability;
 } MglCoilSettings;
 
 /** The tuned settings (coil.DEFAULT_SETTINGS). */
