@@ -113,13 +113,23 @@ class CoilSettings:
     factor_range : tuple of 2 float
         Identified factors outside this range of the nominal value are taken for bad data [-].
     consistency : float
-        The fast and the slow regressions must both give an estimate, and agree within
-        this part (L and R), before the slow one's is adopted [-]: where they do not, the
-        data are not the model's (noise in the gaps biases the fast one, a leakage
-        inductance or any flux path the 1/gap law does not describe biases them
-        differently, a transient beyond the model's reach) and nothing is adopted. The fast
-        one alone decides only until the slow one has given its first estimate (the start,
-        when a coil far off destabilises the nominal loop).
+        A proposal of the slow regression is refused while the fast one fits its own data
+        well (``fit``) and its estimate differs from the slow one's by more than this part
+        [-]: two regressions of one model over two time scales that each fit and disagree
+        say the model does not hold (measured: with 60 % leakage during a 20 N step's
+        swing the slow one said L x1.42 for a plant of 1.0, the fast one 0.87, the latter's
+        data 0.3 % unexplained). A fast regression that fits badly is gap noise (measured, 30
+        um rms: 4 .. 10 % unexplained, L biased down to 0.7 of the slow one's): it is not
+        heard.
+    fit : float
+        The part of its data's squares (residual over sum of y^2, the worst coil) below which
+        the fast regression fits well [-].
+    exact : float
+        The part below which the fast regression fits exactly [-]: a coil far off in a loop
+        the model describes (measured: 1e-11 .. 2e-7 at L 0.6 .. 0.8, against 1e-3 .. 5e-3
+        in a 60 % leakage's swing and 2e-3 .. 1e-1 under 30 um gap noise); its proposal,
+        when the slow regression agrees or has none yet, is then the fast one's (``evidence``
+        0: at once).
     evidence : tuple of float
         Per regression: the evidence a proposal needs before it is adopted, for the first
         adoption [-]. A sample proposing a coil within ``stability`` of the run's first
@@ -133,7 +143,8 @@ class CoilSettings:
         at the 20 N step: runs of up to 26 samples proposing L 0.86 .. 0.88, evidence 2.3 ..
         7.2). The fast regression, which decides only before the slow one has given an
         estimate (a coil far off destabilising the nominal loop at the start or at the first
-        step), needs none. Each adoption doubles the evidence for the next, up to
+        step; later, one whose data fit ``exact``-ly), needs none for the first adoption;
+        each after the first needs the slow one's, doubled per adoption, up to
         ``evidence_max``, and halves what a sample may add: a coil adopted is kept until
         the evidence for another is clearly stronger than the evidence it was adopted on,
         and has lasted longer (the n-th adoption after the first on a run of at least
@@ -154,11 +165,13 @@ class CoilSettings:
     confidence: float = 3.0
     agreement: float = 0.1
     factor_range: tuple = (0.4, 2.5)
-    consistency: float = 0.1
     evidence: tuple = (0.0, 12.0)
     evidence_max: float = 768.0
-    step_evidence: float = 16.0
+    step_evidence: float = 4.0
     stability: float = 0.05
+    consistency: float = 0.1
+    fit: float = 1e-2
+    exact: float = 1e-4
 
     def __post_init__(self):
         n = len(SCALES)
@@ -177,11 +190,13 @@ class CoilSettings:
                          ("information", self.information >= 0.0),
                          ("confidence", self.confidence >= 0.0),
                          ("agreement", self.agreement >= 0.0),
-                         ("consistency", self.consistency >= 0.0),
                          ("evidence", all(x >= 0.0 for x in self.evidence)),
                          ("evidence_max", self.evidence_max >= max(self.evidence)),
                          ("step_evidence", self.step_evidence > 0.0),
-                         ("stability", self.stability > 0.0)):
+                         ("stability", self.stability > 0.0),
+                         ("consistency", self.consistency >= 0.0),
+                         ("fit", self.fit >= 0.0),
+                         ("exact", self.exact >= 0.0)):
             if not ok:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
 
@@ -408,6 +423,18 @@ class CoilEstimator:
             return None
         return L, R
 
+    def unexplained(self, scale: int) -> float:
+        """The part of its data regression ``scale`` leaves unexplained [-]: the residual sum
+        of squares over the sum of y^2, the largest of the four coils'."""
+        worst = 0.0
+        for s, b, yy in zip(self.S[scale], self.q[scale], self.yy[scale]):
+            kappa, rho, delta = _solve3(s, b)
+            rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2])
+            u = rss / yy if yy > 0.0 else 0.0
+            if u > worst:
+                worst = u
+        return worst
+
     def standard_errors(self, scale: int) -> tuple[float, float]:
         """Standard errors [-] of ``estimate(scale)``'s L and R.
 
@@ -455,30 +482,36 @@ class CoilEstimator:
     def decision(self, present: tuple[float, float]):
         """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
 
-        The slow regression (the last of ``SCALES``) proposes (``proposal``) once it gives
-        an estimate, the fast one until then; the slow one's proposal counts only while the
-        fast one gives an estimate too (its data hold ``least`` in voltage: the coil is
-        excited beyond the gap noise's reach) that agrees with it within ``consistency``
-        (data the model explains); and it is adopted when the run of samples proposing it (each
-        within ``tolerance`` of the run's first, quantised) holds the evidence
-        ``required`` (``CoilSettings.evidence``). The caller says ``adopted`` when it has
-        taken one.
+        Which regression proposes (``proposal``): the fast one before the slow one has
+        given an estimate, and when its data fit the model ``exact``-ly and the slow one
+        agrees (``consistency``) or has none; otherwise the slow one, unless the fast one
+        fits (``fit``) and disagrees (refused: the model does not hold). The fast one is
+        biased by gap noise (measured, 30 um rms: L 0.68 for the plant's 1.5 with 4.7 V^2
+        of excitation, where the slow one said 1.48), and a noisy fit is what shows it. A
+        proposal is adopted when the run of samples proposing it (each within
+        ``stability`` of the run's first, quantised) holds the evidence ``required``
+        (``CoilSettings.evidence``). Data the model does not explain (a leakage flux, noise,
+        a transient beyond the flux balance's reach) give estimates that drift or flicker:
+        their runs end before the evidence is reached. The caller says ``adopted`` when it
+        has taken one.
         """
         st = self.settings
         last = len(SCALES) - 1
         slow = self.estimate(last)
         fast = self.estimate(0)
         found = None
+        fits = self.unexplained(0) if fast is not None else math.inf
         if slow is not None:
             self.seen = True
             c = st.consistency
-            if fast is not None and not (differs(fast[0], slow[0], c)
-                                         or differs(fast[1], slow[1], c)):
-                found = self.proposal(last, present, slow)
-            scale = last
-        elif fast is not None and not self.seen:
-            found = self.proposal(0, present, fast)
-            scale = 0
+            agree = fast is not None and not (differs(fast[0], slow[0], c)
+                                              or differs(fast[1], slow[1], c))
+            if agree and fits < st.exact:
+                found, scale = self.proposal(0, present, fast), 0
+            elif agree or fast is None or fits >= st.fit:
+                found, scale = self.proposal(last, present, slow), last
+        elif fast is not None and (not self.seen or fits < st.exact):
+            found, scale = self.proposal(0, present, fast), 0
         if found is None:
             self.streak, self.first = 0.0, None
             return None
@@ -501,9 +534,13 @@ class CoilEstimator:
         return found if self.streak >= self.required(scale) else None
 
     def required(self, scale: int) -> float:
-        """The evidence the next adoption on regression ``scale`` needs [-] (``decision``)."""
+        """The evidence the next adoption on regression ``scale`` needs [-] (``decision``):
+        the first, the scale's ``evidence``; each after it, the slow one's doubled per
+        adoption so far."""
         st = self.settings
-        need = st.evidence[scale]
+        if not self.adoptions:
+            return st.evidence[scale]
+        need = st.evidence[-1]
         for _ in range(self.adoptions):
             need *= 2.0
             if need >= st.evidence_max:

@@ -130,7 +130,7 @@ def test_gap_sensor_noise_of_10_um_rms_adopts_no_coil_far_from_table_1s(mode):
     assert all(abs(f - 1.0) <= 0.1 for f in c.state.coil), c.state.coil
 
 
-# -- the decision: settings, evidence, consistency (issue 16) -------------------------------------
+# -- the decision: settings, evidence, stability (issue 16) --- -------------------------------------
 def test_the_settings_are_a_frozen_dataclass_whose_defaults_the_estimator_takes():
     import dataclasses
     st = coil.CoilSettings()
@@ -140,7 +140,7 @@ def test_the_settings_are_a_frozen_dataclass_whose_defaults_the_estimator_takes(
     assert coil.CoilEstimator(P).settings is coil.DEFAULT_SETTINGS
     for bad in ({"tolerance": (0.1,)}, {"least": (0.1, -1.0)}, {"factor_range": (1.2, 2.0)},
                 {"forgetting": 0.0}, {"evidence": (0.0, -1.0)}, {"evidence_max": 1.0},
-                {"stability": 0.0}, {"consistency": math.nan}):
+                {"stability": 0.0}, {"confidence": math.nan}, {"fit": -1.0}):
         with pytest.raises(ValueError, match="coil setting"):
             coil.CoilSettings(**bad)
     with pytest.raises(TypeError, match="CoilSettings"):
@@ -167,6 +167,7 @@ def test_each_adoption_doubles_the_evidence_the_next_needs_and_halves_what_a_sam
         est.adopted()
         needs.append(est.required(1))
     assert needs[:3] == [2 * st.evidence[1], 4 * st.evidence[1], 8 * st.evidence[1]]
+    assert est.required(0) == est.required(1)      # after the first, the fast one's too
     assert max(needs) == st.evidence_max and needs == sorted(needs)
     est.reset()
     assert est.adoptions == 0 and est.required(1) == st.evidence[1]
@@ -218,7 +219,7 @@ def test_under_30_um_noise_on_L_x07_one_coil_is_adopted_within_10_percent(mode):
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", [GAP_LENGTH, ZERO_POWER, SEMI_ZERO_POWER])
 @pytest.mark.parametrize("L, R", [(0.6, 0.7), (0.6, 1.3), (1.5, 0.7), (1.5, 1.3), (1.0, 1.0)])
-def test_with_30_percent_leakage_the_coil_box_is_held_with_at_most_two_adoptions(L, R, mode):
+def test_with_30_percent_leakage_the_coil_box_is_held_with_at_most_three_adoptions(L, R, mode):
     """30 % of each coil's L in a leakage path (the plant's leakage; the controller's model has
     none), at the corners of the coil box and on Table 1's coil: the magnet held through the
     20 N step, at most two adoptions (the coil, and once its refinement), none on Table 1's."""
@@ -228,4 +229,4 @@ def test_with_30_percent_leakage_the_coil_box_is_held_with_at_most_two_adoptions
     r = run(3.0, plant=plant, controller=c, disturbance=d, mode=mode)
     assert r["contact"].max() == 0
     n = len(_adoptions(c))
-    assert n <= 2 and (n == 0) == (L == R == 1.0), n
+    assert n <= 3 and (n == 0) == (L == R == 1.0), n

@@ -125,8 +125,9 @@ def test_the_constants_of_the_c_law_are_the_python_s():
         assert h[f"MGL_COIL_SCALE{j}_TOLERANCE"] == st.tolerance[j]
         assert h[f"MGL_COIL_SCALE{j}_LEAST"] == st.least[j]
         assert h[f"MGL_COIL_SCALE{j}_EVIDENCE"] == st.evidence[j]
-    assert (h["MGL_COIL_CONSISTENCY"], h["MGL_COIL_EVIDENCE_MAX"], h["MGL_COIL_STEP_EVIDENCE"]) \
-        == (st.consistency, st.evidence_max, st.step_evidence)
+    assert (h["MGL_COIL_EVIDENCE_MAX"], h["MGL_COIL_STEP_EVIDENCE"], h["MGL_COIL_STABILITY"],
+            h["MGL_COIL_CONSISTENCY"], h["MGL_COIL_FIT"], h["MGL_COIL_EXACT"]) \
+        == (st.evidence_max, st.step_evidence, st.stability, st.consistency, st.fit, st.exact)
     n = int(h["MGL_COIL_N_MEANS"])
     assert tuple(h[f"MGL_COIL_MEAN{j}"] for j in range(n)) == coil.MEANS
     assert tuple(h[f"MGL_COIL_LOOKBACK{j}"] for j in range(n)) == coil.LOOKBACK
@@ -334,18 +335,25 @@ ADAPT = {
     "adapt_coil, Jacobi, auto, L x1.5 R x1.3, zero-power, 20 N": (
         1.5, {"adapt_coil": True}, {"params": COIL_L15_R13}, {"F_step": 20.0, "t_step": 0.5},
         ZERO_POWER, P.z0, None, H, 1),
+    "adapt_coil, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N": (
+        1.5, {"adapt_coil": True}, {"params": COIL_L15_R13, "leakage": 0.3},
+        {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 0),
     "adapt_coil, reverse Gauss-Seidel, mixed 1, 2, 3 ms steps, L x0.7, zero-power, 20 N": (
         2.4, {"adapt_coil": True}, {"params": P.with_(L=P.L * 0.7)},
         {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, [1e-3, 2e-3, 3e-3] * 400,
         REVERSE),
 }
 SCENARIOS.update(ADAPT)
-#: The coil identification on Table 1's plant under 10 um rms gap noise (``maglev.coil``: the
-#: regressions of differences of means are made for it): no coil adopted, in either law.
+#: The coil identification on Table 1's plant under 10 and 30 um rms gap noise (``maglev.coil``:
+#: the regressions of differences of means and the evidence rule are made for it): no coil
+#: adopted, in either law.
 NOISE = {
     "adapt_coil, Table 1's plant, 10 um rms gap noise, zero-power, 20 N": (
         2.0, {"adapt_coil": True}, {}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0,
         gap_noise(10e-6, 5), H, 0),
+    "adapt_coil, Table 1's plant, 30 um rms gap noise, semi-zero-power, 20 N": (
+        2.0, {"adapt_coil": True}, {}, {"F_step": 20.0, "t_step": 0.5}, SEMI_ZERO_POWER, P.z0,
+        gap_noise(30e-6, 5), H, 0),
 }
 SCENARIOS.update(NOISE)
 
@@ -455,15 +463,14 @@ def test_the_coil_is_adopted_on_the_same_sample_with_the_same_factors_and_messag
 
 @pytest.mark.parametrize("name", list(NOISE))
 def test_under_gap_noise_the_coils_adopted_are_the_same_and_near_table_1s(lib, name):
-    """adapt_coil = 1 on Table 1's plant under 10 um rms gap noise: both laws take the same
-    coils on the same samples (bit-equal factors, the same messages) and the last one is within
-    10 % of Table 1's. (Measured: the Python's slow regression takes L x0.884 just after the 20 N
-    step, at sample 513, and L x0.976 at 549: the same in C.)"""
+    """adapt_coil = 1 on Table 1's plant under 10 and 30 um rms gap noise: both laws take the
+    same decisions on the same samples (bit-equal factors, the same messages): none, the data
+    not supporting another coil (``maglev.coil.CoilEstimator.decision``)."""
     r = compare_runs(lib, name)
     ref, got = r["ref"], r["got"]
     assert np.array_equal(got[:, 15:17], ref[:, 15:17])
     assert r["events equal"]
-    assert all(abs(math.log(f)) < math.log(1.1) for f in ref[-1, 15:17]), ref[-1, 15:17]
+    assert (ref[:, 15:17] == 1.0).all() and not [m for _, m in r["events"] if m.startswith("coil:")]
     assert r["gap"] <= 10e-9 and r["current"] <= 10e-6 and r["voltage"] <= 1e-3
     assert r["contact"] == 0
 

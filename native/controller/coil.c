@@ -46,12 +46,14 @@ void mgl_coil_settings_default(MglCoilSettings *s)
     s->agreement = MGL_COIL_AGREEMENT;
     s->factor_min = MGL_COIL_FACTOR_MIN;
     s->factor_max = MGL_COIL_FACTOR_MAX;
-    s->consistency = MGL_COIL_CONSISTENCY;
     s->evidence[0] = MGL_COIL_SCALE0_EVIDENCE;
     s->evidence[1] = MGL_COIL_SCALE1_EVIDENCE;
     s->evidence_max = MGL_COIL_EVIDENCE_MAX;
     s->step_evidence = MGL_COIL_STEP_EVIDENCE;
     s->stability = MGL_COIL_STABILITY;
+    s->consistency = MGL_COIL_CONSISTENCY;
+    s->fit = MGL_COIL_FIT;
+    s->exact = MGL_COIL_EXACT;
 }
 
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
@@ -243,6 +245,21 @@ int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L,
     return 1;
 }
 
+double mgl_coil_estimator_unexplained(const MglCoilEstimator *e, int scale)
+{
+    double worst = 0.0;
+    int k;
+    for (k = 0; k < 4; k++) {
+        const double *s = e->S[scale][k], *b = e->q[scale][k];
+        double yy = e->yy[scale][k], x[3], rss, u;
+        mgl_solve_ridged(3, s, b, MGL_COIL_RIDGE, x);
+        rss = yy - (x[0] * b[0] + x[1] * b[1] + x[2] * b[2]);
+        u = yy > 0.0 ? rss / yy : 0.0;
+        if (u > worst) worst = u;
+    }
+    return worst;
+}
+
 void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, double *se_L,
                                         double *se_R)
 {
@@ -302,19 +319,25 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
                                 double *R)
 {
     const MglCoilSettings *st = &e->settings;
-    int last = MGL_COIL_N_SCALES - 1, scale = 0, has_slow, has_fast, found = 0;
+    int last = MGL_COIL_N_SCALES - 1, scale = 0, found = 0, k, has_slow, has_fast;
     double sL = 0.0, sR = 0.0, fL = 0.0, fR = 0.0, gL = 0.0, gR = 0.0, coil[2], band, step, s2;
-    double cap;
-    int k;
+    double cap, fits;
     has_slow = mgl_coil_estimator_estimate(e, last, &sL, &sR);
     has_fast = mgl_coil_estimator_estimate(e, 0, &fL, &fR);
+    fits = has_fast ? mgl_coil_estimator_unexplained(e, 0) : INFINITY;
     if (has_slow) {
         double c = st->consistency;
+        int agree;
         e->seen = 1;
-        if (has_fast && !(mgl_coil_differs(fL, sL, c) || mgl_coil_differs(fR, sR, c)))
+        agree = has_fast && !(mgl_coil_differs(fL, sL, c) || mgl_coil_differs(fR, sR, c));
+        if (agree && fits < st->exact) {
+            found = propose(e, 0, present, fL, fR, &gL, &gR);
+            scale = 0;
+        } else if (agree || !has_fast || fits >= st->fit) {
             found = propose(e, last, present, sL, sR, &gL, &gR);
-        scale = last;
-    } else if (has_fast && !e->seen) {
+            scale = last;
+        }
+    } else if (has_fast && (!e->seen || fits < st->exact)) {
         found = propose(e, 0, present, fL, fR, &gL, &gR);
         scale = 0;
     }
@@ -353,8 +376,10 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
 
 double mgl_coil_estimator_required(const MglCoilEstimator *e, int scale)
 {
-    double need = e->settings.evidence[scale];
+    double need;
     int k;
+    if (!e->adoptions) return e->settings.evidence[scale];
+    need = e->settings.evidence[MGL_COIL_N_SCALES - 1];
     for (k = 0; k < e->adoptions; k++) {
         need *= 2.0;
         if (need >= e->settings.evidence_max) return e->settings.evidence_max;

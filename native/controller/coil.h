@@ -51,22 +51,27 @@
 /** Identified factors outside [MIN, MAX] of the nominal value are taken for bad data [-]. */
 #define MGL_COIL_FACTOR_MIN 0.4
 #define MGL_COIL_FACTOR_MAX 2.5
-/** The fast and slow regressions must agree within this part before either is adopted [-]. */
-#define MGL_COIL_CONSISTENCY 0.1
 /** Per regression the evidence the first adoption needs; the most any needs, the most a sample
  *  adds [-]. */
 #define MGL_COIL_SCALE0_EVIDENCE 0.0
 #define MGL_COIL_SCALE1_EVIDENCE 12.0
 #define MGL_COIL_EVIDENCE_MAX 768.0
-#define MGL_COIL_STEP_EVIDENCE 16.0
+#define MGL_COIL_STEP_EVIDENCE 4.0
 /** The part within which the proposals of a run must stay of its first [-]. */
 #define MGL_COIL_STABILITY 0.05
+/** The slow regression's proposal is refused while the fast one leaves less than FIT of its data
+ *  unexplained and differs from it by more than CONSISTENCY [-]. */
+#define MGL_COIL_CONSISTENCY 0.1
+#define MGL_COIL_FIT 1e-2
+/** Below this part unexplained the fast regression fits exactly: its proposal is taken at once. */
+#define MGL_COIL_EXACT 1e-4
 
 /** coil.CoilSettings: the thresholds of the estimator (see its docstring). */
 typedef struct {
     double tolerance[MGL_COIL_N_SCALES], least[MGL_COIL_N_SCALES];
     double forgetting, information, confidence, agreement, factor_min, factor_max;
-    double evidence[MGL_COIL_N_SCALES], consistency, evidence_max, step_evidence, stability;
+    double evidence[MGL_COIL_N_SCALES], evidence_max, step_evidence, stability, consistency, fit;
+    double exact;
 } MglCoilSettings;
 
 /** The tuned settings (coil.DEFAULT_SETTINGS). */
@@ -117,6 +122,8 @@ void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const
 int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale);
 /** CoilEstimator.estimate(scale): 1 and the (L, R) factors [-] of the nominal, or 0 (None). */
 int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L, double *R);
+/** CoilEstimator.unexplained(scale): residual over sum of y^2 of the worst coil [-]. */
+double mgl_coil_estimator_unexplained(const MglCoilEstimator *e, int scale);
 /** CoilEstimator.standard_errors(scale): the standard errors [-] of the estimate's L and R. */
 void mgl_coil_estimator_standard_errors(const MglCoilEstimator *e, int scale, double *se_L,
                                         double *se_R);
