@@ -222,7 +222,7 @@ def test_under_30_um_noise_on_L_x07_one_coil_is_adopted_within_10_percent(mode):
 def test_with_30_percent_leakage_the_coil_box_is_held_with_at_most_three_adoptions(L, R, mode):
     """30 % of each coil's L in a leakage path (the plant's leakage; the controller's model has
     none), at the corners of the coil box and on Table 1's coil: the magnet held through the
-    20 N step, at most two adoptions (the coil, and once its refinement), none on Table 1's."""
+    20 N step, at most three adoptions (the coil, then its refinements), none on Table 1's."""
     c = MaglevController(P, fc=0.5, adapt_coil=True)
     d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
     plant = MaglevPlant(P.with_(L=P.L * L, R=P.R * R), leakage=0.3)

@@ -198,3 +198,38 @@ def test_a_failure_mid_run_keeps_the_rows_so_far(fmu_dir, tmp_path):
     assert e.result.steps == 11 and len(e.result.data) == 12
     assert e.result.data["time"][-1] == pytest.approx(0.011)
     assert len(csv.read_text().splitlines()) == 1 + 12
+
+
+def test_gap_noise_and_its_seed_are_checked(fmu_dir, tmp_path, no_fmu):
+    for kw, needs in (({"gap_noise": -1e-6}, "gap_noise"), ({"gap_noise": float("nan")}, "gap_noise"),
+                      ({"noise_seed": -1}, "noise_seed"), ({"noise_seed": 1.5}, "noise_seed")):
+        msg, _ = refused(Scenario("x", 0.01, **kw), fmu_dir, tmp_path)
+        assert needs in msg
+
+
+def test_the_scenarios_gap_noise_reaches_the_controller_only_and_is_seeded(fmu_dir):
+    """Scenario.gap_noise: the master adds seeded white noise to the gaps the plant sends the
+    controller (as cosim.engine.hooks.GapNoise); the same seed gives the same run, another seed
+    another; the recorded gaps are the plant's own, and an exchange hook given besides sees the
+    noisy values."""
+    import dataclasses
+    sc = dataclasses.replace(scenarios.fig11(), stop_time=0.2)
+    seen = []
+
+    def hook(t, src, dst, names, values):
+        if (src, dst) == ("plant", "controller"):
+            seen.append(np.array(values[:4]))
+
+    noisy = dataclasses.replace(sc, gap_noise=30e-6, noise_seed=3)
+    a = simulate(noisy, fmu_dir, exchange_hook=hook)
+    sent = np.array(seen)
+    b = simulate(noisy, fmu_dir)
+    c = simulate(dataclasses.replace(noisy, noise_seed=4), fmu_dir)
+    gaps = [f"plant.gap{k}" for k in range(1, 5)]
+    recorded = np.stack([a[g] for g in gaps], axis=1)
+    assert all(np.array_equal(a[g], b[g]) for g in gaps)
+    assert not np.array_equal(a["plant.gap1"], c["plant.gap1"])
+    # what the controller got is the plant's recorded gap plus noise of about 30 um rms
+    n = min(len(sent), len(recorded))
+    dev = sent[:n] - recorded[:n]
+    assert 20e-6 < dev.std() < 40e-6 and abs(dev.mean()) < 5e-6

@@ -83,3 +83,37 @@ def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
                           f"voltage {volt:.2g} V")
                     assert gap <= GAP_TOL and cur <= CURRENT_TOL and volt <= VOLTAGE_TOL, \
                         (name, fmu_set, csv_ref.name, gap, cur, volt)
+
+
+@pytest.mark.parametrize("leakage", [0.3, 0.6])
+def test_the_native_plant_with_leakage_follows_the_pythonfmu_one(fmu_dir, leakage):
+    """The plant's leakage part of L (maglev.magnet) in both plants: fig11 (20 N step,
+    semi-zero-power) with plant.leakage set, the native plant in place of its twin, within the
+    tolerances above; and the leakage changes the run (the test can fail), far beyond them."""
+    import dataclasses
+    sc = scenarios.fig11()
+    leaky = dataclasses.replace(sc, parameters={**sc.parameters, "plant.leakage": leakage})
+    ref = simulate(leaky, fmu_dir)
+    res = simulate(leaky, FmuSet(fmu_dir, "native-plant"))
+    gap, cur, volt = gaps_currents_voltages(ref, res)
+    assert gap <= GAP_TOL and cur <= CURRENT_TOL and volt <= VOLTAGE_TOL, (gap, cur, volt)
+    plain = simulate(sc, fmu_dir)
+    assert gaps_currents_voltages(plain, ref)[1] > 100 * CURRENT_TOL
+
+
+@pytest.mark.parametrize("fmu_set", ["pythonfmu", "native-plant"])
+def test_the_plants_declare_and_refuse_a_leakage_of_0_9_or_more(fmu_dir, fmu_set):
+    """Range [0, 0.9): both plants declare max = the double below 0.9 (FMI's max is inclusive)
+    and a run with 0.9 is refused with a message naming the parameter."""
+    import dataclasses
+    import math
+    from fmpy import read_model_description
+    from system.wiring import fmu_paths
+    path = fmu_paths(FmuSet(fmu_dir, fmu_set))["plant"]
+    v = {v.name: v for v in read_model_description(str(path)).modelVariables}["leakage"]
+    assert float(v.max) == math.nextafter(0.9, 0.0) and float(v.min) == 0.0
+    sc = scenarios.fig11()
+    bad = dataclasses.replace(sc, stop_time=0.01,
+                              parameters={**sc.parameters, "plant.leakage": 0.9})
+    with pytest.raises(ValueError, match="leakage"):
+        simulate(bad, FmuSet(fmu_dir, fmu_set))
