@@ -40,8 +40,23 @@ currents [A^2]; then the fixed ``RIDGE`` is negligible) and its scale's least
 mean squared voltage. L / L_nominal is the mean of the coils' 1 / kappa, R the
 mean of rho / kappa, taken only when the four agree within ``AGREEMENT`` (one
 design serves the four coils; a coil that disagrees is a gap sensor's fault not
-found yet, or coils that differ), and adopted when it differs from the present
-coil by the scale's tolerance and by ``CONFIDENCE`` standard errors.
+found yet, or coils that differ), proposed when it differs from the present
+coil by the scale's tolerance and by ``CONFIDENCE`` standard errors, and adopted
+on evidence (``CoilEstimator.decision``, ``CoilSettings``): a run of proposals,
+each within 5 % of the run's first, whose excess beyond the 10 % dead band,
+squared in bands, sums to what the adoption needs (doubled per adoption); the
+slow regression refused where the fast one fits its data and disagrees. The
+thresholds are ``CoilSettings`` (their defaults the tuned values).
+
+Where the model is wrong. Gap-sensor noise biases the fast regression (measured
+at 30 um rms: L 0.68 for a plant of 1.5) and, near a step, the slow one by up to
+14 %; a leakage part of the inductance (the plant's ``leakage``, ``maglev.magnet``)
+makes the estimates drift in large gap swings (60 %: L from 1.0 to 1.6 within
+50 ms). Neither is identified: the first gives short runs near the dead band's
+edge and noisy fits, the second drifting estimates, and the decision adopts on
+neither (measured: no adoption in 6 s under 30 um rms on Table 1's plant, 3 modes,
+2 seeds; 30 % leakage held over the whole coil box in every mode, 60 % over L 0.7
+.. 1.5, ``studies/results/leakage_adaptive``).
 
 Measured (plain closed loop, the robustness study's scenario: 20 N step at
 0.5 s, 3 s, fc = 0.5 Hz, Gauss-Seidel and Jacobi): every corner of L 0.6 .. 1.5
@@ -50,7 +65,7 @@ back to zero in zero-power and semi-zero-power, the coil within 5 % of the
 plant's; on Table 1's plant nothing is adopted (every experiment of
 ``cosim report`` bit-identical); under 10 um rms gap noise on Table 1's plant
 (6 seeds x 3 modes) the magnet levitates and whatever is adopted ends within
-10 % of Table 1's (a transient 11.6 % was seen once, corrected 36 ms later).
+10 % of Table 1's (before issue 16's decision; since, nothing is adopted there).
 The cost: about 30 us a sample in Python (measured here: 26 -> 52 .. 60 us a
 controller step), 0.1 us in C.
 """

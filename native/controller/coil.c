@@ -34,36 +34,23 @@ int mgl_coil_differs(double a, double b, double tolerance)
     return fabs(log(a / b)) > log(1.0 + tolerance);
 }
 
-void mgl_coil_settings_default(MglCoilSettings *s)
-{
-    s->tolerance[0] = MGL_COIL_SCALE0_TOLERANCE;
-    s->tolerance[1] = MGL_COIL_SCALE1_TOLERANCE;
-    s->least[0] = MGL_COIL_SCALE0_LEAST;
-    s->least[1] = MGL_COIL_SCALE1_LEAST;
-    s->forgetting = MGL_COIL_FORGETTING;
-    s->information = MGL_COIL_INFORMATION;
-    s->confidence = MGL_COIL_CONFIDENCE;
-    s->agreement = MGL_COIL_AGREEMENT;
-    s->factor_min = MGL_COIL_FACTOR_MIN;
-    s->factor_max = MGL_COIL_FACTOR_MAX;
-    s->evidence[0] = MGL_COIL_SCALE0_EVIDENCE;
-    s->evidence[1] = MGL_COIL_SCALE1_EVIDENCE;
-    s->evidence_max = MGL_COIL_EVIDENCE_MAX;
-    s->step_evidence = MGL_COIL_STEP_EVIDENCE;
-    s->stability = MGL_COIL_STABILITY;
-    s->consistency = MGL_COIL_CONSISTENCY;
-    s->fit = MGL_COIL_FIT;
-    s->exact = MGL_COIL_EXACT;
-}
+/* coil.DEFAULT_SETTINGS, in the order of MglCoilSettings' fields */
+static const MglCoilSettings DEFAULT_SETTINGS = {
+    {MGL_COIL_SCALE0_TOLERANCE, MGL_COIL_SCALE1_TOLERANCE},
+    {MGL_COIL_SCALE0_LEAST, MGL_COIL_SCALE1_LEAST},
+    MGL_COIL_FORGETTING, MGL_COIL_INFORMATION, MGL_COIL_CONFIDENCE, MGL_COIL_AGREEMENT,
+    MGL_COIL_FACTOR_MIN, MGL_COIL_FACTOR_MAX,
+    {MGL_COIL_SCALE0_EVIDENCE, MGL_COIL_SCALE1_EVIDENCE},
+    MGL_COIL_EVIDENCE_MAX, MGL_COIL_STEP_EVIDENCE, MGL_COIL_STABILITY, MGL_COIL_CONSISTENCY,
+    MGL_COIL_FIT, MGL_COIL_EXACT};
+
+void mgl_coil_settings_default(MglCoilSettings *s) { *s = DEFAULT_SETTINGS; }
 
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
                              double R, const MglCoilSettings *settings)
 {
     memset(e, 0, sizeof *e);
-    if (settings)
-        e->settings = *settings;
-    else
-        mgl_coil_settings_default(&e->settings);
+    e->settings = settings ? *settings : DEFAULT_SETTINGS;
     e->f0 = flux_constant;
     e->lPM = l_PM;
     e->pm = pm;

@@ -283,8 +283,9 @@ static int adopt_coil(MglController *c, double cL, double cR, double fL, double 
 }
 
 /* Stage 2c: the coils' L and R from the data; the designs follow a coil 10 % away
- * (MaglevController._identify_coil): the estimator's decision (mgl_coil_estimator_decision). gaps: as the sensor monitor passed them; interval: the
- * time since the last sample [s] (the last step, or this one when the host samples late). */
+ * (MaglevController._identify_coil): the estimator's decision (mgl_coil_estimator_decision).
+ * gaps: as the sensor monitor passed them; interval: the time since the last sample [s] (the last
+ * step, or this one when the host samples late). */
 static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
                          double interval, char *msg, size_t len)
 {
