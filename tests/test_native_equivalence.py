@@ -115,5 +115,6 @@ def test_the_plants_declare_and_refuse_a_leakage_of_0_9_or_more(fmu_dir, fmu_set
     sc = scenarios.fig11()
     bad = dataclasses.replace(sc, stop_time=0.01,
                               parameters={**sc.parameters, "plant.leakage": 0.9})
-    with pytest.raises(ValueError, match="leakage"):
+    from cosim.engine.fmu import CosimError
+    with pytest.raises(CosimError, match=r"leakage = 0\.9 is out of range: allowed \[0, 0\.9\)"):
         simulate(bad, FmuSet(fmu_dir, fmu_set))

@@ -321,6 +321,9 @@ def test_a_sweep_row_equals_cosim_run_of_the_same_case(fmu_dir, tmp_path, schedu
     outcome, t_fall, metrics = analyse(data, spec.scenario(case), spec.steady_window)
     assert outcome == row["outcome"] == "levitated"
     for m, v in metrics.items():      # the CSV keeps 16 significant digits
+        if m == "coil_adoptions":     # from the controller's log, which a CSV does not keep
+            assert math.isnan(v) and row[m] == 0.0      # L nominal: nothing adopted
+            continue
         assert v == pytest.approx(row[m], rel=1e-12, abs=1e-15, nan_ok=True), m
 
 
