@@ -409,7 +409,9 @@ class Supervisor:
         self._switch(change)
 
     def _identify_coil(self, gaps, currents, interval: float, paired: bool) -> None:
-        """Stage 6: the coils' L and R from the data; the designs follow a coil 10 % away.
+        """Stage 6: the coils' L and R from the data; the designs follow the coil the
+        estimator's decision names (``CoilEstimator.decision``: beyond its dead band, on
+        evidence that grows with each adoption).
 
         ``interval``: the time since the last sample [s]; ``paired``: the timing
         estimator's data favour the delay the voltages are paired with.
@@ -425,17 +427,17 @@ class Supervisor:
         if st.law.mode is None or not paired:
             # only once the data say the voltage paired with the currents is the one that acted
             return
-        for scale in range(len(coil_id.SCALES)):
-            found = est.proposal(scale, st.coil)
-            if found is None:
-                continue
-            coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
-            try:
-                self._model_of(coil)
-            except ValueError:
-                return      # a coil beyond the parameters' ranges (a nominal near its end): kept
-            self._adopt_coil(coil, found)
+        found = est.decision(st.coil)      # evidence beyond the dead band (maglev.coil)
+        if found is None:
             return
+        coil = (coil_id.quantise(found[0]), coil_id.quantise(found[1]))
+        try:
+            self._model_of(coil)
+        except ValueError:
+            return      # a coil beyond the parameters' ranges (a nominal near its end): kept
+        if coil != st.coil:
+            est.adopted()
+            self._adopt_coil(coil, found)
 
     def _adopt_coil(self, coil, found) -> None:
         """Designs for the coil ``coil`` = (L, R) factors [-] (``switch_design``)."""

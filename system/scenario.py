@@ -39,6 +39,11 @@ class Scenario:
         activates the clock and updates the discrete states, and between ticks the FMUs step at
         ``step``, which must divide the interval (multi-rate: a plant at 0.25 ms, the controller
         at 1 ms). False: no Event Mode, a clocked FMU samples at every step, as in FMI 2.0.
+    gap_noise : float
+        White noise [m rms] the master adds to each gap the plant sends the controller (the
+        gap sensors' noise; 0: none). The plant's own outputs are recorded as they are.
+    noise_seed : int
+        Seed of that noise (numpy's default generator, one draw of 4 per exchange).
     """
 
     name: str
@@ -49,6 +54,8 @@ class Scenario:
     order: str = GAUSS_SEIDEL
     start_time: float = 0.0
     clocked: bool = False
+    gap_noise: float = 0.0
+    noise_seed: int = 0
 
     def parameters_of(self, instance: str) -> dict:
         """The parameters the scenario sets on ``instance``, by variable name (what that FMU's

@@ -54,7 +54,8 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
     mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N);
     /* the estimator's factors are of the nominal plant (its flux_constant), whatever is adopted */
-    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R);
+    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R,
+                            NULL);
     c->no = p.observer ? (MGL_VOLTAGE_DISTURBANCE ? 5 : 4) : 3;
     if (mgl_sensors_init(&c->sensors, p.Ts, p.gap_sensor_min, p.gap_sensor_max, p.i_min, p.i_max,
                          msg, len))

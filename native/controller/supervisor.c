@@ -256,15 +256,17 @@ static int adopt_coil(MglController *c, double cL, double cR, double fL, double 
 }
 
 /* Stage 6: the coils' L and R from the data; the designs follow a coil 10 % away
- * (Supervisor._identify_coil): the regressions of MGL_COIL_SCALES asked in turn, the fast one
- * first, the first proposal taken. interval: the time since the last sample [s]; paired: the
+ * (Supervisor._identify_coil): the estimator's decision (mgl_coil_estimator_decision: beyond
+ * its dead band, on evidence that grows with each adoption). interval: the time since the last sample [s]; paired: the
  * timing estimator's data favour the delay the voltages are paired with. */
 static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
                          double interval, int paired, char *msg, size_t len)
 {
     const double *e1 = c->n_outputs >= 1 ? c->outputs[0] : NULL;
     const double *e2 = c->n_outputs >= 2 ? c->outputs[1] : NULL;
-    int scale;
+    double L, R, cL, cR;
+    MglPlantParams scaled = c->p.nominal;
+    char why[8];
     if (c->sensors.fault != MGL_FAULT_NONE) {
         /* a reconstructed gap carries its sensor's fault into the flux balance */
         mgl_coil_estimator_interrupt(&c->coil_est);
@@ -273,20 +275,17 @@ static int identify_coil(MglController *c, const double gaps[4], const double cu
     mgl_coil_estimator_observe(&c->coil_est, gaps, currents, interval, c->delay, e1, e2);
     /* only once the data say the voltage paired with the currents is the one that acted */
     if (c->law.mode < 0 || !paired) return 0;
-    for (scale = 0; scale < MGL_COIL_N_SCALES; scale++) {
-        double L, R, cL, cR;
-        MglPlantParams scaled = c->p.nominal;
-        char why[8];
-        if (!mgl_coil_estimator_proposal(&c->coil_est, scale, c->coil, &L, &R)) continue;
-        cL = mgl_coil_quantise(L);
-        cR = mgl_coil_quantise(R);
-        scaled.L = c->p.nominal.L * cL;
-        scaled.R = c->p.nominal.R * cR;
-        /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
-        if (mgl_plant_params_validate(&scaled, why, sizeof why)) return 0;
-        return adopt_coil(c, cL, cR, L, R, msg, len);
-    }
-    return 0;
+    /* evidence beyond the dead band (coil.c) */
+    if (!mgl_coil_estimator_decision(&c->coil_est, c->coil, &L, &R)) return 0;
+    cL = mgl_coil_quantise(L);
+    cR = mgl_coil_quantise(R);
+    scaled.L = c->p.nominal.L * cL;
+    scaled.R = c->p.nominal.R * cR;
+    /* a coil beyond the parameters' ranges (a nominal near its end) is not taken */
+    if (mgl_plant_params_validate(&scaled, why, sizeof why)) return 0;
+    if (cL == c->coil[0] && cR == c->coil[1]) return 0;
+    mgl_coil_estimator_adopted(&c->coil_est);
+    return adopt_coil(c, cL, cR, L, R, msg, len);
 }
 
 /* Stage 8: follow the operating point; on a change of cell, switch_design
