@@ -132,6 +132,8 @@ def write() -> list[Path]:
     """Write the generated files that differ from their text; returns those written."""
     out = []
     for path, text in generated().items():
+        if not path.parent.is_dir():
+            continue        # the C sources are not here (an installed package): nothing uses it
         if not path.exists() or path.read_text(encoding="utf-8") != text:
             path.write_text(text, encoding="utf-8")
             out.append(path)

@@ -547,6 +547,8 @@ def build_native(out_dir: Path, names=None, versions=(2, 3), cc: str | None = No
     """Build the native FMUs into ``out_dir``; {FMU name: path}. Raises ``NoCompiler``."""
     cc = _need_compiler(cc)
     names = list(names or available_models())
+    if not names:
+        return {}       # no native sources here (an installed wheel carries none): nothing to build
     # the controller's parameter table and range checks, from maglev.parameters
     from .controller_table import write as write_controller_table
     write_controller_table()

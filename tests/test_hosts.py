@@ -224,13 +224,33 @@ def test_fmucontainer_reads_each_ssp_into_an_fmu_that_runs(fmu_dir, toolbox, tmp
     errors = [line for line in out.splitlines() if line.startswith("ERROR")]
     controller = fmu_paths(FmuSet(fmu_dir, "native" if kind != "pythonfmu" else ()))["controller"].stem
     controller += FMI3_SUFFIX if kind == "native3" else ""
-    assert sorted(errors) == [f"ERROR    | Input 'Port {controller}.fmu/mode' is not connected",
-                              f"ERROR    | Input 'Port {controller}.fmu/z_ref' is not connected"], out
+    expected = [f"ERROR    | Input 'Port {controller}.fmu/mode' is not connected",
+                f"ERROR    | Input 'Port {controller}.fmu/z_ref' is not connected"]
+    clocked = kind == "native3"
+    if clocked:
+        # the FMI 3.0 controller's sample clock is an input no connection drives, and an output
+        # clocked by it is exposed only with a local copy of its clock, which fmucontainer makes
+        # only for a clock in a connection (container/txt.py, FMUIOList._add; docs/fmi3.md)
+        expected += [f"ERROR    | Input 'Port {controller}.fmu/sample' is not connected"]
+        expected += [f"ERROR    | Cannot expose clocked output: Port {controller}.fmu/e{k}" for k in range(1, 5)]
+    assert sorted(errors) == sorted(expected), out
     built = tmp_path / f"{src.stem}.fmu"
     check_proc = _fmutool(built)
     assert check_proc.returncode == 0 and "No semantic error" in check_proc.stdout + check_proc.stderr, \
         check_proc.stdout
     plant = controller.replace("MaglevController", "MaglevPlant").lower()
+    if clocked:
+        # the container instantiates the controller with eventModeUsed = true but schedules only
+        # countdown clocks (docs/fmi3.md): the controller refuses the step past its first tick
+        messages = []
+        with pytest.raises(Exception, match="fmi2DoStep failed"):
+            simulate_fmu(str(built), stop_time=0.01, output_interval=1e-3,
+                         logger=lambda c, i, st, cat, m: messages.append(
+                             m.decode() if isinstance(m, bytes) else str(m)))
+        assert any("passes the tick of clock sample at t = 0 s, which was not activated" in m
+                   for m in messages), messages
+        check(f"fmucontainer/{src.stem}", "refused")
+        return
     names = [f"{plant}.gap{k}" for k in range(1, 5)] + [f"{controller.lower()}.e{k}" for k in range(1, 5)]
     res = simulate_fmu(str(built), stop_time=0.3, output_interval=1e-3, output=names)
     assert len(res) == 301
