@@ -276,7 +276,7 @@ def model_description_fmi2(cfg: ModelConfig, identifier: str, sources: list[str]
     return "\n".join(lines)
 
 
-def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
+def model_description_fmi3(cfg: ModelConfig, identifier: str, countdown: bool = False) -> str:
     """modelDescription.xml of the FMI 3.0 co-simulation FMU (``time`` is value reference N).
 
     A model with a clock (``cfg.clock``) has Event Mode and declares it as a periodic input
@@ -298,7 +298,14 @@ def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
              f'    <Float64{_attrs(name="time", valueReference=len(cfg.variables), causality="independent", variability="continuous", unit="s", description="simulation time")}/>']
     if clock:
         interval = next(v for v in cfg.variables if v.name == clock.interval)
-        lines.append(f'    <Clock{_attrs(name=clock.name, valueReference=clock_vr, description=clock.description, causality="input", variability="discrete", intervalVariability="fixed", intervalDecimal=_num(interval.start))}/>')
+        # countdown (the FMU announces each tick, Ts ahead; compiled with FMU_CLOCK_COUNTDOWN): the
+        # clock kind fmu-manipulation-toolbox 2.0's container schedules (docs/fmi3.md)
+        timing = dict(intervalVariability="countdown") if countdown else \
+            dict(intervalVariability="fixed", intervalDecimal=_num(interval.start))
+        description = clock.description if not countdown else (
+            f"{clock.description}; this build (FMU_CLOCK_COUNTDOWN) declares it a countdown clock: the FMU "
+            f"announces each tick, {clock.interval} ahead, the first one {clock.interval} after the start time")
+        lines.append(f'    <Clock{_attrs(name=clock.name, valueReference=clock_vr, description=description, causality="input", variability="discrete", **timing)}/>')
     for v in cfg.variables:
         tag = "Float64" if v.type == "Real" else "Int32"
         clocked = clock is not None and v.causality == "output"
@@ -318,21 +325,32 @@ def model_description_fmi3(cfg: ModelConfig, identifier: str) -> str:
     return "\n".join(lines)
 
 
-def build_description(identifier: str, sources: list[str]) -> str:
-    """sources/buildDescription.xml of an FMI 3.0 source FMU."""
+def build_description(identifier: str, sources: list[str], defines=()) -> str:
+    """sources/buildDescription.xml of an FMI 3.0 source FMU (``defines``: preprocessor names)."""
     return "\n".join([
         '<?xml version="1.0" encoding="UTF-8"?>', '<fmiBuildDescription fmiVersion="3.0">',
         f"  <BuildConfiguration{_attrs(modelIdentifier=identifier, description='the FMU as a shared library; all sources are in sources/ (flat, no include directories needed)')}>",
         '    <SourceFileSet language="C99">',
         *(f"      <SourceFile{_attrs(name=s)}/>" for s in sources if s.endswith(".c")),
+        *(f"      <PreprocessorDefinition{_attrs(name=d)}/>" for d in defines),
         "    </SourceFileSet>", "  </BuildConfiguration>", "</fmiBuildDescription>", ""])
 
 
-def clock_section(cfg: ModelConfig) -> str:
+def clock_section(cfg: ModelConfig, countdown: bool = False) -> str:
     """documentation/index.html's section on the clock of an FMI 3.0 FMU ("" without one)."""
     if cfg.clock is None:
         return ""
     c = cfg.clock
+    if countdown:
+        return f"""<h2>Clock</h2>
+<p>{html.escape(c.name)} (value reference {len(cfg.variables) + 1}) is a countdown input clock (this build defines
+FMU_CLOCK_COUNTDOWN); every output is clocked by it. The FMU announces each tick with fmi3GetIntervalDecimal
+(the time to it, fmi3IntervalChanged once, then fmi3IntervalUnchanged): after the initialisation the first, one
+{html.escape(c.interval)} after the start time, and after each tick the next, {html.escape(c.interval)} on. A host
+that instantiates the FMU with eventModeUsed = true ticks it there: Event Mode, fmi3SetClock,
+fmi3UpdateDiscreteStates (the model samples), fmi3EnterStepMode; fmi3DoStep may not pass an announced tick that
+was not activated. Without eventModeUsed the model samples at every fmi3DoStep, as the FMI 2.0 version does.</p>
+"""
     return f"""<h2>Clock</h2>
 <p>{html.escape(c.name)} (value reference {len(cfg.variables) + 1}) is a periodic input clock whose interval is the
 parameter {html.escape(c.interval)} (intervalVariability fixed, first tick at the start time); every output is
@@ -344,7 +362,7 @@ eventModeUsed the model samples at every fmi3DoStep, as the FMI 2.0 version does
 """
 
 
-def documentation(cfg: ModelConfig, identifier: str, twin: str, fmi_version: int) -> str:
+def documentation(cfg: ModelConfig, identifier: str, twin: str, fmi_version: int, countdown: bool = False) -> str:
     """documentation/index.html: what the FMU is and its variables."""
     rows = "\n".join(
         "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
@@ -363,7 +381,7 @@ FMU state (the whole state, parameters included), reset and any number of instan
 <h2>Binaries</h2>
 <p>The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}).
 For another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).</p>
-{clock_section(cfg) if fmi_version == 3 else ""}<h2>Errors</h2>
+{clock_section(cfg, countdown) if fmi_version == 3 else ""}<h2>Errors</h2>
 <p>Every refused call returns an error status and logs, whatever the logging setting, which call was
 refused and why (the state it was called in, the variable and its allowed range). Ranges (min/max) are
 checked when a value is set.</p>
@@ -477,19 +495,20 @@ def add_cross_binaries(fmu: Path, model: str, identifier: str, strict: bool = Fa
 
 
 def _write_fmu(path: Path, cfg: ModelConfig, identifier: str, twin: str, fmi_version: int,
-               files: list[Path], lib: Path) -> None:
+               files: list[Path], lib: Path, countdown: bool = False) -> None:
     folder, suffix = _platform(fmi_version)
     names = [f.name for f in files]
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         if fmi_version == 2:
             z.writestr("modelDescription.xml", model_description_fmi2(cfg, identifier, names))
         else:
-            z.writestr("modelDescription.xml", model_description_fmi3(cfg, identifier))
-            z.writestr("sources/buildDescription.xml", build_description(identifier, names))
+            z.writestr("modelDescription.xml", model_description_fmi3(cfg, identifier, countdown))
+            z.writestr("sources/buildDescription.xml",
+                       build_description(identifier, names, ("FMU_CLOCK_COUNTDOWN",) if countdown else ()))
         z.write(lib, f"binaries/{folder}/{identifier}{suffix}")
         for f in files:
             z.write(f, f"sources/{f.name}")
-        z.writestr("documentation/index.html", documentation(cfg, identifier, twin, fmi_version))
+        z.writestr("documentation/index.html", documentation(cfg, identifier, twin, fmi_version, countdown))
 
 
 def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None = None,
@@ -527,6 +546,30 @@ def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None
     if warnings:
         print(f"warnings compiling {name}:\n{warnings}", file=sys.stderr)
     return out
+
+
+def build_countdown_controller(out_dir: Path, cc: str | None = None, strict: bool = False) -> Path:
+    """The FMI 3.0 controller whose sample clock is a countdown input clock: ``MaglevControllerC3.fmu``
+    in ``out_dir`` (a folder of its own: same identifier), compiled with ``FMU_CLOCK_COUNTDOWN``.
+
+    Its ticks are those of the default build but the first (start time + k * Ts, k >= 1), each
+    announced by the FMU with fmi3GetIntervalDecimal (Ts, fmi3IntervalChanged) after the
+    initialisation and after each tick: the clock kind fmu-manipulation-toolbox 2.0's container
+    schedules (docs/fmi3.md). Not built by default; the project's master drives the fixed clock.
+    """
+    model, twin, _ = MODELS["MaglevControllerC"]
+    identifier = "MaglevControllerC" + FMI3_SUFFIX
+    files = source_files(model, 3)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="native_countdown_") as tmp:
+        lib = Path(tmp) / f"{identifier}{_platform(3)[1]}"
+        warnings = compile_binary(files, lib, cc, strict, extra_flags=("-DFMU_CLOCK_COUNTDOWN",))
+        path = out_dir / f"{identifier}.fmu"
+        _write_fmu(path, read_config(model), identifier, twin, 3, files, lib, countdown=True)
+    if warnings:
+        print(f"warnings compiling {identifier} (countdown):\n{warnings}", file=sys.stderr)
+    return path
 
 
 def available_models() -> list[str]:

@@ -445,6 +445,151 @@ def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
         assert run.returncode != 0 and NOT_TICKED in run.stdout + run.stderr, run.stdout + run.stderr
 
 
+# -- the countdown build of the controller: the clock kind fmucontainer schedules --------------
+def _countdown_set(fmu_dir, folder):
+    """``folder`` holding the countdown build of the FMI 3.0 controller beside the FMI 3.0 plant and
+    disturbance, under their FMU names and under the plain names (a folder set of the master)."""
+    import shutil
+    from build_fmu.native import build_countdown_controller
+    build_countdown_controller(folder, strict=True)
+    for model in ("MaglevPlant", "LinearMotorDisturbance"):
+        shutil.copy2(fmu_dir / f"{model}C3.fmu", folder / f"{model}C3.fmu")
+    plain = folder / "set"
+    plain.mkdir()
+    for model in COMPONENTS.values():
+        shutil.copy2(folder / f"{model}C3.fmu", plain / f"{model}.fmu")
+    return plain
+
+
+def test_the_countdown_build_declares_a_countdown_clock_and_validates(fmu_dir, tmp_path):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+    _countdown_set(fmu_dir, tmp_path)
+    path = str(tmp_path / "MaglevControllerC3.fmu")
+    assert validate_fmu(path) == []
+    md = read_model_description(path)
+    clock = next(v for v in md.modelVariables if v.type == "Clock")
+    assert (clock.name, clock.causality, clock.intervalVariability) == ("sample", "input", "countdown")
+    assert clock.intervalDecimal is None
+    assert all(v.clocks == [clock] for v in md.modelVariables if v.causality == "output")
+    # the default build keeps its fixed periodic clock
+    default = read_model_description(str(fmu_dir / "MaglevControllerC3.fmu"))
+    assert next(v for v in default.modelVariables if v.type == "Clock").intervalVariability == "fixed"
+
+
+def _interval(f):
+    """(interval [s], qualifier) of the controller's clock (fmi3GetIntervalDecimal)."""
+    import ctypes
+    intervals, qualifiers = (ctypes.c_double * 1)(), (ctypes.c_int * 1)()
+    f.call("getIntervalDecimal", (ctypes.c_uint * 1)(CLOCK), intervals, qualifiers)
+    return intervals[0], qualifiers[0]
+
+
+def test_the_countdown_clock_announces_each_tick_ts_ahead(fmu_dir, tmp_path):
+    """fmi3GetIntervalDecimal after the initialisation and after each tick: the time to the next
+    tick (Ts), fmi3IntervalChanged once, then fmi3IntervalUnchanged; a tick before the announced
+    one, or a step past it, is refused with the state kept."""
+    from fmpy.fmi3 import fmi3IntervalChanged, fmi3IntervalUnchanged
+    _countdown_set(fmu_dir, tmp_path)
+    f = _controller(tmp_path, params={"Ts": 0.002})
+    try:
+        f.call("exitInitializationMode")             # Event Mode: no tick at the start time
+        assert _interval(f) == (pytest.approx(0.002, abs=1e-15), fmi3IntervalChanged)
+        assert _interval(f) == (pytest.approx(0.002, abs=1e-15), fmi3IntervalUnchanged)
+        msg = _refused(f, "it is a countdown clock", "setClock", [CLOCK], [True])
+        assert "at t = 0.002 s" in msg
+        f.call("enterStepMode")
+        f.do_step(0.0, 1e-3)
+        _refused(f, "passes the tick of clock sample at t = 0.002", "doStep", 1e-3, 2e-3)
+        f.do_step(1e-3, 1e-3)
+        assert _interval(f) == (pytest.approx(0.0, abs=1e-15), fmi3IntervalUnchanged)
+        f.set({"gap1": 5.6e-3})
+        before = f.get(["z_hat", "e1"])
+        f.tick()                                     # t = 2 ms: the announced tick
+        assert f.get(["z_hat"])["z_hat"] != before["z_hat"]   # the controller sampled
+        f.do_step(2e-3, 2e-3)
+        f.tick()                                     # t = 4 ms
+        assert f.get(["e1"])["e1"] != before["e1"]
+        assert _interval(f) == (pytest.approx(0.002, abs=1e-15), fmi3IntervalChanged)
+        assert _interval(f) == (pytest.approx(0.002, abs=1e-15), fmi3IntervalUnchanged)
+    finally:
+        f.free()
+
+
+def test_the_countdown_build_in_the_master_gives_the_default_results(fmu_dir, tmp_path):
+    """Without Event Mode (the master's default) the countdown build samples at every step, as
+    the default build does: the same trajectory to the bit."""
+    plain = _countdown_set(fmu_dir, tmp_path)
+    sc = scenarios.fig7()
+    assert_equal_runs(simulate(sc, FmuSet(fmu_dir, "native3")), simulate(sc, plain))
+
+
+def test_fmucontainer_drives_the_countdown_clock_and_the_loop_levitates(fmu_dir, tmp_path):
+    """fmu-manipulation-toolbox 2.0's FMI 3.0 container of the loop with the countdown build: the
+    input clock linked to itself (its LS-BUS rule for an input clock the importer feeds) makes the
+    container schedule it (the builder's ClockList takes countdown clocks only) and gives the
+    clocked voltages a local clock, so they reach the plant. Run in fmpy and in fmusim, the
+    zero-power 20 N experiment (Fig. 7) levitates at the zero-power gap with the coil power back to
+    zero, and equals the project's master's Jacobi run of the FMI 3.0 set (the container exchanges
+    Jacobi-like: the voltages of the tick before reach the plant) but for the first sample, at Ts
+    instead of 0 (measured: 1e-10 m)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    import shutil
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from fmpy import simulate_fmu
+    from maglev.magnet import zero_power_gap
+    from maglev.parameters import G, MagnetParameters
+    from system.wiring import CONNECTIONS
+    _countdown_set(fmu_dir, tmp_path)
+    names = {inst: f"{model}C3.fmu" for inst, model in COMPONENTS.items()}
+    ctrl = names["controller"]
+    sc = scenarios.fig7()
+    starts = {**{f"disturbance.{k}": v for k, v in (("F_step", sc.parameters["disturbance.F_step"]),
+                                                   ("t_step", sc.parameters["disturbance.t_step"]))},
+              "controller.mode": 1}                                  # zero-power (Fig. 7)
+    rows = ["rule;from_fmu;from_port;to_fmu;to_port", *(f"FMU;{n};;;" for n in names.values()),
+            f"LINK;{ctrl};sample;{ctrl};sample",
+            *(f"LINK;{names[s]};{sv};{names[d]};{dv}" for s, sv, d, dv in CONNECTIONS),
+            *(f"START;{names[k.split('.')[0]]};{k.split('.')[1]};{v};" for k, v in starts.items())]
+    (tmp_path / "loop3.csv").write_text("\n".join(rows) + "\n")
+    exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
+    proc = subprocess.run([exe, "-container", "loop3.csv:0.001", "-fmi", "3", "-fmu-directory", str(tmp_path)],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "Cannot expose" not in out, out
+    assert f"LS-BUS: importer scheduling for '{ctrl}' 'sample'" in out, out
+    P = MagnetParameters()
+    z_zero_power = zero_power_gap(P, P.m * G + sc.parameters["disturbance.F_step"])
+
+    def levitates(time, z, p_coil):
+        before = time < sc.parameters["disturbance.t_step"]
+        assert np.max(np.abs(z[before] - z[0])) < 1e-6            # held at the start gap
+        assert abs(z[-1] - z_zero_power) < 0.02e-3, (z[-1], z_zero_power)
+        assert abs(p_coil[-1]) < 1e-6 and np.max(p_coil) > 1.0     # the coils worked, then rest
+
+    r = simulate_fmu(str(tmp_path / "loop3.fmu"), stop_time=sc.stop_time, output_interval=1e-3,
+                     step_size=1e-3, logger=lambda *a: None)
+    levitates(r["time"], r["z"], r["P_coil"])
+    master = simulate(dataclasses.replace(sc, order=JACOBI), FmuSet(fmu_dir, "native3"))
+    assert np.allclose(master["time"], r["time"], rtol=0, atol=1e-12)
+    assert np.max(np.abs(master["plant.z"] - r["z"])) < 1e-9
+    try:
+        exe = _fmusim()
+    except pytest.skip.Exception:
+        return                                   # fmpy's part is measured; fmusim is not here
+    run = subprocess.run([exe, "--interface-type", "cs", "--stop-time", str(sc.stop_time), "--output-interval",
+                          "0.001", "--output-file", str(tmp_path / "c.csv"), str(tmp_path / "loop3.fmu")],
+                         capture_output=True, text=True, timeout=300)
+    if "error while loading shared libraries" in run.stdout + run.stderr:
+        pytest.skip(f"fmusim cannot start here: {run.stdout + run.stderr}")
+    assert run.returncode == 0, run.stdout + run.stderr
+    data = np.genfromtxt(tmp_path / "c.csv", delimiter=",", names=True)
+    levitates(data["time"], data["z"], data["P_coil"])
+    assert np.max(np.abs(data["z"] - r["z"])) < 1e-12             # fmusim's run is fmpy's
+
+
 def test_a_sweep_pool_serves_clocked_and_unclocked_cases_of_the_fmi3_set(fmu_dir):
     """The sweep's reused instances: Event Mode is chosen at instantiation, so the pool makes the
     controller anew when a case needs the other mode; each case gives simulate's own result."""

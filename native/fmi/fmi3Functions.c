@@ -43,6 +43,10 @@
  *   fmi3GetClock                           none: the clock is an input clock
  *   the same calls of a model without a clock, or of an instance made with eventModeUsed =
  *   false: refused (hasEventMode = false, or eventModeUsed = false: doStep samples every step)
+ *   Built with FMU_CLOCK_COUNTDOWN, the clock is a countdown clock (build_fmu.native
+ *   build_countdown_controller): the same table, but the FMU announces each tick with
+ *   fmi3GetIntervalDecimal (the time to it, fmi3IntervalChanged once after the initialisation and
+ *   after each tick, then fmi3IntervalUnchanged), the first one interval after the start time.
  *   fmi3EvaluateDiscreteStates             none: providesEvaluateDiscreteStates = false
  *   fmi3Enter/ExitConfigurationMode        none: no structural parameters
  *   fractions, other shifts,               none: no fractions, scheduled execution or model
@@ -541,10 +545,20 @@ fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReferenc
     if (not_the_clock(INST, "fmi3GetIntervalDecimal", vr, n, intervals)) return fmi3Error;
     if (n && !qualifiers) return (fmi3Status)fmu_refuse(INST, "fmi3GetIntervalDecimal", "qualifiers is NULL");
     for (k = 0; k < n; k++) {
+#ifdef FMU_CLOCK_COUNTDOWN
+        /* countdown: the time to the next tick, announced once (fmi3IntervalChanged) after the
+           initialisation and after each tick, then fmi3IntervalUnchanged until it has run */
+        intervals[k] = fmu_next_tick(INST) - INST->core.time;
+        qualifiers[k] = INST->core.interval_announced ? fmi3IntervalChanged : fmi3IntervalUnchanged;
+#else
         intervals[k] = fmu_clock_interval(INST);
         /* fixed: known from the initialisation on, the same at every event */
         qualifiers[k] = INST->core.state == FMU_INIT_MODE ? fmi3IntervalChanged : fmi3IntervalUnchanged;
+#endif
     }
+#ifdef FMU_CLOCK_COUNTDOWN
+    if (n && INST->core.state != FMU_INIT_MODE) INST->core.interval_announced = 0;
+#endif
     return fmi3OK;
 }
 

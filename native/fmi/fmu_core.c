@@ -279,7 +279,14 @@ FmuStatus fmu_enter_initialization(FmuInstance *inst, const char *call, double s
     inst->core.stop_time_defined = stop_time_defined != 0;
     inst->core.state = FMU_INIT_MODE;
     inst->core.dirty = 1;
+#ifdef FMU_CLOCK_COUNTDOWN
+    /* a countdown clock: the FMU announces each tick one interval ahead, the first one interval
+       after the start time (the host reads it with fmi3GetIntervalDecimal) */
+    inst->core.ticks = 1;
+    inst->core.interval_announced = 1;
+#else
     inst->core.ticks = 0;
+#endif
     inst->core.clock_active = 0;
     return FMU_OK;
 }
@@ -354,6 +361,8 @@ static double tick_time(const FmuInstance *inst, int64_t n)
     return inst->core.start_time + (double)n * fmu_clock_interval(inst);
 }
 
+double fmu_next_tick(const FmuInstance *inst) { return tick_time(inst, inst->core.ticks); }
+
 /* how far from a tick's time a host's time may be and still be that tick [s] */
 static double tick_tolerance(const FmuInstance *inst) { return 1e-6 * fmu_clock_interval(inst); }
 
@@ -385,6 +394,13 @@ FmuStatus fmu_set_clock(FmuInstance *inst, const char *call, int active)
     }
     if (inst->core.clock_active) return FMU_OK;
     next = tick_time(inst, inst->core.ticks);
+#ifdef FMU_CLOCK_COUNTDOWN
+    if (t < next - tick_tolerance(inst))
+        return fmu_refuse(inst, call, "clock %s activated at t = %.17g s: it is a countdown clock, whose next "
+                          "tick the FMU announces with fmi3GetIntervalDecimal (%g s from t = %.17g s, at "
+                          "t = %.17g s; the first one interval after the start time); the clock stays inactive",
+                          CLOCK_NAME, t, next - t, t, next);
+#endif
     if (fabs(t - next) > tick_tolerance(inst)) {
         double k = (t - inst->core.start_time) / interval;
         if (fabs(k - floor(k + 0.5)) * interval <= tick_tolerance(inst) && t < next)
@@ -420,6 +436,7 @@ FmuStatus fmu_update_discrete_states(FmuInstance *inst, const char *call)
     }
     inst->core.clock_active = 0;
     inst->core.ticks++;
+    inst->core.interval_announced = 1;  /* FMU_CLOCK_COUNTDOWN: the next tick, one interval on */
     return FMU_OK;
 }
 

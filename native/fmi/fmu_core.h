@@ -105,6 +105,7 @@ typedef struct {
     int64_t ticks;              /* ticks run: the next is at start_time + ticks * interval */
     int interval_set;           /* the host set the clock's interval (fmi3SetIntervalDecimal) */
     int interval_param_set;     /* the host set the interval's parameter (fmi3SetFloat64) */
+    int interval_announced;     /* FMU_CLOCK_COUNTDOWN: a next tick announced, not yet read by the host */
     ModelData model;
 } FmuCore;
 
@@ -205,6 +206,8 @@ FmuStatus fmu_terminate(FmuInstance *inst, const char *call);
 #ifdef MODEL_CLOCK
 /** The clock's interval [s]: the value of its interval parameter. */
 double fmu_clock_interval(const FmuInstance *inst);
+/** The time of the clock's next tick (not yet run) [s]. */
+double fmu_next_tick(const FmuInstance *inst);
 /** Set the clock's interval (Instantiated, Initialization Mode): it is the interval parameter's
  *  value, so it is refused if the host set that parameter to another value. */
 FmuStatus fmu_set_clock_interval(FmuInstance *inst, const char *call, double interval);
