@@ -406,27 +406,39 @@ def test_fmusim_does_not_drive_the_clock(fmu_dir, tmp_path):
     assert plain.returncode == 0, plain.stdout + plain.stderr
 
 
+def _fmucontainer(folder, name, extra_rows=(), links=()):
+    """fmu-manipulation-toolbox's FMI 3.0 container ``name.fmu`` of the loop of the FMI 3.0 FMUs in
+    ``folder`` (``links``: rows before the loop's links, ``extra_rows`` after them); returns the
+    builder's output."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+    from system.wiring import CONNECTIONS
+    names = {inst: f"{model}C3.fmu" for inst, model in COMPONENTS.items()}
+    rows = ["rule;from_fmu;from_port;to_fmu;to_port", *(f"FMU;{n};;;" for n in names.values()), *links,
+            *(f"LINK;{names[s]};{sv};{names[d]};{dv}" for s, sv, d, dv in CONNECTIONS), *extra_rows]
+    (folder / f"{name}.csv").write_text("\n".join(rows) + "\n")
+    exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
+    proc = subprocess.run([exe, "-container", f"{name}.csv:0.001", "-fmi", "3", "-fmu-directory", str(folder)],
+                          cwd=folder, capture_output=True, text=True, timeout=600)
+    return proc.stdout + proc.stderr
+
+
+SELF_LINK = "LINK;MaglevControllerC3.fmu;sample;MaglevControllerC3.fmu;sample"
+
+
 def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
     """fmu-manipulation-toolbox's FMI 3.0 container of the FMI 3.0 loop: it schedules only
     countdown (LS-BUS) clocks, cannot route the clocked voltages to the plant, and its embedded
     controller, instantiated with Event Mode, refuses the first step."""
     import shutil
     import subprocess
-    import sys
-    from pathlib import Path
     pytest.importorskip("fmu_manipulation_toolbox")
     from fmpy import simulate_fmu
-    from system.wiring import CONNECTIONS
-    names = {inst: f"{model}C3.fmu" for inst, model in COMPONENTS.items()}
-    for n in names.values():
-        shutil.copy2(fmu_dir / n, tmp_path / n)
-    rows = ["rule;from_fmu;from_port;to_fmu;to_port", *(f"FMU;{n};;;" for n in names.values()),
-            *(f"LINK;{names[s]};{sv};{names[d]};{dv}" for s, sv, d, dv in CONNECTIONS)]
-    (tmp_path / "loop3.csv").write_text("\n".join(rows) + "\n")
-    exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
-    proc = subprocess.run([exe, "-container", "loop3.csv:0.001", "-fmi", "3", "-fmu-directory", str(tmp_path)],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    out = proc.stdout + proc.stderr
+    for model in COMPONENTS.values():
+        shutil.copy2(fmu_dir / f"{model}C3.fmu", tmp_path / f"{model}C3.fmu")
+    out = _fmucontainer(tmp_path, "loop3")
     for k in range(1, 5):
         assert f"Cannot expose clocked output: Port MaglevControllerC3.fmu/e{k}" in out, out
     log = []
@@ -443,6 +455,29 @@ def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
                          capture_output=True, text=True, timeout=120)
     if "error while loading shared libraries" not in run.stdout + run.stderr:
         assert run.returncode != 0 and NOT_TICKED in run.stdout + run.stderr, run.stdout + run.stderr
+
+
+def test_fmucontainer_schedules_no_fixed_clock_even_linked(fmu_dir, tmp_path):
+    """The default (fixed) clock linked to itself, as the countdown build is: the clocked outputs
+    now get the container's local clock (no "Cannot expose"), but the builder schedules only
+    countdown clocks, so the importer's clock table is empty and the controller refuses the first
+    step (docs/fmi3.md)."""
+    import shutil
+    import zipfile
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from fmpy import simulate_fmu
+    for model in COMPONENTS.values():
+        shutil.copy2(fmu_dir / f"{model}C3.fmu", tmp_path / f"{model}C3.fmu")
+    out = _fmucontainer(tmp_path, "fixed", links=[SELF_LINK])
+    assert "Cannot expose" not in out and "LS-BUS: importer scheduling" not in out, out
+    txt = zipfile.ZipFile(tmp_path / "fixed.fmu").read("resources/container.txt").decode().splitlines()
+    table = txt.index("# importer CLOCKS: <FMU_INDEX> <NB> <FMU_VR> <VR> [<FMU_VR> <VR>]")
+    assert txt[table + 1] == "0 0"
+    log = []
+    with pytest.raises(Exception):
+        simulate_fmu(str(tmp_path / "fixed.fmu"), stop_time=0.01, output_interval=1e-3,
+                     logger=lambda *a: log.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
+    assert any(NOT_TICKED in m for m in log), log
 
 
 # -- the countdown build of the controller: the clock kind fmucontainer schedules --------------
@@ -534,32 +569,19 @@ def test_fmucontainer_drives_the_countdown_clock_and_the_loop_levitates(fmu_dir,
     Jacobi-like: the voltages of the tick before reach the plant) but for the first sample, at Ts
     instead of 0 (measured: 1e-10 m)."""
     import subprocess
-    import sys
-    from pathlib import Path
-    import shutil
     pytest.importorskip("fmu_manipulation_toolbox")
     from fmpy import simulate_fmu
     from maglev.magnet import zero_power_gap
     from maglev.parameters import G, MagnetParameters
-    from system.wiring import CONNECTIONS
     _countdown_set(fmu_dir, tmp_path)
-    names = {inst: f"{model}C3.fmu" for inst, model in COMPONENTS.items()}
-    ctrl = names["controller"]
     sc = scenarios.fig7()
-    starts = {**{f"disturbance.{k}": v for k, v in (("F_step", sc.parameters["disturbance.F_step"]),
-                                                   ("t_step", sc.parameters["disturbance.t_step"]))},
-              "controller.mode": 1}                                  # zero-power (Fig. 7)
-    rows = ["rule;from_fmu;from_port;to_fmu;to_port", *(f"FMU;{n};;;" for n in names.values()),
-            f"LINK;{ctrl};sample;{ctrl};sample",
-            *(f"LINK;{names[s]};{sv};{names[d]};{dv}" for s, sv, d, dv in CONNECTIONS),
-            *(f"START;{names[k.split('.')[0]]};{k.split('.')[1]};{v};" for k, v in starts.items())]
-    (tmp_path / "loop3.csv").write_text("\n".join(rows) + "\n")
-    exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
-    proc = subprocess.run([exe, "-container", "loop3.csv:0.001", "-fmi", "3", "-fmu-directory", str(tmp_path)],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    out = proc.stdout + proc.stderr
-    assert proc.returncode == 0 and "Cannot expose" not in out, out
-    assert f"LS-BUS: importer scheduling for '{ctrl}' 'sample'" in out, out
+    starts = {"LinearMotorDisturbanceC3.fmu;F_step": sc.parameters["disturbance.F_step"],
+              "LinearMotorDisturbanceC3.fmu;t_step": sc.parameters["disturbance.t_step"],
+              "MaglevControllerC3.fmu;mode": 1}                       # zero-power (Fig. 7)
+    out = _fmucontainer(tmp_path, "loop3", links=[SELF_LINK],
+                        extra_rows=[f"START;{k};{v};" for k, v in starts.items()])
+    assert (tmp_path / "loop3.fmu").is_file() and "Cannot expose" not in out, out
+    assert "LS-BUS: importer scheduling for 'MaglevControllerC3.fmu' 'sample'" in out, out
     P = MagnetParameters()
     z_zero_power = zero_power_gap(P, P.m * G + sc.parameters["disturbance.F_step"])
 
