@@ -523,11 +523,13 @@ def _interval(f):
 def test_the_countdown_clock_announces_each_tick_ts_ahead(fmu_dir, tmp_path):
     """fmi3GetIntervalDecimal after the initialisation and after each tick: the time to the next
     tick (Ts), fmi3IntervalChanged once, then fmi3IntervalUnchanged; a tick before the announced
-    one, or a step past it, is refused with the state kept."""
+    one, a step past it, or an interval set by the host, is refused with the state kept."""
     from fmpy.fmi3 import fmi3IntervalChanged, fmi3IntervalUnchanged
     _countdown_set(fmu_dir, tmp_path)
     f = _controller(tmp_path, params={"Ts": 0.002})
     try:
+        msg = _refused(f, "is a countdown clock: the FMU announces its ticks", *_interval_call(f, 0.002))
+        assert "set Ts instead" in msg
         f.call("exitInitializationMode")             # Event Mode: no tick at the start time
         assert _interval(f) == (pytest.approx(0.002, abs=1e-15), fmi3IntervalChanged)
         assert _interval(f) == (pytest.approx(0.002, abs=1e-15), fmi3IntervalUnchanged)

@@ -46,7 +46,8 @@
  *   Built with FMU_CLOCK_COUNTDOWN, the clock is a countdown clock (build_fmu.native
  *   build_countdown_controller): the same table, but the FMU announces each tick with
  *   fmi3GetIntervalDecimal (the time to it, fmi3IntervalChanged once after the initialisation and
- *   after each tick, then fmi3IntervalUnchanged), the first one interval after the start time.
+ *   after each tick, then fmi3IntervalUnchanged), the first one interval after the start time;
+ *   fmi3SetIntervalDecimal is refused (the interval parameter, e.g. Ts, is set instead).
  *   fmi3EvaluateDiscreteStates             none: providesEvaluateDiscreteStates = false
  *   fmi3Enter/ExitConfigurationMode        none: no structural parameters
  *   fractions, other shifts,               none: no fractions, scheduled execution or model
@@ -568,6 +569,13 @@ fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReferenc
     size_t k;
     CHECK("fmi3SetIntervalDecimal", M_SetInterval);
     if (not_the_clock(INST, "fmi3SetIntervalDecimal", vr, n, intervals)) return fmi3Error;
+#ifdef FMU_CLOCK_COUNTDOWN
+    if (n)
+        return (fmi3Status)fmu_refuse(INST, "fmi3SetIntervalDecimal", "%s is a countdown clock: the FMU "
+                                      "announces its ticks (fmi3GetIntervalDecimal), a host does not set its "
+                                      "interval; set %s instead", CLOCK_DESC,
+                                      fmu_variables[(unsigned)(MODEL_CLOCK(FMU_CLOCK_INTERVAL_ROW))].name);
+#endif
     for (k = 0; k < n; k++)
         if (fmu_set_clock_interval(INST, "fmi3SetIntervalDecimal", intervals[k]) != FMU_OK) return fmi3Error;
     return fmi3OK;
