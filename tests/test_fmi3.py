@@ -555,10 +555,40 @@ def test_the_countdown_clock_announces_each_tick_ts_ahead(fmu_dir, tmp_path):
 
 def test_the_countdown_build_in_the_master_gives_the_default_results(fmu_dir, tmp_path):
     """Without Event Mode (the master's default) the countdown build samples at every step, as
-    the default build does: the same trajectory to the bit."""
+    the default build does: the same trajectory to the bit. The master drives the fixed clock
+    only: ``scenario.clocked`` on the countdown build is refused by the FMU, naming why."""
     plain = _countdown_set(fmu_dir, tmp_path)
     sc = scenarios.fig7()
     assert_equal_runs(simulate(sc, FmuSet(fmu_dir, "native3")), simulate(sc, plain))
+    # the master's scenario.clocked ticks at the start time: the countdown build refuses it
+    with pytest.raises(CosimError) as err:
+        simulate(_clocked(Scenario("ticks", 0.004)), plain)
+    assert "it is a countdown clock" in str(err.value)
+
+
+def test_fmpy_and_fmusim_do_not_drive_the_countdown_clock_either(fmu_dir, tmp_path):
+    """Alone, the countdown build in fmpy's simulate_fmu(use_event_mode=True) and fmusim
+    --event-mode-used: neither asks fmi3GetIntervalDecimal nor activates the clock, so the
+    controller refuses the step after its first announced tick (t = Ts)."""
+    import subprocess
+    from fmpy import simulate_fmu
+    _countdown_set(fmu_dir, tmp_path)
+    path = str(tmp_path / "MaglevControllerC3.fmu")
+    first = "passes the tick of clock sample at t = 0.001 s, which was not activated"
+    log = []
+    with pytest.raises(Exception):
+        simulate_fmu(path, stop_time=0.01, output_interval=1e-3, use_event_mode=True,
+                     logger=lambda *a: log.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])))
+    assert any(first in m for m in log), log
+    exe = _fmusim()
+    run = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.01", "--output-interval", "0.001",
+                          "--event-mode-used", "--log-fmi-calls", "--output-file", str(tmp_path / "a.csv"), path],
+                         capture_output=True, text=True, timeout=120)
+    out = run.stdout + run.stderr
+    if "error while loading shared libraries" in out:
+        pytest.skip(f"fmusim cannot start here: {out.strip()}")
+    assert run.returncode != 0 and first in out, out
+    assert "fmi3SetClock(" not in out and "fmi3GetIntervalDecimal(" not in out
 
 
 def test_fmucontainer_drives_the_countdown_clock_and_the_loop_levitates(fmu_dir, tmp_path):
