@@ -406,10 +406,10 @@ def test_fmusim_does_not_drive_the_clock(fmu_dir, tmp_path):
     assert plain.returncode == 0, plain.stdout + plain.stderr
 
 
-def _fmucontainer(folder, name, extra_rows=(), links=()):
+def _fmucontainer(folder, name, extra_rows=(), links=(), step=0.001):
     """fmu-manipulation-toolbox's FMI 3.0 container ``name.fmu`` of the loop of the FMI 3.0 FMUs in
-    ``folder`` (``links``: rows before the loop's links, ``extra_rows`` after them); returns the
-    builder's output."""
+    ``folder`` (``links``: rows before the loop's links, ``extra_rows`` after them; ``step``: its
+    step [s]); returns the builder's output."""
     import shutil
     import subprocess
     import sys
@@ -420,12 +420,19 @@ def _fmucontainer(folder, name, extra_rows=(), links=()):
             *(f"LINK;{names[s]};{sv};{names[d]};{dv}" for s, sv, d, dv in CONNECTIONS), *extra_rows]
     (folder / f"{name}.csv").write_text("\n".join(rows) + "\n")
     exe = shutil.which("fmucontainer") or str(Path(sys.executable).parent / "fmucontainer")
-    proc = subprocess.run([exe, "-container", f"{name}.csv:0.001", "-fmi", "3", "-fmu-directory", str(folder)],
+    proc = subprocess.run([exe, "-container", f"{name}.csv:{step}", "-fmi", "3", "-fmu-directory", str(folder)],
                           cwd=folder, capture_output=True, text=True, timeout=600)
     return proc.stdout + proc.stderr
 
 
 SELF_LINK = "LINK;MaglevControllerC3.fmu;sample;MaglevControllerC3.fmu;sample"
+
+
+def _fig7_starts(sc):
+    """The container's START rows of Fig. 7: the 20 N step at t_step, the controller zero-power."""
+    return [f"START;LinearMotorDisturbanceC3.fmu;F_step;{sc.parameters['disturbance.F_step']};",
+            f"START;LinearMotorDisturbanceC3.fmu;t_step;{sc.parameters['disturbance.t_step']};",
+            "START;MaglevControllerC3.fmu;mode;1;"]
 
 
 def test_fmucontainer_does_not_drive_a_periodic_input_clock(fmu_dir, tmp_path):
@@ -607,11 +614,7 @@ def test_fmucontainer_drives_the_countdown_clock_and_the_loop_levitates(fmu_dir,
     from maglev.parameters import G, MagnetParameters
     _countdown_set(fmu_dir, tmp_path)
     sc = scenarios.fig7()
-    starts = {"LinearMotorDisturbanceC3.fmu;F_step": sc.parameters["disturbance.F_step"],
-              "LinearMotorDisturbanceC3.fmu;t_step": sc.parameters["disturbance.t_step"],
-              "MaglevControllerC3.fmu;mode": 1}                       # zero-power (Fig. 7)
-    out = _fmucontainer(tmp_path, "loop3", links=[SELF_LINK],
-                        extra_rows=[f"START;{k};{v};" for k, v in starts.items()])
+    out = _fmucontainer(tmp_path, "loop3", links=[SELF_LINK], extra_rows=_fig7_starts(sc))
     assert (tmp_path / "loop3.fmu").is_file() and "Cannot expose" not in out, out
     assert "LS-BUS: importer scheduling for 'MaglevControllerC3.fmu' 'sample'" in out, out
     P = MagnetParameters()
@@ -642,6 +645,27 @@ def test_fmucontainer_drives_the_countdown_clock_and_the_loop_levitates(fmu_dir,
     data = np.genfromtxt(tmp_path / "c.csv", delimiter=",", names=True)
     levitates(data["time"], data["z"], data["P_coil"])
     assert np.max(np.abs(data["z"] - r["z"])) < 1e-12             # fmusim's run is fmpy's
+
+
+def test_fmucontainer_multi_rate_the_plant_at_a_quarter_of_the_ticks(fmu_dir, tmp_path):
+    """The container stepped at 0.25 ms, the countdown clock at Ts = 1 ms (fmpy): the controller's
+    estimate changes at the ticks only, and the zero-power 20 N run levitates at the zero-power gap."""
+    pytest.importorskip("fmu_manipulation_toolbox")
+    from fmpy import simulate_fmu
+    from maglev.magnet import zero_power_gap
+    from maglev.parameters import G, MagnetParameters
+    _countdown_set(fmu_dir, tmp_path)
+    sc = scenarios.fig7()
+    out = _fmucontainer(tmp_path, "fast", links=[SELF_LINK], step=0.25e-3, extra_rows=_fig7_starts(sc))
+    assert (tmp_path / "fast.fmu").is_file() and "Cannot expose" not in out, out
+    r = simulate_fmu(str(tmp_path / "fast.fmu"), stop_time=sc.stop_time, output_interval=0.25e-3,
+                     step_size=0.25e-3, logger=lambda *a: None)
+    changed = r["time"][1:][np.diff(r["z_hat"]) != 0]
+    assert len(changed) > 100
+    assert np.allclose(changed / 1e-3, np.round(changed / 1e-3), rtol=0, atol=1e-6)   # at the ticks only
+    P = MagnetParameters()
+    assert abs(r["z"][-1] - zero_power_gap(P, P.m * G + sc.parameters["disturbance.F_step"])) < 0.02e-3
+    assert abs(r["P_coil"][-1]) < 1e-6
 
 
 def test_a_sweep_pool_serves_clocked_and_unclocked_cases_of_the_fmi3_set(fmu_dir):
