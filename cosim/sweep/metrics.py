@@ -67,6 +67,7 @@ RESOLUTION = {
     "settled_gap": 1e-7, "gap_pp_end": 1e-7, "overshoot": 1e-4, "gap_dev_peak": 1e-7,
     "settling_time": 1e-3, "i_steady": 1e-4, "i_peak": 1e-4, "i_rms": 1e-4, "e_peak": 1e-3,
     "energy": 1e-6, "fd_error": 1e-3,
+    "coil_adoptions": 1.0,      # a count: fewer than one is none
 }
 #: Metrics that are a level, not a magnitude: never "at zero" (a gap of 5 mm).
 LEVELS = ("settled_gap",)
