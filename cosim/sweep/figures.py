@@ -30,7 +30,7 @@ from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
 from maglev.modes import MODES  # noqa: E402
 
-from .metrics import LEVELS, METRICS, RESOLUTION  # noqa: E402
+from .metrics import COUNTS, LEVELS, METRICS, RESOLUTION  # noqa: E402
 from .runner import OUTCOMES, rel_column  # noqa: E402
 
 #: Outcome -> colour of its cells and markers.
@@ -96,6 +96,8 @@ def _res_text(m) -> str:
         return f"{r * 1e6:g} um"
     if u == "A":
         return f"{r * 1e3:g} mA"
+    if m in COUNTS:
+        return f"{r:g}"          # a count: below one is none
     if u == "1":
         return f"{100 * r:g} %"
     return f"{r:g} {u}"
@@ -201,7 +203,9 @@ def grid_maps(spec, df, out_dir: Path) -> Path:
     over = f"{axis_label(xv)} (across) by {axis_label(yv)} (up)"
     rows = f"; one row per {', '.join(v.name for v in spec.grid[2:])}" if spec.grid[2:] else ""
     fig.suptitle(f"{spec.title}\nvaried: {over}{rows}", fontsize=9)
-    fig.tight_layout(rect=(0, 0.45 / (3.4 * len(facets) + 0.7), 1, 1))
+    height = 3.4 * len(facets) + 0.7        # inches
+    # the legend below, the two lines of the title above (about 0.45 in each)
+    fig.tight_layout(rect=(0, 0.45 / height, 1, 1 - 0.45 / height))
     return _save(fig, out_dir / "maps.png")
 
 

@@ -71,6 +71,8 @@ RESOLUTION = {
 }
 #: Metrics that are a level, not a magnitude: never "at zero" (a gap of 5 mm).
 LEVELS = ("settled_gap",)
+#: Metrics that count events (their resolution: one).
+COUNTS = ("coil_adoptions",)
 
 
 def event_time(scenario) -> float:
