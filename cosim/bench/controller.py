@@ -39,8 +39,16 @@ from maglev.closed_loop import run
 from maglev.controller import MaglevController
 from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.plant import MaglevPlant, PlantInputs
-kind, seconds, n_steps = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
-step = MaglevController.step
+kind, seconds, n_steps, impl = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+if impl == "native":
+    from native import controller_ctypes as cc
+    lib = cc.Library(cc.build()[0])
+    Controller = cc.CController
+    make = lambda: cc.CController(lib)
+else:
+    Controller = MaglevController
+    make = MaglevController
+step = Controller.step
 spent = [0.0, 0.0, 0]
 def timed(self, *a, **k):
     c0, w0 = time.thread_time(), time.perf_counter()
@@ -52,14 +60,21 @@ def timed(self, *a, **k):
 if kind == "fixed":
     def once(t):
         d = LinearMotorDisturbance(DisturbanceParameters(F_step=20.0, t_step=0.5))
-        run(t, controller=MaglevController(), mode=1, disturbance=d)
+        run(t, controller=make(), mode=1, disturbance=d)
     once(seconds)                 # warm-up: imports, the designs of the cells visited
-    MaglevController.step = timed
+    Controller.step = timed
     once(seconds)
+elif kind == "hold":
+    # the cost of a call that does nothing (a hold, h = 0): the call's own overhead
+    plant, ctl = MaglevPlant(), make()
+    ctl.step(1e-3, plant.gaps, plant.currents, 5.49e-3, 1)
+    Controller.step = timed
+    for _ in range(n_steps):
+        ctl.step(0.0, plant.gaps, plant.currents, 5.49e-3, 1)
 else:
     rng = random.Random(16)
-    plant, ctl = MaglevPlant(), MaglevController()
-    MaglevController.step = timed
+    plant, ctl = MaglevPlant(), make()
+    Controller.step = timed
     for _ in range(n_steps):
         h = rng.uniform(0.5e-3, 2e-3)
         e = ctl.step(h, plant.gaps, plant.currents, 5.49e-3, 1)
@@ -79,13 +94,19 @@ def extract(rev: str, into: Path) -> Path:
     return into / "tree"
 
 
-def measure(tree: Path, kind: str, seconds: float, steps: int) -> dict:
-    """One child's measurement (``CHILD``) with the ``maglev`` of ``tree``."""
-    out = subprocess.run([sys.executable, "-c", CHILD, kind, str(seconds), str(steps)], cwd=tree,
-                         capture_output=True, text=True)
+def measure(tree: Path, kind: str, seconds: float, steps: int, impl: str = "python") -> dict:
+    """One child's measurement (``CHILD``) with the ``maglev`` (or, ``impl`` "native", the C law
+    of ``native/controller_ctypes.py``) of ``tree``."""
+    out = subprocess.run([sys.executable, "-c", CHILD, kind, str(seconds), str(steps), impl],
+                         cwd=tree, capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(f"the measurement in {tree} failed:\n{out.stderr}")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+WHAT = {"fixed": "fixed 1 ms step, zero-power, 20 N step, adaptation on",
+        "mixed": "{steps} random steps in 0.5-2 ms, zero-power, designs included",
+        "hold": "{steps} holds (h = 0): the call's own cost"}
 
 
 def main(argv=None) -> int:
@@ -94,23 +115,42 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5, help="runs of each, interleaved (default 5)")
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated time of the fixed-step run")
     ap.add_argument("--steps", type=int, default=5000, help="steps of the mixed-step host")
-    ap.add_argument("--kinds", default="fixed,mixed", help="which measurements (fixed, mixed)")
+    ap.add_argument("--kinds", default="fixed,mixed", help="which measurements (fixed, mixed, hold)")
+    ap.add_argument("--impl", default="python",
+                    help="which controllers: python (MaglevController), native (the C law through "
+                         "ctypes), or both: python,native")
     args = ap.parse_args(argv)
+    kinds, impls = args.kinds.split(","), args.impl.split(",")
+    for k in kinds:
+        if k not in WHAT:
+            ap.error(f"unknown kind {k!r}: allowed {', '.join(WHAT)}")
+    for k in impls:
+        if k not in ("python", "native"):
+            ap.error(f"unknown impl {k!r}: allowed python, native")
+    best = {}
     with tempfile.TemporaryDirectory(prefix="bench-controller-") as tmp:
         trees = {f"{args.against}": extract(args.against, Path(tmp)), "this checkout": ROOT}
-        for kind in args.kinds.split(","):
-            runs = {name: [] for name in trees}
-            for _ in range(args.repeat):
-                for name, tree in trees.items():
-                    runs[name].append(measure(tree, kind, args.seconds, args.steps))
-            what = ("fixed 1 ms step, zero-power, 20 N step, adaptation on" if kind == "fixed"
-                    else f"{args.steps} random steps in 0.5-2 ms, zero-power, designs included")
-            print(f"{kind}: {what}: MaglevController.step per sample")
-            for name, rs in runs.items():
-                best = min(rs, key=lambda r: r["cpu_us"])
-                every = ", ".join(f"{r['cpu_us']:.1f}" for r in rs)
-                print(f"  {name:>14}: {best['cpu_us']:9.1f} us CPU (fastest of {len(rs)}; all: "
-                      f"{every}), wall {best['wall_us']:.1f} us, {best['samples']} samples")
+        for impl in impls:
+            for kind in kinds:
+                runs = {name: [] for name in trees}
+                for _ in range(args.repeat):
+                    for name, tree in trees.items():
+                        runs[name].append(measure(tree, kind, args.seconds, args.steps, impl))
+                print(f"{impl} {kind}: {WHAT[kind].format(steps=args.steps)}: "
+                      f"{'MaglevController' if impl == 'python' else 'CController'}.step per sample")
+                for name, rs in runs.items():
+                    b = best[impl, kind, name] = min(rs, key=lambda r: r["cpu_us"])
+                    every = ", ".join(f"{r['cpu_us']:.1f}" for r in rs)
+                    print(f"  {name:>14}: {b['cpu_us']:9.1f} us CPU (fastest of {len(rs)}; all: "
+                          f"{every}), wall {b['wall_us']:.1f} us, {b['samples']} samples")
+            if "fixed" in kinds and "mixed" in kinds:
+                for name in trees:
+                    f, m = best[impl, "fixed", name]["cpu_us"], best[impl, "mixed", name]["cpu_us"]
+                    line = f"{impl} mixed / fixed, {name}: {m / f:.2f}"
+                    if (impl, "hold", name) in best:
+                        o = best[impl, "hold", name]["cpu_us"]
+                        line += f" ({(m - o) / (f - o):.2f} without the call's own {o:.1f} us)"
+                    print(line)
     return 0
 
 
