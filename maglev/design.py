@@ -325,6 +325,53 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
                      Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
 
 
+def flatten_dof(D: DofDesign) -> tuple:
+    """The coefficients ``interpolate_dof`` interpolates, in one tuple: Phi by rows, Gam, off,
+    M by rows, Fx, Fu, Fw, Kr."""
+    return (tuple([x for row in D.Phi for x in row]) + D.Gam + D.off
+            + tuple([x for row in D.M for x in row]) + D.Fx + (D.Fu, D.Fw, D.Kr))
+
+
+def interpolate_dofs(stacks, weights, like) -> tuple:
+    """Designs interpolated from designs at the periods of ``maglev.timing.design_nodes``.
+
+    Parameters
+    ----------
+    stacks : sequence of 1-d arrays
+        Per node, the coefficients (``flatten_dof``) of the designs ``like`` names, one after
+        another; the same models at every node.
+    weights : sequence of float
+        The nodes' weights [-]: every coefficient is sum_j weights[j] c_j, summed in this order
+        (elementwise, as the C's ``mgl_interpolate_dof``).
+    like : sequence of DofDesign
+        The designs of one node: their observer orders and their models' K_A, K_B and f_off
+        are kept.
+
+    Returns
+    -------
+    tuple of DofDesign
+        One per design of ``like``.
+    """
+    v = weights[0] * stacks[0]
+    for w, f in zip(weights[1:], stacks[1:]):
+        v = v + w * f
+    v = v.tolist()
+    out = []
+    b = 0
+    for D in like:
+        no = len(D.Gam)
+        Phi = tuple([tuple(v[b + r * no:b + r * no + no]) for r in range(no)])
+        b += no * no
+        Gam, off = tuple(v[b:b + no]), tuple(v[b + no:b + 2 * no])
+        b += 2 * no
+        M = tuple([tuple(v[b + 2 * r:b + 2 * r + 2]) for r in range(no)])
+        b += 2 * no
+        out.append(DofDesign(Phi, Gam, off, M, tuple(v[b:b + 3]), v[b + 3], v[b + 4], v[b + 5],
+                             D.K_A, D.K_B, D.f_off))
+        b += 6
+    return tuple(out)
+
+
 def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
                       delay_steps: int = 0, plant: DofModel | None = None) -> np.ndarray:
     """Discrete eigenvalues of the state-feedback loop (observer left out).
@@ -351,3 +398,42 @@ def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
             gcol[:3] = -Gam * design.Fw
         Acl = np.block([[Acl, gcol], [cw, np.ones((1, 1))]])
     return np.linalg.eigvals(Acl)
+
+
+def sampled_loop_poles(design: DofDesign, plant: DofModel, h: float, mode: int,
+                       delay_steps: int = 0, period: float | None = None) -> np.ndarray:
+    """Discrete eigenvalues of the whole sampled loop of one degree of freedom: the plant
+    ``plant`` held over h [s], the law with ``design``'s observer (current estimator), state
+    feedback and integral, the voltages unlimited.
+
+    State: plant (lift, lift rate, di), observer prediction x_bar, integral part uI[, the last
+    voltage under a one-sample delay]. Per sample, as ``maglev.law.sample``:
+    x_hat = x_bar + M (y - C x_bar), e = uI - Fx x_hat - Fu e_prev,
+    uI += -Fw period err (err = di in zero-power control, the lift otherwise), the voltage that
+    acts (e, or e_prev under the delay) held over h by the plant and by the observer's model.
+    ``period`` is the integral's (``maglev.law.Design.period``; default h). With the design made
+    for h on the plant it was made for, the eigenvalues are the placed ones: exp(s h) of the
+    Kessler poles, 0 for the delay, and the observer's.
+    """
+    period = h if period is None else period
+    A, B, _, _ = plant.matrices()
+    Phi_p, Gam_p = c2d(A, B, h)
+    Phi_o, Gam_o, M = np.array(design.Phi), np.array(design.Gam), np.array(design.M)
+    Fx = np.array(design.Fx)
+    no = Phi_o.shape[0]
+    n = 3 + no + 1 + delay_steps
+    err = 2 if mode == ZERO_POWER else 0
+
+    def step(z):
+        x, xb, uI = z[:3], z[3:3 + no], z[3 + no]
+        ep = z[4 + no] if delay_steps else 0.0
+        xh = xb + M @ (np.array([x[0], x[2]]) - np.array([xb[0], xb[2]]))
+        e = uI - Fx @ xh[:3] - design.Fu * ep
+        acting = ep if delay_steps else e
+        uI_next = uI - design.Fw * period * x[err] if design.Fw else 0.0
+        out = [Phi_p @ x + Gam_p[:, 0] * acting, Phi_o @ xh + Gam_o * acting, [uI_next]]
+        if delay_steps:
+            out.append([e])
+        return np.concatenate(out)
+
+    return np.linalg.eigvals(np.column_stack([step(col) for col in np.eye(n)]))

@@ -37,10 +37,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numpy as np
+
 from . import coil as coil_id
 from . import geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
-from .design import DofDesign, design_dof, dof_model
+from .design import DofDesign, design_dof, dof_model, flatten_dof, interpolate_dofs
 from .law import Design, LawState, feedback
 from .modes import GAP_LENGTH, MODES, ZERO_POWER
 from .parameters import GAP_TRACK
@@ -78,6 +80,18 @@ def cell_designs(config: ControllerConfig, cell: tuple[int, int], kind: int,
     return tuple(designs)
 
 
+@lru_cache(maxsize=1024)
+def node_stacks(config: ControllerConfig, cell: tuple[int, int], kind: int, nodes: tuple,
+                delay: int) -> tuple:
+    """The designs an interpolation between ``nodes`` [s] needs (``maglev.timing.design_nodes``),
+    memoised: (the first node's ``cell_designs``, whether the tilts share theirs, per node the
+    coefficients of the distinct designs (``flatten_dof``) as one array)."""
+    made = [cell_designs(config, cell, kind, t, delay) for t in nodes]
+    shared = made[0][2] is made[0][1]
+    n = 2 if shared else 3
+    return made[0], shared, [np.array([x for D in m[:n] for x in flatten_dof(D)]) for m in made]
+
+
 @lru_cache(maxsize=4096)
 def law_design(model: ControllerConfig, cell: tuple[int, int], kind: int, period: float,
                delay: int) -> Design:
@@ -86,7 +100,16 @@ def law_design(model: ControllerConfig, cell: tuple[int, int], kind: int, period
     g_op, i_op = model.cell_centre(cell)
     p = model.params
     a = p.L / model.current_limit_tau
-    return Design(dofs=cell_designs(model, cell, kind, period, delay),
+    nodes = timing.design_nodes(period, model.Ts, *model.served_steps)
+    if nodes is None:
+        dofs = cell_designs(model, cell, kind, period, delay)
+    else:
+        # between nodes of the design grid: interpolated (maglev.timing, "Varying steps")
+        like, shared, stacks = node_stacks(model, cell, kind, nodes[0], delay)
+        dofs = interpolate_dofs(stacks, nodes[1], like[:2] if shared else like)
+        if shared:     # the tilts share one design when their models are equal (cell_designs)
+            dofs = (*dofs, dofs[1])
+    return Design(dofs=dofs,
                   g_op=(g_op, 0.0, 0.0), i_op=(i_op, 0.0, 0.0), e_op=(p.R * i_op, 0.0, 0.0),
                   period=period, delay=delay, lpf=lpf_coefficient(model.fc, period),
                   limit=(p.R - a, a * model.i_min, a * model.i_max), e_max=model.e_max,

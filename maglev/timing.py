@@ -84,7 +84,10 @@ the three modes, a 20 N step or a 5 -> 7 mm step) made it switch.
 """
 from __future__ import annotations
 
+import bisect
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
@@ -112,6 +115,12 @@ MIN_STEP_FRACTION = 0.1
 PERIOD_GRID = 1000
 #: Relative slack on the ends of the served range [-].
 STEP_SLACK = 1e-9
+#: Designs are computed at the nodes Ts 2^(k / NODES_PER_OCTAVE) (``node_period``) and at the
+#: ends of the served range; a period between two nodes gets the design interpolated between
+#: theirs (``design_nodes``).
+NODES_PER_OCTAVE = 4
+#: Nodes a design between them is interpolated from (4: cubic Lagrange interpolation).
+INTERPOLATION_NODES = 4
 
 
 def served_steps(Ts: float, tau: float, fc: float) -> tuple[float, float]:
@@ -143,6 +152,69 @@ def design_period(h: float, Ts: float, h_min: float, h_max: float) -> float:
         return Ts
     hd = Ts * q / PERIOD_GRID
     return h_min if hd < h_min else (h_max if hd > h_max else hd)
+
+
+def node_period(k: int, Ts: float) -> float:
+    """The k-th node of the design grid [s]: Ts 2^(k / NODES_PER_OCTAVE) rounded to a multiple of
+    Ts / PERIOD_GRID (as ``design_period`` rounds: node 0 is Ts itself)."""
+    q = round(PERIOD_GRID * 2.0 ** (k / NODES_PER_OCTAVE))
+    return Ts if q == PERIOD_GRID else Ts * q / PERIOD_GRID
+
+
+def _node_below(period: float, Ts: float) -> int:
+    """The largest k with node_period(k, Ts) <= period."""
+    k = math.floor(NODES_PER_OCTAVE * math.log2(period / Ts))
+    while node_period(k, Ts) > period:
+        k -= 1
+    while node_period(k + 1, Ts) <= period:
+        k += 1
+    return k
+
+
+@lru_cache(maxsize=64)
+def _grid(Ts: float, h_min: float, h_max: float) -> tuple:
+    """The nodes of the design grid from the one at or below h_min to the one at or above h_max [s]."""
+    k_lo, k_hi = _node_below(h_min, Ts), _node_below(h_max, Ts)
+    if node_period(k_hi, Ts) < h_max:
+        k_hi += 1
+    return tuple(node_period(k, Ts) for k in range(k_lo, k_hi + 1))
+
+
+def design_nodes(period: float, Ts: float, h_min: float,
+                 h_max: float) -> tuple[tuple, tuple] | None:
+    """The designs a period's design is interpolated from, or None for a node.
+
+    Parameters
+    ----------
+    period : float
+        A period ``design_period`` gives [s].
+    Ts, h_min, h_max : float
+        Sample period of the configuration and the steps served [s] (``served_steps``).
+
+    Returns
+    -------
+    None, or (nodes, weights)
+        None when ``period`` is a node (``node_period``): its design is computed. Else
+        ``INTERPOLATION_NODES`` nodes [s] around it, the two neighbours of ``period`` among them,
+        none beyond the nodes that bracket the served range, and their Lagrange weights [-]:
+        every coefficient of the design is sum_j weights[j] c(nodes[j]), the sum in this order
+        (``maglev.design.interpolate_dofs``).
+    """
+    grid = _grid(Ts, h_min, h_max)
+    k = bisect.bisect_right(grid, period) - 1
+    if k >= 0 and grid[k] == period:
+        return None
+    n = min(INTERPOLATION_NODES, len(grid))
+    first = max(0, min(k - (INTERPOLATION_NODES - 2) // 2, len(grid) - n))
+    nodes = grid[first:first + n]
+    weights = []
+    for j in range(n):
+        w = 1.0
+        for m in range(n):
+            if m != j:
+                w *= (period - nodes[m]) / (nodes[j] - nodes[m])
+        weights.append(w)
+    return nodes, tuple(weights)
 
 
 def step_refusal(h: float, Ts: float, h_min: float, h_max: float) -> str:
