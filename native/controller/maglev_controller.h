@@ -65,7 +65,21 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 8
+#define MGL_CONTROLLER_STATE_VERSION 9
+
+/** Designs kept at the nodes of the design grid (timing.h, mgl_design_nodes), least recently used
+ *  replaced: a host whose step varies within 0.5-2 ms uses 11 nodes per key. */
+#define MGL_NODE_CACHE 24
+
+/** The three degrees of freedom's designs at one node of the design grid, for one key. */
+typedef struct {
+    int valid;
+    int cell[2], delay, kind;    /**< the key: cell, delay, mode's kind (1 zero-power) ... */
+    double coil[2], period;      /**< ... coil factors and the node's period [s] */
+    int shared;                  /**< the tilts share one design (equal models) */
+    unsigned long used;          /**< when last used (MglController.node_clock) */
+    MglDofDesign dofs[3];
+} MglNodeDesign;
 
 /** Coil adoptions kept for mgl_controller_next_event between drains (more are dropped). */
 #define MGL_COIL_EVENTS 4
@@ -90,6 +104,8 @@ typedef struct MglController {
     int design_valid[2];
     MglLawDesign design[2];
     long n_designs;              /**< designs of one degree of freedom computed so far */
+    MglNodeDesign nodes[MGL_NODE_CACHE];  /**< designs at the nodes of the design grid */
+    unsigned long node_clock;    /**< node designs looked up so far */
     /* the supervisor's state */
     int initialised;             /**< a measurement has come and the observers started at it */
     long count;                  /**< samples run */

@@ -62,26 +62,83 @@ static void set_key(MglController *c)
     mgl_sensors_set_period(&c->sensors, c->period);
 }
 
+/* The three degrees of freedom's designs at the present key but the period (a node's), from the
+ * cache of node designs or made (Python: cell_designs, memoised); NULL with msg when the design
+ * fails. */
+static const MglNodeDesign *node_design(MglController *c, int kind, double period, char *msg,
+                                        size_t len)
+{
+    const MglControllerParams *p = &c->p;
+    MglNodeDesign *slot = &c->nodes[0], *e;
+    MglDofModel md[3];
+    int integral = p->integral || kind, j;
+    for (j = 0; j < MGL_NODE_CACHE; j++) {
+        e = &c->nodes[j];
+        if (e->valid && e->period == period && e->kind == kind && e->delay == c->delay &&
+            e->cell[0] == c->cell[0] && e->cell[1] == c->cell[1] && e->coil[0] == c->coil[0] &&
+            e->coil[1] == c->coil[1]) {
+            e->used = ++c->node_clock;
+            return e;
+        }
+        if (!e->valid || e->used < slot->used) slot = e;   /* an empty slot, or the oldest */
+        if (!e->valid) break;
+    }
+    slot->valid = 0;
+    for (j = 0; j < 3; j++) {
+        mgl_dof_model(&c->model, j, c->g_op, c->i_op, &md[j]);
+        /* the tilts share their design when their models are equal (as the Python's cache) */
+        if (j == 2 && memcmp(&md[2], &md[1], sizeof md[1]) == 0) {
+            slot->dofs[2] = slot->dofs[1];
+            slot->shared = 1;
+            continue;
+        }
+        slot->shared = 0;
+        if (mgl_design_dof(&md[j], period, p->tau, kind ? MGL_ZERO_POWER : MGL_GAP_LENGTH,
+                           c->delay, p->observer, integral, &slot->dofs[j], msg, len))
+            return NULL;
+        c->n_designs++;
+    }
+    slot->cell[0] = c->cell[0];
+    slot->cell[1] = c->cell[1];
+    slot->coil[0] = c->coil[0];
+    slot->coil[1] = c->coil[1];
+    slot->delay = c->delay;
+    slot->kind = kind;
+    slot->period = period;
+    slot->used = ++c->node_clock;
+    slot->valid = 1;
+    return slot;
+}
+
 const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg, size_t len)
 {
     int kind = mode == MGL_ZERO_POWER;
     MglLawDesign *d = &c->design[kind];
     if (!c->design_valid[kind]) {
         const MglControllerParams *p = &c->p;
-        int integral = p->integral || mode == MGL_ZERO_POWER, j;
-        double a = c->model.L / MGL_CURRENT_LIMIT_TAU;
-        MglDofModel md[3];
-        for (j = 0; j < 3; j++) {
-            mgl_dof_model(&c->model, j, c->g_op, c->i_op, &md[j]);
-            /* the tilts share their design when their models are equal (as the Python's cache) */
-            if (j == 2 && memcmp(&md[2], &md[1], sizeof md[1]) == 0) {
-                d->dofs[2] = d->dofs[1];
-                continue;
+        double nodes[MGL_INTERPOLATION_NODES], w[MGL_INTERPOLATION_NODES], a = c->model.L / MGL_CURRENT_LIMIT_TAU;
+        int n = mgl_design_nodes(c->period, p->Ts, c->h_min, c->h_max, nodes, w), j;
+        if (n == 0) {
+            const MglNodeDesign *e = node_design(c, kind, c->period, msg, len);
+            if (!e) return NULL;
+            memcpy(d->dofs, e->dofs, sizeof d->dofs);
+        } else {
+            /* between nodes of the design grid: interpolated (maglev.timing, "Varying steps");
+             * the slots just used are the most recent, so none is replaced while the others
+             * are looked up */
+            const MglNodeDesign *at[MGL_INTERPOLATION_NODES];
+            const MglDofDesign *dof[MGL_INTERPOLATION_NODES];
+            int k;
+            for (k = 0; k < n; k++)
+                if (!(at[k] = node_design(c, kind, nodes[k], msg, len))) return NULL;
+            for (j = 0; j < 3; j++) {
+                if (j == 2 && at[0]->shared) {
+                    d->dofs[2] = d->dofs[1];
+                    break;
+                }
+                for (k = 0; k < n; k++) dof[k] = &at[k]->dofs[j];
+                mgl_interpolate_dof(n, dof, w, &d->dofs[j]);
             }
-            if (mgl_design_dof(&md[j], c->period, p->tau, kind ? MGL_ZERO_POWER : MGL_GAP_LENGTH,
-                               c->delay, p->observer, integral, &d->dofs[j], msg, len))
-                return NULL;
-            c->n_designs++;
         }
         d->g_op[0] = c->g_op;
         d->i_op[0] = c->i_op;

@@ -15,6 +15,10 @@
 #define MGL_PERIOD_GRID 1000
 /** Relative slack on the ends of the served range. */
 #define MGL_STEP_SLACK 1e-9
+/** Designs are computed at the nodes Ts 2^(k / MGL_NODES_PER_OCTAVE) (timing.NODES_PER_OCTAVE). */
+#define MGL_NODES_PER_OCTAVE 4
+/** Nodes a design between them is interpolated from (timing.INTERPOLATION_NODES). */
+#define MGL_INTERPOLATION_NODES 4
 /** A coil's sample informs the estimate only when its voltage changed by more than this [V]. */
 #define MGL_EXCITATION 1e-3
 /** Forgetting factor per coil update. */
@@ -65,6 +69,12 @@ int mgl_favoured(double a, double b, double info, const MglTimingSettings *s, do
 void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max);
 /** The period designed for when stepped by h [s] (timing.design_period). */
 double mgl_design_period(double h, double Ts, double h_min, double h_max);
+/** The k-th node of the design grid [s] (timing.node_period). */
+double mgl_node_period(int k, double Ts);
+/** The nodes [s] and Lagrange weights [-] period's design is interpolated from
+ *  (timing.design_nodes): their number, or 0 when period is a node (its design is computed). */
+int mgl_design_nodes(double period, double Ts, double h_min, double h_max,
+                     double nodes[MGL_INTERPOLATION_NODES], double weights[MGL_INTERPOLATION_NODES]);
 /** The message of a refused step (timing.step_refusal); returns 1. */
 int mgl_step_refusal(double h, double Ts, double h_min, double h_max, char *msg, size_t len);
 
