@@ -180,6 +180,7 @@ class Library:
             "mgl_dof_model": (None, [P, I, D, D, P]),
             "mgl_design_dof": (I, [P, D, D, I, I, I, I, P, C.c_char_p, S]),
             "mgl_plant_params_default": (None, [P]),
+            "mgl_design_nodes": (I, [D, D, D, D, P, P]),
             "mgl_test_controller_size": (S, []),
             "mgl_test_params_size": (S, []),
             "mgl_test_design_size": (S, []),
@@ -352,3 +353,10 @@ def c_design_dof(lib: Library, params, dof: int, g_op: float, i_op: float, Ts: f
             "off": np.array(d.off)[:no], "M": np.array(d.M).reshape(5, 2)[:no],
             "Fx": np.array(d.Fx), "Fu": d.Fu, "Fw": d.Fw, "Kr": d.Kr, "K_A": d.K_A,
             "K_B": d.K_B, "f_off": d.f_off}
+
+
+def c_design_nodes(lib: Library, period: float, Ts: float, h_min: float, h_max: float):
+    """``maglev.timing.design_nodes`` of the C (``mgl_design_nodes``): None, or (nodes, weights)."""
+    nodes, weights = (C.c_double * 8)(), (C.c_double * 8)()
+    n = lib.lib.mgl_design_nodes(period, Ts, h_min, h_max, nodes, weights)
+    return None if n == 0 else (tuple(nodes[:n]), tuple(weights[:n]))
