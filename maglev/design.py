@@ -26,10 +26,16 @@ with poles a few times faster than the controller's.
 from __future__ import annotations
 
 import warnings
+from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal
+
+try:
+    from threadpoolctl import ThreadpoolController
+except ImportError:     # optional: without it the designs are the same, only slower
+    ThreadpoolController = None
 
 from .magnet import force_slopes, pole_force
 from .modes import ZERO_POWER
@@ -71,6 +77,26 @@ def kessler_poles(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
     a = kessler_coefficients(order, tau, gamma)
     roots = np.roots(a[::-1])
     return roots[np.lexsort((roots.real, roots.imag))]
+
+
+_BLAS = []
+
+
+def one_blas_thread():
+    """A context in which the BLAS libraries loaded (numpy's, scipy's) run on one thread.
+
+    The designs' matrices are at most 7 x 7: with two OpenBLAS threads on this 2-core machine
+    ``scipy.linalg.expm`` of a 7 x 7 matrix (``c2d``) took 4 ms of the calling thread's CPU time
+    instead of 22 us, and one ``design_dof`` 8.2 ms instead of 5.6 ms (``maglev.timing``,
+    "Varying steps"). The results are bit for bit the same (measured on 120 designs: the
+    threads split a product by rows and columns, never a sum). Without threadpoolctl installed,
+    a context that does nothing.
+    """
+    if ThreadpoolController is None:
+        return nullcontext()
+    if not _BLAS:
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")
 
 
 def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:

@@ -42,7 +42,8 @@ import numpy as np
 from . import coil as coil_id
 from . import geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
-from .design import DofDesign, design_dof, dof_model, flatten_dof, interpolate_dofs
+from .design import (DofDesign, design_dof, dof_model, flatten_dof, interpolate_dofs,
+                     one_blas_thread)
 from .law import Design, LawState, feedback
 from .modes import GAP_LENGTH, MODES, ZERO_POWER
 from .parameters import GAP_TRACK
@@ -70,13 +71,14 @@ def cell_designs(config: ControllerConfig, cell: tuple[int, int], kind: int,
     integral = config.integral or kind == ZERO_POWER
     made: dict = {}
     designs = []
-    for dof in range(3):
-        model = dof_model(config.params, dof, g_op, i_op)
-        if model not in made:
-            made[model] = design_dof(model, Ts, config.tau, kind, delay,
-                                     config.disturbance_observer, integral,
-                                     config.observer_speeds)
-        designs.append(made[model])
+    with one_blas_thread():
+        for dof in range(3):
+            model = dof_model(config.params, dof, g_op, i_op)
+            if model not in made:
+                made[model] = design_dof(model, Ts, config.tau, kind, delay,
+                                         config.disturbance_observer, integral,
+                                         config.observer_speeds)
+            designs.append(made[model])
     return tuple(designs)
 
 
