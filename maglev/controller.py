@@ -161,7 +161,8 @@ class MaglevController(Supervisor):
 
         The controller outputs one voltage per step, so its sample period is
         the host's step: it samples once and uses the designs for h
-        (``maglev.timing.design_period``; made when h is first seen, memoised),
+        (``maglev.timing.design_period``; made, or between the nodes of the design
+        grid interpolated from theirs (``timing.design_nodes``), when h is first seen, memoised),
         every per-sample coefficient at h. Served: h in ``config.served_steps``
         (Ts / 10 to tau / 10 at most; ``maglev.timing`` says why). A step
         shorter than ``timing.HOLD_FRACTION`` Ts is a hold: no sample, the

@@ -12,7 +12,9 @@
  * adapt_coil, the coils' L and R identified from them and designed for (coil.h; stage 2c of the
  * Python's). The design is computed in C (design.h) at initialisation and when the schedule
  * enters a new cell, the step or the delay assumed changes or a coil is adopted, for the present
- * cell, step, delay and coil only, and held inline.
+ * cell, step, delay and coil only, and held inline: at the nodes of the design grid (timing.h,
+ * mgl_design_nodes) it is made, or taken from the cache of node designs (MGL_NODE_CACHE), and
+ * between them interpolated from four node designs (mgl_interpolate_dof).
  *
  * MglController is a plain struct of fixed size with no pointers: an FMU state is a copy of it
  * (memcpy), its serialisation its bytes (same build, same platform). No allocation anywhere.
