@@ -7,10 +7,8 @@ integral), against the design made exactly for the period.
 """
 from __future__ import annotations
 
-import importlib.util
 import random
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,7 +23,6 @@ from maglev.design import (OBSERVER_SPEEDS, design_dof, dof_model, flatten_dof, 
 from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.modes import GAP_LENGTH, ZERO_POWER
 
-ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ControllerConfig()
 TS = CONFIG.Ts
 H_MIN, H_MAX = CONFIG.served_steps
@@ -148,19 +145,11 @@ def test_nodes_bracket_the_period_and_weights_interpolate_cubics():
         np.testing.assert_allclose(v, want, rtol=1e-9, atol=1e-9 * np.abs(coeffs).max() * 8.0)
 
 
-def _c_helper():
-    spec = importlib.util.spec_from_file_location("controller_ctypes",
-                                                  ROOT / "native" / "controller_ctypes.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_c_design_nodes_equal_the_python():
     """``mgl_design_nodes`` gives the Python's nodes and weights bit for bit (the twins then
     interpolate the same designs with the same weights), for every period on the Ts / 1000 grid
     of the served range and for other Ts, tau and fc."""
-    cc = _c_helper()
+    from native import controller_ctypes as cc
     if cc.compiler() is None:
         pytest.skip("no C compiler on this machine")
     lib = cc.Library(cc.build()[0])
