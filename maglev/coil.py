@@ -94,6 +94,12 @@ RESUM = 30
 #: A sample's running values: lambda (4 coils), f(g) (4), the integral of the last
 #: voltage output (4) and of the one before (4), of the current (4), and time [-].
 _SAMPLE = 21
+#: ``CoilEstimator.observe``'s constants: the running integrals of a first sample, the samples
+#: kept before the new one, the sum of no samples, each scale's index into ``MEANS``.
+_STARTED = (0.0,) * (_SAMPLE - 8)
+_KEEP = MEANS[-1]
+_NOTHING = (0.0,) * _SAMPLE
+_MEAN_INDEX = tuple(MEANS.index(m) for _, m in SCALES)
 #: Ridge on the normal equations [-] (tiny: ``CoilSettings.information`` makes it negligible).
 RIDGE = 1e-9
 #: Identified factors are rounded to whole steps of this ratio (2.5 %): designs are reused.
@@ -277,7 +283,7 @@ class CoilEstimator:
     """
 
     __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "means", "count",
-                 "S", "q", "yy", "n", "seen", "streak", "first", "adoptions")
+                 "S", "q", "yy", "n", "seen", "streak", "first", "adoptions", "solved")
 
     def __init__(self, params, settings: CoilSettings = DEFAULT_SETTINGS):
         if not isinstance(settings, CoilSettings):
@@ -300,6 +306,7 @@ class CoilEstimator:
         self.q = (((0.0,) * 3,) * 4,) * ns
         self.yy = ((0.0,) * 4,) * ns         # per scale and coil: sum of y^2, of the weights
         self.n = ((0.0,) * 4,) * ns
+        self.solved = {}                # per scale: its four coils' solutions (``solutions``)
         self.seen = False               # the slow regression has given an estimate
         self.streak = 0.0               # evidence of the run of samples with a proposal
         self.first = None               # the first proposal of the run, quantised
@@ -321,6 +328,16 @@ class CoilEstimator:
     def set_state(self, state) -> None:
         (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q, self.yy,
          self.n, self.seen, self.streak, self.first, self.adoptions) = state
+        self.solved = {}
+
+    def solutions(self, scale: int) -> tuple:
+        """Per coil, (kappa, rho, delta) of regression ``scale``'s normal equations (kept
+        until the next update of its data: ``estimate``, ``unexplained`` and
+        ``standard_errors`` ask for them on the same sample)."""
+        found = self.solved.get(scale)
+        if found is None:
+            found = self.solved[scale] = tuple(map(_solve3, self.S[scale], self.q[scale]))
+        return found
 
     def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
         """Take the sample's gaps [m] and currents [A], h [s] after the last one.
@@ -336,54 +353,74 @@ class CoilEstimator:
         running sums (summed afresh every ``RESUM`` samples: no drift), and each
         regression of ``SCALES`` takes the difference of the present mean and the
         one w samples before, divided by that difference of time (module docstring).
+
+        Written out for the four coils and the two scales (the C twin's loops, the same
+        operations in the same order): the loops cost 2.3 times as much here (measured
+        with ``python -m cosim.bench.controller``: 23 against 10 us a sample).
         """
         f0, lPM, pm = self.f0, self.lPM, self.pm
         prev, ring = self.prev, self.ring
         self.prev = currents
-        fa = [f0 / (g + lPM) for g in gaps]
-        lam = [f * (i + pm) for f, i in zip(fa, currents)]
+        g0, g1, g2, g3 = gaps
+        c0, c1, c2, c3 = currents
+        a0 = f0 / (g0 + lPM)
+        a1 = f0 / (g1 + lPM)
+        a2 = f0 / (g2 + lPM)
+        a3 = f0 / (g3 + lPM)
+        head = (a0 * (c0 + pm), a1 * (c1 + pm), a2 * (c2 + pm), a3 * (c3 + pm), a0, a1, a2, a3)
         if prev is None or e1 is None or e2 is None or not ring:
-            new = tuple(lam + fa) + (0.0,) * 13
+            new = head + _STARTED
             self.interrupt()
             self.prev = currents
         else:
             last = ring[-1]
-            new = tuple(lam + fa
-                        + [c + e * h for c, e in zip(last[8:12], e1)]
-                        + [c + e * h for c, e in zip(last[12:16], e2)]
-                        + [c + (i + j) / 2.0 * h for c, i, j in zip(last[16:20], currents, prev)]
-                        + [last[20] + h])
-        ring = self.ring[-MEANS[-1]:] + (new,)
+            u0, u1, u2, u3 = e1
+            v0, v1, v2, v3 = e2
+            p0, p1, p2, p3 = prev
+            new = head + (last[8] + u0 * h, last[9] + u1 * h, last[10] + u2 * h,
+                          last[11] + u3 * h,
+                          last[12] + v0 * h, last[13] + v1 * h, last[14] + v2 * h,
+                          last[15] + v3 * h,
+                          last[16] + (c0 + p0) / 2.0 * h, last[17] + (c1 + p1) / 2.0 * h,
+                          last[18] + (c2 + p2) / 2.0 * h, last[19] + (c3 + p3) / 2.0 * h,
+                          last[20] + h)
+        ring = self.ring[-_KEEP:] + (new,)
         count = self.count + 1
         self.ring, self.count = ring, count
         sums, means = list(self.sums), list(self.means)
         for j, m in enumerate(MEANS):
+            s = sums[j]
             if count % RESUM == 0 and count >= m:
-                acc = [0.0] * _SAMPLE
+                acc = _NOTHING
                 for x in ring[-m:]:
-                    acc = [a + b for a, b in zip(acc, x)]
-                sums[j] = tuple(acc)
+                    acc = tuple([a + b for a, b in zip(acc, x)])
+                s = acc
             elif count > m:
-                old = ring[-m - 1]
-                sums[j] = tuple([a + b - c for a, b, c in zip(sums[j], new, old)])
+                s = tuple([a + b - c for a, b, c in zip(s, new, ring[-m - 1])])
             else:
-                sums[j] = tuple([a + b for a, b in zip(sums[j], new)])
+                s = tuple([a + b for a, b in zip(s, new)])
+            sums[j] = s
             if count >= m:
-                means[j] = means[j][-LOOKBACK[j]:] + (tuple([a / m for a in sums[j]]),)
+                # s / 1 is s itself, to the bit
+                means[j] = means[j][-LOOKBACK[j]:] + ((s if m == 1 else
+                                                       tuple([a / m for a in s])),)
         self.sums, self.means = tuple(sums), tuple(means)
+        if e1 is None or e2 is None:
+            return      # the running values started here: nothing to regress
+        excited = [k for k in range(4) if abs(e1[k] - e2[k]) > EXCITATION]
+        if not excited:
+            return
         lm = self.settings.forgetting
         field = 12 if delay else 8
         S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
         for j, (w, m) in enumerate(SCALES):
-            hist = means[MEANS.index(m)]
+            hist = means[_MEAN_INDEX[j]]
             if len(hist) <= w:
                 continue
             now, then = hist[-1], hist[-w - 1]
             T = now[20] - then[20]
             S, q, yy, n = list(S_all[j]), list(q_all[j]), list(yy_all[j]), list(n_all[j])
-            for k in range(4):
-                if abs(e1[k] - e2[k]) <= EXCITATION:
-                    continue
+            for k in excited:
                 y = (now[k] - then[k]) / T
                 x0 = (now[field + k] - then[field + k]) / T
                 x1 = -(now[16 + k] - then[16 + k]) / T
@@ -397,6 +434,7 @@ class CoilEstimator:
                 n[k] = lm * n[k] + 1.0
             S_all[j], q_all[j], yy_all[j], n_all[j] = tuple(S), tuple(q), tuple(yy), tuple(n)
         self.S, self.q, self.yy, self.n = tuple(S_all), tuple(q_all), tuple(yy_all), tuple(n_all)
+        self.solved = {}
 
     def informed(self, scale: int) -> bool:
         """Every coil's data of regression ``scale`` hold the settings' ``information`` in
@@ -421,8 +459,7 @@ class CoilEstimator:
             return None
         Ls, Rs = [], []
         R0 = self.R0
-        for s, b in zip(self.S[scale], self.q[scale]):
-            kappa, rho, _ = _solve3(s, b)
+        for kappa, rho, _ in self.solutions(scale):
             if not (kappa > 0.0 and rho > 0.0 and math.isfinite(kappa) and math.isfinite(rho)):
                 return None
             Ls.append(1.0 / kappa)
@@ -442,8 +479,8 @@ class CoilEstimator:
         """The part of its data regression ``scale`` leaves unexplained [-]: the residual sum
         of squares over the sum of y^2, the largest of the four coils'."""
         worst = 0.0
-        for s, b, yy in zip(self.S[scale], self.q[scale], self.yy[scale]):
-            kappa, rho, delta = _solve3(s, b)
+        for (kappa, rho, delta), b, yy in zip(self.solutions(scale), self.q[scale],
+                                              self.yy[scale]):
             rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2])
             u = rss / yy if yy > 0.0 else 0.0
             if u > worst:
@@ -460,8 +497,9 @@ class CoilEstimator:
         """
         vL = vR = 0.0
         R0 = self.R0
-        for s, b, yy, n in zip(self.S[scale], self.q[scale], self.yy[scale], self.n[scale]):
-            kappa, rho, delta = _solve3(s, b)
+        for (kappa, rho, delta), s, b, yy, n in zip(self.solutions(scale), self.S[scale],
+                                                     self.q[scale], self.yy[scale],
+                                                     self.n[scale]):
             rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2])
             var = (rss if rss > 0.0 else 0.0) / (n - 3.0 if n > 4.0 else 1.0)
             i00, i10, _ = _solve3(s, (1.0, 0.0, 0.0))
