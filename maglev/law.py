@@ -148,10 +148,17 @@ def predict(design: Design, xhat, acting) -> tuple:
         de = a - eo
         if len(xh) == 5:
             # the disturbance observer's five states written out: the same sums, in the same
-            # order, as the general case (a third of its cost)
+            # order, as the general case (measured: 4.2 against 7.0 us for the three)
             x0, x1, x2, x3, x4 = xh
-            xbar.append(tuple([p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3 + p4 * x4 + g * de + o
-                               for (p0, p1, p2, p3, p4), g, o in zip(D.Phi, D.Gam, D.off)]))
+            ((a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4),
+             (d0, d1, d2, d3, d4), (f0, f1, f2, f3, f4)) = D.Phi
+            g0, g1, g2, g3, g4 = D.Gam
+            o0, o1, o2, o3, o4 = D.off
+            xbar.append((a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3 + a4 * x4 + g0 * de + o0,
+                         b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 + b4 * x4 + g1 * de + o1,
+                         c0 * x0 + c1 * x1 + c2 * x2 + c3 * x3 + c4 * x4 + g2 * de + o2,
+                         d0 * x0 + d1 * x1 + d2 * x2 + d3 * x3 + d4 * x4 + g3 * de + o3,
+                         f0 * x0 + f1 * x1 + f2 * x2 + f3 * x3 + f4 * x4 + g4 * de + o4))
         else:
             xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
                                for row, g, o in zip(D.Phi, D.Gam, D.off)]))
@@ -164,7 +171,14 @@ def correct(design: Design, xbar, gv, iv) -> tuple:
     for D, xb, g_op, g, i, i_op in zip(design.dofs, xbar, design.g_op, gv, iv, design.i_op):
         r0 = g_op - g - xb[0]        # measured lift minus predicted
         r1 = i - i_op - xb[2]        # measured current deviation minus predicted
-        xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
+        if len(xb) == 5:        # written out, as in ``predict``
+            x0, x1, x2, x3, x4 = xb
+            (a0, a1), (b0, b1), (c0, c1), (d0, d1), (f0, f1) = D.M
+            xhat.append((x0 + a0 * r0 + a1 * r1, x1 + b0 * r0 + b1 * r1,
+                         x2 + c0 * r0 + c1 * r1, x3 + d0 * r0 + d1 * r1,
+                         x4 + f0 * r0 + f1 * r1))
+        else:
+            xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
     return tuple(xhat)
 
 

@@ -236,17 +236,22 @@ class GapSensorMonitor:
         if not self.enabled:
             return gaps
         g = tuple(gaps)
+        g0, g1, g2, g3 = g
         lo, hi, st = self.lo, self.hi, self.settings
         tol, frozen_eps, move_eps = st.range_tol, st.frozen_eps, st.move_eps
-        r = g[0] - g[1] + g[2] - g[3]
+        r = g0 - g1 + g2 - g3
         self.residual = r
         # range of each reading, with the tolerance band at the ends (events on a change only):
         # a valid reading becomes invalid beyond the band, an invalid one valid inside the range
-        out = [not (lo <= x <= hi) if was else not (lo - tol <= x <= hi + tol)
-               for x, was in zip(g, self.out_gap)]
-        if out != self.out_gap:
+        w0, w1, w2, w3 = was = self.out_gap
+        lo_t, hi_t = lo - tol, hi + tol
+        out = [not (lo <= g0 <= hi) if w0 else not (lo_t <= g0 <= hi_t),
+               not (lo <= g1 <= hi) if w1 else not (lo_t <= g1 <= hi_t),
+               not (lo <= g2 <= hi) if w2 else not (lo_t <= g2 <= hi_t),
+               not (lo <= g3 <= hi) if w3 else not (lo_t <= g3 <= hi_t)]
+        if out != was:
             for k in range(4):
-                if out[k] != self.out_gap[k]:
+                if out[k] != was[k]:
                     self.events.append(
                         f"gap{k + 1} = {_mm(g[k])} is outside the gap sensor range "
                         f"{_mm(lo)} .. {_mm(hi)}: invalid (saturated)" if out[k] else
@@ -258,18 +263,19 @@ class GapSensorMonitor:
         prev = self.prev
         jump = -1
         if prev is not None:
-            d = [abs(g[k] - prev[k]) for k in range(4)]
+            p0, p1, p2, p3 = prev
+            d = (abs(g0 - p0), abs(g1 - p1), abs(g2 - p2), abs(g3 - p3))
             dmax = max(d)
+            frozen = self.frozen
             if dmax > move_eps:
+                # a reading within frozen_eps (< move_eps) is not the one that moved: another
+                # moved by dmax
                 for k in range(4):
-                    if d[k] > frozen_eps:
-                        self.frozen[k] = 0
-                    elif max(d[j] for j in _OTHERS[k]) > move_eps:
-                        self.frozen[k] += 1
+                    frozen[k] = 0 if d[k] > frozen_eps else frozen[k] + 1
             else:
                 for k in range(4):
                     if d[k] > frozen_eps:
-                        self.frozen[k] = 0
+                        frozen[k] = 0
             if dmax > self.jump_tol:
                 big = [k for k in range(4) if d[k] > self.jump_tol]
                 if len(big) == 1 and all(d[j] <= 0.5 * self.jump_tol for j in _OTHERS[big[0]]):
