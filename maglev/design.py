@@ -213,6 +213,9 @@ class DofDesign:
         Gain on the integral state [V/(m s)] or [V/(A s)]; 0 without integral.
     Kr : float
         Preliminary gain of eq. (17) for the design without integral [V/m].
+    held : bool
+        Whether the observer's states after the first three hold over a sample (their rows
+        of Phi are the identity's, with no input and no offset: ``held_rows``).
     """
 
     Phi: tuple
@@ -226,6 +229,7 @@ class DofDesign:
     K_A: float
     K_B: float
     f_off: float
+    held: bool = False
 
 
 def _tup(a) -> tuple:
@@ -321,8 +325,20 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         # element difference over the largest gain), the Luenberger observer's not at all.
         M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
                                      maxiter=5).gain_matrix.T
-    return DofDesign(_tup(Phio), _tup(Gamo[:, 0]), _tup(offo), _tup(M), _tup(Fx),
-                     Fu, Fw, Kr, model.K_A, model.K_B, model.f_off)
+    Phi, Gam, off = _tup(Phio), _tup(Gamo[:, 0]), _tup(offo)
+    return DofDesign(Phi, Gam, off, _tup(M), _tup(Fx), Fu, Fw, Kr, model.K_A, model.K_B,
+                     model.f_off, held=held_rows(Phi, Gam, off) == tuple(range(3, len(Phi))))
+
+
+def held_rows(Phi, Gam, off) -> tuple:
+    """The rows k of the observer model that hold their state, x_bar+[k] = x_hat[k]: a row of
+    the identity in ``Phi``, no input and no offset (the disturbances' constant models:
+    expm gives them exactly). ``maglev.law.predict`` copies those states (so does the C twin,
+    ``mgl_law_predict``), which costs two fifths less than their sums."""
+    n = len(Phi)
+    return tuple(k for k in range(n)
+                 if Gam[k] == 0.0 and off[k] == 0.0
+                 and all(Phi[k][j] == (1.0 if j == k else 0.0) for j in range(n)))
 
 
 def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,

@@ -146,19 +146,21 @@ def predict(design: Design, xhat, acting) -> tuple:
     xbar = []
     for D, xh, a, eo in zip(design.dofs, xhat, acting, design.e_op):
         de = a - eo
-        if len(xh) == 5:
-            # the disturbance observer's five states written out: the same sums, in the same
-            # order, as the general case (measured: 4.2 against 7.0 us for the three)
+        if len(xh) == 5 and D.held:
+            # the disturbance observer's five states written out, the same sums in the same
+            # order as the general case; its two disturbances hold (``DofDesign.held``)
+            # (measured: 3.0 against 7.0 us for the three degrees of freedom)
             x0, x1, x2, x3, x4 = xh
-            ((a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4),
-             (d0, d1, d2, d3, d4), (f0, f1, f2, f3, f4)) = D.Phi
-            g0, g1, g2, g3, g4 = D.Gam
-            o0, o1, o2, o3, o4 = D.off
+            (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4) = D.Phi[:3]
+            g0, g1, g2 = D.Gam[:3]
+            o0, o1, o2 = D.off[:3]
             xbar.append((a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3 + a4 * x4 + g0 * de + o0,
                          b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 + b4 * x4 + g1 * de + o1,
                          c0 * x0 + c1 * x1 + c2 * x2 + c3 * x3 + c4 * x4 + g2 * de + o2,
-                         d0 * x0 + d1 * x1 + d2 * x2 + d3 * x3 + d4 * x4 + g3 * de + o3,
-                         f0 * x0 + f1 * x1 + f2 * x2 + f3 * x3 + f4 * x4 + g4 * de + o4))
+                         x3, x4))
+        elif D.held:
+            xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
+                               for row, g, o in zip(D.Phi[:3], D.Gam, D.off)]) + tuple(xh[3:]))
         else:
             xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
                                for row, g, o in zip(D.Phi, D.Gam, D.off)]))

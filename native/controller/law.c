@@ -10,6 +10,19 @@ double mgl_law_feedback(const MglDofDesign *D, const double *xh, double de_prev)
     return D->Fx[0] * xh[0] + D->Fx[1] * xh[1] + D->Fx[2] * xh[2] + D->Fu * de_prev;
 }
 
+/* Whether the observer's states after the first three hold over a sample: their rows of Phi
+ * are the identity's, with no input and no offset (maglev.design.held_rows). */
+static int held(const MglDofDesign *D, int no)
+{
+    int k, l;
+    for (k = 3; k < no; k++) {
+        if (D->Gam[k] != 0.0 || D->off[k] != 0.0) return 0;
+        for (l = 0; l < no; l++)
+            if (D->Phi[k][l] != (l == k ? 1.0 : 0.0)) return 0;
+    }
+    return 1;
+}
+
 void mgl_law_predict(const MglLawDesign *d, double xhat[3][MGL_NO_MAX],
                      const double acting[3], double xbar[3][MGL_NO_MAX])
 {
@@ -17,8 +30,13 @@ void mgl_law_predict(const MglLawDesign *d, double xhat[3][MGL_NO_MAX],
     for (j = 0; j < 3; j++) {
         const MglDofDesign *D = &d->dofs[j];
         double de = acting[j] - d->e_op[j];
+        int hold = held(D, no);
         for (k = 0; k < no; k++) {
             double s = 0.0;
+            if (hold && k >= 3) {     /* a held state is copied, as maglev.law.predict does */
+                xbar[j][k] = xhat[j][k];
+                continue;
+            }
             for (l = 0; l < no; l++) s += D->Phi[k][l] * xhat[j][l];
             xbar[j][k] = s + D->Gam[k] * de + D->off[k];
         }
