@@ -390,7 +390,9 @@ class CoilEstimator:
         sums, means = list(self.sums), list(self.means)
         for j, m in enumerate(MEANS):
             s = sums[j]
-            if count % RESUM == 0 and count >= m:
+            if m == 1:
+                s = new         # the mean of one sample is the sample: no running sum
+            elif count % RESUM == 0 and count >= m:
                 acc = _NOTHING
                 for x in ring[-m:]:
                     acc = tuple([a + b for a, b in zip(acc, x)])
@@ -401,7 +403,6 @@ class CoilEstimator:
                 s = tuple([a + b for a, b in zip(s, new)])
             sums[j] = s
             if count >= m:
-                # s / 1 is s itself, to the bit
                 means[j] = means[j][-LOOKBACK[j]:] + ((s if m == 1 else
                                                        tuple([a / m for a in s])),)
         self.sums, self.means = tuple(sums), tuple(means)

@@ -129,7 +129,10 @@ void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const
     for (j = 0; j < MGL_COIL_N_MEANS; j++) {
         int m = MEANS[j], n;
         double *sums = e->sums[j];
-        if (count % MGL_COIL_RESUM == 0 && count >= m) {
+        if (m == 1) {
+            /* the mean of one sample is the sample: no running sum */
+            memcpy(sums, newest, sizeof newest);
+        } else if (count % MGL_COIL_RESUM == 0 && count >= m) {
             double acc[MGL_COIL_SAMPLE];
             int r;
             for (n = 0; n < MGL_COIL_SAMPLE; n++) acc[n] = 0.0;
