@@ -101,6 +101,7 @@ from __future__ import annotations
 import json
 import math
 import traceback
+from operator import attrgetter
 from dataclasses import dataclass
 from dataclasses import fields as _fields
 from dataclasses import is_dataclass as _is_dataclass
@@ -205,6 +206,17 @@ _WHY = {
 }
 
 
+
+def _tuple_getter(names):
+    """A function of an object: the tuple of its attributes ``names`` (``operator.attrgetter``,
+    a tuple for one name and for none too)."""
+    if len(names) == 1:
+        one = attrgetter(names[0])
+        return lambda obj: (one(obj),)
+    if not names:
+        return lambda obj: ()
+    return attrgetter(*names)
+
 class ModelSlave(_PythonFmuSlave):
     """Base of the three slaves. Subclasses set VARIABLES, DESCRIPTION and MODEL (and
     DEFAULT_EXPERIMENT where it differs) and implement ``compute``."""
@@ -251,6 +263,9 @@ class ModelSlave(_PythonFmuSlave):
         self._fast_input = tuple(v.causality == "input" and not v.integer for v in self.VARIABLES)
         self._no_fast = (False,) * len(self.VARIABLES)
         self._outputs = tuple(v.name for v in self.VARIABLES if v.causality == "output")
+        # the outputs' values as a tuple, read by one call (a doStep reads them twice)
+        self._output_values = _tuple_getter(self._outputs)
+        self._real_output_values = _tuple_getter(self._real_outputs)
         #: name -> the row of ALLOWED that setting it is
         self._set_kind = {v.name: ("set output" if v.causality == "output" else
                                    "set input" if v.causality == "input" else
@@ -399,11 +414,14 @@ class ModelSlave(_PythonFmuSlave):
 
     def _non_finite_output(self):
         """'name = value' of the first Real output that is not finite, or None."""
-        for name in self._real_outputs:
-            value = getattr(self, name)
+        values = self._real_output_values(self)
+        total = sum(values)
+        if total - total == 0.0:
+            return None     # a finite sum: every value is finite (inf or nan would spread)
+        for name, value in zip(self._real_outputs, values):
             if not math.isfinite(value):
                 return f"{name} = {value!r}"
-        return None
+        return None         # all finite, their sum beyond the range of floats
 
     def _refuse_step(self, current_time, message: str) -> bool:
         """Log a refused doStep with fmi2Error status and return False.
@@ -454,7 +472,7 @@ class ModelSlave(_PythonFmuSlave):
 
     def _step_snapshot(self):
         """What a step may change: the outputs and the model's state (for a refused step)."""
-        return tuple(getattr(self, n) for n in self._outputs), self.model_state()
+        return self._output_values(self), self.model_state()
 
     def _restore_snapshot(self, saved) -> None:
         outputs, model = saved
