@@ -262,12 +262,25 @@ class MaglevPlant:
         f = self.derivative
         x = self.x
         for _ in range(n):
-            k1 = f(x, u)
-            k2 = f([a + h2 * b for a, b in zip(x, k1)], u)
-            k3 = f([a + h2 * b for a, b in zip(x, k2)], u)
-            k4 = f([a + dt * b for a, b in zip(x, k3)], u)
-            x = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                 for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]
+            # classical Runge-Kutta, written out for the ten states: the stages x + c h k and
+            # the update x + h/6 (k1 + 2 (k2 + k3) + k4) as the loops over zip() computed them
+            # (the same operations; measured: 19.5 against 27.0 us a 1 ms step)
+            x0, x1, x2, x3, x4, x5, x6, x7, x8, x9 = x
+            a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = f(x, u)
+            b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = f(
+                (x0 + h2 * a0, x1 + h2 * a1, x2 + h2 * a2, x3 + h2 * a3, x4 + h2 * a4,
+                 x5 + h2 * a5, x6 + h2 * a6, x7 + h2 * a7, x8 + h2 * a8, x9 + h2 * a9), u)
+            c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = f(
+                (x0 + h2 * b0, x1 + h2 * b1, x2 + h2 * b2, x3 + h2 * b3, x4 + h2 * b4,
+                 x5 + h2 * b5, x6 + h2 * b6, x7 + h2 * b7, x8 + h2 * b8, x9 + h2 * b9), u)
+            d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = f(
+                (x0 + dt * c0, x1 + dt * c1, x2 + dt * c2, x3 + dt * c3, x4 + dt * c4,
+                 x5 + dt * c5, x6 + dt * c6, x7 + dt * c7, x8 + dt * c8, x9 + dt * c9), u)
+            x = [x0 + h6 * (a0 + 2.0 * (b0 + c0) + d0), x1 + h6 * (a1 + 2.0 * (b1 + c1) + d1),
+                 x2 + h6 * (a2 + 2.0 * (b2 + c2) + d2), x3 + h6 * (a3 + 2.0 * (b3 + c3) + d3),
+                 x4 + h6 * (a4 + 2.0 * (b4 + c4) + d4), x5 + h6 * (a5 + 2.0 * (b5 + c5) + d5),
+                 x6 + h6 * (a6 + 2.0 * (b6 + c6) + d6), x7 + h6 * (a7 + 2.0 * (b7 + c7) + d7),
+                 x8 + h6 * (a8 + 2.0 * (b8 + c8) + d8), x9 + h6 * (a9 + 2.0 * (b9 + c9) + d9)]
         self.x = x
         self.time += h
 
