@@ -215,7 +215,9 @@ def control_law(design: Design, st: LawState, xhat, lift_ref, bumpless: bool) ->
     uI = list(st.uI)
     e_cmd = [0.0, 0.0, 0.0]
     for j, D in enumerate(design.dofs):
-        fb = feedback(D, xhat[j], e_prev[j] - e_op[j])
+        # ``feedback``, written in
+        F, xh = D.Fx, xhat[j]
+        fb = F[0] * xh[0] + F[1] * xh[1] + F[2] * xh[2] + D.Fu * (e_prev[j] - e_op[j])
         if D.Fw == 0.0:        # eq. (17): preliminary gain, no integral
             e_cmd[j] = D.Kr * lift_ref[j] - fb
         else:
