@@ -290,14 +290,22 @@ class MaglevPlant:
         x = self.x
         if self._out_of is not x:
             z, th, ph = x[0], x[1], x[2]
-            lp, _, nf, E1, E2, E3, E4, cf, d = self._k
+            lp, _, nf, _, _, _, _, cf, d = self._k
             a, b = d * th, d * ph
             gaps = (z + a + b, z - a + b, z - a - b, z + a - b)
             invN = self._invN
             if self._leaky is None:
-                cur = tuple((nf * lam * ((g if g > 0.0 else 0.0) + lp) - E) * invN
-                            for lam, g, E in zip(x[6:], gaps, self._Ek))
-                forces = tuple(cf * (nf * lam) ** 2 for lam in x[6:])
+                # written out for the four poles, as ``derivative`` (generators over zip()
+                # cost 3 times as much; the same operations)
+                l1, l2, l3, l4 = x[6], x[7], x[8], x[9]
+                g1, g2, g3, g4 = gaps
+                E1, E2, E3, E4 = self._Ek
+                cur = ((nf * l1 * ((g1 if g1 > 0.0 else 0.0) + lp) - E1) * invN,
+                       (nf * l2 * ((g2 if g2 > 0.0 else 0.0) + lp) - E2) * invN,
+                       (nf * l3 * ((g3 if g3 > 0.0 else 0.0) + lp) - E3) * invN,
+                       (nf * l4 * ((g4 if g4 > 0.0 else 0.0) + lp) - E4) * invN)
+                forces = (cf * (nf * l1) ** 2, cf * (nf * l2) ** 2, cf * (nf * l3) ** 2,
+                          cf * (nf * l4) ** 2)
             else:
                 poles = self._leaky_poles(x[6:], gaps)
                 cur = tuple((m - E) * invN for (m, _), E in zip(poles, self._Ek))
@@ -329,7 +337,9 @@ class MaglevPlant:
     @property
     def P_coil(self) -> float:
         """Total copper loss, sum of R i_k^2 [W]."""
-        return sum(self.p.R * i * i for i in self.currents)
+        R = self.p.R
+        i1, i2, i3, i4 = self.currents
+        return R * i1 * i1 + R * i2 * i2 + R * i3 * i3 + R * i4 * i4
 
     @property
     def contact(self) -> int:
