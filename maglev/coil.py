@@ -282,7 +282,7 @@ class CoilEstimator:
         The thresholds (default: the tuned ones).
     """
 
-    __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "means", "count",
+    __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "past", "count",
                  "S", "q", "yy", "n", "seen", "streak", "first", "adoptions", "solved")
 
     def __init__(self, params, settings: CoilSettings = DEFAULT_SETTINGS):
@@ -316,17 +316,18 @@ class CoilEstimator:
         self.prev = None                # currents of the last sample
         self.ring = ()                  # the last MEANS[-1] + 1 samples (``_SAMPLE`` layout)
         self.sums = ((0.0,) * _SAMPLE,) * len(MEANS)    # running sums of the last m samples
-        self.means = ((),) * len(MEANS)  # per m: the means of the last LOOKBACK[m] + 1 samples
+        # per m: the running sums of the last LOOKBACK[m] + 1 samples (a mean is its sum over m)
+        self.past = ((),) * len(MEANS)
         self.count = 0                  # samples in the running values
         self.streak = 0.0
         self.first = None
 
     def get_state(self):
-        return (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q,
+        return (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q,
                 self.yy, self.n, self.seen, self.streak, self.first, self.adoptions)
 
     def set_state(self, state) -> None:
-        (self.prev, self.ring, self.sums, self.means, self.count, self.S, self.q, self.yy,
+        (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q, self.yy,
          self.n, self.seen, self.streak, self.first, self.adoptions) = state
         self.solved = {}
 
@@ -349,14 +350,18 @@ class CoilEstimator:
 
         Each sample adds (per coil) the nominal flux linkage lambda, f(g), and the
         running integrals of either voltage, of the current (trapezoidal) and of
-        time; the means of the last m samples (m of ``SCALES``) are kept as
-        running sums (summed afresh every ``RESUM`` samples: no drift), and each
-        regression of ``SCALES`` takes the difference of the present mean and the
-        one w samples before, divided by that difference of time (module docstring).
+        time; the sums of the last m samples (m of ``SCALES``; for m = 1 the sample
+        itself) are kept running (summed afresh every ``RESUM`` samples: no drift),
+        and each regression of ``SCALES`` takes the difference of the present mean
+        (its sum over m) and the one w samples before, divided by that difference
+        of time (module docstring). The means are taken only where a regression
+        updates (an excited sample: 13 % of the fixed-step benchmark's).
 
-        Written out for the four coils and the two scales (the C twin's loops, the same
-        operations in the same order): the loops cost 2.3 times as much here (measured
-        with ``python -m cosim.bench.controller``: 23 against 10 us a sample).
+        Written out for the four coils (the C twin's loops, the same operations in
+        the same order; the C keeps the means of every sample). Measured, replaying
+        the 2000 samples of ``python -m cosim.bench.controller``'s fixed-step run
+        through a fresh estimator: 6.6 us a sample against 16.3 us for the loops of
+        6e68233 (load 4, 2 cores).
         """
         f0, lPM, pm = self.f0, self.lPM, self.pm
         prev, ring = self.prev, self.ring
@@ -387,7 +392,7 @@ class CoilEstimator:
         ring = self.ring[-_KEEP:] + (new,)
         count = self.count + 1
         self.ring, self.count = ring, count
-        sums, means = list(self.sums), list(self.means)
+        sums, past = list(self.sums), list(self.past)
         for j, m in enumerate(MEANS):
             s = sums[j]
             if m == 1:
@@ -403,24 +408,31 @@ class CoilEstimator:
                 s = tuple([a + b for a, b in zip(s, new)])
             sums[j] = s
             if count >= m:
-                # over a float m: a third faster than over the int, the same quotient
-                mf = float(m)
-                means[j] = means[j][-LOOKBACK[j]:] + ((s if m == 1 else
-                                                       tuple([a / mf for a in s])),)
-        self.sums, self.means = tuple(sums), tuple(means)
+                past[j] = past[j][-LOOKBACK[j]:] + (s,)
+        self.sums, self.past = tuple(sums), tuple(past)
         if e1 is None or e2 is None:
             return      # the running values started here: nothing to regress
-        excited = [k for k in range(4) if abs(e1[k] - e2[k]) > EXCITATION]
+        u0, u1, u2, u3 = e1
+        v0, v1, v2, v3 = e2
+        excited = [k for k, moved in enumerate((abs(u0 - v0) > EXCITATION,
+                                                abs(u1 - v1) > EXCITATION,
+                                                abs(u2 - v2) > EXCITATION,
+                                                abs(u3 - v3) > EXCITATION)) if moved]
         if not excited:
             return
         lm = self.settings.forgetting
         field = 12 if delay else 8
         S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
         for j, (w, m) in enumerate(SCALES):
-            hist = means[_MEAN_INDEX[j]]
+            hist = past[_MEAN_INDEX[j]]
             if len(hist) <= w:
                 continue
             now, then = hist[-1], hist[-w - 1]
+            if m != 1:
+                # the means, the sums over m (taken only here, where a regression updates:
+                # most samples do not); over a float m: a third faster, the same quotient
+                mf = float(m)
+                now, then = tuple([a / mf for a in now]), tuple([a / mf for a in then])
             T = now[20] - then[20]
             S, q, yy, n = list(S_all[j]), list(q_all[j]), list(yy_all[j]), list(n_all[j])
             for k in excited:
