@@ -369,6 +369,11 @@ class GapSensorMonitor:
 
     def _check_currents(self, currents) -> None:
         lo, hi = self.i_min, self.i_max
+        if lo is not None:
+            c0, c1, c2, c3 = currents
+            if (lo <= c0 <= hi and lo <= c1 <= hi and lo <= c2 <= hi and lo <= c3 <= hi
+                    and not any(self.out_i)):
+                return      # all four within the rating, as they were
         for k in range(4):
             i = currents[k]
             beyond = i > hi or (lo is not None and i < lo)

@@ -248,7 +248,11 @@ class Supervisor:
     def _set_key(self) -> None:
         """The present cell's operating point, the period's coefficients; designs on first use."""
         st = self.state
-        self.g_op, self.i_op = self.config.cell_centre(st.cell)
+        c = self.config
+        self.g_op, self.i_op = c.cell_centre(st.cell)
+        # ``config.within_cell``'s test of the present cell, its numbers looked up once
+        self._cell_test = (self.g_op, self.i_op, c.hysteresis * c.cell_gap,
+                           c.hysteresis * c.cell_current)
         self.e_op = (self._model.params.R * self.i_op, 0.0, 0.0)
         self._designs = {}
         period = st.period
@@ -470,7 +474,8 @@ class Supervisor:
             # magnet would cancel its own feedback (a 1 kg payload sets off a growing
             # oscillation). It keeps the design of the cell it started in.
             return False
-        if c.within_cell(st.cell, sg, si):
+        g_c, i_c, tol_g, tol_i = self._cell_test
+        if abs(sg - g_c) <= tol_g and abs(si - i_c) <= tol_i:     # c.within_cell(st.cell, ...)
             return False
         new = c.schedule_cell(sg, si)
         if new == st.cell:
