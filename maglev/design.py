@@ -374,7 +374,7 @@ def flatten_dof(D: DofDesign) -> tuple:
             + tuple([x for row in D.M for x in row]) + D.Fx + (D.Fu, D.Fw, D.Kr))
 
 
-def interpolate_dofs(stacks, weights, like) -> tuple:
+def interpolate_dofs(stacks, weights, like, same=None) -> tuple:
     """Designs interpolated from designs at the periods of ``maglev.timing.design_nodes``.
 
     Parameters
@@ -384,10 +384,14 @@ def interpolate_dofs(stacks, weights, like) -> tuple:
         another; the same models at every node.
     weights : sequence of float
         The nodes' weights [-]: every coefficient is sum_j weights[j] c_j, summed in this order
-        (elementwise, as the C's ``mgl_interpolate_dof``).
+        (elementwise, as the C's ``mgl_interpolate_dof``), except one equal at every node,
+        which is kept exactly (the held disturbance rows of Phi stay the identity's:
+        ``held_rows``).
     like : sequence of DofDesign
         The designs of one node: their observer orders and their models' K_A, K_B and f_off
         are kept.
+    same : 1-d bool array, optional
+        Where the stacks are equal at every node (``equal_at_nodes``; computed when not given).
 
     Returns
     -------
@@ -397,7 +401,7 @@ def interpolate_dofs(stacks, weights, like) -> tuple:
     v = weights[0] * stacks[0]
     for w, f in zip(weights[1:], stacks[1:]):
         v = v + w * f
-    v = v.tolist()
+    v = np.where(equal_at_nodes(stacks) if same is None else same, stacks[0], v).tolist()
     out = []
     b = 0
     for D in like:
@@ -409,9 +413,18 @@ def interpolate_dofs(stacks, weights, like) -> tuple:
         M = tuple([tuple(v[b + 2 * r:b + 2 * r + 2]) for r in range(no)])
         b += 2 * no
         out.append(DofDesign(Phi, Gam, off, M, tuple(v[b:b + 3]), v[b + 3], v[b + 4], v[b + 5],
-                             D.K_A, D.K_B, D.f_off))
+                             D.K_A, D.K_B, D.f_off,
+                             held=held_rows(Phi, Gam, off) == tuple(range(3, no))))
         b += 6
     return tuple(out)
+
+
+def equal_at_nodes(stacks) -> np.ndarray:
+    """Where the coefficient stacks of ``interpolate_dofs`` are equal at every node."""
+    same = np.ones(len(stacks[0]), dtype=bool)
+    for f in stacks[1:]:
+        same &= f == stacks[0]
+    return same
 
 
 def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,

@@ -42,8 +42,8 @@ import numpy as np
 from . import coil as coil_id
 from . import geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
-from .design import (DofDesign, design_dof, dof_model, flatten_dof, interpolate_dofs,
-                     one_blas_thread)
+from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof,
+                     interpolate_dofs, one_blas_thread)
 from .law import Design, LawState, feedback
 from .modes import GAP_LENGTH, MODES, ZERO_POWER
 from .parameters import GAP_TRACK
@@ -87,11 +87,13 @@ def node_stacks(config: ControllerConfig, cell: tuple[int, int], kind: int, node
                 delay: int) -> tuple:
     """The designs an interpolation between ``nodes`` [s] needs (``maglev.timing.design_nodes``),
     memoised: (the first node's ``cell_designs``, whether the tilts share theirs, per node the
-    coefficients of the distinct designs (``flatten_dof``) as one array)."""
+    coefficients of the distinct designs (``flatten_dof``) as one array, where they are equal
+    at every node (``equal_at_nodes``))."""
     made = [cell_designs(config, cell, kind, t, delay) for t in nodes]
     shared = made[0][2] is made[0][1]
     n = 2 if shared else 3
-    return made[0], shared, [np.array([x for D in m[:n] for x in flatten_dof(D)]) for m in made]
+    stacks = [np.array([x for D in m[:n] for x in flatten_dof(D)]) for m in made]
+    return made[0], shared, stacks, equal_at_nodes(stacks)
 
 
 @lru_cache(maxsize=4096)
@@ -107,8 +109,8 @@ def law_design(model: ControllerConfig, cell: tuple[int, int], kind: int, period
         dofs = cell_designs(model, cell, kind, period, delay)
     else:
         # between nodes of the design grid: interpolated (maglev.timing, "Varying steps")
-        like, shared, stacks = node_stacks(model, cell, kind, nodes[0], delay)
-        dofs = interpolate_dofs(stacks, nodes[1], like[:2] if shared else like)
+        like, shared, stacks, same = node_stacks(model, cell, kind, nodes[0], delay)
+        dofs = interpolate_dofs(stacks, nodes[1], like[:2] if shared else like, same)
         if shared:     # the tilts share one design when their models are equal (cell_designs)
             dofs = (*dofs, dofs[1])
     return Design(dofs=dofs,

@@ -184,3 +184,19 @@ def test_mixed_steps_follow_the_exact_designs(monkeypatch):
     supervisor.law_design.cache_clear()
     assert np.isfinite(interpolated["z"]).all() and np.ptp(interpolated["z"]) > 0.1e-3
     assert np.abs(interpolated["z"] - exact["z"]).max() <= 0.1e-6
+
+
+def test_coefficients_equal_at_every_node_are_kept():
+    """What does not vary with h (the disturbances' constant models: rows of the identity in Phi,
+    no input, no offset; a zero Fu) is the same in the interpolated design, exactly, so the law
+    still copies the held states (``DofDesign.held``)."""
+    cell = CONFIG.schedule_cell(CONFIG.params.z0, 0.0)
+    for kind in (GAP_LENGTH, ZERO_POWER):
+        for h in _between_nodes(0.3 * TS, 3.0 * TS, 7):
+            node = supervisor.cell_designs(CONFIG, cell, kind, TS, 0)
+            law = supervisor.law_design(CONFIG, cell, kind, h, 0)
+            for D, N in zip(law.dofs, node):
+                no = len(D.Gam)
+                assert N.held and D.held
+                assert D.Phi[3:] == N.Phi[3:] and D.Gam[3:] == (0.0,) * (no - 3)
+                assert D.Fu == 0.0 and D.Fx != N.Fx

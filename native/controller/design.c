@@ -640,12 +640,16 @@ int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int d
 }
 
 /* maglev.design.interpolate_dofs: v = w0 c0, then v = v + w_j c_j (elementwise, in the order of
- * j, as numpy's); the orders and the model's slopes of d[0]. */
+ * j, as numpy's); a coefficient equal at every node kept exactly (equal_at_nodes). */
 #define MGL_INTERP(field)                                               \
     do {                                                                \
         double v_ = w[0] * d[0]->field;                                 \
-        for (j = 1; j < n; j++) v_ = v_ + w[j] * d[j]->field;           \
-        out->field = v_;                                                \
+        int same_ = 1;                                                  \
+        for (j = 1; j < n; j++) {                                       \
+            v_ = v_ + w[j] * d[j]->field;                               \
+            same_ = same_ && d[j]->field == d[0]->field;                \
+        }                                                               \
+        out->field = same_ ? d[0]->field : v_;                          \
     } while (0)
 
 void mgl_interpolate_dof(int n, const MglDofDesign *const d[], const double w[], MglDofDesign *out)

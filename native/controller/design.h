@@ -61,8 +61,8 @@ int mgl_design_dof(const MglDofModel *model, double Ts, double tau, int mode, in
                    size_t len);
 
 /** maglev.design.interpolate_dofs for one degree of freedom: out = sum_j w[j] d[j], coefficient by
- *  coefficient (Phi, Gam, off, M, Fx, Fu, Fw, Kr), summed in the order of j; the observer order and
- *  K_A, K_B, f_off of d[0]. */
+ *  coefficient (Phi, Gam, off, M, Fx, Fu, Fw, Kr), summed in the order of j, a coefficient equal
+ *  at every node kept as it is; the observer order and K_A, K_B, f_off of d[0]. */
 void mgl_interpolate_dof(int n, const MglDofDesign *const d[], const double w[], MglDofDesign *out);
 
 /* Building blocks, exported for the tests (row-major, leading dimension MGL_LD). */
