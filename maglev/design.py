@@ -374,7 +374,7 @@ def flatten_dof(D: DofDesign) -> tuple:
             + tuple([x for row in D.M for x in row]) + D.Fx + (D.Fu, D.Fw, D.Kr))
 
 
-def interpolate_dofs(stacks, weights, like, same=None) -> tuple:
+def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
     """Designs interpolated from designs at the periods of ``maglev.timing.design_nodes``.
 
     Parameters
@@ -392,6 +392,9 @@ def interpolate_dofs(stacks, weights, like, same=None) -> tuple:
         are kept.
     same : 1-d bool array, optional
         Where the stacks are equal at every node (``equal_at_nodes``; computed when not given).
+    held : sequence of bool, optional
+        Per design of ``like``, whether its held rows (``DofDesign.held``) are equal at every
+        node, so kept (``held_kept``; computed from the result when not given).
 
     Returns
     -------
@@ -404,7 +407,7 @@ def interpolate_dofs(stacks, weights, like, same=None) -> tuple:
     v = np.where(equal_at_nodes(stacks) if same is None else same, stacks[0], v).tolist()
     out = []
     b = 0
-    for D in like:
+    for i, D in enumerate(like):
         no = len(D.Gam)
         Phi = tuple([tuple(v[b + r * no:b + r * no + no]) for r in range(no)])
         b += no * no
@@ -414,8 +417,24 @@ def interpolate_dofs(stacks, weights, like, same=None) -> tuple:
         b += 2 * no
         out.append(DofDesign(Phi, Gam, off, M, tuple(v[b:b + 3]), v[b + 3], v[b + 4], v[b + 5],
                              D.K_A, D.K_B, D.f_off,
-                             held=held_rows(Phi, Gam, off) == tuple(range(3, no))))
+                             held=(held_rows(Phi, Gam, off) == tuple(range(3, no))
+                                   if held is None else held[i])))
         b += 6
+    return tuple(out)
+
+
+def held_kept(like, same) -> tuple:
+    """Per design of ``like`` (one node's, as ``interpolate_dofs`` takes them), whether it is
+    ``held`` and its held rows (Phi's rows after the third, their Gam and off) are equal at
+    every node (``same``, of ``equal_at_nodes``): then the interpolated design's are too."""
+    out = []
+    b = 0
+    for D in like:
+        no = len(D.Gam)
+        g = b + no * no
+        rows = [*range(b + 3 * no, g), *range(g + 3, g + no), *range(g + no + 3, g + 2 * no)]
+        out.append(bool(D.held and same[rows].all()))
+        b += no * no + 4 * no + 6
     return tuple(out)
 
 

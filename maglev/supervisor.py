@@ -42,7 +42,7 @@ import numpy as np
 from . import coil as coil_id
 from . import geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
-from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof,
+from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof, held_kept,
                      interpolate_dofs, one_blas_thread)
 from .law import Design, LawState, feedback
 from .modes import GAP_LENGTH, MODES, ZERO_POWER
@@ -88,12 +88,14 @@ def node_stacks(config: ControllerConfig, cell: tuple[int, int], kind: int, node
     """The designs an interpolation between ``nodes`` [s] needs (``maglev.timing.design_nodes``),
     memoised: (the first node's ``cell_designs``, whether the tilts share theirs, per node the
     coefficients of the distinct designs (``flatten_dof``) as one array, where they are equal
-    at every node (``equal_at_nodes``))."""
+    at every node (``equal_at_nodes``), per distinct design whether its held rows are kept
+    (``held_kept``))."""
     made = [cell_designs(config, cell, kind, t, delay) for t in nodes]
     shared = made[0][2] is made[0][1]
     n = 2 if shared else 3
     stacks = [np.array([x for D in m[:n] for x in flatten_dof(D)]) for m in made]
-    return made[0], shared, stacks, equal_at_nodes(stacks)
+    same = equal_at_nodes(stacks)
+    return made[0], shared, stacks, same, held_kept(made[0][:n], same)
 
 
 @lru_cache(maxsize=4096)
@@ -109,8 +111,8 @@ def law_design(model: ControllerConfig, cell: tuple[int, int], kind: int, period
         dofs = cell_designs(model, cell, kind, period, delay)
     else:
         # between nodes of the design grid: interpolated (maglev.timing, "Varying steps")
-        like, shared, stacks, same = node_stacks(model, cell, kind, nodes[0], delay)
-        dofs = interpolate_dofs(stacks, nodes[1], like[:2] if shared else like, same)
+        like, shared, stacks, same, held = node_stacks(model, cell, kind, nodes[0], delay)
+        dofs = interpolate_dofs(stacks, nodes[1], like[:2] if shared else like, same, held)
         if shared:     # the tilts share one design when their models are equal (cell_designs)
             dofs = (*dofs, dofs[1])
     return Design(dofs=dofs,
