@@ -1,6 +1,7 @@
-"""``python -m cosim.bench.controller``: what one sample of the Python controller costs, old against new.
+"""``python -m cosim.bench.controller``: what one sample of the controller costs, old against new.
 
     python -m cosim.bench.controller [--against REV] [--repeat 5] [--seconds 2]
+        [--kinds fixed,mixed,hold] [--impl python,native]
 
 Measures, in one run and interleaved, the plain-Python ``MaglevController`` of this checkout
 and of the git revision ``--against`` (default ``main``; extracted with ``git archive`` into a
@@ -13,7 +14,14 @@ temporary folder), each in a child process of its own so that each imports its o
 2. **mixed steps**: a host whose step changes every step: ``--steps`` steps drawn uniformly
    from 0.5 to 2 ms (seeded), Gauss-Seidel, zero-power, the plant ``maglev.plant.MaglevPlant``;
    the time of ``MaglevController.step`` per step, designs included (none cached before: a
-   host that runs once).
+   host that runs once);
+3. **hold**: ``--steps`` steps of h = 0 (a hold: no sample): the call's own cost (for the C, what
+   ctypes adds to every figure).
+
+With both fixed and mixed measured, the ratios mixed / fixed are printed, and for the Python the
+CPU time of the mixed run spent in ``Supervisor._retime`` (the design for the step's period, made
+or interpolated, and its bumpless switch) per step, over a fixed step's sample. ``--impl native``
+times the C law (``native/controller_ctypes.py``) the same way.
 
 Each figure is the CPU time of the child's own thread (``time.thread_time``), which a loaded
 machine disturbs less than the wall time (printed beside it). The fastest of ``--repeat`` runs
@@ -49,7 +57,7 @@ else:
     Controller = MaglevController
     make = MaglevController
 step = Controller.step
-spent = [0.0, 0.0, 0]
+spent = [0.0, 0.0, 0, 0.0]
 def timed(self, *a, **k):
     c0, w0 = time.thread_time(), time.perf_counter()
     out = step(self, *a, **k)
@@ -57,6 +65,16 @@ def timed(self, *a, **k):
     spent[1] += time.perf_counter() - w0
     spent[2] += 1
     return out
+if impl != "native":
+    # the design/switch path: the design for the step's period and its bumpless switch
+    from maglev.supervisor import Supervisor
+    retime = Supervisor._retime
+    def timed_retime(self, *a, **k):
+        c0 = time.thread_time()
+        out = retime(self, *a, **k)
+        spent[3] += time.thread_time() - c0
+        return out
+    Supervisor._retime = timed_retime
 if kind == "fixed":
     def once(t):
         d = LinearMotorDisturbance(DisturbanceParameters(F_step=20.0, t_step=0.5))
@@ -80,7 +98,7 @@ else:
         e = ctl.step(h, plant.gaps, plant.currents, 5.49e-3, 1)
         plant.step(h, PlantInputs(e))
 print(json.dumps({"cpu_us": 1e6 * spent[0] / spent[2], "wall_us": 1e6 * spent[1] / spent[2],
-                  "samples": spent[2]}))
+                  "samples": spent[2], "retime_us": 1e6 * spent[3] / spent[2]}))
 """
 
 
@@ -151,6 +169,12 @@ def main(argv=None) -> int:
                         o = best[impl, "hold", name]["cpu_us"]
                         line += f" ({(m - o) / (f - o):.2f} without the call's own {o:.1f} us)"
                     print(line)
+                    r = best[impl, "mixed", name].get("retime_us")
+                    if impl == "python" and r:
+                        # the step's design and its switch (Supervisor._retime, stage 5), designs
+                        # included, on top of a fixed step's sample
+                        print(f"{impl} design/switch (Supervisor._retime) {name}: {r:.1f} us a "
+                              f"mixed step; (fixed + it) / fixed = {(f + r) / f:.2f}")
     return 0
 
 
