@@ -74,6 +74,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from .metadata import Param, ParameterTable, Range
 from .timing import EXCITATION
 
 #: The regressions, each (samples between the two means it differences, samples in each mean),
@@ -100,6 +101,22 @@ RIDGE = 1e-9
 FACTOR_STEP = 1.025
 #: The designs follow the identified coil when its L or R differs by more than this part.
 ADAPT_TOLERANCE = 0.1
+#: The evidence the slow regression's first adoption needs, and the most any adoption needs [-]
+#: (``CoilSettings.evidence``, ``evidence_max``).
+EVIDENCE, EVIDENCE_MAX = 12.0, 768.0
+
+#: The thresholds a control engineer tunes, as the controller FMUs' parameters (their ranges are
+#: the ones ``CoilSettings`` checks; ``maglev.config.TUNING_PARAMETERS``).
+COIL_TUNING = ParameterTable([
+    Param("coil_tolerance", ADAPT_TOLERANCE, "1", "coil adaptation: the designs follow an "
+          "identified coil when its L or R differs from the present design's by more than this "
+          "part (the dead band of both regressions); higher adopts less often",
+          Range(0.0, 1.0)),
+    Param("coil_evidence", EVIDENCE, "1", "coil adaptation: the evidence (squared dead bands "
+          "beyond the band, summed over a run of proposals) the slow regression needs for a first "
+          "adoption; each later one needs twice the one before, up to 768; higher adopts later "
+          "and more surely (0 at once)", Range(0.0, EVIDENCE_MAX, lo_inclusive=True)),
+])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -180,8 +197,8 @@ class CoilSettings:
     confidence: float = 3.0
     agreement: float = 0.1
     factor_range: tuple = (0.4, 2.5)
-    evidence: tuple = (0.0, 12.0)
-    evidence_max: float = 768.0
+    evidence: tuple = (0.0, EVIDENCE)
+    evidence_max: float = EVIDENCE_MAX
     step_evidence: float = 4.0
     stability: float = 0.05
     consistency: float = 0.1
@@ -196,6 +213,10 @@ class CoilSettings:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r}: {n} finite "
                                  f"numbers >= 0 are needed")
             object.__setattr__(self, name, v)
+            tuned = COIL_TUNING[f"coil_{name}"] if f"coil_{name}" in COIL_TUNING else None
+            if tuned is not None and not all(tuned.ok(x) for x in v):
+                raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range: "
+                                 f"allowed {tuned.allowed()} each")
         lo, hi = (float(x) for x in self.factor_range)
         if not 0.0 < lo < 1.0 < hi:
             raise ValueError(f"coil setting factor_range = {self.factor_range!r}: allowed "

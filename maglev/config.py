@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from . import timing
+from . import timing as _timing
+from .coil import COIL_TUNING, CoilSettings
 from .design import OBSERVER_SPEEDS, VOLTAGE_DISTURBANCE
-from .metadata import refuse_unknown
+from .metadata import Param, ParameterTable, Range, refuse_unknown
 from .parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, MagnetParameters, default_i_min
+from .sensors import SensorSettings
+from .timing import TIMING_TUNING, TimingSettings
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
 CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
@@ -33,6 +37,59 @@ SCHEDULE_GAPS = (3e-3, 11e-3)
 SCHEDULE_TAU = 2e-3
 #: Time constant with which the current limiter lets a current approach its limit [s].
 CURRENT_LIMIT_TAU = 2e-3
+
+
+# -- the tunables the FMUs have as parameters ----------------------------------------------
+#: The design's tunables that are FMU parameters (the estimators' are ``TIMING_TUNING`` and
+#: ``COIL_TUNING``, declared beside their settings).
+DESIGN_TUNING = ParameterTable([
+    *(Param(f"observer_speed{k}", OBSERVER_SPEEDS[k - 1], "1", f"observer pole {k} as a multiple "
+            f"of the magnitude of the controller's Kessler poles (an observer of n states uses "
+            f"the first n: 5 with the disturbance observer, 3 with the Luenberger observer)",
+            Range(0.0, 50.0)) for k in range(1, len(OBSERVER_SPEEDS) + 1)),
+    Param("schedule_tau", SCHEDULE_TAU, "s", "time constant of the low-pass filter on the gain "
+          "schedule's scheduling variables (gap and current)", Range(0.0, 1.0)),
+    Param("current_limit_tau", CURRENT_LIMIT_TAU, "s", "time constant with which the current "
+          "limiter lets a coil current approach i_min or i_max", Range(0.0, 1.0)),
+])
+#: Every tunable the controller FMUs have as a parameter, in the order they are declared and
+#: checked (after ``CONTROLLER_PARAMETERS``; the native FMUs' checks are generated from it).
+TUNING_PARAMETERS = DESIGN_TUNING + TIMING_TUNING + COIL_TUNING
+#: Where each tunable sits in a ``ControllerConfig``: the paths it sets, field names and indices
+#: (the same paths name the fields of the C ``MglControllerParams``, ``build_fmu.controller_table``).
+TUNING_PATHS = {
+    **{f"observer_speed{k}": (f"observer_speeds[{k - 1}]",)
+       for k in range(1, len(OBSERVER_SPEEDS) + 1)},
+    "schedule_tau": ("schedule_tau",),
+    "current_limit_tau": ("current_limit_tau",),
+    "timing_margin": ("timing.margin",),
+    "timing_persistence": ("timing.persistence",),
+    "coil_tolerance": ("coil.tolerance[0]", "coil.tolerance[1]"),
+    "coil_evidence": ("coil.evidence[1]",),
+}
+
+
+def _parts(path: str) -> list:
+    """``"coil.tolerance[0]"`` -> ``["coil", "tolerance", 0]``."""
+    return [int(index) if index else name for name, index in re.findall(r"(\w+)|\[(\d+)\]", path)]
+
+
+def _get(obj, parts):
+    for part in parts:
+        obj = obj[part] if isinstance(part, int) else getattr(obj, part)
+    return obj
+
+
+def _set(obj, parts, value):
+    """A copy of ``obj`` (frozen dataclasses and tuples) with the value at ``parts`` replaced."""
+    if not parts:
+        return value
+    head, rest = parts[0], parts[1:]
+    if isinstance(head, int):
+        items = list(obj)
+        items[head] = _set(items[head], rest, value)
+        return tuple(items)
+    return dataclasses.replace(obj, **{head: _set(getattr(obj, head), rest, value)})
 
 
 # -- the gain schedule's rule ---------------------------------------------------------------
@@ -85,6 +142,10 @@ _CHECKED = ("Ts", "tau", "fc", "e_max", "delay_steps", "i_min", "i_max", "z_min"
 _FLAGS = {"observer": "disturbance_observer", "integral": "integral", "adapt_coil": "adapt_coil"}
 
 
+#: The estimators' default settings (``ControllerConfig.design_config``).
+_DEFAULT_SETTINGS = (TimingSettings(), SensorSettings(), CoilSettings())
+
+
 def _positive(name: str, value) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0.0):
@@ -113,7 +174,7 @@ class ControllerConfig:
     delay_steps : int
         Computational delay the design assumes: 0 (the voltage computed from
         the samples at t acts from t, as under a Gauss-Seidel master), 1 (it
-        acts one sample later, as under a Jacobi master) or ``timing.AUTO``
+        acts one sample later, as under a Jacobi master) or ``_timing.AUTO``
         = -1 (the default: start at 0 and follow what the measurements say,
         ``maglev.timing.DelayEstimator``). With 0 or 1 the estimator still
         runs and a contradiction is reported (``MaglevController.drain_events``).
@@ -151,6 +212,18 @@ class ControllerConfig:
     current_limit_tau : float
         Time constant with which the current limiter lets a current approach its
         limit [s] (``CURRENT_LIMIT_TAU``).
+    timing : maglev.timing.TimingSettings
+        The timing estimator's thresholds (default: the tuned ones).
+    sensors : maglev.sensors.SensorSettings
+        The gap sensor monitor's thresholds (default: the tuned ones).
+    coil : maglev.coil.CoilSettings
+        The coil estimator's thresholds (default: the tuned ones).
+
+    The estimators' settings do not change a design: the designs are made for
+    ``design_config``, this configuration with the default settings, so that
+    configurations differing only in them share the cached designs.
+    ``TUNING_PARAMETERS`` are the tunables the controller FMUs have as
+    parameters; ``TUNING_PATHS`` says which fields each sets.
 
     Raises
     ------
@@ -180,6 +253,9 @@ class ControllerConfig:
     schedule_gaps: tuple = SCHEDULE_GAPS
     schedule_tau: float = SCHEDULE_TAU
     current_limit_tau: float = CURRENT_LIMIT_TAU
+    timing: TimingSettings = field(default_factory=TimingSettings)
+    sensors: SensorSettings = field(default_factory=SensorSettings)
+    coil: CoilSettings = field(default_factory=CoilSettings)
 
     def __post_init__(self):
         p = self.params
@@ -199,11 +275,23 @@ class ControllerConfig:
                 and CONTROLLER_PARAMETERS["gap_sensor_max"].ok(hi, values)):
             raise ValueError(f"parameters gap_sensor_min = {lo!r}, gap_sensor_max = {hi!r} are out "
                              f"of range: allowed 0 <= gap_sensor_min < gap_sensor_max")
-        speeds = tuple(_positive("observer_speeds", s) for s in self.observer_speeds)
+        for name, kind in (("timing", TimingSettings), ("sensors", SensorSettings),
+                           ("coil", CoilSettings)):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"ControllerConfig.{name} must be {kind.__module__}.{kind.__name__}, "
+                                f"not {type(getattr(self, name)).__name__}")
+        speeds = tuple(float(s) for s in self.observer_speeds)
         if len(speeds) != len(OBSERVER_SPEEDS):
             raise ValueError(f"setting observer_speeds = {self.observer_speeds!r} is out of range: "
                              f"allowed {len(OBSERVER_SPEEDS)} numbers > 0")
-        for name in ("cell_gap", "cell_current", "schedule_tau", "current_limit_tau"):
+        object.__setattr__(self, "observer_speeds", speeds)
+        for name in ("schedule_tau", "current_limit_tau"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        # the FMUs' tunables against their declared ranges (the settings' own checks hold them too)
+        for name, paths in TUNING_PATHS.items():
+            for path in paths:
+                TUNING_PARAMETERS.check(name, _get(self, _parts(path)))
+        for name in ("cell_gap", "cell_current"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
         if not (float(self.hysteresis) >= 0.5 and math.isfinite(self.hysteresis)):
             raise ValueError(f"setting hysteresis = {self.hysteresis!r} is out of range: allowed "
@@ -212,7 +300,6 @@ class ControllerConfig:
         if not (len(gaps) == 2 and 0.0 < gaps[0] < gaps[1] and math.isfinite(gaps[1])):
             raise ValueError(f"setting schedule_gaps = {self.schedule_gaps!r} is out of range: "
                              f"allowed (lo, hi) with 0 < lo < hi [m]")
-        object.__setattr__(self, "observer_speeds", speeds)
         object.__setattr__(self, "schedule_gaps", gaps)
         object.__setattr__(self, "hysteresis", float(self.hysteresis))
         object.__setattr__(self, "i_min", i_min)
@@ -235,15 +322,16 @@ class ControllerConfig:
         values : mapping
             FMU parameter name -> value: the names of
             ``maglev.parameters.CONTROLLER_PARAMETERS`` (``observer`` and
-            ``integral`` 0 or 1) and the nominal plant's ``MAGNET_PARAMETERS``.
-            A name left out takes its default.
+            ``integral`` 0 or 1), the tunables' ``TUNING_PARAMETERS`` and the
+            nominal plant's ``MAGNET_PARAMETERS``. A name left out takes its default.
 
         Raises
         ------
         ValueError
             For a name the controller FMU does not have, or a value out of range.
         """
-        refuse_unknown(values, (CONTROLLER_PARAMETERS, MAGNET_PARAMETERS), "controller")
+        refuse_unknown(values, (CONTROLLER_PARAMETERS, TUNING_PARAMETERS, MAGNET_PARAMETERS),
+                       "controller")
         settings = CONTROLLER_PARAMETERS.pick(values)
         for name, flag in _FLAGS.items():
             if name in settings:
@@ -251,7 +339,36 @@ class ControllerConfig:
                 settings[flag] = bool(settings.pop(name))
         params = MagnetParameters(**{name: float(value) for name, value
                                      in MAGNET_PARAMETERS.pick(values).items()})
-        return cls(params=params, **settings)
+        config = cls(params=params, **settings)
+        tuning = TUNING_PARAMETERS.pick(values)
+        for name, value in tuning.items():      # in their declared order, as the native FMUs
+            TUNING_PARAMETERS.check(name, value)
+        return config.tuned(tuning) if tuning else config
+
+    def tuned(self, values: Mapping) -> "ControllerConfig":
+        """This configuration with tunables set: ``values`` maps names of
+        ``TUNING_PARAMETERS`` to values (each written to the fields ``TUNING_PATHS`` names)."""
+        refuse_unknown(values, (TUNING_PARAMETERS,), "tunable")
+        changes = {}
+        for name, value in values.items():
+            value = int(value) if TUNING_PARAMETERS[name].integer else float(value)
+            for path in TUNING_PATHS[name]:
+                head, *rest = _parts(path)
+                changes[head] = _set(changes.get(head, getattr(self, head)), rest, value)
+        return dataclasses.replace(self, **changes)
+
+    def tuning(self) -> dict:
+        """The tunables of ``TUNING_PARAMETERS`` as this configuration has them (name -> value)."""
+        return {name: _get(self, _parts(paths[0])) for name, paths in TUNING_PATHS.items()}
+
+    @property
+    def design_config(self) -> "ControllerConfig":
+        """This configuration with the estimators' default settings: what the designs depend on,
+        and so the design cache's key."""
+        defaults = _DEFAULT_SETTINGS
+        if (self.timing, self.sensors, self.coil) == defaults:
+            return self
+        return dataclasses.replace(self, timing=defaults[0], sensors=defaults[1], coil=defaults[2])
 
     @property
     def observer_states(self) -> int:
@@ -266,12 +383,12 @@ class ControllerConfig:
     @property
     def served_steps(self) -> tuple[float, float]:
         """Shortest and longest communication step served [s] (``maglev.timing.served_steps``)."""
-        return timing.served_steps(self.Ts, self.tau, self.fc)
+        return _timing.served_steps(self.Ts, self.tau, self.fc)
 
     @property
     def initial_delay(self) -> int:
         """The delay the design assumes at the start: delay_steps, or 0 for auto."""
-        return 0 if self.delay_steps == timing.AUTO else self.delay_steps
+        return 0 if self.delay_steps == _timing.AUTO else self.delay_steps
 
     # the gain schedule of this configuration's grid
     def schedule_cell(self, gap: float, current: float) -> tuple[int, int]:

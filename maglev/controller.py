@@ -126,7 +126,8 @@ class MaglevController(Supervisor):
 
     @property
     def model(self) -> ControllerConfig:
-        """The configuration the designs are made for: ``config`` with the coil adopted."""
+        """The configuration the designs are made for: ``config.design_config`` with the coil
+        adopted."""
         return self._model
 
     @property

@@ -204,9 +204,9 @@ class Supervisor:
         self._served = c.served_steps
         self._rates = {}
         self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
-                                        i_min=c.i_min, i_max=c.i_max)
-        self.timing = timing.DelayEstimator(p)
-        self.coil = coil_id.CoilEstimator(p)
+                                        i_min=c.i_min, i_max=c.i_max, settings=c.sensors)
+        self.timing = timing.DelayEstimator(p, c.timing)
+        self.coil = coil_id.CoilEstimator(p, c.coil)
         self.events: list[str] = []
         self._models = {}
         self.reset()
@@ -239,10 +239,11 @@ class Supervisor:
         self._set_key()
 
     def _model_of(self, coil: tuple[float, float]) -> ControllerConfig:
-        """``config.with_coil(coil)``, memoised; ValueError for a coil beyond the parameters' ranges."""
+        """``config.design_config.with_coil(coil)``, memoised (the estimators' settings are no
+        part of a design); ValueError for a coil beyond the parameters' ranges."""
         m = self._models.get(coil)
         if m is None:
-            m = self._models[coil] = self.config.with_coil(coil)
+            m = self._models[coil] = self.config.design_config.with_coil(coil)
         return m
 
     def _set_key(self) -> None:

@@ -86,6 +86,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .metadata import Param, ParameterTable, Range
+
 
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 REVERSE_GAUSS_SEIDEL = "reverse-gauss-seidel"
@@ -184,6 +186,19 @@ DEAD_BAND = 1e-3
 IDENTIFIED = 0.0
 
 
+#: The thresholds a control engineer tunes, as the controller FMUs' parameters (their ranges are
+#: the ones ``TimingSettings`` checks; ``maglev.config.TUNING_PARAMETERS``).
+TIMING_TUNING = ParameterTable([
+    Param("timing_margin", MARGIN, "1", "timing estimator: a sample favours a delay (or a "
+          "sampling) when its regression coefficient exceeds the other's by this part of the "
+          "larger (a dead band of 0.001 beyond it decides nothing); lower decides sooner on "
+          "weaker data", Range(0.0, 0.9, lo_inclusive=True)),
+    Param("timing_persistence", PERSISTENCE, "", "timing estimator: informative samples in a row "
+          "that must favour the other delay (or sampling) before it is taken (or, with an "
+          "explicit delay_steps, reported)", choices=tuple(range(1, 101)), integer=True),
+])
+
+
 @dataclass(frozen=True)
 class TimingSettings:
     """The thresholds of ``DelayEstimator`` (defaults: the module's constants).
@@ -217,12 +232,15 @@ class TimingSettings:
 
     def __post_init__(self):
         checks = (("excitation", self.excitation >= 0.0), ("forgetting", 0.0 < self.forgetting <= 1.0),
-                  ("ridge", self.ridge > 0.0), ("margin", 0.0 <= self.margin < 1.0),
+                  ("ridge", self.ridge > 0.0), ("margin", TIMING_TUNING["timing_margin"].ok(self.margin)),
                   ("dead_band", 0.0 <= self.dead_band < 1.0), ("identified", 0.0 <= self.identified < 1.0),
-                  ("persistence", isinstance(self.persistence, int) and self.persistence >= 1))
+                  ("persistence", isinstance(self.persistence, int)
+                   and TIMING_TUNING["timing_persistence"].ok(self.persistence)))
         for name, ok in checks:
             if not ok:
-                raise ValueError(f"timing setting {name} = {getattr(self, name)!r} is out of range")
+                allowed = TIMING_TUNING[f"timing_{name}"].allowed() if f"timing_{name}" in TIMING_TUNING else ""
+                raise ValueError(f"timing setting {name} = {getattr(self, name)!r} is out of range"
+                                 + (f": allowed {allowed}" if allowed else ""))
 
 
 def lead(a: float, b: float) -> float:
