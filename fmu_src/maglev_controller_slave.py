@@ -7,9 +7,12 @@ message naming Ts and the steps served); the voltages it then outputs hold over
 [t, t + h]. Its outputs do not depend on its inputs within a step, so a master
 sees no algebraic loop through it. The sensor monitor's events and the timing
 check's (an explicit delay_steps the measurements contradict) are logged as
-warnings.
+warnings. The tunables (observer speeds, the schedule's and the current limiter's time
+constants, the timing and coil estimators' thresholds: ``maglev.config.TUNING_PARAMETERS``)
+are parameters after the nominal plant's.
 """
 from maglev_controller_slave_lib.fmi_slave import ModelSlave as Fmi2Slave, Var, parameter_vars
+from maglev_controller_slave_lib.maglev.config import TUNING_PARAMETERS
 from maglev_controller_slave_lib.maglev.controller import MaglevController as ControllerModel
 from maglev_controller_slave_lib.maglev.parameters import (CONTROLLER_PARAMETERS, MAGNET_PARAMETERS,
                                                            MagnetParameters)
@@ -37,6 +40,7 @@ VARIABLES = (
         "(0 for a rigid magnet and sound sensors)"),
     *parameter_vars(CONTROLLER_PARAMETERS),
     *parameter_vars(MAGNET_PARAMETERS, prefix="nominal plant for the design: "),
+    *parameter_vars(TUNING_PARAMETERS),
 )
 
 

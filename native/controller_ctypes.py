@@ -119,12 +119,47 @@ class PlantParams(C.Structure):
     _fields_ = [(n, C.c_double) for n in PLANT_FIELDS]
 
 
+class TimingSettings(C.Structure):
+    """MglTimingSettings (maglev.timing.TimingSettings)."""
+    _fields_ = [(n, C.c_double) for n in ("excitation", "forgetting", "ridge", "margin",
+                                          "dead_band", "identified")] + [("persistence", C.c_int)]
+
+
+class SensorSettings(C.Structure):
+    """MglSensorSettings (maglev.sensors.SensorSettings)."""
+    _fields_ = [(n, C.c_double) for n in ("range_tol", "parity_tol", "jump_tol", "frozen_eps",
+                                          "move_eps", "frozen_time", "recover_time",
+                                          "persist_time")]
+
+
+class CoilSettings(C.Structure):
+    """MglCoilSettings (maglev.coil.CoilSettings; its factor_range is factor_min, factor_max)."""
+    _fields_ = [("tolerance", C.c_double * 2), ("least", C.c_double * 2)] + \
+               [(n, C.c_double) for n in ("forgetting", "information", "confidence", "agreement",
+                                          "factor_min", "factor_max")] + \
+               [("evidence", C.c_double * 2)] + \
+               [(n, C.c_double) for n in ("evidence_max", "step_evidence", "stability",
+                                          "consistency", "fit", "exact")]
+
+
+#: ControllerConfig's fields of the design's tunables, as MglControllerParams holds them.
+DESIGN_FIELDS = ("observer_speeds", "cell_gap", "cell_current", "hysteresis", "schedule_gaps",
+                 "schedule_tau", "current_limit_tau")
+#: ControllerConfig's fields of the estimators' settings -> the C struct.
+SETTINGS_STRUCTS = {"timing": TimingSettings, "sensors": SensorSettings, "coil": CoilSettings}
+
+
 class ControllerParams(C.Structure):
     _fields_ = [("Ts", C.c_double), ("tau", C.c_double), ("fc", C.c_double), ("e_max", C.c_double),
                 ("delay_steps", C.c_int), ("observer", C.c_int), ("integral", C.c_int),
                 ("adapt_coil", C.c_int), ("z_min", C.c_double), ("z_max", C.c_double), ("i_min", C.c_double),
                 ("i_max", C.c_double), ("gap_sensor_min", C.c_double),
-                ("gap_sensor_max", C.c_double), ("nominal", PlantParams)]
+                ("gap_sensor_max", C.c_double), ("nominal", PlantParams),
+                ("observer_speeds", C.c_double * 5), ("cell_gap", C.c_double),
+                ("cell_current", C.c_double), ("hysteresis", C.c_double),
+                ("schedule_gaps", C.c_double * 2), ("schedule_tau", C.c_double),
+                ("current_limit_tau", C.c_double), ("timing", TimingSettings),
+                ("sensors", SensorSettings), ("coil", CoilSettings)]
 
 
 class DofModel(C.Structure):
@@ -135,12 +170,6 @@ class DofDesign(C.Structure):
     _fields_ = [("no", C.c_int), ("Phi", C.c_double * 25), ("Gam", C.c_double * 5),
                 ("off", C.c_double * 5), ("M", C.c_double * 10), ("Fx", C.c_double * 3)] + \
                [(n, C.c_double) for n in ("Fu", "Fw", "Kr", "K_A", "K_B", "f_off")]
-
-
-class TimingSettings(C.Structure):
-    """MglTimingSettings (maglev.timing.TimingSettings)."""
-    _fields_ = [(n, C.c_double) for n in ("excitation", "forgetting", "ridge", "margin",
-                                          "dead_band", "identified")] + [("persistence", C.c_int)]
 
 
 class DelayEstimator(C.Structure):
@@ -178,7 +207,7 @@ class Library:
             "mgl_controller_outputs": (None, [P, P]),
             "mgl_controller_next_event": (I, [P, C.c_char_p, S]),
             "mgl_dof_model": (None, [P, I, D, D, P]),
-            "mgl_design_dof": (I, [P, D, D, I, I, I, I, P, C.c_char_p, S]),
+            "mgl_design_dof": (I, [P, D, D, I, I, I, I, P, P, C.c_char_p, S]),
             "mgl_plant_params_default": (None, [P]),
             "mgl_test_controller_size": (S, []),
             "mgl_test_params_size": (S, []),
@@ -198,8 +227,26 @@ class Library:
         self.state_size = lib.mgl_test_controller_size()
 
 
+def settings_struct(settings):
+    """The C struct of a ``TimingSettings``, ``SensorSettings`` or ``CoilSettings`` (same fields)."""
+    import dataclasses
+    struct = {"TimingSettings": TimingSettings, "SensorSettings": SensorSettings,
+              "CoilSettings": CoilSettings}[type(settings).__name__]()
+    for f in dataclasses.fields(settings):
+        v = getattr(settings, f.name)
+        if f.name == "factor_range":
+            struct.factor_min, struct.factor_max = v
+        elif isinstance(v, tuple):
+            getattr(struct, f.name)[:] = v
+        else:
+            setattr(struct, f.name, v)
+    return struct
+
+
 def _params(lib: Library, params=None, **kw) -> ControllerParams:
-    """MglControllerParams: the defaults, the nominal plant ``params`` (MagnetParameters) and ``kw``."""
+    """MglControllerParams: the defaults, the nominal plant ``params`` (MagnetParameters) and ``kw``:
+    the FMU's parameters, ``DESIGN_FIELDS`` (tuples for the arrays) and the settings dataclasses
+    (``timing``, ``sensors``, ``coil``), as ``ControllerConfig`` names them."""
     p = ControllerParams()
     lib.lib.mgl_controller_default_params(C.byref(p))
     if params is not None:
@@ -210,7 +257,12 @@ def _params(lib: Library, params=None, **kw) -> ControllerParams:
             k, v = "observer", int(bool(v))
         elif k in ("integral", "adapt_coil"):
             v = int(bool(v))
-        setattr(p, k, v)
+        elif k in SETTINGS_STRUCTS:
+            v = settings_struct(v)
+        if isinstance(v, tuple):
+            getattr(p, k)[:] = v
+        else:
+            setattr(p, k, v)
     return p
 
 
@@ -337,15 +389,19 @@ class CController:
 
 def c_design_dof(lib: Library, params, dof: int, g_op: float, i_op: float, Ts: float, tau: float,
                  mode: int, delay_steps: int = 0, disturbance_observer: bool = True,
-                 integral: bool = True) -> dict:
-    """The C design of ``dof_model(params, dof, g_op, i_op)``: the fields of DofDesign as arrays."""
+                 integral: bool = True, observer_speeds=None) -> dict:
+    """The C design of ``dof_model(params, dof, g_op, i_op)``: the fields of DofDesign as arrays
+    (``observer_speeds``: by default the C configuration's, mgl_controller_default_params)."""
+    if observer_speeds is None:
+        observer_speeds = tuple(_params(lib).observer_speeds)
     p = PlantParams(*(getattr(params, n) for n in PLANT_FIELDS))
     m = DofModel()
     lib.lib.mgl_dof_model(C.byref(p), dof, g_op, i_op, C.byref(m))
     d = DofDesign()
     msg = C.create_string_buffer(256)
     if lib.lib.mgl_design_dof(C.byref(m), Ts, tau, mode, delay_steps, int(bool(disturbance_observer)),
-                              int(bool(integral)), C.byref(d), msg, 256):
+                              int(bool(integral)), (C.c_double * 5)(*observer_speeds),
+                              C.byref(d), msg, 256):
         raise NativeError(msg.value.decode())
     no = d.no
     return {"Phi": np.array(d.Phi).reshape(5, 5)[:no, :no], "Gam": np.array(d.Gam)[:no],

@@ -90,57 +90,60 @@ def header_constants() -> dict:
 
 def test_the_constants_of_the_c_law_are_the_python_s():
     import maglev.coil as coil
-    import maglev.controller as ctl
     import maglev.parameters as par
-    import maglev.sensors as sen
+    import maglev.timing as timing
     h = header_constants()
-    pairs = {"MGL_CELL_GAP": ctl.CELL_GAP, "MGL_CELL_CURRENT": ctl.CELL_CURRENT,
-             "MGL_HYSTERESIS": ctl.HYSTERESIS, "MGL_SCHEDULE_TAU": ctl.SCHEDULE_TAU,
-             "MGL_CURRENT_LIMIT_TAU": ctl.CURRENT_LIMIT_TAU,
-             "MGL_VOLTAGE_DISTURBANCE": float(design.VOLTAGE_DISTURBANCE),
-             "MGL_SENSOR_MIN": sen.SENSOR_MIN, "MGL_SENSOR_MAX": sen.SENSOR_MAX,
-             "MGL_RANGE_TOL": sen.RANGE_TOL,
-             "MGL_PARITY_TOL": sen.PARITY_TOL, "MGL_JUMP_TOL": sen.JUMP_TOL,
-             "MGL_FROZEN_EPS": sen.FROZEN_EPS, "MGL_MOVE_EPS": sen.MOVE_EPS,
-             "MGL_FROZEN_TIME": sen.FROZEN_TIME, "MGL_RECOVER_TIME": sen.RECOVER_TIME,
-             "MGL_PERSIST_TIME": sen.PERSIST_TIME, "MGL_G": par.G, "MGL_M": par.M,
+    pairs = {"MGL_VOLTAGE_DISTURBANCE": float(design.VOLTAGE_DISTURBANCE),
+             "MGL_G": par.G, "MGL_M": par.M,
              "MGL_J": par.J, "MGL_N_TURNS": par.N_TURNS, "MGL_R_COIL": par.R_COIL,
              "MGL_L_COIL": par.L_COIL, "MGL_Z0": par.Z0, "MGL_S_POLE": par.S_POLE,
              "MGL_E_PM": par.E_PM, "MGL_L_PM": par.L_PM, "MGL_D_POLE": par.D_POLE,
-             "MGL_GAP_STOPS": par.GAP_STOPS, "MGL_COIL_FORGETTING": coil.FORGETTING,
-             "MGL_COIL_RIDGE": coil.RIDGE, "MGL_COIL_INFORMATION": coil.INFORMATION,
-             "MGL_COIL_ADAPT_TOLERANCE": coil.ADAPT_TOLERANCE,
-             "MGL_COIL_FACTOR_STEP": coil.FACTOR_STEP, "MGL_COIL_AGREEMENT": coil.AGREEMENT,
-             "MGL_COIL_FACTOR_MIN": coil.FACTOR_RANGE[0],
-             "MGL_COIL_FACTOR_MAX": coil.FACTOR_RANGE[1]}
+             "MGL_GAP_STOPS": par.GAP_STOPS, "MGL_EXCITATION": timing.EXCITATION,
+             "MGL_COIL_RIDGE": coil.RIDGE, "MGL_COIL_FACTOR_STEP": coil.FACTOR_STEP,
+             "MGL_N_OBSERVER_SPEEDS": len(design.OBSERVER_SPEEDS)}
     for name, value in pairs.items():
         assert h[name] == value, name
     # the regressions, the means they difference and their bookkeeping
     n = int(h["MGL_COIL_N_SCALES"])
     assert tuple((h[f"MGL_COIL_SCALE{j}_WINDOW"], h[f"MGL_COIL_SCALE{j}_MEAN"])
                  for j in range(n)) == coil.SCALES
-    # the defaults of the estimator's settings (mgl_coil_settings_default)
-    st = coil.DEFAULT_SETTINGS
-    for j in range(n):
-        assert h[f"MGL_COIL_SCALE{j}_TOLERANCE"] == st.tolerance[j]
-        assert h[f"MGL_COIL_SCALE{j}_LEAST"] == st.least[j]
-        assert h[f"MGL_COIL_SCALE{j}_EVIDENCE"] == st.evidence[j]
-    assert (h["MGL_COIL_EVIDENCE_MAX"], h["MGL_COIL_STEP_EVIDENCE"], h["MGL_COIL_STABILITY"],
-            h["MGL_COIL_CONSISTENCY"], h["MGL_COIL_FIT"], h["MGL_COIL_EXACT"]) \
-        == (st.evidence_max, st.step_evidence, st.stability, st.consistency, st.fit, st.exact)
     n = int(h["MGL_COIL_N_MEANS"])
     assert tuple(h[f"MGL_COIL_MEAN{j}"] for j in range(n)) == coil.MEANS
     assert tuple(h[f"MGL_COIL_LOOKBACK{j}"] for j in range(n)) == coil.LOOKBACK
     assert h["MGL_COIL_MEAN_MAX"] == coil.MEANS[-1]
     assert h["MGL_COIL_LOOKBACK_MAX"] == max(coil.LOOKBACK)
     assert h["MGL_COIL_RESUM"] == coil.RESUM and h["MGL_COIL_SAMPLE"] == coil._SAMPLE
-    assert h["MGL_COIL_CONFIDENCE"] == coil.CONFIDENCE
-    # the observer's speeds and KNV0's iterations, as design_dof calls place_poles
+    # KNV0's iterations, as design_dof calls place_poles
     import inspect
-    src = (ROOT / "native" / "controller" / "design.c").read_text()
-    speeds = ", ".join(repr(float(s)) for s in design.OBSERVER_SPEEDS)
-    assert f"MGL_OBSERVER_SPEEDS[MGL_N_OBSERVER_SPEEDS] = {{{speeds}}}" in src
     assert "maxiter=%d)" % h["MGL_KNV0_MAXITER"] in inspect.getsource(design.design_dof)
+
+
+def test_the_c_configuration_s_defaults_are_controller_config_s(lib):
+    """mgl_controller_default_params (generated from the Python, build_fmu.controller_table) gives
+    every field of ControllerConfig(): the FMU's parameters, the design's tunables, the three
+    estimators' settings."""
+    import dataclasses
+
+    from maglev.config import ControllerConfig
+    config = ControllerConfig()
+    p = cc._params(lib)
+    for f in cc.ControllerParams._fields_:
+        name = f[0]
+        if name == "nominal":
+            assert tuple(getattr(p.nominal, n) for n in cc.PLANT_FIELDS) == \
+                tuple(getattr(config.params, n) for n in cc.PLANT_FIELDS)
+        elif name in cc.SETTINGS_STRUCTS:
+            want = cc.settings_struct(getattr(config, name))
+            assert bytes(getattr(p, name)) == bytes(want), name
+            assert len(cc.SETTINGS_STRUCTS[name]._fields_) == \
+                len(dataclasses.fields(getattr(config, name))) + (name == "coil"), name
+        elif name in cc.DESIGN_FIELDS:
+            value = getattr(p, name)
+            value = tuple(value) if name in ("observer_speeds", "schedule_gaps") else value
+            assert value == getattr(config, name), name
+        else:
+            flag = {"observer": "disturbance_observer"}.get(name, name)
+            assert getattr(p, name) == getattr(config, flag), name
 
 
 # -- the design -------------------------------------------------------------------------------

@@ -75,7 +75,8 @@ int main(void)
                     int i;
                     for (i = 0; i < 200; i++) {
                         mgl_dof_model(&p.nominal, i % 2, 5e-3 + 1e-5 * i, 0.5 * (i % 7), &md);
-                        mgl_design_dof(&md, p.Ts, p.tau, mode, 0, obs, 1, &d, msg, sizeof msg);
+                        mgl_design_dof(&md, p.Ts, p.tau, mode, 0, obs, 1, p.observer_speeds, &d, msg,
+                                       sizeof msg);
                     }
                     t[r] = (now() - t0) / 200.0;
                 }
@@ -100,7 +101,7 @@ int main(void)
             sum[r] = 0.0;
             for (i = 0; i < 50; i++) {
                 c = c0;
-                c.sched[0] = c.g_op + (i % 2 ? 3.0 : -3.0) * MGL_CELL_GAP;   /* next sample changes cell */
+                c.sched[0] = c.g_op + (i % 2 ? 3.0 : -3.0) * c.p.cell_gap;   /* next sample changes cell */
                 before = c.n_designs;
                 t0 = now();
                 mgl_controller_sample(&c, gaps, cur, p.nominal.z0, 0, msg, sizeof msg);

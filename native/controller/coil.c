@@ -6,6 +6,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "settings_defaults.h"
 #include "timing.h"
 
 /* coil.SCALES, coil.MEANS and coil.LOOKBACK as tables. */
@@ -34,15 +35,8 @@ int mgl_coil_differs(double a, double b, double tolerance)
     return fabs(log(a / b)) > log(1.0 + tolerance);
 }
 
-/* coil.DEFAULT_SETTINGS, in the order of MglCoilSettings' fields */
-static const MglCoilSettings DEFAULT_SETTINGS = {
-    {MGL_COIL_SCALE0_TOLERANCE, MGL_COIL_SCALE1_TOLERANCE},
-    {MGL_COIL_SCALE0_LEAST, MGL_COIL_SCALE1_LEAST},
-    MGL_COIL_FORGETTING, MGL_COIL_INFORMATION, MGL_COIL_CONFIDENCE, MGL_COIL_AGREEMENT,
-    MGL_COIL_FACTOR_MIN, MGL_COIL_FACTOR_MAX,
-    {MGL_COIL_SCALE0_EVIDENCE, MGL_COIL_SCALE1_EVIDENCE},
-    MGL_COIL_EVIDENCE_MAX, MGL_COIL_STEP_EVIDENCE, MGL_COIL_STABILITY, MGL_COIL_CONSISTENCY,
-    MGL_COIL_FIT, MGL_COIL_EXACT};
+/* coil.DEFAULT_SETTINGS (generated from the Python into settings_defaults.h) */
+static const MglCoilSettings DEFAULT_SETTINGS = MGL_COIL_SETTINGS_DEFAULT;
 
 void mgl_coil_settings_default(MglCoilSettings *s) { *s = DEFAULT_SETTINGS; }
 
@@ -50,7 +44,7 @@ void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l
                              double R, const MglCoilSettings *settings)
 {
     memset(e, 0, sizeof *e);
-    e->settings = settings ? *settings : DEFAULT_SETTINGS;
+    e->settings = *settings;
     e->f0 = flux_constant;
     e->lPM = l_PM;
     e->pm = pm;

@@ -6,18 +6,12 @@
 #define MGL_COIL_H
 
 /* coil.SCALES: per regression (samples between the two means it differences, samples in each
- * mean); and the defaults of coil.CoilSettings' tolerance (the part by which its factor must differ
- * from the present one to be taken) and least (the least mean squared voltage [V^2] of its data
- * before it is taken); the fast one first. */
+ * mean), the fast one first. */
 #define MGL_COIL_N_SCALES 2
 #define MGL_COIL_SCALE0_WINDOW 1
 #define MGL_COIL_SCALE0_MEAN 1
-#define MGL_COIL_SCALE0_TOLERANCE 0.10
-#define MGL_COIL_SCALE0_LEAST 0.1
 #define MGL_COIL_SCALE1_WINDOW 20
 #define MGL_COIL_SCALE1_MEAN 10
-#define MGL_COIL_SCALE1_TOLERANCE 0.10
-#define MGL_COIL_SCALE1_LEAST 0.0
 /* coil.MEANS: the lengths of the means the regressions use, ascending [-]; coil.LOOKBACK: per
  * length, how many means back the regressions look [-]. */
 #define MGL_COIL_N_MEANS 2
@@ -33,38 +27,12 @@
 /** A sample's running values (coil._SAMPLE): lambda (4 coils), f(g) (4), the integral of the last
  *  voltage output (4) and of the one before (4), of the current (4), and time [-]. */
 #define MGL_COIL_SAMPLE 21
-/* The defaults of coil.CoilSettings (mgl_coil_settings_default), then the fixed constants. */
-/** Forgetting factor per coil update [-] (coil.FORGETTING). */
-#define MGL_COIL_FORGETTING 0.995
+/* The fixed constants (the defaults of coil.CoilSettings are generated from the Python into
+ * settings_defaults.h: mgl_coil_settings_default). */
 /** Ridge on the normal equations [-] (coil.RIDGE). */
 #define MGL_COIL_RIDGE 1e-9
-/** Each coil's sums of squared voltage [V^2] and current [A^2] before an estimate is taken. */
-#define MGL_COIL_INFORMATION 1e-2
-/** The designs follow the identified coil when its L or R differs by more than this part. */
-#define MGL_COIL_ADAPT_TOLERANCE 0.1
 /** Identified factors are rounded to whole powers of this ratio (2.5 %). */
 #define MGL_COIL_FACTOR_STEP 1.025
-/** An identified factor is taken only this many standard errors from the present one [-]. */
-#define MGL_COIL_CONFIDENCE 3.0
-/** The four coils' factors must agree within this part before they are taken [-]. */
-#define MGL_COIL_AGREEMENT 0.1
-/** Identified factors outside [MIN, MAX] of the nominal value are taken for bad data [-]. */
-#define MGL_COIL_FACTOR_MIN 0.4
-#define MGL_COIL_FACTOR_MAX 2.5
-/** Per regression the evidence the first adoption needs; the most any needs, the most a sample
- *  adds [-]. */
-#define MGL_COIL_SCALE0_EVIDENCE 0.0
-#define MGL_COIL_SCALE1_EVIDENCE 12.0
-#define MGL_COIL_EVIDENCE_MAX 768.0
-#define MGL_COIL_STEP_EVIDENCE 4.0
-/** The part within which the proposals of a run must stay of its first [-]. */
-#define MGL_COIL_STABILITY 0.05
-/** The slow regression's proposal is refused while the fast one leaves less than FIT of its data
- *  unexplained and differs from it by more than CONSISTENCY [-]. */
-#define MGL_COIL_CONSISTENCY 0.1
-#define MGL_COIL_FIT 1e-2
-/** Below this part unexplained the fast regression fits exactly: its proposal is taken at once. */
-#define MGL_COIL_EXACT 1e-4
 
 /** coil.CoilSettings: the thresholds of the estimator (see its docstring). */
 typedef struct {
@@ -104,7 +72,7 @@ typedef struct {
     int adoptions;               /**< coils adopted since the reset */
 } MglCoilEstimator;
 
-/** settings: NULL for the defaults (mgl_coil_settings_default). */
+/** Set up with the settings (CoilEstimator(params, settings)) and reset. */
 void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l_PM, double pm,
                              double R, const MglCoilSettings *settings);
 /** Forget everything (CoilEstimator.reset): the late-sampling switch, a reset of the law. */

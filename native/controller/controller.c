@@ -23,20 +23,7 @@ void mgl_controller_default_params(MglControllerParams *p)
 {
     memset(p, 0, sizeof *p);
     mgl_plant_params_default(&p->nominal);
-    p->Ts = 1e-3;
-    p->tau = 0.05;
-    p->fc = 0.5;
-    p->e_max = 24.0;
-    p->delay_steps = MGL_DELAY_AUTO;
-    p->observer = 1;
-    p->integral = 1;
-    p->adapt_coil = 1;
-    p->z_min = 4e-3;
-    p->z_max = 10e-3;
-    p->i_min = -0.8 * p->nominal.E_PM / p->nominal.N;
-    p->i_max = 15.0;
-    p->gap_sensor_min = MGL_SENSOR_MIN;
-    p->gap_sensor_max = MGL_SENSOR_MAX;
+    mgl_controller_generated_defaults(p);
 }
 
 int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char *msg, size_t len)
@@ -49,16 +36,18 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     if (mgl_check_controller_flags(&p, msg, len)) return 1;
     if (mgl_plant_params_validate(n, msg, len)) return 1;
     if (mgl_check_controller_settings(&p, msg, len)) return 1;
+    if (mgl_check_controller_tuning(&p, msg, len)) return 1;
     memset(c, 0, sizeof *c);
     c->p = p;
     mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
-    mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N);
+    mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N,
+                             &p.timing);
     /* the estimator's factors are of the nominal plant (its flux_constant), whatever is adopted */
     mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R,
-                            NULL);
+                            &p.coil);
     c->no = p.observer ? (MGL_VOLTAGE_DISTURBANCE ? 5 : 4) : 3;
     if (mgl_sensors_init(&c->sensors, p.Ts, p.gap_sensor_min, p.gap_sensor_max, p.i_min, p.i_max,
-                         msg, len))
+                         &p.sensors, msg, len))
         return 1;
     mgl_supervisor_reset(c, n->z0, 0.0);
     /* the design of the starting cell, so that a parameter set it fails for is refused here */

@@ -16,8 +16,6 @@
 #define LD MGL_LD
 #define AT(a, i, j) ((a)[(i) * LD + (j)])
 
-const double MGL_OBSERVER_SPEEDS[MGL_N_OBSERVER_SPEEDS] = {4.0, 4.5, 5.0, 5.5, 6.0};
-
 typedef double Mat[LD * LD];
 
 /* ---- small dense linear algebra --------------------------------------------------------------- */
@@ -522,7 +520,8 @@ static int fail(char *msg, size_t len, const char *what)
 }
 
 int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int delay_steps,
-                   int dob, int integral, MglDofDesign *out, char *msg, size_t len)
+                   int dob, int integral, const double observer_speeds[MGL_N_OBSERVER_SPEEDS],
+                   MglDofDesign *out, char *msg, size_t len)
 {
     Mat A, B, E, Phi, Gam, Pa, Ga, Ao, Bo, Phio, GEo, At, Bt, K;
     double F[LD], pre[LD], pim[LD], kre[4], kim[4], obs[LD], wc;
@@ -619,7 +618,7 @@ int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int d
         out->off[i] = AT(GEo, i, 1) * md->f_off;
     }
     wc = hypot(kre[0], kim[0]);
-    for (i = 0; i < no; i++) obs[i] = exp(-wc * MGL_OBSERVER_SPEEDS[i] * Ts);
+    for (i = 0; i < no; i++) obs[i] = exp(-wc * observer_speeds[i] * Ts);
     /* place_poles(Phio^T, (Co Phio)^T, obs): Co picks the lift (row 0) and the current (row 2) */
     mat_transpose(no, no, Phio, At);
     mat_zero(Bt);

@@ -14,9 +14,9 @@
 
 #include "maglev_params.h"
 
-/** Observer pole speeds, multiples of |Kessler pole| (maglev.design.OBSERVER_SPEEDS). */
+/** Observer pole speeds, multiples of |Kessler pole|: how many (maglev.design.OBSERVER_SPEEDS; their
+ *  values are the controller's configuration, MglControllerParams.observer_speeds). */
 #define MGL_N_OBSERVER_SPEEDS 5
-extern const double MGL_OBSERVER_SPEEDS[MGL_N_OBSERVER_SPEEDS];
 /** The disturbance observer also estimates a constant coil voltage (maglev.design.VOLTAGE_DISTURBANCE). */
 #define MGL_VOLTAGE_DISTURBANCE 1
 /** KNV0 iterations, as maglev.design.design_dof's place_poles(..., maxiter=5). */
@@ -54,11 +54,14 @@ typedef struct {
 /** maglev.design.dof_model: model of dof (0 z, 1 alpha, 2 beta) at (g_op [m], i_op [A]). */
 void mgl_dof_model(const MglPlantParams *p, int dof, double g_op, double i_op, MglDofModel *model);
 
-/** maglev.design.design_dof. mode: MGL_GAP_LENGTH or MGL_ZERO_POWER. Returns 0, or nonzero with
- *  msg when the design is impossible (zero-power without integral, a singular matrix). */
+/** maglev.design.design_dof. mode: MGL_GAP_LENGTH or MGL_ZERO_POWER; observer_speeds the observer
+ *  poles as multiples of the Kessler poles' magnitude (the first of MGL_N_OBSERVER_SPEEDS the
+ *  observer's order uses). Returns 0, or nonzero with msg when the design is impossible
+ *  (zero-power without integral, a singular matrix). */
 int mgl_design_dof(const MglDofModel *model, double Ts, double tau, int mode, int delay_steps,
-                   int disturbance_observer, int integral, MglDofDesign *out, char *msg,
-                   size_t len);
+                   int disturbance_observer, int integral,
+                   const double observer_speeds[MGL_N_OBSERVER_SPEEDS], MglDofDesign *out,
+                   char *msg, size_t len);
 
 /* Building blocks, exported for the tests (row-major, leading dimension MGL_LD). */
 #define MGL_LD 8

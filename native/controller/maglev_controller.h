@@ -31,19 +31,6 @@
 #include "sensors.h"
 #include "timing.h"
 
-/** Grid of the gain schedule: gap [m] and current [A] per cell (maglev.controller). */
-#define MGL_CELL_GAP 0.25e-3
-#define MGL_CELL_CURRENT 0.5
-/** Gaps the schedule has cells for [m]: a gap beyond them uses the nearest cell. */
-#define MGL_SCHEDULE_GAP_MIN 3e-3
-#define MGL_SCHEDULE_GAP_MAX 11e-3
-/** A cell is left when the operating point is this many cell widths from its centre. */
-#define MGL_HYSTERESIS 0.75
-/** Time constant of the low-pass filter on the scheduling variables [s]. */
-#define MGL_SCHEDULE_TAU 2e-3
-/** Time constant with which the current limiter lets a current approach its limit [s]. */
-#define MGL_CURRENT_LIMIT_TAU 2e-3
-
 /** The controller FMU's parameters (the pythonfmu MaglevController's, same names and units). */
 typedef struct {
     double Ts;              /**< sample period [s] */
@@ -58,14 +45,29 @@ typedef struct {
     double i_min, i_max;    /**< coil current limits [A] */
     double gap_sensor_min, gap_sensor_max;  /**< range of the gap sensors [m] */
     MglPlantParams nominal; /**< nominal plant the design uses */
+    /* the design's tunables (ControllerConfig's fields of the same names; the FMU's parameters
+     * among them are maglev.config.TUNING_PARAMETERS) */
+    double observer_speeds[MGL_N_OBSERVER_SPEEDS]; /**< observer poles as multiples of the
+                                                        Kessler poles' magnitude [-] */
+    double cell_gap, cell_current;  /**< the gain schedule's cell: gap [m], current [A] */
+    double hysteresis;      /**< a cell is left this many cell widths from its centre [-] */
+    double schedule_gaps[2];  /**< gaps the schedule has cells for [m] */
+    double schedule_tau;    /**< time constant of the scheduling variables' low-pass [s] */
+    double current_limit_tau;  /**< time constant of the current limiter's approach [s] */
+    /* the estimators' settings (ControllerConfig.timing, .sensors, .coil) */
+    MglTimingSettings timing;
+    MglSensorSettings sensors;
+    MglCoilSettings coil;
 } MglControllerParams;
 
-/** The FMU's defaults (Table 1, Ts 1 ms, tau 0.05 s, fc 0.5 Hz, e_max 24 V, i_min -0.8 E_PM/N, ...). */
+/** The defaults of maglev.config.ControllerConfig (Table 1, Ts 1 ms, tau 0.05 s, fc 0.5 Hz, e_max
+ *  24 V, i_min 0.8 of -E_PM/N, the tuned tunables and settings; generated from the Python,
+ *  parameter_checks.h). */
 void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 8
+#define MGL_CONTROLLER_STATE_VERSION 9
 
 /** Coil adoptions kept for mgl_controller_next_event between drains (more are dropped). */
 #define MGL_COIL_EVENTS 4

@@ -6,6 +6,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "settings_defaults.h"
+
 static const double PARITY[4] = {1.0, -1.0, 1.0, -1.0};
 static const int OTHERS[4][3] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
 
@@ -59,7 +61,7 @@ static int max3(int a, int b)
 }
 
 int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, double i_min,
-                     double i_max, char *msg, size_t len)
+                     double i_max, const MglSensorSettings *settings, char *msg, size_t len)
 {
     memset(s, 0, sizeof *s);
     if (!(0.0 <= lo && lo < hi)) {
@@ -71,7 +73,7 @@ int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, do
     s->hi = hi;
     s->i_min = i_min;
     s->i_max = i_max;
-    mgl_sensor_settings_default(&s->settings);
+    s->settings = *settings;
     s->parity_tol = s->settings.parity_tol;
     s->jump_tol = s->settings.jump_tol;
     mgl_sensors_set_period(s, Ts);
@@ -82,9 +84,7 @@ int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, do
 
 void mgl_sensor_settings_default(MglSensorSettings *s)
 {
-    static const MglSensorSettings defaults = {MGL_RANGE_TOL, MGL_PARITY_TOL, MGL_JUMP_TOL,
-                                               MGL_FROZEN_EPS, MGL_MOVE_EPS, MGL_FROZEN_TIME,
-                                               MGL_RECOVER_TIME, MGL_PERSIST_TIME};
+    static const MglSensorSettings defaults = MGL_SENSOR_SETTINGS_DEFAULT;
     *s = defaults;
 }
 

@@ -8,16 +8,6 @@
 
 #include <stddef.h>
 
-#define MGL_SENSOR_MIN 4e-3     /**< range of the gap sensors [m] (paper, section 3.1) */
-#define MGL_SENSOR_MAX 10e-3
-#define MGL_RANGE_TOL 0.05e-3   /**< tolerance band of the range's ends [m] (maglev/sensors.py RANGE_TOL) */
-#define MGL_PARITY_TOL 0.2e-3   /**< parity residual above which the four gaps disagree [m] */
-#define MGL_JUMP_TOL 0.2e-3     /**< a one-sample change no rigid motion of one pole gives [m] */
-#define MGL_FROZEN_EPS 1e-12    /**< a reading that changed by no more than this did not change [m] */
-#define MGL_MOVE_EPS 1e-9       /**< another reading moved when it changed by more than this [m] */
-#define MGL_FROZEN_TIME 0.01    /**< [s] for the stuck rule */
-#define MGL_RECOVER_TIME 0.1    /**< [s] agreement before re-admission */
-#define MGL_PERSIST_TIME 0.05   /**< [s] an unisolated inconsistency before it is reported */
 #define MGL_FAULT_NONE 0
 #define MGL_FAULT_SEVERAL 5
 
@@ -25,8 +15,8 @@
 #define MGL_EVENT_MAX 8
 #define MGL_EVENT_LEN 352
 
-/** sensors.SensorSettings: the monitor's thresholds (mgl_sensor_settings_default: the constants
- *  above). */
+/** sensors.SensorSettings: the monitor's thresholds (mgl_sensor_settings_default: its defaults,
+ *  generated from the Python into settings_defaults.h). */
 typedef struct {
     double range_tol, parity_tol, jump_tol, frozen_eps, move_eps;
     double frozen_time, recover_time, persist_time;
@@ -56,9 +46,10 @@ typedef struct {
     char events[MGL_EVENT_MAX][MGL_EVENT_LEN];
 } MglGapSensorMonitor;
 
-/** Set up (parameters as GapSensorMonitor(Ts, lo, hi, i_min=, i_max=)) and reset. 0 ok, else msg. */
+/** Set up (parameters as GapSensorMonitor(Ts, lo, hi, i_min=, i_max=, settings=)) and reset. 0 ok,
+ *  else msg. */
 int mgl_sensors_init(MglGapSensorMonitor *s, double Ts, double lo, double hi, double i_min,
-                     double i_max, char *msg, size_t len);
+                     double i_max, const MglSensorSettings *settings, char *msg, size_t len);
 /** Other settings (GapSensorMonitor(settings=)): parity_tol and jump_tol from them, the rules'
  *  counts for the present Ts; the history is kept. */
 void mgl_sensors_configure(MglGapSensorMonitor *s, const MglSensorSettings *settings);

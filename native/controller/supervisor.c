@@ -33,12 +33,12 @@ void mgl_switch_design(const MglLawDesign *old, const MglLawDesign *new_design, 
 static void schedule_cell(const MglController *c, double gap, double current, int cell[2])
 {
     double g = gap, i = current;
-    g = MGL_SCHEDULE_GAP_MIN > g ? MGL_SCHEDULE_GAP_MIN : g;
-    g = MGL_SCHEDULE_GAP_MAX < g ? MGL_SCHEDULE_GAP_MAX : g;
+    g = c->p.schedule_gaps[0] > g ? c->p.schedule_gaps[0] : g;
+    g = c->p.schedule_gaps[1] < g ? c->p.schedule_gaps[1] : g;
     i = c->p.i_min > i ? c->p.i_min : i;
     i = c->p.i_max < i ? c->p.i_max : i;
-    cell[0] = (int)nearbyint(g / MGL_CELL_GAP);
-    cell[1] = (int)nearbyint(i / MGL_CELL_CURRENT);
+    cell[0] = (int)nearbyint(g / c->p.cell_gap);
+    cell[1] = (int)nearbyint(i / c->p.cell_current);
 }
 
 /* The present key's model, operating point and period coefficients; the designs are made on
@@ -52,13 +52,13 @@ static void set_key(MglController *c)
         c->model.L = n->L * c->coil[0];
         c->model.R = n->R * c->coil[1];
     }
-    c->g_op = c->cell[0] * MGL_CELL_GAP;
-    c->i_op = c->cell[1] * MGL_CELL_CURRENT;
+    c->g_op = c->cell[0] * c->p.cell_gap;
+    c->i_op = c->cell[1] * c->p.cell_current;
     c->e_op[0] = c->model.R * c->i_op;
     c->e_op[1] = 0.0;
     c->e_op[2] = 0.0;
     c->design_valid[0] = c->design_valid[1] = 0;
-    c->sched_a = 1.0 - exp(-c->period / MGL_SCHEDULE_TAU);
+    c->sched_a = 1.0 - exp(-c->period / c->p.schedule_tau);
     mgl_sensors_set_period(&c->sensors, c->period);
 }
 
@@ -69,7 +69,7 @@ const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg,
     if (!c->design_valid[kind]) {
         const MglControllerParams *p = &c->p;
         int integral = p->integral || mode == MGL_ZERO_POWER, j;
-        double a = c->model.L / MGL_CURRENT_LIMIT_TAU;
+        double a = c->model.L / p->current_limit_tau;
         MglDofModel md[3];
         for (j = 0; j < 3; j++) {
             mgl_dof_model(&c->model, j, c->g_op, c->i_op, &md[j]);
@@ -79,7 +79,8 @@ const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg,
                 continue;
             }
             if (mgl_design_dof(&md[j], c->period, p->tau, kind ? MGL_ZERO_POWER : MGL_GAP_LENGTH,
-                               c->delay, p->observer, integral, &d->dofs[j], msg, len))
+                               c->delay, p->observer, integral, p->observer_speeds, &d->dofs[j], msg,
+                               len))
                 return NULL;
             c->n_designs++;
         }
@@ -160,8 +161,8 @@ void mgl_supervisor_reset(MglController *c, double gap, double current)
     c->n_outputs = 0;
     memset(s, 0, sizeof *s);
     s->mode = -1;
-    s->xbar[0][0] = c->cell[0] * MGL_CELL_GAP - gap;
-    s->xbar[0][2] = current - c->cell[1] * MGL_CELL_CURRENT;
+    s->xbar[0][0] = c->cell[0] * c->p.cell_gap - gap;
+    s->xbar[0][2] = current - c->cell[1] * c->p.cell_current;
     memcpy(s->xhat, s->xbar, sizeof s->xhat);
     for (j = 0; j < 3; j++) s->uI[j] = s->e_prev[j] = s->Flpf[j] = 0.0;
     s->e_prev[0] = c->p.nominal.R * current;
@@ -298,10 +299,10 @@ static int reschedule(MglController *c, double gz, double iz, int mode, char *ms
     c->sched[1] += a * (iz - c->sched[1]);
     if (!c->p.integral && mode != MGL_ZERO_POWER)
         return 0;   /* the law without integral keeps the design of the cell it started in */
-    g_c = c->cell[0] * MGL_CELL_GAP;
-    i_c = c->cell[1] * MGL_CELL_CURRENT;
-    if (fabs(c->sched[0] - g_c) <= MGL_HYSTERESIS * MGL_CELL_GAP &&
-        fabs(c->sched[1] - i_c) <= MGL_HYSTERESIS * MGL_CELL_CURRENT)
+    g_c = c->cell[0] * c->p.cell_gap;
+    i_c = c->cell[1] * c->p.cell_current;
+    if (fabs(c->sched[0] - g_c) <= c->p.hysteresis * c->p.cell_gap &&
+        fabs(c->sched[1] - i_c) <= c->p.hysteresis * c->p.cell_current)
         return 0;
     schedule_cell(c, c->sched[0], c->sched[1], nw);
     if (nw[0] == c->cell[0] && nw[1] == c->cell[1]) return 0;

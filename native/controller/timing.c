@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "maglev_params.h"
+#include "settings_defaults.h"
 
 void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max)
 {
@@ -98,9 +99,7 @@ int mgl_favoured(double a, double b, double info, const MglTimingSettings *s, do
 
 void mgl_timing_settings_default(MglTimingSettings *s)
 {
-    static const MglTimingSettings defaults = {MGL_EXCITATION, MGL_FORGETTING, MGL_RIDGE,
-                                               MGL_MARGIN, MGL_DEAD_BAND, MGL_IDENTIFIED,
-                                               MGL_PERSISTENCE};
+    static const MglTimingSettings defaults = MGL_TIMING_SETTINGS_DEFAULT;
     *s = defaults;
 }
 
@@ -121,12 +120,13 @@ void mgl_delay_estimator_reset_interval(MglDelayEstimator *e)
     e->late_lead = e->late_info = NAN;
 }
 
-void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm)
+void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm,
+                              const MglTimingSettings *s)
 {
     e->f0 = flux_constant;
     e->lPM = l_PM;
     e->pm = pm;
-    mgl_timing_settings_default(&e->settings);
+    e->settings = *s;
     mgl_delay_estimator_reset(e);
 }
 

@@ -17,22 +17,8 @@
 #define MGL_STEP_SLACK 1e-9
 /** A coil's sample informs the estimate only when its voltage changed by more than this [V]. */
 #define MGL_EXCITATION 1e-3
-/** Forgetting factor per coil update. */
-#define MGL_FORGETTING 0.995
-/** Ridge on the normal equations. */
-#define MGL_RIDGE 1e-4
-/** The data favours a delay when its coefficient exceeds the other's by this part of the larger. */
-#define MGL_MARGIN 0.5
-/** Informative samples in a row that must favour the other delay before it is taken (reported). */
-#define MGL_PERSISTENCE 3
-/** Dead band on the relative lead beyond MGL_MARGIN: within it a sample is a tie (timing.DEAD_BAND). */
-#define MGL_DEAD_BAND 1e-3
-/** Smallest pivot ratio of the normal equations for the data to decide, 0 no such gate
- *  (timing.IDENTIFIED: off by default, see there). */
-#define MGL_IDENTIFIED 0.0
-
-/** timing.TimingSettings: the delay estimator's thresholds (mgl_timing_settings_default: the
- *  constants above). */
+/** timing.TimingSettings: the delay estimator's thresholds (mgl_timing_settings_default: its
+ *  defaults, generated from the Python into settings_defaults.h). */
 typedef struct {
     double excitation, forgetting, ridge, margin, dead_band, identified;
     int persistence;
@@ -90,8 +76,9 @@ typedef struct {
     double late_lead, late_info; /**< the interval test's last lead and identification */
 } MglDelayEstimator;
 
-/** Set up with the default settings and reset. */
-void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm);
+/** Set up with the settings s and reset (DelayEstimator(params, settings)). */
+void mgl_delay_estimator_init(MglDelayEstimator *e, double flux_constant, double l_PM, double pm,
+                              const MglTimingSettings *s);
 /** Other settings (DelayEstimator(params, settings)); the history is kept. */
 void mgl_delay_estimator_configure(MglDelayEstimator *e, const MglTimingSettings *s);
 void mgl_delay_estimator_reset(MglDelayEstimator *e);

@@ -4,9 +4,10 @@
  * Identity and variables of the native twin of the pythonfmu MaglevController; see
  * native/models/plant/config.h for the table's columns. The controller's own parameters' rows,
  * MGL_CONTROLLER_PARAMETERS, are generated from maglev.parameters (parameters.h, written by
- * build_fmu/controller_table.py); the nominal plant's follow. Ranges that depend on other parameters
- * (tau > 10 Ts, fc <= 0.5 / Ts, i_min > -E_PM / N, z_max > z_min, gap_sensor_min <
- * gap_sensor_max) are checked at the end of initialisation, in the law's words.
+ * build_fmu/controller_table.py); the nominal plant's follow, then the tunables',
+ * MGL_CONTROLLER_TUNING (generated from maglev.config.TUNING_PARAMETERS). Ranges that depend
+ * on other parameters (tau > 10 Ts, fc <= 0.5 / Ts, i_min > -E_PM / N, z_max > z_min,
+ * gap_sensor_min < gap_sensor_max) are checked at the end of initialisation, in the law's words.
  */
 #ifndef MAGLEV_CONTROLLER_CONFIG_H
 #define MAGLEV_CONTROLLER_CONFIG_H
@@ -56,7 +57,8 @@
     X(l_PM, REAL, PARAMETER, FIXED, "m", 0.0022, 0.0, 0.1, FMU_MIN_EXCLUSIVE, "nominal plant for the design: thickness of a permanent magnet (Table 1)") \
     X(z0, REAL, PARAMETER, FIXED, "m", 0.00549, 0.0, 0.012, FMU_MIN_EXCLUSIVE, "nominal plant for the design: nominal equilibrium gap (Table 1)") \
     X(d, REAL, PARAMETER, FIXED, "m", 0.075, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "nominal plant for the design: distance of each pole from the tilt axes (not in the paper: corners of a uniform square plate with Table 1's m and J)") \
-    X(k_force, REAL, PARAMETER, FIXED, "1", 0.5678657245124976, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "nominal plant for the design: force calibration for leakage and fringing: m g / f_z(z0, 0) of eq. (3), so that the permanent magnets alone hold m at z0")
+    X(k_force, REAL, PARAMETER, FIXED, "1", 0.5678657245124976, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "nominal plant for the design: force calibration for leakage and fringing: m g / f_z(z0, 0) of eq. (3), so that the permanent magnets alone hold m at z0") \
+    MGL_CONTROLLER_TUNING(X)
 
 /** FMI 3.0: the sample clock, a periodic input clock whose interval is Ts (fmu_core.h). A host that
  *  uses Event Mode ticks it, and the controller samples at the ticks only; every output is clocked

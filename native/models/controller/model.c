@@ -43,6 +43,7 @@ static void params_of(const FmuInstance *inst, MglControllerParams *p)
     p->nominal.z0 = R(z0);
     p->nominal.d = R(d);
     p->nominal.k_force = R(k_force);
+    MGL_CONTROLLER_TUNING_READ(p);      /* generated: parameters.h */
 }
 
 int model_initialize(FmuInstance *inst, char *msg, size_t len)
