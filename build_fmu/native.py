@@ -168,9 +168,9 @@ def _expand_tables(text: str, model: str) -> str:
             d = re.search(rf"^#define {name}\(X\) \\\n((?:.*\\\n)*.*)$", header.read_text(encoding="utf-8"),
                           re.M)
             if d:
-                return d.group(1).rstrip("\n") + " \\"
+                return d.group(1).rstrip("\n") + (" \\" if m.group(2) else "")
         raise ValueError(f"native/models/{model}: no header defines the table {name}(X)")
-    return re.sub(r"^\s*(MGL_\w+)\(X\)\s*\\\s*$", rows, text, flags=re.M)
+    return re.sub(r"^\s*(MGL_\w+)\(X\)\s*(\\?)\s*$", rows, text, flags=re.M)
 
 
 def read_config(model: str) -> ModelConfig:

@@ -146,6 +146,16 @@ _FLAGS = {"observer": "disturbance_observer", "integral": "integral", "adapt_coi
 _DEFAULT_SETTINGS = (TimingSettings(), SensorSettings(), CoilSettings())
 
 
+def _check_distinct(speeds) -> None:
+    """Raise ``ValueError`` if two observer speeds are equal: the observer's poles are placed
+    distinct (the C's KNV0 refuses any repeated pole, scipy's one repeated more than twice)."""
+    for j in range(1, len(speeds)):
+        for i in range(j):
+            if speeds[i] == speeds[j]:
+                raise ValueError(f"parameters observer_speed{i + 1} = observer_speed{j + 1} = "
+                                 f"{speeds[j]!r}: the observer's poles must be distinct")
+
+
 def _positive(name: str, value) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0.0):
@@ -291,6 +301,7 @@ class ControllerConfig:
         for name, paths in TUNING_PATHS.items():
             for path in paths:
                 TUNING_PARAMETERS.check(name, _get(self, _parts(path)))
+        _check_distinct(speeds)
         for name in ("cell_gap", "cell_current"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))
         if not (float(self.hysteresis) >= 0.5 and math.isfinite(self.hysteresis)):

@@ -210,6 +210,9 @@ class Supervisor:
         self.events: list[str] = []
         self._models = {}
         self.reset()
+        # the starting cell's design, so that a configuration it fails for is refused here (the
+        # C's mgl_controller_init does the same); the first sample uses it
+        self.design(GAP_LENGTH)
 
     # -- the state --------------------------------------------------------------------------
     def reset(self, gap: float | None = None, current: float = 0.0) -> None:

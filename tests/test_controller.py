@@ -206,16 +206,18 @@ def test_config_from_fmu_parameters_is_the_keyword_construction():
 
 
 def test_each_setting_check_is_the_declared_range_to_the_last_bit():
-    """ControllerConfig checks every setting against CONTROLLER_PARAMETERS: the value next to
+    """ControllerConfig checks every setting against CONTROLLER_PARAMETERS (and every tunable
+    against TUNING_PARAMETERS): the value next to
     each end on the outside is refused with the metadata's message (the gap sensors' pair
     with its own), the next one inside not refused for its own range; dependent ends (tau > 10 Ts, fc <= 0.5 / Ts,
     z_max > z_min, i_min > -E_PM / N, the sensors' order) at the other settings' defaults."""
+    from maglev.config import TUNING_PARAMETERS
     from maglev.controller import ControllerConfig
     from maglev.parameters import CONTROLLER_PARAMETERS
 
     values = {**CONTROLLER_PARAMETERS.defaults(), "E_PM": P.E_PM, "N": P.N}
     probed = 0
-    for p in CONTROLLER_PARAMETERS:
+    for p in CONTROLLER_PARAMETERS + TUNING_PARAMETERS:
         for value, inside in probes(p, values):
             if inside:      # not refused for its own range (Ts at 10 ms refuses tau = 0.05 s)
                 try:
@@ -231,7 +233,8 @@ def test_each_setting_check_is_the_declared_range_to_the_last_bit():
             else:
                 assert str(err.value) == (f"parameter {p.name} = {value!r} is out of range: "
                                           f"allowed {p.allowed(values)}")
-    assert probed >= 2 * len(CONTROLLER_PARAMETERS) - 1     # gap_sensor_max has no upper end
+    # gap_sensor_max has no upper end
+    assert probed >= 2 * len(CONTROLLER_PARAMETERS + TUNING_PARAMETERS) - 1
 
 
 def test_gain_schedule_rule():

@@ -226,6 +226,29 @@ def test_design_matches_design_dof_with_its_numerical_roots(lib):
             compare_design(lib, P, dof, g, i, 1e-3, 0.05, mode, dl, dob, integ, worst, TOL_ROOTS)
 
 
+@pytest.mark.parametrize("dob", [True, False])
+def test_the_c_design_places_the_observer_at_other_speeds_as_the_python(lib, dob):
+    """Observer speeds other than the defaults: the C design is the Python's (the tolerance of
+    the other design comparisons) and its observer poles are where maglev.design puts them,
+    exp(-|s_K| speed Ts) for the Kessler poles s_K."""
+    speeds = (0.3, 2.35, 2.51, 4.01, 5.55)
+    Ts, tau = 1e-3, 0.052
+    for mode in (GAP_LENGTH, ZERO_POWER):
+        model = design.dof_model(P, 0, 5.5e-3, 0.5)
+        py = design.design_dof(model, Ts, tau, mode, 0, dob, True, speeds)
+        c = cc.c_design_dof(lib, P, 0, 5.5e-3, 0.5, Ts, tau, mode, 0, dob, True,
+                            observer_speeds=speeds)
+        assert rel(c["M"], np.array(py.M)) < 1e-7 and rel(c["Phi"], np.array(py.Phi)) < 1e-12
+        Phi, M = c["Phi"], c["M"]
+        C = np.eye(Phi.shape[0])[[0, 2]]
+        got = np.sort(np.linalg.eigvals(Phi - M @ C @ Phi).real)
+        wc = abs(design.kessler_poles(4, tau)[0])
+        want = np.sort(np.exp(-wc * np.array(speeds[:Phi.shape[0]]) * Ts))
+        # poles 0.008 apart: the eigenvalues of the placed matrix are that sensitive to its
+        # rounding (3.5e-9 measured)
+        assert np.abs(got - want).max() < 1e-7
+
+
 def test_zero_power_without_integral_is_refused_as_in_python(lib):
     with pytest.raises(ValueError, match="zero-power control needs the integral of the current"):
         design.design_dof(design.dof_model(P, 0), 1e-3, 0.05, ZERO_POWER, integral=False)
@@ -234,6 +257,21 @@ def test_zero_power_without_integral_is_refused_as_in_python(lib):
 
 
 # -- the closed loop, sample by sample ------------------------------------------------------------
+def timing_settings(**kw):
+    from maglev.timing import TimingSettings
+    return TimingSettings(**kw)
+
+
+def sensor_settings(**kw):
+    from maglev.sensors import SensorSettings
+    return SensorSettings(**kw)
+
+
+def coil_settings(**kw):
+    from maglev.coil import CoilSettings
+    return CoilSettings(**kw)
+
+
 def stuck(k, value=None, t0=0.2):
     """Gap sensor k sticks at value (default z0: its reading when it sticks) from t0 on."""
     def f(t, g):
@@ -359,6 +397,44 @@ NOISE = {
         gap_noise(30e-6, 5), H, 0),
 }
 SCENARIOS.update(NOISE)
+
+
+#: The twins away from the default tunables and settings (``ControllerConfig``'s fields, the
+#: C's MglControllerParams): the same tolerances, sample by sample.
+RETUNED_SPEEDS = (0.3, 2.35, 2.51, 4.01, 5.55)     # studies/linear_envelope.py's re-tuning
+TUNED = {
+    "re-tuned observer speeds, tau 0.052 s, gap step, 20 N": (
+        2.0, {"observer_speeds": RETUNED_SPEEDS, "tau": 0.052}, {"z_start": 5e-3},
+        {"F_step": 20.0, "t_step": 1.4}, GAP_LENGTH, step_at(0.5, 5e-3, 7e-3), None, H, 0),
+    "fast observer speeds 8 .. 12, Luenberger, 1 kg": (
+        2.0, {"observer_speeds": (8.0, 9.0, 10.0, 11.0, 12.0), "disturbance_observer": False},
+        {}, {"load_mass": 1.0, "t_load": 0.5}, GAP_LENGTH, step_at(1.0, P.z0, 6e-3), None, H, 0),
+    "other schedule grid, hysteresis, schedule_tau, current_limit_tau, semi-zero-power, 1 kg": (
+        3.0, {"cell_gap": 0.4e-3, "cell_current": 0.3, "hysteresis": 0.6, "schedule_tau": 5e-3,
+              "current_limit_tau": 4e-3, "schedule_gaps": (4e-3, 9e-3)},
+        {}, {"load_mass": 1.0, "t_load": 0.5}, SEMI_ZERO_POWER, P.z0, None, H, 0),
+    "timing margin 0.4, persistence 8, Jacobi, auto, 20 N": (
+        2.0, {"timing": timing_settings(margin=0.4, persistence=8)}, {},
+        {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 1),
+    "sensor settings: parity and jump 0.3 mm, stuck after 20 ms, stuck sensor 2": (
+        1.5, {"sensors": sensor_settings(parity_tol=0.3e-3, jump_tol=0.3e-3, frozen_time=0.02)},
+        {}, {"load_mass": 1.0, "t_load": 0.3}, SEMI_ZERO_POWER, P.z0, stuck(2), H, 0),
+}
+SCENARIOS.update(TUNED)
+TUNED.update({
+    # the slow regression's evidence and the dead band decide: a second adoption where the
+    # defaults adopt once
+    "coil evidence 2, tolerance 0.06, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N": (
+        1.5, {"coil": coil_settings(evidence=(0.0, 2.0), tolerance=(0.06, 0.06))},
+        {"params": COIL_L15_R13, "leakage": 0.3}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER,
+        P.z0, None, H, 0),
+    # a dead band wider than the coil's difference: nothing adopted where the defaults adopt
+    "coil tolerance 0.4, L x1.2 R x1.3, zero-power, 20 N": (
+        1.5, {"coil": coil_settings(tolerance=(0.4, 0.4))},
+        {"params": P.with_(L=P.L * 1.2, R=P.R * 1.3)}, {"F_step": 20.0, "t_step": 0.5},
+        ZERO_POWER, P.z0, None, H, 0),
+})
+SCENARIOS.update(TUNED)
 
 
 # -- the discrete decisions, sample by sample ------------------------------------------------------
@@ -516,6 +592,25 @@ def test_closed_loop_sample_by_sample(lib, name):
         assert (np.abs(np.abs(ref[:, 8]) - 1.9) < 1e-12).sum() >= 5
 
 
+#: ControllerConfig's fields the TUNED scenarios set away from their defaults.
+TUNED_FIELDS = ("observer_speeds", "cell_gap", "cell_current", "hysteresis", "schedule_gaps",
+                "schedule_tau", "current_limit_tau", "timing", "sensors", "coil")
+
+
+@pytest.mark.parametrize("name", list(TUNED))
+def test_each_tuned_scenario_runs_otherwise_than_at_the_default_tuning(name):
+    """The twins' agreement in the TUNED scenarios is away from the defaults: the Python run at
+    the scenario's tunables and settings differs from the run at the defaults."""
+    seconds, ckw, pkw, dkw, mode, z_ref, fault, h, delay = SCENARIOS[name]
+    assert set(ckw) & set(TUNED_FIELDS)
+    default = {k: v for k, v in ckw.items() if k not in TUNED_FIELDS}
+    tuned, ev_tuned, _ = run(python_controller(**ckw), seconds, pkw, dkw, mode, z_ref, fault, h,
+                             delay)
+    plain, ev_plain, _ = run(python_controller(**default), seconds, pkw, dkw, mode, z_ref, fault,
+                             h, delay)
+    assert np.abs(tuned - plain).max() > 0.0 or ev_tuned != ev_plain
+
+
 @pytest.mark.parametrize("name", list(ADAPT))
 def test_the_coil_is_adopted_on_the_same_sample_with_the_same_factors_and_message(lib, name):
     """adapt_coil = 1 on a plant of another L and R: both laws adopt a coil once, on the same
@@ -648,7 +743,10 @@ BAD = [dict(Ts=0.0), dict(Ts=0.02), dict(Ts=float("nan")), dict(tau=0.005), dict
        dict(params=P.with_(m=0.0)), dict(params=P.with_(R=float("nan"))),
        dict(params=P.with_(L=1e6)), dict(params=P.with_(z0=0.013)),
        dict(params=P.with_(k_force=-1.0)), dict(gap_sensor_min=-1e-3, gap_sensor_max=10e-3),
-       dict(gap_sensor_min=8e-3, gap_sensor_max=6e-3)]
+       dict(gap_sensor_min=8e-3, gap_sensor_max=6e-3),
+       dict(observer_speeds=(4.0, 4.5, 5.0, 5.5, 60.0)), dict(observer_speeds=(5.0,) * 5),
+       dict(observer_speeds=(0.0, 4.5, 5.0, 5.5, 6.0)), dict(schedule_tau=2.0),
+       dict(current_limit_tau=0.0)]
 
 
 @pytest.mark.parametrize("kw", BAD, ids=lambda kw: ",".join(

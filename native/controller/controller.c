@@ -19,6 +19,23 @@ static int refuse_input(char *msg, size_t len, const char *name, int k, double v
     return 1;
 }
 
+/* Two observer speeds equal: refused (maglev.config._check_distinct, its message). */
+static int check_distinct(const double *speeds, char *msg, size_t len)
+{
+    int i, j;
+    for (j = 1; j < MGL_N_OBSERVER_SPEEDS; j++)
+        for (i = 0; i < j; i++)
+            if (speeds[i] == speeds[j]) {
+                char v[40];
+                mgl_repr_double(speeds[j], v, sizeof v);
+                if (msg && len)
+                    snprintf(msg, len, "parameters observer_speed%d = observer_speed%d = %s: the "
+                             "observer's poles must be distinct", i + 1, j + 1, v);
+                return 1;
+            }
+    return 0;
+}
+
 void mgl_controller_default_params(MglControllerParams *p)
 {
     memset(p, 0, sizeof *p);
@@ -37,6 +54,7 @@ int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char 
     if (mgl_plant_params_validate(n, msg, len)) return 1;
     if (mgl_check_controller_settings(&p, msg, len)) return 1;
     if (mgl_check_controller_tuning(&p, msg, len)) return 1;
+    if (check_distinct(p.observer_speeds, msg, len)) return 1;
     memset(c, 0, sizeof *c);
     c->p = p;
     mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
