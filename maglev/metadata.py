@@ -129,7 +129,7 @@ class Param:
         """The allowed values as the checks' messages write them ("" if any)."""
         if self.choices is not None:
             if len(self.choices) > 3 and _contiguous(self.choices):
-                return f"an integer from {min(self.choices)} to {max(self.choices)}"
+                return f"[{min(self.choices)}, {max(self.choices)}]"
             c = [str(x) for x in self.choices]
             return ", ".join(c[:-1]) + " or " + c[-1] if len(c) > 1 else c[0]
         return self.range.text(values) if self.range is not None else ""

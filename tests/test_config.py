@@ -99,8 +99,8 @@ def test_the_estimators_settings_are_no_part_of_the_design_key_the_tunables_are(
     ("observer_speed3", 0.0, "(0, 50]"), ("observer_speed1", 50.5, "(0, 50]"),
     ("schedule_tau", 0.0, "(0, 1]"), ("current_limit_tau", 1.5, "(0, 1]"),
     ("timing_margin", -0.1, "[0, 0.9]"), ("timing_margin", 0.95, "[0, 0.9]"),
-    ("timing_persistence", 0, "an integer from 1 to 100"),
-    ("timing_persistence", 101, "an integer from 1 to 100"),
+    ("timing_persistence", 0, "[1, 100]"),
+    ("timing_persistence", 101, "[1, 100]"),
     ("coil_tolerance", 0.0, "(0, 1]"), ("coil_evidence", 769.0, "[0, 768]"),
     ("coil_evidence", float("nan"), "[0, 768]")])
 def test_a_tunable_out_of_its_range_is_refused_naming_it_and_its_range(name, value, allowed):

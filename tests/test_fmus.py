@@ -138,6 +138,8 @@ def test_rollback_restores_the_whole_state_to_the_last_bit(fmu_dir, name):
 @pytest.mark.parametrize("name, param, value", [
     ("MaglevPlant", "m", 0.0), ("MaglevPlant", "z_start", 0.02), ("MaglevController", "Ts", -1e-3),
     ("MaglevController", "fc", -1.0), ("MaglevController", "delay_steps", 3),
+    ("MaglevController", "observer_speed2", 0.0), ("MaglevController", "schedule_tau", 2.0),
+    ("MaglevController", "timing_persistence", 0), ("MaglevController", "coil_evidence", -1.0),
     ("LinearMotorDisturbance", "f_dist", -2.0)])
 def test_a_bad_parameter_fails_initialisation_with_its_name_and_range(fmu_dir, name, param, value):
     f = CheckedFMU(fmu_dir / f"{name}.fmu", name)
@@ -171,10 +173,11 @@ def test_each_fmu_bundles_its_model_under_a_unique_name(fmu_dir):
 # the FMUs' min/max and the models' range checks say the same
 # ---------------------------------------------------------------------------------------------
 def _tables():
+    from maglev.config import TUNING_PARAMETERS
     from maglev.disturbance import DISTURBANCE_PARAMETERS
     from maglev.parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, PLANT_PARAMETERS
     return {"MaglevPlant": MAGNET_PARAMETERS + PLANT_PARAMETERS,
-            "MaglevController": CONTROLLER_PARAMETERS + MAGNET_PARAMETERS,
+            "MaglevController": CONTROLLER_PARAMETERS + MAGNET_PARAMETERS + TUNING_PARAMETERS,
             "LinearMotorDisturbance": DISTURBANCE_PARAMETERS}
 
 

@@ -222,6 +222,71 @@ def test_bad_parameter_combination_fails_initialisation_then_reset_mends(fmu_dir
     f.fmu.freeInstance()
 
 
+def _controller3(fmu_dir, log):
+    path = fmu_dir / "MaglevControllerC3.fmu"
+    md = read_model_description(str(path))
+    f = FMU3Slave(guid=md.instantiationToken, unzipDirectory=extract(str(path)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c3")
+    f.instantiate(loggingOn=True, logMessage=lambda env, status, cat, msg: log.append(
+        (status, msg.decode("utf-8", "replace"))))
+    return f, {v.name: v.valueReference for v in md.modelVariables}
+
+
+@pytest.mark.parametrize("name, value, allowed", [
+    ("observer_speed2", 0.0, "(0, 50]"), ("observer_speed5", 51.0, "(0, 50]"),
+    ("schedule_tau", 1.5, "(0, 1]"), ("current_limit_tau", 0.0, "(0, 1]"),
+    ("timing_margin", 0.95, "[0, 0.9]"), ("timing_persistence", 0, "[1, 100]"),
+    ("coil_tolerance", 0.0, "(0, 1]"), ("coil_evidence", 800.0, "[0, 768]")])
+def test_a_tunable_out_of_range_is_an_fmi_error_with_the_python_message(fmu_dir, name, value,
+                                                                       allowed):
+    """The tunables (maglev.config.TUNING_PARAMETERS): a value out of range is refused by the FMI
+    2.0 and 3.0 controllers with an error naming it and its range, in the Python's words, and
+    the last valid value is kept; initialisation then succeeds with it."""
+    words = f"parameter {name} = {value!r} is out of range: allowed {allowed}"
+    integer = isinstance(value, int)
+    f = Raw(fmu_dir / "MaglevControllerC.fmu")
+    f.fmu.setupExperiment(startTime=0.0)
+    f.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        (f.fmu.setInteger if integer else f.fmu.setReal)([f.vr[name]], [value])
+    assert words in f.errors()[-1] and "the last valid value" in f.errors()[-1]
+    f.fmu.exitInitializationMode()
+    f.fmu.doStep(0.0, 1e-3)
+    f.fmu.freeInstance()
+    log = []
+    f3, vr = _controller3(fmu_dir, log)
+    f3.enterInitializationMode(startTime=0.0)
+    with pytest.raises(FMICallException):
+        (f3.setInt32 if integer else f3.setFloat64)([vr[name]], [value])
+    assert words in [m for s, m in log if s >= 3][-1]
+    f3.exitInitializationMode()
+    f3.freeInstance()
+
+
+def test_tunables_a_design_cannot_take_fail_initialisation_with_the_python_message(fmu_dir):
+    """Observer speeds in range but equal: exitInitializationMode is an error naming them, in
+    both FMI versions, as ControllerConfig words it."""
+    from maglev.config import ControllerConfig
+    with pytest.raises(ValueError) as py:
+        ControllerConfig.from_parameters({"observer_speed3": 4.5})
+    f = Raw(fmu_dir / "MaglevControllerC.fmu")
+    f.fmu.setupExperiment(startTime=0.0)
+    f.fmu.enterInitializationMode()
+    f.fmu.setReal([f.vr["observer_speed3"]], [4.5])
+    with pytest.raises(FMICallException):
+        f.fmu.exitInitializationMode()
+    assert str(py.value) in f.errors()[-1]
+    f.fmu.freeInstance()
+    log = []
+    f3, vr = _controller3(fmu_dir, log)
+    f3.enterInitializationMode(startTime=0.0)
+    f3.setFloat64([vr["observer_speed3"]], [4.5])
+    with pytest.raises(FMICallException):
+        f3.exitInitializationMode()
+    assert str(py.value) in [m for s, m in log if s >= 3][-1]
+    f3.freeInstance()
+
+
 def test_controller_refuses_a_step_it_cannot_serve(fmu_dir):
     f = Raw(fmu_dir / "MaglevControllerC.fmu").init()
     with pytest.raises(FMICallException):

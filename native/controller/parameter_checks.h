@@ -89,7 +89,7 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
         return 1;
     if (p->timing.persistence < 1 || p->timing.persistence > 100) {
         if (msg && len)
-            snprintf(msg, len, "parameter timing_persistence = %d is out of range: allowed an integer from 1 to 100", p->timing.persistence);
+            snprintf(msg, len, "parameter timing_persistence = %d is out of range: allowed [1, 100]", p->timing.persistence);
         return 1;
     }
     if (mgl_check_range("coil_tolerance", p->coil.tolerance[0], 0.0, 1.0, 0, msg, len))

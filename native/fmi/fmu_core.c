@@ -83,6 +83,12 @@ static void repr_double(double x, char *buf, size_t len)
         snprintf(buf, len, "%.*g", p, x);
         if (strtod(buf, NULL) == x) break;
     }
+    /* Python's repr writes an exponent only below 1e-4 and from 1e16 (%g from 10^p): 800.0,
+     * not 8e+02 */
+    if (strchr(buf, 'e') && fabs(x) >= 1e-4 && fabs(x) < 1e16) {
+        int exp10 = (int)floor(log10(fabs(x)));
+        snprintf(buf, len, "%.*f", p - 1 - exp10 > 0 ? p - 1 - exp10 : 0, x);
+    }
     if (!strpbrk(buf, ".e") && strlen(buf) + 3 < len) strcat(buf, ".0");
 }
 
