@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from build_fmu.native import find_compiler
+from build_fmu.native import find_compiler, read_config
 from cosim.engine.fmu import CheckedFMU, CosimError
 from cosim.engine.hooks import MASTER
 from cosim.engine.master import simulate
@@ -219,7 +219,9 @@ def test_each_native_fmu_names_its_own_model(fmu_dir, model, suffix):
 
 
 # -- bad input -------------------------------------------------------------------------------
-CLOCK = 49      # the controller's clock: value reference N_VARIABLES + 1 (checked below)
+#: The controller's clock: value reference N_VARIABLES + 1 (after the variables and the time;
+#: checked below against the FMU's model description).
+CLOCK = len(read_config("controller").variables) + 1
 
 
 def _controller(fmu_dir, event_mode=True, params=None):
@@ -763,6 +765,6 @@ def test_a_host_that_reads_the_clock_as_float64_gets_its_state_and_one_warning(f
         assert len(warnings) == 1 and warnings[0].startswith("[WARNING]") and "clock sample" in warnings[0]
         with pytest.raises(CosimError) as err:      # any other misuse of the clock's reference stays an error
             f.call("fmi3SetFloat64", f.fmu.component, (ctypes.c_uint * 1)(CLOCK), 1, (ctypes.c_double * 1)(1.0), 1)
-        assert "value reference 49" in str(err.value)
+        assert f"value reference {CLOCK}" in str(err.value)
     finally:
         f.free()
