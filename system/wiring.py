@@ -150,6 +150,19 @@ def fmu_paths(fmu_dir, native=None, fmi3=None) -> dict[str, Path]:
     return {inst: Path(fmu_dir) / f"{model}{suffix(inst)}.fmu" for inst, model in COMPONENTS.items()}
 
 
+def model_variables(fmu_dir) -> dict:
+    """"instance.variable" -> fmpy ``ModelVariable`` of every variable of the FMUs in ``fmu_dir``
+    (``fmu_paths``; an FMU not built is left out): the one reader of an FMU set's model
+    descriptions (the app's knobs, a sweep spec's start values)."""
+    from fmpy import read_model_description
+    out = {}
+    for inst, path in fmu_paths(fmu_dir).items():
+        if path.is_file():
+            for v in read_model_description(str(path)).modelVariables:
+                out[f"{inst}.{v.name}"] = v
+    return out
+
+
 def blocks():
     """Connections grouped by (source, destination): [(src, dst, [(src_var, dst_var), ...])]."""
     groups: dict = {}

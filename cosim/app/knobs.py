@@ -188,17 +188,10 @@ def parse_value(knob: Knob, text) -> object:
 # -- the knobs the FMUs in a folder offer ---------------------------------------------------
 
 def model_variables(fmu_dir) -> dict:
-    """"instance.variable" -> fmpy ModelVariable of the parameters and inputs of the FMUs in ``fmu_dir``."""
-    from fmpy import read_model_description
-
-    from system.wiring import fmu_paths
-    out = {}
-    for inst, path in fmu_paths(fmu_dir).items():
-        if path.is_file():
-            for v in read_model_description(str(path)).modelVariables:
-                if v.causality in ("parameter", "input"):
-                    out[f"{inst}.{v.name}"] = v
-    return out
+    """"instance.variable" -> fmpy ModelVariable of the parameters and inputs of the FMUs in
+    ``fmu_dir`` (``system.wiring.model_variables``)."""
+    from system.wiring import model_variables as every
+    return {name: v for name, v in every(fmu_dir).items() if v.causality in ("parameter", "input")}
 
 
 def _number(text, default):

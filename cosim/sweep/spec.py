@@ -67,7 +67,7 @@ from cosim.engine.validation import ScenarioError, unknown_name, validate_scenar
 from cosim.paper.overrides import SCENARIO_KEYS, apply_overrides, free_inputs
 from system import scenarios as _scenarios
 from system.scenario import Scenario
-from system.wiring import COMPONENTS, fmu_paths
+from system.wiring import COMPONENTS, model_variables
 
 #: Default wall-clock limit of one case [s].
 DEFAULT_TIME_LIMIT = 600.0
@@ -221,16 +221,10 @@ def _finite(entry, what, x, positive=False):
 
 
 def _start_values(fmu_dir) -> dict:
-    from fmpy import read_model_description
-
+    """"instance.variable" -> start value of every Real and Integer variable of the FMU set."""
     from cosim.engine.fmu import KINDS
-    out = {}
-    for inst, path in fmu_paths(fmu_dir).items():
-        if path.is_file():
-            for v in read_model_description(str(path)).modelVariables:
-                if v.start is not None and KINDS.get(v.type) in ("Real", "Integer"):
-                    out[f"{inst}.{v.name}"] = float(v.start)
-    return out
+    return {name: float(v.start) for name, v in model_variables(fmu_dir).items()
+            if v.start is not None and KINDS.get(v.type) in ("Real", "Integer")}
 
 
 def _nominal(name, base: Scenario, fixed: dict, starts: dict):
