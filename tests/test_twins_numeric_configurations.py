@@ -32,7 +32,10 @@ SCENARIOS = ("Jacobi master, delay_steps auto (switches to 1)",
              "mixed steps under Jacobi, auto, stuck sensor",
              "reverse Gauss-Seidel, mixed steps, semi-zero-power, 1 kg, stuck sensor",
              "gap sensor 3 out of range (0 mm)",
-             "adapt_coil, L x0.6 R x0.7, zero-power, 20 N")
+             "adapt_coil, L x0.6 R x0.7, zero-power, 20 N",
+             # the decisions at other settings than the defaults
+             "timing margin 0.4, persistence 8, Jacobi, auto, 20 N",
+             "coil evidence 2, tolerance 0.06, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N")
 
 #: name: environment variables of the subprocess.
 CONFIGURATIONS = {
