@@ -146,12 +146,21 @@ def predict(design: Design, xhat, acting) -> tuple:
     xbar = []
     for D, xh, a, eo in zip(design.dofs, xhat, acting, design.e_op):
         de = a - eo
-        if len(xh) == 5:
-            # the disturbance observer's five states written out: the same sums, in the same
-            # order, as the general case (a third of its cost)
+        if len(xh) == 5 and D.held:
+            # the disturbance observer's five states written out, the same sums in the same
+            # order as the general case; its two disturbances hold (``DofDesign.held``)
+            # (measured: 3.0 against 7.0 us for the three degrees of freedom)
             x0, x1, x2, x3, x4 = xh
-            xbar.append(tuple([p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3 + p4 * x4 + g * de + o
-                               for (p0, p1, p2, p3, p4), g, o in zip(D.Phi, D.Gam, D.off)]))
+            (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4) = D.Phi[:3]
+            g0, g1, g2 = D.Gam[:3]
+            o0, o1, o2 = D.off[:3]
+            xbar.append((a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3 + a4 * x4 + g0 * de + o0,
+                         b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 + b4 * x4 + g1 * de + o1,
+                         c0 * x0 + c1 * x1 + c2 * x2 + c3 * x3 + c4 * x4 + g2 * de + o2,
+                         x3, x4))
+        elif D.held:
+            xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
+                               for row, g, o in zip(D.Phi[:3], D.Gam, D.off)]) + tuple(xh[3:]))
         else:
             xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
                                for row, g, o in zip(D.Phi, D.Gam, D.off)]))
@@ -164,7 +173,14 @@ def correct(design: Design, xbar, gv, iv) -> tuple:
     for D, xb, g_op, g, i, i_op in zip(design.dofs, xbar, design.g_op, gv, iv, design.i_op):
         r0 = g_op - g - xb[0]        # measured lift minus predicted
         r1 = i - i_op - xb[2]        # measured current deviation minus predicted
-        xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
+        if len(xb) == 5:        # written out, as in ``predict``
+            x0, x1, x2, x3, x4 = xb
+            (a0, a1), (b0, b1), (c0, c1), (d0, d1), (f0, f1) = D.M
+            xhat.append((x0 + a0 * r0 + a1 * r1, x1 + b0 * r0 + b1 * r1,
+                         x2 + c0 * r0 + c1 * r1, x3 + d0 * r0 + d1 * r1,
+                         x4 + f0 * r0 + f1 * r1))
+        else:
+            xhat.append(tuple([x + m0 * r0 + m1 * r1 for x, (m0, m1) in zip(xb, D.M)]))
     return tuple(xhat)
 
 
@@ -199,7 +215,9 @@ def control_law(design: Design, st: LawState, xhat, lift_ref, bumpless: bool) ->
     uI = list(st.uI)
     e_cmd = [0.0, 0.0, 0.0]
     for j, D in enumerate(design.dofs):
-        fb = feedback(D, xhat[j], e_prev[j] - e_op[j])
+        # ``feedback``, written in
+        F, xh = D.Fx, xhat[j]
+        fb = F[0] * xh[0] + F[1] * xh[1] + F[2] * xh[2] + D.Fu * (e_prev[j] - e_op[j])
         if D.Fw == 0.0:        # eq. (17): preliminary gain, no integral
             e_cmd[j] = D.Kr * lift_ref[j] - fb
         else:
