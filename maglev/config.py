@@ -1,13 +1,21 @@
 """The controller's settings: ``ControllerConfig``, one frozen value, also the design cache's key.
 
 It holds the FMU's parameters (``maglev.parameters.CONTROLLER_PARAMETERS``:
-sample period, tau, fc, limits, flags) and the design's tunables that are not
-FMU parameters: the observers' pole speeds, the gain schedule's grid and
-filter, the current limiter's time constant. Their defaults are the module
-constants below; a study that re-tunes them sets the fields
-(``dataclasses.replace(config, observer_speeds=...)``), and since the
-configuration is the key of the design cache (``maglev.supervisor``), a
-re-tuned design never meets a cached nominal one.
+sample period, tau, fc, limits, flags), the design's tunables (the observers'
+pole speeds, the gain schedule's grid and filter, the current limiter's time
+constant) and the estimators' settings (``timing``, ``sensors``, ``coil``: the
+thresholds of ``maglev.timing``, ``maglev.sensors``, ``maglev.coil``). Their
+defaults are the tuned values; a study that re-tunes them sets the fields
+(``dataclasses.replace(config, observer_speeds=...)``). The design's tunables are
+part of the design cache's key (``maglev.supervisor``), so a re-tuned design
+never meets a cached nominal one; the estimators' settings are not
+(``design_config``): they change no design.
+
+The tunables a control engineer adjusts are also parameters of the controller
+FMUs: ``TUNING_PARAMETERS`` declares them once (name, default, unit, range,
+meaning) and ``TUNING_PATHS`` says which fields each one sets
+(``from_parameters``, ``tuned``); the native FMUs' rows, reads and checks are
+generated from them (``build_fmu.controller_table``, ``docs/controller.md``).
 """
 from __future__ import annotations
 
