@@ -30,7 +30,7 @@ from .coil import COIL_TUNING, CoilSettings
 from .design import OBSERVER_SPEEDS, VOLTAGE_DISTURBANCE
 from .metadata import Param, ParameterTable, Range, refuse_unknown
 from .parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, MagnetParameters, default_i_min
-from .sensors import SensorSettings
+from .sensors import SENSOR_TUNING, SensorSettings
 from .timing import TIMING_TUNING, TimingSettings
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
@@ -48,8 +48,8 @@ CURRENT_LIMIT_TAU = 2e-3
 
 
 # -- the tunables the FMUs have as parameters ----------------------------------------------
-#: The design's tunables that are FMU parameters (the estimators' are ``TIMING_TUNING`` and
-#: ``COIL_TUNING``, declared beside their settings).
+#: The design's tunables that are FMU parameters (the estimators' are ``TIMING_TUNING``,
+#: ``SENSOR_TUNING`` and ``COIL_TUNING``, declared beside their settings).
 DESIGN_TUNING = ParameterTable([
     *(Param(f"observer_speed{k}", OBSERVER_SPEEDS[k - 1], "1", f"observer pole {k} as a multiple "
             f"of the magnitude of the controller's Kessler poles (an observer of n states uses "
@@ -62,7 +62,7 @@ DESIGN_TUNING = ParameterTable([
 ])
 #: Every tunable the controller FMUs have as a parameter, in the order they are declared and
 #: checked (after ``CONTROLLER_PARAMETERS``; the native FMUs' checks are generated from it).
-TUNING_PARAMETERS = DESIGN_TUNING + TIMING_TUNING + COIL_TUNING
+TUNING_PARAMETERS = DESIGN_TUNING + TIMING_TUNING + SENSOR_TUNING + COIL_TUNING
 #: Where each tunable sits in a ``ControllerConfig``: the paths it sets, field names and indices
 #: (the same paths name the fields of the C ``MglControllerParams``, ``build_fmu.controller_table``).
 TUNING_PATHS = {
@@ -72,6 +72,8 @@ TUNING_PATHS = {
     "current_limit_tau": ("current_limit_tau",),
     "timing_margin": ("timing.margin",),
     "timing_persistence": ("timing.persistence",),
+    "sensor_parity_tol": ("sensors.parity_tol",),
+    "sensor_jump_tol": ("sensors.jump_tol",),
     "coil_tolerance": ("coil.tolerance[0]", "coil.tolerance[1]"),
     "coil_evidence": ("coil.evidence[1]",),
 }

@@ -71,6 +71,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .metadata import Param, ParameterTable, Range
+
 #: Range of the gap sensors [m] (paper, section 3.1: 4 mm .. 10 mm).
 SENSOR_MIN, SENSOR_MAX = 4e-3, 10e-3
 #: Tolerance of the range's ends [m]: a reading is invalid once it is more than this beyond an
@@ -94,6 +96,20 @@ MOVE_EPS = 1e-9
 #: Times [s] for the stuck rule, re-admission and an unisolated inconsistency.
 FROZEN_TIME, RECOVER_TIME, PERSIST_TIME = 0.01, 0.1, 0.05
 
+
+
+#: The thresholds a control engineer tunes to the sensors' noise, as the controller FMUs'
+#: parameters (their ranges are the ones ``SensorSettings`` checks;
+#: ``maglev.config.TUNING_PARAMETERS``).
+SENSOR_TUNING = ParameterTable([
+    Param("sensor_parity_tol", PARITY_TOL, "m", "gap sensor monitor: parity residual gap1 - gap2 + "
+          "gap3 - gap4 above which the four gaps disagree (re-admission below half of it); about "
+          "10 times the residual's rms under the sensors' noise (0.2 mm for 10 um rms each)",
+          Range(0.0, 2e-3)),
+    Param("sensor_jump_tol", JUMP_TOL, "m", "gap sensor monitor: a change of one reading in one "
+          "sample that no rigid motion of one pole gives (the other readings within half of it)",
+          Range(0.0, 2e-3)),
+])
 
 
 @dataclass(frozen=True)
@@ -133,6 +149,11 @@ class SensorSettings:
             if not (isinstance(v, (int, float)) and 0.0 <= v < float("inf")):
                 raise ValueError(f"sensor setting {name} = {v!r} is out of range: a finite "
                                  f"value >= 0")
+        for name in ("parity_tol", "jump_tol"):
+            tuned = SENSOR_TUNING[f"sensor_{name}"]
+            if not tuned.ok(getattr(self, name)):
+                raise ValueError(f"sensor setting {name} = {getattr(self, name)!r} is out of range: "
+                                 f"allowed {tuned.allowed()}")
         if not self.frozen_eps < self.move_eps:
             raise ValueError(f"sensor settings frozen_eps = {self.frozen_eps!r}, move_eps = "
                              f"{self.move_eps!r}: frozen_eps must be below move_eps")

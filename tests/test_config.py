@@ -67,17 +67,20 @@ def test_schedule_tau_and_current_limit_tau_reach_the_law():
 
 
 def test_the_estimators_are_built_with_the_configuration_s_settings():
-    config = ControllerConfig.from_parameters({"timing_margin": 0.25, "timing_persistence": 7,
-                                               "coil_tolerance": 0.15, "coil_evidence": 30.0})
+    set_ = {"timing_margin": 0.25, "timing_persistence": 7, "sensor_parity_tol": 0.5e-3,
+            "sensor_jump_tol": 0.4e-3, "coil_tolerance": 0.15, "coil_evidence": 30.0}
+    config = ControllerConfig.from_parameters(set_)
     assert config.timing == TimingSettings(margin=0.25, persistence=7)
+    assert config.sensors == SensorSettings(parity_tol=0.5e-3, jump_tol=0.4e-3)
     assert config.coil == CoilSettings(tolerance=(0.15, 0.15), evidence=(0.0, 30.0))
-    sensors = SensorSettings(parity_tol=0.3e-3)
-    c = MaglevController(dataclasses.replace(config, sensors=sensors))
+    c = MaglevController(config)
     assert c.timing.settings is config.timing and c.coil.settings is config.coil
-    assert c.sensors.settings is sensors and c.sensors.parity_tol == 0.3e-3
-    assert config.tuning() == {**{p.name: p.default for p in TUNING_PARAMETERS},
-                               "timing_margin": 0.25, "timing_persistence": 7,
-                               "coil_tolerance": 0.15, "coil_evidence": 30.0}
+    assert c.sensors.settings is config.sensors
+    assert (c.sensors.parity_tol, c.sensors.jump_tol) == (0.5e-3, 0.4e-3)
+    sensors = SensorSettings(frozen_time=0.02)
+    c = MaglevController(dataclasses.replace(config, sensors=sensors))
+    assert c.sensors.settings is sensors and c.sensors.n_frozen == 20
+    assert config.tuning() == {**{p.name: p.default for p in TUNING_PARAMETERS}, **set_}
 
 
 def test_the_estimators_settings_are_no_part_of_the_design_key_the_tunables_are():
@@ -101,6 +104,7 @@ def test_the_estimators_settings_are_no_part_of_the_design_key_the_tunables_are(
     ("timing_margin", -0.1, "[0, 0.9]"), ("timing_margin", 0.95, "[0, 0.9]"),
     ("timing_persistence", 0, "[1, 100]"),
     ("timing_persistence", 101, "[1, 100]"),
+    ("sensor_parity_tol", 0.0, "(0, 0.002]"), ("sensor_jump_tol", 0.0025, "(0, 0.002]"),
     ("coil_tolerance", 0.0, "(0, 1]"), ("coil_evidence", 769.0, "[0, 768]"),
     ("coil_evidence", float("nan"), "[0, 768]")])
 def test_a_tunable_out_of_its_range_is_refused_naming_it_and_its_range(name, value, allowed):

@@ -54,7 +54,7 @@ def test_each_tunable_s_default_is_the_configuration_s_at_each_of_its_paths():
     (so the FMU's start values leave the controller as the Python's default), and every path
     names a field of the configuration."""
     config = ControllerConfig()
-    assert set(TUNING_PATHS) == set(TUNING_PARAMETERS.names())
+    assert list(TUNING_PATHS) == TUNING_PARAMETERS.names()     # in the order of the checks
     for name, paths in TUNING_PATHS.items():
         for path in paths:
             assert _get(config, _parts(path)) == TUNING_PARAMETERS[name].default, (name, path)

@@ -236,7 +236,8 @@ def _controller3(fmu_dir, log):
     ("observer_speed2", 0.0, "(0, 50]"), ("observer_speed5", 51.0, "(0, 50]"),
     ("schedule_tau", 1.5, "(0, 1]"), ("current_limit_tau", 0.0, "(0, 1]"),
     ("timing_margin", 0.95, "[0, 0.9]"), ("timing_persistence", 0, "[1, 100]"),
-    ("coil_tolerance", 0.0, "(0, 1]"), ("coil_evidence", 800.0, "[0, 768]")])
+    ("sensor_parity_tol", 0.003, "(0, 0.002]"), ("coil_tolerance", 0.0, "(0, 1]"),
+    ("coil_evidence", 800.0, "[0, 768]")])
 def test_a_tunable_out_of_range_is_an_fmi_error_with_the_python_message(fmu_dir, name, value,
                                                                        allowed):
     """The tunables (maglev.config.TUNING_PARAMETERS): a value out of range is refused by the FMI

@@ -92,6 +92,10 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
             snprintf(msg, len, "parameter timing_persistence = %d is out of range: allowed [1, 100]", p->timing.persistence);
         return 1;
     }
+    if (mgl_check_range("sensor_parity_tol", p->sensors.parity_tol, 0.0, 0.002, 0, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_jump_tol", p->sensors.jump_tol, 0.0, 0.002, 0, msg, len))
+        return 1;
     if (mgl_check_range("coil_tolerance", p->coil.tolerance[0], 0.0, 1.0, 0, msg, len))
         return 1;
     if (mgl_check_range("coil_tolerance", p->coil.tolerance[1], 0.0, 1.0, 0, msg, len))

@@ -32,6 +32,8 @@
     X(current_limit_tau, REAL, PARAMETER, FIXED, "s", 0.002, 0.0, 1.0, FMU_MIN_EXCLUSIVE, "time constant with which the current limiter lets a coil current approach i_min or i_max") \
     X(timing_margin, REAL, PARAMETER, FIXED, "1", 0.5, 0.0, 0.9, 0, "timing estimator: a sample favours a delay (or a sampling) when its regression coefficient exceeds the other's by this part of the larger (a dead band of 0.001 beyond it decides nothing); lower decides sooner on weaker data") \
     X(timing_persistence, INTEGER, PARAMETER, FIXED, "", 3, 1, 100, 0, "timing estimator: informative samples in a row that must favour the other delay (or sampling) before it is taken (or, with an explicit delay_steps, reported)") \
+    X(sensor_parity_tol, REAL, PARAMETER, FIXED, "m", 0.0002, 0.0, 0.002, FMU_MIN_EXCLUSIVE, "gap sensor monitor: parity residual gap1 - gap2 + gap3 - gap4 above which the four gaps disagree (re-admission below half of it); about 10 times the residual's rms under the sensors' noise (0.2 mm for 10 um rms each)") \
+    X(sensor_jump_tol, REAL, PARAMETER, FIXED, "m", 0.0002, 0.0, 0.002, FMU_MIN_EXCLUSIVE, "gap sensor monitor: a change of one reading in one sample that no rigid motion of one pole gives (the other readings within half of it)") \
     X(coil_tolerance, REAL, PARAMETER, FIXED, "1", 0.1, 0.0, 1.0, FMU_MIN_EXCLUSIVE, "coil adaptation: the designs follow an identified coil when its L or R differs from the present design's by more than this part (the dead band of both regressions); higher adopts less often") \
     X(coil_evidence, REAL, PARAMETER, FIXED, "1", 12.0, 0.0, 768.0, 0, "coil adaptation: the evidence (squared dead bands beyond the band, summed over a run of proposals) the slow regression needs for a first adoption; each later one needs twice the one before, up to 768; higher adopts later and more surely (0 at once)")
 
@@ -48,6 +50,8 @@
     (p)->current_limit_tau = R(current_limit_tau); \
     (p)->timing.margin = R(timing_margin); \
     (p)->timing.persistence = I(timing_persistence); \
+    (p)->sensors.parity_tol = R(sensor_parity_tol); \
+    (p)->sensors.jump_tol = R(sensor_jump_tol); \
     (p)->coil.tolerance[0] = R(coil_tolerance); \
     (p)->coil.tolerance[1] = R(coil_tolerance); \
     (p)->coil.evidence[1] = R(coil_evidence); \
