@@ -206,6 +206,9 @@ _WHY = {
 }
 
 
+#: How many sets of value references ``get_real`` keeps a reader for (a master asks for a few).
+_READS_KEPT = 64
+
 
 def _tuple_getter(names):
     """A function of an object: the tuple of its attributes ``names`` (``operator.attrgetter``,
@@ -266,6 +269,8 @@ class ModelSlave(_PythonFmuSlave):
         # the outputs' values as a tuple, read by one call (a doStep reads them twice)
         self._output_values = _tuple_getter(self._outputs)
         self._real_output_values = _tuple_getter(self._real_outputs)
+        #: get_real's readers, by the tuple of value references asked for (at most _READS_KEPT)
+        self._real_reads = {}
         #: name -> the row of ALLOWED that setting it is
         self._set_kind = {v.name: ("set output" if v.causality == "output" else
                                    "set input" if v.causality == "input" else
@@ -499,12 +504,19 @@ class ModelSlave(_PythonFmuSlave):
 
     def get_real(self, vrs):
         try:
-            names, real = self._names, self._is_real
-            out = [getattr(self, names[vr]) for vr in vrs]
-            if not all(real[vr] for vr in vrs):
-                self._refuse(f"fmi2GetReal of an Integer among {[names[vr] for vr in vrs]} refused")
-                return [0.0] * len(vrs)
-            return out
+            key = tuple(vrs)
+            read = self._real_reads.get(key)
+            if read is None:
+                # a master asks for the same references at every step: checked once
+                names, real = self._names, self._is_real
+                if not all(real[vr] for vr in key):
+                    self._refuse(f"fmi2GetReal of an Integer among {[names[vr] for vr in key]} "
+                                 f"refused")
+                    return [0.0] * len(key)
+                if len(self._real_reads) >= _READS_KEPT:
+                    self._real_reads.clear()
+                read = self._real_reads[key] = _tuple_getter([names[vr] for vr in key])
+            return list(read(self))
         except Exception as err:
             self._refuse(f"fmi2GetReal of value references {list(vrs)} refused: {err}")
             return [0.0] * len(vrs)
