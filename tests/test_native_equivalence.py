@@ -85,6 +85,37 @@ def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
                         (name, fmu_set, csv_ref.name, gap, cur, volt)
 
 
+#: Tunables set away from their defaults (maglev.config.TUNING_PARAMETERS), every one of them.
+TUNED = {"controller.observer_speed1": 0.3, "controller.observer_speed2": 2.35,
+         "controller.observer_speed3": 2.51, "controller.observer_speed4": 4.01,
+         "controller.observer_speed5": 5.55, "controller.schedule_tau": 5e-3,
+         "controller.current_limit_tau": 4e-3, "controller.timing_margin": 0.4,
+         "controller.timing_persistence": 5, "controller.sensor_parity_tol": 0.3e-3,
+         "controller.sensor_jump_tol": 0.3e-3, "controller.coil_tolerance": 0.08,
+         "controller.coil_evidence": 20.0, "plant.L": 0.8 * 6.05e-3}
+
+
+@pytest.mark.parametrize("fmu_set", ["native-controller", "native3-controller"])
+def test_the_native_controller_at_other_tunables_follows_the_pythonfmu_one(fmu_dir, fmu_set):
+    """Every FMU tunable set away from its default (the re-tuned observer, other time constants
+    and thresholds; a plant of L x0.8 for the coil adaptation): fig11 with the native controller
+    (FMI 2.0 and 3.0) in place of its twin, within the tolerances above; the tunables change the
+    run far beyond them (the parameters reach the law)."""
+    import dataclasses
+    from maglev.config import TUNING_PARAMETERS
+    assert {n.split(".")[1] for n in TUNED if n.startswith("controller.")} == \
+        set(TUNING_PARAMETERS.names())
+    sc = scenarios.fig11()
+    tuned = dataclasses.replace(sc, parameters={**sc.parameters, **TUNED})
+    ref = simulate(tuned, fmu_dir)
+    res = simulate(tuned, FmuSet(fmu_dir, fmu_set))
+    gap, cur, volt = gaps_currents_voltages(ref, res)
+    assert gap <= GAP_TOL and cur <= CURRENT_TOL and volt <= VOLTAGE_TOL, (gap, cur, volt)
+    assert np.array_equal(ref["plant.contact"], res["plant.contact"])
+    plain = dataclasses.replace(sc, parameters={**sc.parameters, "plant.L": TUNED["plant.L"]})
+    assert gaps_currents_voltages(simulate(plain, fmu_dir), ref)[1] > 100 * CURRENT_TOL
+
+
 @pytest.mark.parametrize("leakage", [0.3, 0.6])
 def test_the_native_plant_with_leakage_follows_the_pythonfmu_one(fmu_dir, leakage):
     """The plant's leakage part of L (maglev.magnet) in both plants: fig11 (20 N step,
