@@ -231,16 +231,16 @@ class TimingSettings:
     persistence: int = PERSISTENCE
 
     def __post_init__(self):
+        margin, persistence = TIMING_TUNING["timing_margin"], TIMING_TUNING["timing_persistence"]
         checks = (("excitation", self.excitation >= 0.0), ("forgetting", 0.0 < self.forgetting <= 1.0),
-                  ("ridge", self.ridge > 0.0), ("margin", TIMING_TUNING["timing_margin"].ok(self.margin)),
+                  ("ridge", self.ridge > 0.0), ("margin", margin.ok(self.margin)),
                   ("dead_band", 0.0 <= self.dead_band < 1.0), ("identified", 0.0 <= self.identified < 1.0),
-                  ("persistence", isinstance(self.persistence, int)
-                   and TIMING_TUNING["timing_persistence"].ok(self.persistence)))
+                  ("persistence", isinstance(self.persistence, int) and persistence.ok(self.persistence)))
+        tuned = {"margin": margin, "persistence": persistence}
         for name, ok in checks:
             if not ok:
-                allowed = TIMING_TUNING[f"timing_{name}"].allowed() if f"timing_{name}" in TIMING_TUNING else ""
                 raise ValueError(f"timing setting {name} = {getattr(self, name)!r} is out of range"
-                                 + (f": allowed {allowed}" if allowed else ""))
+                                 + (f": allowed {tuned[name].allowed()}" if name in tuned else ""))
 
 
 def lead(a: float, b: float) -> float:
