@@ -438,17 +438,18 @@ def profile(sc: Scenario, fmu_dir, top: int = 20) -> dict:
         rows.append((tt, ct, nc, f"{base}:{line}({func})" if fname != "~" else func))
     steps = _n_steps(sc)
     # per slave: doStep (the slave plumbing's, fmu_src/fmi_slave.py), its compute (the model and the
-    # outputs) and its state snapshot for a rollback (_get_fmu_state), cumulative
+    # outputs; the FMU packs the slave's module as <name>_lib/slave.py) and its state snapshot for
+    # a rollback (_step_snapshot), cumulative
     slaves: dict = {}
     for (fname, line, func), (cc, nc, tt, ct, _) in st.stats.items():
         p = Path(fname)
         lib = next((part for part in p.parts if part.endswith("_slave_lib")), None)
-        if lib and p.name == "fmi_slave.py" and func in ("do_step", "_get_fmu_state"):
+        if lib is None:
+            continue
+        if (p.name == "fmi_slave.py" and func in ("do_step", "_step_snapshot")) or (
+                p.name == "slave.py" and func == "compute"):
             d = slaves.setdefault(lib[:-len("_lib")], {})
             d[func] = d.get(func, 0.0) + ct
-        elif func == "compute" and p.stem.endswith("_slave"):
-            d = slaves.setdefault(p.stem, {})
-            d["compute"] = d.get("compute", 0.0) + ct
     return {"total": total, "steps": steps, "sim_time": sc.stop_time - sc.start_time, "slaves": slaves,
             "own": sorted(rows, reverse=True)[:top],
             "cumulative": sorted(rows, key=lambda r: r[1], reverse=True)[:top],
@@ -854,12 +855,12 @@ def report(f: dict) -> str:
             add(f"    {100 * tt / prof['total']:5.1f} %  {1e6 * tt / max(1, prof['steps']):7.1f} us/step  {name}")
         if prof.get("slaves"):
             add("  each slave's doStep (cumulative, profiled), split into the model's compute() and the")
-            add("  state snapshot fmu_src/fmi_slave.py takes before every step for a rollback (_get_fmu_state):")
+            add("  state snapshot fmu_src/fmi_slave.py takes before every step for a rollback (_step_snapshot):")
             for name, d in sorted(prof["slaves"].items(), key=lambda kv: -kv[1].get("do_step", 0.0)):
                 ds = d.get("do_step", 0.0)
                 if ds <= 0:
                     continue
-                cp, sn = d.get("compute", 0.0), d.get("_get_fmu_state", 0.0)
+                cp, sn = d.get("compute", 0.0), d.get("_step_snapshot", 0.0)
                 add(f"    {name:31s} doStep {1e6 * ds / max(1, prof['steps']):6.1f} us/step: compute {100 * cp / ds:4.1f} %, "
                     f"snapshot {100 * sn / ds:4.1f} %, rest {100 * (ds - cp - sn) / ds:4.1f} %")
         add(f"  top functions by own time:")
