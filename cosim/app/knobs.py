@@ -72,6 +72,13 @@ SPECS = (
     Spec("controller.fc", "fc (semi-zero-power cut-off)", _C, (0.02, 2.0)),
     Spec("controller.z_ref", "gap command z_ref", _C, (4.0e-3, 10.0e-3), 1e3, "mm"),
     Spec("controller.adapt_coil", "adapt_coil", _C, choices=((0, "off"), (1, "on"))),
+    *(Spec(f"controller.observer_speed{k}", f"observer pole {k} (x the Kessler poles' speed)", _C,
+           (0.2, 12.0)) for k in range(1, 6)),
+    Spec("controller.schedule_tau", "gain schedule's filter schedule_tau", _C, (0.5e-3, 20e-3),
+         1e3, "ms"),
+    Spec("controller.coil_tolerance", "coil adaptation's dead band coil_tolerance", _C,
+         (0.02, 0.5)),
+    Spec("controller.coil_evidence", "coil adaptation's evidence coil_evidence", _C, (0.0, 100.0)),
     Spec("disturbance.F_step", "step force F_step", _L, (-40.0, 40.0)),
     Spec("disturbance.t_step", "step at t_step", _L, (0.0, 5.0)),
     Spec("disturbance.F_amp", "sinusoid amplitude F_amp", _L, (0.0, 20.0)),
@@ -188,17 +195,10 @@ def parse_value(knob: Knob, text) -> object:
 # -- the knobs the FMUs in a folder offer ---------------------------------------------------
 
 def model_variables(fmu_dir) -> dict:
-    """"instance.variable" -> fmpy ModelVariable of the parameters and inputs of the FMUs in ``fmu_dir``."""
-    from fmpy import read_model_description
-
-    from system.wiring import fmu_paths
-    out = {}
-    for inst, path in fmu_paths(fmu_dir).items():
-        if path.is_file():
-            for v in read_model_description(str(path)).modelVariables:
-                if v.causality in ("parameter", "input"):
-                    out[f"{inst}.{v.name}"] = v
-    return out
+    """"instance.variable" -> fmpy ModelVariable of the parameters and inputs of the FMUs in
+    ``fmu_dir`` (``system.wiring.model_variables``)."""
+    from system.wiring import model_variables as every
+    return {name: v for name, v in every(fmu_dir).items() if v.causality in ("parameter", "input")}
 
 
 def _number(text, default):
