@@ -409,11 +409,13 @@ def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
     b = 0
     for i, D in enumerate(like):
         no = len(D.Gam)
-        Phi = tuple([tuple(v[b + r * no:b + r * no + no]) for r in range(no)])
+        it = iter(v[b:b + no * no])
+        Phi = tuple(zip(*[it] * no))         # the rows, no at a time
         b += no * no
         Gam, off = tuple(v[b:b + no]), tuple(v[b + no:b + 2 * no])
         b += 2 * no
-        M = tuple([tuple(v[b + 2 * r:b + 2 * r + 2]) for r in range(no)])
+        it = iter(v[b:b + 2 * no])
+        M = tuple(zip(it, it))
         b += 2 * no
         out.append(DofDesign(Phi, Gam, off, M, tuple(v[b:b + 3]), v[b + 3], v[b + 4], v[b + 5],
                              D.K_A, D.K_B, D.f_off,

@@ -153,10 +153,9 @@ MIN_STEP_FRACTION = 0.1
 PERIOD_GRID = 1000
 #: Relative slack on the ends of the served range [-].
 STEP_SLACK = 1e-9
-#: Designs are computed at the nodes Ts 2^(k / NODES_PER_OCTAVE) (``node_period``) and at the
-#: ends of the served range; a period between two nodes gets the design interpolated between
-#: theirs (``design_nodes``).
-NODES_PER_OCTAVE = 4
+#: Designs are computed at the nodes Ts 2^(k / NODES_PER_OCTAVE) (``node_period``); a period
+#: between nodes gets the design interpolated from the nodes around it (``design_nodes``).
+NODES_PER_OCTAVE = 3
 #: Nodes a design between them is interpolated from (4: cubic Lagrange interpolation).
 INTERPOLATION_NODES = 4
 

@@ -72,7 +72,7 @@ void mgl_controller_default_params(MglControllerParams *p);
 #define MGL_CONTROLLER_STATE_VERSION 10
 
 /** Designs kept at the nodes of the design grid (timing.h, mgl_design_nodes), least recently used
- *  replaced: a host whose step varies within 0.5-2 ms uses 11 nodes per key. */
+ *  replaced: a host whose step varies within 0.5-2 ms uses 9 nodes per key. */
 #define MGL_NODE_CACHE 24
 
 /** The three degrees of freedom's designs at one node of the design grid, for one key. */

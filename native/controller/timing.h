@@ -16,7 +16,7 @@
 /** Relative slack on the ends of the served range. */
 #define MGL_STEP_SLACK 1e-9
 /** Designs are computed at the nodes Ts 2^(k / MGL_NODES_PER_OCTAVE) (timing.NODES_PER_OCTAVE). */
-#define MGL_NODES_PER_OCTAVE 4
+#define MGL_NODES_PER_OCTAVE 3
 /** Nodes a design between them is interpolated from (timing.INTERPOLATION_NODES). */
 #define MGL_INTERPOLATION_NODES 4
 /** A coil's sample informs the estimate only when its voltage changed by more than this [V]. */
