@@ -42,37 +42,39 @@ rounding uses Ts itself (the paper's runs are unchanged).
 Varying steps (``node_period``, ``design_nodes``). A design costs 3 to 10 ms in Python (the
 observer's ``place_poles`` and two matrix exponentials) and 50 to 60 us in C, so a host whose
 step changes all the time paid a design per new period: 5000 random steps in 0.5-2 ms took
-2.9 to 5.0 ms a step through the Python controller (36 to 96 times a fixed step) and 58 to 64
-us through the C one (6 to 9 times, ``python -m cosim.bench.controller --impl python,native``,
-CPU time, load 3 to 5 on 2 cores). Designs are therefore computed only at the nodes
+2.2 to 4.7 ms a step through the Python controller (54 to 90 times a fixed step) and 54 to 89
+us through the C one (8 to 12 times; ``python -m cosim.bench.controller --impl python,native``,
+CPU time, on 2 shared cores). Designs are therefore computed only at the nodes
 Ts 2^(k / ``NODES_PER_OCTAVE``) (rounded to the period grid: node 0 is Ts), and the design for
 a period between nodes is interpolated, coefficient by coefficient (Phi, Gam, the offset, the
 observer gain M, Fx, Fu, Fw, Kr: all smooth in h), by cubic Lagrange interpolation over the
 ``INTERPOLATION_NODES`` = 4 nodes around it (none beyond the nodes that bracket the served
-range). Steps equal to Ts, and any node, get the design made for them: the paper's runs are
-bit for bit as before (``python -m cosim report``: every CSV identical but the Bode points'
+range); a coefficient equal at the four nodes is kept exactly (the held disturbance rows).
+Steps equal to Ts, and any node, get the design made for them: the paper's runs are bit for
+bit as before (``python -m cosim report``: every CSV identical but the Bode points'
 wall_time_s). The C (``mgl_design_nodes``, ``mgl_interpolate_dof``, a cache of 24 node
-designs) computes the same nodes, weights and sums, so the twins stay equal (1.4e-13 V over
-3000 mixed steps). Measured options, each on the whole sampled loop at h (plant held over
-the exact h, the observer, state feedback and integral: ``maglev.design.sampled_loop_poles``),
-as the largest distance of an eigenvalue from the matched one of the exact design's loop
-(gap-length and zero-power kinds, delay 0 and 1, z and a tilt, g_op 4, 5.49 and 8 mm):
+designs) computes the same nodes, weights and sums, so the twins stay equal (1.2e-13 V at most
+over 3000 mixed steps in each mode). Measured options, each on the whole sampled loop at h
+(plant held over the exact h, the observer, state feedback and integral:
+``maglev.design.sampled_loop_poles``), as the largest distance of an eigenvalue from the
+matched one of the exact design's loop (gap-length and zero-power kinds, delay 0 and 1, z and a
+tilt, g_op 4, 5.49 and 8 mm), within Ts / 2 .. 2 Ts and over the served range, and how much
+slower the slowest mode decays:
 
 - a coarser grid of periods alone (Ts / 20, measured last session): 280-550 us a step cold,
   the gap 3.6-5.3 um off over 3000 steps;
-- linear interpolation, 8 nodes an octave (17 nodes in 0.5-2 ms): 0.15-0.23 (the observer's
-  five poles lie close together, so a gain error e moves them by about sqrt(e));
-- cubic, 2 nodes an octave (7 nodes): 0.021 within Ts / 2 .. 2 Ts, 0.16 over the served range,
-  the slowest mode decaying 2.4 % slower;
-- cubic, 3 an octave (9 nodes): 0.0042, 0.063, 0.6 %;
-- cubic, 4 an octave (11 nodes; the choice): 0.0016 within Ts / 2 .. 2 Ts, 0.070 over the
-  served range (at its ends, where the stencil is one-sided), the slowest mode at most 0.55 %
-  slower, every eigenvalue inside the unit circle (``tests/test_varying_steps.py`` asserts
-  0.01, 0.08 and 1 %). Over 3000 random steps of 0.5-2 ms with a 20 N step the gap differs
-  from a run with designs made for every period exactly by at most 0.001 um in each mode.
+- linear interpolation, 8 nodes an octave (17 node designs for 0.5-2 ms): 0.15-0.23 (the
+  observer's five poles lie close together, so a gain error e moves them by about sqrt(e));
+- cubic, 2 nodes an octave (7 node designs): 0.021, 0.16, 2.4 %;
+- cubic, 3 an octave (9 node designs; the choice): 0.0042, 0.063, 0.61 %, every eigenvalue
+  inside the unit circle (``tests/test_varying_steps.py`` asserts 0.01, 0.08 and 1 %); over
+  3000 random steps of 0.5-2 ms with a 20 N step the gap differs from a run with designs made
+  for every period exactly by at most 0.0026 um in each mode;
+- cubic, 4 an octave (11 node designs): 0.0016, 0.070, 0.55 %, the gap within 0.001 um; two
+  more node designs, 2.6 us a step of the 5000.
 
-What it costs is in ``docs/timing.md`` (bench figures). The cold node designs dominate what is
-left in Python: with two OpenBLAS threads ``scipy.linalg.expm`` of a 7 x 7 matrix took 4 ms of
+What it costs is in ``docs/timing.md`` (bench figures). The cold node designs are the largest
+part of what is left in Python: with two OpenBLAS threads ``scipy.linalg.expm`` of a 7 x 7 matrix took 4 ms of
 CPU instead of 22 us, so the designs run on one BLAS thread (``maglev.design.one_blas_thread``).
 
 Late sampling (``DelayEstimator`` interval test, ``ControllerState.late``).

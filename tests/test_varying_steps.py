@@ -167,7 +167,7 @@ def test_c_design_nodes_equal_the_python():
 def test_mixed_steps_follow_the_exact_designs(monkeypatch):
     """1500 random steps of 0.5-2 ms, zero-power control, 20 N at 1 s: the interpolated designs
     move the gap by at most 0.1 um from a run with designs made for every period exactly
-    (measured: 0.001 um; the Ts / 20 grid of periods measured last session moved it by 3.6 to
+    (measured: 0.0026 um; the Ts / 20 grid of periods measured last session moved it by 3.6 to
     5.3 um)."""
     rng = random.Random(16)
     hs = [rng.uniform(0.5e-3, 2e-3) for _ in range(1500)]
