@@ -16,7 +16,11 @@ temporary folder), each in a child process of its own so that each imports its o
    the time of ``MaglevController.step`` per step, designs included (none cached before: a
    host that runs once);
 3. **hold**: ``--steps`` steps of h = 0 (a hold: no sample): the call's own cost (for the C, what
-   ctypes adds to every figure).
+   ctypes adds to every figure);
+4. **sample**: the fixed-step run's samples of this checkout and of ``--baseline`` (default
+   5802d9e, the revision of issue 16's figure of 52 .. 60 us) and ``--against``, replayed in one
+   process, chunk by chunk in turn (``cosim.bench.interleaved``): the figure that a shared
+   machine's load disturbs least, and the ratio to the baseline's.
 
 With both fixed and mixed measured, the ratios mixed / fixed are printed, and for the Python the
 CPU time of the mixed run spent in ``Supervisor._retime`` (the design for the step's period, made
@@ -104,6 +108,7 @@ print(json.dumps({"cpu_us": 1e6 * spent[0] / spent[2], "wall_us": 1e6 * spent[1]
 
 def extract(rev: str, into: Path) -> Path:
     """The tree of git revision ``rev`` of this checkout, extracted into ``into``."""
+    into.mkdir(parents=True, exist_ok=True)
     tar = into / "tree.tar"
     with open(tar, "wb") as f:
         subprocess.run(["git", "-C", str(ROOT), "archive", rev], stdout=f, check=True)
@@ -124,7 +129,28 @@ def measure(tree: Path, kind: str, seconds: float, steps: int, impl: str = "pyth
 
 WHAT = {"fixed": "fixed 1 ms step, zero-power, 20 N step, adaptation on",
         "mixed": "{steps} random steps in 0.5-2 ms, zero-power, designs included",
-        "hold": "{steps} holds (h = 0): the call's own cost"}
+        "hold": "{steps} holds (h = 0): the call's own cost",
+        "sample": "the fixed-step run's samples replayed in one process, revisions in turn"}
+
+#: The child of the ``sample`` kind: ``cosim.bench.interleaved`` on the trees of argv (JSON).
+INTERLEAVED = r"""
+import json, sys
+from pathlib import Path
+from cosim.bench.interleaved import run_in_process
+root, into, seconds, repeat, *pairs = sys.argv[1:]
+others = dict(zip(pairs[::2], map(Path, pairs[1::2])))
+print(json.dumps(run_in_process(Path(root), others, Path(into), float(seconds), int(repeat))))
+"""
+
+
+def interleaved(trees: dict, into: Path, seconds: float, repeat: int) -> dict:
+    """The ``sample`` kind's figures [us a sample], by name (``INTERLEAVED`` in a child)."""
+    pairs = [str(x) for name, tree in trees.items() for x in (name, tree)]
+    out = subprocess.run([sys.executable, "-c", INTERLEAVED, str(ROOT), str(into), str(seconds),
+                          str(repeat), *pairs], cwd=ROOT, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"the interleaved measurement failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None) -> int:
@@ -133,7 +159,10 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5, help="runs of each, interleaved (default 5)")
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated time of the fixed-step run")
     ap.add_argument("--steps", type=int, default=5000, help="steps of the mixed-step host")
-    ap.add_argument("--kinds", default="fixed,mixed", help="which measurements (fixed, mixed, hold)")
+    ap.add_argument("--kinds", default="fixed,mixed",
+                    help="which measurements (fixed, mixed, hold, sample)")
+    ap.add_argument("--baseline", default="5802d9e",
+                    help="the sample kind's reference revision (default 5802d9e: issue 16's figure)")
     ap.add_argument("--impl", default="python",
                     help="which controllers: python (MaglevController), native (the C law through "
                          "ctypes), or both: python,native")
@@ -147,7 +176,20 @@ def main(argv=None) -> int:
             ap.error(f"unknown impl {k!r}: allowed python, native")
     best = {}
     with tempfile.TemporaryDirectory(prefix="bench-controller-") as tmp:
-        trees = {f"{args.against}": extract(args.against, Path(tmp)), "this checkout": ROOT}
+        trees = {f"{args.against}": extract(args.against, Path(tmp) / "against"),
+                 "this checkout": ROOT}
+        if "sample" in kinds:
+            others = {args.baseline: extract(args.baseline, Path(tmp) / "baseline")}
+            if args.against != args.baseline:
+                others[args.against] = trees[args.against]
+            (Path(tmp) / "packages").mkdir()
+            us = interleaved(others, Path(tmp) / "packages", args.seconds, args.repeat)
+            print(f"python sample: {WHAT['sample']}, fastest of {args.repeat} replays a chunk: "
+                  f"MaglevController.step per sample")
+            for name, v in us.items():
+                print(f"  {name:>14}: {v:9.1f} us CPU ({v / us[args.baseline]:.3f} of "
+                      f"{args.baseline}'s)")
+            kinds = [k for k in kinds if k != "sample"]
         for impl in impls:
             for kind in kinds:
                 runs = {name: [] for name in trees}
