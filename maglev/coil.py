@@ -66,8 +66,9 @@ plant's; on Table 1's plant nothing is adopted (every experiment of
 ``cosim report`` bit-identical); under 10 um rms gap noise on Table 1's plant
 (6 seeds x 3 modes) the magnet levitates and whatever is adopted ends within
 10 % of Table 1's (before issue 16's decision; since, nothing is adopted there).
-The cost: about 30 us a sample in Python (measured here: 26 -> 52 .. 60 us a
-controller step), 0.1 us in C.
+The cost: about half of the Python controller's sample (measured 2026-12-21, the
+fixed-step benchmark's samples replayed in one process: 34.6 us a sample with the
+adaptation, 18.0 us without), 0.1 us in C.
 """
 from __future__ import annotations
 

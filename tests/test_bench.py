@@ -139,3 +139,27 @@ def test_state_scales_match_the_state():
     assert s.shape == (len(plant.x),) and np.all(s > 0)
     assert s[0] == pytest.approx(plant.x[0])
     assert np.allclose(s[6:], plant.x[6:])   # flux linkages at z0, zero current
+
+
+def test_interleaved_replay_of_a_copy_of_the_package(tmp_path):
+    """``cosim.bench.interleaved``: this checkout's maglev and a copy of it, imported as a second
+    package, replayed in turn: both give finite, positive figures, and the copy is a package of
+    its own (its controller class is another object)."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    from cosim.bench import interleaved
+    root = Path(__file__).resolve().parent.parent
+    name = interleaved.package_copy(root, "maglev_copy_for_test", tmp_path)
+    sys.path.insert(0, str(tmp_path))
+    try:
+        us = interleaved.compare({"this": "maglev", "copy": name}, seconds=0.2, repeat=1)
+        copy = importlib.import_module(name + ".controller").MaglevController
+        assert copy is not importlib.import_module("maglev.controller").MaglevController
+    finally:
+        sys.path.remove(str(tmp_path))
+        for mod in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
+            del sys.modules[mod]
+    assert set(us) == {"this", "copy"}
+    assert all(math.isfinite(v) and v > 0.0 for v in us.values()), us
