@@ -293,7 +293,8 @@ class Supervisor:
         if a is None:
             a = self._rates[period] = self.config.schedule_coefficient(period)
         self._sched = a
-        self.sensors.set_period(period)
+        if self.sensors.Ts != period:     # sample() may have set it already
+            self.sensors.set_period(period)
 
     def design(self, mode: int) -> Design:
         """The law's design for ``mode`` in the present cell, period, delay and coil."""
