@@ -134,13 +134,15 @@ def switch_design(old: Design, new: Design, st: LawState) -> None:
     change of design: of cell, sample period, delay and coil.
     """
     xhat, e_prev = st.xhat, st.e_prev
-    old_fb = [feedback(old.dofs[j], xhat[j], e_prev[j] - old.e_op[j]) for j in range(3)]
+    e_old, e_new = old.e_op, new.e_op
+    old_fb = [feedback(D, xh, ep - eo) for D, xh, ep, eo in zip(old.dofs, xhat, e_prev, e_old)]
     dg, di = new.g_op[0] - old.g_op[0], old.i_op[0] - new.i_op[0]
     xb, xh = st.xbar[0], xhat[0]
     st.xbar = ((xb[0] + dg, xb[1], xb[2] + di, *xb[3:]), *st.xbar[1:])
     st.xhat = xhat = ((xh[0] + dg, xh[1], xh[2] + di, *xh[3:]), *xhat[1:])
-    st.uI = tuple(st.uI[j] + (feedback(new.dofs[j], xhat[j], e_prev[j] - new.e_op[j]) - old_fb[j]
-                              + old.e_op[j] - new.e_op[j]) for j in range(3))
+    st.uI = tuple([u + (feedback(D, xh, ep - en) - fb + eo - en)
+                   for u, D, xh, ep, en, fb, eo in zip(st.uI, new.dofs, xhat, e_prev, e_new,
+                                                       old_fb, e_old)])
 
 
 def awaiting_measurement(gaps, currents) -> bool:
