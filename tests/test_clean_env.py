@@ -104,6 +104,13 @@ RUNNER = textwrap.dedent('''
         "prefix": sys.prefix, "fmpy": fmpy.__version__, "numpy": numpy.__version__, "scipy": scipy.__version__,
         "sys_path": sys.path,
     }))
+    # pythonfmu 0.7.0's library may crash the process at its exit, after all the work is done
+    # ("corrupted double-linked list": cosim.engine.fmu.exit_process says why, measured 1 of 60
+    # processes; seen here once in CI): the runner leaves as the project's own tools do
+    import os
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 ''')
 
 
