@@ -20,6 +20,7 @@ generated from them (``build_fmu.controller_table``, ``docs/controller.md``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from collections.abc import Mapping
@@ -418,9 +419,10 @@ class ControllerConfig:
         """Gain a of the semi-zero-power low-pass, F += a (F_d_hat - F): 1 - exp(-2 pi fc Ts) [-]."""
         return lpf_coefficient(self.fc, self.Ts)
 
-    @property
+    @functools.cached_property
     def served_steps(self) -> tuple[float, float]:
-        """Shortest and longest communication step served [s] (``maglev.timing.served_steps``)."""
+        """Shortest and longest communication step served [s] (``maglev.timing.served_steps``);
+        computed once (a host with changing steps asks at every new step's design)."""
         return _timing.served_steps(self.Ts, self.tau, self.fc)
 
     @property

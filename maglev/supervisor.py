@@ -44,7 +44,7 @@ from . import geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
 from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof, held_kept,
                      interpolate_dofs, one_blas_thread)
-from .law import Design, LawState, feedback
+from .law import Design, LawState
 from .modes import GAP_LENGTH, MODES, ZERO_POWER
 from .parameters import GAP_TRACK
 from .sensors import NONE, GapSensorMonitor
@@ -133,16 +133,23 @@ def switch_design(old: Design, new: Design, st: LawState) -> None:
     differs from it only by the new law's increment. The one carry-over of every
     change of design: of cell, sample period, delay and coil.
     """
-    xhat, e_prev = st.xhat, st.e_prev
+    xhat, e_prev, uI = st.xhat, st.e_prev, st.uI
     e_old, e_new = old.e_op, new.e_op
-    old_fb = [feedback(D, xh, ep - eo) for D, xh, ep, eo in zip(old.dofs, xhat, e_prev, e_old)]
     dg, di = new.g_op[0] - old.g_op[0], old.i_op[0] - new.i_op[0]
     xb, xh = st.xbar[0], xhat[0]
     st.xbar = ((xb[0] + dg, xb[1], xb[2] + di, *xb[3:]), *st.xbar[1:])
-    st.xhat = xhat = ((xh[0] + dg, xh[1], xh[2] + di, *xh[3:]), *xhat[1:])
-    st.uI = tuple([u + (feedback(D, xh, ep - en) - fb + eo - en)
-                   for u, D, xh, ep, en, fb, eo in zip(st.uI, new.dofs, xhat, e_prev, e_new,
-                                                       old_fb, e_old)])
+    moved = (xh[0] + dg, xh[1], xh[2] + di, *xh[3:])
+    st.xhat = (moved, *xhat[1:])
+    # per degree of freedom uI += F_new x - F_old x + e_op_old - e_op_new, ``feedback`` written
+    # out (the same sums in the same order: a changing-step host switches at every step)
+    out = []
+    for D, N, x, y, u, ep, eo, en in zip(old.dofs, new.dofs, xhat, (moved, *xhat[1:]), uI,
+                                         e_prev, e_old, e_new):
+        F, G = D.Fx, N.Fx
+        fo = F[0] * x[0] + F[1] * x[1] + F[2] * x[2] + D.Fu * (ep - eo)
+        fn = G[0] * y[0] + G[1] * y[1] + G[2] * y[2] + N.Fu * (ep - en)
+        out.append(u + (fn - fo + eo - en))
+    st.uI = tuple(out)
 
 
 def awaiting_measurement(gaps, currents) -> bool:
@@ -240,6 +247,7 @@ class Supervisor:
         self.coil = coil_id.CoilEstimator(p, c.coil)
         self.events: list[str] = []
         self._models = {}
+        self._keyed = None
         self.reset()
         # the starting cell's design, so that a configuration it fails for is refused here (the
         # C's mgl_controller_init does the same); the first sample uses it
@@ -283,12 +291,16 @@ class Supervisor:
     def _set_key(self) -> None:
         """The present cell's operating point, the period's coefficients; designs on first use."""
         st = self.state
-        c = self.config
-        self.g_op, self.i_op = c.cell_centre(st.cell)
-        # ``config.within_cell``'s test of the present cell, its numbers looked up once
-        self._cell_test = (self.g_op, self.i_op, c.hysteresis * c.cell_gap,
-                           c.hysteresis * c.cell_current)
-        self.e_op = (self._model.params.R * self.i_op, 0.0, 0.0)
+        keyed = self._keyed
+        if keyed is None or keyed[0] != st.cell or keyed[1] is not self._model:
+            # the cell's and the coil's part (a changing-step host changes only the period)
+            c = self.config
+            self._keyed = (st.cell, self._model)
+            self.g_op, self.i_op = c.cell_centre(st.cell)
+            # ``config.within_cell``'s test of the present cell, its numbers looked up once
+            self._cell_test = (self.g_op, self.i_op, c.hysteresis * c.cell_gap,
+                               c.hysteresis * c.cell_current)
+            self.e_op = (self._model.params.R * self.i_op, 0.0, 0.0)
         self._designs = {}
         period = st.period
         a = self._rates.get(period)

@@ -246,6 +246,15 @@ def design_nodes(period: float, Ts: float, h_min: float,
     n = min(INTERPOLATION_NODES, len(grid))
     first = max(0, min(k - (INTERPOLATION_NODES - 2) // 2, len(grid) - n))
     nodes = grid[first:first + n]
+    if n == 4:
+        # the loop below written out: the same products in the same order (its first factor,
+        # 1.0 times the first quotient, is that quotient exactly)
+        a, b, c, d = nodes
+        pa, pb, pc, pd = period - a, period - b, period - c, period - d
+        return nodes, (pb / (a - b) * (pc / (a - c)) * (pd / (a - d)),
+                       pa / (b - a) * (pc / (b - c)) * (pd / (b - d)),
+                       pa / (c - a) * (pb / (c - b)) * (pd / (c - d)),
+                       pa / (d - a) * (pb / (d - b)) * (pc / (d - c)))
     weights = []
     for j in range(n):
         w = 1.0
