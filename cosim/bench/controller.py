@@ -1,7 +1,7 @@
 """``python -m cosim.bench.controller``: what one sample of the controller costs, old against new.
 
     python -m cosim.bench.controller [--against REV] [--repeat 5] [--seconds 2]
-        [--kinds fixed,mixed,hold] [--impl python,native]
+        [--kinds fixed,mixed,steady,hold,sample] [--impl python,native]
 
 Measures, in one run and interleaved, the plain-Python ``MaglevController`` of this checkout
 and of the git revision ``--against`` (default ``main``; extracted with ``git archive`` into a
@@ -15,9 +15,14 @@ temporary folder), each in a child process of its own so that each imports its o
    from 0.5 to 2 ms (seeded), Gauss-Seidel, zero-power, the plant ``maglev.plant.MaglevPlant``;
    the time of ``MaglevController.step`` per step, designs included (none cached before: a
    host that runs once);
-3. **hold**: ``--steps`` steps of h = 0 (a hold: no sample): the call's own cost (for the C, what
+3. **steady**: the mixed-step host of 2 once more, after a first run of another such host (other
+   steps, seed 17) in the same process: the node designs (``maglev.timing``, "Varying steps") are
+   made once per key and cached, so this is what such a host costs once they are made (as the
+   fixed step's figure is taken after a warm-up run), against 2's first run, which pays them
+   (the C controller's designs are its instance's own: its steady run pays them again);
+4. **hold**: ``--steps`` steps of h = 0 (a hold: no sample): the call's own cost (for the C, what
    ctypes adds to every figure);
-4. **sample**: the fixed-step run's samples of this checkout and of ``--baseline`` (default
+5. **sample**: the fixed-step run's samples of this checkout and of ``--baseline`` (default
    5802d9e, the revision of issue 16's figure of 52 .. 60 us) and ``--against``, replayed in one
    process, chunk by chunk in turn (``cosim.bench.interleaved``): the figure that a shared
    machine's load disturbs least, and the ratio to the baseline's.
@@ -94,13 +99,18 @@ elif kind == "hold":
     for _ in range(n_steps):
         ctl.step(0.0, plant.gaps, plant.currents, 5.49e-3, 1)
 else:
-    rng = random.Random(16)
-    plant, ctl = MaglevPlant(), make()
+    def host(seed):
+        rng = random.Random(seed)
+        plant, ctl = MaglevPlant(), make()
+        for _ in range(n_steps):
+            h = rng.uniform(0.5e-3, 2e-3)
+            e = ctl.step(h, plant.gaps, plant.currents, 5.49e-3, 1)
+            plant.step(h, PlantInputs(e))
+    if kind == "steady":
+        host(17)                  # another such host's run first: its designs are cached
+        spent[3] = 0.0
     Controller.step = timed
-    for _ in range(n_steps):
-        h = rng.uniform(0.5e-3, 2e-3)
-        e = ctl.step(h, plant.gaps, plant.currents, 5.49e-3, 1)
-        plant.step(h, PlantInputs(e))
+    host(16)
 print(json.dumps({"cpu_us": 1e6 * spent[0] / spent[2], "wall_us": 1e6 * spent[1] / spent[2],
                   "samples": spent[2], "retime_us": 1e6 * spent[3] / spent[2]}))
 """
@@ -129,6 +139,7 @@ def measure(tree: Path, kind: str, seconds: float, steps: int, impl: str = "pyth
 
 WHAT = {"fixed": "fixed 1 ms step, zero-power, 20 N step, adaptation on",
         "mixed": "{steps} random steps in 0.5-2 ms, zero-power, designs included",
+        "steady": "{steps} random steps in 0.5-2 ms after another such run (designs cached)",
         "hold": "{steps} holds (h = 0): the call's own cost",
         "sample": "the fixed-step run's samples replayed in one process, revisions in turn"}
 
@@ -159,8 +170,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5, help="runs of each, interleaved (default 5)")
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated time of the fixed-step run")
     ap.add_argument("--steps", type=int, default=5000, help="steps of the mixed-step host")
-    ap.add_argument("--kinds", default="fixed,mixed",
-                    help="which measurements (fixed, mixed, hold, sample)")
+    ap.add_argument("--kinds", default="fixed,mixed,steady",
+                    help="which measurements (fixed, mixed, steady, hold, sample)")
     ap.add_argument("--baseline", default="5802d9e",
                     help="the sample kind's reference revision (default 5802d9e: issue 16's figure)")
     ap.add_argument("--impl", default="python",
@@ -203,20 +214,22 @@ def main(argv=None) -> int:
                     every = ", ".join(f"{r['cpu_us']:.1f}" for r in rs)
                     print(f"  {name:>14}: {b['cpu_us']:9.1f} us CPU (fastest of {len(rs)}; all: "
                           f"{every}), wall {b['wall_us']:.1f} us, {b['samples']} samples")
-            if "fixed" in kinds and "mixed" in kinds:
+            for other in ("mixed", "steady"):
+                if "fixed" not in kinds or other not in kinds:
+                    continue
                 for name in trees:
-                    f, m = best[impl, "fixed", name]["cpu_us"], best[impl, "mixed", name]["cpu_us"]
-                    line = f"{impl} mixed / fixed, {name}: {m / f:.2f}"
+                    f, m = best[impl, "fixed", name]["cpu_us"], best[impl, other, name]["cpu_us"]
+                    line = f"{impl} {other} / fixed, {name}: {m / f:.2f}"
                     if (impl, "hold", name) in best:
                         o = best[impl, "hold", name]["cpu_us"]
                         line += f" ({(m - o) / (f - o):.2f} without the call's own {o:.1f} us)"
                     print(line)
-                    r = best[impl, "mixed", name].get("retime_us")
+                    r = best[impl, other, name].get("retime_us")
                     if impl == "python" and r:
                         # the step's design and its switch (Supervisor._retime, stage 5), designs
                         # included, on top of a fixed step's sample
                         print(f"{impl} design/switch (Supervisor._retime) {name}: {r:.1f} us a "
-                              f"mixed step; (fixed + it) / fixed = {(f + r) / f:.2f}")
+                              f"{other} step; (fixed + it) / fixed = {(f + r) / f:.2f}")
     return 0
 
 
