@@ -42,9 +42,50 @@ CONFIGURATIONS = {
     "OpenBLAS Prescott": {"OPENBLAS_CORETYPE": "Prescott"},
     "OpenBLAS Haswell": {"OPENBLAS_CORETYPE": "Haswell"},
     "numpy without AVX2, FMA3, AVX512": {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"},
-    "C law at -O0, OpenBLAS SkylakeX": {"MAGLEV_C_OPT": "-O0", "OPENBLAS_CORETYPE": "SkylakeX"},
+    "C law at -O0, OpenBLAS Sandybridge": {"MAGLEV_C_OPT": "-O0", "OPENBLAS_CORETYPE": "Sandybridge"},
     "C law at -O2, OpenBLAS Zen": {"MAGLEV_C_OPT": "-O2", "OPENBLAS_CORETYPE": "Zen"},
+    "OpenBLAS SkylakeX": {"OPENBLAS_CORETYPE": "SkylakeX"},
 }
+
+#: What each OpenBLAS kernel needs of the CPU (the flags of /proc/cpuinfo): OpenBLAS runs the
+#: kernel it is told to without asking, and one the CPU lacks the instructions of stops the
+#: process with SIGILL (seen on an AMD EPYC without AVX-512 under SkylakeX: return code -4).
+#: And the kernel's name as OpenBLAS reports it (threadpoolctl's "architecture"): Zen runs
+#: the Haswell kernels, Prescott the Katmai ones (OpenBLAS 0.3 in scipy's wheel).
+KERNELS = {
+    "Prescott": ({"sse3"}, {"Prescott", "Katmai"}),
+    "Sandybridge": ({"avx"}, {"Sandybridge"}),
+    "Haswell": ({"avx2", "fma"}, {"Haswell"}),
+    "Zen": ({"avx2", "fma"}, {"Zen", "Haswell"}),
+    "SkylakeX": ({"avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"}, {"SkylakeX"}),
+}
+
+
+def cpu_flags() -> set:
+    """The CPU's feature flags (/proc/cpuinfo; "pni" is SSE3), or an empty set where there is
+    no such file."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return set()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            flags = set(line.split(":", 1)[1].split())
+            return flags | ({"sse3"} if "pni" in flags else set())
+    return set()
+
+
+def missing(config: str, flags: set) -> set:
+    """The CPU flags ``config``'s OpenBLAS kernel needs that ``flags`` lack."""
+    kernel = CONFIGURATIONS[config].get("OPENBLAS_CORETYPE")
+    return KERNELS[kernel][0] - flags if kernel else set()
+
+
+def test_at_least_three_configurations_run_on_this_cpu():
+    runnable = [c for c in CONFIGURATIONS if not missing(c, cpu_flags())]
+    assert len(runnable) >= 3, f"only {runnable} of {list(CONFIGURATIONS)} can run on this CPU"
+    # every kernel named has its requirements (a new one must say what it needs)
+    assert {c.get("OPENBLAS_CORETYPE") for c in CONFIGURATIONS.values()} - {None} <= KERNELS.keys()
 
 
 def _node(name: str) -> str:
@@ -61,11 +102,30 @@ sys.exit(1 if on else 0)
 """
 
 
+_KERNEL = """
+import numpy, scipy.linalg
+from threadpoolctl import threadpool_info
+print(*{i["architecture"] for i in threadpool_info() if i.get("internal_api") == "openblas"})
+"""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("config", list(CONFIGURATIONS))
 def test_the_twins_take_every_decision_on_the_same_sample_under(config):
+    lacking = missing(config, cpu_flags())
+    if lacking:
+        pytest.skip(f"this CPU lacks {', '.join(sorted(lacking))}: OpenBLAS's "
+                    f"{CONFIGURATIONS[config]['OPENBLAS_CORETYPE']} kernels would stop the process "
+                    f"with an illegal instruction")
     env = dict(os.environ, **CONFIGURATIONS[config])
     env.pop("PYTEST_ADDOPTS", None)
+    kernel = env.get("OPENBLAS_CORETYPE")
+    if kernel:
+        res = subprocess.run([sys.executable, "-c", _KERNEL], env=env, capture_output=True,
+                             text=True, timeout=120)
+        taken = set(res.stdout.split())
+        assert res.returncode == 0 and taken and taken <= KERNELS[kernel][1], (
+            f"OpenBLAS did not take the {kernel} kernels: {res.stdout}{res.stderr[-2000:]}")
     if "NPY_DISABLE_CPU_FEATURES" in CONFIGURATIONS[config]:
         res = subprocess.run([sys.executable, "-c", _FEATURES], env=env, capture_output=True,
                              text=True, timeout=120)
