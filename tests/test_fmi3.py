@@ -768,3 +768,50 @@ def test_a_host_that_reads_the_clock_as_float64_gets_its_state_and_one_warning(f
         assert f"value reference {CLOCK}" in str(err.value)
     finally:
         f.free()
+
+
+class _AskingDoor:
+    """A stand-in for a clocked FMU's door whose fmi3UpdateDiscreteStates answers
+    discreteStatesNeedUpdate = true ``asks`` times, then false (and terminateSimulation
+    ``stop`` at the end): it records the calls ``run_tick`` makes."""
+
+    def __init__(self, asks: int, stop: bool = False):
+        self.name, self.time, self.log = "controller", 0.25, ["(fake)"]
+        self.asks, self.stop, self.calls = asks, stop, []
+        self.flags = (False, False)
+
+    def tick_calls(self):
+        return [("fmi3SetClock", ()), ("fmi3UpdateDiscreteStates", ()), ("fmi3EnterStepMode", ())]
+
+    def call(self, method, *args):
+        self.calls.append(method)
+        if method == "fmi3UpdateDiscreteStates":
+            n = self.calls.count(method)
+            self.flags = (n <= self.asks, self.stop and n > self.asks)
+
+    def discrete_update_flags(self):
+        return self.flags
+
+
+@pytest.mark.parametrize("asks", [0, 1, 3])
+def test_a_tick_repeats_the_discrete_update_while_the_fmu_asks_for_it(asks):
+    """FMI 3.0's event iteration: fmi3UpdateDiscreteStates again while discreteStatesNeedUpdate,
+    then Step Mode (the native controller never asks: one update a tick)."""
+    from cosim.engine.fmu import run_tick
+    door = _AskingDoor(asks)
+    run_tick(door, door)
+    assert door.calls == (["fmi3SetClock"] + ["fmi3UpdateDiscreteStates"] * (asks + 1)
+                          + ["fmi3EnterStepMode"])
+
+
+def test_an_event_iteration_that_does_not_end_or_a_terminate_stops_the_run_with_a_message():
+    from cosim.engine.fmu import MAX_DISCRETE_UPDATES, run_tick
+    door = _AskingDoor(asks=10 ** 6)
+    with pytest.raises(CosimError, match="still says discreteStatesNeedUpdate after 100 calls"):
+        run_tick(door, door)
+    assert door.calls.count("fmi3UpdateDiscreteStates") == MAX_DISCRETE_UPDATES
+    assert "fmi3EnterStepMode" not in door.calls
+    door = _AskingDoor(asks=1, stop=True)
+    with pytest.raises(CosimError, match=r"ends the simulation \(terminateSimulation = true\)"):
+        run_tick(door, door)
+    assert "fmi3EnterStepMode" not in door.calls

@@ -68,6 +68,41 @@ class CosimError(RuntimeError):
         super().__init__(f"{fmu}: {call}{when} failed: {detail}\nlog of {fmu}:\n{tail}")
 
 
+#: The most fmi3UpdateDiscreteStates calls in one tick (``run_tick``): an FMU that still says
+#: discreteStatesNeedUpdate after them is taken to loop.
+MAX_DISCRETE_UPDATES = 100
+
+
+def run_tick(door, fmu: "CheckedFMU") -> None:
+    """One tick of ``fmu``'s input clocks, the calls of its ``tick_calls`` made through ``door``
+    (``fmu`` itself, or a master's door that tells a call hook).
+
+    FMI 3.0 (section 3.2.4, Event Mode) has the importer call fmi3UpdateDiscreteStates again
+    while the FMU answers discreteStatesNeedUpdate = true: the event iteration at one instant.
+    It is repeated here, up to ``MAX_DISCRETE_UPDATES`` calls. ``CosimError`` when the FMU still
+    asks after them, or answers terminateSimulation = true (the FMU ends the simulation; the
+    master stops there, as at a failed call, with the rows up to it).
+    """
+    for method, args in door.tick_calls():
+        door.call(method, *args)
+        if method != "fmi3UpdateDiscreteStates":
+            continue
+        calls = 1
+        need, stop = fmu.discrete_update_flags()
+        while need and not stop:
+            if calls == MAX_DISCRETE_UPDATES:
+                raise CosimError(fmu.name, method, fmu.time,
+                                 f"the FMU still says discreteStatesNeedUpdate after {calls} calls "
+                                 f"at this instant (an event iteration that does not end)",
+                                 fmu.log)
+            door.call(method, *args)
+            calls += 1
+            need, stop = fmu.discrete_update_flags()
+        if stop:
+            raise CosimError(fmu.name, method, fmu.time,
+                             "the FMU ends the simulation (terminateSimulation = true)", fmu.log)
+
+
 #: The kind of each variable type of FMI 2.0 and FMI 3.0, as the master handles it.
 KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real",
          "Integer": "Integer", "Enumeration": "Integer", "Int8": "Integer", "UInt8": "Integer",
@@ -271,6 +306,8 @@ class CheckedFMU:
             n, c = len(self.clocks), self.fmu.component
             vrs = (ctypes.c_uint * n)(*[clock.valueReference for clock in self.clocks])
             flags = tuple(fmi3Boolean() for _ in range(5))
+            # discreteStatesNeedUpdate and terminateSimulation, read after each update (run_tick)
+            self._tick_flags = flags[:2]
             self._tick_args = (
                 [("fmi3EnterEventMode", (c,))],
                 [("fmi3SetClock", (c, vrs, n, (fmi3Boolean * n)(*[True] * n))),
@@ -281,9 +318,14 @@ class CheckedFMU:
         return rest if self.in_event_mode else enter + rest
 
     def tick(self) -> None:
-        """One tick of the input clocks (``tick_calls``), checked."""
-        for method, args in self.tick_calls():
-            self.call(method, *args)
+        """One tick of the input clocks (``run_tick`` through this door), checked."""
+        run_tick(self, self)
+
+    def discrete_update_flags(self) -> tuple[bool, bool]:
+        """(discreteStatesNeedUpdate, terminateSimulation) of the tick's last
+        fmi3UpdateDiscreteStates."""
+        need, stop = self._tick_flags
+        return bool(need.value), bool(stop.value)
 
     def clock_intervals(self, call=None) -> list[float]:
         """The input clocks' intervals [s] (fmi3GetIntervalDecimal: in Initialization Mode they

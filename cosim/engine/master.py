@@ -65,7 +65,7 @@ from maglev.timing import GAUSS_SEIDEL
 from system.scenario import Scenario, schedule, value_at
 from system.wiring import ORDER, blocks, fmu_paths
 
-from .fmu import CheckedFMU, CosimError
+from .fmu import CheckedFMU, CosimError, run_tick
 from .hooks import MASTER, GapNoise, InterceptedLink, Link, TimedFMU, timed_stage
 from .record import Recorder
 from .validation import validate_scenario
@@ -377,8 +377,7 @@ class _Loop:
     def _tick(door, fmu: CheckedFMU, t: float) -> None:
         """One tick of ``fmu``'s clocks at ``t``, through its door."""
         fmu.time = t
-        for method, args in door.tick_calls():
-            door.call(method, *args)
+        run_tick(door, fmu)
 
     def step_gauss_seidel_clocked(self, t: float, h: float) -> None:
         """Gauss-Seidel with the clocks driven: a clocked FMU, at a tick, ticks (Event Mode, the
