@@ -145,3 +145,12 @@ def test_override_cosimulated(fmu_dir):
     _agree(p)
     default = closed_loop(GAP_LENGTH).frequency_response([2.0])[:, 0]
     assert abs(db(p.measured[0]) - db(default[0])) > 2.0 * bode.TOL_DB
+
+
+def test_the_points_remembered_are_bounded(monkeypatch):
+    """A long-lived process (the tuning page's server) keeps at most CACHE_SIZE points."""
+    monkeypatch.setattr(bode, "_CACHE", {})
+    monkeypatch.setattr(bode, "CACHE_SIZE", 3)
+    for k in range(5):
+        bode._remember(("key", k), k)
+    assert list(bode._CACHE) == [("key", 2), ("key", 3), ("key", 4)]

@@ -290,6 +290,9 @@ class Point:
 
 
 _CACHE: dict = {}
+#: Points remembered at the most (Figs. 13 and 14 take a few dozen); beyond it the oldest goes,
+#: so that a long-lived process (the tuning page's server) does not grow with every run.
+CACHE_SIZE = 256
 
 
 def _cache_key(fmu_dir, scn: Scenario):
@@ -304,8 +307,8 @@ def measure(fmu_dir, pl: Plan) -> Point:
     """Co-simulate one planned point and fit its gains.
 
     Runs are remembered within the process (keyed by the FMU files and the
-    whole scenario): the gap-length and zero-power points of Fig. 14 are those
-    of Fig. 13.
+    whole scenario; the last ``CACHE_SIZE``): the gap-length and zero-power points of Fig. 14
+    are those of Fig. 13.
     """
     hooks = current_hooks()
     if hooks.on_start is not None:
@@ -334,8 +337,15 @@ def measure(fmu_dir, pl: Plan) -> Point:
                   float(np.abs(cur[win] - pl.loop.i_op).max()),
                   HYSTERESIS * CELL_GAP, HYSTERESIS * CELL_CURRENT,
                   float(t[-1] - t[0]), wall)
-    _CACHE[key] = point
+    _remember(key, point)
     return point
+
+
+def _remember(key, point) -> None:
+    """Keep ``point`` under ``key``, the oldest dropped beyond ``CACHE_SIZE``."""
+    while len(_CACHE) >= CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = point
 
 
 def measure_all(fmu_dir, plans) -> list[Point]:
