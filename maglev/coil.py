@@ -211,6 +211,8 @@ class CoilSettings:
     consistency: float = 0.1
     fit: float = 1e-2
     exact: float = 1e-4
+    samples: float = 60.0
+    start: float = 50.0
 
     def __post_init__(self):
         n = len(SCALES)
@@ -239,7 +241,9 @@ class CoilSettings:
                          ("stability", self.stability > 0.0),
                          ("consistency", self.consistency >= 0.0),
                          ("fit", self.fit >= 0.0),
-                         ("exact", self.exact >= 0.0)):
+                         ("exact", self.exact >= 0.0),
+                         ("samples", self.samples >= 0.0),
+                         ("start", self.start >= 0.0)):
             if not ok:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
 
@@ -305,7 +309,7 @@ class CoilEstimator:
     """
 
     __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "past", "count",
-                 "S", "q", "yy", "n", "seen", "streak", "first", "adoptions", "solved")
+                 "S", "q", "yy", "n", "seen", "since", "streak", "first", "adoptions", "solved")
 
     def __init__(self, params, settings: CoilSettings = DEFAULT_SETTINGS):
         if not isinstance(settings, CoilSettings):
@@ -318,6 +322,8 @@ class CoilEstimator:
     def reset(self) -> None:
         """Forget everything, the adoptions counted too."""
         self.adoptions = 0              # coils adopted since the reset (``adopted``)
+        self.seen = False               # the slow regression has given an estimate since the reset
+        self.since = 0                  # decisions since it first did (``CoilSettings.start``)
         self.interrupt()
         self.restart()
 
@@ -329,7 +335,6 @@ class CoilEstimator:
         self.yy = ((0.0,) * 4,) * ns         # per scale and coil: sum of y^2, of the weights
         self.n = ((0.0,) * 4,) * ns
         self.solved = {}                # per scale: its four coils' solutions (``solutions``)
-        self.seen = False               # the slow regression has given an estimate
         self.streak = 0.0               # evidence of the run of samples with a proposal
         self.first = None               # the first proposal of the run, quantised
 
@@ -346,11 +351,11 @@ class CoilEstimator:
 
     def get_state(self):
         return (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q,
-                self.yy, self.n, self.seen, self.streak, self.first, self.adoptions)
+                self.yy, self.n, self.seen, self.since, self.streak, self.first, self.adoptions)
 
     def set_state(self, state) -> None:
         (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q, self.yy,
-         self.n, self.seen, self.streak, self.first, self.adoptions) = state
+         self.n, self.seen, self.since, self.streak, self.first, self.adoptions) = state
         self.solved = {}
 
     def solutions(self, scale: int) -> tuple:
@@ -586,7 +591,9 @@ class CoilEstimator:
         has taken one.
         """
         st = self.settings
-        found, scale = self.proposed(present)
+        found, scale, need = self.proposed(present)
+        if self.seen:
+            self.since += 1
         if found is None:
             self.streak, self.first = 0.0, None
             return None
@@ -606,7 +613,7 @@ class CoilEstimator:
             self.streak += step
         else:
             self.streak, self.first = step, coil
-        return found if self.streak >= self.required(scale) else None
+        return found if self.streak >= self.required(need) else None
 
     def proposed(self, present: tuple[float, float]):
         """(coil, scale): the proposal ``decision`` weighs and the regression it comes from,
@@ -617,7 +624,8 @@ class CoilEstimator:
         as they are: no coil's voltage moved by ``EXCITATION``; measured, 5203 of 6000 at 1
         ms in the three modes of Fig. 7's 20 N step).
         """
-        key = ("proposed", present, self.seen)
+        started = self.since < self.settings.start
+        key = ("proposed", present, self.seen, started)
         kept = self.solved.get(key)
         if kept is not None:
             return kept
@@ -626,6 +634,7 @@ class CoilEstimator:
         slow = self.estimate(last)
         fast = self.estimate(0)
         found = scale = None
+        need = last
         fits = self.unexplained(0) if fast is not None else math.inf
         if slow is not None:
             self.seen = True
@@ -633,12 +642,12 @@ class CoilEstimator:
             agree = fast is not None and not (differs(fast[0], slow[0], c)
                                               or differs(fast[1], slow[1], c))
             if agree and fits < st.exact:
-                found, scale = self.proposal(0, present, fast), 0
-            elif agree or fast is None or fits >= st.fit:
+                found, scale, need = self.proposal(0, present, fast), 0, (0 if started else last)
+            elif (agree or fast is None or fits >= st.fit) and min(self.n[last]) >= st.samples:
                 found, scale = self.proposal(last, present, slow), last
-        elif fast is not None and (not self.seen or fits < st.exact):
-            found, scale = self.proposal(0, present, fast), 0
-        kept = self.solved[("proposed", present, self.seen)] = (found, scale)
+        elif fast is not None and not self.seen:
+            found, scale, need = self.proposal(0, present, fast), 0, 0
+        kept = self.solved[("proposed", present, self.seen, started)] = (found, scale, need)
         return kept
 
     def required(self, scale: int) -> float:

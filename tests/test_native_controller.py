@@ -422,10 +422,11 @@ TUNED = {
 }
 SCENARIOS.update(TUNED)
 TUNED.update({
-    # the slow regression's evidence and the dead band decide: a second adoption where the
+    # the slow regression's evidence, the dead band and the fit the fast one must miss before
+    # the slow one is heard decide: a second adoption (on the leakage's swing) where the
     # defaults adopt once
-    "coil evidence 2, tolerance 0.06, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N": (
-        1.5, {"coil": coil_settings(evidence=(0.0, 2.0), tolerance=(0.06, 0.06))},
+    "coil evidence 2, tolerance 0.06, fit 1e-3, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N": (
+        1.5, {"coil": coil_settings(evidence=(0.0, 2.0), tolerance=(0.06, 0.06), fit=1e-3)},
         {"params": COIL_L15_R13, "leakage": 0.3}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER,
         P.z0, None, H, 0),
     # a dead band wider than the coil's difference: nothing adopted where the defaults adopt

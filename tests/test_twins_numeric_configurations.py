@@ -35,7 +35,7 @@ SCENARIOS = ("Jacobi master, delay_steps auto (switches to 1)",
              "adapt_coil, L x0.6 R x0.7, zero-power, 20 N",
              # the decisions at other settings than the defaults
              "timing margin 0.4, persistence 8, Jacobi, auto, 20 N",
-             "coil evidence 2, tolerance 0.06, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N")
+             "coil evidence 2, tolerance 0.06, fit 1e-3, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N")
 
 #: name: environment variables of the subprocess.
 CONFIGURATIONS = {

@@ -55,6 +55,8 @@ void mgl_coil_estimator_init(MglCoilEstimator *e, double flux_constant, double l
 void mgl_coil_estimator_reset(MglCoilEstimator *e)
 {
     e->adoptions = 0;
+    e->seen = 0;
+    e->since = 0;
     mgl_coil_estimator_interrupt(e);
     mgl_coil_estimator_restart(e);
 }
@@ -65,7 +67,6 @@ void mgl_coil_estimator_restart(MglCoilEstimator *e)
     memset(e->q, 0, sizeof e->q);
     memset(e->yy, 0, sizeof e->yy);
     memset(e->n, 0, sizeof e->n);
-    e->seen = 0;
     e->streak = 0.0;
     e->has_first = 0;
 }
@@ -299,13 +300,25 @@ int mgl_coil_estimator_proposal(const MglCoilEstimator *e, int scale, const doub
     return propose(e, scale, present, fL, fR, L, R);
 }
 
+/* The least of the four coils' updates of the slow regression's data (min(n[last])). */
+static double slow_samples(const MglCoilEstimator *e)
+{
+    const double *n = e->n[MGL_COIL_N_SCALES - 1];
+    double least = n[0];
+    int k;
+    for (k = 1; k < 4; k++)
+        if (n[k] < least) least = n[k];
+    return least;
+}
+
 int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], double *L,
                                 double *R)
 {
     const MglCoilSettings *st = &e->settings;
-    int last = MGL_COIL_N_SCALES - 1, scale = 0, found = 0, k, has_slow, has_fast;
+    int last = MGL_COIL_N_SCALES - 1, scale = 0, need = last, found = 0, k, has_slow, has_fast;
     double sL = 0.0, sR = 0.0, fL = 0.0, fR = 0.0, gL = 0.0, gR = 0.0, coil[2], band, step, s2;
     double cap, fits;
+    int started = e->since < st->start;
     has_slow = mgl_coil_estimator_estimate(e, last, &sL, &sR);
     has_fast = mgl_coil_estimator_estimate(e, 0, &fL, &fR);
     fits = has_fast ? mgl_coil_estimator_unexplained(e, 0) : INFINITY;
@@ -317,14 +330,17 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
         if (agree && fits < st->exact) {
             found = propose(e, 0, present, fL, fR, &gL, &gR);
             scale = 0;
-        } else if (agree || !has_fast || fits >= st->fit) {
+            need = started ? 0 : last;
+        } else if ((agree || !has_fast || fits >= st->fit) && slow_samples(e) >= st->samples) {
             found = propose(e, last, present, sL, sR, &gL, &gR);
             scale = last;
         }
-    } else if (has_fast && (!e->seen || fits < st->exact)) {
+    } else if (has_fast && !e->seen) {
         found = propose(e, 0, present, fL, fR, &gL, &gR);
         scale = 0;
+        need = 0;
     }
+    if (e->seen) e->since++;
     if (!found) {
         e->streak = 0.0;
         e->has_first = 0;
@@ -350,7 +366,7 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
         e->first[0] = coil[0];
         e->first[1] = coil[1];
     }
-    if (e->streak >= mgl_coil_estimator_required(e, scale)) {
+    if (e->streak >= mgl_coil_estimator_required(e, need)) {
         *L = gL;
         *R = gR;
         return 1;

@@ -39,7 +39,7 @@ typedef struct {
     double tolerance[MGL_COIL_N_SCALES], least[MGL_COIL_N_SCALES];
     double forgetting, information, confidence, agreement, factor_min, factor_max;
     double evidence[MGL_COIL_N_SCALES], evidence_max, step_evidence, stability, consistency, fit;
-    double exact;
+    double exact, samples, start;
 } MglCoilSettings;
 
 /** The tuned settings (coil.DEFAULT_SETTINGS). */
@@ -65,7 +65,8 @@ typedef struct {
     double yy[MGL_COIL_N_SCALES][4];
     double n[MGL_COIL_N_SCALES][4];
     /* the decision (CoilEstimator.decision) */
-    int seen;                    /**< the slow regression has given an estimate */
+    int seen;                    /**< the slow regression has given an estimate since the reset */
+    double since;                /**< decisions since it first did (CoilSettings.start) */
     double streak;               /**< evidence of the present run of proposals [-] */
     int has_first;               /**< first is not None */
     double first[2];             /**< the run's first proposal, quantised [-] */

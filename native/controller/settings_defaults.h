@@ -46,7 +46,9 @@
     .stability = 0.05, \
     .consistency = 0.1, \
     .fit = 0.01, \
-    .exact = 0.0001 \
+    .exact = 0.0001, \
+    .samples = 60.0, \
+    .start = 50.0 \
     }
 
 #endif
