@@ -167,8 +167,8 @@ class CoilSettings:
         The part below which the fast regression fits exactly [-]: a coil far off in a loop
         the model describes (measured: 1e-11 .. 2e-7 at L 0.6 .. 0.8, against 1e-3 .. 5e-3
         in a 60 % leakage's swing and 2e-3 .. 1e-1 under 30 um gap noise); its proposal,
-        when the slow regression agrees or has none yet, is then the fast one's (``evidence``
-        0: at once).
+        when the slow regression agrees, is then the fast one's (at the start, ``evidence``
+        0: at once; after it, the slow one's evidence: ``start``).
     evidence : tuple of float
         Per regression: the evidence a proposal needs before it is adopted, for the first
         adoption [-]. A sample proposing a coil within ``stability`` of the run's first
@@ -180,10 +180,10 @@ class CoilSettings:
         samples (L 0.8: 1.8 a sample, 7 samples), one near the band's edge only on a long
         run (L 0.88: 0.09 a sample), which gap noise does not sustain (measured, 30 um rms
         at the 20 N step: runs of up to 26 samples proposing L 0.86 .. 0.88, evidence 2.3 ..
-        7.2). The fast regression, which decides only before the slow one has given an
-        estimate (a coil far off destabilising the nominal loop at the start or at the first
-        step; later, one whose data fit ``exact``-ly), needs none for the first adoption;
-        each after the first needs the slow one's, doubled per adoption, up to
+        7.2). The fast regression, which decides alone only before the slow one has ever
+        given an estimate (a coil far off destabilising the nominal loop at the start or at
+        the first step) and with it at the start (``start``), needs none for the first
+        adoption there; each after the first, and any after the start, needs the slow one's, doubled per adoption, up to
         ``evidence_max``, and halves what a sample may add: a coil adopted is kept until
         the evidence for another is clearly stronger than the evidence it was adopted on,
         and has lasted longer (the n-th adoption after the first on a run of at least
@@ -195,6 +195,25 @@ class CoilSettings:
         The most evidence one sample adds, before the first adoption [-].
     stability : float
         The part within which the proposals of a run must stay of its first (quantised) [-].
+    samples : float
+        The slow regression proposes only once each coil's data count this many updates
+        (forgotten ones weighted, ``n``) [-]: it is the regression of long data. Measured
+        (issue 16): with 60 % leakage, L x0.8, after a delay switch in the 20 N step's swing
+        (the gaps beyond the sensors' range; its regression restarted) it proposed L x0.68
+        on 55 updates of that swing and the design for it oscillated by 1.9 mm; a plant of
+        L x0.7 R x0.7 needs its R correction on about 75 (40 loses the first, 80 the second).
+    start : float
+        The decisions after the slow regression's first estimate during which a proposal
+        the two regressions agree on, fitting ``exact``-ly, is adopted on the fast one's
+        ``evidence`` (at once) [-]: the start, where a coil far off destabilises the nominal
+        loop within tens of milliseconds (measured: L x0.6 R x0.7 with 30 % leakage falls when
+        the adoption comes 3 ms later, L x1.2 with 60 % when it comes 13 ms later). After it
+        the slow one's evidence is needed: the loop has held on the present coil, and an
+        exact fit of a few samples is no evidence against it (measured: Table 1's coil with
+        60 % leakage, after a delay switch in the swing, the fast regression fitted L x0.87
+        exactly on 2 samples, the local inductance at the 4 mm gap; the design for it
+        oscillated by 1.4 mm, the nominal one holds). ``restart`` keeps it (and ``seen``):
+        a switch of the delay assumed is no new start.
     """
 
     tolerance: tuple = (ADAPT_TOLERANCE, ADAPT_TOLERANCE)
@@ -328,7 +347,8 @@ class CoilEstimator:
         self.restart()
 
     def restart(self) -> None:
-        """Forget the regressions, keep the samples (the delay assumed changed)."""
+        """Forget the regressions, keep the samples and what was seen (``seen``, ``since``: the
+        delay assumed changed, no new start)."""
         ns = len(SCALES)
         self.S = (((0.0,) * 6,) * 4,) * ns   # per scale and coil: normal equations (upper, by rows)
         self.q = (((0.0,) * 3,) * 4,) * ns
@@ -577,10 +597,12 @@ class CoilEstimator:
     def decision(self, present: tuple[float, float]):
         """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
 
-        Which regression proposes (``proposal``): the fast one before the slow one has
-        given an estimate, and when its data fit the model ``exact``-ly and the slow one
-        agrees (``consistency``) or has none; otherwise the slow one, unless the fast one
-        fits (``fit``) and disagrees (refused: the model does not hold). The fast one is
+        Which regression proposes (``proposal``): the fast one before the slow one has ever
+        given an estimate (since the ``reset``; a ``restart`` keeps it), and when its data
+        fit the model ``exact``-ly and the slow one agrees (``consistency``); otherwise the
+        slow one on ``samples`` updates, unless the fast one fits (``fit``) and disagrees
+        (refused: the model does not hold). At once (the fast one's ``evidence``) only at
+        the ``start``. The fast one is
         biased by gap noise (measured, 30 um rms: L 0.68 for the plant's 1.5 with 4.7 V^2
         of excitation, where the slow one said 1.48), and a noisy fit is what shows it. A
         proposal is adopted when the run of samples proposing it (each within
@@ -616,8 +638,8 @@ class CoilEstimator:
         return found if self.streak >= self.required(need) else None
 
     def proposed(self, present: tuple[float, float]):
-        """(coil, scale): the proposal ``decision`` weighs and the regression it comes from,
-        or (None, None).
+        """(coil, scale, need): the proposal ``decision`` weighs, the regression it comes from
+        and the regression whose evidence it needs (``required``), or (None, None, 1).
 
         A function of the regressions' data, ``present`` and whether the slow one has given
         an estimate: kept with the solutions until the data change (most samples leave them

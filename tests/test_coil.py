@@ -230,3 +230,65 @@ def test_with_30_percent_leakage_the_coil_box_is_held_with_at_most_three_adoptio
     assert r["contact"].max() == 0
     n = len(_adoptions(c))
     assert n <= 3 and (n == 0) == (L == R == 1.0), n
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("L, R", [(0.8, 0.7), (0.8, 1.0), (1.0, 1.0), (1.2, 1.0)])
+def test_with_60_percent_leakage_zero_power_is_held_at_rest_and_the_current_back_to_zero(L, R):
+    """60 % of each coil's L in a leakage path, zero-power control, the 20 N step at 0.5 s (issue
+    16's target over L 0.8 .. 1.2): held, at rest at the end (under 10 um peak to peak over the
+    last 0.5 s) and the mean current within 10 mA of zero. The cases the adaptation lost before
+    (measured: Table 1's coil and L x0.8 R x1.0 held oscillating, 1.4 and 1.9 mm p-p, after a
+    coil adopted at once on the data of a few samples after a delay switch in the swing)."""
+    c = MaglevController(P, fc=0.5, adapt_coil=True)
+    d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
+    plant = MaglevPlant(P.with_(L=P.L * L, R=P.R * R), leakage=0.6)
+    r = run(3.0, plant=plant, controller=c, disturbance=d, mode=ZERO_POWER)
+    assert r["contact"].max() == 0
+    end = r["time"] > 2.5
+    g_z = (r["gap1"] + r["gap2"] + r["gap3"] + r["gap4"])[end] / 4
+    i_z = (r["i1"] + r["i2"] + r["i3"] + r["i4"])[end] / 4
+    assert np.ptp(g_z) < 10e-6, np.ptp(g_z)
+    assert abs(i_z.mean()) < 10e-3, i_z.mean()
+    assert len(_adoptions(c)) <= 3
+
+
+def test_a_delay_switch_keeps_what_the_estimator_has_seen_and_a_reset_forgets_it():
+    """``restart`` (the delay assumed switched) forgets the regressions' data but not that the slow
+    one has given an estimate, nor how long ago: after the start the fast regression never
+    adopts alone, and nothing at once (``CoilSettings.start``); ``reset`` forgets both."""
+    est = coil.CoilEstimator(P)
+    est.seen, est.since = True, 120
+    est.restart()
+    assert est.seen and est.since == 120
+    assert all(n == 0.0 for ns in est.n for n in ns)
+    est.reset()
+    assert not est.seen and est.since == 0
+
+
+def test_after_the_start_an_exact_fit_needs_the_slow_regressions_evidence():
+    """Once ``start`` decisions have passed since the slow regression's first estimate, a proposal
+    of the fast one (agreeing with the slow one, fitting exactly) needs the slow one's evidence,
+    not the fast one's (none at the start): a coil one band beyond the dead band (L x0.82) is
+    not adopted on one sample."""
+    st = coil.DEFAULT_SETTINGS
+    assert st.evidence[0] < st.evidence[1] and st.start > 0 and st.samples > 0
+
+    class Forced(coil.CoilEstimator):
+        """A fast and a slow estimate that agree, an exact fit (the regressions' results)."""
+        __slots__ = ()
+
+        def estimate(self, scale):
+            return 0.82, 1.0
+
+        def unexplained(self, scale):
+            return 0.0
+
+        def proposal(self, scale, present, found=None):
+            return found
+
+    for since, at_once in ((0, True), (int(st.start), False)):
+        est = Forced(P)
+        est.seen, est.since = True, since
+        assert (est.decision((1.0, 1.0)) is not None) == at_once
+

@@ -397,6 +397,19 @@ NOISE = {
         gap_noise(30e-6, 5), H, 0),
 }
 SCENARIOS.update(NOISE)
+#: The coil adaptation on a plant with 60 % of each coil's L in a leakage path (issue 16): in the
+#: 20 N step's swing the gaps leave the sensors' range and the timing estimator switches the delay
+#: twice (the coil's regressions restart, what they have seen kept); what follows is decided by the
+#: rules for the data after the start (``CoilSettings.start``, ``samples``): equal in both laws.
+LEAKY = {
+    "adapt_coil, 60 % leakage, L x0.8, zero-power, 20 N (delay switched in the swing)": (
+        1.5, {"adapt_coil": True}, {"params": P.with_(L=P.L * 0.8), "leakage": 0.6},
+        {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 0),
+    "adapt_coil, 60 % leakage, Table 1's coil, zero-power, 20 N": (
+        1.0, {"adapt_coil": True}, {"leakage": 0.6}, {"F_step": 20.0, "t_step": 0.5},
+        ZERO_POWER, P.z0, None, H, 0),
+}
+SCENARIOS.update(LEAKY)
 
 
 #: The twins away from the default tunables and settings (``ControllerConfig``'s fields, the
