@@ -167,8 +167,18 @@ class CoilSettings:
         The part below which the fast regression fits exactly [-]: a coil far off in a loop
         the model describes (measured: 1e-11 .. 2e-7 at L 0.6 .. 0.8, against 1e-3 .. 5e-3
         in a 60 % leakage's swing and 2e-3 .. 1e-1 under 30 um gap noise); its proposal,
-        when the slow regression agrees, is then the fast one's (at the start, ``evidence``
-        0: at once; after it, the slow one's evidence: ``start``).
+        when the slow regression agrees, is then the fast one's.
+        A proposal the two regressions agree on, fitting exactly, is adopted on the fast
+        one's ``evidence`` (at once) unless the regressions were ``restarted`` (a delay
+        switch after the slow one's first estimate): at the start a coil far off destabilises
+        the nominal loop within tens of milliseconds (measured: L x0.6 R x0.7 with 30 %
+        leakage falls when the adoption comes 3 ms later, L x1.2 with 60 % when it comes 13 ms
+        later); after a restart the loop has held on the present coil, and an exact fit of a
+        few samples is no evidence against it (measured: Table 1's coil with 60 % leakage,
+        after a delay switch in the swing, the fast regression fitted L x0.87 exactly on 2
+        samples, the local inductance at the 4 mm gap; the design for it oscillated by 1.4 mm,
+        the nominal one holds). There the slow one's evidence is needed. ``restart`` keeps
+        ``seen``: a switch of the delay assumed is no new start.
     evidence : tuple of float
         Per regression: the evidence a proposal needs before it is adopted, for the first
         adoption [-]. A sample proposing a coil within ``stability`` of the run's first
@@ -196,24 +206,24 @@ class CoilSettings:
     stability : float
         The part within which the proposals of a run must stay of its first (quantised) [-].
     samples : float
-        The slow regression proposes only once each coil's data count this many updates
-        (forgotten ones weighted, ``n``) [-]: it is the regression of long data. Measured
+        After a ``restart`` that came once the slow regression had given an estimate (a delay
+        switch, ``restarted``), it proposes only once each coil's data count this many
+        updates (forgotten ones weighted, ``n``) [-]: it is the regression of long data (on
+        its first data it proposes at once: measured, three of the Monte-Carlo's zero-power
+        cases fall when its adoption at 0.07 .. 0.08 s waits for 60 updates). Measured
         (issue 16): with 60 % leakage, L x0.8, after a delay switch in the 20 N step's swing
         (the gaps beyond the sensors' range; its regression restarted) it proposed L x0.68
         on 55 updates of that swing and the design for it oscillated by 1.9 mm; a plant of
         L x0.7 R x0.7 needs its R correction on about 75 (40 loses the first, 80 the second).
-    start : float
-        The decisions after the slow regression's first estimate during which a proposal
-        the two regressions agree on, fitting ``exact``-ly, is adopted on the fast one's
-        ``evidence`` (at once) [-]: the start, where a coil far off destabilises the nominal
-        loop within tens of milliseconds (measured: L x0.6 R x0.7 with 30 % leakage falls when
-        the adoption comes 3 ms later, L x1.2 with 60 % when it comes 13 ms later). After it
-        the slow one's evidence is needed: the loop has held on the present coil, and an
-        exact fit of a few samples is no evidence against it (measured: Table 1's coil with
-        60 % leakage, after a delay switch in the swing, the fast regression fitted L x0.87
-        exactly on 2 samples, the local inductance at the 4 mm gap; the design for it
-        oscillated by 1.4 mm, the nominal one holds). ``restart`` keeps it (and ``seen``):
-        a switch of the delay assumed is no new start.
+    noisy_agreement : float
+        Where the fast regression has no estimate or fits badly (``fit``: gap noise) and the
+        four coils' slow estimates disagree by more than ``agreement``, they are still heard
+        within this part [-] (on their own: ``seen`` stays as it is). Measured (issue 16):
+        under 20 and 30 um rms gap noise, zero-power, L x1.5 R x0.7, the four coils' slow L
+        were 1.35 .. 1.47 and R 0.71 .. 0.78 at 0.28 s, 50 ms before the nominal loop
+        diverges, and nothing was adopted. A wider ``agreement`` itself lets a noisy slow
+        estimate count as seen earlier, which stops the fast regression's own adoption at the
+        start (L x0.9 R x0.7 under 20 um: adopted at 0.105 s instead of 0.05, too late).
     """
 
     tolerance: tuple = (ADAPT_TOLERANCE, ADAPT_TOLERANCE)
@@ -231,7 +241,7 @@ class CoilSettings:
     fit: float = 1e-2
     exact: float = 1e-4
     samples: float = 60.0
-    start: float = 50.0
+    noisy_agreement: float = 0.15
 
     def __post_init__(self):
         n = len(SCALES)
@@ -262,7 +272,7 @@ class CoilSettings:
                          ("fit", self.fit >= 0.0),
                          ("exact", self.exact >= 0.0),
                          ("samples", self.samples >= 0.0),
-                         ("start", self.start >= 0.0)):
+                         ("noisy_agreement", self.noisy_agreement >= self.agreement)):
             if not ok:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
 
@@ -328,7 +338,7 @@ class CoilEstimator:
     """
 
     __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "past", "count",
-                 "S", "q", "yy", "n", "seen", "since", "streak", "first", "adoptions", "solved")
+                 "S", "q", "yy", "n", "seen", "restarted", "streak", "first", "adoptions", "solved")
 
     def __init__(self, params, settings: CoilSettings = DEFAULT_SETTINGS):
         if not isinstance(settings, CoilSettings):
@@ -342,14 +352,15 @@ class CoilEstimator:
         """Forget everything, the adoptions counted too."""
         self.adoptions = 0              # coils adopted since the reset (``adopted``)
         self.seen = False               # the slow regression has given an estimate since the reset
-        self.since = 0                  # decisions since it first did (``CoilSettings.start``)
+        self.restarted = False          # restarted since (``CoilSettings.samples``)
         self.interrupt()
         self.restart()
 
     def restart(self) -> None:
-        """Forget the regressions, keep the samples and what was seen (``seen``, ``since``: the
-        delay assumed changed, no new start)."""
+        """Forget the regressions, keep the samples and what was seen (``seen``: the delay
+        assumed changed, no new start; ``restarted`` once it has)."""
         ns = len(SCALES)
+        self.restarted = self.seen
         self.S = (((0.0,) * 6,) * 4,) * ns   # per scale and coil: normal equations (upper, by rows)
         self.q = (((0.0,) * 3,) * 4,) * ns
         self.yy = ((0.0,) * 4,) * ns         # per scale and coil: sum of y^2, of the weights
@@ -371,11 +382,13 @@ class CoilEstimator:
 
     def get_state(self):
         return (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q,
-                self.yy, self.n, self.seen, self.since, self.streak, self.first, self.adoptions)
+                self.yy, self.n, self.seen, self.restarted, self.streak, self.first,
+                self.adoptions)
 
     def set_state(self, state) -> None:
         (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q, self.yy,
-         self.n, self.seen, self.since, self.streak, self.first, self.adoptions) = state
+         self.n, self.seen, self.restarted, self.streak, self.first,
+         self.adoptions) = state
         self.solved = {}
 
     def solutions(self, scale: int) -> tuple:
@@ -506,7 +519,7 @@ class CoilEstimator:
         return all(s[0] > information and s[3] > information and s[0] > least * n
                    for s, n in zip(self.S[scale], self.n[scale]))
 
-    def estimate(self, scale: int):
+    def estimate(self, scale: int, agreement: float | None = None):
         """(L, R) of regression ``scale`` (an index of ``SCALES``): the coils' L and R as
         factors of the nominal [-], the mean of the four coils' least-squares estimates;
         or None before ``informed``.
@@ -526,7 +539,7 @@ class CoilEstimator:
                 return None
             Ls.append(1.0 / kappa)
             Rs.append(rho / kappa / R0)
-        agreement = self.settings.agreement
+        agreement = self.settings.agreement if agreement is None else agreement
         if max(Ls) > (1.0 + agreement) * min(Ls) or max(Rs) > (1.0 + agreement) * min(Rs):
             return None
         # left to right, as the C twin adds (Python 3.12's sum() of floats is compensated)
@@ -601,8 +614,8 @@ class CoilEstimator:
         given an estimate (since the ``reset``; a ``restart`` keeps it), and when its data
         fit the model ``exact``-ly and the slow one agrees (``consistency``); otherwise the
         slow one on ``samples`` updates, unless the fast one fits (``fit``) and disagrees
-        (refused: the model does not hold). At once (the fast one's ``evidence``) only at
-        the ``start``. The fast one is
+        (refused: the model does not hold). At once (the fast one's ``evidence``) only while
+        not ``restarted``. The fast one is
         biased by gap noise (measured, 30 um rms: L 0.68 for the plant's 1.5 with 4.7 V^2
         of excitation, where the slow one said 1.48), and a noisy fit is what shows it. A
         proposal is adopted when the run of samples proposing it (each within
@@ -614,8 +627,6 @@ class CoilEstimator:
         """
         st = self.settings
         found, scale, need = self.proposed(present)
-        if self.seen:
-            self.since += 1
         if found is None:
             self.streak, self.first = 0.0, None
             return None
@@ -646,7 +657,7 @@ class CoilEstimator:
         as they are: no coil's voltage moved by ``EXCITATION``; measured, 5203 of 6000 at 1
         ms in the three modes of Fig. 7's 20 N step).
         """
-        started = self.since < self.settings.start
+        started = not self.restarted
         key = ("proposed", present, self.seen, started)
         kept = self.solved.get(key)
         if kept is not None:
@@ -657,6 +668,7 @@ class CoilEstimator:
         fast = self.estimate(0)
         found = scale = None
         need = last
+        long = min(self.n[last]) >= st.samples
         fits = self.unexplained(0) if fast is not None else math.inf
         if slow is not None:
             self.seen = True
@@ -665,10 +677,16 @@ class CoilEstimator:
                                               or differs(fast[1], slow[1], c))
             if agree and fits < st.exact:
                 found, scale, need = self.proposal(0, present, fast), 0, (0 if started else last)
-            elif (agree or fast is None or fits >= st.fit) and min(self.n[last]) >= st.samples:
+            elif (agree or fast is None or fits >= st.fit) and (long or not self.restarted):
                 found, scale = self.proposal(last, present, slow), last
         elif fast is not None and not self.seen:
             found, scale, need = self.proposal(0, present, fast), 0, 0
+        elif (fast is None or fits >= st.fit) and (long or not self.restarted):
+            # the data the fast one fits badly (gap noise): the four coils' slow estimates heard
+            # within the wider ``noisy_agreement``, on their own (no ``seen``)
+            loose = self.estimate(last, st.noisy_agreement)
+            if loose is not None:
+                found, scale = self.proposal(last, present, loose), last
         kept = self.solved[("proposed", present, self.seen, started)] = (found, scale, need)
         return kept
 

@@ -139,7 +139,7 @@ class CoilSettings(C.Structure):
                                           "factor_min", "factor_max")] + \
                [("evidence", C.c_double * 2)] + \
                [(n, C.c_double) for n in ("evidence_max", "step_evidence", "stability",
-                                          "consistency", "fit", "exact", "samples", "start")]
+                                          "consistency", "fit", "exact", "samples", "noisy_agreement")]
 
 
 #: ControllerConfig's fields of the design's tunables, as MglControllerParams holds them.

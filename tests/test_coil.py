@@ -255,30 +255,32 @@ def test_with_60_percent_leakage_zero_power_is_held_at_rest_and_the_current_back
 
 def test_a_delay_switch_keeps_what_the_estimator_has_seen_and_a_reset_forgets_it():
     """``restart`` (the delay assumed switched) forgets the regressions' data but not that the slow
-    one has given an estimate, nor how long ago: after the start the fast regression never
-    adopts alone, and nothing at once (``CoilSettings.start``); ``reset`` forgets both."""
+    one has given an estimate (``seen``), and marks the regressions ``restarted`` if it had;
+    ``reset`` forgets both."""
     est = coil.CoilEstimator(P)
-    est.seen, est.since = True, 120
     est.restart()
-    assert est.seen and est.since == 120
+    assert not est.seen and not est.restarted      # before any estimate: still the start
+    est.seen = True
+    est.restart()
+    assert est.seen and est.restarted
     assert all(n == 0.0 for ns in est.n for n in ns)
     est.reset()
-    assert not est.seen and est.since == 0
+    assert not est.seen and not est.restarted
 
 
-def test_after_the_start_an_exact_fit_needs_the_slow_regressions_evidence():
-    """Once ``start`` decisions have passed since the slow regression's first estimate, a proposal
+def test_after_a_restart_an_exact_fit_needs_the_slow_regressions_evidence():
+    """After a delay switch that came once the slow regression had given an estimate, a proposal
     of the fast one (agreeing with the slow one, fitting exactly) needs the slow one's evidence,
     not the fast one's (none at the start): a coil one band beyond the dead band (L x0.82) is
-    not adopted on one sample."""
+    adopted on one sample at the start, not after the restart."""
     st = coil.DEFAULT_SETTINGS
-    assert st.evidence[0] < st.evidence[1] and st.start > 0 and st.samples > 0
+    assert st.evidence[0] < st.evidence[1] and st.samples > 0
 
     class Forced(coil.CoilEstimator):
         """A fast and a slow estimate that agree, an exact fit (the regressions' results)."""
         __slots__ = ()
 
-        def estimate(self, scale):
+        def estimate(self, scale, agreement=None):
             return 0.82, 1.0
 
         def unexplained(self, scale):
@@ -287,8 +289,29 @@ def test_after_the_start_an_exact_fit_needs_the_slow_regressions_evidence():
         def proposal(self, scale, present, found=None):
             return found
 
-    for since, at_once in ((0, True), (int(st.start), False)):
+    for restarted, at_once in ((False, True), (True, False)):
         est = Forced(P)
-        est.seen, est.since = True, since
+        est.seen, est.restarted = True, restarted
         assert (est.decision((1.0, 1.0)) is not None) == at_once
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_under_30_um_noise_zero_power_on_L_x15_R_x07_is_held_and_the_current_back_to_zero(seed):
+    """The coil box's corner L x1.5 R x0.7 under 30 um rms gap noise, zero-power (the nominal
+    design diverges within 0.35 s): the four coils' slow estimates disagree by more than 10 %
+    (measured: L 1.35 .. 1.47, R 0.71 .. 0.78 at 0.28 s) and are heard within
+    ``noisy_agreement``: the magnet held for 3 s, the mean current of the last second within
+    10 mA of zero, the coil adopted within 10 % of the plant's in L, at most two adoptions."""
+    c = MaglevController(P, fc=0.5, adapt_coil=True)
+    d = LinearMotorDisturbance(DisturbanceParameters(F_step=F, t_step=0.5))
+    plant = MaglevPlant(P.with_(L=P.L * 1.5, R=P.R * 0.7))
+    r = run(3.0, plant=plant, controller=c, disturbance=d, mode=ZERO_POWER,
+            measure=_noisy(30e-6, seed))
+    assert r["contact"].max() == 0
+    end = r["time"] > 2.0
+    i_z = (r["i1"] + r["i2"] + r["i3"] + r["i4"])[end] / 4
+    assert abs(i_z.mean()) < 10e-3, i_z.mean()
+    assert 1 <= len(_adoptions(c)) <= 2
+    assert abs(math.log(c.state.coil[0] / 1.5)) < math.log(1.1), c.state.coil
 

@@ -410,6 +410,13 @@ LEAKY = {
         ZERO_POWER, P.z0, None, H, 0),
 }
 SCENARIOS.update(LEAKY)
+#: Under 30 um rms gap noise on a coil far off (L x1.5 R x0.7): the four coils' slow estimates
+#: scatter by more than ``agreement`` and are heard within ``noisy_agreement``, equal in both laws.
+SCENARIOS.update({
+    "adapt_coil, L x1.5 R x0.7, 30 um rms gap noise, zero-power": (
+        0.6, {"adapt_coil": True}, {"params": P.with_(L=P.L * 1.5, R=P.R * 0.7)}, {},
+        ZERO_POWER, P.z0, gap_noise(30e-6, 0), H, 0),
+})
 
 
 #: The twins away from the default tunables and settings (``ControllerConfig``'s fields, the

@@ -56,13 +56,14 @@ void mgl_coil_estimator_reset(MglCoilEstimator *e)
 {
     e->adoptions = 0;
     e->seen = 0;
-    e->since = 0;
+    e->restarted = 0;
     mgl_coil_estimator_interrupt(e);
     mgl_coil_estimator_restart(e);
 }
 
 void mgl_coil_estimator_restart(MglCoilEstimator *e)
 {
+    e->restarted = e->seen;
     memset(e->S, 0, sizeof e->S);
     memset(e->q, 0, sizeof e->q);
     memset(e->yy, 0, sizeof e->yy);
@@ -194,7 +195,9 @@ int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale)
     return 1;
 }
 
-int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L, double *R)
+/* CoilEstimator.estimate(scale, agreement). */
+static int estimate_within(const MglCoilEstimator *e, int scale, double agreement, double *L,
+                           double *R)
 {
     double Ls[4], Rs[4], x[3], Lmin, Lmax, Rmin, Rmax, Lm, Rm;
     int k;
@@ -217,8 +220,7 @@ int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L,
         if (Rs[k] > Rmax) Rmax = Rs[k];
         if (Rs[k] < Rmin) Rmin = Rs[k];
     }
-    if (Lmax > (1.0 + e->settings.agreement) * Lmin || Rmax > (1.0 + e->settings.agreement) * Rmin)
-        return 0;
+    if (Lmax > (1.0 + agreement) * Lmin || Rmax > (1.0 + agreement) * Rmin) return 0;
     /* left to right, as the Python writes it */
     Lm = (((Ls[0] + Ls[1]) + Ls[2]) + Ls[3]) / 4.0;
     Rm = (((Rs[0] + Rs[1]) + Rs[2]) + Rs[3]) / 4.0;
@@ -228,6 +230,11 @@ int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L,
     *L = Lm;
     *R = Rm;
     return 1;
+}
+
+int mgl_coil_estimator_estimate(const MglCoilEstimator *e, int scale, double *L, double *R)
+{
+    return estimate_within(e, scale, e->settings.agreement, L, R);
 }
 
 double mgl_coil_estimator_unexplained(const MglCoilEstimator *e, int scale)
@@ -318,9 +325,10 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
     int last = MGL_COIL_N_SCALES - 1, scale = 0, need = last, found = 0, k, has_slow, has_fast;
     double sL = 0.0, sR = 0.0, fL = 0.0, fR = 0.0, gL = 0.0, gR = 0.0, coil[2], band, step, s2;
     double cap, fits;
-    int started = e->since < st->start;
+    int started = !e->restarted, longer;
     has_slow = mgl_coil_estimator_estimate(e, last, &sL, &sR);
     has_fast = mgl_coil_estimator_estimate(e, 0, &fL, &fR);
+    longer = slow_samples(e) >= st->samples;
     fits = has_fast ? mgl_coil_estimator_unexplained(e, 0) : INFINITY;
     if (has_slow) {
         double c = st->consistency;
@@ -331,7 +339,7 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
             found = propose(e, 0, present, fL, fR, &gL, &gR);
             scale = 0;
             need = started ? 0 : last;
-        } else if ((agree || !has_fast || fits >= st->fit) && slow_samples(e) >= st->samples) {
+        } else if ((agree || !has_fast || fits >= st->fit) && (longer || !e->restarted)) {
             found = propose(e, last, present, sL, sR, &gL, &gR);
             scale = last;
         }
@@ -339,8 +347,13 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
         found = propose(e, 0, present, fL, fR, &gL, &gR);
         scale = 0;
         need = 0;
+    } else if ((!has_fast || fits >= st->fit) && (longer || !e->restarted)) {
+        /* gap noise: the coils' slow estimates heard within the wider noisy_agreement */
+        if (estimate_within(e, last, st->noisy_agreement, &sL, &sR)) {
+            found = propose(e, last, present, sL, sR, &gL, &gR);
+            scale = last;
+        }
     }
-    if (e->seen) e->since++;
     if (!found) {
         e->streak = 0.0;
         e->has_first = 0;

@@ -39,7 +39,7 @@ typedef struct {
     double tolerance[MGL_COIL_N_SCALES], least[MGL_COIL_N_SCALES];
     double forgetting, information, confidence, agreement, factor_min, factor_max;
     double evidence[MGL_COIL_N_SCALES], evidence_max, step_evidence, stability, consistency, fit;
-    double exact, samples, start;
+    double exact, samples, noisy_agreement;
 } MglCoilSettings;
 
 /** The tuned settings (coil.DEFAULT_SETTINGS). */
@@ -66,7 +66,7 @@ typedef struct {
     double n[MGL_COIL_N_SCALES][4];
     /* the decision (CoilEstimator.decision) */
     int seen;                    /**< the slow regression has given an estimate since the reset */
-    double since;                /**< decisions since it first did (CoilSettings.start) */
+    int restarted;               /**< restarted since (CoilSettings.samples) */
     double streak;               /**< evidence of the present run of proposals [-] */
     int has_first;               /**< first is not None */
     double first[2];             /**< the run's first proposal, quantised [-] */

@@ -48,7 +48,7 @@
     .fit = 0.01, \
     .exact = 0.0001, \
     .samples = 60.0, \
-    .start = 50.0 \
+    .noisy_agreement = 0.15 \
     }
 
 #endif
