@@ -167,8 +167,18 @@ class CoilSettings:
         The part below which the fast regression fits exactly [-]: a coil far off in a loop
         the model describes (measured: 1e-11 .. 2e-7 at L 0.6 .. 0.8, against 1e-3 .. 5e-3
         in a 60 % leakage's swing and 2e-3 .. 1e-1 under 30 um gap noise); its proposal,
-        when the slow regression agrees or has none yet, is then the fast one's (``evidence``
-        0: at once).
+        when the slow regression agrees, is then the fast one's.
+        A proposal the two regressions agree on, fitting exactly, is adopted on the fast
+        one's ``evidence`` (at once) unless the regressions were ``restarted`` (a delay
+        switch after the slow one's first estimate): at the start a coil far off destabilises
+        the nominal loop within tens of milliseconds (measured: L x0.6 R x0.7 with 30 %
+        leakage falls when the adoption comes 3 ms later, L x1.2 with 60 % when it comes 13 ms
+        later); after a restart the loop has held on the present coil, and an exact fit of a
+        few samples is no evidence against it (measured: Table 1's coil with 60 % leakage,
+        after a delay switch in the swing, the fast regression fitted L x0.87 exactly on 2
+        samples, the local inductance at the 4 mm gap; the design for it oscillated by 1.4 mm,
+        the nominal one holds). There the slow one's evidence is needed. ``restart`` keeps
+        ``seen``: a switch of the delay assumed is no new start.
     evidence : tuple of float
         Per regression: the evidence a proposal needs before it is adopted, for the first
         adoption [-]. A sample proposing a coil within ``stability`` of the run's first
@@ -180,10 +190,10 @@ class CoilSettings:
         samples (L 0.8: 1.8 a sample, 7 samples), one near the band's edge only on a long
         run (L 0.88: 0.09 a sample), which gap noise does not sustain (measured, 30 um rms
         at the 20 N step: runs of up to 26 samples proposing L 0.86 .. 0.88, evidence 2.3 ..
-        7.2). The fast regression, which decides only before the slow one has given an
-        estimate (a coil far off destabilising the nominal loop at the start or at the first
-        step; later, one whose data fit ``exact``-ly), needs none for the first adoption;
-        each after the first needs the slow one's, doubled per adoption, up to
+        7.2). The fast regression, which decides alone only before the slow one has ever
+        given an estimate (a coil far off destabilising the nominal loop at the start or at
+        the first step) and with it at the start (``start``), needs none for the first
+        adoption there; each after the first, and any after the start, needs the slow one's, doubled per adoption, up to
         ``evidence_max``, and halves what a sample may add: a coil adopted is kept until
         the evidence for another is clearly stronger than the evidence it was adopted on,
         and has lasted longer (the n-th adoption after the first on a run of at least
@@ -195,6 +205,25 @@ class CoilSettings:
         The most evidence one sample adds, before the first adoption [-].
     stability : float
         The part within which the proposals of a run must stay of its first (quantised) [-].
+    samples : float
+        After a ``restart`` that came once the slow regression had given an estimate (a delay
+        switch, ``restarted``), it proposes only once each coil's data count this many
+        updates (forgotten ones weighted, ``n``) [-]: it is the regression of long data (on
+        its first data it proposes at once: measured, three of the Monte-Carlo's zero-power
+        cases fall when its adoption at 0.07 .. 0.08 s waits for 60 updates). Measured
+        (issue 16): with 60 % leakage, L x0.8, after a delay switch in the 20 N step's swing
+        (the gaps beyond the sensors' range; its regression restarted) it proposed L x0.68
+        on 55 updates of that swing and the design for it oscillated by 1.9 mm; a plant of
+        L x0.7 R x0.7 needs its R correction on about 75 (40 loses the first, 80 the second).
+    noisy_agreement : float
+        Where the fast regression has no estimate or fits badly (``fit``: gap noise) and the
+        four coils' slow estimates disagree by more than ``agreement``, they are still heard
+        within this part [-] (on their own: ``seen`` stays as it is). Measured (issue 16):
+        under 20 and 30 um rms gap noise, zero-power, L x1.5 R x0.7, the four coils' slow L
+        were 1.35 .. 1.47 and R 0.71 .. 0.78 at 0.28 s, 50 ms before the nominal loop
+        diverges, and nothing was adopted. A wider ``agreement`` itself lets a noisy slow
+        estimate count as seen earlier, which stops the fast regression's own adoption at the
+        start (L x0.9 R x0.7 under 20 um: adopted at 0.105 s instead of 0.05, too late).
     """
 
     tolerance: tuple = (ADAPT_TOLERANCE, ADAPT_TOLERANCE)
@@ -211,6 +240,8 @@ class CoilSettings:
     consistency: float = 0.1
     fit: float = 1e-2
     exact: float = 1e-4
+    samples: float = 60.0
+    noisy_agreement: float = 0.15
 
     def __post_init__(self):
         n = len(SCALES)
@@ -239,7 +270,9 @@ class CoilSettings:
                          ("stability", self.stability > 0.0),
                          ("consistency", self.consistency >= 0.0),
                          ("fit", self.fit >= 0.0),
-                         ("exact", self.exact >= 0.0)):
+                         ("exact", self.exact >= 0.0),
+                         ("samples", self.samples >= 0.0),
+                         ("noisy_agreement", self.noisy_agreement >= self.agreement)):
             if not ok:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
 
@@ -305,7 +338,7 @@ class CoilEstimator:
     """
 
     __slots__ = ("f0", "lPM", "pm", "R0", "settings", "prev", "ring", "sums", "past", "count",
-                 "S", "q", "yy", "n", "seen", "streak", "first", "adoptions", "solved")
+                 "S", "q", "yy", "n", "seen", "restarted", "streak", "first", "adoptions", "solved")
 
     def __init__(self, params, settings: CoilSettings = DEFAULT_SETTINGS):
         if not isinstance(settings, CoilSettings):
@@ -318,18 +351,21 @@ class CoilEstimator:
     def reset(self) -> None:
         """Forget everything, the adoptions counted too."""
         self.adoptions = 0              # coils adopted since the reset (``adopted``)
+        self.seen = False               # the slow regression has given an estimate since the reset
+        self.restarted = False          # restarted since (``CoilSettings.samples``)
         self.interrupt()
         self.restart()
 
     def restart(self) -> None:
-        """Forget the regressions, keep the samples (the delay assumed changed)."""
+        """Forget the regressions, keep the samples and what was seen (``seen``: the delay
+        assumed changed, no new start; ``restarted`` once it has)."""
         ns = len(SCALES)
+        self.restarted = self.seen
         self.S = (((0.0,) * 6,) * 4,) * ns   # per scale and coil: normal equations (upper, by rows)
         self.q = (((0.0,) * 3,) * 4,) * ns
         self.yy = ((0.0,) * 4,) * ns         # per scale and coil: sum of y^2, of the weights
         self.n = ((0.0,) * 4,) * ns
         self.solved = {}                # per scale: its four coils' solutions (``solutions``)
-        self.seen = False               # the slow regression has given an estimate
         self.streak = 0.0               # evidence of the run of samples with a proposal
         self.first = None               # the first proposal of the run, quantised
 
@@ -346,11 +382,13 @@ class CoilEstimator:
 
     def get_state(self):
         return (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q,
-                self.yy, self.n, self.seen, self.streak, self.first, self.adoptions)
+                self.yy, self.n, self.seen, self.restarted, self.streak, self.first,
+                self.adoptions)
 
     def set_state(self, state) -> None:
         (self.prev, self.ring, self.sums, self.past, self.count, self.S, self.q, self.yy,
-         self.n, self.seen, self.streak, self.first, self.adoptions) = state
+         self.n, self.seen, self.restarted, self.streak, self.first,
+         self.adoptions) = state
         self.solved = {}
 
     def solutions(self, scale: int) -> tuple:
@@ -481,7 +519,7 @@ class CoilEstimator:
         return all(s[0] > information and s[3] > information and s[0] > least * n
                    for s, n in zip(self.S[scale], self.n[scale]))
 
-    def estimate(self, scale: int):
+    def estimate(self, scale: int, agreement: float | None = None):
         """(L, R) of regression ``scale`` (an index of ``SCALES``): the coils' L and R as
         factors of the nominal [-], the mean of the four coils' least-squares estimates;
         or None before ``informed``.
@@ -501,7 +539,7 @@ class CoilEstimator:
                 return None
             Ls.append(1.0 / kappa)
             Rs.append(rho / kappa / R0)
-        agreement = self.settings.agreement
+        agreement = self.settings.agreement if agreement is None else agreement
         if max(Ls) > (1.0 + agreement) * min(Ls) or max(Rs) > (1.0 + agreement) * min(Rs):
             return None
         # left to right, as the C twin adds (Python 3.12's sum() of floats is compensated)
@@ -572,10 +610,12 @@ class CoilEstimator:
     def decision(self, present: tuple[float, float]):
         """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
 
-        Which regression proposes (``proposal``): the fast one before the slow one has
-        given an estimate, and when its data fit the model ``exact``-ly and the slow one
-        agrees (``consistency``) or has none; otherwise the slow one, unless the fast one
-        fits (``fit``) and disagrees (refused: the model does not hold). The fast one is
+        Which regression proposes (``proposal``): the fast one before the slow one has ever
+        given an estimate (since the ``reset``; a ``restart`` keeps it), and when its data
+        fit the model ``exact``-ly and the slow one agrees (``consistency``); otherwise the
+        slow one on ``samples`` updates, unless the fast one fits (``fit``) and disagrees
+        (refused: the model does not hold). At once (the fast one's ``evidence``) only while
+        not ``restarted``. The fast one is
         biased by gap noise (measured, 30 um rms: L 0.68 for the plant's 1.5 with 4.7 V^2
         of excitation, where the slow one said 1.48), and a noisy fit is what shows it. A
         proposal is adopted when the run of samples proposing it (each within
@@ -586,7 +626,7 @@ class CoilEstimator:
         has taken one.
         """
         st = self.settings
-        found, scale = self.proposed(present)
+        found, scale, need = self.proposed(present)
         if found is None:
             self.streak, self.first = 0.0, None
             return None
@@ -606,18 +646,19 @@ class CoilEstimator:
             self.streak += step
         else:
             self.streak, self.first = step, coil
-        return found if self.streak >= self.required(scale) else None
+        return found if self.streak >= self.required(need) else None
 
     def proposed(self, present: tuple[float, float]):
-        """(coil, scale): the proposal ``decision`` weighs and the regression it comes from,
-        or (None, None).
+        """(coil, scale, need): the proposal ``decision`` weighs, the regression it comes from
+        and the regression whose evidence it needs (``required``), or (None, None, 1).
 
         A function of the regressions' data, ``present`` and whether the slow one has given
         an estimate: kept with the solutions until the data change (most samples leave them
         as they are: no coil's voltage moved by ``EXCITATION``; measured, 5203 of 6000 at 1
         ms in the three modes of Fig. 7's 20 N step).
         """
-        key = ("proposed", present, self.seen)
+        started = not self.restarted
+        key = ("proposed", present, self.seen, started)
         kept = self.solved.get(key)
         if kept is not None:
             return kept
@@ -626,6 +667,8 @@ class CoilEstimator:
         slow = self.estimate(last)
         fast = self.estimate(0)
         found = scale = None
+        need = last
+        long = min(self.n[last]) >= st.samples
         fits = self.unexplained(0) if fast is not None else math.inf
         if slow is not None:
             self.seen = True
@@ -633,12 +676,18 @@ class CoilEstimator:
             agree = fast is not None and not (differs(fast[0], slow[0], c)
                                               or differs(fast[1], slow[1], c))
             if agree and fits < st.exact:
-                found, scale = self.proposal(0, present, fast), 0
-            elif agree or fast is None or fits >= st.fit:
+                found, scale, need = self.proposal(0, present, fast), 0, (0 if started else last)
+            elif (agree or fast is None or fits >= st.fit) and (long or not self.restarted):
                 found, scale = self.proposal(last, present, slow), last
-        elif fast is not None and (not self.seen or fits < st.exact):
-            found, scale = self.proposal(0, present, fast), 0
-        kept = self.solved[("proposed", present, self.seen)] = (found, scale)
+        elif fast is not None and not self.seen:
+            found, scale, need = self.proposal(0, present, fast), 0, 0
+        elif (fast is None or fits >= st.fit) and (long or not self.restarted):
+            # the data the fast one fits badly (gap noise): the four coils' slow estimates heard
+            # within the wider ``noisy_agreement``, on their own (no ``seen``)
+            loose = self.estimate(last, st.noisy_agreement)
+            if loose is not None:
+                found, scale = self.proposal(last, present, loose), last
+        kept = self.solved[("proposed", present, self.seen, started)] = (found, scale, need)
         return kept
 
     def required(self, scale: int) -> float:

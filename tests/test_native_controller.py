@@ -397,6 +397,26 @@ NOISE = {
         gap_noise(30e-6, 5), H, 0),
 }
 SCENARIOS.update(NOISE)
+#: The coil adaptation on a plant with 60 % of each coil's L in a leakage path (issue 16): in the
+#: 20 N step's swing the gaps leave the sensors' range and the timing estimator switches the delay
+#: twice (the coil's regressions restart, what they have seen kept); what follows is decided by the
+#: rules for the data after the start (``CoilSettings.start``, ``samples``): equal in both laws.
+LEAKY = {
+    "adapt_coil, 60 % leakage, L x0.8, zero-power, 20 N (delay switched in the swing)": (
+        1.5, {"adapt_coil": True}, {"params": P.with_(L=P.L * 0.8), "leakage": 0.6},
+        {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER, P.z0, None, H, 0),
+    "adapt_coil, 60 % leakage, Table 1's coil, zero-power, 20 N": (
+        1.0, {"adapt_coil": True}, {"leakage": 0.6}, {"F_step": 20.0, "t_step": 0.5},
+        ZERO_POWER, P.z0, None, H, 0),
+}
+SCENARIOS.update(LEAKY)
+#: Under 30 um rms gap noise on a coil far off (L x1.5 R x0.7): the four coils' slow estimates
+#: scatter by more than ``agreement`` and are heard within ``noisy_agreement``, equal in both laws.
+SCENARIOS.update({
+    "adapt_coil, L x1.5 R x0.7, 30 um rms gap noise, zero-power": (
+        0.6, {"adapt_coil": True}, {"params": P.with_(L=P.L * 1.5, R=P.R * 0.7)}, {},
+        ZERO_POWER, P.z0, gap_noise(30e-6, 0), H, 0),
+})
 
 
 #: The twins away from the default tunables and settings (``ControllerConfig``'s fields, the
@@ -422,10 +442,11 @@ TUNED = {
 }
 SCENARIOS.update(TUNED)
 TUNED.update({
-    # the slow regression's evidence and the dead band decide: a second adoption where the
+    # the slow regression's evidence, the dead band and the fit the fast one must miss before
+    # the slow one is heard decide: a second adoption (on the leakage's swing) where the
     # defaults adopt once
-    "coil evidence 2, tolerance 0.06, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N": (
-        1.5, {"coil": coil_settings(evidence=(0.0, 2.0), tolerance=(0.06, 0.06))},
+    "coil evidence 2, tolerance 0.06, fit 1e-3, 30 % leakage, L x1.5 R x1.3, zero-power, 20 N": (
+        1.5, {"coil": coil_settings(evidence=(0.0, 2.0), tolerance=(0.06, 0.06), fit=1e-3)},
         {"params": COIL_L15_R13, "leakage": 0.3}, {"F_step": 20.0, "t_step": 0.5}, ZERO_POWER,
         P.z0, None, H, 0),
     # a dead band wider than the coil's difference: nothing adopted where the defaults adopt
