@@ -69,7 +69,7 @@ void mgl_controller_default_params(MglControllerParams *p);
 
 /** Layout version of MglController: a serialised state (its bytes) carries it so that a state from
  *  another build of the law is refused rather than misread. */
-#define MGL_CONTROLLER_STATE_VERSION 10
+#define MGL_CONTROLLER_STATE_VERSION 11
 
 /** Designs kept at the nodes of the design grid (timing.h, mgl_design_nodes), least recently used
  *  replaced: a host whose step varies within 0.5-2 ms uses 9 nodes per key. */
