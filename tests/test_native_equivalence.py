@@ -4,8 +4,9 @@ Each native FMU in place of its twin (the others unchanged), and all three nativ
 give the same trajectories as the pythonfmu set: gaps within 10 nm, currents within 10 uA,
 voltages within 1 mV (the issue's tolerances; measured: about 1e-12 m, 1e-8 A, 1e-8 V, set by
 the controller's design being computed in C to within ~1e-13 of scipy's), and every finding of
-every experiment the same. The quick test runs two scenarios with the master; the slow one runs
-all of cosim.paper.experiments on every set (``FMU set`` folders written by build_fmu).
+every experiment the same. The quick test runs two scenarios with the master on every set
+(``FMU set`` folders written by build_fmu); the slow one runs all of cosim.paper.experiments on
+the all-native sets.
 """
 from __future__ import annotations
 
@@ -65,12 +66,20 @@ _COLUMNS = [*(f"plant.gap{k}" for k in range(1, 5)), *(f"plant.i{k}" for k in ra
             *(f"controller.e{k}" for k in range(1, 5))]
 
 
+#: The sets the slow test runs every experiment on: all three FMUs native (FMI 2.0 and 3.0).
+#: Each single native FMU among pythonfmu twins runs fig7 and fig11 in the quick test above;
+#: every experiment on those four sets as well cost 7 of a CI run's 34 minutes on an AMD EPYC
+#: (2026-12-25), each of them running the Python controller or plant through all eleven.
+ALL_NATIVE_SETS = [name for name in NATIVE_SETS if len(FMU_SETS[name]) == 3]
+
+
 @pytest.mark.slow
-def test_every_experiment_and_finding_the_same_on_every_set(fmu_dir, tmp_path):
+def test_every_experiment_and_finding_the_same_on_the_all_native_sets(fmu_dir, tmp_path):
     from cosim.paper.experiments import EXPERIMENTS
+    assert ALL_NATIVE_SETS == ["native", "native3"]
     for name, exp in EXPERIMENTS.items():
         ref = exp.run(fmu_dir, tmp_path / "pythonfmu" / name, {})
-        for fmu_set in NATIVE_SETS:
+        for fmu_set in ALL_NATIVE_SETS:
             got = exp.run(fmu_dir / fmu_set, tmp_path / fmu_set / name, {})
             assert [(f.claim, f.ok) for f in got.findings] == [(f.claim, f.ok) for f in ref.findings], \
                 (name, fmu_set)
