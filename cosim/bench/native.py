@@ -58,11 +58,15 @@ def build_null_set(fmu_dir: Path, out: Path) -> Path:
 def _master_rtfs(runs: dict, repeat: int) -> dict:
     """{name: real-time factor} of master runs {name: (scenario, fmu_dir)}, interleaved.
 
-    The stepping alone is timed: the wall time of the scenario minus that of a run of a tenth
-    of its length (instantiation, initialisation and setup cancel), the fastest of ``repeat``.
+    The stepping alone is timed: the fastest wall time of the scenario minus the fastest of a
+    run of a tenth of its length (instantiation, initialisation and setup cancel), over
+    ``repeat`` runs of each. Each minimum is taken on its own: the minimum of the differences
+    picks the repeat whose short run was slowest, and so gave the do-nothing FMUs 157x real time
+    once on an AMD EPYC where their other runs gave 73x (2026-12-25).
     """
     from cosim.engine.master import simulate
     best = {name: float("inf") for name in runs}
+    best_short = dict(best)
     for sc, fmu_dir in runs.values():     # warm up: imports, first loads
         simulate(dataclasses.replace(sc, stop_time=sc.start_time + 0.05), fmu_dir, keep=False)
     for _ in range(repeat):
@@ -73,8 +77,10 @@ def _master_rtfs(runs: dict, repeat: int) -> dict:
             t1 = time.perf_counter()
             simulate(sc, fmu_dir, keep=False)
             t2 = time.perf_counter()
-            best[name] = min(best[name], (t2 - t1) - (t1 - t0))
-    return {name: 0.9 * (runs[name][0].stop_time - runs[name][0].start_time) / best[name] for name in runs}
+            best[name] = min(best[name], t2 - t1)
+            best_short[name] = min(best_short[name], t1 - t0)
+    return {name: 0.9 * (runs[name][0].stop_time - runs[name][0].start_time) / (best[name] - best_short[name])
+            for name in runs}
 
 
 def _c_loop_rtf(fmu_dir: Path, stop: float, repeat: int, work: Path) -> float:
