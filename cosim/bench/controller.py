@@ -27,9 +27,11 @@ temporary folder), each in a child process of its own so that each imports its o
    process, chunk by chunk in turn (``cosim.bench.interleaved``): the figure that a shared
    machine's load disturbs least, and the ratio to the baseline's.
 
-With both fixed and mixed measured, the ratios mixed / fixed are printed, and for the Python the
-CPU time of the mixed run spent in ``Supervisor._retime`` (the design for the step's period, made
-or interpolated, and its bumpless switch) per step, over a fixed step's sample. ``--impl native``
+With both fixed and mixed measured, the ratios mixed / fixed are printed: the fastest over the
+fastest, and the median and range of each repeat's own ratio (a repeat runs every kind in turn,
+so its two figures were taken side by side). For the Python the CPU time of the mixed run spent
+in ``Supervisor._retime`` (the design for the step's period, made or interpolated, and its
+bumpless switch) per step, over a fixed step's sample. ``--impl native``
 times the C law (``native/controller_ctypes.py``) the same way.
 
 Each figure is the CPU time of the child's own thread (``time.thread_time``), which a loaded
@@ -40,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tarfile
@@ -202,14 +205,18 @@ def main(argv=None) -> int:
                       f"{args.baseline}'s)")
             kinds = [k for k in kinds if k != "sample"]
         for impl in impls:
-            for kind in kinds:
-                runs = {name: [] for name in trees}
-                for _ in range(args.repeat):
+            # each repeat runs every kind of every tree in turn, so that the repeat's ratios
+            # compare runs taken side by side (this machine's speed changes within minutes)
+            runs = {(kind, name): [] for kind in kinds for name in trees}
+            for _ in range(args.repeat):
+                for kind in kinds:
                     for name, tree in trees.items():
-                        runs[name].append(measure(tree, kind, args.seconds, args.steps, impl))
+                        runs[kind, name].append(measure(tree, kind, args.seconds, args.steps, impl))
+            for kind in kinds:
                 print(f"{impl} {kind}: {WHAT[kind].format(steps=args.steps)}: "
                       f"{'MaglevController' if impl == 'python' else 'CController'}.step per sample")
-                for name, rs in runs.items():
+                for name in trees:
+                    rs = runs[kind, name]
                     b = best[impl, kind, name] = min(rs, key=lambda r: r["cpu_us"])
                     every = ", ".join(f"{r['cpu_us']:.1f}" for r in rs)
                     print(f"  {name:>14}: {b['cpu_us']:9.1f} us CPU (fastest of {len(rs)}; all: "
@@ -219,7 +226,11 @@ def main(argv=None) -> int:
                     continue
                 for name in trees:
                     f, m = best[impl, "fixed", name]["cpu_us"], best[impl, other, name]["cpu_us"]
-                    line = f"{impl} {other} / fixed, {name}: {m / f:.2f}"
+                    paired = sorted(o["cpu_us"] / x["cpu_us"]
+                                    for o, x in zip(runs[other, name], runs["fixed", name]))
+                    line = (f"{impl} {other} / fixed, {name}: {m / f:.2f} (fastest over fastest); "
+                            f"repeat by repeat {statistics.median(paired):.2f} median, "
+                            f"{paired[0]:.2f} .. {paired[-1]:.2f}")
                     if (impl, "hold", name) in best:
                         o = best[impl, "hold", name]["cpu_us"]
                         line += f" ({(m - o) / (f - o):.2f} without the call's own {o:.1f} us)"
