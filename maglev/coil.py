@@ -192,7 +192,7 @@ class CoilSettings:
         at the 20 N step: runs of up to 26 samples proposing L 0.86 .. 0.88, evidence 2.3 ..
         7.2). The fast regression, which decides alone only before the slow one has ever
         given an estimate (a coil far off destabilising the nominal loop at the start or at
-        the first step) and with it at the start (``start``), needs none for the first
+        the first step) and with it until a restart (``restarted``), needs none for the first
         adoption there; each after the first, and any after the start, needs the slow one's, doubled per adoption, up to
         ``evidence_max``, and halves what a sample may add: a coil adopted is kept until
         the evidence for another is clearly stronger than the evidence it was adopted on,
@@ -650,7 +650,8 @@ class CoilEstimator:
 
     def proposed(self, present: tuple[float, float]):
         """(coil, scale, need): the proposal ``decision`` weighs, the regression it comes from
-        and the regression whose evidence it needs (``required``), or (None, None, 1).
+        and the regression whose evidence it needs (``required``); the coil and the regression None
+        where nothing is proposed.
 
         A function of the regressions' data, ``present`` and whether the slow one has given
         an estimate: kept with the solutions until the data change (most samples leave them
@@ -677,11 +678,11 @@ class CoilEstimator:
                                               or differs(fast[1], slow[1], c))
             if agree and fits < st.exact:
                 found, scale, need = self.proposal(0, present, fast), 0, (0 if started else last)
-            elif (agree or fast is None or fits >= st.fit) and (long or not self.restarted):
+            elif (agree or fast is None or fits >= st.fit) and (long or started):
                 found, scale = self.proposal(last, present, slow), last
         elif fast is not None and not self.seen:
             found, scale, need = self.proposal(0, present, fast), 0, 0
-        elif (fast is None or fits >= st.fit) and (long or not self.restarted):
+        elif (fast is None or fits >= st.fit) and (long or started):
             # the data the fast one fits badly (gap noise): the four coils' slow estimates heard
             # within the wider ``noisy_agreement``, on their own (no ``seen``)
             loose = self.estimate(last, st.noisy_agreement)

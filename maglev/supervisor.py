@@ -138,13 +138,12 @@ def switch_design(old: Design, new: Design, st: LawState) -> None:
     dg, di = new.g_op[0] - old.g_op[0], old.i_op[0] - new.i_op[0]
     xb, xh = st.xbar[0], xhat[0]
     st.xbar = ((xb[0] + dg, xb[1], xb[2] + di, *xb[3:]), *st.xbar[1:])
-    moved = (xh[0] + dg, xh[1], xh[2] + di, *xh[3:])
-    st.xhat = (moved, *xhat[1:])
+    st.xhat = moved = ((xh[0] + dg, xh[1], xh[2] + di, *xh[3:]), *xhat[1:])
     # per degree of freedom uI += F_new x - F_old x + e_op_old - e_op_new, ``feedback`` written
     # out (the same sums in the same order: a changing-step host switches at every step)
     out = []
-    for D, N, x, y, u, ep, eo, en in zip(old.dofs, new.dofs, xhat, (moved, *xhat[1:]), uI,
-                                         e_prev, e_old, e_new):
+    for D, N, x, y, u, ep, eo, en in zip(old.dofs, new.dofs, xhat, moved, uI, e_prev, e_old,
+                                         e_new):
         F, G = D.Fx, N.Fx
         fo = F[0] * x[0] + F[1] * x[1] + F[2] * x[2] + D.Fu * (ep - eo)
         fn = G[0] * y[0] + G[1] * y[1] + G[2] * y[2] + N.Fu * (ep - en)

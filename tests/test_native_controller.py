@@ -400,7 +400,7 @@ SCENARIOS.update(NOISE)
 #: The coil adaptation on a plant with 60 % of each coil's L in a leakage path (issue 16): in the
 #: 20 N step's swing the gaps leave the sensors' range and the timing estimator switches the delay
 #: twice (the coil's regressions restart, what they have seen kept); what follows is decided by the
-#: rules for the data after the start (``CoilSettings.start``, ``samples``): equal in both laws.
+#: rules for the data after the start (``CoilEstimator.restarted``, ``CoilSettings.samples``): equal in both laws.
 LEAKY = {
     "adapt_coil, 60 % leakage, L x0.8, zero-power, 20 N (delay switched in the swing)": (
         1.5, {"adapt_coil": True}, {"params": P.with_(L=P.L * 0.8), "leakage": 0.6},

@@ -339,7 +339,7 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
             found = propose(e, 0, present, fL, fR, &gL, &gR);
             scale = 0;
             need = started ? 0 : last;
-        } else if ((agree || !has_fast || fits >= st->fit) && (longer || !e->restarted)) {
+        } else if ((agree || !has_fast || fits >= st->fit) && (longer || started)) {
             found = propose(e, last, present, sL, sR, &gL, &gR);
             scale = last;
         }
@@ -347,7 +347,7 @@ int mgl_coil_estimator_decision(MglCoilEstimator *e, const double present[2], do
         found = propose(e, 0, present, fL, fR, &gL, &gR);
         scale = 0;
         need = 0;
-    } else if ((!has_fast || fits >= st->fit) && (longer || !e->restarted)) {
+    } else if ((!has_fast || fits >= st->fit) && (longer || started)) {
         /* gap noise: the coils' slow estimates heard within the wider noisy_agreement */
         if (estimate_within(e, last, st->noisy_agreement, &sL, &sR)) {
             found = propose(e, last, present, sL, sR, &gL, &gR);
