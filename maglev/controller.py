@@ -11,9 +11,9 @@ module of its own:
   state feedback, current limiter and anti-wind-up (back-calculation);
 - the supervisor (``maglev.supervisor``): which design the law runs with
   (gain-schedule cell, sample period, delay assumed, coil), chosen from what
-  the estimators report, and the one bumpless carry-over of every change of
-  design (``maglev.supervisor.switch_design``); the stages of one sample are
-  listed in its docstring;
+  the estimators report; the stages of one sample are listed in its
+  docstring; the law owns its state, and carries itself over every change of
+  design (``maglev.law.switch``);
 - the estimators, which report to the supervisor and read nothing of each
   other: the gap sensor monitor (``maglev.sensors``), the timing estimator
   (``maglev.timing.DelayEstimator``: which voltage the coils respond to, and
@@ -37,10 +37,9 @@ current, low-passed (``schedule_coefficient``), select a cell of a grid
 (0.25 mm by 0.5 A, ``schedule_cell``, ``cell_centre``) with hysteresis
 (``within_cell``), and each cell's design is computed from the nominal
 parameters when it is first used (``cell_designs``). A change of cell keeps
-the voltage continuous (``switch_design``: the integral states move so that
-the new law gives the voltage just applied; the cells' operating points all
-are equilibria of the nominal model), and a change of mode resets the
-integrals so that the new law gives the voltage just applied (bumpless).
+the voltage continuous (``maglev.law.switch``: the integral states move so
+that the new law gives the voltage just applied; the cells' operating points
+all are equilibria of the nominal model), and so does a change of mode.
 
 Settings. ``ControllerConfig`` (``maglev.config``) holds every setting, the
 design's tunables included (one frozen value, also the key of the design
@@ -59,11 +58,13 @@ from . import timing
 from .config import (CELL_CURRENT, CELL_GAP, CURRENT_LIMIT_TAU, HYSTERESIS, SCHEDULE_GAPS,  # noqa: F401
                      SCHEDULE_TAU, ControllerConfig, cell_centre, lpf_coefficient,
                      schedule_cell, schedule_coefficient, within_cell)
+from . import law
 from .law import Design, LawState  # noqa: F401
 from .modes import MODES
+from .observer_states import FORCE, LIFT, RATE
 from .parameters import MagnetParameters, default_i_min  # noqa: F401
 from .supervisor import (ControllerState, Supervisor, awaiting_measurement,  # noqa: F401
-                         cell_designs, design_law, law_design, switch_design)
+                         cell_designs, design_law, law_design)
 
 
 class MaglevController(Supervisor):
@@ -206,15 +207,15 @@ class MaglevController(Supervisor):
         """Estimated disturbance torques (T_alpha, T_beta) [N m]: F_d of a tilt is -T / d."""
         if not self.config.disturbance_observer:
             return (0.0, 0.0)
-        d, xhat = self.config.params.d, self.state.law.xhat
-        return (-d * xhat[1][3], -d * xhat[2][3])
+        d, st = self.config.params.d, self.state.law
+        return (-d * law.estimate(st, 1, FORCE), -d * law.estimate(st, 2, FORCE))
 
     @property
     def gap_rate_hat(self) -> float:
         """Estimated rate of the centre gap [m/s] (minus the lift rate)."""
-        return -self.state.law.xhat[0][1]
+        return -law.estimate(self.state.law, 0, RATE)
 
     @property
     def gap_hat(self) -> float:
         """Estimated centre gap [m]."""
-        return self.g_op - self.state.law.xhat[0][0]
+        return self.g_op - law.estimate(self.state.law, 0, LIFT)

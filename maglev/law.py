@@ -1,6 +1,6 @@
 """The law: one sample of the paper's controller for a given design.
 
-``sample(design, state, gv, iv, currents, z_ref, mode, bumpless)`` runs, per
+``sample(design, state, gv, iv, currents, z_ref, mode)`` runs, per
 degree of freedom (z, alpha, beta; ``maglev.geometry``), in this order:
 
 1. ``correct``: the observer (Luenberger, eq. 12, or the disturbance observer
@@ -12,9 +12,8 @@ degree of freedom (z, alpha, beta; ``maglev.geometry``), in this order:
    carried with zero current;
 3. ``control_law``: each virtual voltage by state feedback (``feedback``) with
    the integral of the gap deviation (eq. 18), of the current (zero-power
-   control, eq. 21), or with the preliminary gain of eq. (17) only; on a
-   change of mode the integral starts where it gives the voltage just applied
-   (bumpless);
+   control, eq. 21), or with the preliminary gain of eq. (17) only; on the
+   first sample the integral starts where it gives the voltage just applied;
 4. ``limit``: the coil voltages composed with eq. (1), within the amplifier's
    +/- e_max and so that no current is driven past i_min or i_max within
    ``CURRENT_LIMIT_TAU``;
@@ -24,11 +23,23 @@ degree of freedom (z, alpha, beta; ``maglev.geometry``), in this order:
    acts over it (this sample's, or the last one's under a one-sample delay);
 7. ``record``: what the sample leaves in the state.
 
+The law owns its state (``LawState``): only the functions of this module
+write it. Its life:
+
+- ``rest``: at rest at a gap and a current, waiting for a measurement;
+- ``start``: the observers started at the first measurement;
+- ``sample``: one sample (the first one also starts the integrals and the
+  semi-zero-power command where they give the voltage and command at rest);
+- ``switch``: the one bumpless carry-over of every change of design (the
+  schedule's cell, the sample period, the delay, the coil, the mode);
+- ``repredict``: the last prediction made again with the voltage that acted
+  (a change of the delay assumed).
+
 The law knows nothing of why its design is what it is: the supervisor
-(``maglev.supervisor``) chooses the design (operating-point cell, sample
-period, delay, coil) and carries the law over a change of it
-(``maglev.supervisor.switch_design``). The C twin is ``native/controller/law.c``,
-function for function.
+(``maglev.supervisor``) chooses the design and hands it over with the
+measurements. The observers' states are named in ``maglev.observer_states``;
+``estimate`` reads one. The C twin is ``native/controller/law.c``, function for
+function.
 
 Coordinates are the paper's: lift = g_op - gap (positive when the magnet
 rises), current deviation di = i - i_op, F_d positive downward.
@@ -41,7 +52,8 @@ from operator import mul
 
 from . import geometry
 from .design import DofDesign
-from .modes import SEMI_ZERO_POWER, ZERO_POWER
+from .modes import MODES, SEMI_ZERO_POWER, ZERO_POWER
+from .observer_states import DI, FORCE, LIFT, MAX, PLANT, RATE
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,10 +106,11 @@ class LawState:
     Attributes
     ----------
     mode : int or None
-        Mode of the last sample (None before the first).
+        Mode the law runs in: of the last sample, or the one ``switch`` carried it
+        into (None before the first sample).
     xbar : tuple
-        Observer predictions for the coming sample, per degree of freedom
-        (lift, lift rate, di[, F_d, voltage]).
+        Observer predictions for the coming sample, per degree of freedom, in the
+        order of ``maglev.observer_states``.
     xhat : tuple
         Observer estimates of the last sample.
     uI : tuple
@@ -137,7 +150,8 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 def feedback(D: DofDesign, xh, de_prev: float) -> float:
     """Proportional part F x of one degree of freedom [V]: estimate ``xh``, last voltage
     deviation ``de_prev`` = e_prev - e_op [V] (the delay design's state)."""
-    return D.Fx[0] * xh[0] + D.Fx[1] * xh[1] + D.Fx[2] * xh[2] + D.Fu * de_prev
+    F = D.Fx
+    return F[0] * xh[LIFT] + F[1] * xh[RATE] + F[2] * xh[DI] + D.Fu * de_prev
 
 
 def predict(design: Design, xhat, acting) -> tuple:
@@ -146,21 +160,22 @@ def predict(design: Design, xhat, acting) -> tuple:
     xbar = []
     for D, xh, a, eo in zip(design.dofs, xhat, acting, design.e_op):
         de = a - eo
-        if len(xh) == 5 and D.held:
+        if len(xh) == MAX and D.held:
             # the disturbance observer's five states written out, the same sums in the same
             # order as the general case; its two disturbances hold (``DofDesign.held``)
             # (measured: 3.0 against 7.0 us for the three degrees of freedom)
             x0, x1, x2, x3, x4 = xh
-            (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4) = D.Phi[:3]
-            g0, g1, g2 = D.Gam[:3]
-            o0, o1, o2 = D.off[:3]
+            (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4) = D.Phi[:PLANT]
+            g0, g1, g2 = D.Gam[:PLANT]
+            o0, o1, o2 = D.off[:PLANT]
             xbar.append((a0 * x0 + a1 * x1 + a2 * x2 + a3 * x3 + a4 * x4 + g0 * de + o0,
                          b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3 + b4 * x4 + g1 * de + o1,
                          c0 * x0 + c1 * x1 + c2 * x2 + c3 * x3 + c4 * x4 + g2 * de + o2,
                          x3, x4))
         elif D.held:
             xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
-                               for row, g, o in zip(D.Phi[:3], D.Gam, D.off)]) + tuple(xh[3:]))
+                               for row, g, o in zip(D.Phi[:PLANT], D.Gam, D.off)])
+                        + tuple(xh[PLANT:]))
         else:
             xbar.append(tuple([sum(map(mul, row, xh)) + g * de + o
                                for row, g, o in zip(D.Phi, D.Gam, D.off)]))
@@ -171,9 +186,9 @@ def correct(design: Design, xbar, gv, iv) -> tuple:
     """Observer correction (current estimator): x_hat = x_bar + M (y - C x_bar)."""
     xhat = []
     for D, xb, g_op, g, i, i_op in zip(design.dofs, xbar, design.g_op, gv, iv, design.i_op):
-        r0 = g_op - g - xb[0]        # measured lift minus predicted
-        r1 = i - i_op - xb[2]        # measured current deviation minus predicted
-        if len(xb) == 5:        # written out, as in ``predict``
+        r0 = g_op - g - xb[LIFT]     # measured lift minus predicted
+        r1 = i - i_op - xb[DI]       # measured current deviation minus predicted
+        if len(xb) == MAX:      # written out, as in ``predict``
             x0, x1, x2, x3, x4 = xb
             (a0, a1), (b0, b1), (c0, c1), (d0, d1), (f0, f1) = D.M
             xhat.append((x0 + a0 * r0 + a1 * r1, x1 + b0 * r0 + b1 * r1,
@@ -184,8 +199,18 @@ def correct(design: Design, xbar, gv, iv) -> tuple:
     return tuple(xhat)
 
 
-def lift_references(design: Design, st: LawState, xhat, z_ref: float, mode: int,
-                    bumpless: bool) -> list:
+def _low_pass_start(design: Design, st: LawState) -> tuple:
+    """The semi-zero-power low-pass at the force that carries the present command with zero
+    current (eq. 25 solved for Flpf): the command then starts where it was [N]."""
+    g_op, i_op = design.g_op, design.i_op
+    flpf = []
+    for j, D in enumerate(design.dofs):
+        last = st.z_star if j == 0 else -(st.xhat[j][LIFT])
+        flpf.append(D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last))
+    return tuple(flpf)
+
+
+def lift_references(design: Design, st: LawState, xhat, z_ref: float, mode: int) -> list:
     """The lift each degree of freedom's gap-length loop follows [m] (``st.Flpf`` advanced)."""
     g_op, i_op = design.g_op, design.i_op
     if mode == SEMI_ZERO_POWER and design.disturbance_observer:
@@ -193,11 +218,7 @@ def lift_references(design: Design, st: LawState, xhat, z_ref: float, mode: int,
         lift_ref = [0.0, 0.0, 0.0]
         a = design.lpf
         for j, D in enumerate(design.dofs):
-            if bumpless:
-                # the command starts where the last one was
-                last = st.z_star if j == 0 else -(st.xhat[j][0])
-                flpf[j] = D.f_off - D.K_B * i_op[j] + D.K_A * (g_op[j] - last)
-            flpf[j] += a * (xhat[j][3] - flpf[j])
+            flpf[j] += a * (xhat[j][FORCE] - flpf[j])
             # eq. (25): the lift at which the current would be i* = 0
             zs = g_op[j] - (flpf[j] - D.f_off + D.K_B * i_op[j]) / D.K_A
             if j == 0:
@@ -209,19 +230,20 @@ def lift_references(design: Design, st: LawState, xhat, z_ref: float, mode: int,
     return [g_op[0] - zs, 0.0, 0.0]
 
 
-def control_law(design: Design, st: LawState, xhat, lift_ref, bumpless: bool) -> list:
-    """Virtual voltage deviations e - e_op before the limits [V] (``st.uI`` reset when bumpless)."""
+def control_law(design: Design, st: LawState, xhat, lift_ref, starting: bool) -> list:
+    """Virtual voltage deviations e - e_op before the limits [V] (on the ``starting`` sample
+    ``st.uI`` is set to give the voltage at rest)."""
     e_op, e_prev = design.e_op, st.e_prev
     uI = list(st.uI)
     e_cmd = [0.0, 0.0, 0.0]
     for j, D in enumerate(design.dofs):
         # ``feedback``, written in
         F, xh = D.Fx, xhat[j]
-        fb = F[0] * xh[0] + F[1] * xh[1] + F[2] * xh[2] + D.Fu * (e_prev[j] - e_op[j])
+        fb = F[0] * xh[LIFT] + F[1] * xh[RATE] + F[2] * xh[DI] + D.Fu * (e_prev[j] - e_op[j])
         if D.Fw == 0.0:        # eq. (17): preliminary gain, no integral
             e_cmd[j] = D.Kr * lift_ref[j] - fb
         else:
-            if bumpless:
+            if starting:
                 # the integral part that gives the voltage just applied
                 uI[j] = (e_prev[j] - e_op[j]) + fb
             e_cmd[j] = uI[j] - fb
@@ -263,8 +285,7 @@ def integrate(design: Design, st: LawState, ev, e_cmd, gv, iv, lift_ref, mode: i
     st.uI = tuple(uI)
 
 
-def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: int,
-           bumpless: bool) -> tuple:
+def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: int) -> tuple:
     """One sample of the law: the four coil voltages [V]; ``st`` advanced.
 
     Parameters
@@ -272,7 +293,7 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
     design : Design
         The design of this sample (for ``mode``'s kind: zero-power or gap-length).
     st : LawState
-        What the last sample left; replaced field by field.
+        What the last sample left (``rest``, ``start``, ``switch``); replaced field by field.
     gv, iv : sequence of 3 float
         Measured virtual gaps [m, rad] and currents [A] (eq. 1).
     currents : sequence of 4 float
@@ -280,14 +301,25 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
     z_ref : float
         Gap command of gap-length mode [m] (not finite: the last one).
     mode : int
-        0 gap-length, 1 zero-power, 2 semi-zero-power.
-    bumpless : bool
-        The mode changed (or this is the first sample): start the integrals and the
-        semi-zero-power command where they give the voltage and command just applied.
+        0 gap-length, 1 zero-power, 2 semi-zero-power: ``st.mode``, or any on the first
+        sample, which starts the integrals and the semi-zero-power command where they give
+        the voltage and the command at rest.
+
+    Raises
+    ------
+    ValueError
+        For a mode other than the state's: a change of mode is a change of design, carried
+        over by ``switch`` first. ``st`` is then unchanged.
     """
+    starting = st.mode is None
+    if not starting and mode != st.mode:
+        raise ValueError(f"the law runs in mode {st.mode}, not {mode}: a change of mode goes "
+                         f"through switch")
     xhat = correct(design, st.xbar, gv, iv)                                 # 1
-    lift_ref = lift_references(design, st, xhat, z_ref, mode, bumpless)     # 2
-    e_cmd = control_law(design, st, xhat, lift_ref, bumpless)               # 3
+    if starting and mode == SEMI_ZERO_POWER and design.disturbance_observer:
+        st.Flpf = _low_pass_start(design, st)
+    lift_ref = lift_references(design, st, xhat, z_ref, mode)               # 2
+    e_cmd = control_law(design, st, xhat, lift_ref, starting)               # 3
     coil = limit(design, e_cmd, currents)                                   # 4
     ev = geometry.to_virtual(coil)
     integrate(design, st, ev, e_cmd, gv, iv, lift_ref, mode)                # 5
@@ -296,7 +328,119 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
     st.xhat = xhat
     st.e_prev = ev
     st.z_star = gv[0] if mode == ZERO_POWER else design.g_op[0] - lift_ref[0]
-    st.Fd = xhat[0][3] if design.disturbance_observer else 0.0
+    st.Fd = xhat[0][FORCE] if design.disturbance_observer else 0.0
     st.mode = mode
     st.out = coil
     return coil
+
+
+# -- the state's life beside the sample ---------------------------------------------------------
+def rest(g_op: float, i_op: float, gap: float, current: float, voltage: float,
+         states: int) -> LawState:
+    """The law at rest, waiting for a measurement.
+
+    Parameters
+    ----------
+    g_op, i_op : float
+        Operating point of the design it will start with [m], [A].
+    gap : float
+        Centre gap the magnet rests at [m].
+    current : float
+        Common coil current [A].
+    voltage : float
+        Coil voltage that holds ``current`` [V] (R i): each coil's output until the first sample.
+    states : int
+        Observer states per degree of freedom (``maglev.observer_states.order``).
+    """
+    zeros = (0.0,) * states
+    vertical = [0.0] * states
+    vertical[LIFT] = g_op - gap
+    vertical[DI] = current - i_op
+    vertical = tuple(vertical)
+    return LawState(mode=None, xbar=(vertical, zeros, zeros), xhat=(vertical, zeros, zeros),
+                    uI=(0.0, 0.0, 0.0), e_prev=(voltage, 0.0, 0.0), Flpf=(0.0, 0.0, 0.0),
+                    z_star=gap, Fd=0.0, out=(voltage,) * 4)
+
+
+def start(st: LawState, gv, iv) -> None:
+    """The observers' predictions of the tilts started at the first measurement: virtual gaps
+    ``gv`` [m, rad] and currents ``iv`` [A] (the vertical one is ``rest``'s), the gap command
+    at the measured gap."""
+    n = len(st.xbar[1])
+    tilts = []
+    for j in (1, 2):
+        x = [0.0] * n
+        x[LIFT] = -gv[j]
+        x[DI] = iv[j]
+        tilts.append(tuple(x))
+    st.xbar = (st.xbar[0], *tilts)
+    st.z_star = gv[0]
+
+
+def repredict(design: Design, st: LawState, acting) -> None:
+    """The last prediction made again, from the last estimates with ``design``, for the coil
+    voltages ``acting`` [V] (four): those that acted over the sample under another delay."""
+    st.xbar = predict(design, st.xhat, geometry.to_virtual(acting))
+
+
+def switch(old: Design, new: Design, st: LawState, mode: int) -> None:
+    """Carry the law over from design ``old`` to ``new`` run in ``mode`` (bumpless; the
+    velocity form). The one carry-over of every change of design: of the schedule's cell, the
+    sample period, the delay, the coil and the mode.
+
+    The voltage is e = e_op + u - F x_hat, with u the integral part uI (for a law
+    without integral, the part that gave the last voltage, e_prev - e_op + F x_hat).
+    The vertical estimates are re-expressed about the new operating point, and
+    uI = u + F_new x_hat - F_old x_hat + e_op_old - e_op_new, so that the new law
+    with the last estimates gives the voltage just applied: the next voltage
+    differs from it only by the new law's increment. Entering semi-zero-power
+    control, the low-pass starts at the force that carries the present command
+    with zero current.
+
+    Raises
+    ------
+    ValueError
+        For a mode not 0, 1, 2; or before the first sample (nothing to carry over). ``st``
+        is then unchanged.
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode = {mode!r} is out of range: allowed 0, 1, 2")
+    if st.mode is None:
+        raise ValueError("the law has run no sample: there is nothing to carry over")
+    xhat, e_prev, uI = st.xhat, st.e_prev, st.uI
+    e_old, e_new = old.e_op, new.e_op
+    dg, di = new.g_op[0] - old.g_op[0], old.i_op[0] - new.i_op[0]
+    st.xbar = (_moved(st.xbar[0], dg, di), *st.xbar[1:])
+    st.xhat = moved = (_moved(xhat[0], dg, di), *xhat[1:])
+    # per degree of freedom uI = u + F_new x - F_old x + e_op_old - e_op_new, ``feedback``
+    # written out (the same sums in the same order: a changing-step host switches at every step)
+    out = []
+    for D, N, x, y, u, ep, eo, en in zip(old.dofs, new.dofs, xhat, moved, uI, e_prev, e_old,
+                                         e_new):
+        F, G = D.Fx, N.Fx
+        fo = F[0] * x[LIFT] + F[1] * x[RATE] + F[2] * x[DI] + D.Fu * (ep - eo)
+        fn = G[0] * y[LIFT] + G[1] * y[RATE] + G[2] * y[DI] + N.Fu * (ep - en)
+        if D.Fw == 0.0:
+            u = (ep - eo) + fo
+        out.append(u + (fn - fo + eo - en))
+    st.uI = tuple(out)
+    if (mode == SEMI_ZERO_POWER and st.mode != SEMI_ZERO_POWER
+            and new.disturbance_observer):
+        st.Flpf = _low_pass_start(new, st)
+    st.mode = mode
+
+
+def _moved(x: tuple, dg: float, di: float) -> tuple:
+    """A vertical observer state re-expressed about an operating point ``dg`` [m] higher in
+    gap and ``di`` [A] lower in current."""
+    y = list(x)
+    y[LIFT] += dg
+    y[DI] += di
+    return tuple(y)
+
+
+def estimate(st: LawState, dof: int, state: int) -> float:
+    """The last estimate of observer state ``state`` (``maglev.observer_states``) of degree of
+    freedom ``dof`` (0 z, 1 alpha, 2 beta); 0 for a state the observer does not have."""
+    x = st.xhat[dof]
+    return x[state] if state < len(x) else 0.0

@@ -26,9 +26,10 @@ sample (``Supervisor.sample``) in these stages:
 8. ``_reschedule``: the low-passed operating point selects the cell, with
    hysteresis.
 
-Every change of design, whatever its reason (cell, period, delay, coil), goes
-through ``switch_design``: the law carried over bumplessly. The estimators
-report to the supervisor and read nothing of each other.
+Every change of design, whatever its reason (cell, period, delay, coil,
+mode), goes through ``maglev.law.switch``: the law carried over bumplessly.
+The supervisor hands the law designs and measurements and writes none of the
+law's state (``maglev.law.LawState``): the law's functions do.
 
 The C twin is ``native/controller/supervisor.c``, stage for stage.
 """
@@ -121,34 +122,6 @@ def law_design(model: ControllerConfig, cell: tuple[int, int], kind: int, period
                   limit=(p.R - a, a * model.i_min, a * model.i_max), e_max=model.e_max,
                   z_min=model.z_min, z_max=model.z_max,
                   disturbance_observer=model.disturbance_observer)
-
-
-def switch_design(old: Design, new: Design, st: LawState) -> None:
-    """Carry the law over from design ``old`` to ``new`` (bumpless; the velocity form).
-
-    The voltage is e = e_op + uI - F x_hat. The vertical estimates are
-    re-expressed about the new operating point, and uI moves so that the new
-    law, with the last estimates, gives the voltage just applied:
-    uI += F_new x_hat - F_old x_hat + e_op_old - e_op_new. The next voltage then
-    differs from it only by the new law's increment. The one carry-over of every
-    change of design: of cell, sample period, delay and coil.
-    """
-    xhat, e_prev, uI = st.xhat, st.e_prev, st.uI
-    e_old, e_new = old.e_op, new.e_op
-    dg, di = new.g_op[0] - old.g_op[0], old.i_op[0] - new.i_op[0]
-    xb, xh = st.xbar[0], xhat[0]
-    st.xbar = ((xb[0] + dg, xb[1], xb[2] + di, *xb[3:]), *st.xbar[1:])
-    st.xhat = moved = ((xh[0] + dg, xh[1], xh[2] + di, *xh[3:]), *xhat[1:])
-    # per degree of freedom uI += F_new x - F_old x + e_op_old - e_op_new, ``feedback`` written
-    # out (the same sums in the same order: a changing-step host switches at every step)
-    out = []
-    for D, N, x, y, u, ep, eo, en in zip(old.dofs, new.dofs, xhat, moved, uI, e_prev, e_old,
-                                         e_new):
-        F, G = D.Fx, N.Fx
-        fo = F[0] * x[0] + F[1] * x[1] + F[2] * x[2] + D.Fu * (ep - eo)
-        fn = G[0] * y[0] + G[1] * y[1] + G[2] * y[2] + N.Fu * (ep - en)
-        out.append(u + (fn - fo + eo - en))
-    st.uI = tuple(out)
 
 
 def awaiting_measurement(gaps, currents) -> bool:
@@ -256,19 +229,13 @@ class Supervisor:
     def reset(self, gap: float | None = None, current: float = 0.0) -> None:
         """Start afresh, at rest at ``gap`` (default z0) with ``current``, waiting for a measurement."""
         c = self.config
-        R = c.params.R
         gap = c.params.z0 if gap is None else gap
-        n = c.observer_states
         cell = c.schedule_cell(gap, current)
         g_op, i_op = c.cell_centre(cell)
-        zeros = (0.0,) * n
-        xbar_z = (g_op - gap, 0.0, current - i_op) + (0.0,) * (n - 3)
         self.state = ControllerState(
             started=False, cell=cell, sched=(gap, current), period=c.Ts, delay=c.initial_delay,
             h_last=c.Ts, coil=(1.0, 1.0), late=False, outputs=(),
-            law=LawState(mode=None, xbar=(xbar_z, zeros, zeros), xhat=(xbar_z, zeros, zeros),
-                         uI=(0.0, 0.0, 0.0), e_prev=(R * current, 0.0, 0.0),
-                         Flpf=(0.0, 0.0, 0.0), z_star=gap, Fd=0.0, out=(R * current,) * 4))
+            law=law.rest(g_op, i_op, gap, current, c.params.R * current, c.observer_states))
         self.timing.reset()
         self.coil.reset()
         self._set_model()
@@ -323,12 +290,12 @@ class Supervisor:
         return self.design(mode).dofs
 
     def _switch(self, change) -> None:
-        """Change the key (``change()`` does) and carry the law over (``switch_design``)."""
+        """Change the key (``change()`` does) and carry the law over (``maglev.law.switch``)."""
         mode = self.state.law.mode
         old = self.design(mode) if mode is not None else None
         change()
         if old is not None:
-            switch_design(old, self.design(mode), self.state.law)
+            law.switch(old, self.design(mode), self.state.law, mode)
 
     # -- one sample ---------------------------------------------------------------------------
     def sample(self, gaps, currents, z_ref: float, mode: int, period: float | None = None,
@@ -384,9 +351,11 @@ class Supervisor:
             self._repredict(st.delay)
         if self.config.adapt_coil:                                             # stage 6
             self._identify_coil(gaps, currents, interval, favour == st.delay)
-        bumpless = st.law.mode != mode     # includes the first sample: start bumpless
-        coil = law.sample(self.design(mode), st.law, gv, iv, currents, z_ref, mode,
-                          bumpless)                                            # stage 7
+        last_mode = st.law.mode
+        if last_mode is not None and last_mode != mode:
+            # a change of mode is a change of design
+            law.switch(self.design(last_mode), self.design(mode), st.law, mode)
+        coil = law.sample(self.design(mode), st.law, gv, iv, currents, z_ref, mode)   # stage 7
         self._reschedule(gv[0], iv[0], mode)                                   # stage 8
         st.h_last = h
         st.outputs = (coil, st.outputs[0]) if st.outputs else (coil,)
@@ -396,10 +365,7 @@ class Supervisor:
     def _start(self, gv, iv) -> None:
         """First measurement: start the observers, the schedule and the command at it."""
         self.reset(gv[0], iv[0])
-        st = self.state.law
-        pad = (0.0,) * (self.config.observer_states - 3)
-        st.xbar = (st.xbar[0], (-gv[1], 0.0, iv[1]) + pad, (-gv[2], 0.0, iv[2]) + pad)
-        st.z_star = gv[0]
+        law.start(self.state.law, gv, iv)
         self.state.started = True
 
     def _check_timing(self, gaps, currents, h) -> int:
@@ -441,11 +407,10 @@ class Supervisor:
         st = self.state
         if st.law.mode is None or len(st.outputs) < 2:
             return
-        acting = geometry.to_virtual(st.outputs[1] if delay else st.outputs[0])
-        st.law.xbar = law.predict(self.design(st.law.mode), st.law.xhat, acting)
+        law.repredict(self.design(st.law.mode), st.law, st.outputs[1] if delay else st.outputs[0])
 
     def _retime(self, period: float, delay: int) -> None:
-        """Stage 5: the design for another sample period [s] or delay (0/1) (``switch_design``).
+        """Stage 5: the design for another sample period [s] or delay (0/1) (``law.switch``).
 
         A mode change's reset instead, which holds the voltage for a sample,
         would hold it on every step of a host with mixed steps.
@@ -491,7 +456,7 @@ class Supervisor:
             self._adopt_coil(coil, found)
 
     def _adopt_coil(self, coil, found) -> None:
-        """Designs for the coil ``coil`` = (L, R) factors [-] (``switch_design``)."""
+        """Designs for the coil ``coil`` = (L, R) factors [-] (``law.switch``)."""
         st = self.state
         if coil == st.coil:
             return
@@ -508,7 +473,7 @@ class Supervisor:
             f"{coil[0]:.4g} and {coil[1]:.4g} of them")
 
     def _reschedule(self, gz, iz, mode) -> bool:
-        """Stage 8: follow the operating point; on a change of cell, ``switch_design``."""
+        """Stage 8: follow the operating point; on a change of cell, ``law.switch``."""
         st, c = self.state, self.config
         a = self._sched
         sg, si = st.sched

@@ -9,7 +9,7 @@ interface of ``maglev.controller.MaglevController`` that the tests and ``maglev.
 ``c_design_dof`` returns the C design of one degree of freedom as a dict of the fields of
 ``maglev.design.DofDesign``.
 
-Not bundled into any FMU; plain Python with numpy only.
+Not bundled into any FMU; plain Python with numpy and ``maglev.observer_states``.
 """
 from __future__ import annotations
 
@@ -22,6 +22,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from maglev.observer_states import MAX as _NO     # the observer's layout, declared once
 
 HERE = Path(__file__).resolve().parent
 SOURCES = sorted((HERE / "common").glob("*.c")) + sorted((HERE / "controller").glob("*.c"))
@@ -40,21 +42,21 @@ size_t mgl_test_params_size(void) { return sizeof(MglControllerParams); }
 size_t mgl_test_design_size(void) { return sizeof(MglDofDesign); }
 void mgl_test_controller_coil(const MglController *c, double out[2])
 {
-    out[0] = c->coil[0];
-    out[1] = c->coil[1];
+    out[0] = c->supervisor.coil[0];
+    out[1] = c->supervisor.coil[1];
 }
 size_t mgl_test_timing_size(void) { return sizeof(MglDelayEstimator); }
-const MglDelayEstimator *mgl_test_timing(const MglController *c) { return &c->timing; }
+const MglDelayEstimator *mgl_test_timing(const MglController *c) { return &c->supervisor.timing; }
 void mgl_test_controller_timing(const MglController *c, int out[3])
 {
-    out[0] = c->delay;
-    out[1] = c->late;
-    out[2] = c->cell[0] * 1000 + c->cell[1];
+    out[0] = c->supervisor.delay;
+    out[1] = c->supervisor.late;
+    out[2] = c->supervisor.cell[0] * 1000 + c->supervisor.cell[1];
 }
 void mgl_test_controller_sched(const MglController *c, double out[2])
 {
-    out[0] = c->sched[0];
-    out[1] = c->sched[1];
+    out[0] = c->supervisor.sched[0];
+    out[1] = c->supervisor.sched[1];
 }
 """
 
@@ -167,8 +169,8 @@ class DofModel(C.Structure):
 
 
 class DofDesign(C.Structure):
-    _fields_ = [("no", C.c_int), ("Phi", C.c_double * 25), ("Gam", C.c_double * 5),
-                ("off", C.c_double * 5), ("M", C.c_double * 10), ("Fx", C.c_double * 3)] + \
+    _fields_ = [("no", C.c_int), ("Phi", C.c_double * (_NO * _NO)), ("Gam", C.c_double * _NO),
+                ("off", C.c_double * _NO), ("M", C.c_double * (2 * _NO)), ("Fx", C.c_double * 3)] + \
                [(n, C.c_double) for n in ("Fu", "Fw", "Kr", "K_A", "K_B", "f_off")]
 
 
@@ -405,8 +407,8 @@ def c_design_dof(lib: Library, params, dof: int, g_op: float, i_op: float, Ts: f
                               C.byref(d), msg, 256):
         raise NativeError(msg.value.decode())
     no = d.no
-    return {"Phi": np.array(d.Phi).reshape(5, 5)[:no, :no], "Gam": np.array(d.Gam)[:no],
-            "off": np.array(d.off)[:no], "M": np.array(d.M).reshape(5, 2)[:no],
+    return {"Phi": np.array(d.Phi).reshape(_NO, _NO)[:no, :no], "Gam": np.array(d.Gam)[:no],
+            "off": np.array(d.off)[:no], "M": np.array(d.M).reshape(_NO, 2)[:no],
             "Fx": np.array(d.Fx), "Fu": d.Fu, "Fw": d.Fw, "Kr": d.Kr, "K_A": d.K_A,
             "K_B": d.K_B, "f_off": d.f_off}
 

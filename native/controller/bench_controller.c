@@ -101,13 +101,13 @@ int main(void)
             sum[r] = 0.0;
             for (i = 0; i < 50; i++) {
                 c = c0;
-                c.sched[0] = c.g_op + (i % 2 ? 3.0 : -3.0) * c.p.cell_gap;   /* next sample changes cell */
-                before = c.n_designs;
+                c.supervisor.sched[0] = c.supervisor.g_op + (i % 2 ? 3.0 : -3.0) * c.supervisor.p.cell_gap;   /* next sample changes cell */
+                before = c.supervisor.n_designs;
                 t0 = now();
                 mgl_controller_sample(&c, gaps, cur, p.nominal.z0, 0, msg, sizeof msg);
                 sum[r] += now() - t0;
-                if (c.n_designs - before != 2) {
-                    fprintf(stderr, "expected a change of cell (2 designs), got %ld\n", c.n_designs - before);
+                if (c.supervisor.n_designs - before != 2) {
+                    fprintf(stderr, "expected a change of cell (2 designs), got %ld\n", c.supervisor.n_designs - before);
                     return 1;
                 }
             }

@@ -43,34 +43,17 @@ void mgl_controller_default_params(MglControllerParams *p)
     mgl_controller_generated_defaults(p);
 }
 
-int mgl_controller_init(MglController *c, const MglControllerParams *p_in, char *msg, size_t len)
+int mgl_controller_init(MglController *c, const MglControllerParams *p, char *msg, size_t len)
 {
-    MglControllerParams p = *p_in;
-    const MglPlantParams *n = &p.nominal;
     if (msg && len) msg[0] = '\0';
     /* in the order the pythonfmu controller checks them; the checks are generated from
      * maglev.parameters (parameter_checks.h, build_fmu/controller_table.py) */
-    if (mgl_check_controller_flags(&p, msg, len)) return 1;
-    if (mgl_plant_params_validate(n, msg, len)) return 1;
-    if (mgl_check_controller_settings(&p, msg, len)) return 1;
-    if (mgl_check_controller_tuning(&p, msg, len)) return 1;
-    if (check_distinct(p.observer_speeds, msg, len)) return 1;
-    memset(c, 0, sizeof *c);
-    c->p = p;
-    mgl_served_steps(p.Ts, p.tau, p.fc, &c->h_min, &c->h_max);
-    mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N,
-                             &p.timing);
-    /* the estimator's factors are of the nominal plant (its flux_constant), whatever is adopted */
-    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R,
-                            &p.coil);
-    c->no = p.observer ? (MGL_VOLTAGE_DISTURBANCE ? 5 : 4) : 3;
-    if (mgl_sensors_init(&c->sensors, p.Ts, p.gap_sensor_min, p.gap_sensor_max, p.i_min, p.i_max,
-                         &p.sensors, msg, len))
-        return 1;
-    mgl_supervisor_reset(c, n->z0, 0.0);
-    /* the design of the starting cell, so that a parameter set it fails for is refused here */
-    if (!mgl_supervisor_design(c, MGL_GAP_LENGTH, msg, len)) return 1;
-    return 0;
+    if (mgl_check_controller_flags(p, msg, len)) return 1;
+    if (mgl_plant_params_validate(&p->nominal, msg, len)) return 1;
+    if (mgl_check_controller_settings(p, msg, len)) return 1;
+    if (mgl_check_controller_tuning(p, msg, len)) return 1;
+    if (check_distinct(p->observer_speeds, msg, len)) return 1;
+    return mgl_supervisor_init(&c->supervisor, p, msg, len);
 }
 
 /* ---- one sample ------------------------------------------------------------------------------ */
@@ -82,12 +65,14 @@ int mgl_controller_sample(MglController *c, const double gaps[4], const double c
         if (msg && len) snprintf(msg, len, "input mode = %d is out of range: allowed 0, 1, 2", mode);
         return 1;
     }
-    return mgl_supervisor_sample(c, gaps, currents, z_ref, mode, c->period, c->period, msg, len);
+    return mgl_supervisor_sample(&c->supervisor, gaps, currents, z_ref, mode, c->supervisor.period,
+                                 c->supervisor.period, msg, len);
 }
 
-int mgl_controller_step(MglController *c, double h, const double gaps[4], const double currents[4],
-                        double z_ref, int mode, char *msg, size_t len)
+int mgl_controller_step(MglController *ctl, double h, const double gaps[4],
+                        const double currents[4], double z_ref, int mode, char *msg, size_t len)
 {
+    MglSupervisor *c = &ctl->supervisor;
     double Ts = c->p.Ts;
     int k;
     if (mode < 0 || mode > 2) {
@@ -107,16 +92,18 @@ int mgl_controller_step(MglController *c, double h, const double gaps[4], const 
 
 /* ---- outputs --------------------------------------------------------------------------------- */
 
-void mgl_controller_outputs(const MglController *c, MglControllerOutputs *o)
+void mgl_controller_outputs(const MglController *ctl, MglControllerOutputs *o)
 {
-    memcpy(o->e, c->law.out, sizeof o->e);
-    o->Fd_hat = c->law.Fd;
-    o->z_star = c->law.zstar;
-    o->z_hat = c->g_op - c->law.xhat[0][0];
-    o->dz_hat = -c->law.xhat[0][1];
+    const MglSupervisor *c = &ctl->supervisor;
+    const MglLawState *s = &c->law;
+    memcpy(o->e, s->out, sizeof o->e);
+    o->Fd_hat = s->Fd;
+    o->z_star = s->zstar;
+    o->z_hat = c->g_op - mgl_law_estimate(s, 0, MGL_OBS_LIFT);
+    o->dz_hat = -mgl_law_estimate(s, 0, MGL_OBS_RATE);
     if (c->p.observer) {
-        o->T_alpha_hat = -c->p.nominal.d * c->law.xhat[1][3];
-        o->T_beta_hat = -c->p.nominal.d * c->law.xhat[2][3];
+        o->T_alpha_hat = -c->p.nominal.d * mgl_law_estimate(s, 1, MGL_OBS_FORCE);
+        o->T_beta_hat = -c->p.nominal.d * mgl_law_estimate(s, 2, MGL_OBS_FORCE);
     } else {
         o->T_alpha_hat = 0.0;
         o->T_beta_hat = 0.0;
@@ -125,8 +112,9 @@ void mgl_controller_outputs(const MglController *c, MglControllerOutputs *o)
     o->sensor_fault = c->sensors.fault;
 }
 
-int mgl_controller_next_event(MglController *c, char *msg, size_t len)
+int mgl_controller_next_event(MglController *ctl, char *msg, size_t len)
 {
+    MglSupervisor *c = &ctl->supervisor;
     int delay;
     if (mgl_sensors_next_event(&c->sensors, msg, len)) return 1;
     if (!c->timing_event) {

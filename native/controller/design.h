@@ -13,16 +13,13 @@
 #include <stddef.h>
 
 #include "maglev_params.h"
+#include "observer_states.h"
 
 /** Observer pole speeds, multiples of |Kessler pole|: how many (maglev.design.OBSERVER_SPEEDS; their
  *  values are the controller's configuration, MglControllerParams.observer_speeds). */
 #define MGL_N_OBSERVER_SPEEDS 5
-/** The disturbance observer also estimates a constant coil voltage (maglev.design.VOLTAGE_DISTURBANCE). */
-#define MGL_VOLTAGE_DISTURBANCE 1
 /** KNV0 iterations, as maglev.design.design_dof's place_poles(..., maxiter=5). */
 #define MGL_KNV0_MAXITER 5
-/** Largest observer order (plant 3 + force + voltage). */
-#define MGL_NO_MAX 5
 
 /** Mode numbers (maglev.modes). */
 enum { MGL_GAP_LENGTH = 0, MGL_ZERO_POWER = 1, MGL_SEMI_ZERO_POWER = 2 };

@@ -2,12 +2,14 @@
 #include "law.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "geometry.h"
 
 double mgl_law_feedback(const MglDofDesign *D, const double *xh, double de_prev)
 {
-    return D->Fx[0] * xh[0] + D->Fx[1] * xh[1] + D->Fx[2] * xh[2] + D->Fu * de_prev;
+    return D->Fx[0] * xh[MGL_OBS_LIFT] + D->Fx[1] * xh[MGL_OBS_RATE] + D->Fx[2] * xh[MGL_OBS_DI] +
+           D->Fu * de_prev;
 }
 
 /* Whether the observer's states after the first three hold over a sample: their rows of Phi
@@ -15,7 +17,7 @@ double mgl_law_feedback(const MglDofDesign *D, const double *xh, double de_prev)
 static int held(const MglDofDesign *D, int no)
 {
     int k, l;
-    for (k = 3; k < no; k++) {
+    for (k = MGL_OBS_PLANT; k < no; k++) {
         if (D->Gam[k] != 0.0 || D->off[k] != 0.0) return 0;
         for (l = 0; l < no; l++)
             if (D->Phi[k][l] != (l == k ? 1.0 : 0.0)) return 0;
@@ -33,7 +35,7 @@ void mgl_law_predict(const MglLawDesign *d, double xhat[3][MGL_NO_MAX],
         int hold = held(D, no);
         for (k = 0; k < no; k++) {
             double s = 0.0;
-            if (hold && k >= 3) {     /* a held state is copied, as maglev.law.predict does */
+            if (hold && k >= MGL_OBS_PLANT) {     /* a held state is copied, as maglev.law.predict does */
                 xbar[j][k] = xhat[j][k];
                 continue;
             }
@@ -50,28 +52,36 @@ void mgl_law_correct(const MglLawDesign *d, double xbar[3][MGL_NO_MAX], const do
     for (j = 0; j < 3; j++) {
         const MglDofDesign *D = &d->dofs[j];
         const double *xb = xbar[j];
-        double r0 = d->g_op[j] - gv[j] - xb[0];   /* measured lift minus predicted */
-        double r1 = iv[j] - d->i_op[j] - xb[2];   /* measured current deviation minus predicted */
+        double r0 = d->g_op[j] - gv[j] - xb[MGL_OBS_LIFT];   /* measured lift minus predicted */
+        double r1 = iv[j] - d->i_op[j] - xb[MGL_OBS_DI];     /* measured current deviation minus
+                                                                predicted */
         for (k = 0; k < no; k++) xhat[j][k] = xb[k] + D->M[k][0] * r0 + D->M[k][1] * r1;
         for (; k < MGL_NO_MAX; k++) xhat[j][k] = 0.0;
     }
 }
 
+/* The semi-zero-power low-pass at the force that carries the present command with zero current
+ * (eq. 25 solved for Flpf): the command then starts where it was (maglev.law._low_pass_start). */
+static void low_pass_start(const MglLawDesign *d, MglLawState *s)
+{
+    int j;
+    for (j = 0; j < 3; j++) {
+        const MglDofDesign *D = &d->dofs[j];
+        double last = j == 0 ? s->zstar : -(s->xhat[j][MGL_OBS_LIFT]);
+        s->Flpf[j] = D->f_off - D->K_B * d->i_op[j] + D->K_A * (d->g_op[j] - last);
+    }
+}
+
 void mgl_law_lift_references(const MglLawDesign *d, MglLawState *s,
                              double xhat[3][MGL_NO_MAX], double z_ref, int mode,
-                             int bumpless, double lift_ref[3])
+                             double lift_ref[3])
 {
     int j;
     double zs;
     if (mode == MGL_SEMI_ZERO_POWER && d->observer) {
         for (j = 0; j < 3; j++) {
             const MglDofDesign *D = &d->dofs[j];
-            if (bumpless) {
-                /* the command starts where the last one was */
-                double last = j == 0 ? s->zstar : -(s->xhat[j][0]);
-                s->Flpf[j] = D->f_off - D->K_B * d->i_op[j] + D->K_A * (d->g_op[j] - last);
-            }
-            s->Flpf[j] += d->lpf * (xhat[j][3] - s->Flpf[j]);
+            s->Flpf[j] += d->lpf * (xhat[j][MGL_OBS_FORCE] - s->Flpf[j]);
             /* eq. (25): the lift at which the current would be i* = 0 */
             zs = d->g_op[j] - (s->Flpf[j] - D->f_off + D->K_B * d->i_op[j]) / D->K_A;
             if (j == 0) zs = zs < d->z_min ? d->z_min : (zs > d->z_max ? d->z_max : zs);
@@ -87,7 +97,7 @@ void mgl_law_lift_references(const MglLawDesign *d, MglLawState *s,
 }
 
 void mgl_law_control_law(const MglLawDesign *d, MglLawState *s, double xhat[3][MGL_NO_MAX],
-                         const double lift_ref[3], int bumpless, double e_cmd[3])
+                         const double lift_ref[3], int starting, double e_cmd[3])
 {
     int j;
     for (j = 0; j < 3; j++) {
@@ -97,8 +107,8 @@ void mgl_law_control_law(const MglLawDesign *d, MglLawState *s, double xhat[3][M
         if (D->Fw == 0.0) {   /* eq. (17): preliminary gain, no integral */
             e_cmd[j] = D->Kr * lift_ref[j] - fb;
         } else {
-            /* bumpless: the integral part that gives the voltage just applied */
-            if (bumpless) s->uI[j] = de_prev + fb;
+            /* the starting sample: the integral part that gives the voltage just applied */
+            if (starting) s->uI[j] = de_prev + fb;
             e_cmd[j] = s->uI[j] - fb;
         }
     }
@@ -137,15 +147,16 @@ void mgl_law_integrate(const MglLawDesign *d, MglLawState *s, const double ev[3]
     }
 }
 
-void mgl_law_sample(const MglLawDesign *d, MglLawState *s, const double gv[3], const double iv[3],
-                    const double currents[4], double z_ref, int mode, int bumpless,
-                    double coil[4])
+int mgl_law_sample(const MglLawDesign *d, MglLawState *s, const double gv[3], const double iv[3],
+                   const double currents[4], double z_ref, int mode, double coil[4])
 {
     double xhat[3][MGL_NO_MAX], lift_ref[3], e_cmd[3], ev[3];
-    int j;
+    int j, starting = s->mode < 0;
+    if (!starting && mode != s->mode) return MGL_LAW_MODE_CHANGED;
     mgl_law_correct(d, s->xbar, gv, iv, xhat);                               /* 1 */
-    mgl_law_lift_references(d, s, xhat, z_ref, mode, bumpless, lift_ref);    /* 2 */
-    mgl_law_control_law(d, s, xhat, lift_ref, bumpless, e_cmd);              /* 3 */
+    if (starting && mode == MGL_SEMI_ZERO_POWER && d->observer) low_pass_start(d, s);
+    mgl_law_lift_references(d, s, xhat, z_ref, mode, lift_ref);              /* 2 */
+    mgl_law_control_law(d, s, xhat, lift_ref, starting, e_cmd);              /* 3 */
     mgl_law_limit(d, e_cmd, currents, coil);                                 /* 4 */
     mgl_to_virtual(coil, ev);
     mgl_law_integrate(d, s, ev, e_cmd, gv, iv, lift_ref, mode);              /* 5 */
@@ -157,7 +168,76 @@ void mgl_law_sample(const MglLawDesign *d, MglLawState *s, const double gv[3], c
         s->e_prev[j] = ev[j];
     }
     s->zstar = mode == MGL_ZERO_POWER ? gv[0] : d->g_op[0] - lift_ref[0];
-    s->Fd = d->observer ? xhat[0][3] : 0.0;
+    s->Fd = d->observer ? xhat[0][MGL_OBS_FORCE] : 0.0;
     s->mode = mode;
     for (j = 0; j < 4; j++) s->out[j] = coil[j];
+    return MGL_LAW_OK;
+}
+
+/* ---- the state's life beside the sample ---------------------------------------------------- */
+
+void mgl_law_rest(MglLawState *s, double g_op, double i_op, double gap, double current,
+                  double voltage)
+{
+    int k;
+    memset(s, 0, sizeof *s);
+    s->mode = -1;
+    s->xbar[0][MGL_OBS_LIFT] = g_op - gap;
+    s->xbar[0][MGL_OBS_DI] = current - i_op;
+    memcpy(s->xhat, s->xbar, sizeof s->xhat);
+    s->e_prev[0] = voltage;
+    s->zstar = gap;
+    for (k = 0; k < 4; k++) s->out[k] = voltage;
+}
+
+void mgl_law_start(MglLawState *s, const double gv[3], const double iv[3])
+{
+    int j;
+    for (j = 1; j < 3; j++) {
+        s->xbar[j][MGL_OBS_LIFT] = -gv[j];
+        s->xbar[j][MGL_OBS_DI] = iv[j];
+    }
+    s->zstar = gv[0];
+}
+
+void mgl_law_repredict(const MglLawDesign *d, MglLawState *s, const double acting[4])
+{
+    double ev[3];
+    mgl_to_virtual(acting, ev);
+    mgl_law_predict(d, s->xhat, ev, s->xbar);
+}
+
+int mgl_law_switch(const MglLawDesign *old, const MglLawDesign *new_design, MglLawState *s,
+                   int mode)
+{
+    double old_fb[3], dg = new_design->g_op[0] - old->g_op[0];
+    double di = old->i_op[0] - new_design->i_op[0];
+    int j;
+    if (mode < MGL_GAP_LENGTH || mode > MGL_SEMI_ZERO_POWER) return MGL_LAW_BAD_MODE;
+    if (s->mode < 0) return MGL_LAW_NOT_STARTED;
+    for (j = 0; j < 3; j++)
+        old_fb[j] = mgl_law_feedback(&old->dofs[j], s->xhat[j], s->e_prev[j] - old->e_op[j]);
+    /* the vertical estimates re-expressed about the new operating point */
+    s->xbar[0][MGL_OBS_LIFT] += dg;
+    s->xbar[0][MGL_OBS_DI] += di;
+    s->xhat[0][MGL_OBS_LIFT] += dg;
+    s->xhat[0][MGL_OBS_DI] += di;
+    for (j = 0; j < 3; j++) {
+        double new_fb = mgl_law_feedback(&new_design->dofs[j], s->xhat[j],
+                                         s->e_prev[j] - new_design->e_op[j]);
+        /* u: the integral part, or for a law without integral the part that gave the voltage */
+        double u = old->dofs[j].Fw == 0.0 ? (s->e_prev[j] - old->e_op[j]) + old_fb[j] : s->uI[j];
+        s->uI[j] = u + (new_fb - old_fb[j] + old->e_op[j] - new_design->e_op[j]);
+    }
+    /* entering semi-zero-power control: the low-pass at the force that carries the command */
+    if (mode == MGL_SEMI_ZERO_POWER && s->mode != MGL_SEMI_ZERO_POWER && new_design->observer)
+        low_pass_start(new_design, s);
+    s->mode = mode;
+    return MGL_LAW_OK;
+}
+
+double mgl_law_estimate(const MglLawState *s, int dof, int state)
+{
+    if (dof < 0 || dof > 2 || state < 0 || state >= MGL_NO_MAX) return 0.0;
+    return s->xhat[dof][state];
 }

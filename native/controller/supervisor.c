@@ -1,5 +1,6 @@
 /* The supervisor (supervisor.h), as maglev/supervisor.py: the key of the design from the
- * estimators' reports, one switch_design for every change of it, and the stages of one sample. */
+ * estimators' reports, the law carried over every change of it (mgl_law_switch), and the stages of
+ * one sample. */
 #include "supervisor.h"
 
 #include <math.h>
@@ -7,30 +8,11 @@
 
 #include "geometry.h"
 
-void mgl_switch_design(const MglLawDesign *old, const MglLawDesign *new_design, MglLawState *s)
-{
-    double old_fb[3], dg = new_design->g_op[0] - old->g_op[0];
-    double di = old->i_op[0] - new_design->i_op[0];
-    int j;
-    for (j = 0; j < 3; j++)
-        old_fb[j] = mgl_law_feedback(&old->dofs[j], s->xhat[j], s->e_prev[j] - old->e_op[j]);
-    /* the vertical estimates re-expressed about the new operating point */
-    s->xbar[0][0] += dg;
-    s->xbar[0][2] += di;
-    s->xhat[0][0] += dg;
-    s->xhat[0][2] += di;
-    for (j = 0; j < 3; j++) {
-        double new_fb = mgl_law_feedback(&new_design->dofs[j], s->xhat[j],
-                                         s->e_prev[j] - new_design->e_op[j]);
-        s->uI[j] += new_fb - old_fb[j] + old->e_op[j] - new_design->e_op[j];
-    }
-}
-
 /* ---- the key of the design ---------------------------------------------------------------- */
 
 /* The cell of an operating point (ControllerConfig.schedule_cell): min(max(x, lo), hi) as the
  * Python's, then round() (half to even). */
-static void schedule_cell(const MglController *c, double gap, double current, int cell[2])
+static void schedule_cell(const MglSupervisor *c, double gap, double current, int cell[2])
 {
     double g = gap, i = current;
     g = c->p.schedule_gaps[0] > g ? c->p.schedule_gaps[0] : g;
@@ -44,7 +26,7 @@ static void schedule_cell(const MglController *c, double gap, double current, in
 /* The present key's model, operating point and period coefficients; the designs are made on
  * first use (Supervisor._set_model and _set_key: the L and R of ControllerConfig.with_coil's
  * dataclasses.replace(params, L=p.L * coil[0], R=p.R * coil[1])). */
-static void set_key(MglController *c)
+static void set_key(MglSupervisor *c)
 {
     const MglPlantParams *n = &c->p.nominal;
     c->model = *n;
@@ -65,7 +47,7 @@ static void set_key(MglController *c)
 /* The three degrees of freedom's designs at the present key but the period (a node's), from the
  * cache of node designs or made (Python: cell_designs, memoised); NULL with msg when the design
  * fails. */
-static const MglNodeDesign *node_design(MglController *c, int kind, double period, char *msg,
+static const MglNodeDesign *node_design(MglSupervisor *c, int kind, double period, char *msg,
                                         size_t len)
 {
     const MglControllerParams *p = &c->p;
@@ -111,7 +93,7 @@ static const MglNodeDesign *node_design(MglController *c, int kind, double perio
     return slot;
 }
 
-const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg, size_t len)
+const MglLawDesign *mgl_supervisor_design(MglSupervisor *c, int mode, char *msg, size_t len)
 {
     int kind = mode == MGL_ZERO_POWER;
     MglLawDesign *d = &c->design[kind];
@@ -162,7 +144,7 @@ const MglLawDesign *mgl_supervisor_design(MglController *c, int mode, char *msg,
 }
 
 /* The key (cell, period, delay, coil) taken, and what it gives (set_key). */
-static void take_key(MglController *c, const int cell[2], double period, int delay,
+static void take_key(MglSupervisor *c, const int cell[2], double period, int delay,
                      const double coil[2])
 {
     c->cell[0] = cell[0];
@@ -176,7 +158,7 @@ static void take_key(MglController *c, const int cell[2], double period, int del
 
 /* Change the key to (cell, period, delay, coil) and carry the law over (Supervisor._switch). On a
  * design that fails the old key is kept (its designs are made again on the next sample). */
-static int switch_key(MglController *c, const int cell[2], double period, int delay,
+static int switch_key(MglSupervisor *c, const int cell[2], double period, int delay,
                       const double coil[2], char *msg, size_t len)
 {
     MglLawDesign old;
@@ -195,16 +177,13 @@ static int switch_key(MglController *c, const int cell[2], double period, int de
         take_key(c, old_cell, old_period, old_delay, old_coil);
         return 1;
     }
-    mgl_switch_design(&old, D, &c->law);
-    return 0;
+    return mgl_law_switch(&old, D, &c->law, mode) != MGL_LAW_OK;
 }
 
 /* ---- the state ------------------------------------------------------------------------------ */
 
-void mgl_supervisor_reset(MglController *c, double gap, double current)
+void mgl_supervisor_reset(MglSupervisor *c, double gap, double current)
 {
-    MglLawState *s = &c->law;
-    int j, k;
     schedule_cell(c, gap, current, c->cell);
     c->period = c->p.Ts;
     c->delay = c->p.delay_steps == MGL_DELAY_AUTO ? 0 : c->p.delay_steps;
@@ -216,30 +195,38 @@ void mgl_supervisor_reset(MglController *c, double gap, double current)
     c->h_last = c->p.Ts;
     c->late = 0;
     c->n_outputs = 0;
-    memset(s, 0, sizeof *s);
-    s->mode = -1;
-    s->xbar[0][0] = c->cell[0] * c->p.cell_gap - gap;
-    s->xbar[0][2] = current - c->cell[1] * c->p.cell_current;
-    memcpy(s->xhat, s->xbar, sizeof s->xhat);
-    for (j = 0; j < 3; j++) s->uI[j] = s->e_prev[j] = s->Flpf[j] = 0.0;
-    s->e_prev[0] = c->p.nominal.R * current;
-    s->zstar = gap;
-    s->Fd = 0.0;
-    for (k = 0; k < 4; k++) s->out[k] = c->p.nominal.R * current;
+    mgl_law_rest(&c->law, c->cell[0] * c->p.cell_gap, c->cell[1] * c->p.cell_current, gap, current,
+                 c->p.nominal.R * current);
     mgl_delay_estimator_reset(&c->timing);
     mgl_coil_estimator_reset(&c->coil_est);
     set_key(c);
 }
 
+int mgl_supervisor_init(MglSupervisor *c, const MglControllerParams *p, char *msg, size_t len)
+{
+    const MglPlantParams *n = &p->nominal;
+    memset(c, 0, sizeof *c);
+    c->p = *p;
+    mgl_served_steps(p->Ts, p->tau, p->fc, &c->h_min, &c->h_max);
+    mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N,
+                             &p->timing);
+    /* the estimator's factors are of the nominal plant (its flux_constant), whatever is adopted */
+    mgl_coil_estimator_init(&c->coil_est, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N, n->R,
+                            &p->coil);
+    c->no = MGL_OBSERVER_ORDER(p->observer);
+    if (mgl_sensors_init(&c->sensors, p->Ts, p->gap_sensor_min, p->gap_sensor_max, p->i_min,
+                         p->i_max, &p->sensors, msg, len))
+        return 1;
+    mgl_supervisor_reset(c, n->z0, 0.0);
+    /* the design of the starting cell, so that a parameter set it fails for is refused here */
+    return mgl_supervisor_design(c, MGL_GAP_LENGTH, msg, len) == NULL;
+}
+
 /* Stage 3: the first measurement: start the observers, the schedule and the command at it. */
-static void start(MglController *c, const double gv[3], const double iv[3])
+static void start(MglSupervisor *c, const double gv[3], const double iv[3])
 {
     mgl_supervisor_reset(c, gv[0], iv[0]);
-    c->law.xbar[1][0] = -gv[1];
-    c->law.xbar[2][0] = -gv[2];
-    c->law.xbar[1][2] = iv[1];
-    c->law.xbar[2][2] = iv[2];
-    c->law.zstar = gv[0];
+    mgl_law_start(&c->law, gv, iv);
     c->initialised = 1;
 }
 
@@ -247,21 +234,19 @@ static void start(MglController *c, const double gv[3], const double iv[3])
 
 /* The observers' last prediction made again with the voltage that acted under delay
  * (Supervisor._repredict). */
-static int repredict(MglController *c, int delay, char *msg, size_t len)
+static int repredict(MglSupervisor *c, int delay, char *msg, size_t len)
 {
     const MglLawDesign *D;
-    double acting[3];
     if (c->law.mode < 0 || c->n_outputs < 2) return 0;
     D = mgl_supervisor_design(c, c->law.mode, msg, len);
     if (!D) return 1;
-    mgl_to_virtual(delay ? c->outputs[1] : c->outputs[0], acting);
-    mgl_law_predict(D, c->law.xhat, acting, c->law.xbar);
+    mgl_law_repredict(D, &c->law, delay ? c->outputs[1] : c->outputs[0]);
     return 0;
 }
 
 /* Stage 4: what the timing estimator says of the delay and of the sampling (c->late follows the
  * sampling found); the delay to design for in *delay (Supervisor._check_timing). */
-static int check_timing(MglController *c, const double gaps[4], const double currents[4],
+static int check_timing(MglSupervisor *c, const double gaps[4], const double currents[4],
                         double h, int *delay, char *msg, size_t len)
 {
     int contradicted;
@@ -290,14 +275,14 @@ static int check_timing(MglController *c, const double gaps[4], const double cur
 }
 
 /* Stage 5: the design for another sample period [s] or delay (Supervisor._retime). */
-static int retime(MglController *c, double period, int delay, char *msg, size_t len)
+static int retime(MglSupervisor *c, double period, int delay, char *msg, size_t len)
 {
     if (period == c->period && delay == c->delay) return 0;
     return switch_key(c, c->cell, period, delay, c->coil, msg, len);
 }
 
 /* Designs for the coil (cL, cR) factors [-], found (fL, fR) (Supervisor._adopt_coil). */
-static int adopt_coil(MglController *c, double cL, double cR, double fL, double fR, char *msg,
+static int adopt_coil(MglSupervisor *c, double cL, double cR, double fL, double fR, char *msg,
                       size_t len)
 {
     const double coil[2] = {cL, cR};
@@ -317,7 +302,7 @@ static int adopt_coil(MglController *c, double cL, double cR, double fL, double 
  * (Supervisor._identify_coil): the estimator's decision (mgl_coil_estimator_decision: beyond
  * its dead band, on evidence that grows with each adoption). interval: the time since the last sample [s]; paired: the
  * timing estimator's data favour the delay the voltages are paired with. */
-static int identify_coil(MglController *c, const double gaps[4], const double currents[4],
+static int identify_coil(MglSupervisor *c, const double gaps[4], const double currents[4],
                          double interval, int paired, char *msg, size_t len)
 {
     const double *e1 = c->n_outputs >= 1 ? c->outputs[0] : NULL;
@@ -348,7 +333,7 @@ static int identify_coil(MglController *c, const double gaps[4], const double cu
 
 /* Stage 8: follow the operating point; on a change of cell, switch_design
  * (Supervisor._reschedule). */
-static int reschedule(MglController *c, double gz, double iz, int mode, char *msg, size_t len)
+static int reschedule(MglSupervisor *c, double gz, double iz, int mode, char *msg, size_t len)
 {
     double a = c->sched_a, g_c, i_c;
     int nw[2];
@@ -368,12 +353,12 @@ static int reschedule(MglController *c, double gz, double iz, int mode, char *ms
 
 /* ---- one sample ------------------------------------------------------------------------------- */
 
-int mgl_supervisor_sample(MglController *c, const double gaps_in[4], const double currents[4],
+int mgl_supervisor_sample(MglSupervisor *c, const double gaps_in[4], const double currents[4],
                           double z_ref, int mode, double period, double h, char *msg, size_t len)
 {
     const MglLawDesign *D;
     double gaps[4], gv[3], iv[3], coil[4], interval, last;
-    int k, delay, paired, bumpless;
+    int k, delay, paired;
     if (!c->initialised) {                                                  /* stage 1 */
         double gmax = gaps_in[0];
         int any_current = 0;
@@ -402,10 +387,17 @@ int mgl_supervisor_sample(MglController *c, const double gaps_in[4], const doubl
     if (c->p.adapt_coil &&                                                  /* stage 6 */
         identify_coil(c, gaps, currents, interval, paired == c->delay, msg, len))
         return 1;
-    bumpless = c->law.mode != mode;   /* includes the first sample: start bumpless */
+    if (c->law.mode >= 0 && c->law.mode != mode) {
+        /* a change of mode is a change of design */
+        MglLawDesign old;
+        if (!(D = mgl_supervisor_design(c, c->law.mode, msg, len))) return 1;
+        old = *D;
+        if (!(D = mgl_supervisor_design(c, mode, msg, len))) return 1;
+        mgl_law_switch(&old, D, &c->law, mode);
+    }
     D = mgl_supervisor_design(c, mode, msg, len);
     if (!D) return 1;
-    mgl_law_sample(D, &c->law, gv, iv, currents, z_ref, mode, bumpless, coil);   /* stage 7 */
+    mgl_law_sample(D, &c->law, gv, iv, currents, z_ref, mode, coil);         /* stage 7 */
     c->count += 1;
     if (reschedule(c, gv[0], iv[0], mode, msg, len) < 0) return 1;          /* stage 8 */
     c->h_last = h;
