@@ -51,6 +51,7 @@ import numpy as np
 from .design import c2d, dof_model
 from .magnet import equilibrium_current, force_slopes, zero_power_gap
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
+from .observer_states import DI, FORCE, LIFT, PLANT
 from .parameters import G, MagnetParameters
 from .timing import GAUSS_SEIDEL, JACOBI
 
@@ -229,7 +230,7 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     M = np.array(D.M)
     no = Phi_o.shape[0]
     Co = np.zeros((2, no))
-    Co[0, 0] = Co[1, 2] = 1.0
+    Co[0, LIFT] = Co[1, DI] = 1.0
     Fx = np.array(D.Fx)
     szp = mode == SEMI_ZERO_POWER and cfg.disturbance_observer
     a = cfg.lpf_coefficient                    # 1 - exp(-2 pi fc Ts), as the controller uses
@@ -258,17 +259,17 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     xb = np.array([sel(f"xbar{k}") for k in range(no)])                # (no, nw)
     w = np.zeros(nw)
     w[n] = 1.0
-    y = np.array([xp[0], xp[2]])                # measured lift and current deviation
+    y = np.array([xp[LIFT], xp[DI]])                # measured lift and current deviation
     xh = (np.eye(no) - M @ Co) @ xb + M @ y     # current estimator
     zero = np.zeros(nw)
     e_prev = sel("e_prev") if has_prev else zero
     if has_lpf:
-        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[3]
+        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[FORCE]
         lift_ref = flpf_new / D.K_A             # zero-power calculator, eq. (25), i* = 0
     else:
         flpf_new = None
         lift_ref = zero                         # constant command: no small-signal part
-    fb = Fx @ xh[:3] + D.Fu * e_prev
+    fb = Fx @ xh[:PLANT] + D.Fu * e_prev
     if has_int:
         u_I = sel("uI")
         e = u_I - fb
