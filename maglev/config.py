@@ -31,19 +31,11 @@ from .coil import COIL_TUNING, CoilSettings
 from .design import OBSERVER_SPEEDS, VOLTAGE_DISTURBANCE
 from .metadata import Param, ParameterTable, Range, refuse_unknown
 from .parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, MagnetParameters, default_i_min
+from .schedule import (CELL_CURRENT, CELL_GAP, HYSTERESIS, SCHEDULE_GAPS, SCHEDULE_TAU,  # noqa: F401
+                       cell_centre, cell_test, schedule_cell, schedule_coefficient, within_cell)
 from .sensors import SENSOR_TUNING, SensorSettings
 from .timing import TIMING_TUNING, TimingSettings
 
-#: Grid of the gain schedule: gap [m] and current [A] per cell.
-CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
-#: A cell is left when the operating point is this many cell widths from its centre.
-HYSTERESIS = 0.75
-#: Gaps the schedule has cells for [m]: a gap beyond them uses the nearest cell.
-SCHEDULE_GAPS = (3e-3, 11e-3)
-#: Time constant of the low-pass filter on the scheduling variables [s]. The
-#: schedule must follow the magnet closely: with 2 ms a 5 mm -> 7 mm step
-#: overshoots by 6.7 % (Kessler's linear response: 6.2 %), with 20 ms by 9 %.
-SCHEDULE_TAU = 2e-3
 #: Time constant with which the current limiter lets a current approach its limit [s].
 CURRENT_LIMIT_TAU = 2e-3
 
@@ -101,41 +93,6 @@ def _set(obj, parts, value):
         items[head] = _set(items[head], rest, value)
         return tuple(items)
     return dataclasses.replace(obj, **{head: _set(getattr(obj, head), rest, value)})
-
-
-# -- the gain schedule's rule ---------------------------------------------------------------
-def schedule_coefficient(Ts: float, tau: float = SCHEDULE_TAU) -> float:
-    """Gain a of the scheduling low-pass, x += a (measured - x), for sample period Ts [s] [-]."""
-    return 1.0 - math.exp(-Ts / tau)
-
-
-def schedule_cell(gap: float, current: float, i_min: float, i_max: float,
-                  cell_gap: float = CELL_GAP, cell_current: float = CELL_CURRENT,
-                  gaps: tuple = SCHEDULE_GAPS) -> tuple[int, int]:
-    """The cell (gap index, current index) of an operating point (gap [m], current [A]).
-
-    The gap is held to ``gaps`` [m] and the current to [i_min, i_max] first.
-    """
-    g = min(max(gap, gaps[0]), gaps[1])
-    i = min(max(current, i_min), i_max)
-    return (round(g / cell_gap), round(i / cell_current))
-
-
-def cell_centre(cell: tuple[int, int], cell_gap: float = CELL_GAP,
-                cell_current: float = CELL_CURRENT) -> tuple[float, float]:
-    """Operating point (g_op [m], i_op [A]) a cell's design is made at."""
-    return cell[0] * cell_gap, cell[1] * cell_current
-
-
-def within_cell(cell: tuple[int, int], gap: float, current: float, cell_gap: float = CELL_GAP,
-                cell_current: float = CELL_CURRENT, hysteresis: float = HYSTERESIS) -> bool:
-    """Whether the schedule stays in ``cell`` at the (low-passed) point (gap [m], current [A]).
-
-    It stays while both are within ``hysteresis`` cell widths of the centre (a NaN
-    leaves the cell).
-    """
-    g_c, i_c = cell_centre(cell, cell_gap, cell_current)
-    return abs(gap - g_c) <= hysteresis * cell_gap and abs(current - i_c) <= hysteresis * cell_current
 
 
 def lpf_coefficient(fc: float, Ts: float) -> float:
@@ -439,6 +396,10 @@ class ControllerConfig:
     def cell_centre(self, cell: tuple[int, int]) -> tuple[float, float]:
         """Operating point (g_op [m], i_op [A]) of a cell (``cell_centre``)."""
         return cell_centre(cell, self.cell_gap, self.cell_current)
+
+    def cell_test(self, cell: tuple[int, int]) -> tuple[float, float, float, float]:
+        """What ``maglev.schedule.within`` tests a point against for ``cell`` (``cell_test``)."""
+        return cell_test(cell, self.cell_gap, self.cell_current, self.hysteresis)
 
     def within_cell(self, cell: tuple[int, int], gap: float, current: float) -> bool:
         """Whether the schedule stays in ``cell`` at (gap [m], current [A]) (``within_cell``)."""

@@ -41,7 +41,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import coil as coil_id
-from . import geometry, law, timing
+from . import geometry, law, schedule, timing
 from .config import ControllerConfig, lpf_coefficient
 from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof, held_kept,
                      interpolate_dofs, one_blas_thread)
@@ -263,9 +263,7 @@ class Supervisor:
             c = self.config
             self._keyed = (st.cell, self._model)
             self.g_op, self.i_op = c.cell_centre(st.cell)
-            # ``config.within_cell``'s test of the present cell, its numbers looked up once
-            self._cell_test = (self.g_op, self.i_op, c.hysteresis * c.cell_gap,
-                               c.hysteresis * c.cell_current)
+            self._cell_test = c.cell_test(st.cell)     # the schedule's, made once per cell
             self.e_op = (self._model.params.R * self.i_op, 0.0, 0.0)
         self._designs = {}
         period = st.period
@@ -486,8 +484,7 @@ class Supervisor:
             # magnet would cancel its own feedback (a 1 kg payload sets off a growing
             # oscillation). It keeps the design of the cell it started in.
             return False
-        g_c, i_c, tol_g, tol_i = self._cell_test
-        if abs(sg - g_c) <= tol_g and abs(si - i_c) <= tol_i:     # c.within_cell(st.cell, ...)
+        if schedule.within(self._cell_test, sg, si):
             return False
         new = c.schedule_cell(sg, si)
         if new == st.cell:

@@ -10,19 +10,6 @@
 
 /* ---- the key of the design ---------------------------------------------------------------- */
 
-/* The cell of an operating point (ControllerConfig.schedule_cell): min(max(x, lo), hi) as the
- * Python's, then round() (half to even). */
-static void schedule_cell(const MglSupervisor *c, double gap, double current, int cell[2])
-{
-    double g = gap, i = current;
-    g = c->p.schedule_gaps[0] > g ? c->p.schedule_gaps[0] : g;
-    g = c->p.schedule_gaps[1] < g ? c->p.schedule_gaps[1] : g;
-    i = c->p.i_min > i ? c->p.i_min : i;
-    i = c->p.i_max < i ? c->p.i_max : i;
-    cell[0] = (int)nearbyint(g / c->p.cell_gap);
-    cell[1] = (int)nearbyint(i / c->p.cell_current);
-}
-
 /* The present key's model, operating point and period coefficients; the designs are made on
  * first use (Supervisor._set_model and _set_key: the L and R of ControllerConfig.with_coil's
  * dataclasses.replace(params, L=p.L * coil[0], R=p.R * coil[1])). */
@@ -34,13 +21,12 @@ static void set_key(MglSupervisor *c)
         c->model.L = n->L * c->coil[0];
         c->model.R = n->R * c->coil[1];
     }
-    c->g_op = c->cell[0] * c->p.cell_gap;
-    c->i_op = c->cell[1] * c->p.cell_current;
+    mgl_schedule_centre(&c->schedule, c->cell, &c->g_op, &c->i_op);
     c->e_op[0] = c->model.R * c->i_op;
     c->e_op[1] = 0.0;
     c->e_op[2] = 0.0;
     c->design_valid[0] = c->design_valid[1] = 0;
-    c->sched_a = 1.0 - exp(-c->period / c->p.schedule_tau);
+    c->sched_a = mgl_schedule_coefficient(&c->schedule, c->period);
     mgl_sensors_set_period(&c->sensors, c->period);
 }
 
@@ -184,7 +170,9 @@ static int switch_key(MglSupervisor *c, const int cell[2], double period, int de
 
 void mgl_supervisor_reset(MglSupervisor *c, double gap, double current)
 {
-    schedule_cell(c, gap, current, c->cell);
+    double g_op, i_op;
+    mgl_schedule_cell(&c->schedule, gap, current, c->cell);
+    mgl_schedule_centre(&c->schedule, c->cell, &g_op, &i_op);
     c->period = c->p.Ts;
     c->delay = c->p.delay_steps == MGL_DELAY_AUTO ? 0 : c->p.delay_steps;
     c->coil[0] = c->coil[1] = 1.0;
@@ -195,8 +183,7 @@ void mgl_supervisor_reset(MglSupervisor *c, double gap, double current)
     c->h_last = c->p.Ts;
     c->late = 0;
     c->n_outputs = 0;
-    mgl_law_rest(&c->law, c->cell[0] * c->p.cell_gap, c->cell[1] * c->p.cell_current, gap, current,
-                 c->p.nominal.R * current);
+    mgl_law_rest(&c->law, g_op, i_op, gap, current, c->p.nominal.R * current);
     mgl_delay_estimator_reset(&c->timing);
     mgl_coil_estimator_reset(&c->coil_est);
     set_key(c);
@@ -207,6 +194,14 @@ int mgl_supervisor_init(MglSupervisor *c, const MglControllerParams *p, char *ms
     const MglPlantParams *n = &p->nominal;
     memset(c, 0, sizeof *c);
     c->p = *p;
+    c->schedule.cell_gap = p->cell_gap;
+    c->schedule.cell_current = p->cell_current;
+    c->schedule.hysteresis = p->hysteresis;
+    c->schedule.gaps[0] = p->schedule_gaps[0];
+    c->schedule.gaps[1] = p->schedule_gaps[1];
+    c->schedule.i_min = p->i_min;
+    c->schedule.i_max = p->i_max;
+    c->schedule.tau = p->schedule_tau;
     mgl_served_steps(p->Ts, p->tau, p->fc, &c->h_min, &c->h_max);
     mgl_delay_estimator_init(&c->timing, n->L * (n->z0 + n->l_PM), n->l_PM, n->E_PM / n->N,
                              &p->timing);
@@ -335,18 +330,14 @@ static int identify_coil(MglSupervisor *c, const double gaps[4], const double cu
  * (Supervisor._reschedule). */
 static int reschedule(MglSupervisor *c, double gz, double iz, int mode, char *msg, size_t len)
 {
-    double a = c->sched_a, g_c, i_c;
+    double a = c->sched_a;
     int nw[2];
     c->sched[0] += a * (gz - c->sched[0]);
     c->sched[1] += a * (iz - c->sched[1]);
     if (!c->p.integral && mode != MGL_ZERO_POWER)
         return 0;   /* the law without integral keeps the design of the cell it started in */
-    g_c = c->cell[0] * c->p.cell_gap;
-    i_c = c->cell[1] * c->p.cell_current;
-    if (fabs(c->sched[0] - g_c) <= c->p.hysteresis * c->p.cell_gap &&
-        fabs(c->sched[1] - i_c) <= c->p.hysteresis * c->p.cell_current)
-        return 0;
-    schedule_cell(c, c->sched[0], c->sched[1], nw);
+    if (mgl_schedule_within(&c->schedule, c->cell, c->sched[0], c->sched[1])) return 0;
+    mgl_schedule_cell(&c->schedule, c->sched[0], c->sched[1], nw);
     if (nw[0] == c->cell[0] && nw[1] == c->cell[1]) return 0;
     return switch_key(c, nw, c->period, c->delay, c->coil, msg, len) ? -1 : 1;
 }

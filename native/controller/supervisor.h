@@ -12,6 +12,7 @@
 #include "coil.h"
 #include "controller_params.h"
 #include "law.h"
+#include "schedule.h"
 #include "sensors.h"
 #include "timing.h"
 
@@ -39,6 +40,7 @@ typedef struct {
     MglControllerParams p;
     /* constants derived at initialisation */
     double h_min, h_max;         /**< the steps served [s] (mgl_served_steps) */
+    MglSchedule schedule;        /**< the gain schedule's settings (schedule.h) */
     int no;                      /**< observer states per degree of freedom (3 or 5) */
     /* the supervisor: the key of the present design */
     int cell[2];                 /**< the gain schedule's cell */
