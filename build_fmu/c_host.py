@@ -2,7 +2,7 @@
 FMU) and ``native_loop`` (the closed loop of the three native FMUs, FMI 2.0 or FMI 3.0).
 
 Both are built from their own file plus the FMU loader they share (``fmu_loader.c``) against the
-FMI headers the native FMUs are built with (``native/fmi``). ``cc`` may be a cross compiler:
+FMI headers the native FMUs are built with (``native/fmi/vendor``). ``cc`` may be a cross compiler:
 ``compile_host("native_loop", out, cc="aarch64-linux-gnu-gcc")`` gives a host that loads the
 FMUs' ``binaries/aarch64-linux`` (run it with ``qemu-aarch64 -L /usr/aarch64-linux-gnu``).
 """
@@ -26,7 +26,7 @@ def compile_host(name: str, out: Path, cc: str = "gcc", flags=()) -> Path:
     """
     if name not in HOSTS:
         raise ValueError(f"no C host {name!r}: the hosts are {', '.join(HOSTS)}")
-    cmd = [*cc.split(), *FLAGS, *flags, f"-I{ROOT / 'native' / 'fmi'}", "-o", str(out),
+    cmd = [*cc.split(), *FLAGS, *flags, f"-I{ROOT / 'native' / 'fmi' / 'vendor'}", "-o", str(out),
            str(EXAMPLES / f"{name}.c"), str(EXAMPLES / "fmu_loader.c"), "-ldl"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:

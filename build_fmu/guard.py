@@ -56,7 +56,7 @@ from . import model_description
 
 SOURCE = Path(__file__).resolve().parent / "guard" / "fmi2_guard.c"
 #: The FMI 2.0 headers of the standard the guard includes (those the native FMUs are built with).
-FMI_HEADERS = Path(__file__).resolve().parent.parent / "native" / "fmi"
+FMI_HEADERS = Path(__file__).resolve().parent.parent / "native" / "fmi" / "vendor"
 #: The value-reference type letters of the guard's table.
 TYPE_LETTERS = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S", "Enumeration": "I"}
 

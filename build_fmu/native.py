@@ -14,7 +14,7 @@ The model identifier is the file's name, so the FMI 2.0 and the FMI 3.0 version 
 and its pythonfmu twin all load in one process.
 
 Each FMU is a source FMU: ``sources/`` holds everything its binary is compiled from, flat (the
-generic FMI layer ``native/fmi``, the model's ``config.h`` and ``model.c`` from
+generic FMI layer ``native/fmi`` and the standard's headers ``native/fmi/vendor``, the model's ``config.h`` and ``model.c`` from
 ``native/models/<model>``, the shared physics ``native/common`` and, for the controller, the
 law ``native/controller``), listed in modelDescription.xml's ``SourceFiles`` (FMI 2.0) and in
 ``sources/buildDescription.xml`` (FMI 3.0), so ``fmpy compile X.fmu`` rebuilds its binary for
@@ -52,6 +52,9 @@ from xml.sax.saxutils import quoteattr
 
 ROOT = Path(__file__).resolve().parent.parent
 NATIVE = ROOT / "native"
+#: The FMI standard's headers, as the Modelica Association publishes them (kept apart from the
+#: project's code).
+FMI_VENDOR = NATIVE / "fmi" / "vendor"
 
 #: FMU name (the model identifier) -> (model folder, pythonfmu twin, extra source folders).
 MODELS = {
@@ -211,8 +214,8 @@ def source_files(model: str, fmi_version: int) -> list[Path]:
     folder, _, extra = next(v for v in MODELS.values() if v[0] == model)
     fmi = NATIVE / "fmi"
     files = [fmi / "fmu_core.h", fmi / "fmu_core.c", fmi / f"fmi{fmi_version}Functions.c",
-             *(fmi / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
-    files.append(fmi / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
+             *(FMI_VENDOR / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
+    files.append(FMI_VENDOR / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
     files += sorted((NATIVE / "models" / folder).glob("*.[ch]"))
     for d in extra:
         files += sorted((NATIVE / d).glob("*.[ch]"))

@@ -43,7 +43,7 @@
 
 #include GUARD_CONFIG
 
-/* --- FMI 2.0: the standard's headers (native/fmi, the ones the native FMUs are built with):
+/* --- FMI 2.0: the standard's headers (native/fmi/vendor, the ones the native FMUs are built with):
  * the types, the prototypes of the functions this front defines (so the compiler checks each
  * against the standard) and the function types of those it calls in the stock library. */
 #include "fmi2Functions.h"

@@ -17,7 +17,7 @@
  *   LD_PRELOAD=/path/to/libpython3.11.so.1.0 PYTHONHOME=/path/to/python-prefix \
  *   PYTHONPATH=/path/to/site-packages-with-numpy-and-scipy ./c_host FMU_DIR 1.5 0.001 plant.z
  *
- * Build: cc -std=c99 -O2 -Inative/fmi -o c_host examples/c_host/c_host.c examples/c_host/fmu_loader.c -ldl
+ * Build: cc -std=c99 -O2 -Inative/fmi/vendor -o c_host examples/c_host/c_host.c examples/c_host/fmu_loader.c -ldl
  */
 #define _DEFAULT_SOURCE
 #include <stdio.h>

@@ -15,7 +15,7 @@
  * communication point, each getting the values its predecessors just computed; the wiring of
  * docs/interface.md).
  *
- * Build: cc -std=c99 -O2 -Inative/fmi -o native_loop examples/c_host/native_loop.c
+ * Build: cc -std=c99 -O2 -Inative/fmi/vendor -o native_loop examples/c_host/native_loop.c
  *        examples/c_host/fmu_loader.c -ldl   (build_fmu.c_host.compile_host does this)
  *
  * Options:

@@ -12,7 +12,7 @@ PY=${PYTHON:-python3}
 fmu="$(realpath "$1")"; shift
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-gcc -std=c99 -O2 -Wall -I"$here/../../native/fmi" -o "$work/c_host" "$here/c_host.c" "$here/fmu_loader.c" -ldl
+gcc -std=c99 -O2 -Wall -I"$here/../../native/fmi/vendor" -o "$work/c_host" "$here/c_host.c" "$here/fmu_loader.c" -ldl
 mkdir "$work/fmu" && (cd "$work/fmu" && unzip -q "$fmu")
 eval "$("$PY" - <<'PY'
 import os, sysconfig, sys, numpy, scipy
