@@ -18,7 +18,9 @@
 
 /** Designs kept at the nodes of the design grid (timing.h, mgl_design_nodes), least recently used
  *  replaced: a host whose step varies within 0.5-2 ms uses 9 nodes per key. */
+#ifndef MGL_NODE_CACHE
 #define MGL_NODE_CACHE 24
+#endif
 
 /** The three degrees of freedom's designs at one node of the design grid, for one key. */
 typedef struct {
