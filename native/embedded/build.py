@@ -31,7 +31,8 @@ OUT = ROOT / "build" / "embedded"
 #: host program, not part of the law).
 LAW_SOURCES = tuple(sorted((NATIVE / "common").glob("*.c"))) + tuple(
     p for p in sorted((NATIVE / "controller").glob("*.c")) if p.name != "bench_controller.c")
-HARNESS = (HERE / "harness.c",)
+#: The harness, and the one sin, cos and hypot the host and the images link (portable_math.c).
+HARNESS = (HERE / "harness.c", HERE / "portable_math.c")
 COMMON_FLAGS = ("-std=c99", "-ffp-contract=off", "-Wall", "-Wextra")
 #: The node design cache of the embedded builds (MGL_NODE_CACHE).
 NODE_CACHE = 4
