@@ -18,6 +18,10 @@ void mgl_board_puts(const char *s);
 /** A free-running down-counter (CMSDK APB timer 0 under QEMU: 25 MHz of virtual time; 0 on the
  *  host). Instructions are ticks / ticks-per-instruction under -icount (native/embedded/qemu.py). */
 uint32_t mgl_board_ticks(void);
+/** Fill the free stack below the caller's frame with a pattern; the bytes of it a later call
+ *  overwrote, measured from there (the deepest stack since the paint; 0 on the host). */
+void mgl_board_stack_paint(void);
+size_t mgl_board_stack_used(void);
 /** 1000 instructions that do nothing (the calibration of the counter); nothing on the host. */
 void mgl_board_nop1000(void);
 

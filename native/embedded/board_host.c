@@ -32,6 +32,10 @@ uint32_t mgl_board_ticks(void) { return 0u; }
 
 void mgl_board_nop1000(void) { }
 
+void mgl_board_stack_paint(void) { }
+
+size_t mgl_board_stack_used(void) { return 0u; }
+
 int mgl_harness_main(int argc, char **argv);
 
 int main(int argc, char **argv) { return mgl_harness_main(argc, argv); }

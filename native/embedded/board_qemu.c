@@ -70,6 +70,25 @@ __attribute__((noinline)) void mgl_board_nop1000(void)
     __asm__ volatile(".rept 1000\n\tnop\n\t.endr");
 }
 
+/* ---- the stack's high-water mark ---------------------------------------------------------------- */
+extern uint32_t __stack_limit[];     /* the bottom of the main stack (mps2-common.ld) */
+#define PAINT 0xa5a5a5a5u
+static uint32_t *paint_top;
+
+__attribute__((noinline)) void mgl_board_stack_paint(void)
+{
+    uint32_t here, *p;
+    paint_top = &here - 16;          /* below this frame, with a margin */
+    for (p = __stack_limit; p < paint_top; p++) *p = PAINT;
+}
+
+size_t mgl_board_stack_used(void)
+{
+    const uint32_t *p = __stack_limit;
+    while (p < paint_top && *p == PAINT) p++;
+    return (size_t)((const char *)paint_top - (const char *)p);
+}
+
 /* ---- the exit --------------------------------------------------------------------------------- */
 void mgl_board_exit(int status)
 {

@@ -117,16 +117,19 @@ def build_target(t: Target, out: Path = OUT, node_cache: int = NODE_CACHE) -> Pa
     return elf
 
 
-def build_host(out: Path = OUT, node_cache: int = NODE_CACHE) -> Path:
-    """The same harness for the host, with the host's C library (the bit-for-bit reference)."""
+def build_host(out: Path = OUT, node_cache: int = NODE_CACHE, portable_math: bool = True) -> Path:
+    """The same harness for the host (the bit-for-bit reference): with portable_math.c's sin, cos
+    and hypot as the images have them, or (``portable_math=False``, ``harness-libm``) with the
+    host's libm throughout, as the FMUs and native.controller_ctypes are built."""
     cc = host_compiler()
     if cc is None:
         raise RuntimeError("no host C compiler (set CC, or install gcc)")
     d = out / "host"
     d.mkdir(parents=True, exist_ok=True)
-    exe = d / "harness"
+    exe = d / ("harness" if portable_math else "harness-libm")
+    harness = HARNESS if portable_math else tuple(p for p in HARNESS if p.name != "portable_math.c")
     _run([cc, *COMMON_FLAGS, HOST_OPT, f"-DMGL_NODE_CACHE={node_cache}", *includes(),
-          *LAW_SOURCES, *HARNESS, HERE / "board_host.c", "-o", exe, "-lm"])
+          *LAW_SOURCES, *harness, HERE / "board_host.c", "-o", exe, "-lm"])
     return exe
 
 

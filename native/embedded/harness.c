@@ -14,7 +14,8 @@
  * init's status), then per sample OUT_RECORD values: the outputs of mgl_controller_outputs
  * (e[4], Fd_hat, z_star, z_hat, dz_hat, T_alpha_hat, T_beta_hat, gap_residual, sensor_fault),
  * the step's status, the counter's ticks over the sample (step and outputs), the events drained,
- * the designs of one degree of freedom the sample computed (MglSupervisor.n_designs).
+ * the designs of one degree of freedom the sample computed (MglSupervisor.n_designs), the stack
+ * the sample used below the harness's frame (painted before each sample; 0 on the host).
  *
  * The sample's window is mgl_controller_step + mgl_controller_outputs: what a board's interrupt
  * runs. The events (mgl_controller_next_event: text) are drained after it, outside the window, as
@@ -30,7 +31,7 @@
 #define TRACE_IN 11
 #define TRACE_EXPECTED 12
 #define OUT_HEADER 8
-#define OUT_RECORD 16
+#define OUT_RECORD 17
 #define CHUNK 64                   /* samples per write */
 
 enum { PARAM_TS = 1, PARAM_TAU, PARAM_FC, PARAM_E_MAX, PARAM_DELAY_STEPS, PARAM_OBSERVER,
@@ -132,11 +133,13 @@ int mgl_harness_main(int argc, char **argv)
             int events = 0;
             long designs = controller.supervisor.n_designs;
             if (mgl_board_read(fin, rec, sizeof rec)) return fail("trace too short");
+            mgl_board_stack_paint();
             t0 = mgl_board_ticks();
             rc = mgl_controller_step(&controller, rec[0], &rec[1], &rec[5], rec[9], (int)rec[10],
                                      msg, sizeof msg);
             mgl_controller_outputs(&controller, &y);
             t1 = mgl_board_ticks();
+            o[16] = (double)mgl_board_stack_used();
             while (mgl_controller_next_event(&controller, msg, sizeof msg)) events++;
             for (i = 0; i < 4; i++) o[i] = y.e[i];
             o[4] = y.Fd_hat;

@@ -35,5 +35,6 @@ SECTIONS
     end = __bss_end;
     _end = __bss_end;
     __stack_top = ORIGIN(RAM) + LENGTH(RAM);
+    __stack_limit = __stack_top - STACK_SIZE;
     .stack_reserve (NOLOAD) : { . = . + STACK_SIZE; } > RAM
 }

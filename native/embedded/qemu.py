@@ -26,10 +26,10 @@ from native.embedded.build import TARGETS
 
 QEMU = "qemu-system-arm"
 ICOUNT_SHIFT = 10
-OUT_HEADER, OUT_RECORD = 8, 16
+OUT_HEADER, OUT_RECORD = 8, 17
 #: columns of a replay's record
 COLUMNS = ("e1", "e2", "e3", "e4", "Fd_hat", "z_star", "z_hat", "dz_hat", "T_alpha_hat",
-           "T_beta_hat", "gap_residual", "sensor_fault", "status", "ticks", "events", "designs")
+           "T_beta_hat", "gap_residual", "sensor_fault", "status", "ticks", "events", "designs", "stack")
 OUTPUTS = slice(0, 12)
 INSTALL_HINT = "sudo apt-get install qemu-system-arm (Debian/Ubuntu)"
 
