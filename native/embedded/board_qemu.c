@@ -77,8 +77,10 @@ static uint32_t *paint_top;
 
 __attribute__((noinline)) void mgl_board_stack_paint(void)
 {
-    uint32_t here, *p;
-    paint_top = &here - 16;          /* below this frame, with a margin */
+    uintptr_t sp;
+    uint32_t *p;
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    paint_top = (uint32_t *)((sp - 64u) & ~(uintptr_t)3);   /* below this frame, with a margin */
     for (p = __stack_limit; p < paint_top; p++) *p = PAINT;
 }
 

@@ -234,6 +234,7 @@ def replay_figures(target: str, elf: Path, traces: dict, raw: dict | None = None
                 (r.ticks_nop1000 - r.ticks_empty) / (2 ** Q.ICOUNT_SHIFT / 40.0), 3),
             "init (checks and the starting cell, 3 designs)": r.init_instructions,
             "one design (one degree of freedom)": r.design_instructions,
+            "three designs (the three degrees of freedom)": r.design3_instructions,
             "status": int(np.abs(r.records[:, 12]).max()),
         }
     return out
@@ -354,6 +355,7 @@ def table(res: dict) -> str:
         if f.get("replays"):
             r = next(iter(f["replays"].values()))
             lines += [f"| instructions, one design (one degree of freedom) | {r['one design (one degree of freedom)']} | | |",
+                      f"| instructions, the three degrees of freedom's designs | {r['three designs (the three degrees of freedom)']} | | |",
                       f"| instructions, init (checks, the 3 degrees of freedom's designs) | "
                       f"{r['init (checks and the starting cell, 3 designs)']} | | |",
                       f"| stack measured under QEMU: max without a design / max | "

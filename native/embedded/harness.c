@@ -11,7 +11,8 @@
  *
  * OUT (doubles): OUT_HEADER values (magic, version, n_samples, the counter's calibration: ticks
  * of an empty window and of 1000 nops; ticks of mgl_controller_init and of one mgl_design_dof,
- * init's status), then per sample OUT_RECORD values: the outputs of mgl_controller_outputs
+ * init's status, ticks of the three degrees of freedom's mgl_design_dof one after the other),
+ * then per sample OUT_RECORD values: the outputs of mgl_controller_outputs
  * (e[4], Fd_hat, z_star, z_hat, dz_hat, T_alpha_hat, T_beta_hat, gap_residual, sensor_fault),
  * the step's status, the counter's ticks over the sample (step and outputs), the events drained,
  * the designs of one degree of freedom the sample computed (MglSupervisor.n_designs), the stack
@@ -30,7 +31,7 @@
 #define VERSION 1.0
 #define TRACE_IN 11
 #define TRACE_EXPECTED 12
-#define OUT_HEADER 8
+#define OUT_HEADER 9
 #define OUT_RECORD 17
 #define CHUNK 64                   /* samples per write */
 
@@ -65,16 +66,19 @@ static int fail(const char *what)
 
 /* ticks of one design of the gap-length kind's vertical degree of freedom at the present
  * operating point (what a new cell costs per degree of freedom) */
-static uint32_t time_one_design(void)
+static uint32_t time_designs(int n_dofs)
 {
-    static MglDofModel model;
+    static MglDofModel model[3];
     static MglDofDesign design;
     const MglSupervisor *s = &controller.supervisor;
     uint32_t t0, t1;
-    mgl_dof_model(&s->model, 0, s->g_op, s->i_op, &model);
+    int j;
+    for (j = 0; j < 3; j++) mgl_dof_model(&s->model, j, s->g_op, s->i_op, &model[j]);
     t0 = mgl_board_ticks();
-    (void)mgl_design_dof(&model, s->period, params.tau, MGL_GAP_LENGTH, s->delay, params.observer,
-                         params.integral, params.observer_speeds, &design, msg, sizeof msg);
+    for (j = 0; j < n_dofs; j++)
+        (void)mgl_design_dof(&model[j], s->period, params.tau, MGL_GAP_LENGTH, s->delay,
+                             params.observer, params.integral, params.observer_speeds, &design,
+                             msg, sizeof msg);
     t1 = mgl_board_ticks();
     return t0 - t1;
 }
@@ -119,7 +123,8 @@ int mgl_harness_main(int argc, char **argv)
         /* one design timed on a copy of the state, so that the replay starts from init's */
         static MglController saved;
         memcpy(&saved, &controller, sizeof saved);
-        header[6] = (double)time_one_design();
+        header[6] = (double)time_designs(1);
+        header[8] = (double)time_designs(3);
         memcpy(&controller, &saved, sizeof saved);
     }
     if (mgl_board_write(fout, header, sizeof header)) return fail("write failed");

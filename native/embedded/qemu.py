@@ -26,7 +26,7 @@ from native.embedded.build import TARGETS
 
 QEMU = "qemu-system-arm"
 ICOUNT_SHIFT = 10
-OUT_HEADER, OUT_RECORD = 8, 17
+OUT_HEADER, OUT_RECORD = 9, 17
 #: columns of a replay's record
 COLUMNS = ("e1", "e2", "e3", "e4", "Fd_hat", "z_star", "z_hat", "dz_hat", "T_alpha_hat",
            "T_beta_hat", "gap_residual", "sensor_fault", "status", "ticks", "events", "designs", "stack")
@@ -46,6 +46,7 @@ class Replay:
     ticks_init: float
     ticks_design: float
     init_status: int
+    ticks_design3: float
 
     @property
     def outputs(self) -> np.ndarray:
@@ -72,6 +73,12 @@ class Replay:
     def design_instructions(self) -> int:
         return int(self.instructions(self.ticks_design))
 
+    @property
+    def design3_instructions(self) -> int:
+        """The three degrees of freedom designed one after the other (the supervisor shares the
+        tilts' design when their models are equal: then two are made)."""
+        return int(self.instructions(self.ticks_design3))
+
 
 def parse(path: Path) -> Replay:
     b = Path(path).read_bytes()
@@ -80,7 +87,7 @@ def parse(path: Path) -> Replay:
     rec = np.frombuffer(b, dtype="<f8", offset=8 * OUT_HEADER)
     if rec.size != n * OUT_RECORD:
         raise RuntimeError(f"{path}: {rec.size // OUT_RECORD} of {n} samples written")
-    return Replay(rec.reshape(n, OUT_RECORD), *head[3:7], int(head[7]))
+    return Replay(rec.reshape(n, OUT_RECORD), *head[3:7], int(head[7]), head[8])
 
 
 def run_qemu(elf: Path, target: str, trace: Path, timeout: float = 600.0) -> Replay:
