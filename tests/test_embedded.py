@@ -49,6 +49,17 @@ def measured(tmp_path_factory):
     return {"res": res, "raw": raw, "host": host, "host_libm": host_libm, "traces": traces}
 
 
+def test_without_the_cross_compiler_the_build_says_what_it_skipped(tmp_path, monkeypatch, capsys):
+    if B.host_compiler() is None:
+        pytest.skip("no host C compiler")
+    monkeypatch.setattr(B, "cross_compiler", lambda: None)
+    built = B.build_all(tmp_path, quiet=True)
+    assert set(built) == {"host"} and built["host"].exists()
+    err = capsys.readouterr().err
+    assert "skipped the m7 and m4f images: arm-none-eabi-gcc not found" in err
+    assert "apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi" in err
+
+
 def _bits(a):
     return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
 
