@@ -8,13 +8,15 @@ every trace replayed on each target under qemu-system-arm -icount; then:
   runs the law as the FMUs' C build does);
 - the M7 image gives the host harness's outputs bit for bit (both with portable_math.c's sin, cos,
   hypot); the M4F within a tolerance, its largest difference printed;
-- QEMU's count is exact: 1000 nops and their call are 1002 instructions;
+- QEMU's count is exact: 1000 nops and their call are 1002 instructions, and every window's count
+  is the instructions -singlestep -d exec,nochain logs one by one;
 - the budgets that hold today are gated (below); those that do not are strict xfails, each with
   what keeps it over: when the lead's change (the designs out of the sample, no text in it)
   makes one hold, its xfail turns into a failure, and the marker must go.
 
 Skips, saying what to install, without arm-none-eabi-gcc/newlib-nano or qemu-system-arm. About
-1 to 1.5 minutes on this project's 2-core machines (the traces' recording is most of it).
+About 40 s to 1.5 minutes on this project's 2-core machines (the traces' recording and the
+single-step log are most of it).
 """
 from __future__ import annotations
 
@@ -46,7 +48,8 @@ def measured(tmp_path_factory):
     libm_exe = B.build_host(out, portable_math=False)
     host_libm = {n: Q.run_host(libm_exe, p) for n, p in traces.items()}
     print("\n" + BG.table(res))
-    return {"res": res, "raw": raw, "host": host, "host_libm": host_libm, "traces": traces}
+    return {"res": res, "raw": raw, "host": host, "host_libm": host_libm, "traces": traces,
+            "elf": {t: out / t / "harness.elf" for t in TARGETS}}
 
 
 def test_without_the_cross_compiler_the_build_says_what_it_skipped(tmp_path, monkeypatch, capsys):
@@ -105,6 +108,19 @@ def test_qemus_instruction_count_is_exact(measured, target):
     for r in (v for (t, _), v in measured["raw"].items() if t == target):
         n = (r.ticks_nop1000 - r.ticks_empty) / (2 ** Q.ICOUNT_SHIFT / 40.0)
         assert abs(n - 1002) < 0.05, "1000 nops, their bl and bx lr"
+
+
+def test_the_instruction_count_is_the_single_step_logs(measured, tmp_path):
+    """-icount's count of every window (the nops, init, the designs, each sample) equals the
+    instructions QEMU logs one by one with -singlestep -d exec,nochain: on the M7, the first 12
+    samples of fig19 (the first one designs)."""
+    short = T.cut(measured["traces"]["fig19"], 12, tmp_path / "short.bin")
+    elf = measured["elf"]["m7"]
+    logged = Q.count_singlestep(elf, "m7", short)
+    r = Q.run_qemu(elf, "m7", short)
+    counted = [int(r.instructions(r.ticks_nop1000)), r.init_instructions, r.design_instructions,
+               r.design3_instructions, *r.per_sample]
+    assert logged.tolist() == counted
 
 
 # -- the budgets that hold today ----------------------------------------------------------------

@@ -113,3 +113,41 @@ def run_host(exe: Path, trace: Path) -> Replay:
         if r.returncode != 0:
             raise RuntimeError(f"{exe} {trace}: status {r.returncode}\n{r.stderr}")
         return parse(out)
+
+
+def timer_read_pc(elf: Path) -> int:
+    """The address of the load of timer 0's VALUE in mgl_board_ticks."""
+    dis = subprocess.run(["arm-none-eabi-objdump", "-d", "--disassemble=mgl_board_ticks", str(elf)],
+                         capture_output=True, text=True).stdout
+    for line in dis.splitlines():
+        parts = line.split("\t")
+        if len(parts) >= 3 and parts[2].startswith("ldr") and "[r" in line:
+            return int(parts[0].strip().rstrip(":"), 16)
+    raise RuntimeError(f"{elf}: no load in mgl_board_ticks")
+
+
+def count_singlestep(elf: Path, target: str, trace: Path, timeout: float = 600.0) -> np.ndarray:
+    """The other count, as a cross-check of -icount's: QEMU with ``-singlestep -d exec,nochain``
+    logs every instruction it executes (one per translation block); the lines between the
+    harness's timer reads are the instructions of each window. Returns each window's count less
+    the empty window's: [nop1000, init, one design, three designs, sample 0, sample 1, ...], to
+    compare with ``Replay``'s figures. Slow (a log line per instruction): for short traces."""
+    pc = f"/{timer_read_pc(elf):08x}/"
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out.bin"
+        cmd = [qemu(), "-M", TARGETS[target].machine, "-nographic", "-monitor", "none",
+               "-serial", "none", "-singlestep", "-d", "exec,nochain",
+               "-semihosting-config",
+               f"enable=on,target=native,arg=harness,arg={Path(trace).resolve()},arg={out}",
+               "-kernel", str(elf)]
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        hits, k = [], 0
+        for line in p.stderr:
+            if line.startswith("Trace"):
+                if pc in line:
+                    hits.append(k)
+                k += 1
+        if p.wait(timeout) != 0:
+            raise RuntimeError(f"{' '.join(cmd)}: status {p.returncode}")
+    w = np.diff(np.asarray(hits))[::2]
+    return w[1:] - w[0]

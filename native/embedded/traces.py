@@ -167,6 +167,14 @@ def read(path: Path):
     return dict(zip(pairs[::2], pairs[1::2])), rows
 
 
+def cut(path: Path, n: int, out: Path) -> Path:
+    """The first ``n`` samples of the trace ``path``, written to ``out``."""
+    codes, rows = read(path)
+    names = {c: k for k, c in PARAM_CODES.items()}
+    write(out, {names[int(c)]: v for c, v in codes.items()}, rows[:n])
+    return out
+
+
 def make(names=None, out: Path = OUT, lib=None) -> dict:
     """Record and write the traces ``names`` (default all); returns {name: path}. Raises when a
     trace lacks its event."""
