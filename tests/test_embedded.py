@@ -15,7 +15,7 @@ every trace replayed on each target under qemu-system-arm -icount; then:
   makes one hold, its xfail turns into a failure, and the marker must go.
 
 Skips, saying what to install, without arm-none-eabi-gcc/newlib-nano or qemu-system-arm. About
-About 40 s to 1.5 minutes on this project's 2-core machines (the traces' recording and the
+About 40 s to 2 minutes on this project's 2-core machines (the traces' recording and the
 single-step log are most of it).
 """
 from __future__ import annotations
