@@ -39,6 +39,17 @@
 #include "fmi2Functions.h"
 #include "fmu_core.h"
 
+/* FMI2_FUNCTION_PREFIX (FMI 2.0, 2.1.1): an importer that compiles the sources into one program
+ * with other FMUs defines it, and the FMI functions are named <prefix>fmi2DoStep, ... fmpy's copy
+ * of fmi2Functions.h (the one in native/fmi) defines fmi2FullName(name) as the bare name whatever
+ * the prefix; the standard's header pastes the prefix on. Here it is pasted on with either. */
+#if defined(FMI2_FUNCTION_PREFIX)
+#undef fmi2FullName
+#define FMU_PASTE_(a, b) a##b
+#define FMU_PASTE(a, b) FMU_PASTE_(a, b)
+#define fmi2FullName(name) FMU_PASTE(FMI2_FUNCTION_PREFIX, name)
+#endif
+
 #define ALL FMU_ANY_STATE
 #define M_SetupExperiment FMU_INSTANTIATED
 #define M_EnterInitializationMode FMU_INSTANTIATED
