@@ -5,8 +5,9 @@
  *
  * FMU_DIR is an extracted FMI 2.0 FMU (e.g. MaglevClosedLoop.fmu unzipped). The host reads the
  * GUID, the model identifier and the value references of the Real variables VAR from its
- * modelDescription.xml and dlopens binaries/linux64/<modelIdentifier>.so (fmu_loader.c, shared
- * with native_loop.c), instantiates it, initialises it with its
+ * modelDescription.xml and dlopens binaries/linux64/<modelIdentifier>.so (compiled for Windows:
+ * LoadLibrary of binaries/win64/<modelIdentifier>.dll; fmu_loader.c, shared with native_loop.c),
+ * instantiates it, initialises it with its
  * default parameters, calls fmi2DoStep(t, STEP) until STOP_TIME and prints "time,VAR,..." as CSV
  * after every step (values printed with 17 significant digits).
  *
@@ -28,7 +29,7 @@
 #include "fmu_loader.h"
 
 int main(int argc, char **argv) {
-    char uri[PATH_MAX + 32];
+    char uri[3 * PATH_MAX + 32];
     FmuFiles fmu;
     fmi2ValueReference *vrs;
     fmi2Real *values, stop, h, t;
@@ -76,7 +77,7 @@ int main(int argc, char **argv) {
     if (!instantiate || !setup || !enter || !exit_ || !terminate || !free_instance || !get_real || !do_step)
         return 2;
 
-    snprintf(uri, sizeof uri, "file://%s/resources", fmu.dir);
+    fmu_resource_uri(&fmu, uri, sizeof uri);
     /* loggingOn: C_HOST_LOGGING=1 (a container FMU then logs every call of its components) */
     c = instantiate(fmu.id, fmi2CoSimulation, fmu.token, uri, &callbacks, 0,
                     getenv("C_HOST_LOGGING") && strcmp(getenv("C_HOST_LOGGING"), "1") == 0);

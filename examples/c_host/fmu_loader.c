@@ -3,7 +3,11 @@
 #define _POSIX_C_SOURCE 200809L
 #include "fmu_loader.h"
 
+#if defined(_WIN32)
+#include <windows.h>
+#elif !defined(FMU_LOADER_STATIC)
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -55,7 +59,14 @@ int fmu_attribute(const char *from, const char *attr, char *out, size_t size)
 
 const char *fmu_platform(int version)
 {
-#if defined(__linux__)
+#if defined(_WIN32)
+    if (version == 2 && strcmp(FMU_ARCH, "x86_64") == 0) return "win64";
+    if (version == 2 && strcmp(FMU_ARCH, "x86") == 0) return "win32";
+    return FMU_ARCH "-windows";
+#elif defined(__APPLE__)
+    if (version == 2 && strcmp(FMU_ARCH, "x86_64") == 0) return "darwin64";
+    return FMU_ARCH "-darwin";
+#elif defined(__linux__)
     if (version == 2 && strcmp(FMU_ARCH, "x86_64") == 0) return "linux64";
     return FMU_ARCH "-linux";
 #else
@@ -64,12 +75,61 @@ const char *fmu_platform(int version)
 #endif
 }
 
+const char *fmu_library_suffix(void)
+{
+#if defined(_WIN32)
+    return ".dll";
+#elif defined(__APPLE__)
+    return ".dylib";
+#else
+    return ".so";
+#endif
+}
+
+int fmu_resource_uri(const FmuFiles *f, char *out, size_t size)
+{
+    static const char hexdigits[] = "0123456789ABCDEF";
+    const char *p;
+    size_t k = 0;
+    char path[PATH_MAX + 32];
+    snprintf(path, sizeof path, "%s/resources", f->dir);
+    k = (size_t)snprintf(out, size, "file://%s", path[0] == '/' ? "" : "/");
+    for (p = path; *p && k + 4 < size; p++) {
+        unsigned char ch = (unsigned char)*p;
+        if (ch == '\\') ch = '/';
+        if ((ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
+            strchr("/-._~:", ch)) {
+            out[k++] = (char)ch;
+        } else {
+            out[k++] = '%';
+            out[k++] = hexdigits[ch >> 4];
+            out[k++] = hexdigits[ch & 15];
+        }
+    }
+    out[k] = '\0';
+    return *p == '\0';
+}
+
+int fmu_resource_path(const FmuFiles *f, char *out, size_t size)
+{
+#if defined(_WIN32)
+    int n = snprintf(out, size, "%s\\resources\\", f->dir);
+#else
+    int n = snprintf(out, size, "%s/resources/", f->dir);
+#endif
+    return n > 0 && (size_t)n < size;
+}
+
 int fmu_open(FmuFiles *f, const char *dir)
 {
     char path[PATH_MAX + 64], version[16];
     const char *root, *cs;
     memset(f, 0, sizeof *f);
+#if defined(_WIN32)
+    if (!_fullpath(f->dir, dir, sizeof f->dir)) { perror(dir); return 0; }
+#else
     if (!realpath(dir, f->dir)) { perror(dir); return 0; }
+#endif
     snprintf(path, sizeof path, "%s/modelDescription.xml", f->dir);
     f->xml = fmu_read_text(path);
     if (!f->xml) { perror(path); return 0; }
@@ -90,18 +150,38 @@ int fmu_open(FmuFiles *f, const char *dir)
                 f->version == 2 ? "guid" : "instantiationToken");
         return 0;
     }
-    snprintf(f->binary, sizeof f->binary, "%s/binaries/%s/%s.so", f->dir, fmu_platform(f->version), f->id);
+    snprintf(f->binary, sizeof f->binary, "%s/binaries/%s/%s%s", f->dir, fmu_platform(f->version), f->id,
+             fmu_library_suffix());
+#if defined(FMU_LOADER_STATIC)
+    /* the FMU is linked into the program: no binary to load */
+#elif defined(_WIN32)
+    f->lib = (void *)LoadLibraryA(f->binary);
+    if (!f->lib) {
+        fprintf(stderr, "LoadLibrary: %s: error %lu (the FMU carries no binary for %s?)\n", f->binary,
+                (unsigned long)GetLastError(), fmu_platform(f->version));
+        return 0;
+    }
+#else
     f->lib = dlopen(f->binary, RTLD_NOW | RTLD_LOCAL);
     if (!f->lib) {
         fprintf(stderr, "dlopen: %s (the FMU carries no binary for %s?)\n", dlerror(), fmu_platform(f->version));
         return 0;
     }
+#endif
     return 1;
 }
 
 void *fmu_symbol(const FmuFiles *f, const char *name)
 {
-    void *p = dlsym(f->lib, name);
+    void *p = NULL;
+#if defined(FMU_LOADER_STATIC)
+    (void)f;
+#elif defined(_WIN32)
+    FARPROC q = GetProcAddress((HMODULE)f->lib, name);
+    memcpy(&p, &q, sizeof p < sizeof q ? sizeof p : sizeof q);
+#else
+    p = dlsym(f->lib, name);
+#endif
     if (!p) fprintf(stderr, "%s lacks %s\n", f->binary, name);
     return p;
 }
@@ -146,7 +226,11 @@ long fmu_value_reference(const FmuFiles *f, const char *name, FmuType *type)
 
 void fmu_close(FmuFiles *f)
 {
+#if defined(_WIN32) && !defined(FMU_LOADER_STATIC)
+    if (f->lib) FreeLibrary((HMODULE)f->lib);
+#elif !defined(FMU_LOADER_STATIC)
     if (f->lib) dlclose(f->lib);
+#endif
     free(f->xml);
     f->lib = NULL;
     f->xml = NULL;

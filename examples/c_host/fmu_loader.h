@@ -3,29 +3,38 @@
  *
  * fmu_open reads the FMU's modelDescription.xml (FMI version, GUID or instantiation token,
  * co-simulation model identifier: a plain text search, enough for the files this project
- * writes) and dlopens the binary for the platform the host itself was compiled for:
+ * writes) and loads the binary for the platform the host itself was compiled for:
  *
- *   FMI 2.0  binaries/linux64/<id>.so on x86_64 Linux (else binaries/<arch>-linux/, as fmpy names it)
- *   FMI 3.0  binaries/<arch>-linux/<id>.so (the FMI 3.0 platform tuple: x86_64-linux, aarch64-linux)
+ *   FMI 2.0  binaries/linux64/<id>.so on x86_64 Linux, binaries/win64/<id>.dll on x86_64 Windows;
+ *            elsewhere the FMI 3.0 platform tuple (FMI 2.0.4, 2.3): binaries/aarch64-linux/<id>.so
+ *   FMI 3.0  binaries/<arch>-<os>/<id>.so or .dll (x86_64-linux, aarch64-linux, x86_64-windows)
  *
  * so the same host source, compiled for aarch64 (aarch64-linux-gnu-gcc) and run under
- * qemu-aarch64, loads the FMU's aarch64 binary. Every failure is printed to stderr, naming the
- * file and what was missing, and returns 0 (or NULL).
+ * qemu-aarch64, loads the FMU's aarch64 binary, and compiled for Windows (x86_64-w64-mingw32-gcc)
+ * and run under wine, its Windows DLL (dlopen, or LoadLibrary on Windows). Compiled with
+ * FMU_LOADER_STATIC it loads no binary: the host is linked with the FMUs' sources
+ * (native_loop.c). Every failure is printed to stderr, naming the file and what was missing, and
+ * returns 0 (or NULL).
  */
 #ifndef FMU_LOADER_H
 #define FMU_LOADER_H
 
 #include <limits.h>
 #include <stddef.h>
+#include <stdlib.h>
+
+#ifndef PATH_MAX
+#define PATH_MAX 4096
+#endif
 
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
-#if defined(__x86_64__)
+#if defined(__x86_64__) || defined(_M_X64)
 #define FMU_ARCH "x86_64"
 #elif defined(__aarch64__)
 #define FMU_ARCH "aarch64"
-#elif defined(__i386__)
+#elif defined(__i386__) || defined(_M_IX86)
 #define FMU_ARCH "x86"
 #else
 #define FMU_ARCH "unknown"
@@ -53,7 +62,16 @@ int fmu_attribute(const char *from, const char *attr, char *out, size_t size);
 /* The binaries/ folder of this host's platform for an FMU of FMI version 2 or 3. */
 const char *fmu_platform(int version);
 
-/* Read dir/modelDescription.xml and dlopen the binary of this platform; 1 on success. */
+/* The shared library suffix of this host's platform: ".so", ".dll", ".dylib". */
+const char *fmu_library_suffix(void);
+
+/* The FMU's resources folder as a file URI (FMI 2.0: file:///tmp/x/resources, file:///Z:/x/resources
+   on Windows, percent-encoded) and as a path ending in the separator (FMI 3.0); 0 if too long. */
+int fmu_resource_uri(const FmuFiles *f, char *out, size_t size);
+int fmu_resource_path(const FmuFiles *f, char *out, size_t size);
+
+/* Read dir/modelDescription.xml and load the binary of this platform (with FMU_LOADER_STATIC: none);
+   1 on success. */
 int fmu_open(FmuFiles *f, const char *dir);
 
 /* A function of the FMU's binary; NULL (and a message naming it) if it lacks it. */

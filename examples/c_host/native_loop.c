@@ -17,6 +17,14 @@
  *
  * Build: cc -std=c99 -O2 -Inative/fmi -o native_loop examples/c_host/native_loop.c
  *        examples/c_host/fmu_loader.c -ldl   (build_fmu.c_host.compile_host does this)
+ * For Windows: x86_64-w64-mingw32-gcc, no -ldl (LoadLibrary); it loads binaries/win64 or
+ * binaries/x86_64-windows and runs under wine.
+ *
+ * Statically linked with the FMUs' sources: compile with -DNATIVE_LOOP_STATIC=2 (or 3, the FMI
+ * version) -DFMU_LOADER_STATIC, and link the objects of the three FMUs' sources/, each compiled
+ * with FMI2_FUNCTION_PREFIX (FMI3_FUNCTION_PREFIX) = plant_, controller_, disturbance_. The host
+ * then calls plant_fmi2DoStep, ... and still reads each *_DIR's modelDescription.xml
+ * (build_fmu.c_host.link_static does this).
  *
  * Options:
  *   --every N     print a CSV row every N steps (default 1; 0: none) to stdout: time, the plant's
@@ -38,6 +46,12 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#if defined(_WIN32)
+#define PSAPI_VERSION 2
+#include <windows.h>
+#include <psapi.h>
+#include <tlhelp32.h>
+#endif
 
 #include "fmu_loader.h"
 
@@ -92,6 +106,74 @@ typedef struct {
         if (!f->v.field) return 0;                                           \
     } while (0)
 
+#if defined(NATIVE_LOOP_STATIC)
+/* The FMI functions of the three FMUs linked in, declared by their function types. */
+#if NATIVE_LOOP_STATIC == 2
+#define DECLARE(p)                                                                              \
+    fmi2InstantiateTYPE p##fmi2Instantiate; fmi2FreeInstanceTYPE p##fmi2FreeInstance;           \
+    fmi2SetupExperimentTYPE p##fmi2SetupExperiment;                                             \
+    fmi2EnterInitializationModeTYPE p##fmi2EnterInitializationMode;                             \
+    fmi2ExitInitializationModeTYPE p##fmi2ExitInitializationMode; fmi2TerminateTYPE p##fmi2Terminate; \
+    fmi2GetRealTYPE p##fmi2GetReal; fmi2SetRealTYPE p##fmi2SetReal; fmi2SetIntegerTYPE p##fmi2SetInteger; \
+    fmi2GetStringTYPE p##fmi2GetString; fmi2DoStepTYPE p##fmi2DoStep;                           \
+    fmi2GetFMUstateTYPE p##fmi2GetFMUstate; fmi2SetFMUstateTYPE p##fmi2SetFMUstate;             \
+    fmi2FreeFMUstateTYPE p##fmi2FreeFMUstate; fmi2SerializedFMUstateSizeTYPE p##fmi2SerializedFMUstateSize; \
+    fmi2SerializeFMUstateTYPE p##fmi2SerializeFMUstate; fmi2DeSerializeFMUstateTYPE p##fmi2DeSerializeFMUstate;
+#define BIND(f, p)                                                                              \
+    do {                                                                                        \
+        f->v2.instantiate = p##fmi2Instantiate; f->v2.freeInstance = p##fmi2FreeInstance;       \
+        f->v2.setupExperiment = p##fmi2SetupExperiment; f->v2.enterInit = p##fmi2EnterInitializationMode; \
+        f->v2.exitInit = p##fmi2ExitInitializationMode; f->v2.terminate = p##fmi2Terminate;    \
+        f->v2.getReal = p##fmi2GetReal; f->v2.setReal = p##fmi2SetReal;                         \
+        f->v2.setInteger = p##fmi2SetInteger; f->v2.getString = p##fmi2GetString;              \
+        f->v2.doStep = p##fmi2DoStep; f->v2.getState = p##fmi2GetFMUstate;                      \
+        f->v2.setState = p##fmi2SetFMUstate; f->v2.freeState = p##fmi2FreeFMUstate;            \
+        f->v2.stateSize = p##fmi2SerializedFMUstateSize; f->v2.serialize = p##fmi2SerializeFMUstate; \
+        f->v2.deserialize = p##fmi2DeSerializeFMUstate;                                         \
+    } while (0)
+#else
+#define DECLARE(p)                                                                              \
+    fmi3InstantiateCoSimulationTYPE p##fmi3InstantiateCoSimulation;                             \
+    fmi3InstantiateModelExchangeTYPE p##fmi3InstantiateModelExchange;                           \
+    fmi3FreeInstanceTYPE p##fmi3FreeInstance; fmi3EnterInitializationModeTYPE p##fmi3EnterInitializationMode; \
+    fmi3ExitInitializationModeTYPE p##fmi3ExitInitializationMode; fmi3TerminateTYPE p##fmi3Terminate; \
+    fmi3GetFloat64TYPE p##fmi3GetFloat64; fmi3SetFloat64TYPE p##fmi3SetFloat64;                 \
+    fmi3SetInt32TYPE p##fmi3SetInt32; fmi3GetStringTYPE p##fmi3GetString; fmi3DoStepTYPE p##fmi3DoStep; \
+    fmi3GetFMUStateTYPE p##fmi3GetFMUState; fmi3SetFMUStateTYPE p##fmi3SetFMUState;             \
+    fmi3FreeFMUStateTYPE p##fmi3FreeFMUState; fmi3SerializedFMUStateSizeTYPE p##fmi3SerializedFMUStateSize; \
+    fmi3SerializeFMUStateTYPE p##fmi3SerializeFMUState; fmi3DeserializeFMUStateTYPE p##fmi3DeserializeFMUState;
+#define BIND(f, p)                                                                              \
+    do {                                                                                        \
+        f->v3.instantiate = p##fmi3InstantiateCoSimulation;                                     \
+        f->v3.instantiateME = p##fmi3InstantiateModelExchange; f->v3.freeInstance = p##fmi3FreeInstance; \
+        f->v3.enterInit = p##fmi3EnterInitializationMode; f->v3.exitInit = p##fmi3ExitInitializationMode; \
+        f->v3.terminate = p##fmi3Terminate; f->v3.getReal = p##fmi3GetFloat64;                  \
+        f->v3.setReal = p##fmi3SetFloat64; f->v3.setInteger = p##fmi3SetInt32;                  \
+        f->v3.getString = p##fmi3GetString; f->v3.doStep = p##fmi3DoStep;                       \
+        f->v3.getState = p##fmi3GetFMUState; f->v3.setState = p##fmi3SetFMUState;               \
+        f->v3.freeState = p##fmi3FreeFMUState; f->v3.stateSize = p##fmi3SerializedFMUStateSize; \
+        f->v3.serialize = p##fmi3SerializeFMUState; f->v3.deserialize = p##fmi3DeserializeFMUState; \
+    } while (0)
+#endif
+DECLARE(plant_)
+DECLARE(controller_)
+DECLARE(disturbance_)
+
+static int load(Fmu *f, const char *inst, const char *dir)
+{
+    if (!fmu_open(&f->files, dir)) return 0;
+    f->inst = inst;
+    if (f->files.version != NATIVE_LOOP_STATIC) {
+        fprintf(stderr, "%s: an FMI %d.0 FMU; this program links FMI %d.0 ones\n", dir, f->files.version,
+                NATIVE_LOOP_STATIC);
+        return 0;
+    }
+    if (strcmp(inst, "plant") == 0) BIND(f, plant_);
+    else if (strcmp(inst, "controller") == 0) BIND(f, controller_);
+    else BIND(f, disturbance_);
+    return 1;
+}
+#else
 static int load(Fmu *f, const char *inst, const char *dir)
 {
     if (!fmu_open(&f->files, dir)) return 0;
@@ -135,6 +217,7 @@ static int load(Fmu *f, const char *inst, const char *dir)
     }
     return 1;
 }
+#endif
 
 static long value_reference(const Fmu *f, const char *name, int *integer)
 {
@@ -150,12 +233,12 @@ static const fmi2CallbackFunctions CALLBACKS = {fmu_log2, calloc, free, NULL, NU
 
 static void *instantiate_with(Fmu *f, const char *token)
 {
-    char where[PATH_MAX + 32];
+    char where[3 * PATH_MAX + 32];
     if (f->files.version == 2) {
-        snprintf(where, sizeof where, "file://%s/resources", f->files.dir);
+        fmu_resource_uri(&f->files, where, sizeof where);
         return f->v2.instantiate(f->inst, fmi2CoSimulation, token, where, &CALLBACKS, fmi2False, fmi2False);
     }
-    snprintf(where, sizeof where, "%s/resources/", f->files.dir);     /* FMI 3.0: a path */
+    fmu_resource_path(&f->files, where, sizeof where);     /* FMI 3.0: a path */
     return f->v3.instantiate(f->inst, token, where, fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0,
                              (fmi3InstanceEnvironment)f->inst, fmu_log3, NULL);
 }
@@ -257,6 +340,36 @@ static int deserialize(Fmu *f, void *c, const void *bytes, size_t n, void **st)
 }
 
 /* Is a Python library mapped into this process? */
+#if defined(_WIN32)
+static int python_mapped(void)
+{
+    MODULEENTRY32 m;
+    int found = 0;
+    HANDLE snap = CreateToolhelp32Snapshot(TH32CS_SNAPMODULE, 0);
+    if (snap == INVALID_HANDLE_VALUE) return -1;
+    m.dwSize = sizeof m;
+    if (Module32First(snap, &m)) do {
+        if (_strnicmp(m.szModule, "python", 6) == 0) found = 1;
+    } while (Module32Next(snap, &m));
+    CloseHandle(snap);
+    return found;
+}
+
+static long rss_kb(void)
+{
+    PROCESS_MEMORY_COUNTERS c;
+    if (!GetProcessMemoryInfo(GetCurrentProcess(), &c, sizeof c)) return -1;
+    return (long)(c.WorkingSetSize / 1024);
+}
+
+static double now(void)
+{
+    LARGE_INTEGER t, f;
+    QueryPerformanceCounter(&t);
+    QueryPerformanceFrequency(&f);
+    return (double)t.QuadPart / (double)f.QuadPart;
+}
+#else
 static int python_mapped(void)
 {
     char line[4096];
@@ -278,6 +391,14 @@ static long rss_kb(void)
     fclose(f);
     return rss * 4;
 }
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+#endif
 
 /* calls a host must not make: each must come back with an error status, none may crash */
 static int bad_calls(Fmu *f)
@@ -330,13 +451,6 @@ static int bad_calls(Fmu *f)
     free_instance(f, c);
     fmu_quiet_errors = 0;
     return failures;
-}
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 /* move an instance's state into a fresh instance through bytes */
