@@ -37,13 +37,20 @@ a bad resource location with fmi2Error and a message; decodes the resource
 URI. The slave's Python code decides what is an error (``fmu_src/fmi_slave``);
 the guard only carries its status to the host.
 
-Where it is not built. Only linux64 here (the machine has no Windows
-compiler): the win64 binary stays pythonfmu's own. If the compiler is missing
-or fails, the FMU keeps pythonfmu's stock binary and the build warns
-(``GuardNotBuilt``).
+Windows. The win64 library is the same guard, cross-compiled with mingw-w64
+(``x86_64-w64-mingw32-gcc``, ``WINDOWS_CC``; LoadLibrary for dlopen), in front of
+pythonfmu's win64 library (``<model>_pythonfmu.dll``), so its refusals and
+messages are those of Linux. pythonfmu's win64 library imports ``python3.dll``;
+a host without it gets fmi2Instantiate failing with the guard's message (which
+Python it needs; that the native FMUs need none), not a loader error.
+
+Where it is not built. If a compiler is missing or fails, that platform's
+binary stays pythonfmu's own and the build warns (``GuardNotBuilt``; without
+mingw-w64: the win64 one, naming the package).
 """
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import tempfile
@@ -53,10 +60,15 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from . import model_description
+from .c_host import is_windows
 
 SOURCE = Path(__file__).resolve().parent / "guard" / "fmi2_guard.c"
 #: The FMI 2.0 headers of the standard the guard includes (those the native FMUs are built with).
 FMI_HEADERS = Path(__file__).resolve().parent.parent / "native" / "fmi"
+#: The compiler of the win64 guard (Debian: gcc-mingw-w64-x86-64); ``$CC_x86_64_windows`` names another.
+WINDOWS_CC = "x86_64-w64-mingw32-gcc"
+#: The guard's platforms: FMI 2.0 folder -> library suffix.
+PLATFORMS = {"linux64": ".so", "win64": ".dll"}
 #: The value-reference type letters of the guard's table.
 TYPE_LETTERS = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S", "Enumeration": "I"}
 
@@ -65,16 +77,16 @@ class GuardNotBuilt(UserWarning):
     """The guard could not be compiled: the FMU keeps pythonfmu's stock binary."""
 
 
-def stock_name(model_identifier: str) -> str:
-    """File name of pythonfmu's library beside the guard."""
-    return f"{model_identifier}_pythonfmu.so"
+def stock_name(model_identifier: str, suffix: str = ".so") -> str:
+    """File name of pythonfmu's library beside the guard (``suffix``: ".so", ".dll")."""
+    return f"{model_identifier}_pythonfmu{suffix}"
 
 
 def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def config_header(xml: bytes) -> str:
+def config_header(xml: bytes, suffix: str = ".so") -> str:
     """The guard's configuration (GUID, stock library, value-reference types) for a model description."""
     root = ElementTree.fromstring(xml)
     ident = root.find("CoSimulation").get("modelIdentifier")
@@ -83,7 +95,7 @@ def config_header(xml: bytes) -> str:
         types[int(sv.get("valueReference"))] = TYPE_LETTERS[sv[0].tag]
     table = "".join(types.get(vr, "-") for vr in range(max(types) + 1)) if types else ""
     return (f"#define GUARD_GUID {_c_string(root.get('guid'))}\n"
-            f"#define GUARD_STOCK {_c_string(stock_name(ident))}\n"
+            f"#define GUARD_STOCK {_c_string(stock_name(ident, suffix))}\n"
             f"#define GUARD_TYPES {_c_string(table)}\n")
 
 
@@ -92,12 +104,15 @@ def compile_guard(xml: bytes, out: Path, cc: str = "cc") -> None:
 
     Raises ``RuntimeError`` with the compiler's message if it fails.
     """
+    windows = is_windows(cc)
     with tempfile.TemporaryDirectory(prefix="fmi2_guard_") as tmp:
         header = Path(tmp) / "guard_config.h"
-        header.write_text(config_header(xml))
-        cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-format-truncation",
+        header.write_text(config_header(xml, ".dll" if windows else ".so"))
+        # Windows: mingw's C99 printf (%zu), libgcc linked in, no -ldl
+        target = ["-static-libgcc", "-s", "-D__USE_MINGW_ANSI_STDIO=1", "-Wno-format"] if windows else ["-fPIC"]
+        cmd = [*cc.split(), "-shared", "-O2", "-std=c99", "-Wall", "-Wextra", "-Wno-format-truncation", *target,
                "-fvisibility=hidden", f"-I{FMI_HEADERS}", f"-DGUARD_CONFIG=\"{header}\"", str(SOURCE), "-o", str(out),
-               "-ldl"]
+               *([] if windows else ["-ldl"])]
         try:
             done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         except (OSError, subprocess.TimeoutExpired) as err:
@@ -106,30 +121,49 @@ def compile_guard(xml: bytes, out: Path, cc: str = "cc") -> None:
             raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr}")
 
 
-def install(fmu: Path) -> bool:
-    """Put the guard in front of pythonfmu's linux64 library in ``fmu`` (in place).
+def windows_compiler() -> str | None:
+    """The mingw-w64 compiler of the win64 guard, None if it is not installed."""
+    cc = os.environ.get("CC_x86_64_windows", WINDOWS_CC)
+    return cc if shutil.which(cc.split()[0]) else None
 
-    Returns True if it was installed; False, with a ``GuardNotBuilt`` warning,
-    if it could not be compiled (the FMU keeps the stock binary).
+
+def install(fmu: Path) -> bool:
+    """Put the guard in front of pythonfmu's linux64 and win64 libraries in ``fmu`` (in place).
+
+    Returns True if it was installed in front of the linux64 one; False, with a ``GuardNotBuilt``
+    warning, if it could not be compiled (the FMU keeps the stock binary). The win64 guard is
+    installed where mingw-w64 is (else the win64 binary stays pythonfmu's, with a warning).
     """
     fmu = Path(fmu)
     with zipfile.ZipFile(fmu) as z:
         xml = z.read("modelDescription.xml")
         ident = ElementTree.fromstring(xml).find("CoSimulation").get("modelIdentifier")
-        member = f"binaries/linux64/{ident}.so"
-        if member not in z.namelist():
-            return False
-        stock = z.read(member)
-    with tempfile.TemporaryDirectory(prefix="fmi2_guard_") as tmp:
-        lib = Path(tmp) / f"{ident}.so"
-        try:
-            compile_guard(xml, lib, cc=shutil.which("cc") or shutil.which("gcc") or "cc")
-        except RuntimeError as err:
-            warnings.warn(f"{fmu.name}: the FMI guard was not built, the FMU keeps pythonfmu's "
-                          f"stock binary (errors with loggingOn = false are lost, a wrong type "
-                          f"or GUID is not refused): {err}", GuardNotBuilt, stacklevel=2)
-            return False
-        model_description.replace_member(fmu, member, lib.read_bytes())
-    with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:
-        z.writestr(f"binaries/linux64/{stock_name(ident)}", stock)
-    return True
+        names = z.namelist()
+    compilers = {"linux64": shutil.which("cc") or shutil.which("gcc") or "cc", "win64": windows_compiler()}
+    installed = {}
+    for folder, suffix in PLATFORMS.items():
+        member = f"binaries/{folder}/{ident}{suffix}"
+        if member not in names:
+            continue
+        cc = compilers[folder]
+        if cc is None:
+            warnings.warn(f"{fmu.name}: no {WINDOWS_CC}: binaries/win64 keeps pythonfmu's stock library, without "
+                          f"the FMI guard (on Debian: apt-get install gcc-mingw-w64-x86-64)", GuardNotBuilt,
+                          stacklevel=2)
+            continue
+        with zipfile.ZipFile(fmu) as z:
+            stock = z.read(member)
+        with tempfile.TemporaryDirectory(prefix="fmi2_guard_") as tmp:
+            lib = Path(tmp) / f"{ident}{suffix}"
+            try:
+                compile_guard(xml, lib, cc=cc)
+            except RuntimeError as err:
+                warnings.warn(f"{fmu.name}: the FMI guard was not built for {folder}, the FMU keeps pythonfmu's "
+                              f"stock binary there (errors with loggingOn = false are lost, a wrong type "
+                              f"or GUID is not refused): {err}", GuardNotBuilt, stacklevel=2)
+                continue
+            model_description.replace_member(fmu, member, lib.read_bytes())
+        with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:
+            z.writestr(f"binaries/{folder}/{stock_name(ident, suffix)}", stock)
+        installed[folder] = True
+    return installed.get("linux64", False)

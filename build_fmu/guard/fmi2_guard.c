@@ -32,14 +32,25 @@
  * Build (build_fmu.guard): cc -shared -fPIC -O2 -DGUARD_CONFIG='"config.h"' ... -ldl,
  * where config.h defines GUARD_GUID, GUARD_STOCK (file name of the stock library)
  * and GUARD_TYPES (one letter per value reference: R, I, B or S).
+ *
+ * Windows (binaries/win64, cross-compiled with mingw-w64): the same front, with LoadLibrary
+ * for dlopen. pythonfmu's win64 library imports python3.dll, which Windows finds in a Python
+ * process or on the PATH; without it fmi2Instantiate fails with a message that says so.
  */
+#if defined(_WIN32)
+#include <windows.h>
+#include <io.h>
+#define R_OK 4
+#define access _access
+#else
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <unistd.h>
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include GUARD_CONFIG
 
@@ -104,6 +115,53 @@ static fmi2Status outcome(Guard *g, fmi2Status s) {
     return s;
 }
 
+static char *copy_string(const char *text) {
+    size_t n = strlen(text) + 1;
+    char *out = malloc(n);
+    if (out != NULL) memcpy(out, text, n);
+    return out;
+}
+
+#if defined(_WIN32)
+static void *stock_symbol(const char *name) {
+    void *p = NULL;
+    FARPROC f = stock_lib ? GetProcAddress((HMODULE)stock_lib, name) : NULL;
+    memcpy(&p, &f, sizeof p);
+    return p;
+}
+
+static int load_stock(void) {
+    if (stock_lib != NULL) return 1;
+    HMODULE self = NULL;
+    char path[MAX_PATH + 64];
+    if (!GetModuleHandleExA(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS | GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                            (LPCSTR)(void *)&load_stock, &self) ||
+        GetModuleFileNameA(self, path, MAX_PATH) == 0) {
+        snprintf(stock_error, sizeof stock_error, "cannot find the folder of the FMU's library");
+        return 0;
+    }
+    char *slash = strrchr(path, '\\');
+    size_t dir = slash ? (size_t)(slash - path + 1) : 0;
+    snprintf(path + dir, sizeof path - dir, "%s", GUARD_STOCK);
+    stock_lib = (void *)LoadLibraryExA(path, NULL, LOAD_WITH_ALTERED_SEARCH_PATH);
+    if (stock_lib == NULL) {
+        unsigned long code = (unsigned long)GetLastError();
+        /* pythonfmu's library imports python3.dll: is there one this process can load? */
+        HMODULE python = LoadLibraryA("python3.dll");
+        if (python != NULL) FreeLibrary(python);
+        snprintf(stock_error, sizeof stock_error,
+                 "cannot load pythonfmu's library %s: Windows error %lu%s (a pythonfmu FMU needs a "
+                 "64-bit Python 3 with numpy and scipy: it runs in a Python process, e.g. fmpy, or in "
+                 "a host whose PATH holds that Python's folder with python3.dll; the project's native "
+                 "FMUs, *C.fmu and the container MaglevClosedLoopC.fmu, need no Python)",
+                 path, code, python == NULL ? ", no python3.dll found" : "");
+        return 0;
+    }
+    return 1;
+}
+/* not unloaded at DLL detach (FreeLibrary under the loader lock is not allowed): the process's
+   exit unloads it */
+#else
 static void *stock_symbol(const char *name) {
     return stock_lib ? dlsym(stock_lib, name) : NULL;
 }
@@ -139,6 +197,7 @@ __attribute__((destructor)) static void unload_stock(void) {
     if (stock_lib != NULL) dlclose(stock_lib);
     stock_lib = NULL;
 }
+#endif
 
 /* --- resource location: a file URI to a plain path ---------------------------------- */
 static int hex(int c) {
@@ -158,10 +217,13 @@ static char *uri_to_path(const char *uri, const char **why) {
         else if (strncmp(p, "//localhost/", 12) == 0) p += 11;    /* file://localhost/path */
         else if (strncmp(p, "//", 2) == 0) { *why = "a file URI with a remote host"; return NULL; }
         /* else file:/path */
-    } else if (p[0] != '/') {
+    } else if (p[0] != '/' && !(p[0] != '\0' && p[1] == ':')) {
         *why = "not a file URI";
         return NULL;
     }
+#if defined(_WIN32)
+    if (p[0] == '/' && p[1] != '\0' && p[2] == ':') p++;         /* file:///C:/path: C:/path */
+#endif
     size_t n = strlen(p);
     char *out = malloc(n + 1);
     if (out == NULL) { *why = "out of memory"; return NULL; }
@@ -203,7 +265,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     Guard *g = calloc(1, sizeof *g);
     if (g == NULL) return NULL;
     g->host = *functions;
-    g->name = strdup(instanceName ? instanceName : "");
+    g->name = copy_string(instanceName ? instanceName : "");
     g->logging_on = loggingOn == fmi2True;
     if (g->name == NULL) { free_guard(g); return NULL; }
     if (fmuType != fmi2CoSimulation) {
@@ -231,7 +293,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     char *check = malloc(n), *uri = malloc(n);
     if (check == NULL || uri == NULL) { free(check); free(uri); free(path); free_guard(g); return NULL; }
     snprintf(check, n, "%s/slavemodule.txt", path);
+#if defined(_WIN32)
+    snprintf(uri, n, "file:///%s", path);
+    for (char *q = uri; *q; q++)
+        if (*q == '\\') *q = '/';
+#else
     snprintf(uri, n, "file://%s", path);
+#endif
     if (access(check, R_OK) != 0) {
         guard_log(g, fmi2Error, "fmi2Instantiate refused: the resource location '%s' (the folder "
                   "%s) holds no slavemodule.txt: not this FMU's resources folder",
@@ -297,7 +365,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, si
         g->categories = calloc(nCategories, sizeof(char *));
         if (g->categories == NULL) return fmi2Error;
         for (size_t i = 0; i < nCategories; i++)
-            g->categories[g->n_categories++] = strdup(categories[i] ? categories[i] : "");
+            g->categories[g->n_categories++] = copy_string(categories[i] ? categories[i] : "");
     }
     return fmi2OK;
 }
