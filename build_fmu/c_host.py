@@ -80,20 +80,19 @@ def source_files_of(fmu_dir: Path) -> list[Path]:
     return [fmu_dir / "sources" / n for n in names]
 
 
-def compile_sources(fmu_dir: Path, prefix: str, where: Path, cc: str = "gcc", flags=STRICT) -> list[Path]:
+def compile_sources(fmu_dir: Path, prefix: str, where: Path, cc: str = "gcc", flags=STRICT,
+                    optimise: str = "-O2") -> list[Path]:
     """Compile the sources of the extracted FMU ``fmu_dir`` to objects in ``where``, its FMI
-    functions prefixed with ``prefix`` (FMI2_FUNCTION_PREFIX or FMI3_FUNCTION_PREFIX) and nothing
-    else given: sources/ is the only include folder. Returns the objects."""
+    functions prefixed with ``prefix`` (FMI2_FUNCTION_PREFIX or FMI3_FUNCTION_PREFIX; "": none) and
+    nothing else given: sources/ is the only include folder. Returns the objects."""
     version = _fmi_version(fmu_dir)
     where = Path(where)
     where.mkdir(parents=True, exist_ok=True)
-    objects = []
-    for src in source_files_of(fmu_dir):
-        obj = where / (src.stem + ".o")
-        _run([*cc.split(), *flags, "-O2", "-ffp-contract=off", f"-DFMI{version}_FUNCTION_PREFIX={prefix}",
-              f"-I{Path(fmu_dir) / 'sources'}", "-c", str(src), "-o", str(obj)], f"{src.name} of {fmu_dir}")
-        objects.append(obj)
-    return objects
+    sources = source_files_of(fmu_dir)
+    _run([*cc.split(), *flags, optimise, "-ffp-contract=off",
+          *([f"-DFMI{version}_FUNCTION_PREFIX={prefix}"] if prefix else []),
+          f"-I{Path(fmu_dir) / 'sources'}", "-c", *map(str, sources)], f"the sources of {fmu_dir}", cwd=where)
+    return [where / (src.stem + ".o") for src in sources]
 
 
 def link_static(fmu_dirs: dict, out: Path, cc: str = "gcc", flags=STRICT) -> Path:

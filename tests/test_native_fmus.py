@@ -488,26 +488,13 @@ def test_non_ascii_install_path(fmu_dir, tmp_path):
 
 # -- building -------------------------------------------------------------------------------------
 
-def test_sources_compile_warning_free_and_fmpy_compile_rebuilds(fmu_dir, tmp_path):
+def test_sources_compile_warning_free(fmu_dir, tmp_path):
+    """-Wall -Wextra -Wpedantic -Werror, for every platform the build compiles for (fmpy's own
+    source build of each FMU: tests/test_source_fmus.py)."""
     from build_fmu.native import build_native
-    # -Wall -Wextra -Wpedantic -Werror
     (tmp_path / "strict").mkdir()
     built = build_native(tmp_path / "strict", strict=True)
     assert set(built) == set(ALL)
-    if shutil.which("cmake") is None:
-        pytest.skip("no cmake: fmpy compile needs it")
-    from fmpy.build import build_platform_binary
-    for name, folder in (("MaglevPlantC", "linux64"), ("LinearMotorDisturbanceC3", "x86_64-linux")):
-        unzip = Path(extract(str(fmu_dir / f"{name}.fmu"), unzipdir=str(tmp_path / name)))
-        shutil.rmtree(unzip / "binaries")
-        build_platform_binary(unzip, build_dir=None, all_warnings=True,
-                              cmake_options={"CMAKE_COMPILE_WARNING_AS_ERROR:BOOL": "ON"})
-        assert (unzip / "binaries" / folder / f"{name}.so").is_file()
-        params = {"F_step": 3.0} if "Disturbance" in name else {"e1": 0.1}
-        res = simulate_fmu(str(unzip), stop_time=0.01, output_interval=1e-3, start_values=params)
-        ref = simulate_fmu(str(fmu_dir / f"{name}.fmu"), stop_time=0.01, output_interval=1e-3, start_values=params)
-        for col in ref.dtype.names:
-            assert np.array_equal(res[col], ref[col]), (name, col)
 
 
 def test_without_a_compiler_the_pythonfmu_fmus_are_still_built(tmp_path):
