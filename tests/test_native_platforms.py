@@ -1,7 +1,8 @@
-"""Another platform, for real: the FMI 3.0 native FMUs carry ``binaries/aarch64-linux``,
-cross-compiled by ``build_fmu.native`` with Debian's ``aarch64-linux-gnu-gcc``, and the closed loop
-of that build runs under ``qemu-aarch64`` in the C host compiled for aarch64 too
-(``examples/c_host/native_loop.c``), against the x86_64 run of the same FMUs.
+"""Another platform, for real: the native FMUs carry ``binaries/aarch64-linux`` (FMI 3.0's platform
+tuple, which FMI 2.0.4 says to use for a platform FMI 2.0 names none for), cross-compiled by
+``build_fmu.native`` with Debian's ``aarch64-linux-gnu-gcc``, and the closed loop of that build runs
+under ``qemu-aarch64`` in the C host compiled for aarch64 too (``examples/c_host/native_loop.c``),
+against the x86_64 run of the same FMUs. (Windows: tests/test_windows.py.)
 
 Tolerances are the twins' (10 nm gap, 10 uA current, 1 mV voltage). The binaries are compiled
 with ``-ffp-contract=off`` (``build_fmu.native.CFLAGS``), so no multiply-add is fused on either
@@ -27,7 +28,7 @@ from fmpy import supported_platforms
 from fmpy.validation import validate_fmu
 
 from build_fmu.c_host import compile_host
-from build_fmu.native import CFLAGS, FMI3_SUFFIX, build_native, cross_compilers
+from build_fmu.native import CFLAGS, FMI3_SUFFIX, cross_compilers
 
 CROSS_CC = "aarch64-linux-gnu-gcc"
 SYSROOT = Path("/usr/aarch64-linux-gnu")
@@ -58,11 +59,9 @@ pytestmark = pytest.mark.skipif(_missing() is not None, reason=str(_missing()))
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory) -> Path:
-    """The native FMUs, FMI 2.0 and 3.0, built as ``python -m build_fmu`` builds them."""
-    out = tmp_path_factory.mktemp("native_fmus")
-    build_native(out)
-    return out
+def fmus(native) -> Path:
+    """The native FMUs, FMI 2.0 and 3.0, of the session's ``python -m build_fmu``."""
+    return native
 
 
 @pytest.fixture(scope="module")
@@ -110,36 +109,35 @@ def _differences(a, b) -> dict[str, float]:
     return {g: max(float(np.abs(a[c] - b[c]).max()) for c in cols) for g, cols in groups.items()}
 
 
-def test_the_build_cross_compiles_the_fmi3_fmus_for_aarch64(fmus, tmp_path):
+def test_the_build_cross_compiles_the_fmus_for_aarch64(fmus, tmp_path):
     assert "aarch64-linux" in cross_compilers()
     for name in FMUS.values():
-        fmu = fmus / f"{name}{FMI3_SUFFIX}.fmu"
-        with zipfile.ZipFile(fmu) as z:
-            binaries = sorted(n for n in z.namelist() if n.startswith("binaries/"))
-            elf = z.read(f"binaries/aarch64-linux/{name}{FMI3_SUFFIX}.so")
-            own = z.read(f"binaries/x86_64-linux/{name}{FMI3_SUFFIX}.so")
-        assert binaries == [f"binaries/{p}/{name}{FMI3_SUFFIX}.so" for p in ("aarch64-linux", "x86_64-linux")]
-        # ELF, 64-bit, little endian, a shared object (e_type 3) for EM_AARCH64 (183); and x86-64 (62)
-        assert elf[:4] == b"\x7fELF" and elf[4] == 2 and elf[5] == 1
-        assert int.from_bytes(elf[16:18], "little") == 3 and int.from_bytes(elf[18:20], "little") == 183
-        assert int.from_bytes(own[18:20], "little") == 62
-        assert {"c-code", "linux64"} <= set(supported_platforms(str(fmu)))   # fmpy 0.3 names no aarch64
-        assert validate_fmu(str(fmu)) == []
-    # the FMI 2.0 FMUs keep the one binary (FMI 2.0 names no aarch64 platform)
-    with zipfile.ZipFile(fmus / "MaglevControllerC.fmu") as z:
-        assert sorted({n.split("/")[1] for n in z.namelist() if n.startswith("binaries/")}) == ["linux64"]
+        for suffix, own in ((FMI3_SUFFIX, "x86_64-linux"), ("", "linux64")):
+            fmu = fmus / f"{name}{suffix}.fmu"
+            with zipfile.ZipFile(fmu) as z:
+                folders = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/")}
+                elf = z.read(f"binaries/aarch64-linux/{name}{suffix}.so")
+                mine = z.read(f"binaries/{own}/{name}{suffix}.so")
+            assert {"aarch64-linux", own} <= folders
+            # ELF, 64-bit, little endian, a shared object (e_type 3) for EM_AARCH64 (183); and x86-64 (62)
+            assert elf[:4] == b"\x7fELF" and elf[4] == 2 and elf[5] == 1
+            assert int.from_bytes(elf[16:18], "little") == 3 and int.from_bytes(elf[18:20], "little") == 183
+            assert int.from_bytes(mine[18:20], "little") == 62
+            assert {"c-code", "linux64"} <= set(supported_platforms(str(fmu)))   # fmpy 0.3 names no aarch64
+            assert validate_fmu(str(fmu)) == []
 
 
-def test_fmutool_checks_the_fmi3_fmus_with_the_aarch64_binary(fmus):
+def test_fmutool_checks_the_fmus_with_their_three_platforms(fmus):
     pytest.importorskip("fmu_manipulation_toolbox", reason="fmu-manipulation-toolbox (pip install -e '.[test]')")
     import sys
     exe = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
     for name in FMUS.values():
-        proc = subprocess.run([exe, "-input", str(fmus / f"{name}{FMI3_SUFFIX}.fmu"), "-check"],
-                              capture_output=True, text=True, timeout=300)
-        out = proc.stdout + proc.stderr
-        assert proc.returncode == 0 and "No semantic error against the FMI-3 standard" in out, out
-        assert "ERROR" not in out and "WARNING" not in out, out
+        for suffix, version in ((FMI3_SUFFIX, 3), ("", 2)):
+            proc = subprocess.run([exe, "-input", str(fmus / f"{name}{suffix}.fmu"), "-check"],
+                                  capture_output=True, text=True, timeout=300)
+            out = proc.stdout + proc.stderr
+            assert proc.returncode == 0 and f"No semantic error against the FMI-{version} standard" in out, out
+            assert "ERROR" not in out and "WARNING" not in out, out
 
 
 def test_fmi3_loop_in_c_equals_the_fmi2_loop(hosts, extracted):
@@ -151,10 +149,11 @@ def test_fmi3_loop_in_c_equals_the_fmi2_loop(hosts, extracted):
         assert np.array_equal(three[col], two[col]), col
 
 
-def test_aarch64_closed_loop_under_qemu_matches_x86_64(hosts, extracted):
-    arm, err = _run(hosts, "aarch64", extracted[3])
-    assert "FMI 3.0, binaries/aarch64-linux" in err and "libpython mapped: no" in err
-    x86, _ = _run(hosts, "x86_64", extracted[3])
+@pytest.mark.parametrize("version", [2, 3], ids=["FMI 2.0", "FMI 3.0"])
+def test_aarch64_closed_loop_under_qemu_matches_x86_64(hosts, extracted, version):
+    arm, err = _run(hosts, "aarch64", extracted[version])
+    assert f"FMI {version}.0, binaries/aarch64-linux" in err and "libpython mapped: no" in err
+    x86, _ = _run(hosts, "x86_64", extracted[version])
     assert np.array_equal(arm["time"], x86["time"])
     # the aarch64 build levitates the magnet: 5.49 mm before, the 20 N step lifts it to 4.533 mm
     # (the operating point of zero power under 20 N), its currents back to zero
@@ -193,9 +192,15 @@ def test_aarch64_build_refuses_bad_calls_and_moves_its_state(hosts, extracted):
         assert np.array_equal(moved[col], plain[col]), col
 
 
-def test_a_host_for_aarch64_names_the_binary_an_fmu_lacks(hosts, extracted):
-    """The FMI 2.0 FMUs carry linux64 only: the aarch64 host refuses them, naming what is missing."""
-    proc = subprocess.run([QEMU, "-L", str(SYSROOT), str(hosts["aarch64"]), *extracted[2], "0.01", "0.001"],
+def test_a_host_for_aarch64_names_the_binary_an_fmu_lacks(hosts, extracted, tmp_path):
+    """An FMU without binaries/aarch64-linux: the aarch64 host refuses it, naming what is missing."""
+    dirs = []
+    for d in extracted[2]:
+        copy = tmp_path / Path(d).name
+        shutil.copytree(d, copy)
+        shutil.rmtree(copy / "binaries" / "aarch64-linux")
+        dirs.append(str(copy))
+    proc = subprocess.run([QEMU, "-L", str(SYSROOT), str(hosts["aarch64"]), *dirs, "0.01", "0.001"],
                           env={}, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1 and proc.stdout == ""
     assert "binaries/aarch64-linux/MaglevPlantC.so" in proc.stderr and "no binary for aarch64-linux" in proc.stderr
