@@ -177,9 +177,10 @@ def notes_html(scenario, fmu_dir=None) -> str:
              "same closed loop of the native FMUs, which needs no Python (docs/hosts.md)."
              if not native else
              "The nested FMUs " + ", ".join(html.escape(paths[i].stem) for i in ORDER if i in native) +
-             " are native C FMUs with a linux64 binary: they need no Python (the pythonfmu "
-             "requirements above apply only to a pythonfmu FMU inside, if any); on another "
-             "platform rebuild each from its sources (fmpy compile) before making the container.")
+             " are native C FMUs with linux64, aarch64-linux and win64 binaries: they need no "
+             "Python (the pythonfmu requirements above apply only to a pythonfmu FMU inside, if any); "
+             "on another platform rebuild each from its sources (fmpy compile) before making the "
+             "container.")
     return f"""<h2>Inside</h2>
 <p>A container FMU made with fmpy.container_fmu: its library (binaries/linux64, win64, darwin64:
 fmpy's container_fmu) instantiates the three FMUs {html.escape(", ".join(inside))} from resources/

@@ -21,10 +21,18 @@ law ``native/controller``), listed in modelDescription.xml's ``SourceFiles`` (FM
 the machine it runs on. Here the binary is compiled by the system's C compiler (``$CC``, else
 ``cc``, else ``gcc``); with none, ``build`` says so and writes no native FMU.
 
-Other platforms: the FMI 3.0 FMUs also carry ``binaries/aarch64-linux/<model>.so``, cross-compiled
-from the same sources with the same flags by Debian's ``aarch64-linux-gnu-gcc``
-(``gcc-aarch64-linux-gnu``) where it is installed (``CROSS_TARGETS``, ``add_cross_binaries``);
-where it is not, the build says so once and the FMUs carry the machine's own binary only.
+Platforms (``PLATFORMS``): every FMU carries binaries for x86_64 Linux, aarch64 Linux and x86_64
+Windows (FMI 3.0: ``binaries/x86_64-linux``, ``aarch64-linux``, ``x86_64-windows``; FMI 2.0:
+``linux64``, ``aarch64-linux`` as FMI 2.0.4 says for other platforms, ``win64``), the other
+platforms cross-compiled from the same sources with the same flags by Debian's
+``aarch64-linux-gnu-gcc`` and ``x86_64-w64-mingw32-gcc`` where they are installed
+(``CROSS_TARGETS``); where one is not, the build says so once, with the package to install.
+
+Source FMUs for any program (``stage_sources``): ``sources/`` holds no program (a file defining
+``main``, the benchmark), and every external symbol of the sources but the FMI functions is
+renamed to ``<model identifier>_<name>`` by a generated ``sources/<id>_symbols.h`` (read with
+``nm`` from the compiled objects), which each .c file in ``sources/`` includes first; the FMI
+functions take the importer's FMI2_FUNCTION_PREFIX / FMI3_FUNCTION_PREFIX.
 
 The variables come from the model's ``config.h`` (its ``MODEL_VARIABLES`` table: the C code
 and the modelDescription.xml are made from the same rows); the controller's own parameters'
@@ -482,8 +490,11 @@ start values and behaviour as the pythonfmu FMU {html.escape(twin)}, with its ow
 instantiation token, so both load in one process. It supports getting, setting and serialising its
 FMU state (the whole state, parameters included), reset and any number of instances.</p>
 <h2>Binaries</h2>
-<p>The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}).
-For another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).</p>
+<p>Binaries for x86_64 Linux, aarch64 Linux and x86_64 Windows ({"linux64, aarch64-linux, win64" if fmi_version == 2 else "x86_64-linux, aarch64-linux, x86_64-windows"}),
+where the build had their compilers. The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}):
+for another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).
+The sources also compile into one program with other FMUs: the FMI functions take {"FMI2_FUNCTION_PREFIX" if fmi_version == 2 else "FMI3_FUNCTION_PREFIX"},
+every other external symbol carries the prefix {html.escape(identifier)}_ (sources/{html.escape(identifier)}_symbols.h).</p>
 {clock_section(cfg, countdown) if fmi_version == 3 else ""}<h2>Errors</h2>
 <p>Every refused call returns an error status and logs, whatever the logging setting, which call was
 refused and why (the state it was called in, the variable and its allowed range). Ranges (min/max) are
