@@ -172,3 +172,17 @@ def test_fmpys_source_build_works_on_each_fmu(extracted, tmp_path):
         ref = simulate_fmu(str(d), stop_time=0.01, output_interval=1e-3, start_values=params)
         for col in ref.dtype.names:
             assert np.array_equal(res[col], ref[col]), (d.name, col)
+
+
+def test_a_missing_cross_compiler_is_said_with_what_to_install(tmp_path):
+    """The build names each platform it skips and how to get its compiler (here: a Windows compiler
+    that does not exist)."""
+    import sys
+    env = {"PATH": "/usr/bin:/bin", "CC_x86_64_windows": "no-such-mingw-gcc", "HOME": str(tmp_path)}
+    proc = subprocess.run([sys.executable, "-c", "from build_fmu.native import cross_compilers; "
+                           "print(sorted(cross_compilers()))"], cwd=Path(__file__).resolve().parent.parent,
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "x86_64-windows" not in proc.stdout
+    assert ("no no-such-mingw-gcc: the native FMUs carry no binaries/x86_64-windows (FMI 3.0) and binaries/win64 "
+            "(FMI 2.0) (on Debian: apt-get install gcc-mingw-w64-x86-64; elsewhere set CC_x86_64_windows") in proc.stderr
