@@ -19,10 +19,12 @@ import tempfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from .native import FMI_HEADERS
+
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples" / "c_host"
 #: The FMI headers the hosts include (those the native FMUs are built with).
-FMI_INCLUDE = ROOT / "native" / "fmi"
+FMI_INCLUDE = FMI_HEADERS
 HOSTS = ("c_host", "native_loop")
 #: The hosts' flags: C99, warnings on, no contraction into fused multiply-adds (as the FMUs).
 FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-ffp-contract=off")

@@ -61,10 +61,11 @@ from xml.etree import ElementTree
 
 from . import model_description
 from .c_host import is_windows
+from .native import FMI_HEADERS
 
 SOURCE = Path(__file__).resolve().parent / "guard" / "fmi2_guard.c"
-#: The FMI 2.0 headers of the standard the guard includes (those the native FMUs are built with).
-FMI_HEADERS = Path(__file__).resolve().parent.parent / "native" / "fmi"
+# FMI_HEADERS (build_fmu.native): the FMI 2.0 headers of the standard the guard includes, those the
+# native FMUs are built with.
 #: The compiler of the win64 guard (Debian: gcc-mingw-w64-x86-64); ``$CC_x86_64_windows`` names another.
 WINDOWS_CC = "x86_64-w64-mingw32-gcc"
 #: The guard's platforms: FMI 2.0 folder -> library suffix.

@@ -60,6 +60,9 @@ from xml.sax.saxutils import quoteattr
 
 ROOT = Path(__file__).resolve().parent.parent
 NATIVE = ROOT / "native"
+#: The FMI standard's headers (fmi2Functions.h, fmi3FunctionTypes.h, ...): the FMUs, the FMI guard
+#: and the C hosts are compiled against these (build_fmu.guard, build_fmu.c_host).
+FMI_HEADERS = NATIVE / "fmi"
 
 #: FMU name (the model identifier) -> (model folder, pythonfmu twin, extra source folders).
 MODELS = {
@@ -226,8 +229,8 @@ def source_files(model: str, fmi_version: int) -> list[Path]:
     folder, _, extra = next(v for v in MODELS.values() if v[0] == model)
     fmi = NATIVE / "fmi"
     files = [fmi / "fmu_core.h", fmi / "fmu_core.c", fmi / f"fmi{fmi_version}Functions.c",
-             *(fmi / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
-    files.append(fmi / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
+             *(FMI_HEADERS / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
+    files.append(FMI_HEADERS / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
     files += sorted((NATIVE / "models" / folder).glob("*.[ch]"))
     for d in extra:
         files += sorted((NATIVE / d).glob("*.[ch]"))
