@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import subprocess
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -109,9 +110,10 @@ def link_static(fmu_dirs: dict, out: Path, cc: str = "gcc", flags=STRICT) -> Pat
         raise ValueError(f"link_static links FMUs of one FMI version, got {sorted(versions)}")
     version = versions.pop()
     with tempfile.TemporaryDirectory(prefix="static_loop_") as tmp:
-        objects = []
-        for inst, d in fmu_dirs.items():
-            objects += compile_sources(d, STATIC_PREFIXES[inst], Path(tmp) / inst, cc, flags)
+        with ThreadPoolExecutor(max_workers=3) as pool:    # the three FMUs' sources side by side
+            done = pool.map(lambda item: compile_sources(item[1], STATIC_PREFIXES[item[0]], Path(tmp) / item[0],
+                                                         cc, flags), fmu_dirs.items())
+            objects = [o for objs in done for o in objs]
         _run([*cc.split(), *flags, "-O2", "-ffp-contract=off", f"-DNATIVE_LOOP_STATIC={version}",
               "-DFMU_LOADER_STATIC", f"-I{FMI_INCLUDE}", "-static", "-o", str(out),
               str(EXAMPLES / "native_loop.c"), str(EXAMPLES / "fmu_loader.c"), *map(str, objects), "-lm"],

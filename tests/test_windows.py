@@ -229,22 +229,25 @@ def test_windows_and_linux_do_the_same_arithmetic_given_the_same_maths(hosts, wi
         objects[target] = tmp_path / f"same_math_{target}.o"
         subprocess.run([cc, "-std=c99", "-O2", "-fno-builtin", "-ffp-contract=off", *(["-fPIC"] if target == "linux" else []),
                         "-c", "-o", str(objects[target]), str(math_src)], check=True)
-    dirs = []
+    dirs, builds = [], []
     for d in extracted[2]:
         copy = tmp_path / d.name
         shutil.copytree(d, copy)
         sources = [str(s) for s in source_files_of(copy)]
         ident = d.name
-        subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
-                        "-o", str(copy / "binaries" / "linux64" / f"{ident}.so"), *sources, str(objects["linux"]), "-lm"],
-                       check=True)
-        subprocess.run([MINGW, "-std=c99", "-O2", "-shared", "-ffp-contract=off", "-static-libgcc",
-                        "-D__USE_MINGW_ANSI_STDIO=1", "-Wno-format", "-o", str(copy / "binaries" / "win64" / f"{ident}.dll"),
-                        *sources, str(objects["windows"]), "-lm"], check=True)
-        imports = subprocess.run([OBJDUMP, "-p", str(copy / "binaries" / "win64" / f"{ident}.dll")],
-                                 capture_output=True, text=True, check=True).stdout
-        assert not re.search(r"\b(exp|log|pow|sin|cos|_hypot|hypot)\b", imports.split("DLL Name: msvcrt.dll", 1)[1])
+        builds.append(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
+                       "-o", str(copy / "binaries" / "linux64" / f"{ident}.so"), *sources, str(objects["linux"]), "-lm"])
+        builds.append([MINGW, "-std=c99", "-O2", "-shared", "-ffp-contract=off", "-static-libgcc",
+                       "-D__USE_MINGW_ANSI_STDIO=1", "-Wno-format", "-o", str(copy / "binaries" / "win64" / f"{ident}.dll"),
+                       *sources, str(objects["windows"]), "-lm"])
         dirs.append(copy)
+    procs = [subprocess.Popen(cmd) for cmd in builds]       # the six libraries side by side
+    assert all(p.wait() == 0 for p in procs)
+    for copy in dirs:
+        imports = subprocess.run([OBJDUMP, "-p", str(copy / "binaries" / "win64" / f"{copy.name}.dll")],
+                                 capture_output=True, text=True, check=True).stdout
+        # the DLL takes none of those functions from msvcrt
+        assert not re.search(r"\b(exp|log|pow|sin|cos|_hypot|hypot)\b", imports.split("DLL Name: msvcrt.dll", 1)[1])
     win, _ = _loop(hosts, wine_env, dirs, windows=True)
     lin, _ = _loop(hosts, wine_env, dirs, windows=False)
     for n in SIGNALS:
