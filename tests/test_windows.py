@@ -14,11 +14,11 @@ flags (``-O2 -ffp-contract=off``, SSE2 on both): the same IEEE operations. What 
 library: the DLLs call msvcrt's ``exp``, ``log``, ``pow``, ``sin``, ``cos``, ``hypot`` (under wine,
 Wine's msvcrt, whose maths come from musl), the Linux binaries glibc's. Those round a few arguments
 differently in the last bit; the controller's design (the pole placement, the discretisation) turns
-that into gains a few ulp apart, and the two loops part from the second sample on, by about 1e-11 of
-each signal's size. So the runs must agree within 1e-9 of each signal's largest magnitude, the
-project's "equal" for two hosts (``tests/system_runs.REL_TOL``; thousands of times the twins'
-10 nm / 10 uA / 1 mV would still be far): measured 2e-14 m in the gaps, 1e-10 A, 2e-10 V over the
-3 s zero-power run. And bit for bit where the arithmetic is the same: with one implementation of
+that into gains a few ulp apart, and the two loops part from the second sample on, by 4e-12 (gaps)
+to 9e-11 (voltages) of each signal's largest magnitude (2.4e-14 m, 1.1e-10 A, 2.2e-10 V over the 3 s
+zero-power run). So the runs must agree within 1e-9 of each signal's largest magnitude, the
+project's "equal" for two hosts (``tests/system_runs.REL_TOL``), more than a thousand times below
+the twins' 10 nm / 10 uA / 1 mV. And bit for bit where the arithmetic is the same: with one implementation of
 those functions (``tests/same_math.c``, IEEE operations only) linked into both builds, the Windows
 and Linux runs are equal to the last bit (a test below).
 
