@@ -69,6 +69,45 @@ __declspec(dllexport) BOOL WINAPI ProcessPrng(PBYTE data, SIZE_T size)
 """
 
 
+#: Calls the FMI guard must refuse before it needs Python: a wrong GUID, Model Exchange, a resource
+#: location that is not the FMU's. Prints each logged message; built for Linux and for Windows.
+GUARD_PROBE = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi2FunctionTypes.h"
+#if defined(_WIN32)
+#include <windows.h>
+#define OPEN(p) ((void *)LoadLibraryA(p))
+static void *sym(void *lib, const char *name) { void *p; FARPROC f = GetProcAddress((HMODULE)lib, name); memcpy(&p, &f, sizeof p); return p; }
+#else
+#include <dlfcn.h>
+#define OPEN(p) dlopen(p, RTLD_NOW)
+static void *sym(void *lib, const char *name) { return dlsym(lib, name); }
+#endif
+static void logger(fmi2ComponentEnvironment env, fmi2String inst, fmi2Status status, fmi2String cat,
+                   fmi2String message, ...)
+{
+    (void)env; (void)cat;
+    printf("%s %d %s\n", inst, (int)status, message);
+}
+int main(int argc, char **argv)
+{
+    /* argv: library, GUID, resources URI */
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2InstantiateTYPE *inst;
+    void *lib;
+    if (argc != 4 || !(lib = OPEN(argv[1]))) return 2;
+    *(void **)&inst = sym(lib, "fmi2Instantiate");
+    if (!inst) return 2;
+    if (inst("wrong_guid", fmi2CoSimulation, "{not-this-one}", argv[3], &cb, 0, 0)) return 1;
+    if (inst("model_exchange", fmi2ModelExchange, argv[2], argv[3], &cb, 0, 0)) return 1;
+    if (inst("bad_uri", fmi2CoSimulation, argv[2], "http://example.org/resources", &cb, 0, 0)) return 1;
+    return 0;
+}
+"""
+
+
 def _wine() -> str | None:
     for cand in ("/usr/lib/wine/wine64", shutil.which("wine64"), shutil.which("wine")):
         if cand and Path(cand).is_file():
@@ -295,3 +334,29 @@ def test_pythonfmu_controller_under_wine_fails_with_the_guards_message(native, h
     assert "no python3.dll found" in proc.stderr and "64-bit Python 3 with numpy and scipy" in proc.stderr
     assert "native FMUs, *C.fmu and the container MaglevClosedLoopC.fmu, need no Python" in proc.stderr
     assert "Unhandled exception" not in proc.stderr and "page fault" not in proc.stderr
+
+
+def test_the_win64_guard_refuses_as_the_linux64_one(native, wine_env, tmp_path):
+    """The guard's refusals before any Python is needed, Windows under wine and Linux: the same
+    messages, word for word."""
+    from xml.etree import ElementTree
+    from build_fmu.c_host import FMI_INCLUDE
+    unzip = tmp_path / "MaglevController"
+    with zipfile.ZipFile(native / "MaglevController.fmu") as z:
+        z.extractall(unzip)
+    guid = ElementTree.parse(unzip / "modelDescription.xml").getroot().get("guid")
+    src = tmp_path / "guard_probe.c"
+    src.write_text(GUARD_PROBE)
+    flags = ["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{FMI_INCLUDE}"]
+    subprocess.run(["gcc", *flags, "-o", str(tmp_path / "probe"), str(src), "-ldl"], check=True)
+    subprocess.run([MINGW, *flags, "-o", str(tmp_path / "probe.exe"), str(src)], check=True)
+    lin = _run([tmp_path / "probe", unzip / "binaries" / "linux64" / "MaglevController.so", guid,
+                (unzip / "resources").as_uri()])
+    win_uri = "file:///Z:" + (unzip / "resources").as_posix()
+    win = _run([_wine(), tmp_path / "probe.exe", unzip / "binaries" / "win64" / "MaglevController.dll", guid, win_uri],
+               wine_env, cwd=tmp_path)
+    lines = {"linux": lin.stdout.strip().splitlines(), "windows": win.stdout.strip().splitlines()}
+    assert len(lines["linux"]) == 3 and all(" 3 fmi2Instantiate refused: " in x for x in lines["linux"]), lin.stdout
+    assert "the GUID '{not-this-one}' is not this FMU's" in lines["linux"][0]
+    assert "co-simulation only" in lines["linux"][1] and "not a file URI" in lines["linux"][2]
+    assert lines["windows"] == lines["linux"]
