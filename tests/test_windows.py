@@ -261,7 +261,8 @@ def test_closed_loop_under_wine_matches_linux(hosts, wine_env, extracted, versio
 def test_windows_and_linux_do_the_same_arithmetic_given_the_same_maths(hosts, wine_env, extracted, tmp_path):
     """With one implementation of exp, log, pow, sin, cos, hypot (tests/same_math.c) linked into the
     Windows and the Linux binaries of the same sources, the two loops are equal to the bit: the
-    difference the test above allows is the C libraries', nothing of the FMUs' own code."""
+    difference the test above allows is the C libraries', nothing of the FMUs' own code. (-O1 for a
+    quicker build: any level gives the same IEEE operations on both, as long as it is the same.)"""
     math_src = Path(__file__).with_name("same_math.c")
     objects = {}
     for target, cc in (("linux", "gcc"), ("windows", MINGW)):
@@ -274,9 +275,9 @@ def test_windows_and_linux_do_the_same_arithmetic_given_the_same_maths(hosts, wi
         shutil.copytree(d, copy)
         sources = [str(s) for s in source_files_of(copy)]
         ident = d.name
-        builds.append(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
+        builds.append(["gcc", "-std=c99", "-O1", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
                        "-o", str(copy / "binaries" / "linux64" / f"{ident}.so"), *sources, str(objects["linux"]), "-lm"])
-        builds.append([MINGW, "-std=c99", "-O2", "-shared", "-ffp-contract=off", "-static-libgcc",
+        builds.append([MINGW, "-std=c99", "-O1", "-shared", "-ffp-contract=off", "-static-libgcc",
                        "-D__USE_MINGW_ANSI_STDIO=1", "-Wno-format", "-o", str(copy / "binaries" / "win64" / f"{ident}.dll"),
                        *sources, str(objects["windows"]), "-lm"])
         dirs.append(copy)
