@@ -21,10 +21,18 @@ law ``native/controller``), listed in modelDescription.xml's ``SourceFiles`` (FM
 the machine it runs on. Here the binary is compiled by the system's C compiler (``$CC``, else
 ``cc``, else ``gcc``); with none, ``build`` says so and writes no native FMU.
 
-Other platforms: the FMI 3.0 FMUs also carry ``binaries/aarch64-linux/<model>.so``, cross-compiled
-from the same sources with the same flags by Debian's ``aarch64-linux-gnu-gcc``
-(``gcc-aarch64-linux-gnu``) where it is installed (``CROSS_TARGETS``, ``add_cross_binaries``);
-where it is not, the build says so once and the FMUs carry the machine's own binary only.
+Platforms (``PLATFORMS``): every FMU carries binaries for x86_64 Linux, aarch64 Linux and x86_64
+Windows (FMI 3.0: ``binaries/x86_64-linux``, ``aarch64-linux``, ``x86_64-windows``; FMI 2.0:
+``linux64``, ``aarch64-linux`` as FMI 2.0.4 says for other platforms, ``win64``), the other
+platforms cross-compiled from the same sources with the same flags by Debian's
+``aarch64-linux-gnu-gcc`` and ``x86_64-w64-mingw32-gcc`` where they are installed
+(``CROSS_TARGETS``); where one is not, the build says so once, with the package to install.
+
+Source FMUs for any program (``stage_sources``): ``sources/`` holds no program (a file defining
+``main``, the benchmark), and every external symbol of the sources but the FMI functions is
+renamed to ``<model identifier>_<name>`` by a generated ``sources/<id>_symbols.h`` (read with
+``nm`` from the compiled objects), which each .c file in ``sources/`` includes first; the FMI
+functions take the importer's FMI2_FUNCTION_PREFIX / FMI3_FUNCTION_PREFIX.
 
 The variables come from the model's ``config.h`` (its ``MODEL_VARIABLES`` table: the C code
 and the modelDescription.xml are made from the same rows); the controller's own parameters'
@@ -52,9 +60,10 @@ from xml.sax.saxutils import quoteattr
 
 ROOT = Path(__file__).resolve().parent.parent
 NATIVE = ROOT / "native"
-#: The FMI standard's headers, as the Modelica Association publishes them (kept apart from the
-#: project's code).
-FMI_VENDOR = NATIVE / "fmi" / "vendor"
+#: The FMI standard's headers (fmi2Functions.h, fmi3FunctionTypes.h, ...), kept apart from the
+#: project's FMI layer: the FMUs, the FMI guard and the C hosts are compiled against these
+#: (build_fmu.guard, build_fmu.c_host).
+FMI_HEADERS = NATIVE / "fmi" / "vendor"
 
 #: FMU name (the model identifier) -> (model folder, pythonfmu twin, extra source folders).
 MODELS = {
@@ -209,21 +218,120 @@ def read_config(model: str) -> ModelConfig:
                        define("MODEL_TOKEN"), tuple(variables), clock)
 
 
+def is_program(path: Path) -> bool:
+    """Whether a C file defines ``main``: a program (a benchmark), not part of any FMU's library."""
+    return path.suffix == ".c" and re.search(r"^\s*int\s+main\s*\(", path.read_text(encoding="utf-8"), re.M) is not None
+
+
 def source_files(model: str, fmi_version: int) -> list[Path]:
-    """The files a model's FMU is compiled from (sources/ holds them flat)."""
+    """The files a model's FMU is compiled from (sources/ holds them flat): the generic FMI layer,
+    the model's folder and its extra folders; a file there that defines ``main`` (a benchmark,
+    e.g. ``native/controller/bench_controller.c``) is a program of its own and is left out."""
     folder, _, extra = next(v for v in MODELS.values() if v[0] == model)
     fmi = NATIVE / "fmi"
     files = [fmi / "fmu_core.h", fmi / "fmu_core.c", fmi / f"fmi{fmi_version}Functions.c",
-             *(FMI_VENDOR / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
-    files.append(FMI_VENDOR / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
+             *(FMI_HEADERS / f"fmi{fmi_version}{h}.h" for h in ("Functions", "FunctionTypes"))]
+    files.append(FMI_HEADERS / ("fmi2TypesPlatform.h" if fmi_version == 2 else "fmi3PlatformTypes.h"))
     files += sorted((NATIVE / "models" / folder).glob("*.[ch]"))
     for d in extra:
         files += sorted((NATIVE / d).glob("*.[ch]"))
+    files = [f for f in files if not is_program(f)]
     names = [f.name for f in files]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ValueError(f"source files of {model} share names (sources/ is flat): {sorted(dup)}")
     return files
+
+
+def fmi_function_names(fmi_version: int) -> set[str]:
+    """The FMI functions of a version, as its header names them (``#define fmi2DoStep
+    fmi2FullName(fmi2DoStep)``): these carry the importer's FMI2_FUNCTION_PREFIX or
+    FMI3_FUNCTION_PREFIX, not the FMU's own symbol prefix."""
+    header = next(f for f in source_files("plant", fmi_version) if f.name == f"fmi{fmi_version}Functions.h")
+    return set(re.findall(rf"^\s*#\s*define\s+(fmi{fmi_version}\w+)\s+fmi{fmi_version}FullName\(",
+                          header.read_text(encoding="utf-8"), re.M))
+
+
+def symbols_header_name(identifier: str) -> str:
+    """The generated header, in sources/, that gives every external symbol of the FMU's sources
+    but the FMI functions the FMU's prefix (``build_fmu.native.stage_sources``)."""
+    return f"{identifier}_symbols.h"
+
+
+def _nm(cc: str) -> str:
+    for cand in (os.environ.get("NM"), "nm"):
+        if cand and shutil.which(cand):
+            return cand
+    r = subprocess.run([*cc.split(), "-print-prog-name=nm"], capture_output=True, text=True)
+    name = r.stdout.strip()
+    if r.returncode == 0 and name and shutil.which(name):
+        return name
+    raise NoCompiler(f"no nm (binutils) beside {cc}: the native FMUs' symbol prefixes are read from their "
+                     f"objects with it (apt-get install binutils)")
+
+
+def external_symbols(objects, cc: str = "cc") -> dict[str, set[str]]:
+    """{object file name: the external symbols it defines} (``nm -A -g --defined-only -P``)."""
+    objects = [str(o) for o in objects]
+    r = subprocess.run([_nm(cc), "-A", "-g", "--defined-only", "-P", *objects], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"nm failed:\n{r.stderr}")
+    out = {Path(o).name: set() for o in objects}
+    for line in r.stdout.splitlines():
+        where, _, rest = line.rpartition(": ")
+        parts = rest.split()
+        if where and len(parts) >= 2 and parts[1] not in "Uuvw":
+            out.setdefault(Path(where).name, set()).add(parts[0])
+    return out
+
+
+def symbols_header(identifier: str, symbols) -> str:
+    """The text of ``<identifier>_symbols.h``: each symbol renamed to ``<identifier>_<symbol>``."""
+    guard = re.sub(r"\W", "_", symbols_header_name(identifier))
+    lines = [f"/* {symbols_header_name(identifier)}: generated by build_fmu.native; do not edit.",
+             " *",
+             f" * Every external symbol of this FMU's sources but the FMI functions carries the prefix {identifier}_,",
+             " * so the sources of several FMUs link into one program (each FMU's FMI functions then with its",
+             " * own FMI2_FUNCTION_PREFIX or FMI3_FUNCTION_PREFIX). Each .c file of sources/ includes this header",
+             " * first. The list is read with nm from the objects the sources compile to (build_fmu.native). */",
+             f"#ifndef {guard}", f"#define {guard}"]
+    lines += [f"#define {s} {identifier}_{s}" for s in sorted(symbols)]
+    lines += [f"#endif", ""]
+    return "\n".join(lines)
+
+
+#: The line each .c file of sources/ starts with.
+_INCLUDE_SYMBOLS = '#include "{header}" /* added by build_fmu.native: the FMU\'s symbol prefix */\n'
+
+
+def stage_sources(model: str, fmi_version: int, identifier: str, dest: Path, cc: str | None = None,
+                  extra_defines=()) -> list[Path]:
+    """Write the FMU's ``sources/`` to ``dest`` and return its files (as ``sources/`` lists them).
+
+    The files of ``source_files(model, fmi_version)``, each .c file with one line added in front,
+    which includes ``<identifier>_symbols.h``; that header, generated here, renames every external
+    symbol the sources define (read by ``nm`` from their objects, compiled once by ``cc``) but the
+    FMI functions to ``<identifier>_<symbol>``. So a function added to ``native/`` later is
+    prefixed too, and no file of ``native/`` names a prefix.
+    """
+    cc = _need_compiler(cc)
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    files = source_files(model, fmi_version)
+    for f in files:
+        shutil.copy2(f, dest / f.name)
+    with tempfile.TemporaryDirectory(prefix=f"symbols_{identifier}_") as tmp:
+        cs = [f.name for f in files if f.suffix == ".c"]
+        _run([*cc.split(), "-std=c99", "-O0", "-c", *(f"-D{d}" for d in extra_defines),
+              *(str(dest / n) for n in cs)], f"{identifier} (its symbols)", cwd=tmp)
+        found = external_symbols([Path(tmp) / (n[:-2] + ".o") for n in cs], cc)
+    symbols = set().union(*found.values()) - fmi_function_names(fmi_version)
+    header = symbols_header_name(identifier)
+    (dest / header).write_text(symbols_header(identifier, symbols), encoding="utf-8")
+    for n in cs:
+        text = (dest / n).read_text(encoding="utf-8")
+        (dest / n).write_text(_INCLUDE_SYMBOLS.format(header=header) + text, encoding="utf-8")
+    return [dest / f.name for f in files] + [dest / header]
 
 
 def _num(x: float, integer: bool = False) -> str:
@@ -386,8 +494,11 @@ start values and behaviour as the pythonfmu FMU {html.escape(twin)}, with its ow
 instantiation token, so both load in one process. It supports getting, setting and serialising its
 FMU state (the whole state, parameters included), reset and any number of instances.</p>
 <h2>Binaries</h2>
-<p>The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}).
-For another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).</p>
+<p>Binaries for x86_64 Linux, aarch64 Linux and x86_64 Windows ({"linux64, aarch64-linux, win64" if fmi_version == 2 else "x86_64-linux, aarch64-linux, x86_64-windows"}),
+where the build had their compilers. The FMU carries its C sources (sources/, listed in {"modelDescription.xml" if fmi_version == 2 else "sources/buildDescription.xml"}):
+for another platform, build its binary with <code>fmpy compile {html.escape(identifier)}.fmu</code> (CMake and a C compiler).
+The sources also compile into one program with other FMUs: the FMI functions take {"FMI2_FUNCTION_PREFIX" if fmi_version == 2 else "FMI3_FUNCTION_PREFIX"},
+every other external symbol carries the prefix {html.escape(identifier)}_ (sources/{html.escape(identifier)}_symbols.h).</p>
 {clock_section(cfg, countdown) if fmi_version == 3 else ""}<h2>Errors</h2>
 <p>Every refused call returns an error status and logs, whatever the logging setting, which call was
 refused and why (the state it was called in, the variable and its allowed range). Ranges (min/max) are
@@ -450,20 +561,60 @@ def compile_binary(sources: list[Path], out: Path, cc: str | None = None, strict
         return _run(cmd, out.name)
 
 
-#: Platforms (FMI 3.0 platform tuples) the FMI 3.0 FMUs carry a binary for besides the machine's
-#: own: {tuple: (cross compiler, the Debian packages that bring it)}. ``$CC_<tuple>`` (e.g.
-#: ``CC_aarch64_linux``) names another compiler for a tuple.
-CROSS_TARGETS = {"aarch64-linux": ("aarch64-linux-gnu-gcc", "gcc-aarch64-linux-gnu libc6-dev-arm64-cross")}
+@dataclass(frozen=True)
+class Platform:
+    """A platform the native FMUs carry a binary for."""
+
+    tuple: str          # FMI 3.0 platform tuple: binaries/<tuple>/ of the FMI 3.0 FMUs
+    fmi2: str           # binaries/<fmi2>/ of the FMI 2.0 FMUs
+    suffix: str         # of the shared library
+    flags: tuple = ()   # compiler flags besides CFLAGS
+
+
+#: The platforms of the native FMUs, by FMI 3.0 platform tuple. FMI 2.0 names x86_64 Linux
+#: ``linux64`` and x86_64 Windows ``win64``; for any other platform FMI 2.0.4 (section 2.3, "FMU
+#: Distribution") says to use the FMI 3.0 platform tuple: ``binaries/aarch64-linux/`` in the FMI 2.0
+#: FMUs too. Windows: mingw-w64's C99 printf family (``__USE_MINGW_ANSI_STDIO``: msvcrt's knows no
+#: ``%zu``) and libgcc linked in, so the DLL imports only KERNEL32.dll and msvcrt.dll; stripped (its
+#: exports are the FMI functions; the COFF symbol table serves no loader); no format
+#: warnings there: mingw's gcc checks ``format(printf, ...)`` against msvcrt's printf, not the C99
+#: one the DLL calls, and the Linux builds of the same sources check the formats.
+PLATFORMS = {
+    "x86_64-linux": Platform("x86_64-linux", "linux64", ".so"),
+    "aarch64-linux": Platform("aarch64-linux", "aarch64-linux", ".so"),
+    "x86_64-windows": Platform("x86_64-windows", "win64", ".dll",
+                               ("-static-libgcc", "-s", "-D__USE_MINGW_ANSI_STDIO=1", "-Wno-format")),
+}
+
+#: The cross compilers of the platforms other than the machine's own: {tuple: (compiler, the
+#: Debian packages that bring it)}. ``$CC_<tuple>`` (e.g. ``CC_x86_64_windows``) names another
+#: compiler for a tuple.
+CROSS_TARGETS = {
+    "x86_64-linux": ("x86_64-linux-gnu-gcc", "gcc-x86-64-linux-gnu libc6-dev-amd64-cross"),
+    "aarch64-linux": ("aarch64-linux-gnu-gcc", "gcc-aarch64-linux-gnu libc6-dev-arm64-cross"),
+    "x86_64-windows": ("x86_64-w64-mingw32-gcc", "gcc-mingw-w64-x86-64"),
+}
+
+
+def own_platform() -> Platform:
+    """This machine's platform (as fmpy names it), which the system's C compiler builds for."""
+    folder, suffix = _platform(3)
+    return PLATFORMS.get(folder) or Platform(folder, _platform(2)[0], suffix)
+
+
+def _folders(tup: str) -> str:
+    p = PLATFORMS[tup]
+    return f"binaries/{p.tuple}" + (f" (FMI 3.0) and binaries/{p.fmi2} (FMI 2.0)" if p.fmi2 != p.tuple else "")
 
 
 @functools.lru_cache(maxsize=None)
 def cross_compilers() -> dict[str, str]:
     """{platform tuple: cross compiler} of the ``CROSS_TARGETS`` that can be built here.
 
-    A target whose compiler is missing is skipped, and the first call says so on stderr; the
-    machine's own platform needs no cross compiler and is skipped too.
+    A target whose compiler is missing is skipped, and the first call says so on stderr, with the
+    packages that bring it; the machine's own platform needs no cross compiler and is skipped too.
     """
-    own = _platform(3)[0]
+    own = own_platform().tuple
     found = {}
     for target, (default, packages) in CROSS_TARGETS.items():
         cc = os.environ.get("CC_" + target.replace("-", "_"), default)
@@ -472,38 +623,50 @@ def cross_compilers() -> dict[str, str]:
         if shutil.which(cc.split()[0]):
             found[target] = cc
         else:
-            print(f"no {cc}: the FMI 3.0 native FMUs carry no binaries/{target} (on Debian: "
-                  f"apt-get install {packages})", file=sys.stderr)
+            print(f"no {cc}: the native FMUs carry no {_folders(target)} (on Debian: apt-get install "
+                  f"{packages}; elsewhere set CC_{target.replace('-', '_')} to a compiler for {target}, or "
+                  f"compile the FMU's sources/ on that platform: docs/native-platforms.md)", file=sys.stderr)
     return found
 
 
-def add_cross_binaries(fmu: Path, model: str, identifier: str, strict: bool = False) -> list[str]:
-    """Add ``binaries/<tuple>/<identifier>.so`` for each platform of ``cross_compilers()`` to the
-    FMI 3.0 FMU ``fmu``, compiled from the sources it carries (``source_files(model, 3)``) with
-    the build's ``CFLAGS``; returns the platforms added. A compilation that fails is said on
-    stderr and skipped (with ``strict``: raised, as any warning is)."""
-    added = []
-    for target, cc in cross_compilers().items():
-        with tempfile.TemporaryDirectory(prefix=f"cross_{identifier}_") as tmp:
-            lib = Path(tmp) / f"{identifier}.so"
-            try:
-                warnings = compile_binary(source_files(model, 3), lib, cc=cc, strict=strict)
-            except RuntimeError as err:     # e.g. a cross compiler without its C library
-                if strict:
-                    raise
-                print(f"{identifier}.fmu carries no binaries/{target}: {err}", file=sys.stderr)
-                continue
-            if warnings:
-                print(f"warnings compiling {identifier} for {target}:\n{warnings}", file=sys.stderr)
-            with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:
-                z.write(lib, f"binaries/{target}/{identifier}.so")
-        added.append(target)
-    return added
+def compile_staged(files: list[Path], out: Path, cc: str, platform_: Platform, strict: bool = False,
+                   extra_flags=()) -> str:
+    """Compile the staged sources ``files`` (``stage_sources``: all in one folder, as in sources/)
+    for ``platform_`` with ``cc`` into the shared library ``out``; returns the compiler's warnings."""
+    folder = Path(files[0]).parent
+    cmd = [*cc.split(), *CFLAGS, *platform_.flags, *(["-Werror"] if strict else []), *extra_flags,
+           "-o", str(out), *(f.name for f in files if f.suffix == ".c"), "-lm"]
+    return _run(cmd, f"{out.name} for {platform_.tuple}", cwd=folder)
+
+
+def build_binaries(files: list[Path], identifier: str, where: Path, cc: str, strict: bool = False,
+                   extra_flags=()) -> tuple[dict[str, Path], str]:
+    """The FMU's binaries for this machine (``cc``) and each platform of ``cross_compilers()``,
+    from its staged sources: ({platform tuple: library}, warnings). A cross compilation that fails
+    is said on stderr and skipped (with ``strict``: raised, as any warning is)."""
+    own = own_platform()
+    libs, warnings = {}, []
+    for tup, tcc in [(own.tuple, cc), *cross_compilers().items()]:
+        plat = PLATFORMS.get(tup, own)
+        (where / tup).mkdir(parents=True, exist_ok=True)
+        lib = where / tup / f"{identifier}{plat.suffix}"
+        try:
+            w = compile_staged(files, lib, tcc, plat, strict, extra_flags)
+        except RuntimeError as err:     # e.g. a cross compiler without its C library
+            if strict or tup == own.tuple:
+                raise
+            print(f"{identifier}.fmu carries no {_folders(tup)}: {err}", file=sys.stderr)
+            continue
+        if w:
+            warnings.append(f"{tup}:\n{w}")
+        libs[tup] = lib
+    return libs, "\n".join(warnings)
 
 
 def _write_fmu(path: Path, cfg: ModelConfig, identifier: str, twin: str, fmi_version: int,
-               files: list[Path], lib: Path, countdown: bool = False) -> None:
-    folder, suffix = _platform(fmi_version)
+               files: list[Path], lib, countdown: bool = False) -> None:
+    """Write the FMU; ``lib`` is this machine's library, or {platform tuple: library}."""
+    libs = lib if isinstance(lib, dict) else {own_platform().tuple: lib}
     names = [f.name for f in files]
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
         if fmi_version == 2:
@@ -512,47 +675,64 @@ def _write_fmu(path: Path, cfg: ModelConfig, identifier: str, twin: str, fmi_ver
             z.writestr("modelDescription.xml", model_description_fmi3(cfg, identifier, countdown))
             z.writestr("sources/buildDescription.xml",
                        build_description(identifier, names, ("FMU_CLOCK_COUNTDOWN",) if countdown else ()))
-        z.write(lib, f"binaries/{folder}/{identifier}{suffix}")
+        for tup, f in sorted(libs.items()):
+            plat = PLATFORMS.get(tup) or own_platform()
+            z.write(f, f"binaries/{plat.tuple if fmi_version == 3 else plat.fmi2}/{identifier}{plat.suffix}")
         for f in files:
             z.write(f, f"sources/{f.name}")
         z.writestr("documentation/index.html", documentation(cfg, identifier, twin, fmi_version, countdown))
 
 
-def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None = None,
-                       strict: bool = False) -> list[Path]:
-    """Build the FMI 2.0 and/or 3.0 FMU of one native model (``name`` a key of MODELS).
-
-    The sources both versions share are compiled once; each version links them with its own
-    fmi2Functions.c or fmi3Functions.c. Returns the FMUs' paths.
-    """
-    cc = _need_compiler(cc)
-    model, twin, _ = MODELS[name]
-    cfg = read_config(model)
-    flags = [*cc.split(), *CFLAGS, *(["-Werror"] if strict else [])]
-    out = []
-    with tempfile.TemporaryDirectory(prefix=f"native_{name}_") as tmp:
+def _build_models(items, out_dir: Path, cc: str, strict: bool = False) -> list[Path]:
+    """Build the FMUs ``items`` ([(FMU name, FMI version)]) into ``out_dir``: each version's sources
+    staged (``stage_sources``: its own symbol prefix, the model identifier), then compiled for this
+    machine and every platform of ``cross_compilers()``, all compilations in parallel."""
+    own = own_platform()
+    targets = [(own.tuple, cc), *cross_compilers().items()]
+    workers = max(1, os.cpu_count() or 1)
+    with tempfile.TemporaryDirectory(prefix="native_") as tmp, ThreadPoolExecutor(max_workers=workers) as pool:
         tmp = Path(tmp)
-        src = tmp / "src"
-        src.mkdir()
-        every = {f.name: f for v in versions for f in source_files(model, v)}
-        for f in every.values():
-            shutil.copy2(f, src / f.name)
-        shared = sorted(n for n in every if n.endswith(".c") and not re.fullmatch(r"fmi\dFunctions\.c", n))
-        warnings = _run([*flags, "-c", *(str(src / n) for n in shared)], name, cwd=tmp) if shared else ""
-        objects = [str(tmp / (n[:-2] + ".o")) for n in shared]
-        for v in versions:
-            identifier = name if v == 2 else name + FMI3_SUFFIX
-            lib = tmp / f"{identifier}{_platform(v)[1]}"
-            w = _run([*flags, "-o", str(lib), str(src / f"fmi{v}Functions.c"), *objects, "-lm"], identifier)
-            warnings = "\n".join(x for x in (warnings, w) if x)
-            path = Path(out_dir) / f"{identifier}.fmu"
-            _write_fmu(path, cfg, identifier, twin, v, source_files(model, v), lib)
-            if v == 3:
-                add_cross_binaries(path, model, identifier, strict)
+        ids = {(n, v): n if v == 2 else n + FMI3_SUFFIX for n, v in items}
+        staged = dict(zip(items, pool.map(
+            lambda it: stage_sources(MODELS[it[0]][0], it[1], ids[it], tmp / ids[it] / "sources", cc), items)))
+
+        def compile_one(job):
+            item, (tup, tcc) = job
+            plat = PLATFORMS.get(tup, own)
+            lib = tmp / ids[item] / tup / f"{ids[item]}{plat.suffix}"
+            lib.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                return job, lib, compile_staged(staged[item], lib, tcc, plat, strict), None
+            except RuntimeError as err:     # e.g. a cross compiler without its C library
+                if strict or tup == own.tuple:
+                    raise
+                return job, None, "", err
+        jobs = [(it, t) for it in items for t in targets]
+        libs, warnings = {it: {} for it in items}, []
+        for (item, (tup, _)), lib, w, err in pool.map(compile_one, jobs):
+            if err is not None:
+                print(f"{ids[item]}.fmu carries no {_folders(tup)}: {err}", file=sys.stderr)
+                continue
+            libs[item][tup] = lib
+            if w:
+                warnings.append(f"{ids[item]} for {tup}:\n{w}")
+        out = []
+        for item in items:
+            name, v = item
+            model, twin, _ = MODELS[name]
+            path = Path(out_dir) / f"{ids[item]}.fmu"
+            _write_fmu(path, read_config(model), ids[item], twin, v, staged[item], libs[item])
             out.append(path)
     if warnings:
-        print(f"warnings compiling {name}:\n{warnings}", file=sys.stderr)
+        print("warnings compiling the native FMUs:\n" + "\n".join(warnings), file=sys.stderr)
     return out
+
+
+def build_native_model(name: str, out_dir: Path, versions=(2, 3), cc: str | None = None,
+                       strict: bool = False) -> list[Path]:
+    """Build the FMI 2.0 and/or 3.0 FMU of one native model (``name`` a key of MODELS), for this
+    machine and every platform of ``cross_compilers()``. Returns the FMUs' paths."""
+    return _build_models([(name, v) for v in versions], out_dir, _need_compiler(cc), strict)
 
 
 def build_countdown_controller(out_dir: Path, cc: str | None = None, strict: bool = False) -> Path:
@@ -564,16 +744,18 @@ def build_countdown_controller(out_dir: Path, cc: str | None = None, strict: boo
     initialisation and after each tick: the clock kind fmu-manipulation-toolbox 2.0's container
     schedules (docs/fmi3.md). Not built by default; the project's master drives the fixed clock.
     """
+    cc = _need_compiler(cc)
     model, twin, _ = MODELS["MaglevControllerC"]
     identifier = "MaglevControllerC" + FMI3_SUFFIX
-    files = source_files(model, 3)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    define = ("FMU_CLOCK_COUNTDOWN",)
     with tempfile.TemporaryDirectory(prefix="native_countdown_") as tmp:
-        lib = Path(tmp) / f"{identifier}{_platform(3)[1]}"
-        warnings = compile_binary(files, lib, cc, strict, extra_flags=("-DFMU_CLOCK_COUNTDOWN",))
+        files = stage_sources(model, 3, identifier, Path(tmp) / "sources", cc, define)
+        libs, warnings = build_binaries(files, identifier, Path(tmp) / "binaries", cc, strict,
+                                        tuple(f"-D{d}" for d in define))
         path = out_dir / f"{identifier}.fmu"
-        _write_fmu(path, read_config(model), identifier, twin, 3, files, lib, countdown=True)
+        _write_fmu(path, read_config(model), identifier, twin, 3, files, libs, countdown=True)
     if warnings:
         print(f"warnings compiling {identifier} (countdown):\n{warnings}", file=sys.stderr)
     return path
@@ -598,9 +780,7 @@ def build_native(out_dir: Path, names=None, versions=(2, 3), cc: str | None = No
     # the controller's parameter table and range checks, from maglev.parameters
     from .controller_table import write as write_controller_table
     write_controller_table()
-    with ThreadPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1))) as pool:
-        paths = [p for ps in pool.map(lambda n: build_native_model(n, out_dir, versions, cc, strict), names)
-                 for p in ps]
+    paths = _build_models([(n, v) for n in names for v in versions], out_dir, cc, strict)
     return {p.stem: p for p in paths}
 
 
