@@ -27,7 +27,7 @@ from maglev.config import _CHECKED, _FLAGS, TUNING_PARAMETERS, TUNING_PATHS, Con
 from maglev.metadata import Bound, Param
 from maglev.parameters import CONTROLLER_PARAMETERS, I_MIN_FRACTION
 from maglev.sensors import SensorSettings
-from maglev.timing import TimingSettings
+from maglev.delay import TimingSettings
 
 ROOT = Path(__file__).resolve().parent.parent
 ROWS = ROOT / "native" / "models" / "controller" / "parameters.h"

@@ -20,7 +20,7 @@ each communication point t = t0 + k h (``maglev.timing``):
   from the instant of their samples, as under Gauss-Seidel (no delay).
 
 The controller's default ``delay_steps`` (auto) finds which of these it is
-under (``maglev.timing.DelayEstimator``).
+under (``maglev.delay.DelayEstimator``).
 
 Three hooks change what the loop does without copying it:
 

@@ -76,7 +76,7 @@ import dataclasses
 import math
 
 from .metadata import Param, ParameterTable, Range
-from .timing import EXCITATION
+from .numerics import ridged_solver
 
 #: The regressions, each (samples between the two means it differences, samples in each mean),
 #: the fast one first. The fast one is the flux balance of each step: quick (the nominal design at
@@ -104,6 +104,10 @@ _NOTHING = (0.0,) * _SAMPLE
 _MEAN_INDEX = tuple(MEANS.index(m) for _, m in SCALES)
 #: Ridge on the normal equations [-] (tiny: ``CoilSettings.information`` makes it negligible).
 RIDGE = 1e-9
+_RIDGES = (RIDGE,) * 4
+#: A coil's sample counts only when its last two voltages differ by more than this [V]
+#: (``CoilSettings.excitation``): at rest the data are collinear and an estimate drifts.
+EXCITATION = 1e-3
 #: Identified factors are rounded to whole steps of this ratio (2.5 %): designs are reused.
 FACTOR_STEP = 1.025
 #: The designs follow the identified coil when its L or R differs by more than this part.
@@ -242,6 +246,7 @@ class CoilSettings:
     exact: float = 1e-4
     samples: float = 60.0
     noisy_agreement: float = 0.15
+    excitation: float = EXCITATION
 
     def __post_init__(self):
         n = len(SCALES)
@@ -272,7 +277,8 @@ class CoilSettings:
                          ("fit", self.fit >= 0.0),
                          ("exact", self.exact >= 0.0),
                          ("samples", self.samples >= 0.0),
-                         ("noisy_agreement", self.noisy_agreement >= self.agreement)):
+                         ("noisy_agreement", self.noisy_agreement >= self.agreement),
+                         ("excitation", self.excitation >= 0.0)):
             if not ok:
                 raise ValueError(f"coil setting {name} = {getattr(self, name)!r} is out of range")
 
@@ -287,33 +293,7 @@ AGREEMENT = DEFAULT_SETTINGS.agreement
 FACTOR_RANGE = DEFAULT_SETTINGS.factor_range
 
 
-def _solve3(S, q):
-    """x of (S + RIDGE I) x = q, S the 6 entries of a symmetric 3x3 by rows (upper), q 3 entries.
-
-    Gaussian elimination without pivoting (the matrix is positive definite), written out: the
-    operations of ``maglev.timing._solve`` with ``RIDGE`` in the same order (equal to the bit;
-    the C twin runs that loop, ``mgl_solve_ridged``), unrolled because the estimate solves it up
-    to 8 times a sample and the loop costs 3.7 times as much (measured: 1.0 us against 3.7 us).
-    """
-    a00, a01, a02, a11, a12, a22 = S
-    a00 += RIDGE
-    a11 += RIDGE
-    a22 += RIDGE
-    b0, b1, b2 = q
-    l1 = a01 / a00
-    l2 = a02 / a00
-    a11 -= l1 * a01
-    a12 -= l1 * a02
-    b1 -= l1 * b0
-    a22 -= l2 * a02
-    b2 -= l2 * b0
-    l2 = a12 / a11
-    a22 -= l2 * a12
-    b2 -= l2 * b1
-    x2 = b2 / a22
-    x1 = (b1 - a12 * x2) / a11
-    x0 = (b0 - a01 * x1 - a02 * x2) / a00
-    return x0, x1, x2
+_solve3 = ridged_solver(3)
 
 
 def quantise(factor: float) -> float:
@@ -397,7 +377,7 @@ class CoilEstimator:
         ``standard_errors`` ask for them on the same sample)."""
         found = self.solved.get(scale)
         if found is None:
-            found = self.solved[scale] = tuple(map(_solve3, self.S[scale], self.q[scale]))
+            found = self.solved[scale] = tuple(map(_solve3, self.S[scale], self.q[scale], _RIDGES))
         return found
 
     def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
@@ -474,10 +454,11 @@ class CoilEstimator:
             return      # the running values started here: nothing to regress
         u0, u1, u2, u3 = e1
         v0, v1, v2, v3 = e2
-        excited = [k for k, moved in enumerate((abs(u0 - v0) > EXCITATION,
-                                                abs(u1 - v1) > EXCITATION,
-                                                abs(u2 - v2) > EXCITATION,
-                                                abs(u3 - v3) > EXCITATION)) if moved]
+        excitation = self.settings.excitation
+        excited = [k for k, moved in enumerate((abs(u0 - v0) > excitation,
+                                                abs(u1 - v1) > excitation,
+                                                abs(u2 - v2) > excitation,
+                                                abs(u3 - v3) > excitation)) if moved]
         if not excited:
             return
         lm = self.settings.forgetting
@@ -577,8 +558,8 @@ class CoilEstimator:
                                                      self.n[scale]):
             rss = yy - (kappa * b[0] + rho * b[1] + delta * b[2])
             var = (rss if rss > 0.0 else 0.0) / (n - 3.0 if n > 4.0 else 1.0)
-            i00, i10, _ = _solve3(s, (1.0, 0.0, 0.0))
-            _, i11, _ = _solve3(s, (0.0, 1.0, 0.0))
+            i00, i10, _ = _solve3(s, (1.0, 0.0, 0.0), RIDGE)
+            _, i11, _ = _solve3(s, (0.0, 1.0, 0.0), RIDGE)
             vL += var * i00 / (kappa * kappa * kappa * kappa)
             gk, gr = -rho / (kappa * kappa * R0), 1.0 / (kappa * R0)
             vR += var * (gk * gk * i00 + 2.0 * gk * gr * i10 + gr * gr * i11)

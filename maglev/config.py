@@ -28,11 +28,11 @@ from dataclasses import dataclass, field
 
 from . import timing as _timing
 from .coil import COIL_TUNING, CoilSettings
+from .delay import TIMING_TUNING, TimingSettings
 from .design import OBSERVER_SPEEDS, VOLTAGE_DISTURBANCE
 from .metadata import Param, ParameterTable, Range, refuse_unknown
 from .parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, MagnetParameters, default_i_min
 from .sensors import SENSOR_TUNING, SensorSettings
-from .timing import TIMING_TUNING, TimingSettings
 
 #: Grid of the gain schedule: gap [m] and current [A] per cell.
 CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
@@ -197,7 +197,7 @@ class ControllerConfig:
         the samples at t acts from t, as under a Gauss-Seidel master), 1 (it
         acts one sample later, as under a Jacobi master) or ``_timing.AUTO``
         = -1 (the default: start at 0 and follow what the measurements say,
-        ``maglev.timing.DelayEstimator``). With 0 or 1 the estimator still
+        ``maglev.delay.DelayEstimator``). With 0 or 1 the estimator still
         runs and a contradiction is reported (``MaglevController.drain_events``).
     disturbance_observer : bool
         Use the disturbance observer of eq. (22) (default) or the plain
@@ -233,7 +233,7 @@ class ControllerConfig:
     current_limit_tau : float
         Time constant with which the current limiter lets a current approach its
         limit [s] (``CURRENT_LIMIT_TAU``).
-    timing : maglev.timing.TimingSettings
+    timing : maglev.delay.TimingSettings
         The timing estimator's thresholds (default: the tuned ones).
     sensors : maglev.sensors.SensorSettings
         The gap sensor monitor's thresholds (default: the tuned ones).

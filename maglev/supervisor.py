@@ -40,7 +40,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import coil as coil_id
-from . import geometry, law, timing
+from . import delay, geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
 from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof, held_kept,
                      interpolate_dofs, one_blas_thread)
@@ -242,7 +242,7 @@ class Supervisor:
         self._rates = {}
         self.sensors = GapSensorMonitor(c.Ts, c.gap_sensor_min, c.gap_sensor_max,
                                         i_min=c.i_min, i_max=c.i_max, settings=c.sensors)
-        self.timing = timing.DelayEstimator(p, c.timing)
+        self.timing = delay.DelayEstimator(p, c.timing)
         self.coil = coil_id.CoilEstimator(p, c.coil)
         self.events: list[str] = []
         self._models = {}

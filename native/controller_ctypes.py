@@ -120,7 +120,7 @@ class PlantParams(C.Structure):
 
 
 class TimingSettings(C.Structure):
-    """MglTimingSettings (maglev.timing.TimingSettings)."""
+    """MglTimingSettings (maglev.delay.TimingSettings)."""
     _fields_ = [(n, C.c_double) for n in ("excitation", "forgetting", "ridge", "margin",
                                           "dead_band", "identified")] + [("persistence", C.c_int)]
 
@@ -139,7 +139,8 @@ class CoilSettings(C.Structure):
                                           "factor_min", "factor_max")] + \
                [("evidence", C.c_double * 2)] + \
                [(n, C.c_double) for n in ("evidence_max", "step_evidence", "stability",
-                                          "consistency", "fit", "exact", "samples", "noisy_agreement")]
+                                          "consistency", "fit", "exact", "samples", "noisy_agreement",
+                                          "excitation")]
 
 
 #: ControllerConfig's fields of the design's tunables, as MglControllerParams holds them.
@@ -173,7 +174,7 @@ class DofDesign(C.Structure):
 
 
 class DelayEstimator(C.Structure):
-    """MglDelayEstimator (maglev.timing.DelayEstimator), read for the decisions' statistics."""
+    """MglDelayEstimator (maglev.delay.DelayEstimator), read for the decisions' statistics."""
     _fields_ = [("f0", C.c_double), ("lPM", C.c_double), ("pm", C.c_double),
                 ("settings", TimingSettings), ("has_prev", C.c_int),
                 ("prev_g", C.c_double * 4), ("prev_i", C.c_double * 4), ("n_out", C.c_int),

@@ -1,4 +1,4 @@
-"""What gating the timing decisions on identified data would cost (``maglev.timing.IDENTIFIED``).
+"""What gating the timing decisions on identified data would cost (``maglev.delay.IDENTIFIED``).
 
 ``DelayEstimator`` decides on the lead of a ridge regression; on its first samples the data are
 rank-deficient (the four coils share one voltage, so a sample adds one row) and the ridge's
@@ -26,7 +26,8 @@ from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance  # 
 from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER         # noqa: E402
 from maglev.parameters import MagnetParameters                           # noqa: E402
 from maglev.plant import MaglevPlant                                     # noqa: E402
-from maglev.timing import JACOBI, REVERSE_GAUSS_SEIDEL, TimingSettings   # noqa: E402
+from maglev.delay import TimingSettings   # noqa: E402
+from maglev.timing import JACOBI, REVERSE_GAUSS_SEIDEL   # noqa: E402
 
 P = MagnetParameters()
 MIXED = [1e-3, 2e-3, 3e-3] * 400

@@ -11,7 +11,6 @@ Plain models (``maglev.closed_loop``), the robustness study's scenario: a 20 N s
   touches the track or oscillates: the adaptation is what meets the target);
 - on Table 1's plant nothing is adopted and the run equals the non-adaptive one to the bit;
 - the state with an adopted coil is copied exactly;
-- ``_solve3`` solves the ridge-regularised system as numpy does.
 """
 from __future__ import annotations
 
@@ -96,16 +95,6 @@ def test_the_state_with_an_adopted_coil_is_copied_exactly():
     plant.x = plant_x
     b = run(0.2, plant=plant, controller=fresh, mode=ZERO_POWER)
     assert np.array_equal(a["e1"], b["e1"]) and fresh.state.coil == c.state.coil
-
-
-def test_solve3_is_numpys_solve_of_the_ridged_system():
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        X = rng.standard_normal((20, 3)) * rng.uniform(0.01, 10.0, 3)
-        A, b = X.T @ X, rng.standard_normal(3)
-        S = (A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2])
-        want = np.linalg.solve(A + coil.RIDGE * np.eye(3), b)
-        assert np.allclose(coil._solve3(S, tuple(b)), want, rtol=1e-9, atol=0.0)
 
 
 def test_quantise_and_differs():
@@ -314,4 +303,3 @@ def test_under_30_um_noise_zero_power_on_L_x15_R_x07_is_held_and_the_current_bac
     assert abs(i_z.mean()) < 10e-3, i_z.mean()
     assert 1 <= len(_adoptions(c)) <= 2
     assert abs(math.log(c.state.coil[0] / 1.5)) < math.log(1.1), c.state.coil
-

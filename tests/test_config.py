@@ -19,7 +19,7 @@ from maglev.design import kessler_poles
 from maglev.modes import GAP_LENGTH, ZERO_POWER
 from maglev.sensors import SensorSettings
 from maglev.supervisor import cell_designs
-from maglev.timing import TimingSettings
+from maglev.delay import TimingSettings
 
 #: The observer's measurement: the lift (state 0) and the current deviation (state 2).
 MEASURED = (0, 2)

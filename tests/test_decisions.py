@@ -1,10 +1,10 @@
 """Decisions that rounding cannot flip (issue 16, item 2; ``docs/decisions.md``).
 
-- the timing decisions' rule (``maglev.timing.favoured``): a lead within the dead band beyond
+- the timing decisions' rule (``maglev.delay.favoured``): a lead within the dead band beyond
   MARGIN is a tie and decides nothing, a lead with no carrier (max(a, b) <= 0) neither; the
   structural tie of issue 16 (the ridge's solution of a rank-one interval regression after a
   1 -> 2 ms step leads by exactly MARGIN, to rounding) decides nothing;
-- the identification measure (``maglev.timing._identification``) is 1 - R^2 of each regressor on
+- the identification measure (``maglev.numerics.identification``) is 1 - R^2 of each regressor on
   the ones before it, against numpy's least squares, and about 1e-16 for rank-deficient data;
 - the C twins (``mgl_favoured``, ``mgl_identification``) give the Python's results to the bit;
 - the thresholds are frozen settings that refuse values out of range, and the estimators use
@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from maglev import sensors, timing
+from maglev import delay, numerics, sensors
 from maglev.parameters import MagnetParameters
 
 ROOT = Path(__file__).resolve().parent.parent
-S0 = timing.TimingSettings()
+S0 = delay.TimingSettings()
 
 
 def _upper(A):
@@ -35,15 +35,15 @@ def _upper(A):
 def test_a_lead_inside_the_dead_band_or_without_a_carrier_decides_nothing():
     t = S0.margin + S0.dead_band
     assert S0.dead_band > 1e6 * 2.2e-16      # far above rounding of a lead of order 1
-    assert timing.favoured(1.0, 2.0, math.nan, S0)[0] is None           # lead exactly MARGIN
-    assert timing.favoured(1.0, 2.0 * (1 + 1e-12), math.nan, S0)[0] is None
-    assert timing.favoured(2.0, 1.0, math.nan, S0)[0] is None           # -MARGIN
+    assert delay.favoured(1.0, 2.0, math.nan, S0)[0] is None           # lead exactly MARGIN
+    assert delay.favoured(1.0, 2.0 * (1 + 1e-12), math.nan, S0)[0] is None
+    assert delay.favoured(2.0, 1.0, math.nan, S0)[0] is None           # -MARGIN
     b = 1.0 / (1.0 - t) * 1.0001                                        # just beyond the band
-    assert timing.favoured(1.0, b, math.nan, S0) == (1, pytest.approx(t, rel=1e-3))
-    assert timing.favoured(b, 1.0, math.nan, S0)[0] == 0
-    assert timing.favoured(-1.0, -0.1, math.nan, S0)[0] is None         # no positive coefficient
-    assert math.isnan(timing.favoured(-1.0, -0.1, math.nan, S0)[1])
-    assert timing.favoured(0.0, 0.0, math.nan, S0)[0] is None
+    assert delay.favoured(1.0, b, math.nan, S0) == (1, pytest.approx(t, rel=1e-3))
+    assert delay.favoured(b, 1.0, math.nan, S0)[0] == 0
+    assert delay.favoured(-1.0, -0.1, math.nan, S0)[0] is None         # no positive coefficient
+    assert math.isnan(delay.favoured(-1.0, -0.1, math.nan, S0)[1])
+    assert delay.favoured(0.0, 0.0, math.nan, S0)[0] is None
 
 
 def test_the_first_interval_sample_after_a_doubled_step_is_a_tie():
@@ -61,8 +61,8 @@ def test_the_first_interval_sample_after_a_doubled_step_is_a_tie():
         e, im, x4, y = rng.normal(size=4) * (0.03, 1.0, 0.3, 0.5)
         z = np.array([re * e, rl * e, re * im, rl * im, x4])
         S, q = _upper(np.outer(z, z)), tuple(z * y)
-        p_e, p_l = timing._solve(S, q, S0.ridge)[:2]
-        favour, lead = timing.favoured(p_e, p_l, math.nan, S0)
+        p_e, p_l = numerics.ridged_solver(5)(S, q, S0.ridge)[:2]
+        favour, lead = delay.favoured(p_e, p_l, math.nan, S0)
         if p_e > 0:
             worst = max(worst, abs(lead - S0.margin))
             assert favour is None
@@ -84,17 +84,17 @@ def test_the_identification_is_one_minus_r2_of_each_regressor_on_the_ones_before
                 else:
                     res = xk
                 want = min(want, float(res @ res / (xk @ xk)))
-            assert timing._identification(S, n, 0.0) == pytest.approx(want, rel=1e-8)
+            assert numerics.identification(S, n, 0.0) == pytest.approx(want, rel=1e-8)
         # rank-deficient data (three rows for four or five coefficients) cannot tell
         X = rng.normal(size=(3, n))
-        assert timing._identification(_upper(X.T @ X), n, 0.0) < 1e-12
+        assert numerics.identification(_upper(X.T @ X), n, 0.0) < 1e-12
 
 
 def test_settings_refuse_values_out_of_range_and_are_used():
     with pytest.raises(ValueError, match="timing setting margin = 1.5 is out of range"):
-        timing.TimingSettings(margin=1.5)
+        delay.TimingSettings(margin=1.5)
     with pytest.raises(ValueError, match="timing setting persistence = 0 is out of range"):
-        timing.TimingSettings(persistence=0)
+        delay.TimingSettings(persistence=0)
     with pytest.raises(ValueError, match="frozen_eps must be below move_eps"):
         sensors.SensorSettings(frozen_eps=1e-9, move_eps=1e-9)
     with pytest.raises(ValueError, match="sensor setting parity_tol = nan is out of range"):
@@ -110,7 +110,7 @@ def test_settings_refuse_values_out_of_range_and_are_used():
             mon.check(g)
         assert mon.fault == fault_after
     # a persistence of 1: the first informative sample that favours the other delay decides
-    est = timing.DelayEstimator(MagnetParameters(), timing.TimingSettings(persistence=1))
+    est = delay.DelayEstimator(MagnetParameters(), delay.TimingSettings(persistence=1))
     assert est.settings.persistence == 1
 
 
@@ -144,7 +144,7 @@ def test_the_c_rule_and_identification_are_the_python_s_to_the_bit():
     for a, b in [(1.0, 2.0), (2.0, 1.0), (-1.0, -2.0), (0.0, 0.0)] + \
             [tuple(rng.normal(size=2)) for _ in range(200)]:
         got = lib.mgl_favoured(a, b, math.nan, ctypes.byref(st), ctypes.byref(lead))
-        want, want_lead = timing.favoured(a, b, math.nan, S0)
+        want, want_lead = delay.favoured(a, b, math.nan, S0)
         assert got == (-1 if want is None else want)
         assert (math.isnan(lead.value) and math.isnan(want_lead)) or lead.value == want_lead
     for n in (4, 5):
@@ -153,4 +153,4 @@ def test_the_c_rule_and_identification_are_the_python_s_to_the_bit():
             S = _upper(X.T @ X)
             arr = (ctypes.c_double * len(S))(*S)
             for least in (0.0, 1e-6):
-                assert lib.mgl_identification(n, arr, least) == timing._identification(S, n, least)
+                assert lib.mgl_identification(n, arr, least) == numerics.identification(S, n, least)

@@ -98,7 +98,7 @@ def test_the_constants_of_the_c_law_are_the_python_s():
              "MGL_J": par.J, "MGL_N_TURNS": par.N_TURNS, "MGL_R_COIL": par.R_COIL,
              "MGL_L_COIL": par.L_COIL, "MGL_Z0": par.Z0, "MGL_S_POLE": par.S_POLE,
              "MGL_E_PM": par.E_PM, "MGL_L_PM": par.L_PM, "MGL_D_POLE": par.D_POLE,
-             "MGL_GAP_STOPS": par.GAP_STOPS, "MGL_EXCITATION": timing.EXCITATION,
+             "MGL_GAP_STOPS": par.GAP_STOPS,
              "MGL_COIL_RIDGE": coil.RIDGE, "MGL_COIL_FACTOR_STEP": coil.FACTOR_STEP,
              "MGL_N_OBSERVER_SPEEDS": len(design.OBSERVER_SPEEDS)}
     for name, value in pairs.items():
@@ -258,7 +258,7 @@ def test_zero_power_without_integral_is_refused_as_in_python(lib):
 
 # -- the closed loop, sample by sample ------------------------------------------------------------
 def timing_settings(**kw):
-    from maglev.timing import TimingSettings
+    from maglev.delay import TimingSettings
     return TimingSettings(**kw)
 
 
@@ -490,10 +490,10 @@ def decision_record(ctrl) -> tuple:
 def _threshold_report(name, stat_py, stat_c) -> str:
     """How far the statistic of decision ``name`` stood from its threshold(s) in each law."""
     import maglev.controller as ctl
-    from maglev import sensors, timing
+    from maglev import delay, sensors
     if name in ("favour", "count", "delay", "late_favour", "late_count", "late"):
         pre = "late_" if name.startswith("late") else ""
-        s = timing.TimingSettings()
+        s = delay.TimingSettings()
         t = s.margin + s.dead_band
         lp, lc = stat_py[pre + "lead"], stat_c[pre + "lead"]
         ip, ic = stat_py[pre + "info"], stat_c[pre + "info"]

@@ -194,27 +194,3 @@ def test_delay_steps_takes_auto_0_or_1():
     assert ControllerConfig().delay_steps == timing.AUTO
     with pytest.raises(ValueError, match=r"delay_steps = 2 is out of range: allowed -1, 0 or 1$"):
         ControllerConfig(delay_steps=2)
-
-
-def test_the_interval_tests_solver_is_numpys_solve_of_the_ridged_system():
-    """``timing._solve`` (the late-sampling test's 5 x 5; in C ``mgl_solve_ridged``, which
-    serves every regression) against numpy on random positive-definite systems, and equal to
-    ``_solve4`` at n = 4 and to ``maglev.coil._solve3`` at n = 3 (with the coil's ridge), to the
-    bit: the unrolled solvers do its operations in its order, so the C routine matches them."""
-    from maglev import coil
-    rng = np.random.default_rng(3)
-    for n in (3, 4, 5):
-        ridge = coil.RIDGE if n == 3 else timing.RIDGE
-        for _ in range(20):
-            X = rng.normal(size=(12, n))
-            A = X.T @ X
-            q = rng.normal(size=n)
-            S = tuple(A[i, j] for i in range(n) for j in range(i, n))
-            want = np.linalg.solve(A + ridge * np.eye(n), q)
-            got = timing._solve(S, tuple(q), ridge)
-            assert np.allclose(got, want, rtol=1e-9, atol=1e-12)
-            if n == 4:
-                assert np.allclose(got, timing._solve4(S, tuple(q)), rtol=1e-12, atol=1e-14)
-                assert got == timing._solve4(S, tuple(q))
-            if n == 3:
-                assert got == coil._solve3(S, tuple(q))

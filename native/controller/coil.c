@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "settings_defaults.h"
-#include "timing.h"
+#include "numerics.h"
 
 /* coil.SCALES, coil.MEANS and coil.LOOKBACK as tables. */
 static const int WINDOW[MGL_COIL_N_SCALES] = {MGL_COIL_SCALE0_WINDOW, MGL_COIL_SCALE1_WINDOW};
@@ -164,7 +164,7 @@ void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const
         T = now[20] - then[20];
         for (k = 0; k < 4; k++) {
             double *S = e->S[j][k], *q = e->q[j][k], y, x0, x1, x2;
-            if (fabs(e1[k] - e2[k]) <= MGL_EXCITATION) continue;
+            if (fabs(e1[k] - e2[k]) <= e->settings.excitation) continue;
             y = (now[k] - then[k]) / T;
             x0 = (now[field + k] - then[field + k]) / T;
             x1 = -(now[16 + k] - then[16 + k]) / T;

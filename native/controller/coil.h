@@ -39,7 +39,7 @@ typedef struct {
     double tolerance[MGL_COIL_N_SCALES], least[MGL_COIL_N_SCALES];
     double forgetting, information, confidence, agreement, factor_min, factor_max;
     double evidence[MGL_COIL_N_SCALES], evidence_max, step_evidence, stability, consistency, fit;
-    double exact, samples, noisy_agreement;
+    double exact, samples, noisy_agreement, excitation;
 } MglCoilSettings;
 
 /** The tuned settings (coil.DEFAULT_SETTINGS). */

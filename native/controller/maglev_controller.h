@@ -27,6 +27,7 @@
 #include <stddef.h>
 
 #include "coil.h"
+#include "delay.h"
 #include "design.h"
 #include "law.h"
 #include "maglev_params.h"

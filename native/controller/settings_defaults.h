@@ -4,7 +4,7 @@
 #ifndef MGL_SETTINGS_DEFAULTS_H
 #define MGL_SETTINGS_DEFAULTS_H
 
-/** MglTimingSettings: the defaults of maglev.timing.TimingSettings. */
+/** MglTimingSettings: the defaults of maglev.delay.TimingSettings. */
 #define MGL_TIMING_SETTINGS_DEFAULT \
     { \
     .excitation = 0.001, \
@@ -48,7 +48,8 @@
     .fit = 0.01, \
     .exact = 0.0001, \
     .samples = 60.0, \
-    .noisy_agreement = 0.15 \
+    .noisy_agreement = 0.15, \
+    .excitation = 0.001 \
     }
 
 #endif
