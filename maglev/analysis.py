@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import c2d, dof_model
+from .design import DofDesign, DofModel, c2d, dof_model
 from .magnet import equilibrium_current, force_slopes, zero_power_gap
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .parameters import G, MagnetParameters
@@ -342,3 +342,71 @@ def phase_deg(x, unwrap: bool = True) -> np.ndarray:
     if unwrap:
         ph = np.unwrap(ph, axis=-1)
     return np.degrees(ph)
+
+
+# -- the loop of one degree of freedom, for any design and plant -----------------------------------
+def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
+                      delay_steps: int = 0, plant: DofModel | None = None) -> np.ndarray:
+    """Discrete eigenvalues of the state-feedback loop (observer left out).
+
+    ``plant`` is the model of the true plant (default: the design model), so
+    that the robustness of a design to another operating point can be read off.
+    """
+    plant = plant or model
+    A, B, _, _ = plant.matrices()
+    Phi, Gam = c2d(A, B, Ts)
+    Fx = np.array(design.Fx).reshape(1, 3)
+    rows = [np.hstack([Phi - (0 if delay_steps else Gam @ Fx), Gam if delay_steps else np.zeros((3, 0))])]
+    n = 3 + delay_steps
+    if delay_steps:
+        rows.append(np.hstack([-Fx, [[-design.Fu]]]))
+    Acl = np.vstack(rows)
+    if design.Fw:
+        cw = np.zeros((1, n))
+        cw[0, 0 if mode != ZERO_POWER else 2] = Ts
+        gcol = np.zeros((n, 1))
+        if delay_steps:
+            gcol[3, 0] = -design.Fw
+        else:
+            gcol[:3] = -Gam * design.Fw
+        Acl = np.block([[Acl, gcol], [cw, np.ones((1, 1))]])
+    return np.linalg.eigvals(Acl)
+
+
+def sampled_loop_poles(design: DofDesign, plant: DofModel, h: float, mode: int,
+                       delay_steps: int = 0, period: float | None = None) -> np.ndarray:
+    """Discrete eigenvalues of the whole sampled loop of one degree of freedom: the plant
+    ``plant`` held over h [s], the law with ``design``'s observer (current estimator), state
+    feedback and integral, the voltages unlimited.
+
+    State: plant (lift, lift rate, di), observer prediction x_bar, integral part uI[, the last
+    voltage under a one-sample delay]. Per sample, as ``maglev.law.sample``:
+    x_hat = x_bar + M (y - C x_bar), e = uI - Fx x_hat - Fu e_prev,
+    uI += -Fw period err (err = di in zero-power control, the lift otherwise), the voltage that
+    acts (e, or e_prev under the delay) held over h by the plant and by the observer's model.
+    ``period`` is the integral's (``maglev.law.Design.period``; default h). With the design made
+    for h on the plant it was made for, the eigenvalues are the placed ones: exp(s h) of the
+    Kessler poles, 0 for the delay, and the observer's.
+    """
+    period = h if period is None else period
+    A, B, _, _ = plant.matrices()
+    Phi_p, Gam_p = c2d(A, B, h)
+    Phi_o, Gam_o, M = np.array(design.Phi), np.array(design.Gam), np.array(design.M)
+    Fx = np.array(design.Fx)
+    no = Phi_o.shape[0]
+    n = 3 + no + 1 + delay_steps
+    err = 2 if mode == ZERO_POWER else 0
+
+    def step(z):
+        x, xb, uI = z[:3], z[3:3 + no], z[3 + no]
+        ep = z[4 + no] if delay_steps else 0.0
+        xh = xb + M @ (np.array([x[0], x[2]]) - np.array([xb[0], xb[2]]))
+        e = uI - Fx @ xh[:3] - design.Fu * ep
+        acting = ep if delay_steps else e
+        uI_next = uI - design.Fw * period * x[err] if design.Fw else 0.0
+        out = [Phi_p @ x + Gam_p[:, 0] * acting, Phi_o @ xh + Gam_o * acting, [uI_next]]
+        if delay_steps:
+            out.append([e])
+        return np.concatenate(out)
+
+    return np.linalg.eigvals(np.column_stack([step(col) for col in np.eye(n)]))

@@ -42,8 +42,8 @@ import numpy as np
 from . import coil as coil_id
 from . import delay, geometry, law, timing
 from .config import ControllerConfig, lpf_coefficient
-from .design import (DofDesign, design_dof, dof_model, equal_at_nodes, flatten_dof, held_kept,
-                     interpolate_dofs, one_blas_thread)
+from .design import DofDesign, design_dof, dof_model, one_blas_thread
+from .interpolation import equal_at_nodes, flatten_dof, held_kept, interpolate_dofs
 from .law import Design, LawState
 from .modes import GAP_LENGTH, MODES, ZERO_POWER
 from .parameters import GAP_TRACK

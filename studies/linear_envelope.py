@@ -15,7 +15,7 @@ It writes these tables:
 2. which loop goes unstable: the same with the observer's coil model made equal to the
    plant's (its Phi, Gam, M from a design for the true L, R) while the state feedback keeps
    its nominal gains, the other way round, and the state feedback alone acting on the true
-   states (``maglev.design.closed_loop_poles``, observer left out);
+   states (``maglev.analysis.closed_loop_poles``, observer left out);
 3. re-tuned designs (observer pole speeds ``ControllerConfig.observer_speeds``, tau, and the
    coil L, R the controller is designed with - all settings of the present structure): their
    worst radius over the target box L 0.6 .. 1.5 x R 0.7 .. 1.3 in each mode, on a grid finer
@@ -44,7 +44,8 @@ if str(ROOT) not in sys.path:
 from maglev import design as _design  # noqa: E402
 from maglev.analysis import closed_loop, operating_point  # noqa: E402
 from maglev.controller import MaglevController, design_law  # noqa: E402
-from maglev.design import closed_loop_poles, dof_model  # noqa: E402
+from maglev.analysis import closed_loop_poles  # noqa: E402
+from maglev.design import dof_model  # noqa: E402
 from maglev.parameters import MagnetParameters  # noqa: E402
 
 P = MagnetParameters()

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from maglev.design import (ackermann, c2d, closed_loop_poles, design_dof, dof_model,
-                           kessler_coefficients, kessler_poles)
+from maglev.analysis import closed_loop_poles
+from maglev.design import (ackermann, c2d, design_dof, dof_model, kessler_coefficients,
+                           kessler_poles)
 from maglev.modes import GAP_LENGTH, ZERO_POWER
 from maglev.parameters import MagnetParameters
 

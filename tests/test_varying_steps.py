@@ -1,8 +1,8 @@
 """A host whose step varies: designs at the nodes of the design grid, interpolated between them.
 
-``maglev.timing.design_nodes`` and ``maglev.design.interpolate_dofs`` (the C:
+``maglev.timing.design_nodes`` and ``maglev.interpolation.interpolate_dofs`` (the C:
 ``mgl_design_nodes``, ``mgl_interpolate_dof``). What the interpolation may lose is checked on
-the whole sampled loop (``maglev.design.sampled_loop_poles``: plant, observer, state feedback and
+the whole sampled loop (``maglev.analysis.sampled_loop_poles``: plant, observer, state feedback and
 integral), against the design made exactly for the period.
 """
 from __future__ import annotations
@@ -18,9 +18,10 @@ from maglev import supervisor, timing
 from maglev.closed_loop import run
 from maglev.config import ControllerConfig
 from maglev.controller import MaglevController
-from maglev.design import (OBSERVER_SPEEDS, design_dof, dof_model, flatten_dof, interpolate_dofs,
-                           kessler_poles, sampled_loop_poles)
+from maglev.analysis import sampled_loop_poles
+from maglev.design import OBSERVER_SPEEDS, design_dof, dof_model, kessler_poles
 from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
+from maglev.interpolation import flatten_dof, interpolate_dofs
 from maglev.modes import GAP_LENGTH, ZERO_POWER
 
 CONFIG = ControllerConfig()

@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 
+#include "linalg.h"
 #include "maglev_params.h"
 
 /** Observer pole speeds, multiples of |Kessler pole|: how many (maglev.design.OBSERVER_SPEEDS; their
@@ -63,23 +64,11 @@ int mgl_design_dof(const MglDofModel *model, double Ts, double tau, int mode, in
                    const double observer_speeds[MGL_N_OBSERVER_SPEEDS], MglDofDesign *out,
                    char *msg, size_t len);
 
-/** maglev.design.interpolate_dofs for one degree of freedom: out = sum_j w[j] d[j], coefficient by
- *  coefficient (Phi, Gam, off, M, Fx, Fu, Fw, Kr), summed in the order of j, a coefficient equal
- *  at every node kept as it is; the observer order and K_A, K_B, f_off of d[0]. */
-void mgl_interpolate_dof(int n, const MglDofDesign *const d[], const double w[], MglDofDesign *out);
-
-/* Building blocks, exported for the tests (row-major, leading dimension MGL_LD). */
-#define MGL_LD 8
+/* Building blocks (row-major, leading dimension MGL_LD: linalg.h). */
 /** Kessler poles [rad/s] of order 3 or 4 (gamma = 2), sorted as maglev.design.kessler_poles. */
 void mgl_kessler_poles(int order, double tau, double re[4], double im[4]);
-/** Matrix exponential of the n x n matrix A (n <= MGL_LD) into E. */
-void mgl_expm(int n, const double *A, double *E);
 /** State-feedback row F (length n <= 6) with eig(A - B F) = poles (complex, re/im), Ackermann. */
 int mgl_ackermann(int n, const double *A, const double *B, const double *pre, const double *pim,
                   double *F);
-/** scipy.signal.place_poles(A, B, poles, method="KNV0", maxiter).gain_matrix for n <= 6 states, two
- *  inputs and distinct real poles: K (2 x n, leading dimension MGL_LD). */
-int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *poles, int maxiter,
-                         double *K);
 
 #endif

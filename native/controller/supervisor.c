@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "geometry.h"
+#include "interpolation.h"
 
 void mgl_switch_design(const MglLawDesign *old, const MglLawDesign *new_design, MglLawState *s)
 {
