@@ -86,11 +86,46 @@ void mgl_coil_estimator_interrupt(MglCoilEstimator *e)
     e->has_first = 0;
 }
 
+/* Each regression of SCALES updated with the coils whose voltage moved: the differences of its
+ * present mean and the one WINDOW samples before, over their difference of time. */
+static void regress(MglCoilEstimator *e, int field, const double *e1, const double *e2)
+{
+    double lm = e->settings.forgetting, pm = e->pm;
+    int j, k;
+    for (j = 0; j < MGL_COIL_N_SCALES; j++) {
+        int w = WINDOW[j], im = mean_index(MEAN_OF[j]), len = e->n_means[im];
+        const double *now, *then;
+        double T;
+        if (len <= w) continue;
+        now = e->means[im][len - 1];
+        then = e->means[im][len - w - 1];
+        T = now[20] - then[20];
+        for (k = 0; k < 4; k++) {
+            double *S = e->S[j][k], *q = e->q[j][k], y, x0, x1, x2;
+            if (fabs(e1[k] - e2[k]) <= e->settings.excitation) continue;
+            y = (now[k] - then[k]) / T;
+            x0 = (now[field + k] - then[field + k]) / T;
+            x1 = -(now[16 + k] - then[16 + k]) / T;
+            x2 = (now[4 + k] - then[4 + k]) * pm / T;
+            S[0] = lm * S[0] + x0 * x0;
+            S[1] = lm * S[1] + x0 * x1;
+            S[2] = lm * S[2] + x0 * x2;
+            S[3] = lm * S[3] + x1 * x1;
+            S[4] = lm * S[4] + x1 * x2;
+            S[5] = lm * S[5] + x2 * x2;
+            q[0] = lm * q[0] + x0 * y;
+            q[1] = lm * q[1] + x1 * y;
+            q[2] = lm * q[2] + x2 * y;
+            e->yy[j][k] = lm * e->yy[j][k] + y * y;
+            e->n[j][k] = lm * e->n[j][k] + 1.0;
+        }
+    }
+}
+
 void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const double currents[4],
                                 double h, int delay, const double *e1, const double *e2)
 {
     double newest[MGL_COIL_SAMPLE], prev[4], f0 = e->f0, lPM = e->lPM, pm = e->pm;
-    double lm = e->settings.forgetting;
     int k, j, had = e->has_prev, field = delay ? 12 : 8;
     long long count;
     memcpy(prev, e->prev, sizeof prev);
@@ -154,34 +189,7 @@ void mgl_coil_estimator_observe(MglCoilEstimator *e, const double gaps[4], const
         }
     }
     if (!e1 || !e2) return;   /* not reached with means held: the running values restarted */
-    for (j = 0; j < MGL_COIL_N_SCALES; j++) {
-        int w = WINDOW[j], im = mean_index(MEAN_OF[j]), len = e->n_means[im];
-        const double *now, *then;
-        double T;
-        if (len <= w) continue;
-        now = e->means[im][len - 1];
-        then = e->means[im][len - w - 1];
-        T = now[20] - then[20];
-        for (k = 0; k < 4; k++) {
-            double *S = e->S[j][k], *q = e->q[j][k], y, x0, x1, x2;
-            if (fabs(e1[k] - e2[k]) <= e->settings.excitation) continue;
-            y = (now[k] - then[k]) / T;
-            x0 = (now[field + k] - then[field + k]) / T;
-            x1 = -(now[16 + k] - then[16 + k]) / T;
-            x2 = (now[4 + k] - then[4 + k]) * pm / T;
-            S[0] = lm * S[0] + x0 * x0;
-            S[1] = lm * S[1] + x0 * x1;
-            S[2] = lm * S[2] + x0 * x2;
-            S[3] = lm * S[3] + x1 * x1;
-            S[4] = lm * S[4] + x1 * x2;
-            S[5] = lm * S[5] + x2 * x2;
-            q[0] = lm * q[0] + x0 * y;
-            q[1] = lm * q[1] + x1 * y;
-            q[2] = lm * q[2] + x2 * y;
-            e->yy[j][k] = lm * e->yy[j][k] + y * y;
-            e->n[j][k] = lm * e->n[j][k] + 1.0;
-        }
-    }
+    regress(e, field, e1, e2);
 }
 
 int mgl_coil_estimator_informed(const MglCoilEstimator *e, int scale)

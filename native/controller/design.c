@@ -139,28 +139,15 @@ static int fail(char *msg, size_t len, const char *what)
     return 1;
 }
 
-int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int delay_steps,
-                   int dob, int integral, const double observer_speeds[MGL_N_OBSERVER_SPEEDS],
-                   MglDofDesign *out, char *msg, size_t len)
+/* The state feedback of the plant (Phi, Gam) [+ delay state] [+ integral state] with its poles at
+ * exp(s Ts) of Kessler's: Fx, Fu, Fw and, without integral, Kr (eq. 17). */
+static int design_controller(const double *Phi, const double *Gam, double Ts, double tau, int mode,
+                             int delay_steps, int integral, double kre[4], double kim[4],
+                             MglDofDesign *out, char *msg, size_t len)
 {
-    Mat A, B, E, Phi, Gam, Pa, Ga, Ao, Bo, Phio, GEo, At, Bt, K;
-    double F[LD], pre[LD], pim[LD], kre[4], kim[4], obs[LD], wc;
-    double m = md->m, KA = md->K_A, KB = md->K_B, R = md->R, L = md->L;
-    int n = 3, na, no, i, j, order;
-    memset(out, 0, sizeof *out);
-    /* eq. (12): x = (lift, lift rate, di) */
-    mgl_mat_zero(A);
-    mgl_mat_zero(B);
-    mgl_mat_zero(E);
-    AT(A, 0, 1) = 1.0;
-    AT(A, 1, 0) = KA / m;
-    AT(A, 1, 2) = KB / m;
-    AT(A, 2, 1) = -KA / KB;
-    AT(A, 2, 2) = -R / L;
-    AT(B, 2, 0) = 1.0 / L;
-    AT(E, 1, 0) = -1.0 / m;
-    mgl_c2d(3, 1, A, B, Ts, Phi, Gam);
-    /* controller: plant [+ delay state] [+ integral state] */
+    Mat Pa, Ga;
+    double F[LD], pre[LD], pim[LD];
+    int n = 3, na, i, j, order;
     mgl_mat_zero(Pa);
     mgl_mat_zero(Ga);
     for (i = 0; i < n; i++) {
@@ -211,7 +198,19 @@ int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int d
             return fail(msg, len, "the design without integral failed: singular DC gain");
         out->Kr = 1.0 / AT(g, 0, 0);
     }
-    /* observer: plant [+ force and voltage disturbances], current estimator */
+    return 0;
+}
+
+/* The observer: the plant (A, B, E) [+ force and voltage disturbances] discretised over Ts, its
+ * current-estimator gain M with poles at exp(-wc speed_k Ts), wc the Kessler poles' magnitude. */
+static int design_observer(const double *A, const double *B, const double *E, double f_off,
+                           double Ts, double wc, int dob,
+                           const double observer_speeds[MGL_N_OBSERVER_SPEEDS], MglDofDesign *out,
+                           char *msg, size_t len)
+{
+    Mat Ao, Bo, Phio, GEo, At, Bt, K;
+    double obs[LD];
+    int no, i, j;
     mgl_mat_zero(Ao);
     mgl_mat_zero(Bo);
     for (i = 0; i < 3; i++)
@@ -235,9 +234,8 @@ int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int d
     for (i = 0; i < no; i++) {
         for (j = 0; j < no; j++) out->Phi[i][j] = AT(Phio, i, j);
         out->Gam[i] = AT(GEo, i, 0);
-        out->off[i] = AT(GEo, i, 1) * md->f_off;
+        out->off[i] = AT(GEo, i, 1) * f_off;
     }
-    wc = hypot(kre[0], kim[0]);
     for (i = 0; i < no; i++) obs[i] = exp(-wc * observer_speeds[i] * Ts);
     /* place_poles(Phio^T, (Co Phio)^T, obs): Co picks the lift (row 0) and the current (row 2) */
     mgl_mat_transpose(no, no, Phio, At);
@@ -252,6 +250,34 @@ int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int d
         out->M[i][0] = AT(K, 0, i);
         out->M[i][1] = AT(K, 1, i);
     }
+    return 0;
+}
+
+int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int delay_steps,
+                   int dob, int integral, const double observer_speeds[MGL_N_OBSERVER_SPEEDS],
+                   MglDofDesign *out, char *msg, size_t len)
+{
+    Mat A, B, E, Phi, Gam;
+    double kre[4], kim[4];
+    double m = md->m, KA = md->K_A, KB = md->K_B, R = md->R, L = md->L;
+    memset(out, 0, sizeof *out);
+    /* eq. (12): x = (lift, lift rate, di) */
+    mgl_mat_zero(A);
+    mgl_mat_zero(B);
+    mgl_mat_zero(E);
+    AT(A, 0, 1) = 1.0;
+    AT(A, 1, 0) = KA / m;
+    AT(A, 1, 2) = KB / m;
+    AT(A, 2, 1) = -KA / KB;
+    AT(A, 2, 2) = -R / L;
+    AT(B, 2, 0) = 1.0 / L;
+    AT(E, 1, 0) = -1.0 / m;
+    mgl_c2d(3, 1, A, B, Ts, Phi, Gam);
+    if (design_controller(Phi, Gam, Ts, tau, mode, delay_steps, integral, kre, kim, out, msg, len))
+        return 1;
+    if (design_observer(A, B, E, md->f_off, Ts, hypot(kre[0], kim[0]), dob, observer_speeds, out,
+                        msg, len))
+        return 1;
     out->K_A = md->K_A;
     out->K_B = md->K_B;
     out->f_off = md->f_off;

@@ -2,7 +2,6 @@
 #include "place_poles.h"
 
 #include <math.h>
-#include <stdio.h>
 #include <string.h>
 
 #define LD MGL_LD
@@ -23,30 +22,14 @@ static void sort_ascending(int n, double *x)
     }
 }
 
-
-
-int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *poles_in,
-                         int maxiter, double *K)
+/* Step A's bases: per pole j the kernel ker[j] (n x 2) of u1^T (A - p_j I), and the starting
+ * vectors X (column j: the normalised sum of ker[j]'s columns). */
+static void knv0_start(int n, const double *A, const double *u, const double *poles, Mat ker[],
+                       double *X)
 {
-    Mat u, z, X, ker[LD], Q, R, tmp, mm, rhs;
-    double poles[LD];
-    const double rtol = 1e-3, sq_eps = sqrt(2.220446049250313e-16);
-    int i, j, k, l, nb_try = 0, stop = 0;
+    Mat Q, R;
+    int i, j, k, l;
     const int rank = 2;
-    if (n < 3 || n > LD - 1) return 1;
-    memcpy(poles, poles_in, sizeof(double) * (size_t)n);
-    sort_ascending(n, poles);
-    for (i = 1; i < n; i++)
-        if (poles[i] == poles[i - 1]) return 1;   /* repeated more often than rank(B) = ... */
-    /* step A: QR of B; u0 = u[:, :2], u1 = u[:, 2:], z = R[:2, :] */
-    mgl_qr_full(n, rank, B, u, z);
-    {
-        /* rank(B) = 2 (as np.linalg.matrix_rank: singular values above max * n * eps) */
-        double r00 = fabs(AT(z, 0, 0)), r11 = fabs(AT(z, 1, 1));
-        double big = r00 > r11 ? r00 : r11;
-        if (!(r11 > big * n * 2.220446049250313e-16 && r00 > 0.0)) return 1;
-    }
-    /* a basis of the space each pole's eigenvector may lie in, and the starting vectors */
     mgl_mat_zero(X);
     for (j = 0; j < n; j++) {
         Mat ps;
@@ -74,47 +57,55 @@ int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *
         nt = sqrt(nt);
         for (i = 0; i < n; i++) AT(X, i, j) = t[i] / nt;
     }
-    /* KNV0 loop */
-    while (nb_try < maxiter && !stop) {
-        double detb = fabs(mgl_det(n, X)), d, cur;
-        for (j = 0; j < n; j++) {
-            Mat xn, pk;
-            double y[LD], ny;
-            int small = 1;
-            /* X without column j, its full QR; the last column of Q is normal to the others */
-            mgl_mat_zero(xn);
-            for (i = 0; i < n; i++)
-                for (k = 0, l = 0; k < n; k++)
-                    if (k != j) AT(xn, i, l++) = AT(X, i, k);
-            mgl_qr_full(n, n - 1, xn, Q, R);
-            /* y = ker_j ker_j^T q */
-            mgl_mat_zero(pk);
-            for (i = 0; i < n; i++)
-                for (k = 0; k < n; k++) {
-                    double acc = 0.0;
-                    for (l = 0; l < rank; l++) acc += AT(ker[j], i, l) * AT(ker[j], k, l);
-                    AT(pk, i, k) = acc;
-                }
-            for (i = 0; i < n; i++) {
+}
+
+/* One sweep of KNV0 over the columns of X: column j moved to the projection on ker[j] of the
+ * normal to the other columns (unless that projection is about zero). */
+static void knv0_sweep(int n, const Mat ker[], double *X)
+{
+    Mat Q, R;
+    int i, j, k, l;
+    const int rank = 2;
+    for (j = 0; j < n; j++) {
+        Mat xn, pk;
+        double y[LD], ny;
+        int small = 1;
+        /* X without column j, its full QR; the last column of Q is normal to the others */
+        mgl_mat_zero(xn);
+        for (i = 0; i < n; i++)
+            for (k = 0, l = 0; k < n; k++)
+                if (k != j) AT(xn, i, l++) = AT(X, i, k);
+        mgl_qr_full(n, n - 1, xn, Q, R);
+        /* y = ker_j ker_j^T q */
+        mgl_mat_zero(pk);
+        for (i = 0; i < n; i++)
+            for (k = 0; k < n; k++) {
                 double acc = 0.0;
-                for (k = 0; k < n; k++) acc += AT(pk, i, k) * AT(Q, k, n - 1);
-                y[i] = acc;
-                if (!(fabs(acc) <= 1e-8)) small = 0;   /* np.allclose(yj, 0) */
+                for (l = 0; l < rank; l++) acc += AT(ker[j], i, l) * AT(ker[j], k, l);
+                AT(pk, i, k) = acc;
             }
-            if (!small) {
-                ny = 0.0;
-                for (i = 0; i < n; i++) ny += y[i] * y[i];
-                ny = sqrt(ny);
-                for (i = 0; i < n; i++) AT(X, i, j) = y[i] / ny;
-            }
+        for (i = 0; i < n; i++) {
+            double acc = 0.0;
+            for (k = 0; k < n; k++) acc += AT(pk, i, k) * AT(Q, k, n - 1);
+            y[i] = acc;
+            if (!(fabs(acc) <= 1e-8)) small = 0;   /* np.allclose(yj, 0) */
         }
-        d = fabs(mgl_det(n, X));
-        if (d < sq_eps) d = sq_eps;
-        cur = fabs((d - detb) / d);
-        if (cur < rtol && d > sq_eps) stop = 1;
-        nb_try++;
+        if (!small) {
+            ny = 0.0;
+            for (i = 0; i < n; i++) ny += y[i] * y[i];
+            ny = sqrt(ny);
+            for (i = 0; i < n; i++) AT(X, i, j) = y[i] / ny;
+        }
     }
-    /* m = (X^-T diag(p) X^T)^T, gain = -z^-1 u0^T (m - A) */
+}
+
+/* The gain of the eigenvectors X: m = (X^-T diag(p) X^T)^T, K = -z^-1 u0^T (m - A). */
+static int knv0_gain(int n, const double *A, const double *u, const double *z, const double *X,
+                     const double *poles, double *K)
+{
+    Mat tmp, mm, rhs;
+    int i, j, l;
+    const int rank = 2;
     mgl_mat_transpose(n, n, X, tmp);               /* X^T */
     mgl_mat_zero(rhs);
     for (i = 0; i < n; i++)
@@ -132,4 +123,38 @@ int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *
     for (i = 0; i < rank; i++)
         for (j = 0; j < n; j++) AT(K, i, j) = -AT(rhs, i, j);
     return 0;
+}
+
+int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *poles_in,
+                         int maxiter, double *K)
+{
+    Mat u, z, X, ker[LD];
+    double poles[LD];
+    const double rtol = 1e-3, sq_eps = sqrt(2.220446049250313e-16);
+    int i, nb_try = 0, stop = 0;
+    const int rank = 2;
+    if (n < 3 || n > LD - 1) return 1;
+    memcpy(poles, poles_in, sizeof(double) * (size_t)n);
+    sort_ascending(n, poles);
+    for (i = 1; i < n; i++)
+        if (poles[i] == poles[i - 1]) return 1;   /* repeated more often than rank(B) = ... */
+    /* step A: QR of B; u0 = u[:, :2], u1 = u[:, 2:], z = R[:2, :] */
+    mgl_qr_full(n, rank, B, u, z);
+    {
+        /* rank(B) = 2 (as np.linalg.matrix_rank: singular values above max * n * eps) */
+        double r00 = fabs(AT(z, 0, 0)), r11 = fabs(AT(z, 1, 1));
+        double big = r00 > r11 ? r00 : r11;
+        if (!(r11 > big * n * 2.220446049250313e-16 && r00 > 0.0)) return 1;
+    }
+    knv0_start(n, A, u, poles, ker, X);
+    while (nb_try < maxiter && !stop) {
+        double detb = fabs(mgl_det(n, X)), d, cur;
+        knv0_sweep(n, (const MglMat *)ker, X);
+        d = fabs(mgl_det(n, X));
+        if (d < sq_eps) d = sq_eps;
+        cur = fabs((d - detb) / d);
+        if (cur < rtol && d > sq_eps) stop = 1;
+        nb_try++;
+    }
+    return knv0_gain(n, A, u, z, X, poles, K);
 }

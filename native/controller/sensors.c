@@ -269,21 +269,12 @@ static void check_currents(MglGapSensorMonitor *s, const double currents[4])
     }
 }
 
-void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const double currents[4],
-                       double used[4])
+/* The range of each reading, with the tolerance band at the ends (events on a change only): a
+ * valid reading becomes invalid beyond the band, an invalid one valid inside the range. */
+static void check_ranges(MglGapSensorMonitor *s, const double g[4], int out[4])
 {
-    double g[4], r, lo = s->lo, hi = s->hi, tol = s->settings.range_tol;
-    double frozen_eps = s->settings.frozen_eps, move_eps = s->settings.move_eps;
-    int out[4], k, jump = -1, n_out = 0;
-    memcpy(g, gaps, sizeof g);
-    if (!s->enabled) {
-        memcpy(used, g, sizeof g);
-        return;
-    }
-    r = g[0] - g[1] + g[2] - g[3];
-    s->residual = r;
-    /* range of each reading, with the tolerance band at the ends (events on a change only):
-     * a valid reading becomes invalid beyond the band, an invalid one valid inside the range */
+    double lo = s->lo, hi = s->hi, tol = s->settings.range_tol;
+    int k;
     for (k = 0; k < 4; k++)
         out[k] = s->out_gap[k] ? !(lo <= g[k] && g[k] <= hi)
                                : !(lo - tol <= g[k] && g[k] <= hi + tol);
@@ -301,6 +292,22 @@ void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const doubl
             }
             s->out_gap[k] = out[k];
         }
+}
+
+void mgl_sensors_check(MglGapSensorMonitor *s, const double gaps[4], const double currents[4],
+                       double used[4])
+{
+    double g[4], r;
+    double frozen_eps = s->settings.frozen_eps, move_eps = s->settings.move_eps;
+    int out[4], k, jump = -1, n_out = 0;
+    memcpy(g, gaps, sizeof g);
+    if (!s->enabled) {
+        memcpy(used, g, sizeof g);
+        return;
+    }
+    r = g[0] - g[1] + g[2] - g[3];
+    s->residual = r;
+    check_ranges(s, g, out);
     if (currents) check_currents(s, currents);
     /* stuck rule: count samples a reading stood still while another moved */
     if (s->has_prev) {
