@@ -1,74 +1,21 @@
 """The coils' inductance and resistance, identified from the controller's own data.
 
-Why. Table 1's L is the least certain number of the paper (6.05 mH measured,
-about 2 mH from the ideal magnetic circuit), and the observer's model of the
-coil is what breaks first when the plant's coil differs from it: with the
-nominal design the sampled loop is unstable for L <= 0.8 and at 1.5 of
-Table 1's, and at R = 0.7 of it, in every mode (``studies/linear_envelope.py``,
-``studies/results/linear_envelope.md``); designed for the plant's true L and R
-the same structure is stable over all of L 0.6 .. 1.5 x R 0.7 .. 1.3. So the
-controller identifies the coil while it runs and, when the identified coil
-differs from the one its designs were made for by more than
-``ADAPT_TOLERANCE``, designs for it (``MaglevController``, stage 2c: the whole
-nominal model that the controller is configured with takes the identified L and
-R: the designs, the operating-point voltage R i_op and the current limiter).
-
-How (``CoilEstimator``). Each coil's flux linkage in the nominal model is
-lambda = f(g) (i + E_PM / N), f(g) = flux_constant / (g + l_PM), and the plant
-obeys d lambda_true / dt = e - R i with lambda_true = (L / L_nominal) lambda
-(L scales the whole magnetic circuit's permeance). Between two times, per coil,
+Each coil's nominal flux linkage is lambda = f(g) (i + E_PM / N), f(g) = flux_constant / (g + l_PM);
+the plant obeys d lambda_true / dt = e - R i with lambda_true = (L / L_nominal) lambda. Between two
+times, per coil,
 
     Delta lambda / Delta t = kappa <e> + rho (-<i>) + delta Delta f(g) E_PM/N / Delta t,
 
-<e> and <i> the means of the acting voltage and the current over the interval
-(running integrals, trapezoidal for the current), e the voltage that acted
-(the last sample's output, or the one before under a one-sample delay: the
-delay ``maglev.timing`` has found; the interval the late sampling of a reverse
-Gauss-Seidel host gives), kappa = L_nominal / L, rho = kappa R and delta the
-pole's own permanent-magnet error (one magnet 0.8 .. 1.2 of nominal: why each
-coil has its own regression; one regression shared by the four coils took a
-weak magnet for a large L). The regressions of ``SCALES`` take the two ends as
-means of m samples w samples apart: the gap sensors' noise enters through f(g)
-at the two ends only, so longer means and intervals shrink its bias (measured
-under 10 um rms: 20 % in L for single samples one step apart, 7 % for means of
-5, 10 apart, about 1 % for means of 10, 20 apart). Least squares with
-forgetting ``FORGETTING`` per update, a coil's sample counted only when its
-voltage moved (``maglev.timing.EXCITATION``: at rest the data are collinear
-and an estimate drifts). A regression's estimate is taken once every coil's
-data hold ``INFORMATION`` (sum of squared voltages [V^2] and of squared
-currents [A^2]; then the fixed ``RIDGE`` is negligible) and its scale's least
-mean squared voltage. L / L_nominal is the mean of the coils' 1 / kappa, R the
-mean of rho / kappa, taken only when the four agree within ``AGREEMENT`` (one
-design serves the four coils; a coil that disagrees is a gap sensor's fault not
-found yet, or coils that differ), proposed when it differs from the present
-coil by the scale's tolerance and by ``CONFIDENCE`` standard errors, and adopted
-on evidence (``CoilEstimator.decision``, ``CoilSettings``): a run of proposals,
-each within 5 % of the run's first, whose excess beyond the 10 % dead band,
-squared in bands, sums to what the adoption needs (doubled per adoption); the
-slow regression refused where the fast one fits its data and disagrees. The
-thresholds are ``CoilSettings`` (their defaults the tuned values).
-
-Where the model is wrong. Gap-sensor noise biases the fast regression (measured
-at 30 um rms: L 0.68 for a plant of 1.5) and, near a step, the slow one by up to
-14 %; a leakage part of the inductance (the plant's ``leakage``, ``maglev.magnet``)
-makes the estimates drift in large gap swings (60 %: L from 1.0 to 1.6 within
-50 ms). Neither is identified: the first gives short runs near the dead band's
-edge and noisy fits, the second drifting estimates, and the decision adopts on
-neither (measured: no adoption in 6 s under 30 um rms on Table 1's plant, 3 modes,
-2 seeds; 30 % leakage held over the whole coil box in every mode, 60 % over L 0.7
-.. 1.5, ``studies/results/leakage_adaptive``).
-
-Measured (plain closed loop, the robustness study's scenario: 20 N step at
-0.5 s, 3 s, fc = 0.5 Hz, Gauss-Seidel and Jacobi): every corner of L 0.6 .. 1.5
-x R 0.7 .. 1.3 (and L 0.7, 0.8) in the three modes held, at rest, the current
-back to zero in zero-power and semi-zero-power, the coil within 5 % of the
-plant's; on Table 1's plant nothing is adopted (every experiment of
-``cosim report`` bit-identical); under 10 um rms gap noise on Table 1's plant
-(6 seeds x 3 modes) the magnet levitates and whatever is adopted ends within
-10 % of Table 1's (before issue 16's decision; since, nothing is adopted there).
-The cost: about half of the Python controller's sample (measured 2026-12-21, the
-fixed-step benchmark's samples replayed in one process: 34.6 us a sample with the
-adaptation, 18.0 us without), 0.1 us in C.
+<e>, <i> the means of the acting voltage [V] and the current [A] over the interval, kappa =
+L_nominal / L, rho = kappa R and delta the pole's own permanent-magnet error. ``CoilEstimator``
+regresses this per coil for each scale of ``SCALES`` (differences of means of m samples w apart:
+longer means shrink the bias of gap-sensor noise), with forgetting, on samples whose voltage moved
+(``CoilSettings.excitation``). L / L_nominal is the mean of the coils' 1 / kappa, R the mean of
+rho / kappa; a coil differing from the present one by the tolerance and by ``confidence`` standard
+errors is proposed, and adopted on evidence (``CoilEstimator.decision``). The supervisor then
+designs for it. The thresholds are ``CoilSettings``; why they are what they are, and what was
+measured (mismatched coils, gap noise, leakage): ``docs/coil-adaptation.md`` and
+``docs/results/controller-notes.md``. C twin: ``native/controller/coil.c``.
 """
 from __future__ import annotations
 
@@ -79,13 +26,8 @@ from .metadata import Param, ParameterTable, Range
 from .numerics import ridged_solver
 
 #: The regressions, each (samples between the two means it differences, samples in each mean),
-#: the fast one first. The fast one is the flux balance of each step: quick (the nominal design at
-#: L 0.6 is unstable within tens of milliseconds, and the Monte-Carlo's lift-off cases within
-#: 30 .. 80 ms), but under 10 um rms gap noise biased by 20 % in L (measured, the 10 % threshold
-#: would take it), under 30 um by 7 .. 27 % with a standard error of 0.7 % (the bias of noise in a
-#: regressor, which the residual does not show). The slow one (means of 10 samples 20 apart) is
-#: biased by about 1 % under 10 um and 0 .. 6 % under 30 um, and serves the rest. Their thresholds
-#: are ``CoilSettings``'.
+#: the fast one first: the flux balance of each step (quick, biased by gap noise) and means of 10
+#: samples 20 apart (slow, about 1 % bias under 10 um rms of noise).
 SCALES = ((1, 1), (20, 10))
 #: The lengths of the means the regressions use, ascending [-].
 MEANS = tuple(sorted({sc[1] for sc in SCALES}))
@@ -134,19 +76,18 @@ COIL_TUNING = ParameterTable([
 class CoilSettings:
     """The thresholds of ``CoilEstimator``: when an estimate is taken and when it is adopted.
 
-    The defaults are the tuned values (measured in the module docstring).
+    The defaults are the tuned values (``docs/results/controller-notes.md``). A factor is L or R
+    over the nominal one [-]; "part" is a relative difference [-].
 
     Attributes
     ----------
     tolerance : tuple of float
-        Per regression of ``SCALES``: the part by which its factor must differ from the
-        present one to be proposed [-].
+        Per regression of ``SCALES``: the part by which its factor must differ from the present
+        one to be proposed (the dead band) [-].
     least : tuple of float
         Per regression: the least mean squared voltage of its data before it is taken [V^2].
-        The fast one's 0.1 V^2 (0.32 V rms) a coil far off gives within milliseconds, while
-        10 um rms gap noise moves the voltages by 0.21 V rms.
     forgetting : float
-        Forgetting factor per coil update [-].
+        Forgetting factor per coil update [-], in (0, 1].
     information : float
         Each coil's sums of squared voltage [V^2] and current [A^2] before an estimate is taken.
     confidence : float
@@ -154,80 +95,36 @@ class CoilSettings:
     agreement : float
         The four coils' factors must agree within this part before they are taken [-].
     factor_range : tuple of 2 float
-        Identified factors outside this range of the nominal value are taken for bad data [-].
+        Factors outside (lo, hi), 0 < lo < 1 < hi, are taken for bad data [-].
     consistency : float
-        A proposal of the slow regression is refused while the fast one fits its own data
-        well (``fit``) and its estimate differs from the slow one's by more than this part
-        [-]: two regressions of one model over two time scales that each fit and disagree
-        say the model does not hold (measured: with 60 % leakage during a 20 N step's
-        swing the slow one said L x1.42 for a plant of 1.0, the fast one 0.87, the latter's
-        data 0.3 % unexplained). A fast regression that fits badly is gap noise (measured, 30
-        um rms: 4 .. 10 % unexplained, L biased down to 0.7 of the slow one's): it is not
-        heard.
+        A slow proposal is refused while the fast regression fits (``fit``) and its estimate
+        differs from the slow one's by more than this part [-] (the model does not hold).
     fit : float
-        The part of its data's squares (residual over sum of y^2, the worst coil) below which
-        the fast regression fits well [-].
+        Below this part of its data's squares left unexplained (residual over sum of y^2, the
+        worst coil) the fast regression fits well [-].
     exact : float
-        The part below which the fast regression fits exactly [-]: a coil far off in a loop
-        the model describes (measured: 1e-11 .. 2e-7 at L 0.6 .. 0.8, against 1e-3 .. 5e-3
-        in a 60 % leakage's swing and 2e-3 .. 1e-1 under 30 um gap noise); its proposal,
-        when the slow regression agrees, is then the fast one's.
-        A proposal the two regressions agree on, fitting exactly, is adopted on the fast
-        one's ``evidence`` (at once) unless the regressions were ``restarted`` (a delay
-        switch after the slow one's first estimate): at the start a coil far off destabilises
-        the nominal loop within tens of milliseconds (measured: L x0.6 R x0.7 with 30 %
-        leakage falls when the adoption comes 3 ms later, L x1.2 with 60 % when it comes 13 ms
-        later); after a restart the loop has held on the present coil, and an exact fit of a
-        few samples is no evidence against it (measured: Table 1's coil with 60 % leakage,
-        after a delay switch in the swing, the fast regression fitted L x0.87 exactly on 2
-        samples, the local inductance at the 4 mm gap; the design for it oscillated by 1.4 mm,
-        the nominal one holds). There the slow one's evidence is needed. ``restart`` keeps
-        ``seen``: a switch of the delay assumed is no new start.
+        Below this part the fast regression fits exactly [-]: when the slow one agrees, its
+        proposal is the fast one's, adopted on the fast one's ``evidence`` unless ``restarted``.
     evidence : tuple of float
-        Per regression: the evidence a proposal needs before it is adopted, for the first
-        adoption [-]. A sample proposing a coil within ``stability`` of the run's first
-        (quantised) adds ((d - b) / b)^2, d = |ln(L / L_present)| (or R's, the larger), b =
-        ln(1 + tolerance) the dead band: how far beyond the band the proposal lies, in
-        bands, squared, at most ``step_evidence``; a sample without one, or one beyond
-        ``stability``, ends the run. So a
-        coil far off is adopted at once (L 0.6: 18.9 a sample), one 20 % off within a few
-        samples (L 0.8: 1.8 a sample, 7 samples), one near the band's edge only on a long
-        run (L 0.88: 0.09 a sample), which gap noise does not sustain (measured, 30 um rms
-        at the 20 N step: runs of up to 26 samples proposing L 0.86 .. 0.88, evidence 2.3 ..
-        7.2). The fast regression, which decides alone only before the slow one has ever
-        given an estimate (a coil far off destabilising the nominal loop at the start or at
-        the first step) and with it until a restart (``restarted``), needs none for the first
-        adoption there; each after the first, and any after the start, needs the slow one's, doubled per adoption, up to
-        ``evidence_max``, and halves what a sample may add: a coil adopted is kept until
-        the evidence for another is clearly stronger than the evidence it was adopted on,
-        and has lasted longer (the n-th adoption after the first on a run of at least
-        4^(n-1) / 2 samples, measured: with 60 % leakage the two regressions agreed on L
-        drifting from 1.2 to 1.9 over 50 ms of a 20 N step's swing, 1.6 times the plant's).
+        Per regression: the evidence the first adoption needs [-]. Each sample proposing a coil
+        within ``stability`` of its run's first adds ((d - b) / b)^2, d = |ln(factor / present)|
+        (the larger of L's and R's), b = ln(1 + tolerance), at most ``step_evidence``; any other
+        sample ends the run. Each adoption after the first needs the slow one's evidence doubled
+        per adoption (at most ``evidence_max``) and halves what a sample may add.
     evidence_max : float
-        The most evidence an adoption requires [-].
+        The most evidence an adoption requires [-], >= max(evidence).
     step_evidence : float
-        The most evidence one sample adds, before the first adoption [-].
+        The most evidence one sample adds, before the first adoption [-], > 0.
     stability : float
         The part within which the proposals of a run must stay of its first (quantised) [-].
     samples : float
-        After a ``restart`` that came once the slow regression had given an estimate (a delay
-        switch, ``restarted``), it proposes only once each coil's data count this many
-        updates (forgotten ones weighted, ``n``) [-]: it is the regression of long data (on
-        its first data it proposes at once: measured, three of the Monte-Carlo's zero-power
-        cases fall when its adoption at 0.07 .. 0.08 s waits for 60 updates). Measured
-        (issue 16): with 60 % leakage, L x0.8, after a delay switch in the 20 N step's swing
-        (the gaps beyond the sensors' range; its regression restarted) it proposed L x0.68
-        on 55 updates of that swing and the design for it oscillated by 1.9 mm; a plant of
-        L x0.7 R x0.7 needs its R correction on about 75 (40 loses the first, 80 the second).
+        After a restart that came once the slow regression had given an estimate, it proposes
+        only once each coil's data count this many updates (forgotten ones weighted) [-].
     noisy_agreement : float
-        Where the fast regression has no estimate or fits badly (``fit``: gap noise) and the
-        four coils' slow estimates disagree by more than ``agreement``, they are still heard
-        within this part [-] (on their own: ``seen`` stays as it is). Measured (issue 16):
-        under 20 and 30 um rms gap noise, zero-power, L x1.5 R x0.7, the four coils' slow L
-        were 1.35 .. 1.47 and R 0.71 .. 0.78 at 0.28 s, 50 ms before the nominal loop
-        diverges, and nothing was adopted. A wider ``agreement`` itself lets a noisy slow
-        estimate count as seen earlier, which stops the fast regression's own adoption at the
-        start (L x0.9 R x0.7 under 20 um: adopted at 0.105 s instead of 0.05, too late).
+        Where the fast regression has no estimate or fits badly, the four coils' slow estimates
+        are still heard within this part [-], >= ``agreement``.
+    excitation : float
+        A coil's sample counts only when its last two voltages differ by more than this [V].
     """
 
     tolerance: tuple = (ADAPT_TOLERANCE, ADAPT_TOLERANCE)
@@ -292,7 +189,7 @@ CONFIDENCE = DEFAULT_SETTINGS.confidence
 AGREEMENT = DEFAULT_SETTINGS.agreement
 FACTOR_RANGE = DEFAULT_SETTINGS.factor_range
 
-
+#: The coil regressions' solver: (S, q, ridge) -> (kappa, rho, delta) (``maglev.numerics``).
 _solve3 = ridged_solver(3)
 
 
@@ -383,25 +280,23 @@ class CoilEstimator:
     def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
         """Take the sample's gaps [m] and currents [A], h [s] after the last one.
 
-        ``e1``, ``e2``: the voltages [V] output by the last sample and by the one
-        before; ``delay`` (0 or 1) says which of them acted over the step. A coil
-        counts when they differ by more than ``EXCITATION``. With ``e1`` or ``e2``
-        None (no voltages behind the step yet) the running values start here.
+        Parameters
+        ----------
+        gaps, currents : sequence of 4 float
+            The sample's gaps [m] and coil currents [A].
+        h : float
+            The time since the last sample [s].
+        delay : int
+            Which voltage acted over the step: 0 ``e1``, 1 ``e2``.
+        e1, e2 : sequence of 4 float, or None
+            The voltages [V] output by the last sample and the one before; with either None
+            the running values start here.
 
-        Each sample adds (per coil) the nominal flux linkage lambda, f(g), and the
-        running integrals of either voltage, of the current (trapezoidal) and of
-        time; the sums of the last m samples (m of ``SCALES``; for m = 1 the sample
-        itself) are kept running (summed afresh every ``RESUM`` samples: no drift),
-        and each regression of ``SCALES`` takes the difference of the present mean
-        (its sum over m) and the one w samples before, divided by that difference
-        of time (module docstring). The means are taken only where a regression
-        updates (an excited sample: 13 % of the fixed-step benchmark's).
-
-        Written out for the four coils (the C twin's loops, the same operations in
-        the same order; the C keeps the means of every sample). Measured, replaying
-        the 2000 samples of ``python -m cosim.bench.controller``'s fixed-step run
-        through a fresh estimator: 6.6 us a sample against 16.3 us for the loops of
-        6e68233 (load 4, 2 cores).
+        Each sample adds per coil lambda, f(g) and the running integrals of either voltage, of
+        the current (trapezoidal) and of time; the sums of the last m samples are kept running
+        (summed afresh every ``RESUM`` samples), and the regressions are updated (``_regress``)
+        on the coils whose voltages moved. Written out for the four coils: the C twin's loops,
+        the same operations in the same order.
         """
         f0, lPM, pm = self.f0, self.lPM, self.pm
         prev, ring = self.prev, self.ring
@@ -461,8 +356,13 @@ class CoilEstimator:
                                                 abs(u3 - v3) > excitation)) if moved]
         if not excited:
             return
-        lm = self.settings.forgetting
-        field = 12 if delay else 8
+        self._regress(excited, past, 12 if delay else 8)
+
+    def _regress(self, excited, past, field: int) -> None:
+        """Update each regression of ``SCALES`` with the coils ``excited``: the differences of its
+        present mean and the one w samples before (``past``, the running sums), over their
+        difference of time; ``field`` the index of the acting voltage's integral."""
+        pm, lm = self.pm, self.settings.forgetting
         S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
         for j, (w, m) in enumerate(SCALES):
             hist = past[_MEAN_INDEX[j]]
@@ -505,11 +405,9 @@ class CoilEstimator:
         factors of the nominal [-], the mean of the four coils' least-squares estimates;
         or None before ``informed``.
 
-        None too when a coil's regression gives a kappa or rho that is not positive and finite,
-        or factors outside ``factor_range``: data that no coil of this magnet explains; and
-        None while the four coils disagree by more than ``agreement`` (a gap sensor's fault
-        that the monitor has not found yet corrupts its coil's balance: measured, a sensor
-        stuck at the gap it read, 0.3 s before the magnet moves and the monitor sees it).
+        None too when a coil's kappa or rho is not positive and finite, for factors outside
+        ``factor_range``, and while the four coils disagree by more than ``agreement`` (default:
+        the settings'; a gap sensor's fault not found yet corrupts its coil's balance).
         """
         if not self.informed(scale):
             return None
@@ -591,20 +489,11 @@ class CoilEstimator:
     def decision(self, present: tuple[float, float]):
         """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
 
-        Which regression proposes (``proposal``): the fast one before the slow one has ever
-        given an estimate (since the ``reset``; a ``restart`` keeps it), and when its data
-        fit the model ``exact``-ly and the slow one agrees (``consistency``); otherwise the
-        slow one on ``samples`` updates, unless the fast one fits (``fit``) and disagrees
-        (refused: the model does not hold). At once (the fast one's ``evidence``) only while
-        not ``restarted``. The fast one is
-        biased by gap noise (measured, 30 um rms: L 0.68 for the plant's 1.5 with 4.7 V^2
-        of excitation, where the slow one said 1.48), and a noisy fit is what shows it. A
-        proposal is adopted when the run of samples proposing it (each within
-        ``stability`` of the run's first, quantised) holds the evidence ``required``
-        (``CoilSettings.evidence``). Data the model does not explain (a leakage flux, noise,
-        a transient beyond the flux balance's reach) give estimates that drift or flicker:
-        their runs end before the evidence is reached. The caller says ``adopted`` when it
-        has taken one.
+        The proposal (``proposed``) is weighed by evidence: it is adopted when the run of samples
+        proposing it (each within ``stability`` of the run's first, quantised) holds the evidence
+        ``required`` (``CoilSettings.evidence``). Data the model does not explain (leakage flux,
+        noise) give estimates that drift or flicker, whose runs end before that. The caller says
+        ``adopted`` when it has taken one.
         """
         st = self.settings
         found, scale, need = self.proposed(present)
@@ -630,14 +519,14 @@ class CoilEstimator:
         return found if self.streak >= self.required(need) else None
 
     def proposed(self, present: tuple[float, float]):
-        """(coil, scale, need): the proposal ``decision`` weighs, the regression it comes from
-        and the regression whose evidence it needs (``required``); the coil and the regression None
-        where nothing is proposed.
+        """(coil, scale, need): the proposal ``decision`` weighs [-], the regression it comes
+        from and the regression whose evidence it needs (``required``); coil and scale None where
+        nothing is proposed.
 
-        A function of the regressions' data, ``present`` and whether the slow one has given
-        an estimate: kept with the solutions until the data change (most samples leave them
-        as they are: no coil's voltage moved by ``EXCITATION``; measured, 5203 of 6000 at 1
-        ms in the three modes of Fig. 7's 20 N step).
+        The fast regression proposes before the slow one has ever given an estimate, and when it
+        fits ``exact``-ly and the slow one agrees (``consistency``); otherwise the slow one does
+        (after a restart only on ``samples`` updates), unless the fast one fits (``fit``) and
+        disagrees. Kept with the solutions until the data change.
         """
         started = not self.restarted
         key = ("proposed", present, self.seen, started)
