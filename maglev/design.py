@@ -85,12 +85,9 @@ _BLAS = []
 def one_blas_thread():
     """A context in which the BLAS libraries loaded (numpy's, scipy's) run on one thread.
 
-    The designs' matrices are at most 7 x 7: with two OpenBLAS threads on this 2-core machine
-    ``scipy.linalg.expm`` of a 7 x 7 matrix (``c2d``) took 4 ms of the calling thread's CPU time
-    instead of 22 us, and one ``design_dof`` 8.2 ms instead of 5.6 ms (``maglev.timing``,
-    "Varying steps"). The results are bit for bit the same (measured on 120 designs: the
-    threads split a product by rows and columns, never a sum). Without threadpoolctl installed,
-    a context that does nothing.
+    The designs' matrices are at most 7 x 7, for which a second BLAS thread costs far more than
+    it saves; the results are the same to the bit. Without threadpoolctl, a context that does
+    nothing.
     """
     if ThreadpoolController is None:
         return nullcontext()
@@ -260,9 +257,7 @@ class DofDesign:
     @classmethod
     def of(cls, **values) -> "DofDesign":
         """The design of ``values`` (every field by name), made without the frozen ``__init__``'s
-        object.__setattr__ per field: a host whose step changes all the time makes one or two
-        at every new step (``interpolate_dofs``). Measured on 2026-12-25 (AMD EPYC, loaded):
-        1.7 us against 5.8 us."""
+        per-field ``object.__setattr__`` (a changing-step host makes designs at every new step)."""
         if values.keys() != _DOF_FIELDS:
             raise TypeError(f"DofDesign.of needs exactly the fields {sorted(_DOF_FIELDS)}")
         d = object.__new__(cls)
@@ -277,6 +272,38 @@ _DOF_FIELDS = frozenset(f.name for f in fields(DofDesign))
 def _tup(a) -> tuple:
     a = np.asarray(a, dtype=float)
     return tuple(tuple(float(v) for v in row) for row in a) if a.ndim == 2 else tuple(float(v) for v in a)
+
+
+def _observer(matrices, f_off: float, Ts: float, wc: float, disturbance_observer: bool,
+              observer_speeds):
+    """The observer of ``design_dof`` for the model's ``matrices`` (A, B, E, C) and force offset
+    f_off [N]: its model (Phi, Gam, the offset's effect) over Ts [s] and its current-estimator
+    gain M, poles at exp(-wc speed_k Ts), wc the Kessler poles' magnitude [rad/s]; plant [+ force
+    and voltage disturbances]."""
+    A, B, E, C = matrices
+    if disturbance_observer:
+        # eq. (22), and a second constant disturbance, a voltage in the coil's
+        # equation (see VOLTAGE_DISTURBANCE)
+        Ed = np.hstack([E, B]) if VOLTAGE_DISTURBANCE else E
+        nd = Ed.shape[1]
+        Ao = np.block([[A, Ed], [np.zeros((nd, 3 + nd))]])
+        Bo = np.vstack([B, np.zeros((nd, 1))])
+        Co = np.hstack([C, np.zeros((2, nd))])
+    else:
+        Ao, Bo, Co = A, B, C
+    no = Ao.shape[0]
+    # the operating point's force offset acts like -F_d: an extra input column
+    Phio, GEo = c2d(Ao, np.hstack([Bo, np.vstack([-E, np.zeros((no - 3, 1))])]), Ts)
+    Gamo, offo = GEo[:, :1], GEo[:, 1] * f_off
+    obs = np.exp(-wc * np.array(observer_speeds[:no]) * Ts)
+    with warnings.catch_warnings():
+        # KNV0 places the poles exactly; with five states it may stop its optimisation of the
+        # eigenvectors' conditioning early, and says so. Five iterations: the poles are the
+        # same as thirty's at a quarter of the cost (the gains differ: docs/results).
+        warnings.simplefilter("ignore", UserWarning)
+        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
+                                     maxiter=5).gain_matrix.T
+    return Phio, Gamo, offo, M
 
 
 def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
@@ -339,34 +366,8 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         c = np.zeros((1, na))
         c[0, 0] = 1.0
         Kr = float(1.0 / (c @ np.linalg.solve(np.eye(na) - Acl, Ga))[0, 0])
-    # observer: plant [+ disturbance], current estimator
-    if disturbance_observer:
-        # eq. (22), and a second constant disturbance, a voltage in the coil's
-        # equation (see VOLTAGE_DISTURBANCE)
-        Ed = np.hstack([E, B]) if VOLTAGE_DISTURBANCE else E
-        nd = Ed.shape[1]
-        Ao = np.block([[A, Ed], [np.zeros((nd, 3 + nd))]])
-        Bo = np.vstack([B, np.zeros((nd, 1))])
-        Co = np.hstack([C, np.zeros((2, nd))])
-    else:
-        Ao, Bo, Co = A, B, C
-    no = Ao.shape[0]
-    # the operating point's force offset acts like -F_d: an extra input column
-    Phio, GEo = c2d(Ao, np.hstack([Bo, np.vstack([-E, np.zeros((no - 3, 1))])]), Ts)
-    Gamo, offo = GEo[:, :1], GEo[:, 1] * model.f_off
-    wc = abs(poles_c[0])
-    obs = np.exp(-wc * np.array(observer_speeds[:no]) * Ts)
-    with warnings.catch_warnings():
-        # KNV0 places the poles exactly; with five states it may stop its
-        # optimisation of the eigenvectors' conditioning early, and says so
-        warnings.simplefilter("ignore", UserWarning)
-        # Five iterations, not more: the controller designs each new operating point while it
-        # runs, and thirty cost 3.8 times as much. The poles are the same; the gains are not:
-        # measured over the cells of the equilibria from 4 to 10 mm, the disturbance
-        # observer's gains of five iterations differ from thirty's by 2 to 9 % (largest
-        # element difference over the largest gain), the Luenberger observer's not at all.
-        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
-                                     maxiter=5).gain_matrix.T
+    Phio, Gamo, offo, M = _observer((A, B, E, C), model.f_off, Ts, abs(poles_c[0]),
+                                    disturbance_observer, observer_speeds)
     Phi, Gam, off = _tup(Phio), _tup(Gamo[:, 0]), _tup(offo)
     return DofDesign(Phi, Gam, off, _tup(M), _tup(Fx), Fu, Fw, Kr, model.K_A, model.K_B,
                      model.f_off, held=held_rows(Phi, Gam, off) == tuple(range(3, len(Phi))))
