@@ -174,6 +174,81 @@ def operating_point(mode: int, plant: MagnetParameters, z_ref: float | None = No
     return zero_power_gap(plant, plant.m * G), 0.0
 
 
+def _loop_rows(D, Phi_p, Gam_p, Gd_p, Ts: float, mode: int, a: float, has_lpf: bool,
+               assumed_delay: int, voltage_delay: int):
+    """The state names and (A, B) of ``closed_loop``'s sampled loop: the plant's zero-order hold
+    (Phi_p, Gam_p, Gd_p: voltage [V] and force [N] columns) under the law of design ``D``, over
+    Ts [s]; ``a`` the low-pass coefficient [-], used when ``has_lpf``; ``assumed_delay`` the
+    design's delay and ``voltage_delay`` the master's (0 or 1)."""
+    Phi_o = np.array(D.Phi)
+    Gam_o = np.array(D.Gam)
+    M = np.array(D.M)
+    no = Phi_o.shape[0]
+    Co = np.zeros((2, no))
+    Co[0, 0] = Co[1, 2] = 1.0
+    Fx = np.array(D.Fx)
+    has_int = D.Fw != 0.0
+    has_prev = bool(assumed_delay or voltage_delay)
+
+    names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
+    if has_int:
+        names.append("uI")
+    if has_lpf:
+        names.append("Flpf")
+    if has_prev:
+        names.append("e_prev")
+    n = len(names)
+    ix = {s: k for k, s in enumerate(names)}
+    nw = n + 1                                  # affine rows over (x, w): w = force on the plant
+
+    def sel(name):
+        r = np.zeros(nw)
+        r[ix[name]] = 1.0
+        return r
+
+    xp = np.array([sel("lift"), sel("lift_rate"), sel("di")])          # (3, nw)
+    xb = np.array([sel(f"xbar{k}") for k in range(no)])                # (no, nw)
+    w = np.zeros(nw)
+    w[n] = 1.0
+    y = np.array([xp[0], xp[2]])                # measured lift and current deviation
+    xh = (np.eye(no) - M @ Co) @ xb + M @ y     # current estimator
+    zero = np.zeros(nw)
+    e_prev = sel("e_prev") if has_prev else zero
+    if has_lpf:
+        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[3]
+        lift_ref = flpf_new / D.K_A             # zero-power calculator, eq. (25), i* = 0
+    else:
+        flpf_new = None
+        lift_ref = zero                         # constant command: no small-signal part
+    fb = Fx @ xh[:3] + D.Fu * e_prev
+    if has_int:
+        u_I = sel("uI")
+        e = u_I - fb
+        err = y[1] if mode == ZERO_POWER else y[0] - lift_ref
+        uI_new = u_I - D.Fw * Ts * err
+    else:                                       # eq. (17): preliminary gain
+        e = D.Kr * lift_ref - fb
+    de_int = e_prev if assumed_delay else e
+    xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
+    e_plant = e_prev if voltage_delay else e
+    xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)
+
+    rows = {}
+    for k, s in enumerate(("lift", "lift_rate", "di")):
+        rows[s] = xp_new[k]
+    for k in range(no):
+        rows[f"xbar{k}"] = xb_new[k]
+    if has_int:
+        rows["uI"] = uI_new
+    if has_lpf:
+        rows["Flpf"] = flpf_new
+    if has_prev:
+        rows["e_prev"] = e
+    AB = np.array([rows[s] for s in names])
+    A, B = AB[:, :n], AB[:, n:]
+    return names, ix, A, B
+
+
 def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = None,
                 z_ref: float | None = None, order: str = GAUSS_SEIDEL,
                 controller=None, **controller_kwargs) -> ClosedLoop:
@@ -223,77 +298,12 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     Gam_p, Gd_p = GE[:, 0], GE[:, 1]
     KA_p, KB_p = force_slopes(plant, gap0, i0)
 
-    # -- controller pieces --------------------------------------------------------
-    Phi_o = np.array(D.Phi)
-    Gam_o = np.array(D.Gam)
-    M = np.array(D.M)
-    no = Phi_o.shape[0]
-    Co = np.zeros((2, no))
-    Co[0, 0] = Co[1, 2] = 1.0
-    Fx = np.array(D.Fx)
     szp = mode == SEMI_ZERO_POWER and cfg.disturbance_observer
     a = cfg.lpf_coefficient                    # 1 - exp(-2 pi fc Ts), as the controller uses
     has_lpf = szp and a > 0.0                  # fc = 0: the filter output is a constant
-    has_int = D.Fw != 0.0
-    voltage_delay = 1 if order == JACOBI else 0
-    has_prev = bool(ctl.assumed_delay or voltage_delay)
-
-    names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
-    if has_int:
-        names.append("uI")
-    if has_lpf:
-        names.append("Flpf")
-    if has_prev:
-        names.append("e_prev")
+    names, ix, A, B = _loop_rows(D, Phi_p, Gam_p, Gd_p, Ts, mode, a, has_lpf, ctl.assumed_delay,
+                                 1 if order == JACOBI else 0)
     n = len(names)
-    ix = {s: k for k, s in enumerate(names)}
-    nw = n + 1                                  # affine rows over (x, w): w = force on the plant
-
-    def sel(name):
-        r = np.zeros(nw)
-        r[ix[name]] = 1.0
-        return r
-
-    xp = np.array([sel("lift"), sel("lift_rate"), sel("di")])          # (3, nw)
-    xb = np.array([sel(f"xbar{k}") for k in range(no)])                # (no, nw)
-    w = np.zeros(nw)
-    w[n] = 1.0
-    y = np.array([xp[0], xp[2]])                # measured lift and current deviation
-    xh = (np.eye(no) - M @ Co) @ xb + M @ y     # current estimator
-    zero = np.zeros(nw)
-    e_prev = sel("e_prev") if has_prev else zero
-    if has_lpf:
-        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[3]
-        lift_ref = flpf_new / D.K_A             # zero-power calculator, eq. (25), i* = 0
-    else:
-        flpf_new = None
-        lift_ref = zero                         # constant command: no small-signal part
-    fb = Fx @ xh[:3] + D.Fu * e_prev
-    if has_int:
-        u_I = sel("uI")
-        e = u_I - fb
-        err = y[1] if mode == ZERO_POWER else y[0] - lift_ref
-        uI_new = u_I - D.Fw * Ts * err
-    else:                                       # eq. (17): preliminary gain
-        e = D.Kr * lift_ref - fb
-    de_int = e_prev if ctl.assumed_delay else e
-    xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
-    e_plant = e_prev if voltage_delay else e
-    xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)
-
-    rows = {}
-    for k, s in enumerate(("lift", "lift_rate", "di")):
-        rows[s] = xp_new[k]
-    for k in range(no):
-        rows[f"xbar{k}"] = xb_new[k]
-    if has_int:
-        rows["uI"] = uI_new
-    if has_lpf:
-        rows["Flpf"] = flpf_new
-    if has_prev:
-        rows["e_prev"] = e
-    AB = np.array([rows[s] for s in names])
-    A, B = AB[:, :n], AB[:, n:]
     # outputs: gap deviation = -lift, current deviation
     C = np.zeros((2, n))
     C[0, ix["lift"]] = -1.0
