@@ -1,45 +1,17 @@
-"""Linear discrete closed loop of the vertical degree of freedom, as implemented.
+"""Linear discrete closed loops, as implemented: the Bode diagrams of Figs. 13, 14 and eigenvalues.
 
-The paper's Figs. 13 and 14 are Bode diagrams from the disturbance force F_d to
-the gap length and to the coil current, for gap-length, zero-power and
-semi-zero-power control (Fig. 10). This module builds that loop in discrete
-time, sample by sample exactly as ``maglev.controller.MaglevController.sample``
-computes it, around the operating point the implementation is at:
+``closed_loop`` builds the vertical loop sample by sample as ``MaglevController.sample`` computes
+it, about the operating point the implementation settles at: the plant (eq. 12 with the force
+input of eq. 22) held over Ts; the design of the gain-schedule cell the controller uses there
+(current estimator, state feedback with integral, the semi-zero-power low-pass and zero-power
+calculator); the master's order (Gauss-Seidel: the voltage acts over [t_k, t_k+1] with F_d(t_k+1);
+Jacobi: one sample late with F_d(t_k)). Constant offsets cancel; the limiters are assumed
+inactive. Input: the sampled downward force F_d [N]; outputs: the centre gap's deviation [m]
+(positive: the gap grows) and the common coil current's deviation [A].
 
-- the plant: eq. (12) with the disturbance input of eq. (22), linearised at
-  the true operating point (for the defaults z0 = 5.49 mm, i = 0), discretised
-  with a zero-order hold of the sample period Ts (``maglev.design.c2d``);
-- the controller: the design of the gain-schedule cell the controller uses
-  there (at rest at z0 the cell centred at 5.5 mm, 0 A, whose model differs a
-  little from the plant's), taken from a ``MaglevController`` instance so that
-  the analysis is the implementation's, not a re-design:
-
-  * the current estimator x_hat = x_bar + M (y - C x_bar) and its prediction
-    x_bar+ = Phi x_hat + Gam de (the disturbance observer of eq. 22: four
-    states, the fourth the estimate F_d_hat);
-  * the state feedback de = uI - Fx x_hat, with uI the integral part [V],
-    uI+ = uI - Fw Ts err, err the lift error (eq. 18) or, in zero-power
-    control, the current (eq. 21);
-  * semi-zero-power control: the first-order low-pass filter
-    Flpf+ = Flpf + a (F_d_hat - Flpf), a = 1 - exp(-2 pi fc Ts), and the
-    zero-power calculator (eq. 25 with i* = 0) lift* = Flpf / K_A as the
-    command of the gap-length loop;
-
-- the master: with the Gauss-Seidel order of ``cosim.engine.master`` the voltage
-  computed from the samples at t_k acts over [t_k, t_k+1], and the plant gets
-  the disturbance's value at t_k+1 over that interval (the disturbance FMU's
-  outputs after doStep(t, h) are its values at t + h). With the Jacobi order
-  the voltage acts one sample late and the disturbance's value at t_k is used.
-
-The loop is linear about its equilibrium: constant offsets (the cell's force
-offset f_off, the operating point itself) cancel out of the small-signal
-model, and the limiters (voltage, current, gap command range, the gain
-schedule's change of cell) are assumed inactive, as they are for small forces.
-
-Input: the sampled disturbance force F_d[k] = F_d(t_k), downward positive [N].
-Outputs: the centre gap's deviation [m] (positive: the gap grows, the magnet
-falls away from the track) and the vertical virtual current's deviation, the
-common coil current of the four poles [A].
+``closed_loop_poles`` and ``sampled_loop_poles`` give the eigenvalues of one degree of freedom's
+loop for any design and plant (the state-feedback loop alone, and the whole sampled loop with the
+observer).
 """
 from __future__ import annotations
 

@@ -1,71 +1,25 @@
 """Plausibility of the measurements: gap sensors out of range, stuck or dropped out.
 
-The controller sees four gap sensors for three degrees of freedom. For a rigid
-body the gaps satisfy one linear relation (``maglev.geometry``: the fourth
-pattern of eq. (1), the "twist", has no rigid-body motion)::
+For a rigid body the four gaps satisfy one relation (``maglev.geometry``: the "twist" of eq. (1)
+has no rigid-body motion), r = gap1 - gap2 + gap3 - gap4 = 0 [m], so one gap can be reconstructed
+from the other three, gap_k - s_k r with s = (+1, -1, +1, -1). ``GapSensorMonitor`` isolates a
+faulty sensor by what faults look like:
 
-    r = gap1 - gap2 + gap3 - gap4 = 0
+- **out of range**: a reading beyond the sensors' range (4 .. 10 mm) by more than ``range_tol``
+  is invalid until it is back inside the range (hysteresis). One such reading is replaced by its
+  reconstruction; two or more are used as they are, flagged (``fault`` = 5).
+- **jump**: with |r| above ``parity_tol``, the one sensor whose reading moved by more than
+  ``jump_tol`` in one sample while no other did.
+- **stuck**: with |r| above ``parity_tol``, the only sensor whose reading has not moved (to
+  ``frozen_eps``) over ``frozen_time`` while the others moved.
 
-so one gap can be reconstructed exactly from the other three,
-``gap_k = gap_k - s_k r`` with s = (+1, -1, +1, -1), and a single wrong
-sensor shows up as a parity residual r != 0. One relation detects a fault but
-cannot say which of the four sensors has it (a wrong gap_k gives the same
-residual whatever k is), so ``GapSensorMonitor`` isolates the sensor from
-what faults look like:
-
-- **out of range**: a reading outside the sensors' range (4 mm .. 10 mm, the
-  paper's section 3.1) is invalid: a real sensor saturates there. The ends
-  have a tolerance band with hysteresis (``RANGE_TOL``): a reading becomes
-  invalid once it is beyond an end by more than RANGE_TOL, and valid again
-  once it is back inside the range itself. The paper's gap commands reach
-  the ends of the sensors' range (4 mm and 10 mm), and a gap held there sits
-  on the end to within nanometres: with the bare range check every reading
-  crossed it back and forth, and a magnet held at 4 mm or 10 mm gave 155 to
-  175 sensor warnings in 3 s and ``fault`` flipping 31 to 35 times while
-  nothing was wrong. With the band, a gap held at an end is no fault (the
-  overshoot of a step command to an end, 85 um and 300 um beyond it, is
-  flagged once: there the gap is outside the range); a reading beyond the
-  band is held invalid until it is inside the range, so only a gap
-  oscillating by RANGE_TOL / 2 or more around a point of the band could
-  still toggle the flag. A sensor that drops out (0) or a magnet on its
-  landing stops (12 mm) is as far outside as before. One such
-  reading, with the other three in range, is replaced by its reconstruction
-  from the other three (exact for a rigid body, so nothing is lost when the
-  reading was right after all; a sensor that drops out to 0 is caught here at
-  once). Two or more out of range cannot be reconstructed; they are then
-  used as they are, flagged (``fault`` = 5), because with several sensors
-  out of range the magnet most likely is out of range (resting on its
-  landing stops at 12 mm, or touching the track), and the readings are the
-  best there is. Clipping them to the range, as a saturating sensor would,
-  was tried: the controller then cannot lift the magnet off its stops (it
-  stays at 12 mm with the currents at -11 A), while with the readings as
-  they are it lifts off and settles at z0.
-- **jump**: with the residual above ``parity_tol``, a sensor whose reading
-  moved by more than ``jump_tol`` in one sample while no other did (a
-  rigid-body motion moves at least two sensors).
-- **stuck**: with the residual above ``parity_tol``, the only sensor whose
-  reading has not changed at all (to 1 pm) over ``frozen_time`` of samples
-  in which the others moved.
-
-An isolated sensor is excluded (latched) and its gap reconstructed from the
-other three; it is re-admitted once its reading has been in range, has moved
-since it was excluded, and has agreed with the reconstruction to within half
-of ``parity_tol`` for ``recover_time``. A residual above ``parity_tol`` for
-``persist_time`` that no rule isolates is reported as well (the readings
-are then used as they are: least squares over four).
-
-``fault`` says what the controller is doing: 0 all four gap sensors used,
-k = 1..4 gap sensor k excluded and reconstructed from the other three,
-5 two or more gap sensors invalid, or an inconsistency that cannot be
-isolated (all four readings used as they are). Every change of it, and
-every reading that leaves or re-enters the sensor range, is appended to
-``events`` (a message naming the variable), for the FMU to log as a warning.
-
-Measured coil currents are checked against the coils' rating (i_min, i_max
-of the controller): a current beyond it is reported in ``events`` and used
-as it is (the controller's current limiter acts on it).
-
-Plain Python and cheap: ``check`` costs a few microseconds per sample.
+An isolated sensor is excluded (latched) and reconstructed; it is re-admitted once in range,
+moved, and within ``parity_tol`` / 2 of its reconstruction for ``recover_time``. A residual above
+``parity_tol`` for ``persist_time`` that no rule isolates is reported (``fault`` = 5, the four
+readings used). ``fault``: 0 all four used, k = 1..4 sensor k reconstructed, 5 several invalid or
+an inconsistency not isolated. Every change of it, every reading leaving or re-entering the range
+and every current beyond the coils' rating is appended to ``events``. Why the band and the
+thresholds: ``docs/results/controller-notes.md``. C twin: ``native/controller/sensors.c``.
 """
 from __future__ import annotations
 
