@@ -187,6 +187,8 @@ class DelayEstimator(C.Structure):
 
 
 class Outputs(C.Structure):
+    """MglControllerOutputs (every other mirror is named as its C struct without Mgl)."""
+    _c_name_ = "MglControllerOutputs"
     _fields_ = [("e", C.c_double * 4)] + \
                [(n, C.c_double) for n in ("Fd_hat", "z_star", "z_hat", "dz_hat", "T_alpha_hat",
                                           "T_beta_hat", "gap_residual")] + \
