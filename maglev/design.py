@@ -57,6 +57,10 @@ OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5, 6.0)
 #: estimated state stays unbiased and the loop keeps its poles.
 VOLTAGE_DISTURBANCE = True
 
+#: Iterations of KNV0 in the observer's pole placement (``scipy.signal.place_poles``): five place
+#: the poles as thirty do, at a quarter of the cost (the gains differ by a few per cent).
+KNV0_MAXITER = 5
+
 
 def kessler_coefficients(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
     """Coefficients a_0 .. a_n of Kessler's reference polynomial, eq. (19), (20).
@@ -298,11 +302,10 @@ def _observer(matrices, f_off: float, Ts: float, wc: float, disturbance_observer
     obs = np.exp(-wc * np.array(observer_speeds[:no]) * Ts)
     with warnings.catch_warnings():
         # KNV0 places the poles exactly; with five states it may stop its optimisation of the
-        # eigenvectors' conditioning early, and says so. Five iterations: the poles are the
-        # same as thirty's at a quarter of the cost (the gains differ: docs/results).
+        # eigenvectors' conditioning early, and says so (KNV0_MAXITER)
         warnings.simplefilter("ignore", UserWarning)
         M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
-                                     maxiter=5).gain_matrix.T
+                                     maxiter=KNV0_MAXITER).gain_matrix.T
     return Phio, Gamo, offo, M
 
 

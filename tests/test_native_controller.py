@@ -115,7 +115,8 @@ def test_the_constants_of_the_c_law_are_the_python_s():
     assert h["MGL_COIL_RESUM"] == coil.RESUM and h["MGL_COIL_SAMPLE"] == coil._SAMPLE
     # KNV0's iterations, as design_dof calls place_poles
     import inspect
-    assert "maxiter=%d)" % h["MGL_KNV0_MAXITER"] in inspect.getsource(design._observer)
+    assert h["MGL_KNV0_MAXITER"] == design.KNV0_MAXITER
+    assert "maxiter=KNV0_MAXITER)" in inspect.getsource(design._observer)
 
 
 def test_the_c_configuration_s_defaults_are_controller_config_s(lib):

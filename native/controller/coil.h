@@ -5,34 +5,7 @@
 #ifndef MGL_COIL_H
 #define MGL_COIL_H
 
-/* coil.SCALES: per regression (samples between the two means it differences, samples in each
- * mean), the fast one first. */
-#define MGL_COIL_N_SCALES 2
-#define MGL_COIL_SCALE0_WINDOW 1
-#define MGL_COIL_SCALE0_MEAN 1
-#define MGL_COIL_SCALE1_WINDOW 20
-#define MGL_COIL_SCALE1_MEAN 10
-/* coil.MEANS: the lengths of the means the regressions use, ascending [-]; coil.LOOKBACK: per
- * length, how many means back the regressions look [-]. */
-#define MGL_COIL_N_MEANS 2
-#define MGL_COIL_MEAN0 1
-#define MGL_COIL_MEAN1 10
-#define MGL_COIL_LOOKBACK0 1
-#define MGL_COIL_LOOKBACK1 20
-/** The longest mean (MEANS[-1]) and the longest look back (max of LOOKBACK) [-]. */
-#define MGL_COIL_MEAN_MAX 10
-#define MGL_COIL_LOOKBACK_MAX 20
-/** The running sums are summed afresh every this many samples (coil.RESUM) [-]. */
-#define MGL_COIL_RESUM 30
-/** A sample's running values (coil._SAMPLE): lambda (4 coils), f(g) (4), the integral of the last
- *  voltage output (4) and of the one before (4), of the current (4), and time [-]. */
-#define MGL_COIL_SAMPLE 21
-/* The fixed constants (the defaults of coil.CoilSettings are generated from the Python into
- * settings_defaults.h: mgl_coil_settings_default). */
-/** Ridge on the normal equations [-] (coil.RIDGE). */
-#define MGL_COIL_RIDGE 1e-9
-/** Identified factors are rounded to whole powers of this ratio (2.5 %). */
-#define MGL_COIL_FACTOR_STEP 1.025
+#include "constants.h"   /* the fixed constants (coil.SCALES, RESUM, RIDGE, ...), generated */
 
 /** coil.CoilSettings: the thresholds of the estimator (see its docstring). */
 typedef struct {

@@ -12,16 +12,11 @@
 
 #include <stddef.h>
 
+#include "constants.h"   /* the fixed constants, generated from maglev.constants */
+
 #include "linalg.h"
 #include "maglev_params.h"
 
-/** Observer pole speeds, multiples of |Kessler pole|: how many (maglev.design.OBSERVER_SPEEDS; their
- *  values are the controller's configuration, MglControllerParams.observer_speeds). */
-#define MGL_N_OBSERVER_SPEEDS 5
-/** The disturbance observer also estimates a constant coil voltage (maglev.design.VOLTAGE_DISTURBANCE). */
-#define MGL_VOLTAGE_DISTURBANCE 1
-/** KNV0 iterations, as maglev.design.design_dof's place_poles(..., maxiter=5). */
-#define MGL_KNV0_MAXITER 5
 /** Largest observer order (plant 3 + force + voltage). */
 #define MGL_NO_MAX 5
 

@@ -5,20 +5,8 @@
 
 #include <stddef.h>
 
-/** delay_steps value that lets the controller find the delay itself (its default). */
-#define MGL_DELAY_AUTO (-1)
-/** A step shorter than this fraction of Ts is a hold. */
-#define MGL_HOLD_FRACTION 1e-6
-/** The shortest step served, as a fraction of Ts. */
-#define MGL_MIN_STEP_FRACTION 0.1
-/** Designs are made for steps rounded to a multiple of Ts / MGL_PERIOD_GRID. */
-#define MGL_PERIOD_GRID 1000
-/** Relative slack on the ends of the served range. */
-#define MGL_STEP_SLACK 1e-9
-/** Designs are computed at the nodes Ts 2^(k / MGL_NODES_PER_OCTAVE) (timing.NODES_PER_OCTAVE). */
-#define MGL_NODES_PER_OCTAVE 3
-/** Nodes a design between them is interpolated from (timing.INTERPOLATION_NODES). */
-#define MGL_INTERPOLATION_NODES 4
+#include "constants.h"   /* the fixed constants, generated from maglev.constants */
+
 /** The shortest and longest step served [s] (timing.served_steps). */
 void mgl_served_steps(double Ts, double tau, double fc, double *h_min, double *h_max);
 /** The period designed for when stepped by h [s] (timing.design_period). */

@@ -17,32 +17,7 @@
 static void params_of(const FmuInstance *inst, MglControllerParams *p)
 {
     mgl_controller_default_params(p);
-    p->Ts = R(Ts);
-    p->tau = R(tau);
-    p->fc = R(fc);
-    p->e_max = R(e_max);
-    p->delay_steps = I(delay_steps);
-    p->observer = I(observer);
-    p->integral = I(integral);
-    p->adapt_coil = I(adapt_coil);
-    p->z_min = R(z_min);
-    p->z_max = R(z_max);
-    p->i_min = R(i_min);
-    p->i_max = R(i_max);
-    p->gap_sensor_min = R(gap_sensor_min);
-    p->gap_sensor_max = R(gap_sensor_max);
-    p->nominal.m = R(m);
-    p->nominal.J_alpha = R(J_alpha);
-    p->nominal.J_beta = R(J_beta);
-    p->nominal.N = R(N);
-    p->nominal.R = R(R);
-    p->nominal.L = R(L);
-    p->nominal.S = R(S);
-    p->nominal.E_PM = R(E_PM);
-    p->nominal.l_PM = R(l_PM);
-    p->nominal.z0 = R(z0);
-    p->nominal.d = R(d);
-    p->nominal.k_force = R(k_force);
+    MGL_CONTROLLER_PARAMETERS_READ(p);  /* generated: parameters.h */
     MGL_CONTROLLER_TUNING_READ(p);      /* generated: parameters.h */
 }
 
