@@ -64,20 +64,32 @@ DESIGN_TUNING = ParameterTable([
 #: Every tunable the controller FMUs have as a parameter, in the order they are declared and
 #: checked (after ``CONTROLLER_PARAMETERS``; the native FMUs' checks are generated from it).
 TUNING_PARAMETERS = DESIGN_TUNING + TIMING_TUNING + SENSOR_TUNING + COIL_TUNING
-#: Where each tunable sits in a ``ControllerConfig``: the paths it sets, field names and indices
-#: (the same paths name the fields of the C ``MglControllerParams``, ``build_fmu.controller_table``).
-TUNING_PATHS = {
+#: The estimators' settings a tunable's name prefix stands for (``timing_margin``: ``timing.margin``).
+_SETTINGS_PREFIX = {"timing": "timing", "sensor": "sensors", "coil": "coil"}
+#: The tunables whose paths are not their names: the observer speeds and the per-regression
+#: settings of the coil (both regressions' dead band, the slow one's evidence).
+_EXPLICIT_PATHS = {
     **{f"observer_speed{k}": (f"observer_speeds[{k - 1}]",)
        for k in range(1, len(OBSERVER_SPEEDS) + 1)},
-    "schedule_tau": ("schedule_tau",),
-    "current_limit_tau": ("current_limit_tau",),
-    "timing_margin": ("timing.margin",),
-    "timing_persistence": ("timing.persistence",),
-    "sensor_parity_tol": ("sensors.parity_tol",),
-    "sensor_jump_tol": ("sensors.jump_tol",),
     "coil_tolerance": ("coil.tolerance[0]", "coil.tolerance[1]"),
     "coil_evidence": ("coil.evidence[1]",),
 }
+
+
+def _path_of(name: str) -> tuple:
+    """The paths tunable ``name`` sets: its explicit ones, else ``<settings>.<field>`` for an
+    estimator's (``coil_fit``: ``coil.fit``), else the field of its name (``schedule_tau``)."""
+    if name in _EXPLICIT_PATHS:
+        return _EXPLICIT_PATHS[name]
+    prefix, _, field = name.partition("_")
+    return (f"{_SETTINGS_PREFIX[prefix]}.{field}",) if prefix in _SETTINGS_PREFIX else (name,)
+
+
+#: Where each tunable sits in a ``ControllerConfig``: the paths it sets, field names and indices
+#: (the same paths name the fields of the C ``MglControllerParams``, ``build_fmu.controller_table``).
+#: Adding an estimator's scalar threshold as an FMU parameter is one ``Param`` row in its
+#: ``*_TUNING`` table (named ``<timing|sensor|coil>_<field>``) and a rebuild.
+TUNING_PATHS = {p.name: _path_of(p.name) for p in TUNING_PARAMETERS}
 
 
 def _parts(path: str) -> list:
