@@ -8,24 +8,17 @@ offsetof and sizeof of each of its fields; the mirror must give the same numbers
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from native_ctypes import load
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("controller_ctypes",
-                                                  ROOT / "native" / "controller_ctypes.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-cc = _module()
+cc = load()
 MIRRORS = {getattr(cls, "_c_name_", "Mgl" + name): cls for name, cls in vars(cc).items()
            if isinstance(cls, type) and issubclass(cls, ctypes.Structure) and cls is not ctypes.Structure}
 

@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import ctypes
-import importlib.util
 import math
 from pathlib import Path
 
@@ -22,6 +21,7 @@ import pytest
 
 from maglev import delay, numerics, sensors
 from maglev.parameters import MagnetParameters
+from native_ctypes import library
 
 ROOT = Path(__file__).resolve().parent.parent
 S0 = delay.TimingSettings()
@@ -116,13 +116,7 @@ def test_settings_refuse_values_out_of_range_and_are_used():
 
 # -- the C twins, to the bit ------------------------------------------------------------------------
 def _lib():
-    spec = importlib.util.spec_from_file_location("controller_ctypes",
-                                                  ROOT / "native" / "controller_ctypes.py")
-    cc = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cc)
-    if cc.compiler() is None:
-        pytest.skip("no C compiler on this machine")
-    lib = cc.Library(cc.build()[0]).lib
+    cc, lib = library()
     lib.mgl_identification.restype = ctypes.c_double
     lib.mgl_identification.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_double]
     lib.mgl_favoured.restype = ctypes.c_int

@@ -27,7 +27,6 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
 """
 from __future__ import annotations
 
-import importlib.util
 import math
 import os
 import subprocess
@@ -44,21 +43,14 @@ from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant, PlantInputs
+from native_ctypes import load as load_ctypes
 
 ROOT = Path(__file__).resolve().parent.parent
 P = MagnetParameters()
 H = 1e-3
 
 
-def _load_helper():
-    spec = importlib.util.spec_from_file_location("controller_ctypes",
-                                                  ROOT / "native" / "controller_ctypes.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-cc = _load_helper()
+cc = load_ctypes()
 needs_cc = pytest.mark.skipif(cc.compiler() is None, reason="no C compiler on this machine")
 
 

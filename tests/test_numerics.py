@@ -7,15 +7,12 @@
 from __future__ import annotations
 
 import ctypes
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from maglev import numerics
-
-ROOT = Path(__file__).resolve().parent.parent
+from native_ctypes import library
 
 
 def _loop_solve(S, q, ridge):
@@ -62,13 +59,7 @@ def test_the_ridged_solver_is_numpys_solve_and_its_loops_to_the_bit(n):
 
 
 def test_the_c_solver_is_the_python_s_to_the_bit():
-    spec = importlib.util.spec_from_file_location("controller_ctypes",
-                                                  ROOT / "native" / "controller_ctypes.py")
-    cc = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cc)
-    if cc.compiler() is None:
-        pytest.skip("no C compiler on this machine")
-    lib = cc.Library(cc.build()[0]).lib
+    _, lib = library()
     lib.mgl_solve_ridged.restype = None
     lib.mgl_solve_ridged.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
                                      ctypes.c_double, ctypes.c_void_p]
