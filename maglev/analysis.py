@@ -71,7 +71,7 @@ class ClosedLoop:
 
     @property
     def name(self) -> str:
-        """Mode name (``maglev.design.MODES``)."""
+        """Mode name (``maglev.modes.MODES``)."""
         return MODES[self.mode]
 
     def eigenvalues(self) -> np.ndarray:
@@ -300,7 +300,7 @@ def bode_curves(fc: float, f=None, **kwargs) -> dict:
     Returns
     -------
     dict
-        "f": frequencies [Hz]; for each mode name (``maglev.design.MODES``)
+        "f": frequencies [Hz]; for each mode name (``maglev.modes.MODES``)
         a complex array (2, len(f)): gap [m/N] and current [A/N] per force;
         "loops": the ``ClosedLoop`` of each mode name.
     """
