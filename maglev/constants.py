@@ -1,14 +1,15 @@
-"""The registry of the controller's fixed constants: every one the C twin uses, by its C name.
+"""The registry of the fixed constants the C twins copy from the Python, by their C names.
 
-The value is defined once, in the module that uses it (``maglev.timing``, ``maglev.coil``,
-``maglev.design``); this registry names each for the C side. ``build_fmu.controller_table``
-writes ``native/controller/constants.h`` from it (``python -m build_fmu``), and a test checks that
-no hand-written C macro defines one of them again. The controller's tunables are not here: they
-are ``ControllerConfig``'s fields and its settings (``maglev.config``).
+Each value is defined once, in the module that uses it (``maglev.timing``, ``maglev.coil``,
+``maglev.design``, ``maglev.parameters``); this registry names each for the C side.
+``build_fmu.controller_table`` writes ``native/controller/constants.h`` (``CONSTANTS``, the
+controller's) and ``native/common/table1.h`` (``TABLE1``, the paper's machine, shared with the
+plant) from it (``python -m build_fmu``), and a test checks that no hand-written C macro defines
+one of them again. The tunables are not here: they are ``ControllerConfig``'s fields and settings.
 """
 from __future__ import annotations
 
-from . import coil, design, timing
+from . import coil, design, parameters, timing
 
 #: C macro -> (value, meaning). Ints and floats; a bool is written as 0 or 1.
 CONSTANTS: dict = {
@@ -54,4 +55,28 @@ CONSTANTS: dict = {
                        "(coil.RIDGE)"),
     "MGL_COIL_FACTOR_STEP": (coil.FACTOR_STEP, "identified factors are rounded to whole powers of "
                              "this ratio (coil.FACTOR_STEP)"),
+}
+
+#: C macro -> (value, meaning): the paper's machine (Table 1) and the constants beside it, as
+#: floats (``maglev.parameters``).
+TABLE1: dict = {
+    "MGL_MU0": (parameters.MU0, "permeability of vacuum [H/m] (parameters.MU0 = 4e-7 pi)"),
+    "MGL_G": (parameters.G, "gravity acceleration [m/s^2] (parameters.G)"),
+    "MGL_M": (parameters.M, "mass of the electromagnet [kg] (parameters.M)"),
+    "MGL_J": (parameters.J, "moment of inertia about either tilt axis [kg m^2] (parameters.J)"),
+    "MGL_N_TURNS": (parameters.N_TURNS, "turns per coil [-] (parameters.N_TURNS)"),
+    "MGL_R_COIL": (parameters.R_COIL, "coil resistance [ohm] (parameters.R_COIL)"),
+    "MGL_L_COIL": (parameters.L_COIL, "coil inductance at z0, measured [H] (parameters.L_COIL)"),
+    "MGL_Z0": (parameters.Z0, "equilibrium gap [m] (parameters.Z0)"),
+    "MGL_I_Z0": (parameters.I_Z0, "equilibrium current [A] (parameters.I_Z0)"),
+    "MGL_S_POLE": (parameters.S_POLE, "area of each pole [m^2] (parameters.S_POLE)"),
+    "MGL_E_PM": (parameters.E_PM, "magnetomotive force of a permanent magnet [A] "
+                 "(parameters.E_PM)"),
+    "MGL_L_PM": (parameters.L_PM, "thickness of a permanent magnet [m] (parameters.L_PM)"),
+    "MGL_D_POLE": (parameters.D_POLE, "distance of each pole from the two tilt axes [m], not in "
+                   "the paper (parameters.D_POLE)"),
+    "MGL_GAP_TRACK": (parameters.GAP_TRACK, "gap at which the poles touch the track [m] "
+                      "(parameters.GAP_TRACK)"),
+    "MGL_GAP_STOPS": (parameters.GAP_STOPS, "gap at which the magnet rests on its landing stops "
+                      "[m] (parameters.GAP_STOPS)"),
 }

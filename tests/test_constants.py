@@ -11,11 +11,12 @@ import re
 from pathlib import Path
 
 from maglev import coil, design, timing
-from maglev.constants import CONSTANTS
+from maglev.constants import CONSTANTS, TABLE1
 
 ROOT = Path(__file__).resolve().parent.parent
-GENERATED = {"constants.h", "settings_defaults.h", "parameter_checks.h", "parameters.h"}
-C_FILES = [p for d in ("native/controller", "native/common", "native/models/controller")
+GENERATED = {"constants.h", "table1.h", "settings_defaults.h", "parameter_checks.h", "parameters.h"}
+C_FILES = [p for d in ("native/controller", "native/common", "native/models/controller",
+                         "native/models/plant", "native/models/disturbance")
            for p in sorted((ROOT / d).glob("*.[ch]")) if p.name not in GENERATED]
 
 
@@ -35,18 +36,21 @@ def test_the_unreachable_constants_are_registered_with_their_values():
     assert values["MGL_VOLTAGE_DISTURBANCE"] == design.VOLTAGE_DISTURBANCE
 
 
-def test_the_generated_header_defines_every_registry_constant():
-    text = (ROOT / "native" / "controller" / "constants.h").read_text()
-    assert set(re.findall(r"^#define (MGL_\w+) ", text, re.M)) == set(CONSTANTS)
+def test_the_generated_headers_define_every_registry_constant():
+    for registry, path in ((CONSTANTS, "native/controller/constants.h"),
+                           (TABLE1, "native/common/table1.h")):
+        text = (ROOT / path).read_text()
+        assert set(re.findall(r"^#define (MGL_\w+) ", text, re.M)) == set(registry), path
 
 
 def test_no_hand_written_macro_duplicates_a_registry_value():
-    floats = {float(v) for v, _ in CONSTANTS.values()
+    registry = {**CONSTANTS, **TABLE1}
+    floats = {float(v) for v, _ in registry.values()
               if isinstance(v, float) and not float(v).is_integer()}
     found = []
     for path in C_FILES:
         for name, value in re.findall(r"^\s*#define (MGL_\w+)[ \t]+([^\s/]+)", path.read_text(), re.M):
-            if name in CONSTANTS:
+            if name in registry:
                 found.append(f"{path.name}: {name} is the registry's")
             try:
                 x = float(value.strip("()"))

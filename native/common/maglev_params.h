@@ -8,26 +8,7 @@
 
 #include <stddef.h>
 
-/** Permeability of vacuum [H/m] (4e-7 pi, as maglev.parameters.MU0). */
-#define MGL_MU0 (4e-7 * 3.141592653589793)
-/** Gravity acceleration [m/s^2]. */
-#define MGL_G 9.81
-
-/* Table 1 of the paper */
-#define MGL_M 6.7            /**< mass of the electromagnet [kg] */
-#define MGL_J 0.0195         /**< moment of inertia about either tilt axis [kg m^2] */
-#define MGL_N_TURNS 100.0    /**< turns per coil [-] */
-#define MGL_R_COIL 0.55      /**< coil resistance [ohm] */
-#define MGL_L_COIL 0.00605   /**< coil inductance at z0 (measured) [H] */
-#define MGL_Z0 5.49e-3       /**< equilibrium gap [m] */
-#define MGL_I_Z0 0.0         /**< equilibrium current [A] */
-#define MGL_S_POLE 12.3e-4   /**< area of each pole [m^2] */
-#define MGL_E_PM 1488.0      /**< magnetomotive force of a permanent magnet [A] */
-#define MGL_L_PM 2.2e-3      /**< thickness of a permanent magnet [m] */
-/* Not in the paper (see maglev/parameters.py for the derivations) */
-#define MGL_D_POLE 0.075     /**< distance of each pole from the two tilt axes [m] */
-#define MGL_GAP_TRACK 0.0    /**< gap at which the poles touch the track [m] */
-#define MGL_GAP_STOPS 12e-3  /**< gap at which the magnet rests on its landing stops [m] */
+#include "table1.h"   /* Table 1 and the constants beside it, generated from maglev.constants */
 
 /** The physical parameters of the 4-pole hybrid electromagnet (maglev.parameters.MagnetParameters). */
 typedef struct {
