@@ -1,45 +1,17 @@
-"""Linear discrete closed loop of the vertical degree of freedom, as implemented.
+"""Linear discrete closed loops, as implemented: the Bode diagrams of Figs. 13, 14 and eigenvalues.
 
-The paper's Figs. 13 and 14 are Bode diagrams from the disturbance force F_d to
-the gap length and to the coil current, for gap-length, zero-power and
-semi-zero-power control (Fig. 10). This module builds that loop in discrete
-time, sample by sample exactly as ``maglev.controller.MaglevController.sample``
-computes it, around the operating point the implementation is at:
+``closed_loop`` builds the vertical loop sample by sample as ``MaglevController.sample`` computes
+it, about the operating point the implementation settles at: the plant (eq. 12 with the force
+input of eq. 22) held over Ts; the design of the gain-schedule cell the controller uses there
+(current estimator, state feedback with integral, the semi-zero-power low-pass and zero-power
+calculator); the master's order (Gauss-Seidel: the voltage acts over [t_k, t_k+1] with F_d(t_k+1);
+Jacobi: one sample late with F_d(t_k)). Constant offsets cancel; the limiters are assumed
+inactive. Input: the sampled downward force F_d [N]; outputs: the centre gap's deviation [m]
+(positive: the gap grows) and the common coil current's deviation [A].
 
-- the plant: eq. (12) with the disturbance input of eq. (22), linearised at
-  the true operating point (for the defaults z0 = 5.49 mm, i = 0), discretised
-  with a zero-order hold of the sample period Ts (``maglev.design.c2d``);
-- the controller: the design of the gain-schedule cell the controller uses
-  there (at rest at z0 the cell centred at 5.5 mm, 0 A, whose model differs a
-  little from the plant's), taken from a ``MaglevController`` instance so that
-  the analysis is the implementation's, not a re-design:
-
-  * the current estimator x_hat = x_bar + M (y - C x_bar) and its prediction
-    x_bar+ = Phi x_hat + Gam de (the disturbance observer of eq. 22: four
-    states, the fourth the estimate F_d_hat);
-  * the state feedback de = uI - Fx x_hat, with uI the integral part [V],
-    uI+ = uI - Fw Ts err, err the lift error (eq. 18) or, in zero-power
-    control, the current (eq. 21);
-  * semi-zero-power control: the first-order low-pass filter
-    Flpf+ = Flpf + a (F_d_hat - Flpf), a = 1 - exp(-2 pi fc Ts), and the
-    zero-power calculator (eq. 25 with i* = 0) lift* = Flpf / K_A as the
-    command of the gap-length loop;
-
-- the master: with the Gauss-Seidel order of ``cosim.engine.master`` the voltage
-  computed from the samples at t_k acts over [t_k, t_k+1], and the plant gets
-  the disturbance's value at t_k+1 over that interval (the disturbance FMU's
-  outputs after doStep(t, h) are its values at t + h). With the Jacobi order
-  the voltage acts one sample late and the disturbance's value at t_k is used.
-
-The loop is linear about its equilibrium: constant offsets (the cell's force
-offset f_off, the operating point itself) cancel out of the small-signal
-model, and the limiters (voltage, current, gap command range, the gain
-schedule's change of cell) are assumed inactive, as they are for small forces.
-
-Input: the sampled disturbance force F_d[k] = F_d(t_k), downward positive [N].
-Outputs: the centre gap's deviation [m] (positive: the gap grows, the magnet
-falls away from the track) and the vertical virtual current's deviation, the
-common coil current of the four poles [A].
+``closed_loop_poles`` and ``sampled_loop_poles`` give the eigenvalues of one degree of freedom's
+loop for any design and plant (the state-feedback loop alone, and the whole sampled loop with the
+observer).
 """
 from __future__ import annotations
 
@@ -48,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import c2d, dof_model
+from .design import DofDesign, DofModel, c2d, dof_model
 from .magnet import equilibrium_current, force_slopes, zero_power_gap
 from .modes import GAP_LENGTH, MODES, SEMI_ZERO_POWER, ZERO_POWER
 from .observer_states import DI, FORCE, LIFT, PLANT
@@ -100,7 +72,7 @@ class ClosedLoop:
 
     @property
     def name(self) -> str:
-        """Mode name (``maglev.design.MODES``)."""
+        """Mode name (``maglev.modes.MODES``)."""
         return MODES[self.mode]
 
     def eigenvalues(self) -> np.ndarray:
@@ -175,6 +147,81 @@ def operating_point(mode: int, plant: MagnetParameters, z_ref: float | None = No
     return zero_power_gap(plant, plant.m * G), 0.0
 
 
+def _loop_rows(D, Phi_p, Gam_p, Gd_p, Ts: float, mode: int, a: float, has_lpf: bool,
+               assumed_delay: int, voltage_delay: int):
+    """The state names and (A, B) of ``closed_loop``'s sampled loop: the plant's zero-order hold
+    (Phi_p, Gam_p, Gd_p: voltage [V] and force [N] columns) under the law of design ``D``, over
+    Ts [s]; ``a`` the low-pass coefficient [-], used when ``has_lpf``; ``assumed_delay`` the
+    design's delay and ``voltage_delay`` the master's (0 or 1)."""
+    Phi_o = np.array(D.Phi)
+    Gam_o = np.array(D.Gam)
+    M = np.array(D.M)
+    no = Phi_o.shape[0]
+    Co = np.zeros((2, no))
+    Co[0, LIFT] = Co[1, DI] = 1.0
+    Fx = np.array(D.Fx)
+    has_int = D.Fw != 0.0
+    has_prev = bool(assumed_delay or voltage_delay)
+
+    names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
+    if has_int:
+        names.append("uI")
+    if has_lpf:
+        names.append("Flpf")
+    if has_prev:
+        names.append("e_prev")
+    n = len(names)
+    ix = {s: k for k, s in enumerate(names)}
+    nw = n + 1                                  # affine rows over (x, w): w = force on the plant
+
+    def sel(name):
+        r = np.zeros(nw)
+        r[ix[name]] = 1.0
+        return r
+
+    xp = np.array([sel("lift"), sel("lift_rate"), sel("di")])          # (3, nw)
+    xb = np.array([sel(f"xbar{k}") for k in range(no)])                # (no, nw)
+    w = np.zeros(nw)
+    w[n] = 1.0
+    y = np.array([xp[LIFT], xp[DI]])            # measured lift and current deviation
+    xh = (np.eye(no) - M @ Co) @ xb + M @ y     # current estimator
+    zero = np.zeros(nw)
+    e_prev = sel("e_prev") if has_prev else zero
+    if has_lpf:
+        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[FORCE]
+        lift_ref = flpf_new / D.K_A             # zero-power calculator, eq. (25), i* = 0
+    else:
+        flpf_new = None
+        lift_ref = zero                         # constant command: no small-signal part
+    fb = Fx @ xh[:PLANT] + D.Fu * e_prev
+    if has_int:
+        u_I = sel("uI")
+        e = u_I - fb
+        err = y[1] if mode == ZERO_POWER else y[0] - lift_ref
+        uI_new = u_I - D.Fw * Ts * err
+    else:                                       # eq. (17): preliminary gain
+        e = D.Kr * lift_ref - fb
+    de_int = e_prev if assumed_delay else e
+    xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
+    e_plant = e_prev if voltage_delay else e
+    xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)
+
+    rows = {}
+    for k, s in enumerate(("lift", "lift_rate", "di")):
+        rows[s] = xp_new[k]
+    for k in range(no):
+        rows[f"xbar{k}"] = xb_new[k]
+    if has_int:
+        rows["uI"] = uI_new
+    if has_lpf:
+        rows["Flpf"] = flpf_new
+    if has_prev:
+        rows["e_prev"] = e
+    AB = np.array([rows[s] for s in names])
+    A, B = AB[:, :n], AB[:, n:]
+    return names, ix, A, B
+
+
 def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = None,
                 z_ref: float | None = None, order: str = GAUSS_SEIDEL,
                 controller=None, **controller_kwargs) -> ClosedLoop:
@@ -224,77 +271,12 @@ def closed_loop(mode: int, fc: float = 0.5, *, plant: MagnetParameters | None = 
     Gam_p, Gd_p = GE[:, 0], GE[:, 1]
     KA_p, KB_p = force_slopes(plant, gap0, i0)
 
-    # -- controller pieces --------------------------------------------------------
-    Phi_o = np.array(D.Phi)
-    Gam_o = np.array(D.Gam)
-    M = np.array(D.M)
-    no = Phi_o.shape[0]
-    Co = np.zeros((2, no))
-    Co[0, LIFT] = Co[1, DI] = 1.0
-    Fx = np.array(D.Fx)
     szp = mode == SEMI_ZERO_POWER and cfg.disturbance_observer
     a = cfg.lpf_coefficient                    # 1 - exp(-2 pi fc Ts), as the controller uses
     has_lpf = szp and a > 0.0                  # fc = 0: the filter output is a constant
-    has_int = D.Fw != 0.0
-    voltage_delay = 1 if order == JACOBI else 0
-    has_prev = bool(ctl.assumed_delay or voltage_delay)
-
-    names = ["lift", "lift_rate", "di"] + [f"xbar{k}" for k in range(no)]
-    if has_int:
-        names.append("uI")
-    if has_lpf:
-        names.append("Flpf")
-    if has_prev:
-        names.append("e_prev")
+    names, ix, A, B = _loop_rows(D, Phi_p, Gam_p, Gd_p, Ts, mode, a, has_lpf, ctl.assumed_delay,
+                                 1 if order == JACOBI else 0)
     n = len(names)
-    ix = {s: k for k, s in enumerate(names)}
-    nw = n + 1                                  # affine rows over (x, w): w = force on the plant
-
-    def sel(name):
-        r = np.zeros(nw)
-        r[ix[name]] = 1.0
-        return r
-
-    xp = np.array([sel("lift"), sel("lift_rate"), sel("di")])          # (3, nw)
-    xb = np.array([sel(f"xbar{k}") for k in range(no)])                # (no, nw)
-    w = np.zeros(nw)
-    w[n] = 1.0
-    y = np.array([xp[LIFT], xp[DI]])                # measured lift and current deviation
-    xh = (np.eye(no) - M @ Co) @ xb + M @ y     # current estimator
-    zero = np.zeros(nw)
-    e_prev = sel("e_prev") if has_prev else zero
-    if has_lpf:
-        flpf_new = (1.0 - a) * sel("Flpf") + a * xh[FORCE]
-        lift_ref = flpf_new / D.K_A             # zero-power calculator, eq. (25), i* = 0
-    else:
-        flpf_new = None
-        lift_ref = zero                         # constant command: no small-signal part
-    fb = Fx @ xh[:PLANT] + D.Fu * e_prev
-    if has_int:
-        u_I = sel("uI")
-        e = u_I - fb
-        err = y[1] if mode == ZERO_POWER else y[0] - lift_ref
-        uI_new = u_I - D.Fw * Ts * err
-    else:                                       # eq. (17): preliminary gain
-        e = D.Kr * lift_ref - fb
-    de_int = e_prev if ctl.assumed_delay else e
-    xb_new = Phi_o @ xh + np.outer(Gam_o, de_int)
-    e_plant = e_prev if voltage_delay else e
-    xp_new = Phi_p @ xp + np.outer(Gam_p, e_plant) + np.outer(Gd_p, w)
-
-    rows = {}
-    for k, s in enumerate(("lift", "lift_rate", "di")):
-        rows[s] = xp_new[k]
-    for k in range(no):
-        rows[f"xbar{k}"] = xb_new[k]
-    if has_int:
-        rows["uI"] = uI_new
-    if has_lpf:
-        rows["Flpf"] = flpf_new
-    if has_prev:
-        rows["e_prev"] = e
-    AB = np.array([rows[s] for s in names])
-    A, B = AB[:, :n], AB[:, n:]
     # outputs: gap deviation = -lift, current deviation
     C = np.zeros((2, n))
     C[0, ix["lift"]] = -1.0
@@ -319,7 +301,7 @@ def bode_curves(fc: float, f=None, **kwargs) -> dict:
     Returns
     -------
     dict
-        "f": frequencies [Hz]; for each mode name (``maglev.design.MODES``)
+        "f": frequencies [Hz]; for each mode name (``maglev.modes.MODES``)
         a complex array (2, len(f)): gap [m/N] and current [A/N] per force;
         "loops": the ``ClosedLoop`` of each mode name.
     """
@@ -343,3 +325,71 @@ def phase_deg(x, unwrap: bool = True) -> np.ndarray:
     if unwrap:
         ph = np.unwrap(ph, axis=-1)
     return np.degrees(ph)
+
+
+# -- the loop of one degree of freedom, for any design and plant -----------------------------------
+def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
+                      delay_steps: int = 0, plant: DofModel | None = None) -> np.ndarray:
+    """Discrete eigenvalues of the state-feedback loop (observer left out).
+
+    ``plant`` is the model of the true plant (default: the design model), so
+    that the robustness of a design to another operating point can be read off.
+    """
+    plant = plant or model
+    A, B, _, _ = plant.matrices()
+    Phi, Gam = c2d(A, B, Ts)
+    Fx = np.array(design.Fx).reshape(1, 3)
+    rows = [np.hstack([Phi - (0 if delay_steps else Gam @ Fx), Gam if delay_steps else np.zeros((3, 0))])]
+    n = 3 + delay_steps
+    if delay_steps:
+        rows.append(np.hstack([-Fx, [[-design.Fu]]]))
+    Acl = np.vstack(rows)
+    if design.Fw:
+        cw = np.zeros((1, n))
+        cw[0, LIFT if mode != ZERO_POWER else DI] = Ts
+        gcol = np.zeros((n, 1))
+        if delay_steps:
+            gcol[3, 0] = -design.Fw
+        else:
+            gcol[:3] = -Gam * design.Fw
+        Acl = np.block([[Acl, gcol], [cw, np.ones((1, 1))]])
+    return np.linalg.eigvals(Acl)
+
+
+def sampled_loop_poles(design: DofDesign, plant: DofModel, h: float, mode: int,
+                       delay_steps: int = 0, period: float | None = None) -> np.ndarray:
+    """Discrete eigenvalues of the whole sampled loop of one degree of freedom: the plant
+    ``plant`` held over h [s], the law with ``design``'s observer (current estimator), state
+    feedback and integral, the voltages unlimited.
+
+    State: plant (lift, lift rate, di), observer prediction x_bar, integral part uI[, the last
+    voltage under a one-sample delay]. Per sample, as ``maglev.law.sample``:
+    x_hat = x_bar + M (y - C x_bar), e = uI - Fx x_hat - Fu e_prev,
+    uI += -Fw period err (err = di in zero-power control, the lift otherwise), the voltage that
+    acts (e, or e_prev under the delay) held over h by the plant and by the observer's model.
+    ``period`` is the integral's (``maglev.law.Design.period``; default h). With the design made
+    for h on the plant it was made for, the eigenvalues are the placed ones: exp(s h) of the
+    Kessler poles, 0 for the delay, and the observer's.
+    """
+    period = h if period is None else period
+    A, B, _, _ = plant.matrices()
+    Phi_p, Gam_p = c2d(A, B, h)
+    Phi_o, Gam_o, M = np.array(design.Phi), np.array(design.Gam), np.array(design.M)
+    Fx = np.array(design.Fx)
+    no = Phi_o.shape[0]
+    n = 3 + no + 1 + delay_steps
+    err = DI if mode == ZERO_POWER else LIFT
+
+    def step(z):
+        x, xb, uI = z[:3], z[3:3 + no], z[3 + no]
+        ep = z[4 + no] if delay_steps else 0.0
+        xh = xb + M @ (np.array([x[LIFT], x[DI]]) - np.array([xb[LIFT], xb[DI]]))
+        e = uI - Fx @ xh[:PLANT] - design.Fu * ep
+        acting = ep if delay_steps else e
+        uI_next = uI - design.Fw * period * x[err] if design.Fw else 0.0
+        out = [Phi_p @ x + Gam_p[:, 0] * acting, Phi_o @ xh + Gam_o * acting, [uI_next]]
+        if delay_steps:
+            out.append([e])
+        return np.concatenate(out)
+
+    return np.linalg.eigvals(np.column_stack([step(col) for col in np.eye(n)]))

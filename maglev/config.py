@@ -26,15 +26,16 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from . import observer_states
 from . import timing as _timing
 from .coil import COIL_TUNING, CoilSettings
-from .design import OBSERVER_SPEEDS, VOLTAGE_DISTURBANCE
+from .delay import TIMING_TUNING, TimingSettings
+from .design import OBSERVER_SPEEDS
 from .metadata import Param, ParameterTable, Range, refuse_unknown
 from .parameters import CONTROLLER_PARAMETERS, MAGNET_PARAMETERS, MagnetParameters, default_i_min
 from .schedule import (CELL_CURRENT, CELL_GAP, HYSTERESIS, SCHEDULE_GAPS, SCHEDULE_TAU,  # noqa: F401
                        cell_centre, cell_test, schedule_cell, schedule_coefficient, within_cell)
 from .sensors import SENSOR_TUNING, SensorSettings
-from .timing import TIMING_TUNING, TimingSettings
 
 #: Time constant with which the current limiter lets a current approach its limit [s].
 CURRENT_LIMIT_TAU = 2e-3
@@ -56,20 +57,32 @@ DESIGN_TUNING = ParameterTable([
 #: Every tunable the controller FMUs have as a parameter, in the order they are declared and
 #: checked (after ``CONTROLLER_PARAMETERS``; the native FMUs' checks are generated from it).
 TUNING_PARAMETERS = DESIGN_TUNING + TIMING_TUNING + SENSOR_TUNING + COIL_TUNING
-#: Where each tunable sits in a ``ControllerConfig``: the paths it sets, field names and indices
-#: (the same paths name the fields of the C ``MglControllerParams``, ``build_fmu.controller_table``).
-TUNING_PATHS = {
+#: The estimators' settings a tunable's name prefix stands for (``timing_margin``: ``timing.margin``).
+_SETTINGS_PREFIX = {"timing": "timing", "sensor": "sensors", "coil": "coil"}
+#: The tunables whose paths are not their names: the observer speeds and the per-regression
+#: settings of the coil (both regressions' dead band, the slow one's evidence).
+_EXPLICIT_PATHS = {
     **{f"observer_speed{k}": (f"observer_speeds[{k - 1}]",)
        for k in range(1, len(OBSERVER_SPEEDS) + 1)},
-    "schedule_tau": ("schedule_tau",),
-    "current_limit_tau": ("current_limit_tau",),
-    "timing_margin": ("timing.margin",),
-    "timing_persistence": ("timing.persistence",),
-    "sensor_parity_tol": ("sensors.parity_tol",),
-    "sensor_jump_tol": ("sensors.jump_tol",),
     "coil_tolerance": ("coil.tolerance[0]", "coil.tolerance[1]"),
     "coil_evidence": ("coil.evidence[1]",),
 }
+
+
+def _path_of(name: str) -> tuple:
+    """The paths tunable ``name`` sets: its explicit ones, else ``<settings>.<field>`` for an
+    estimator's (``coil_fit``: ``coil.fit``), else the field of its name (``schedule_tau``)."""
+    if name in _EXPLICIT_PATHS:
+        return _EXPLICIT_PATHS[name]
+    prefix, _, field = name.partition("_")
+    return (f"{_SETTINGS_PREFIX[prefix]}.{field}",) if prefix in _SETTINGS_PREFIX else (name,)
+
+
+#: Where each tunable sits in a ``ControllerConfig``: the paths it sets, field names and indices
+#: (the same paths name the fields of the C ``MglControllerParams``, ``build_fmu.controller_table``).
+#: Adding an estimator's scalar threshold as an FMU parameter is one ``Param`` row in its
+#: ``*_TUNING`` table (named ``<timing|sensor|coil>_<field>``) and a rebuild.
+TUNING_PATHS = {p.name: _path_of(p.name) for p in TUNING_PARAMETERS}
 
 
 def _parts(path: str) -> list:
@@ -154,7 +167,7 @@ class ControllerConfig:
         the samples at t acts from t, as under a Gauss-Seidel master), 1 (it
         acts one sample later, as under a Jacobi master) or ``_timing.AUTO``
         = -1 (the default: start at 0 and follow what the measurements say,
-        ``maglev.timing.DelayEstimator``). With 0 or 1 the estimator still
+        ``maglev.delay.DelayEstimator``). With 0 or 1 the estimator still
         runs and a contradiction is reported (``MaglevController.drain_events``).
     disturbance_observer : bool
         Use the disturbance observer of eq. (22) (default) or the plain
@@ -190,7 +203,7 @@ class ControllerConfig:
     current_limit_tau : float
         Time constant with which the current limiter lets a current approach its
         limit [s] (``CURRENT_LIMIT_TAU``).
-    timing : maglev.timing.TimingSettings
+    timing : maglev.delay.TimingSettings
         The timing estimator's thresholds (default: the tuned ones).
     sensors : maglev.sensors.SensorSettings
         The gap sensor monitor's thresholds (default: the tuned ones).
@@ -369,7 +382,7 @@ class ControllerConfig:
     @property
     def observer_states(self) -> int:
         """Number of states of each degree of freedom's observer."""
-        return (5 if VOLTAGE_DISTURBANCE else 4) if self.disturbance_observer else 3
+        return observer_states.order(self.disturbance_observer)
 
     @property
     def lpf_coefficient(self) -> float:

@@ -39,6 +39,7 @@ except ImportError:     # optional: without it the designs are the same, only sl
 
 from .magnet import force_slopes, pole_force
 from .modes import ZERO_POWER
+from .observer_states import DI, LIFT, PLANT, VOLTAGE_DISTURBANCE  # noqa: F401 (the layout's)
 from .parameters import G, MagnetParameters
 
 
@@ -49,13 +50,10 @@ from .parameters import G, MagnetParameters
 #: first n (the Luenberger observer's three: 4 to 5).
 OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5, 6.0)
 
-#: The disturbance observer estimates, beside the paper's force F_d (eq. 22), a
-#: constant voltage in the coil's equation. Without it the observer explains a
-#: wrong R or L by a wrong gap rate (the motional term K_A L / K_B of eq. 10
-#: ties the current's rate to the gap's), and a plant whose coil resistance is
-#: 20 % off the nominal one oscillates at rest in zero-power mode. With it the
-#: estimated state stays unbiased and the loop keeps its poles.
-VOLTAGE_DISTURBANCE = True
+
+#: Iterations of KNV0 in the observer's pole placement (``scipy.signal.place_poles``): five place
+#: the poles as thirty do, at a quarter of the cost (the gains differ by a few per cent).
+KNV0_MAXITER = 5
 
 
 def kessler_coefficients(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
@@ -85,12 +83,9 @@ _BLAS = []
 def one_blas_thread():
     """A context in which the BLAS libraries loaded (numpy's, scipy's) run on one thread.
 
-    The designs' matrices are at most 7 x 7: with two OpenBLAS threads on this 2-core machine
-    ``scipy.linalg.expm`` of a 7 x 7 matrix (``c2d``) took 4 ms of the calling thread's CPU time
-    instead of 22 us, and one ``design_dof`` 8.2 ms instead of 5.6 ms (``maglev.timing``,
-    "Varying steps"). The results are bit for bit the same (measured on 120 designs: the
-    threads split a product by rows and columns, never a sum). Without threadpoolctl installed,
-    a context that does nothing.
+    The designs' matrices are at most 7 x 7, for which a second BLAS thread costs far more than
+    it saves; the results are the same to the bit. Without threadpoolctl, a context that does
+    nothing.
     """
     if ThreadpoolController is None:
         return nullcontext()
@@ -198,7 +193,8 @@ class DofModel:
                       [0.0, -KA / KB, -R / L]])
         B = np.array([[0.0], [0.0], [1.0 / L]])
         E = np.array([[0.0], [-1.0 / m], [0.0]])
-        C = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+        C = np.zeros((2, PLANT))
+        C[0, LIFT] = C[1, DI] = 1.0      # the measured outputs
         return A, B, E, C
 
 
@@ -260,9 +256,7 @@ class DofDesign:
     @classmethod
     def of(cls, **values) -> "DofDesign":
         """The design of ``values`` (every field by name), made without the frozen ``__init__``'s
-        object.__setattr__ per field: a host whose step changes all the time makes one or two
-        at every new step (``interpolate_dofs``). Measured on 2026-12-25 (AMD EPYC, loaded):
-        1.7 us against 5.8 us."""
+        per-field ``object.__setattr__`` (a changing-step host makes designs at every new step)."""
         if values.keys() != _DOF_FIELDS:
             raise TypeError(f"DofDesign.of needs exactly the fields {sorted(_DOF_FIELDS)}")
         d = object.__new__(cls)
@@ -277,6 +271,37 @@ _DOF_FIELDS = frozenset(f.name for f in fields(DofDesign))
 def _tup(a) -> tuple:
     a = np.asarray(a, dtype=float)
     return tuple(tuple(float(v) for v in row) for row in a) if a.ndim == 2 else tuple(float(v) for v in a)
+
+
+def _observer(matrices, f_off: float, Ts: float, wc: float, disturbance_observer: bool,
+              observer_speeds):
+    """The observer of ``design_dof`` for the model's ``matrices`` (A, B, E, C) and force offset
+    f_off [N]: its model (Phi, Gam, the offset's effect) over Ts [s] and its current-estimator
+    gain M, poles at exp(-wc speed_k Ts), wc the Kessler poles' magnitude [rad/s]; plant [+ force
+    and voltage disturbances]."""
+    A, B, E, C = matrices
+    if disturbance_observer:
+        # eq. (22), and a second constant disturbance, a voltage in the coil's
+        # equation (see VOLTAGE_DISTURBANCE)
+        Ed = np.hstack([E, B]) if VOLTAGE_DISTURBANCE else E
+        nd = Ed.shape[1]
+        Ao = np.block([[A, Ed], [np.zeros((nd, PLANT + nd))]])
+        Bo = np.vstack([B, np.zeros((nd, 1))])
+        Co = np.hstack([C, np.zeros((2, nd))])
+    else:
+        Ao, Bo, Co = A, B, C
+    no = Ao.shape[0]
+    # the operating point's force offset acts like -F_d: an extra input column
+    Phio, GEo = c2d(Ao, np.hstack([Bo, np.vstack([-E, np.zeros((no - PLANT, 1))])]), Ts)
+    Gamo, offo = GEo[:, :1], GEo[:, 1] * f_off
+    obs = np.exp(-wc * np.array(observer_speeds[:no]) * Ts)
+    with warnings.catch_warnings():
+        # KNV0 places the poles exactly; with five states it may stop its optimisation of the
+        # eigenvectors' conditioning early, and says so (KNV0_MAXITER)
+        warnings.simplefilter("ignore", UserWarning)
+        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
+                                     maxiter=KNV0_MAXITER).gain_matrix.T
+    return Phio, Gamo, offo, M
 
 
 def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
@@ -310,7 +335,7 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
     A, B, E, C = model.matrices()
     Phi, Gam = c2d(A, B, Ts)
     # controller: plant [+ delay state] [+ integral state]
-    n = 3
+    n = PLANT
     if delay_steps:
         Pa = np.block([[Phi, Gam], [np.zeros((1, n)), np.zeros((1, 1))]])
         Ga = np.vstack([np.zeros((n, 1)), [[1.0]]])
@@ -319,7 +344,7 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
     na = Pa.shape[0]
     if integral:
         cw = np.zeros((1, na))
-        cw[0, 0 if mode != ZERO_POWER else 2] = Ts
+        cw[0, LIFT if mode != ZERO_POWER else DI] = Ts
         Pa = np.block([[Pa, np.zeros((na, 1))], [cw, np.ones((1, 1))]])
         Ga = np.vstack([Ga, [[0.0]]])
         poles_c = kessler_poles(4, tau)
@@ -329,8 +354,8 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         poles_c = kessler_poles(3, tau)
     poles_z = list(np.exp(poles_c * Ts)) + [0.0] * delay_steps
     F = ackermann(Pa, Ga, poles_z)
-    Fx = F[:3]
-    Fu = float(F[3]) if delay_steps else 0.0
+    Fx = F[:PLANT]
+    Fu = float(F[PLANT]) if delay_steps else 0.0
     Fw = float(F[-1]) if integral else 0.0
     Kr = 0.0
     if not integral:
@@ -339,37 +364,11 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         c = np.zeros((1, na))
         c[0, 0] = 1.0
         Kr = float(1.0 / (c @ np.linalg.solve(np.eye(na) - Acl, Ga))[0, 0])
-    # observer: plant [+ disturbance], current estimator
-    if disturbance_observer:
-        # eq. (22), and a second constant disturbance, a voltage in the coil's
-        # equation (see VOLTAGE_DISTURBANCE)
-        Ed = np.hstack([E, B]) if VOLTAGE_DISTURBANCE else E
-        nd = Ed.shape[1]
-        Ao = np.block([[A, Ed], [np.zeros((nd, 3 + nd))]])
-        Bo = np.vstack([B, np.zeros((nd, 1))])
-        Co = np.hstack([C, np.zeros((2, nd))])
-    else:
-        Ao, Bo, Co = A, B, C
-    no = Ao.shape[0]
-    # the operating point's force offset acts like -F_d: an extra input column
-    Phio, GEo = c2d(Ao, np.hstack([Bo, np.vstack([-E, np.zeros((no - 3, 1))])]), Ts)
-    Gamo, offo = GEo[:, :1], GEo[:, 1] * model.f_off
-    wc = abs(poles_c[0])
-    obs = np.exp(-wc * np.array(observer_speeds[:no]) * Ts)
-    with warnings.catch_warnings():
-        # KNV0 places the poles exactly; with five states it may stop its
-        # optimisation of the eigenvectors' conditioning early, and says so
-        warnings.simplefilter("ignore", UserWarning)
-        # Five iterations, not more: the controller designs each new operating point while it
-        # runs, and thirty cost 3.8 times as much. The poles are the same; the gains are not:
-        # measured over the cells of the equilibria from 4 to 10 mm, the disturbance
-        # observer's gains of five iterations differ from thirty's by 2 to 9 % (largest
-        # element difference over the largest gain), the Luenberger observer's not at all.
-        M = scipy.signal.place_poles(Phio.T, (Co @ Phio).T, obs, method="KNV0",
-                                     maxiter=5).gain_matrix.T
+    Phio, Gamo, offo, M = _observer((A, B, E, C), model.f_off, Ts, abs(poles_c[0]),
+                                    disturbance_observer, observer_speeds)
     Phi, Gam, off = _tup(Phio), _tup(Gamo[:, 0]), _tup(offo)
     return DofDesign(Phi, Gam, off, _tup(M), _tup(Fx), Fu, Fw, Kr, model.K_A, model.K_B,
-                     model.f_off, held=held_rows(Phi, Gam, off) == tuple(range(3, len(Phi))))
+                     model.f_off, held=held_rows(Phi, Gam, off) == tuple(range(PLANT, len(Phi))))
 
 
 def held_rows(Phi, Gam, off) -> tuple:
@@ -381,152 +380,3 @@ def held_rows(Phi, Gam, off) -> tuple:
     return tuple(k for k in range(n)
                  if Gam[k] == 0.0 and off[k] == 0.0
                  and all(Phi[k][j] == (1.0 if j == k else 0.0) for j in range(n)))
-
-
-def flatten_dof(D: DofDesign) -> tuple:
-    """The coefficients ``interpolate_dof`` interpolates, in one tuple: Phi by rows, Gam, off,
-    M by rows, Fx, Fu, Fw, Kr."""
-    return (tuple([x for row in D.Phi for x in row]) + D.Gam + D.off
-            + tuple([x for row in D.M for x in row]) + D.Fx + (D.Fu, D.Fw, D.Kr))
-
-
-def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
-    """Designs interpolated from designs at the periods of ``maglev.timing.design_nodes``.
-
-    Parameters
-    ----------
-    stacks : sequence of 1-d arrays
-        Per node, the coefficients (``flatten_dof``) of the designs ``like`` names, one after
-        another; the same models at every node.
-    weights : sequence of float
-        The nodes' weights [-]: every coefficient is sum_j weights[j] c_j, summed in this order
-        (elementwise, as the C's ``mgl_interpolate_dof``), except one equal at every node,
-        which is kept exactly (the held disturbance rows of Phi stay the identity's:
-        ``held_rows``).
-    like : sequence of DofDesign
-        The designs of one node: their observer orders and their models' K_A, K_B and f_off
-        are kept.
-    same : 1-d bool array, optional
-        Where the stacks are equal at every node (``equal_at_nodes``; computed when not given).
-    held : sequence of bool, optional
-        Per design of ``like``, whether its held rows (``DofDesign.held``) are equal at every
-        node, so kept (``held_kept``; computed from the result when not given).
-
-    Returns
-    -------
-    tuple of DofDesign
-        One per design of ``like``.
-    """
-    v = weights[0] * stacks[0]
-    for w, f in zip(weights[1:], stacks[1:]):
-        v += w * f
-    v = np.where(equal_at_nodes(stacks) if same is None else same, stacks[0], v).tolist()
-    out = []
-    b = 0
-    for i, D in enumerate(like):
-        no = len(D.Gam)
-        it = iter(v[b:b + no * no])
-        Phi = tuple(zip(*[it] * no))         # the rows, no at a time
-        b += no * no
-        Gam, off = tuple(v[b:b + no]), tuple(v[b + no:b + 2 * no])
-        b += 2 * no
-        it = iter(v[b:b + 2 * no])
-        M = tuple(zip(it, it))
-        b += 2 * no
-        out.append(DofDesign.of(Phi=Phi, Gam=Gam, off=off, M=M, Fx=tuple(v[b:b + 3]),
-                                Fu=v[b + 3], Fw=v[b + 4], Kr=v[b + 5], K_A=D.K_A, K_B=D.K_B,
-                                f_off=D.f_off,
-                                held=(held_rows(Phi, Gam, off) == tuple(range(3, no))
-                                      if held is None else held[i])))
-        b += 6
-    return tuple(out)
-
-
-def held_kept(like, same) -> tuple:
-    """Per design of ``like`` (one node's, as ``interpolate_dofs`` takes them), whether it is
-    ``held`` and its held rows (Phi's rows after the third, their Gam and off) are equal at
-    every node (``same``, of ``equal_at_nodes``): then the interpolated design's are too."""
-    out = []
-    b = 0
-    for D in like:
-        no = len(D.Gam)
-        g = b + no * no
-        rows = [*range(b + 3 * no, g), *range(g + 3, g + no), *range(g + no + 3, g + 2 * no)]
-        out.append(bool(D.held and same[rows].all()))
-        b += no * no + 4 * no + 6
-    return tuple(out)
-
-
-def equal_at_nodes(stacks) -> np.ndarray:
-    """Where the coefficient stacks of ``interpolate_dofs`` are equal at every node."""
-    same = np.ones(len(stacks[0]), dtype=bool)
-    for f in stacks[1:]:
-        same &= f == stacks[0]
-    return same
-
-
-def closed_loop_poles(model: DofModel, design: DofDesign, Ts: float, mode: int,
-                      delay_steps: int = 0, plant: DofModel | None = None) -> np.ndarray:
-    """Discrete eigenvalues of the state-feedback loop (observer left out).
-
-    ``plant`` is the model of the true plant (default: the design model), so
-    that the robustness of a design to another operating point can be read off.
-    """
-    plant = plant or model
-    A, B, _, _ = plant.matrices()
-    Phi, Gam = c2d(A, B, Ts)
-    Fx = np.array(design.Fx).reshape(1, 3)
-    rows = [np.hstack([Phi - (0 if delay_steps else Gam @ Fx), Gam if delay_steps else np.zeros((3, 0))])]
-    n = 3 + delay_steps
-    if delay_steps:
-        rows.append(np.hstack([-Fx, [[-design.Fu]]]))
-    Acl = np.vstack(rows)
-    if design.Fw:
-        cw = np.zeros((1, n))
-        cw[0, 0 if mode != ZERO_POWER else 2] = Ts
-        gcol = np.zeros((n, 1))
-        if delay_steps:
-            gcol[3, 0] = -design.Fw
-        else:
-            gcol[:3] = -Gam * design.Fw
-        Acl = np.block([[Acl, gcol], [cw, np.ones((1, 1))]])
-    return np.linalg.eigvals(Acl)
-
-
-def sampled_loop_poles(design: DofDesign, plant: DofModel, h: float, mode: int,
-                       delay_steps: int = 0, period: float | None = None) -> np.ndarray:
-    """Discrete eigenvalues of the whole sampled loop of one degree of freedom: the plant
-    ``plant`` held over h [s], the law with ``design``'s observer (current estimator), state
-    feedback and integral, the voltages unlimited.
-
-    State: plant (lift, lift rate, di), observer prediction x_bar, integral part uI[, the last
-    voltage under a one-sample delay]. Per sample, as ``maglev.law.sample``:
-    x_hat = x_bar + M (y - C x_bar), e = uI - Fx x_hat - Fu e_prev,
-    uI += -Fw period err (err = di in zero-power control, the lift otherwise), the voltage that
-    acts (e, or e_prev under the delay) held over h by the plant and by the observer's model.
-    ``period`` is the integral's (``maglev.law.Design.period``; default h). With the design made
-    for h on the plant it was made for, the eigenvalues are the placed ones: exp(s h) of the
-    Kessler poles, 0 for the delay, and the observer's.
-    """
-    period = h if period is None else period
-    A, B, _, _ = plant.matrices()
-    Phi_p, Gam_p = c2d(A, B, h)
-    Phi_o, Gam_o, M = np.array(design.Phi), np.array(design.Gam), np.array(design.M)
-    Fx = np.array(design.Fx)
-    no = Phi_o.shape[0]
-    n = 3 + no + 1 + delay_steps
-    err = 2 if mode == ZERO_POWER else 0
-
-    def step(z):
-        x, xb, uI = z[:3], z[3:3 + no], z[3 + no]
-        ep = z[4 + no] if delay_steps else 0.0
-        xh = xb + M @ (np.array([x[0], x[2]]) - np.array([xb[0], xb[2]]))
-        e = uI - Fx @ xh[:3] - design.Fu * ep
-        acting = ep if delay_steps else e
-        uI_next = uI - design.Fw * period * x[err] if design.Fw else 0.0
-        out = [Phi_p @ x + Gam_p[:, 0] * acting, Phi_o @ xh + Gam_o * acting, [uI_next]]
-        if delay_steps:
-            out.append([e])
-        return np.concatenate(out)
-
-    return np.linalg.eigvals(np.column_stack([step(col) for col in np.eye(n)]))

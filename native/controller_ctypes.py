@@ -122,7 +122,7 @@ class PlantParams(C.Structure):
 
 
 class TimingSettings(C.Structure):
-    """MglTimingSettings (maglev.timing.TimingSettings)."""
+    """MglTimingSettings (maglev.delay.TimingSettings)."""
     _fields_ = [(n, C.c_double) for n in ("excitation", "forgetting", "ridge", "margin",
                                           "dead_band", "identified")] + [("persistence", C.c_int)]
 
@@ -141,7 +141,8 @@ class CoilSettings(C.Structure):
                                           "factor_min", "factor_max")] + \
                [("evidence", C.c_double * 2)] + \
                [(n, C.c_double) for n in ("evidence_max", "step_evidence", "stability",
-                                          "consistency", "fit", "exact", "samples", "noisy_agreement")]
+                                          "consistency", "fit", "exact", "samples", "noisy_agreement",
+                                          "excitation")]
 
 
 #: ControllerConfig's fields of the design's tunables, as MglControllerParams holds them.
@@ -175,7 +176,7 @@ class DofDesign(C.Structure):
 
 
 class DelayEstimator(C.Structure):
-    """MglDelayEstimator (maglev.timing.DelayEstimator), read for the decisions' statistics."""
+    """MglDelayEstimator (maglev.delay.DelayEstimator), read for the decisions' statistics."""
     _fields_ = [("f0", C.c_double), ("lPM", C.c_double), ("pm", C.c_double),
                 ("settings", TimingSettings), ("has_prev", C.c_int),
                 ("prev_g", C.c_double * 4), ("prev_i", C.c_double * 4), ("n_out", C.c_int),
@@ -188,6 +189,8 @@ class DelayEstimator(C.Structure):
 
 
 class Outputs(C.Structure):
+    """MglControllerOutputs (every other mirror is named as its C struct without Mgl)."""
+    _c_name_ = "MglControllerOutputs"
     _fields_ = [("e", C.c_double * 4)] + \
                [(n, C.c_double) for n in ("Fd_hat", "z_star", "z_hat", "dz_hat", "T_alpha_hat",
                                           "T_beta_hat", "gap_residual")] + \

@@ -27,7 +27,6 @@ The C law is compiled into a shared library (``native/controller_ctypes.py``: ``
 """
 from __future__ import annotations
 
-import importlib.util
 import math
 import os
 import subprocess
@@ -44,21 +43,14 @@ from maglev.disturbance import DisturbanceParameters, LinearMotorDisturbance
 from maglev.modes import GAP_LENGTH, SEMI_ZERO_POWER, ZERO_POWER
 from maglev.parameters import G, MagnetParameters
 from maglev.plant import MaglevPlant, PlantInputs
+from native_ctypes import load as load_ctypes
 
 ROOT = Path(__file__).resolve().parent.parent
 P = MagnetParameters()
 H = 1e-3
 
 
-def _load_helper():
-    spec = importlib.util.spec_from_file_location("controller_ctypes",
-                                                  ROOT / "native" / "controller_ctypes.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-cc = _load_helper()
+cc = load_ctypes()
 needs_cc = pytest.mark.skipif(cc.compiler() is None, reason="no C compiler on this machine")
 
 
@@ -98,7 +90,7 @@ def test_the_constants_of_the_c_law_are_the_python_s():
              "MGL_J": par.J, "MGL_N_TURNS": par.N_TURNS, "MGL_R_COIL": par.R_COIL,
              "MGL_L_COIL": par.L_COIL, "MGL_Z0": par.Z0, "MGL_S_POLE": par.S_POLE,
              "MGL_E_PM": par.E_PM, "MGL_L_PM": par.L_PM, "MGL_D_POLE": par.D_POLE,
-             "MGL_GAP_STOPS": par.GAP_STOPS, "MGL_EXCITATION": timing.EXCITATION,
+             "MGL_GAP_STOPS": par.GAP_STOPS,
              "MGL_COIL_RIDGE": coil.RIDGE, "MGL_COIL_FACTOR_STEP": coil.FACTOR_STEP,
              "MGL_N_OBSERVER_SPEEDS": len(design.OBSERVER_SPEEDS)}
     for name, value in pairs.items():
@@ -115,7 +107,8 @@ def test_the_constants_of_the_c_law_are_the_python_s():
     assert h["MGL_COIL_RESUM"] == coil.RESUM and h["MGL_COIL_SAMPLE"] == coil._SAMPLE
     # KNV0's iterations, as design_dof calls place_poles
     import inspect
-    assert "maxiter=%d)" % h["MGL_KNV0_MAXITER"] in inspect.getsource(design.design_dof)
+    assert h["MGL_KNV0_MAXITER"] == design.KNV0_MAXITER
+    assert "maxiter=KNV0_MAXITER)" in inspect.getsource(design._observer)
 
 
 def test_the_c_configuration_s_defaults_are_controller_config_s(lib):
@@ -258,7 +251,7 @@ def test_zero_power_without_integral_is_refused_as_in_python(lib):
 
 # -- the closed loop, sample by sample ------------------------------------------------------------
 def timing_settings(**kw):
-    from maglev.timing import TimingSettings
+    from maglev.delay import TimingSettings
     return TimingSettings(**kw)
 
 
@@ -490,10 +483,10 @@ def decision_record(ctrl) -> tuple:
 def _threshold_report(name, stat_py, stat_c) -> str:
     """How far the statistic of decision ``name`` stood from its threshold(s) in each law."""
     import maglev.controller as ctl
-    from maglev import sensors, timing
+    from maglev import delay, sensors
     if name in ("favour", "count", "delay", "late_favour", "late_count", "late"):
         pre = "late_" if name.startswith("late") else ""
-        s = timing.TimingSettings()
+        s = delay.TimingSettings()
         t = s.margin + s.dead_band
         lp, lc = stat_py[pre + "lead"], stat_c[pre + "lead"]
         ip, ic = stat_py[pre + "info"], stat_c[pre + "info"]

@@ -5,6 +5,7 @@
 #define MGL_CONTROLLER_PARAMS_H
 
 #include "coil.h"
+#include "delay.h"
 #include "design.h"
 #include "maglev_params.h"
 #include "sensors.h"

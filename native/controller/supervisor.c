@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "geometry.h"
+#include "interpolation.h"
 
 /* ---- the key of the design ---------------------------------------------------------------- */
 

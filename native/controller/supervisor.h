@@ -11,6 +11,7 @@
 
 #include "coil.h"
 #include "controller_params.h"
+#include "delay.h"
 #include "law.h"
 #include "schedule.h"
 #include "sensors.h"
