@@ -69,7 +69,7 @@ def _first_run():
 
 
 def _timing_decisions():
-    from maglev.timing import TimingSettings
+    from maglev.delay import TimingSettings
     s = TimingSettings()
     return (s.margin + s.dead_band, s.persistence)
 

@@ -29,7 +29,7 @@ NOT_OURS = {"modelDescription.xml", "sources/buildDescription.xml", "container.c
             "txt.py", "layout.py", "studies/NAME.toml", "_slave.py",
             "examples/omsimulator_loop.lua"}
 #: What the project's commands write (``cosim report --out DIR``, a sweep's folder).
-OUTPUTS = {"report.md", "results/report.md", "DIR/report.md"}
+OUTPUTS = {"report.md", "results/report.md", "DIR/report.md", "_symbols.h"}
 
 
 def _folded(page: str) -> str:

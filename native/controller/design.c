@@ -18,7 +18,6 @@
 #define LD MGL_LD
 #define AT(a, i, j) MGL_AT(a, i, j)
 
-typedef MglMat Mat;
 
 /* ---- Kessler poles ---------------------------------------------------------------------------- */
 
@@ -46,7 +45,7 @@ void mgl_kessler_poles(int order, double tau, double re[4], double im[4])
 int mgl_ackermann(int n, const double *A, const double *B, const double *pre, const double *pim,
                   double *F)
 {
-    Mat Wc, As, Wcs, P, phi, Ak, T;
+    MglMat Wc, As, Wcs, P, phi, Ak, T;
     double s[LD], Bs[LD], col[LD], nxt[LD];
     double cre[LD + 1], cim[LD + 1];
     int i, j, k;
@@ -145,7 +144,7 @@ static int design_controller(const double *Phi, const double *Gam, double Ts, do
                              int delay_steps, int integral, double kre[4], double kim[4],
                              MglDofDesign *out, char *msg, size_t len)
 {
-    Mat Pa, Ga;
+    MglMat Pa, Ga;
     double F[LD], pre[LD], pim[LD];
     int n = 3, na, i, j, order;
     mgl_mat_zero(Pa);
@@ -186,7 +185,7 @@ static int design_controller(const double *Phi, const double *Gam, double Ts, do
     out->Kr = 0.0;
     if (!integral) {
         /* eq. (17) in discrete time: unit DC gain from the command to the lift */
-        Mat Icl, g;
+        MglMat Icl, g;
         mgl_mat_zero(Icl);
         mgl_mat_zero(g);
         for (i = 0; i < na; i++) {
@@ -208,7 +207,7 @@ static int design_observer(const double *A, const double *B, const double *E, do
                            const double observer_speeds[MGL_N_OBSERVER_SPEEDS], MglDofDesign *out,
                            char *msg, size_t len)
 {
-    Mat Ao, Bo, Phio, GEo, At, Bt, K;
+    MglMat Ao, Bo, Phio, GEo, At, Bt, K;
     double obs[LD];
     int no, i, j;
     mgl_mat_zero(Ao);
@@ -257,7 +256,7 @@ int mgl_design_dof(const MglDofModel *md, double Ts, double tau, int mode, int d
                    int dob, int integral, const double observer_speeds[MGL_N_OBSERVER_SPEEDS],
                    MglDofDesign *out, char *msg, size_t len)
 {
-    Mat A, B, E, Phi, Gam;
+    MglMat A, B, E, Phi, Gam;
     double kre[4], kim[4];
     double m = md->m, KA = md->K_A, KB = md->K_B, R = md->R, L = md->L;
     memset(out, 0, sizeof *out);

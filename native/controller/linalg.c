@@ -2,22 +2,20 @@
 #include "linalg.h"
 
 #include <math.h>
-#include <stdio.h>
 #include <string.h>
 
 #define LD MGL_LD
 #define AT(a, i, j) MGL_AT(a, i, j)
 
-typedef MglMat Mat;
 
 /* ---- small dense linear algebra --------------------------------------------------------------- */
 
-void mgl_mat_zero(Mat a)
+void mgl_mat_zero(MglMat a)
 {
-    memset(a, 0, sizeof(Mat));
+    memset(a, 0, sizeof(MglMat));
 }
 
-void mgl_mat_eye(int n, Mat a)
+void mgl_mat_eye(int n, MglMat a)
 {
     int i;
     mgl_mat_zero(a);
@@ -38,13 +36,13 @@ void mgl_mat_mul(int n, int k, int m, const double *a, const double *b, double *
 
 void mgl_mat_copy(const double *a, double *b)
 {
-    memcpy(b, a, sizeof(Mat));
+    memcpy(b, a, sizeof(MglMat));
 }
 
 void mgl_mat_transpose(int n, int m, const double *a, double *t)
 {
     int i, j;
-    Mat r;
+    MglMat r;
     for (i = 0; i < n; i++)
         for (j = 0; j < m; j++) r[j * LD + i] = AT(a, i, j);
     mgl_mat_copy(r, t);
@@ -86,7 +84,7 @@ int mgl_lu_factor(int n, double *a, int *perm, int *nswaps)
 /* Solve a x = b for m right-hand sides (b n x m, overwritten by x). 0 ok, 1 singular. */
 int mgl_lu_solve(int n, const double *a_in, int m, double *b)
 {
-    Mat a;
+    MglMat a;
     int perm[LD], nsw, i, j, k;
     mgl_mat_copy(a_in, a);
     if (mgl_lu_factor(n, a, perm, &nsw)) return 1;
@@ -114,7 +112,7 @@ int mgl_lu_solve(int n, const double *a_in, int m, double *b)
 
 double mgl_det(int n, const double *a_in)
 {
-    Mat a;
+    MglMat a;
     int perm[LD], nsw, i;
     double d = 1.0;
     mgl_mat_copy(a_in, a);
@@ -149,7 +147,7 @@ double mgl_nrm2(int n, const double *x, int st)
  * scipy.linalg.qr(a, mode="full") calls. */
 void mgl_qr_full(int m, int n, const double *a_in, double *q, double *r)
 {
-    Mat a;
+    MglMat a;
     double tau[LD];
     int k = m < n ? m : n, i, j, l;
     mgl_mat_copy(a_in, a);
@@ -184,7 +182,7 @@ void mgl_qr_full(int m, int n, const double *a_in, double *q, double *r)
         for (j = i; j < n; j++) AT(r, i, j) = AT(a, i, j);
     /* dorg2r on the m x m matrix whose first n columns are a */
     {
-        Mat g;
+        MglMat g;
         mgl_mat_zero(g);
         for (i = 0; i < m; i++)
             for (j = 0; j < k; j++) AT(g, i, j) = AT(a, i, j);
@@ -214,7 +212,7 @@ void mgl_qr_full(int m, int n, const double *a_in, double *q, double *r)
 
 void mgl_expm(int n, const double *A, double *E)
 {
-    Mat X, term, t2, e;
+    MglMat X, term, t2, e;
     double norm = 0.0;
     int s = 0, i, j, k;
     for (j = 0; j < n; j++) {
@@ -252,7 +250,7 @@ void mgl_expm(int n, const double *A, double *E)
 /* x' = A x + B u (n states, m inputs) -> Phi, Gam over Ts */
 void mgl_c2d(int n, int m, const double *A, const double *B, double Ts, double *Phi, double *Gam)
 {
-    Mat blk, e;
+    MglMat blk, e;
     int i, j;
     mgl_mat_zero(blk);
     for (i = 0; i < n; i++) {

@@ -7,7 +7,6 @@
 #define LD MGL_LD
 #define AT(a, i, j) MGL_AT(a, i, j)
 
-typedef MglMat Mat;
 
 /* ---- KNV0 (scipy.signal.place_poles, real poles) ---------------------------------------------- */
 
@@ -24,15 +23,15 @@ static void sort_ascending(int n, double *x)
 
 /* Step A's bases: per pole j the kernel ker[j] (n x 2) of u1^T (A - p_j I), and the starting
  * vectors X (column j: the normalised sum of ker[j]'s columns). */
-static void knv0_start(int n, const double *A, const double *u, const double *poles, Mat ker[],
+static void knv0_start(int n, const double *A, const double *u, const double *poles, MglMat ker[],
                        double *X)
 {
-    Mat Q, R;
+    MglMat Q, R;
     int i, j, k, l;
     const int rank = 2;
     mgl_mat_zero(X);
     for (j = 0; j < n; j++) {
-        Mat ps;
+        MglMat ps;
         double t[LD], nt;
         /* pole_space_j = (u1^T (A - p_j I))^T : n x (n - 2) */
         mgl_mat_zero(ps);
@@ -61,13 +60,13 @@ static void knv0_start(int n, const double *A, const double *u, const double *po
 
 /* One sweep of KNV0 over the columns of X: column j moved to the projection on ker[j] of the
  * normal to the other columns (unless that projection is about zero). */
-static void knv0_sweep(int n, const Mat ker[], double *X)
+static void knv0_sweep(int n, const MglMat ker[], double *X)
 {
-    Mat Q, R;
+    MglMat Q, R;
     int i, j, k, l;
     const int rank = 2;
     for (j = 0; j < n; j++) {
-        Mat xn, pk;
+        MglMat xn, pk;
         double y[LD], ny;
         int small = 1;
         /* X without column j, its full QR; the last column of Q is normal to the others */
@@ -103,7 +102,7 @@ static void knv0_sweep(int n, const Mat ker[], double *X)
 static int knv0_gain(int n, const double *A, const double *u, const double *z, const double *X,
                      const double *poles, double *K)
 {
-    Mat tmp, mm, rhs;
+    MglMat tmp, mm, rhs;
     int i, j, l;
     const int rank = 2;
     mgl_mat_transpose(n, n, X, tmp);               /* X^T */
@@ -128,7 +127,7 @@ static int knv0_gain(int n, const double *A, const double *u, const double *z, c
 int mgl_place_poles_knv0(int n, const double *A, const double *B, const double *poles_in,
                          int maxiter, double *K)
 {
-    Mat u, z, X, ker[LD];
+    MglMat u, z, X, ker[LD];
     double poles[LD];
     const double rtol = 1e-3, sq_eps = sqrt(2.220446049250313e-16);
     int i, nb_try = 0, stop = 0;

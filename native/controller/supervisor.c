@@ -343,6 +343,18 @@ static int reschedule(MglSupervisor *c, double gz, double iz, int mode, char *ms
     return switch_key(c, nw, c->period, c->delay, c->coil, msg, len) ? -1 : 1;
 }
 
+/* A call of the law refused (not reached: the supervisor switches before a new mode's sample). */
+static int law_refused(char *msg, size_t len)
+{
+    if (msg && len) {
+        static const char text[] = "internal error: the law refused a change of mode";
+        size_t n = sizeof text < len ? sizeof text : len;
+        memcpy(msg, text, n);
+        msg[n - 1] = '\0';
+    }
+    return 1;
+}
+
 /* ---- one sample ------------------------------------------------------------------------------- */
 
 int mgl_supervisor_sample(MglSupervisor *c, const double gaps_in[4], const double currents[4],
@@ -385,11 +397,12 @@ int mgl_supervisor_sample(MglSupervisor *c, const double gaps_in[4], const doubl
         if (!(D = mgl_supervisor_design(c, c->law.mode, msg, len))) return 1;
         old = *D;
         if (!(D = mgl_supervisor_design(c, mode, msg, len))) return 1;
-        mgl_law_switch(&old, D, &c->law, mode);
+        if (mgl_law_switch(&old, D, &c->law, mode) != MGL_LAW_OK) return law_refused(msg, len);
     }
     D = mgl_supervisor_design(c, mode, msg, len);
     if (!D) return 1;
-    mgl_law_sample(D, &c->law, gv, iv, currents, z_ref, mode, coil);         /* stage 7 */
+    if (mgl_law_sample(D, &c->law, gv, iv, currents, z_ref, mode, coil) != MGL_LAW_OK)   /* stage 7 */
+        return law_refused(msg, len);
     c->count += 1;
     if (reschedule(c, gv[0], iv[0], mode, msg, len) < 0) return 1;          /* stage 8 */
     c->h_last = h;
