@@ -85,6 +85,14 @@ def _schedule():
     return (HYSTERESIS, 1.0 - HYSTERESIS)
 
 
+def _coil_gates():
+    from maglev.coil import FACTOR_STEP, CoilSettings
+    s = CoilSettings()
+    return (1e3 * s.excitation, 100 * s.agreement, 100 * s.noisy_agreement, *s.factor_range,
+            s.confidence, s.exact, s.fit, 100 * s.consistency, s.samples, FACTOR_STEP,
+            100 * s.stability, s.evidence[1], s.evidence_max)
+
+
 def _tunable(name, scale=1.0):
     def value():
         from maglev.config import TUNING_PARAMETERS
@@ -132,6 +140,14 @@ CLAIMS = [
           r"a cell is left ([\d.]+) cell widths from its centre; the new cell is the nearest one, "
           r"whose centre is then ([\d.]+) widths away",
           "maglev.schedule.HYSTERESIS", _schedule),
+    Claim("docs/decisions.md",
+          r"above `excitation` = ([\d.]+) mV.*within 1 \+ `agreement` \((\d+) %\), or "
+          r"`noisy_agreement` \((\d+) %\).*inside `factor_range` \(([\d.]+) \.\. ([\d.]+)\).*"
+          r"`confidence` = (\d+) standard errors.*exact fit below `exact` = ([\de.+-]+), a good one "
+          r"below `fit` = ([\de.+-]+), agreement within `consistency` = (\d+) %.*at least "
+          r"`samples` = (\d+);.*whole power of ([\d.]+);.*within `stability` = (\d+) %.*"
+          r"at least `evidence` \((\d+) first, doubled per adoption, up to (\d+)\)",
+          "CoilSettings' fields and coil.FACTOR_STEP", _coil_gates),
     Claim("docs/controller.md",
           r"\| `observer_speed1` \.\. `5` \| ([\d.]+), ([\d.]+), ([\d.]+), ([\d.]+), ([\d.]+) \|",
           "maglev.design.OBSERVER_SPEEDS", _observer_speeds),

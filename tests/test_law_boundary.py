@@ -161,3 +161,45 @@ def test_a_change_of_mode_is_bumpless(before, after):
         assert de[k] <= de[k - 100:k - 1].max(), (name, de[k], de[k - 100:k - 1].max())
     # and the loop holds the magnet afterwards, off the stops
     assert np.all(r.contact[k:] == 0)
+
+
+# -- the estimators ---------------------------------------------------------------------------
+ESTIMATORS = {"sensors", "delay", "coil"}
+
+
+def _python_imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            out.add((node.module or "").split(".")[0])
+            out.update(a.name for a in node.names if node.module is None)
+        elif isinstance(node, ast.Import):
+            out.update(a.name.split(".")[-1] for a in node.names)
+    return out
+
+
+def _c_includes(path: Path) -> set[str]:
+    return {Path(m).stem for m in re.findall(r'#include "([^"]+)"', path.read_text(encoding="utf-8"))}
+
+
+@pytest.mark.parametrize("name", sorted(ESTIMATORS))
+def test_an_estimator_reads_nothing_of_the_others(name):
+    """Each estimator reports to the supervisor and reads nothing of the other two, nor of the
+    supervisor or the law (they share only ``numerics``, a library), in both languages."""
+    forbidden = (ESTIMATORS - {name}) | {"supervisor", "law", "controller", "maglev_controller",
+                                         "timing"}
+    py = _python_imports(ROOT / "maglev" / f"{name}.py")
+    c = _c_includes(ROOT / "native" / "controller" / f"{name}.c") | \
+        _c_includes(ROOT / "native" / "controller" / f"{name}.h")
+    assert not py & forbidden, (name, py & forbidden)
+    assert not c & forbidden, (name, c & forbidden)
+
+
+def test_no_part_of_the_c_controller_includes_the_facade():
+    """The facade (maglev_controller.h) is included by the facade's code only, and the FMU's."""
+    parts = [p for p in (ROOT / "native" / "controller").glob("*.[ch]")
+             if p.name not in ("controller.c", "maglev_controller.h", "parameter_checks.h",
+                               "bench_controller.c")]
+    found = [p.name for p in parts if "maglev_controller" in _c_includes(p)]
+    assert not found, found
