@@ -69,6 +69,46 @@ COIL_TUNING = ParameterTable([
           "beyond the band, summed over a run of proposals) the slow regression needs for a first "
           "adoption; each later one needs twice the one before, up to 768; higher adopts later "
           "and more surely (0 at once)", Range(0.0, EVIDENCE_MAX, lo_inclusive=True)),
+    Param("coil_evidence_fast", 0.0, "1", "coil adaptation: the evidence the fast regression "
+          "needs for a first adoption at the start (0: at once)",
+          Range(0.0, EVIDENCE_MAX, lo_inclusive=True)),
+    Param("coil_evidence_max", EVIDENCE_MAX, "1", "coil adaptation: the most evidence any "
+          "adoption needs (at least coil_evidence's largest value)",
+          Range(EVIDENCE_MAX, 1e6, lo_inclusive=True)),
+    Param("coil_step_evidence", 4.0, "1", "coil adaptation: the most evidence one sample adds "
+          "before the first adoption (halved per adoption)", Range(0.0, EVIDENCE_MAX)),
+    Param("coil_least_fast", 0.1, "V2", "coil adaptation: the least mean squared voltage of the "
+          "fast regression's data before its estimate is taken", Range(0.0, 100.0, lo_inclusive=True)),
+    Param("coil_least_slow", 0.0, "V2", "coil adaptation: the least mean squared voltage of the "
+          "slow regression's data before its estimate is taken", Range(0.0, 100.0, lo_inclusive=True)),
+    Param("coil_forgetting", 0.995, "1", "coil adaptation: forgetting factor per coil update "
+          "(1: nothing forgotten)", Range(0.5, 1.0)),
+    Param("coil_information", 1e-2, "1", "coil adaptation: each coil's sums of squared voltage "
+          "[V2] and current [A2] before an estimate is taken", Range(0.0, 1e3, lo_inclusive=True)),
+    Param("coil_confidence", 3.0, "1", "coil adaptation: a factor is proposed only this many "
+          "standard errors from the present one", Range(0.0, 100.0, lo_inclusive=True)),
+    Param("coil_agreement", 0.1, "1", "coil adaptation: the four coils' factors must agree within "
+          "this part before they are taken (at most coil_noisy_agreement's least value)",
+          Range(0.0, 0.15, lo_inclusive=True)),
+    Param("coil_noisy_agreement", 0.15, "1", "coil adaptation: where the fast regression fits "
+          "badly (gap noise), the four coils' slow estimates are heard within this part",
+          Range(0.15, 1.0, lo_inclusive=True)),
+    Param("coil_stability", 0.05, "1", "coil adaptation: the part within which the proposals of "
+          "a run must stay of its first", Range(0.0, 1.0)),
+    Param("coil_consistency", 0.1, "1", "coil adaptation: a slow regression's proposal is refused "
+          "while the fast one fits well and differs from it by more than this part",
+          Range(0.0, 1.0, lo_inclusive=True)),
+    Param("coil_fit", 1e-2, "1", "coil adaptation: the part of its data the fast regression "
+          "leaves unexplained below which it fits well", Range(0.0, 1.0, lo_inclusive=True)),
+    Param("coil_exact", 1e-4, "1", "coil adaptation: the part below which the fast regression "
+          "fits exactly (its proposal, agreed by the slow one, is then taken)",
+          Range(0.0, 1.0, lo_inclusive=True)),
+    Param("coil_samples", 60.0, "1", "coil adaptation: after a restart, the slow regression "
+          "proposes only once each coil's data count this many (forgetting-weighted) updates",
+          Range(0.0, 1e4, lo_inclusive=True)),
+    Param("coil_excitation", 1e-3, "V", "coil adaptation: a coil's sample informs its "
+          "regressions only when its voltage changed by more than this",
+          Range(0.0, 1.0, lo_inclusive=True)),
 ])
 
 

@@ -66,6 +66,9 @@ _EXPLICIT_PATHS = {
        for k in range(1, len(OBSERVER_SPEEDS) + 1)},
     "coil_tolerance": ("coil.tolerance[0]", "coil.tolerance[1]"),
     "coil_evidence": ("coil.evidence[1]",),
+    "coil_evidence_fast": ("coil.evidence[0]",),
+    "coil_least_fast": ("coil.least[0]",),
+    "coil_least_slow": ("coil.least[1]",),
 }
 
 

@@ -45,6 +45,19 @@ TIMING_TUNING = ParameterTable([
     Param("timing_persistence", PERSISTENCE, "", "timing estimator: informative samples in a row "
           "that must favour the other delay (or sampling) before it is taken (or, with an "
           "explicit delay_steps, reported)", choices=tuple(range(1, 101)), integer=True),
+    Param("timing_excitation", EXCITATION, "V", "timing estimator: a coil's sample informs its "
+          "regressions only when the coil's voltage changed by more than this",
+          Range(0.0, 1.0, lo_inclusive=True)),
+    Param("timing_forgetting", FORGETTING, "1", "timing estimator: forgetting factor of its "
+          "regressions per informative update (1: nothing forgotten)", Range(0.5, 1.0)),
+    Param("timing_ridge", RIDGE, "1", "timing estimator: ridge on its regressions' normal "
+          "equations, relative to their diagonal", Range(0.0, 1e-1)),
+    Param("timing_dead_band", DEAD_BAND, "1", "timing estimator: the lead must exceed "
+          "timing_margin by more than this to favour a delay or a sampling (a tie decides nothing)",
+          Range(0.0, 0.1, lo_inclusive=True)),
+    Param("timing_identified", IDENTIFIED, "1", "timing estimator: smallest pivot ratio of the "
+          "normal equations for the data to decide anything (0: no such gate)",
+          Range(0.0, 0.5, lo_inclusive=True)),
 ])
 
 

@@ -63,6 +63,19 @@ SENSOR_TUNING = ParameterTable([
     Param("sensor_jump_tol", JUMP_TOL, "m", "gap sensor monitor: a change of one reading in one "
           "sample that no rigid motion of one pole gives (the other readings within half of it)",
           Range(0.0, 2e-3)),
+    Param("sensor_range_tol", RANGE_TOL, "m", "gap sensor monitor: a reading this far beyond the "
+          "sensors' range is invalid (valid again inside the range)", Range(0.0, 2e-3, lo_inclusive=True)),
+    Param("sensor_frozen_eps", FROZEN_EPS, "m", "gap sensor monitor: a reading that changed by no "
+          "more than this in a sample did not change (below sensor_move_eps's range)",
+          Range(0.0, 1e-10, lo_inclusive=True)),
+    Param("sensor_move_eps", MOVE_EPS, "m", "gap sensor monitor: another reading moved when it "
+          "changed by more than this (above sensor_frozen_eps's range)", Range(1e-10, 1e-5)),
+    Param("sensor_frozen_time", FROZEN_TIME, "s", "gap sensor monitor: how long a reading must "
+          "stay still while another moves to be taken as stuck", Range(0.0, 10.0)),
+    Param("sensor_recover_time", RECOVER_TIME, "s", "gap sensor monitor: how long an excluded "
+          "sensor must agree again before it is re-admitted", Range(0.0, 10.0)),
+    Param("sensor_persist_time", PERSIST_TIME, "s", "gap sensor monitor: how long the four gaps may "
+          "disagree with no sensor isolated before it is reported", Range(0.0, 10.0)),
 ])
 
 

@@ -121,11 +121,23 @@ def test_equal_observer_speeds_are_refused():
         ControllerConfig().tuned({"observer_speed6": 1.0})
 
 
+def _moved(p):
+    """A value of tunable ``p`` inside its range and off its default."""
+    if p.integer:
+        return p.default + 1
+    for v in (p.default * 1.03, p.default * 0.97):
+        if v != p.default and p.ok(v):
+            return v
+    lo, hi = p.range.ends()
+    return lo + 0.01 * (hi - lo)        # a default of 0 at the range's lower end
+
+
 def test_every_tunable_writes_every_path_it_names():
     """tuned() writes each tunable's value at each of its paths, and nowhere else."""
     base = ControllerConfig()
     for p in TUNING_PARAMETERS:
-        value = p.default + 1 if p.integer else p.default * 1.03
+        value = _moved(p)
+        assert p.ok(value) and value != p.default, p.name
         t = base.tuned({p.name: value})
         assert t.tuning() == {**base.tuning(), p.name: value}, p.name
         changed = {f.name for f in dataclasses.fields(base) if getattr(t, f.name) != getattr(base, f.name)}

@@ -101,7 +101,22 @@ TUNED = {"controller.observer_speed1": 0.3, "controller.observer_speed2": 2.35,
          "controller.current_limit_tau": 4e-3, "controller.timing_margin": 0.4,
          "controller.timing_persistence": 5, "controller.sensor_parity_tol": 0.3e-3,
          "controller.sensor_jump_tol": 0.3e-3, "controller.coil_tolerance": 0.08,
-         "controller.coil_evidence": 20.0, "plant.L": 0.8 * 6.05e-3}
+         "controller.coil_evidence": 20.0,
+         # the other estimators' thresholds, each moved off its default (the runs stay alike)
+         "controller.timing_excitation": 2e-3, "controller.timing_forgetting": 0.99,
+         "controller.timing_ridge": 2e-4, "controller.timing_dead_band": 2e-3,
+         "controller.timing_identified": 1e-12, "controller.sensor_range_tol": 0.08e-3,
+         "controller.sensor_frozen_eps": 2e-12, "controller.sensor_move_eps": 2e-9,
+         "controller.sensor_frozen_time": 0.02, "controller.sensor_recover_time": 0.15,
+         "controller.sensor_persist_time": 0.06, "controller.coil_evidence_fast": 1.0,
+         "controller.coil_evidence_max": 1000.0, "controller.coil_step_evidence": 5.0,
+         "controller.coil_least_fast": 0.12, "controller.coil_least_slow": 1e-3,
+         "controller.coil_forgetting": 0.996, "controller.coil_information": 2e-2,
+         "controller.coil_confidence": 2.5, "controller.coil_agreement": 0.12,
+         "controller.coil_noisy_agreement": 0.2, "controller.coil_stability": 0.06,
+         "controller.coil_consistency": 0.12, "controller.coil_fit": 2e-2,
+         "controller.coil_exact": 2e-4, "controller.coil_samples": 50.0,
+         "controller.coil_excitation": 1.5e-3, "plant.L": 0.8 * 6.05e-3}
 
 
 @pytest.mark.parametrize("fmu_set", ["native-controller", "native3-controller"])

@@ -92,15 +92,69 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
             snprintf(msg, len, "parameter timing_persistence = %d is out of range: allowed [1, 100]", p->timing.persistence);
         return 1;
     }
+    if (mgl_check_range("timing_excitation", p->timing.excitation, 0.0, 1.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("timing_forgetting", p->timing.forgetting, 0.5, 1.0, 0, msg, len))
+        return 1;
+    if (mgl_check_range("timing_ridge", p->timing.ridge, 0.0, 0.1, 0, msg, len))
+        return 1;
+    if (mgl_check_range("timing_dead_band", p->timing.dead_band, 0.0, 0.1, 1, msg, len))
+        return 1;
+    if (mgl_check_range("timing_identified", p->timing.identified, 0.0, 0.5, 1, msg, len))
+        return 1;
     if (mgl_check_range("sensor_parity_tol", p->sensors.parity_tol, 0.0, 0.002, 0, msg, len))
         return 1;
     if (mgl_check_range("sensor_jump_tol", p->sensors.jump_tol, 0.0, 0.002, 0, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_range_tol", p->sensors.range_tol, 0.0, 0.002, 1, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_frozen_eps", p->sensors.frozen_eps, 0.0, 1e-10, 1, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_move_eps", p->sensors.move_eps, 1e-10, 1e-05, 0, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_frozen_time", p->sensors.frozen_time, 0.0, 10.0, 0, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_recover_time", p->sensors.recover_time, 0.0, 10.0, 0, msg, len))
+        return 1;
+    if (mgl_check_range("sensor_persist_time", p->sensors.persist_time, 0.0, 10.0, 0, msg, len))
         return 1;
     if (mgl_check_range("coil_tolerance", p->coil.tolerance[0], 0.0, 1.0, 0, msg, len))
         return 1;
     if (mgl_check_range("coil_tolerance", p->coil.tolerance[1], 0.0, 1.0, 0, msg, len))
         return 1;
     if (mgl_check_range("coil_evidence", p->coil.evidence[1], 0.0, 768.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_evidence_fast", p->coil.evidence[0], 0.0, 768.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_evidence_max", p->coil.evidence_max, 768.0, 1000000.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_step_evidence", p->coil.step_evidence, 0.0, 768.0, 0, msg, len))
+        return 1;
+    if (mgl_check_range("coil_least_fast", p->coil.least[0], 0.0, 100.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_least_slow", p->coil.least[1], 0.0, 100.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_forgetting", p->coil.forgetting, 0.5, 1.0, 0, msg, len))
+        return 1;
+    if (mgl_check_range("coil_information", p->coil.information, 0.0, 1000.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_confidence", p->coil.confidence, 0.0, 100.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_agreement", p->coil.agreement, 0.0, 0.15, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_noisy_agreement", p->coil.noisy_agreement, 0.15, 1.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_stability", p->coil.stability, 0.0, 1.0, 0, msg, len))
+        return 1;
+    if (mgl_check_range("coil_consistency", p->coil.consistency, 0.0, 1.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_fit", p->coil.fit, 0.0, 1.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_exact", p->coil.exact, 0.0, 1.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_samples", p->coil.samples, 0.0, 10000.0, 1, msg, len))
+        return 1;
+    if (mgl_check_range("coil_excitation", p->coil.excitation, 0.0, 1.0, 1, msg, len))
         return 1;
     return 0;
 }

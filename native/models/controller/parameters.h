@@ -32,10 +32,37 @@
     X(current_limit_tau, REAL, PARAMETER, FIXED, "s", 0.002, 0.0, 1.0, FMU_MIN_EXCLUSIVE, "time constant with which the current limiter lets a coil current approach i_min or i_max") \
     X(timing_margin, REAL, PARAMETER, FIXED, "1", 0.5, 0.0, 0.9, 0, "timing estimator: a sample favours a delay (or a sampling) when its regression coefficient exceeds the other's by this part of the larger (a dead band of 0.001 beyond it decides nothing); lower decides sooner on weaker data") \
     X(timing_persistence, INTEGER, PARAMETER, FIXED, "", 3, 1, 100, 0, "timing estimator: informative samples in a row that must favour the other delay (or sampling) before it is taken (or, with an explicit delay_steps, reported)") \
+    X(timing_excitation, REAL, PARAMETER, FIXED, "V", 0.001, 0.0, 1.0, 0, "timing estimator: a coil's sample informs its regressions only when the coil's voltage changed by more than this") \
+    X(timing_forgetting, REAL, PARAMETER, FIXED, "1", 0.995, 0.5, 1.0, FMU_MIN_EXCLUSIVE, "timing estimator: forgetting factor of its regressions per informative update (1: nothing forgotten)") \
+    X(timing_ridge, REAL, PARAMETER, FIXED, "1", 0.0001, 0.0, 0.1, FMU_MIN_EXCLUSIVE, "timing estimator: ridge on its regressions' normal equations, relative to their diagonal") \
+    X(timing_dead_band, REAL, PARAMETER, FIXED, "1", 0.001, 0.0, 0.1, 0, "timing estimator: the lead must exceed timing_margin by more than this to favour a delay or a sampling (a tie decides nothing)") \
+    X(timing_identified, REAL, PARAMETER, FIXED, "1", 0.0, 0.0, 0.5, 0, "timing estimator: smallest pivot ratio of the normal equations for the data to decide anything (0: no such gate)") \
     X(sensor_parity_tol, REAL, PARAMETER, FIXED, "m", 0.0002, 0.0, 0.002, FMU_MIN_EXCLUSIVE, "gap sensor monitor: parity residual gap1 - gap2 + gap3 - gap4 above which the four gaps disagree (re-admission below half of it); about 10 times the residual's rms under the sensors' noise (0.2 mm for 10 um rms each)") \
     X(sensor_jump_tol, REAL, PARAMETER, FIXED, "m", 0.0002, 0.0, 0.002, FMU_MIN_EXCLUSIVE, "gap sensor monitor: a change of one reading in one sample that no rigid motion of one pole gives (the other readings within half of it)") \
+    X(sensor_range_tol, REAL, PARAMETER, FIXED, "m", 5e-05, 0.0, 0.002, 0, "gap sensor monitor: a reading this far beyond the sensors' range is invalid (valid again inside the range)") \
+    X(sensor_frozen_eps, REAL, PARAMETER, FIXED, "m", 1e-12, 0.0, 1e-10, 0, "gap sensor monitor: a reading that changed by no more than this in a sample did not change (below sensor_move_eps's range)") \
+    X(sensor_move_eps, REAL, PARAMETER, FIXED, "m", 1e-09, 1e-10, 1e-05, FMU_MIN_EXCLUSIVE, "gap sensor monitor: another reading moved when it changed by more than this (above sensor_frozen_eps's range)") \
+    X(sensor_frozen_time, REAL, PARAMETER, FIXED, "s", 0.01, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "gap sensor monitor: how long a reading must stay still while another moves to be taken as stuck") \
+    X(sensor_recover_time, REAL, PARAMETER, FIXED, "s", 0.1, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "gap sensor monitor: how long an excluded sensor must agree again before it is re-admitted") \
+    X(sensor_persist_time, REAL, PARAMETER, FIXED, "s", 0.05, 0.0, 10.0, FMU_MIN_EXCLUSIVE, "gap sensor monitor: how long the four gaps may disagree with no sensor isolated before it is reported") \
     X(coil_tolerance, REAL, PARAMETER, FIXED, "1", 0.1, 0.0, 1.0, FMU_MIN_EXCLUSIVE, "coil adaptation: the designs follow an identified coil when its L or R differs from the present design's by more than this part (the dead band of both regressions); higher adopts less often") \
-    X(coil_evidence, REAL, PARAMETER, FIXED, "1", 12.0, 0.0, 768.0, 0, "coil adaptation: the evidence (squared dead bands beyond the band, summed over a run of proposals) the slow regression needs for a first adoption; each later one needs twice the one before, up to 768; higher adopts later and more surely (0 at once)")
+    X(coil_evidence, REAL, PARAMETER, FIXED, "1", 12.0, 0.0, 768.0, 0, "coil adaptation: the evidence (squared dead bands beyond the band, summed over a run of proposals) the slow regression needs for a first adoption; each later one needs twice the one before, up to 768; higher adopts later and more surely (0 at once)") \
+    X(coil_evidence_fast, REAL, PARAMETER, FIXED, "1", 0.0, 0.0, 768.0, 0, "coil adaptation: the evidence the fast regression needs for a first adoption at the start (0: at once)") \
+    X(coil_evidence_max, REAL, PARAMETER, FIXED, "1", 768.0, 768.0, 1000000.0, 0, "coil adaptation: the most evidence any adoption needs (at least coil_evidence's largest value)") \
+    X(coil_step_evidence, REAL, PARAMETER, FIXED, "1", 4.0, 0.0, 768.0, FMU_MIN_EXCLUSIVE, "coil adaptation: the most evidence one sample adds before the first adoption (halved per adoption)") \
+    X(coil_least_fast, REAL, PARAMETER, FIXED, "V2", 0.1, 0.0, 100.0, 0, "coil adaptation: the least mean squared voltage of the fast regression's data before its estimate is taken") \
+    X(coil_least_slow, REAL, PARAMETER, FIXED, "V2", 0.0, 0.0, 100.0, 0, "coil adaptation: the least mean squared voltage of the slow regression's data before its estimate is taken") \
+    X(coil_forgetting, REAL, PARAMETER, FIXED, "1", 0.995, 0.5, 1.0, FMU_MIN_EXCLUSIVE, "coil adaptation: forgetting factor per coil update (1: nothing forgotten)") \
+    X(coil_information, REAL, PARAMETER, FIXED, "1", 0.01, 0.0, 1000.0, 0, "coil adaptation: each coil's sums of squared voltage [V2] and current [A2] before an estimate is taken") \
+    X(coil_confidence, REAL, PARAMETER, FIXED, "1", 3.0, 0.0, 100.0, 0, "coil adaptation: a factor is proposed only this many standard errors from the present one") \
+    X(coil_agreement, REAL, PARAMETER, FIXED, "1", 0.1, 0.0, 0.15, 0, "coil adaptation: the four coils' factors must agree within this part before they are taken (at most coil_noisy_agreement's least value)") \
+    X(coil_noisy_agreement, REAL, PARAMETER, FIXED, "1", 0.15, 0.15, 1.0, 0, "coil adaptation: where the fast regression fits badly (gap noise), the four coils' slow estimates are heard within this part") \
+    X(coil_stability, REAL, PARAMETER, FIXED, "1", 0.05, 0.0, 1.0, FMU_MIN_EXCLUSIVE, "coil adaptation: the part within which the proposals of a run must stay of its first") \
+    X(coil_consistency, REAL, PARAMETER, FIXED, "1", 0.1, 0.0, 1.0, 0, "coil adaptation: a slow regression's proposal is refused while the fast one fits well and differs from it by more than this part") \
+    X(coil_fit, REAL, PARAMETER, FIXED, "1", 0.01, 0.0, 1.0, 0, "coil adaptation: the part of its data the fast regression leaves unexplained below which it fits well") \
+    X(coil_exact, REAL, PARAMETER, FIXED, "1", 0.0001, 0.0, 1.0, 0, "coil adaptation: the part below which the fast regression fits exactly (its proposal, agreed by the slow one, is then taken)") \
+    X(coil_samples, REAL, PARAMETER, FIXED, "1", 60.0, 0.0, 10000.0, 0, "coil adaptation: after a restart, the slow regression proposes only once each coil's data count this many (forgetting-weighted) updates") \
+    X(coil_excitation, REAL, PARAMETER, FIXED, "V", 0.001, 0.0, 1.0, 0, "coil adaptation: a coil's sample informs its regressions only when its voltage changed by more than this")
 
 /** The tunables' values into the MglControllerParams *p (maglev.config.TUNING_PATHS;
  *  R and I: fmu_core.h's accessors of the FMU's variables). */
@@ -50,11 +77,38 @@
     (p)->current_limit_tau = R(current_limit_tau); \
     (p)->timing.margin = R(timing_margin); \
     (p)->timing.persistence = I(timing_persistence); \
+    (p)->timing.excitation = R(timing_excitation); \
+    (p)->timing.forgetting = R(timing_forgetting); \
+    (p)->timing.ridge = R(timing_ridge); \
+    (p)->timing.dead_band = R(timing_dead_band); \
+    (p)->timing.identified = R(timing_identified); \
     (p)->sensors.parity_tol = R(sensor_parity_tol); \
     (p)->sensors.jump_tol = R(sensor_jump_tol); \
+    (p)->sensors.range_tol = R(sensor_range_tol); \
+    (p)->sensors.frozen_eps = R(sensor_frozen_eps); \
+    (p)->sensors.move_eps = R(sensor_move_eps); \
+    (p)->sensors.frozen_time = R(sensor_frozen_time); \
+    (p)->sensors.recover_time = R(sensor_recover_time); \
+    (p)->sensors.persist_time = R(sensor_persist_time); \
     (p)->coil.tolerance[0] = R(coil_tolerance); \
     (p)->coil.tolerance[1] = R(coil_tolerance); \
     (p)->coil.evidence[1] = R(coil_evidence); \
+    (p)->coil.evidence[0] = R(coil_evidence_fast); \
+    (p)->coil.evidence_max = R(coil_evidence_max); \
+    (p)->coil.step_evidence = R(coil_step_evidence); \
+    (p)->coil.least[0] = R(coil_least_fast); \
+    (p)->coil.least[1] = R(coil_least_slow); \
+    (p)->coil.forgetting = R(coil_forgetting); \
+    (p)->coil.information = R(coil_information); \
+    (p)->coil.confidence = R(coil_confidence); \
+    (p)->coil.agreement = R(coil_agreement); \
+    (p)->coil.noisy_agreement = R(coil_noisy_agreement); \
+    (p)->coil.stability = R(coil_stability); \
+    (p)->coil.consistency = R(coil_consistency); \
+    (p)->coil.fit = R(coil_fit); \
+    (p)->coil.exact = R(coil_exact); \
+    (p)->coil.samples = R(coil_samples); \
+    (p)->coil.excitation = R(coil_excitation); \
     } while (0)
 
 /** The parameters' values into the MglControllerParams *p: maglev.parameters'
