@@ -89,6 +89,9 @@ class Result:
         Communication steps completed.
     logs : dict
         Instance -> the messages its FMU logged (``CheckedFMU.log``).
+    engine : str
+        What ran it: "master", or with ``cosim.runner.simulate`` "runner" (the C engine) or
+        "master: <why the runner could not>".
     """
 
     scenario: Scenario
@@ -97,6 +100,7 @@ class Result:
     wall_time: float = 0.0
     steps: int = 0
     logs: dict = field(default_factory=dict)
+    engine: str = "master"
 
     def __getitem__(self, name):
         return self.data[name]

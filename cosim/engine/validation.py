@@ -4,6 +4,7 @@ from __future__ import annotations
 import difflib
 import math
 import numbers
+from pathlib import Path
 
 from fmpy import read_model_description
 
@@ -50,6 +51,23 @@ def _type_ok(typ: str, value) -> bool:
     return isinstance(value, str)
 
 
+#: (path, size, mtime) -> its model description: a sweep validates thousands of cases against the
+#: same files, and reading the three descriptions from their zips took 17 ms a case
+_DESCRIBED: dict = {}
+
+
+def described_by(path):
+    """fmpy's model description of the FMU at ``path``, read once per file version."""
+    st = Path(path).stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    md = _DESCRIBED.get(key)
+    if md is None:
+        if len(_DESCRIBED) > 64:
+            _DESCRIBED.clear()
+        md = _DESCRIBED[key] = read_model_description(str(path))
+    return md
+
+
 def validate_scenario(scenario: Scenario, fmu_dir) -> None:
     """Check ``scenario`` against the FMUs' modelDescription.xml, before anything runs.
 
@@ -69,7 +87,7 @@ def validate_scenario(scenario: Scenario, fmu_dir) -> None:
     missing = [str(p) for p in paths.values() if not p.is_file()]
     if missing:
         raise ScenarioError(name, [f"no FMU {p} (build them with python -m build_fmu)" for p in missing])
-    described = {inst: read_model_description(str(p)) for inst, p in paths.items()}
+    described = {inst: described_by(p) for inst, p in paths.items()}
     mds = {inst: {v.name: v for v in md.modelVariables} for inst, md in described.items()}
     driven = {(d, dv): f"{s}.{sv}" for s, sv, d, dv in CONNECTIONS}
 

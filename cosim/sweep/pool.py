@@ -44,8 +44,11 @@ class FMUPool:
         Where to extract them (default: a new temporary folder, removed by ``close``).
     """
 
-    def __init__(self, fmu_dir, work_dir=None):
-        self.fmu_dir = Path(fmu_dir)
+    def __init__(self, fmu_dir, work_dir=None, engine: str = "auto"):
+        self.fmu_dir = fmu_dir
+        self.engine = engine
+        self._runner = None     # the C runner's instances (cosim.runner.Runner), made on first use
+        self._unavailable = None
         self._own_dir = work_dir is None
         self.work_dir = Path(tempfile.mkdtemp(prefix="cosim-pool-") if work_dir is None else work_dir)
         self.fmus: dict[str, CheckedFMU] = {}
@@ -66,8 +69,11 @@ class FMUPool:
         self.fmus[inst] = CheckedFMU(old.path, inst, unzip_dir=old.unzip_dir, event_mode=mode)
         self.replaced += 1
 
-    def simulate(self, scenario, time_limit: float | None = None, keep: bool = True, csv=None):
-        """``master.simulate(scenario, fmus=...)`` on the pooled instances.
+    def simulate(self, scenario, time_limit: float | None = None, keep: bool = True, csv=None, *,
+                 step_hook=None, progress: bool = False, call_hook=None, exchange_hook=None):
+        """``master.simulate(scenario, fmus=...)`` on the pooled instances; with ``engine`` "auto"
+        (the default) on the C runner's instances instead wherever it can run the case
+        (``cosim.runner``: the same rows to the bit; ``Result.engine`` says which ran).
 
         An instance that refuses the master's fmi2Reset is freed, instantiated
         anew and the case started again (once); so is an FMU with an input clock
@@ -88,6 +94,10 @@ class FMUPool:
         cosim.engine.master.Result
         """
         self.cases += 1
+        why = self._why_master(scenario, call_hook, exchange_hook)
+        if why is None:
+            return self._runner.simulate(scenario, csv, keep, progress, step_hook=step_hook,
+                                         time_limit=time_limit)
         clocked = bool(getattr(scenario, "clocked", False))
         for inst, f in list(self.fmus.items()):     # the clocked FMUs: Event Mode as the case needs
             if f.clocks and f.event_mode != clocked:
@@ -95,17 +105,50 @@ class FMUPool:
         for attempt in (1, 2):
             hook = None if time_limit is None else TimeLimit(time_limit)
             try:
-                return simulate(scenario, self.fmu_dir, csv=csv, keep=keep, fmus=self.fmus,
-                                step_hook=hook)
+                res = simulate(scenario, self.fmu_dir, csv=csv, keep=keep, fmus=self.fmus,
+                               step_hook=_both(hook, step_hook), progress=progress, call_hook=call_hook,
+                               exchange_hook=exchange_hook)
+                res.engine = "master" if why == "asked for" else f"master: {why}"
+                return res
             except CosimError as err:
                 if attempt == 2 or err.call != "reset" or err.fmu not in self.fmus:
                     raise
                 self._replace(err.fmu)
 
+    def _why_master(self, scenario, call_hook=None, exchange_hook=None) -> str | None:
+        """None if the C runner runs ``scenario`` (its instances made on first use), else why the
+        master does (``cosim.runner.why_master``)."""
+        if self.engine == "master":
+            return "asked for"
+        from cosim.runner import Runner, RunnerUnavailable, why_master
+        why = why_master(scenario, self.fmu_dir, call_hook=call_hook, exchange_hook=exchange_hook)
+        if why is not None or self._runner is not None:
+            return why
+        if self._unavailable is None:
+            try:
+                self._runner = Runner(self.fmu_dir)
+            except RunnerUnavailable as err:
+                self._unavailable = str(err)
+        return self._unavailable
+
     def close(self) -> None:
-        """Free the instances and remove the extracted FMUs (if the pool made the folder)."""
+        """Free the instances (the C runner's too) and remove the extracted FMUs (if the pool made the folder)."""
+        if self._runner is not None:
+            self._runner.close()
+            self._runner = None
         for f in self.fmus.values():
             f.free()
         self.fmus.clear()
         if self._own_dir:
             shutil.rmtree(self.work_dir, ignore_errors=True)
+
+
+def _both(a, b):
+    """One step hook calling ``a`` then ``b`` (either may be None)."""
+    if a is None or b is None:
+        return a or b
+
+    def both(steps, t):
+        a(steps, t)
+        b(steps, t)
+    return both
