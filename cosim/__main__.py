@@ -117,9 +117,11 @@ def _run(name, fmu_dir, out_dir, overrides, progress) -> int:
     from .engine.fmu import CosimError
     from .engine.validation import ScenarioError
     exp = EXPERIMENTS[name]
+    from .paper.experiment import run_hooks
     print(f"{name}: {exp.title}")
+    engines = []
     try:
-        with show_progress(progress):
+        with show_progress(progress), run_hooks(on_result=lambda res: engines.append(res.engine)):
             outcome = exp.run(Path(fmu_dir), Path(out_dir), overrides)
     except CosimError as err:
         print(f"cosim: an FMU stopped the run of {name}:\n{err}", file=sys.stderr)
@@ -136,6 +138,9 @@ def _run(name, fmu_dir, out_dir, overrides, progress) -> int:
         print(f"  figure: {p}")
     for p in outcome.csvs:
         print(f"  data:   {p}")
+    from .runner import describe_engines
+    if engines:
+        print(f"  engine: {describe_engines(engines)}")
     good = sum(f.ok for f in outcome.findings)
     print(f"{name}: {good} of {len(outcome.findings)} findings borne out")
     return OK if outcome.ok else FINDING_FAILED
@@ -143,6 +148,8 @@ def _run(name, fmu_dir, out_dir, overrides, progress) -> int:
 
 def _report(names, fmu_dir, out_dir, overrides, progress) -> int:
     from .paper.report import build_report
+    from .runner import engine_of_set
+    print(f"engine: {engine_of_set(fmu_dir)}")
     rep = build_report(out_dir, names, fmu_dir=fmu_dir, overrides=overrides, progress=progress)
     for name in names:
         if name in rep.errors:

@@ -2,10 +2,11 @@
 
 A page hands each change to ``Runner.submit``. The runner keeps at most one request waiting: a
 new one replaces the waiting one and cancels the one running (its ``step_hook`` raises
-``Cancelled`` at the next communication step, ``cosim.engine.hooks``), so a flood of changes
-costs one run, never a queue of them. A page's runs share one set of FMU instances (made at its
-first run, reset before each: ``simulate(fmus=...)``, bit for bit a fresh instance's run; freed
-after an FMU error and with the page). Across pages a shared semaphore (``Runner.limit``) caps
+``Cancelled`` at the next communication step, ``cosim.engine.hooks``; on the C runner within
+``cosim.runner.HOOK_EVERY`` steps), so a flood of changes costs one run, never a queue of them.
+A page's runs share one set of FMU instances (a ``cosim.sweep.pool.FMUPool``, made at its first
+run, reset before each: bit for bit a fresh instance's run; the native set's runs on the C
+runner, ``cosim.runner``; freed after an FMU error and with the page). Across pages a shared semaphore (``Runner.limit``) caps
 the simulations running at once. The experiment runs without figures and without streaming its
 CSVs (``cosim.paper.experiment.run_hooks``); its runs' rows are kept for the plots and written
 only when the page saves them.
@@ -134,7 +135,7 @@ class Runner:
         self.max_running = 0         # the most there ever were at once
         self.runs_started = 0
         self.cancelled: list = []    # (experiment, simulated time reached [s]) of each cancelled run
-        self._fmus: dict | None = None   # the page's instances, made at its first run, reset for each
+        self._fmus = None   # the page's instances, made at its first run, reset for each
         self._work = Path(tempfile.mkdtemp(prefix="cosim-app-"))
         self._last_folder: Path | None = None
         self._thread = threading.Thread(target=self._loop, name="cosim-app-runner", daemon=True)
@@ -159,28 +160,20 @@ class Runner:
             self._free()
         shutil.rmtree(self._work, ignore_errors=True)
 
-    def _instances(self) -> dict:
-        """The page's FMU instances (``simulate(fmus=...)``), made on first use."""
+    def _instances(self):
+        """The page's FMU instances, made on first use: a ``cosim.sweep.pool.FMUPool``, whose
+        cases run on the C runner's instances where the runner can run them (the native set)
+        and on ``CheckedFMU`` ones through the master otherwise, reset before each run."""
         if self._fmus is None:
-            from cosim.engine.fmu import CheckedFMU
-            from system.wiring import ORDER, fmu_paths
-            paths = fmu_paths(self.fmu_dir)
-            made = {}
-            try:
-                for inst in ORDER:
-                    made[inst] = CheckedFMU(paths[inst], inst)
-            except Exception:
-                for f in made.values():
-                    f.free()
-                raise
-            self._fmus = made
+            from cosim.sweep.pool import FMUPool
+            self._fmus = FMUPool(self.fmu_dir)
         return self._fmus
 
     def _free(self) -> None:
         """Free the page's instances (made anew at the next run)."""
-        for f in (self._fmus or {}).values():
+        if self._fmus is not None:
             try:
-                f.free()
+                self._fmus.close()
             except Exception:  # noqa: BLE001 - an instance that cannot be freed is dropped all the same
                 pass
         self._fmus = None

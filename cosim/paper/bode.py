@@ -46,7 +46,7 @@ from maglev.plant import MaglevPlant
 
 from .experiment import Finding, Outcome, current_hooks
 from .overrides import apply_overrides
-from cosim.engine.master import simulate
+from cosim.runner import simulate      # the C runner where the case allows it, else the master
 from system.scenario import Scenario
 from system.wiring import fmu_paths
 

@@ -54,7 +54,8 @@ from system import scenarios
 from . import bode, plots
 from .experiment import Experiment, Finding, Outcome, current_hooks
 from .overrides import apply_overrides, free_inputs
-from cosim.engine.master import Result, simulate
+from cosim.engine.master import Result
+from cosim.runner import simulate      # the C runner where the case allows it, else the master
 from system.scenario import Scenario
 
 #: Steady gap error taken as "none" in gap-length control [m].

@@ -99,9 +99,11 @@ _LIB_PATH: Path | None = None
 
 
 def use_library(path) -> None:
-    """Load the runner from ``path`` (a worker given the driver's build) instead of building it."""
-    global _LIB, _LIB_PATH
-    _LIB, _LIB_PATH = None, Path(path)
+    """Load the runner from ``path`` (a worker given the driver's build) instead of building it;
+    a library already loaded in this process stays."""
+    global _LIB_PATH
+    if _LIB is None:
+        _LIB_PATH = Path(path)
 
 
 def library() -> ctypes.CDLL:
@@ -555,6 +557,26 @@ def why_master(scenario, fmu_dir, *, call_hook=None, exchange_hook=None, fmus=No
     if why:
         return why
     return available()
+
+
+def describe_engines(engines) -> str:
+    """One line for the engines of some runs (``Result.engine`` each): which ran how many."""
+    from collections import Counter
+    c = Counter(engines)
+    parts = []
+    for e, n in c.items():
+        what = "the C runner (cosim.runner)" if e == "runner" else \
+            "the master" + ("" if e == "master" else f" ({e.partition(': ')[2]})")
+        parts.append(f"{what}, {n} run{'s' if n != 1 else ''}")
+    return "; ".join(parts)
+
+
+def engine_of_set(fmu_dir) -> str:
+    """Which engine runs a plain (unclocked, hook-free) case of the set in ``fmu_dir``, and why."""
+    if os.environ.get(ENGINE_ENV, "auto").strip().lower() == "master":
+        return f"the master ({ENGINE_ENV}=master)"
+    why = _set_reason(fmu_dir) or available()
+    return "the C runner (cosim.runner) where a case allows it" if why is None else f"the master ({why})"
 
 
 _SET_REASONS: dict = {}

@@ -11,6 +11,12 @@ fmi2Instantiate (FMI 2.0, section 2.1.6; pythonfmu 0.7.0 builds a new slave
 object), so a reused instance gives the fresh one's result bit for bit;
 ``tests/test_sweep.py`` checks that.
 
+With ``engine="auto"`` (the default) a case the C runner can run (``cosim.runner.why_master``:
+the native set, no call or exchange hook, not clocked) runs on the runner's own C instances
+instead, kept and reset from case to case the same way (``cosim.runner.Runner``), with the same
+rows to the bit; the ``CheckedFMU`` instances are made only when a case needs the master.
+``engine="master"`` always uses the master. ``Result.engine`` says which ran.
+
 A case's time limit is the master's step hook ``cosim.engine.hooks.TimeLimit``:
 checked at every communication point, it stops the run with
 ``TimeLimitExceeded`` (a ``CosimError``, so the master closes the run as it
@@ -54,11 +60,19 @@ class FMUPool:
         self.fmus: dict[str, CheckedFMU] = {}
         self.cases = 0
         self.replaced = 0
-        for inst, path in fmu_paths(self.fmu_dir).items():
-            unzip = self.work_dir / inst
-            if not unzip.is_dir():
-                extract(str(path), unzipdir=str(unzip))
-            self.fmus[inst] = CheckedFMU(path, inst, unzip_dir=str(unzip))
+        if engine == "master":
+            self._master_fmus()
+
+    def _master_fmus(self) -> dict:
+        """The ``CheckedFMU`` instances the master runs on, made on first use (a case the C
+        runner takes needs none)."""
+        if not self.fmus:
+            for inst, path in fmu_paths(self.fmu_dir).items():
+                unzip = self.work_dir / inst
+                if not unzip.is_dir():
+                    extract(str(path), unzipdir=str(unzip))
+                self.fmus[inst] = CheckedFMU(path, inst, unzip_dir=str(unzip))
+        return self.fmus
 
     def _replace(self, inst: str, event_mode: bool | None = None) -> None:
         """Free instance ``inst`` and instantiate it anew (it refused fmi2Reset, or a case needs
@@ -98,6 +112,7 @@ class FMUPool:
         if why is None:
             return self._runner.simulate(scenario, csv, keep, progress, step_hook=step_hook,
                                          time_limit=time_limit)
+        self._master_fmus()
         clocked = bool(getattr(scenario, "clocked", False))
         for inst, f in list(self.fmus.items()):     # the clocked FMUs: Event Mode as the case needs
             if f.clocks and f.event_mode != clocked:
@@ -126,7 +141,7 @@ class FMUPool:
             return why
         if self._unavailable is None:
             try:
-                self._runner = Runner(self.fmu_dir)
+                self._runner = Runner(self.fmu_dir, work_dir=self.work_dir)
             except RunnerUnavailable as err:
                 self._unavailable = str(err)
         return self._unavailable

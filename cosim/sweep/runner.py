@@ -39,7 +39,7 @@ import pyarrow as pa
 from .metrics import METRICS
 from .spec import Spec
 from .table import CaseTable
-from .worker import FMUSet, fmu_files, run_case
+from .worker import FMUSet, fmu_files, run_case, run_cases
 
 #: Outcome values of the table.
 OUTCOMES = ("levitated", "fell", "fmu_error", "timed_out", "crashed", "error")
@@ -215,10 +215,33 @@ def cluster(scheduler: str | None = None, workers: int | None = None):
 
 
 def _task(spec: Spec, case, digest: str) -> dict:
+    mid = set(spec.test_only.get("kill_mid_run", ()))
     return {"case": case.index, "key": case.key, "scenario": spec.scenario(case),
             "time_limit": spec.time_limit, "steady_window": spec.steady_window, "fmus": digest,
             "trajectory": spec.trajectories,
-            "kill": case.index in set(spec.test_only.get("kill_cases", ()))}
+            "kill": case.index in set(spec.test_only.get("kill_cases", ())),
+            "kill_after": KILL_AFTER if case.index in mid else None}
+
+
+#: How long after its start a case of ``[test_only] kill_mid_run`` kills its worker [s].
+KILL_AFTER = 0.05
+#: Wall time a batch of cases on the C runner is made to take, about [s] (``batch_size``).
+BATCH_SECONDS = 0.25
+#: Simulated seconds per wall second assumed of a case on the C runner, to size its batches.
+RUNNER_SPEED = 300.0
+
+
+def batch_size(spec: Spec, n_cases: int, workers: int, runner: bool) -> int:
+    """Cases per Dask task: 1 on the master (a case takes long enough to carry a task's cost); on
+    the C runner as many as take about ``BATCH_SECONDS``, but at most an eighth of each worker's
+    share (so the last batches still spread over the workers) and at most 64."""
+    if not runner or n_cases <= 1:
+        return 1
+    stop = float(spec.scenario(spec.cases[0]).stop_time) if spec.cases else 1.0
+    per_case = max(stop, 1e-3) / RUNNER_SPEED
+    by_time = int(BATCH_SECONDS / per_case)
+    by_share = math.ceil(n_cases / max(1, workers) / 8)
+    return max(1, min(64, by_time, by_share))
 
 
 def _row(spec: Spec, case, digest: str, result: dict) -> dict:
@@ -227,6 +250,24 @@ def _row(spec: Spec, case, digest: str, result: dict) -> dict:
            "finished": time.time()}
     row.update({k: v for k, v in result.items() if k != "trajectory"})
     return row
+
+
+def _engine_name(engine: str) -> str:
+    if engine == "runner":
+        return "the C runner"
+    if engine.startswith("master: "):
+        return f"the master ({engine[8:]})"
+    return engine or "none (the case did not run)"
+
+
+def _failed(exc) -> dict:
+    """The row of a case whose task failed: crashed (its worker died twice) or the error."""
+    from distributed.scheduler import KilledWorker
+    if isinstance(exc, KilledWorker):
+        return _crashed(exc)
+    from .worker import empty_metrics
+    return {"outcome": "error", "message": f"{type(exc).__name__}: {exc}", "t_fall": math.nan,
+            "t_reached": math.nan, "wall_time": math.nan, "worker": "", **empty_metrics()}
 
 
 def _crashed(exc) -> dict:
@@ -263,7 +304,8 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = fmu_files(fmu_dir)
-    plugin = FMUSet(files)
+    from cosim.runner import shippable
+    plugin = FMUSet(files, shippable())
     digest = plugin.digest
     table = CaseTable(out_dir, schema(spec))
     done = table.done(digest)
@@ -285,34 +327,63 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
             t1 = time.perf_counter()
             by_key = {}
             futures = []
-            for c in todo:
-                f = client.submit(run_case, _task(spec, c, digest), key=f"case-{c.index:06d}-{c.key}",
-                                  pure=False)
-                by_key[f.key] = c
+            from cosim.runner import engine_of_set
+            on_runner = engine_of_set(fmu_dir).startswith("the C runner")
+            size = batch_size(spec, len(todo), n_workers or 1, on_runner)
+            for k in range(0, len(todo), size):
+                group = todo[k:k + size]
+                if size == 1:
+                    c = group[0]
+                    f = client.submit(run_case, _task(spec, c, digest), key=f"case-{c.index:06d}-{c.key}",
+                                      pure=False)
+                else:
+                    f = client.submit(run_cases, [_task(spec, c, digest) for c in group],
+                                      key=f"cases-{group[0].index:06d}-{group[-1].index:06d}-{digest[:8]}",
+                                      pure=False)
+                by_key[f.key] = group
                 futures.append(f)
             bar = Progress(len(todo), progress)
             traj = out_dir / "trajectories"
+            engines: dict = {}
+
+            def record(c, result):
+                engine = result.pop("engine", "") or ""
+                engines[engine] = engines.get(engine, 0) + 1
+                if "trajectory" in result:
+                    _write_trajectory(traj / f"case-{c.index:05d}.parquet", result["trajectory"])
+                table.add(_row(spec, c, digest, result))
+                bar.update(result["outcome"])
+
             try:
-                for f in as_completed(futures):
-                    c = by_key[f.key]
+                pending = as_completed(futures)
+                for f in pending:
+                    cases = by_key[f.key]
                     if f.status == "error":
                         exc = f.exception()
-                        if isinstance(exc, KilledWorker):
-                            result = _crashed(exc)
-                        else:
-                            from .worker import empty_metrics
-                            result = {"outcome": "error", "message": f"{type(exc).__name__}: {exc}",
-                                      "t_fall": math.nan, "t_reached": math.nan, "wall_time": math.nan,
-                                      "worker": "", **empty_metrics()}
-                    else:
-                        result = f.result()
+                        f.release()
+                        if isinstance(exc, KilledWorker) and len(cases) > 1:
+                            # a batch whose worker died: each of its cases again on its own, so
+                            # that only the case that kills its worker is recorded as crashed
+                            for c in cases:
+                                g = client.submit(run_case, _task(spec, c, digest),
+                                                  key=f"case-{c.index:06d}-{c.key}-alone", pure=False)
+                                by_key[g.key] = [c]
+                                pending.add(g)
+                            continue
+                        for c in cases:
+                            record(c, _failed(exc))
+                        continue
+                    results = f.result()
                     f.release()
-                    if "trajectory" in result:
-                        _write_trajectory(traj / f"case-{c.index:05d}.parquet", result["trajectory"])
-                    table.add(_row(spec, c, digest, result))
-                    bar.update(result["outcome"])
+                    if len(cases) == 1 and isinstance(results, dict):
+                        results = [results]
+                    for c, result in zip(cases, results):
+                        record(c, result)
             finally:
                 table.flush()
+            if engines:
+                log(f"{spec.name}: engine " + "; ".join(
+                    f"{_engine_name(e)}: {n} case{'s' if n != 1 else ''}" for e, n in engines.items()))
             wall = time.perf_counter() - t1
     index = {c.key: c.index for c in spec.cases}
     df = table.read()

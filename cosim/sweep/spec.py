@@ -44,7 +44,8 @@ unknown keys, bad ranges and distributions, and every case's scenario checked
 by ``cosim.engine.validation.validate_scenario`` (the check ``--set`` gets).
 
 A section ``[test_only]`` (``kill_cases = [case numbers]``: the worker running
-such a case kills its own process with SIGKILL, as a segfault would) is
+such a case kills its own process with SIGKILL, as a segfault would;
+``kill_mid_run = [case numbers]``: the same 0.05 s into the case's run) is
 accepted only when the environment has ``COSIM_SWEEP_TEST_HOOKS=1``; it
 exists for the tests of the sweep's crash handling.
 """
@@ -529,8 +530,8 @@ def _load(raw: dict, path, fmu_dir) -> Spec:
         if os.environ.get(TEST_HOOKS_ENV) != "1":
             raise SpecError(f"[test_only] is for the sweep's own tests and needs {TEST_HOOKS_ENV}=1")
         for k in test_only:
-            if k != "kill_cases":
-                raise SpecError("[test_only] " + unknown_name("key", k, ["kill_cases"]))
+            if k not in ("kill_cases", "kill_mid_run"):
+                raise SpecError("[test_only] " + unknown_name("key", k, ["kill_cases", "kill_mid_run"]))
     spec = Spec(path, name, str(study.get("title", name)), study["base"], time_limit, window, list(maps),
                 bool(study.get("trajectories", False)), str(study.get("description", "")).strip(),
                 fixed, grid, mc, int(samples or 0), seed, dict(test_only), base_sc, free)

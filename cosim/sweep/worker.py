@@ -66,10 +66,13 @@ class FMUSet(WorkerPlugin):
         File name -> bytes (``fmu_files``).
     """
 
-    def __init__(self, files: dict):
+    def __init__(self, files: dict, runner: dict | None = None):
         self.files = dict(files)
         self.digest = digest_of(self.files)
         self.name = f"cosim-fmus-{self.digest[:12]}"
+        #: the C runner's library as built here (``cosim.runner.shippable``), for workers that
+        #: have the project's Python code only (uploaded): not part of the set's digest
+        self.runner = runner
 
     def setup(self, worker):
         folder = Path(worker.local_directory) / self.name
@@ -80,6 +83,14 @@ class FMUSet(WorkerPlugin):
                 tmp = path.with_suffix(".part")
                 tmp.write_bytes(data)
                 tmp.replace(path)
+        if self.runner:
+            lib = folder / self.runner["name"]
+            if not lib.is_file():
+                tmp = lib.with_suffix(".part")
+                tmp.write_bytes(self.runner["library"])
+                tmp.replace(lib)
+            from cosim.runner import use_library
+            use_library(lib)
         _DIRS[self.digest] = folder
 
     def teardown(self, worker):
@@ -117,16 +128,22 @@ def run_case(task: dict) -> dict:
     task : dict
         ``case`` (int), ``key`` (str), ``scenario`` (Scenario), ``time_limit`` [s],
         ``steady_window`` [s], ``fmus`` (FMU set digest), ``trajectory`` (bool),
-        ``kill`` (bool, test hook: SIGKILL this process before running).
+        ``kill`` (bool, test hook: SIGKILL this process before running), ``kill_after``
+        (seconds or None, test hook: SIGKILL this process that long after the case started).
 
     Returns
     -------
     dict
         ``outcome``, ``t_fall`` [s], ``message``, ``t_reached`` [s], ``wall_time`` [s],
-        ``worker``, the metrics, and ``trajectory`` (structured array) if asked.
+        ``worker``, ``engine`` (``Result.engine``: "runner" or "master..."), the metrics, and ``trajectory`` (structured array) if asked.
     """
     if task.get("kill"):
         os.kill(os.getpid(), signal.SIGKILL)
+    if task.get("kill_after") is not None:      # test hook: killed in the middle of the run
+        import threading
+        timer = threading.Timer(task["kill_after"], os.kill, (os.getpid(), signal.SIGKILL))
+        timer.daemon = True
+        timer.start()
     sc = task["scenario"]
     row = {"outcome": "error", "t_fall": math.nan, "message": "", "t_reached": math.nan,
            "worker": f"{socket.gethostname()}:{os.getpid()}", **empty_metrics()}
@@ -135,6 +152,7 @@ def run_case(task: dict) -> dict:
     try:
         pool = _pool(task["fmus"])
         res = pool.simulate(sc, time_limit=task["time_limit"], keep=True)
+        row["engine"] = res.engine
         data = res.data
         row["t_reached"] = float(data["time"][-1])
         outcome, t_fall, metrics = analyse(data, sc, task["steady_window"], res.logs)
@@ -142,10 +160,12 @@ def run_case(task: dict) -> dict:
         if outcome == "fell":
             row["message"] = _contact_message(data, t_fall)
     except CaseTimeout as err:
+        row["engine"] = _engine_of(err)
         row.update(outcome="timed_out", t_reached=float(err.time),
                    message=f"stopped at t = {err.time:.6g} s of {sc.stop_time:g} s: past the time "
                            f"limit of {err.limit:g} s")
     except CosimError as err:
+        row["engine"] = _engine_of(err)
         row.update(outcome="fmu_error", message=str(err)[:MESSAGE_CHARS],
                    t_reached=math.nan if err.time is None else float(err.time))
     except Exception as err:  # noqa: BLE001 - the sweep's own fault, kept as a row
@@ -154,6 +174,18 @@ def run_case(task: dict) -> dict:
     if task.get("trajectory") and data is not None:
         row["trajectory"] = data
     return row
+
+
+def run_cases(tasks: list) -> list:
+    """Run several cases in turn (``run_case`` each): one Dask task for a batch of short cases,
+    whose cost per task would otherwise be a good part of the case's own (the C runner's 1 s
+    case takes a few ms)."""
+    return [run_case(t) for t in tasks]
+
+
+def _engine_of(err) -> str:
+    res = getattr(err, "result", None)
+    return getattr(res, "engine", "") if res is not None else ""
 
 
 def _contact_message(data, t_fall) -> str:
