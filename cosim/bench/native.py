@@ -11,7 +11,11 @@ zero-power experiment with a 20 N step (``system.scenarios.fig7``, stretched to
   unclocked, with the controller's clock ticked by the master (``scenario.clocked``) at 1 ms
   steps, and multi-rate (all FMUs at 0.25 ms, the clock at 1 ms; its "us per step" is per 1 ms);
 - the same closed loop in C (``examples/c_host/native_loop.c``, no Python in the process;
-  target: at least 500x real time);
+  target: at least 1000x real time), and in the project's C runner called from Python
+  (``cosim.runner``, FMI 2.0 and 3.0, the rows kept as a sweep keeps them);
+- with ``--profile``, where the C loop's time goes: ``perf record`` of ``native_loop``, the
+  samples summed by binary and by function (plant integrator, controller sample, the FMI
+  layer, the C library's copies), when ``perf`` is installed and allowed;
 - the pythonfmu set in the master beside them (a shorter run: it is slower).
 
 The real-time factor is simulated time over the wall time of the stepping (the master's
@@ -100,6 +104,77 @@ def _c_loop_rtf(fmu_dir: Path, stop: float, repeat: int, work: Path) -> float:
     return best
 
 
+def _runner_rtfs(fmu_dir: Path, sc, repeat: int) -> dict:
+    """{set: real-time factor} of the C runner (``cosim.runner.Runner``) on the native FMI 2.0 and
+    3.0 sets, the rows kept: the fastest long run less the fastest tenth-length run, as for the
+    master."""
+    from cosim.runner import Runner, available
+    if available():
+        return {}
+    out = {}
+    for name in ("native", "native3"):
+        r = Runner(FmuSet(fmu_dir, name))
+        try:
+            short = dataclasses.replace(sc, stop_time=sc.start_time + 0.1 * (sc.stop_time - sc.start_time))
+            r.simulate(short)
+            best = best_short = float("inf")
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                r.simulate(short)
+                t1 = time.perf_counter()
+                r.simulate(sc)
+                t2 = time.perf_counter()
+                best, best_short = min(best, t2 - t1), min(best_short, t1 - t0)
+            out[name] = 0.9 * (sc.stop_time - sc.start_time) / (best - best_short)
+        finally:
+            r.close()
+    return out
+
+
+#: Which part of the loop a binary's or a function's samples are (``profile_c_loop``).
+_PARTS = (("MaglevPlantC", "plant FMU"), ("MaglevControllerC", "controller FMU"),
+          ("LinearMotorDisturbanceC", "disturbance FMU"), ("native_loop", "the host loop"),
+          ("libc", "C library (memcpy of the FMUs' rollback copies, ...)"), ("libm", "libm (exp, log, ...)"),
+          ("kernel", "kernel"))
+
+
+def profile_c_loop(fmu_dir: Path, stop: float, work: Path) -> str | None:
+    """``perf record`` of ``native_loop`` on the benchmark's case; a table of where the samples
+    fall (by binary, then the top functions with their callers' binary); None without perf."""
+    if shutil.which("perf") is None:
+        return None
+    host = work / "native_loop"
+    if not host.exists():
+        _c_loop_rtf(fmu_dir, 1.0, 1, work)
+    dirs = [str(work / (COMPONENTS[i] + "C")) for i in ("plant", "controller", "disturbance")]
+    data = work / "perf.data"
+    r = subprocess.run(["perf", "record", "-F", "20000", "-o", str(data), str(host), *dirs, str(stop), "0.001",
+                        "--every", "0", "controller.mode=1", "disturbance.F_step=20", "disturbance.t_step=1"],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        return f"perf record failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode}"
+    rep = subprocess.run(["perf", "report", "-i", str(data), "--no-children", "--sort", "dso,symbol", "--stdio",
+                          "-q", "-g", "none", "--percent-limit", "0.3"], capture_output=True, text=True)
+    by_dso: dict = {}
+    rows = []
+    for line in rep.stdout.splitlines():
+        m = re.match(r"\s*([\d.]+)%\s+(\S+)\s+\[.\]\s+(.+)", line)
+        if not m:
+            continue
+        pct, dso, sym = float(m.group(1)), m.group(2), re.sub(r"(\s+-)+\s*$", "", m.group(3)).strip()
+        part = next((label for key, label in _PARTS if key in dso), dso)
+        by_dso[part] = by_dso.get(part, 0.0) + pct
+        rows.append((pct, part, sym))
+    lines = ["where the C loop's time goes (perf record of native_loop, "
+             f"{stop:g} s zero-power case; % of the samples):"]
+    for part, pct in sorted(by_dso.items(), key=lambda x: -x[1]):
+        lines.append(f"  {pct:5.1f} %  {part}")
+    lines.append("  top functions:")
+    for pct, part, sym in rows[:14]:
+        lines.append(f"  {pct:5.1f} %  {sym:40s} {part}")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m cosim.bench.native", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -107,6 +182,7 @@ def main(argv=None) -> int:
     ap.add_argument("--stop-time", type=float, default=10.0, help="simulated seconds of the master runs")
     ap.add_argument("--repeat", type=int, default=5, help="interleaved runs; the fastest counts")
     ap.add_argument("--no-pythonfmu", action="store_true", help="leave out the pythonfmu set")
+    ap.add_argument("--profile", action="store_true", help="also profile the C loop with perf")
     ap.add_argument("--markdown", type=given_path, default=None, metavar="FILE",
                     help="also write the printout, with date, machine and load, to this Markdown file "
                          "(default: docs/results/bench-native.md)")
@@ -133,13 +209,19 @@ def main(argv=None) -> int:
             rtf = _master_rtfs(runs, args.repeat)
             native, floor, py = rtf["native"], rtf["floor"], rtf.get("pythonfmu")
             c_loop = _c_loop_rtf(args.fmus, max(args.stop_time, 20.0), args.repeat, tmp)
+            runner = _runner_rtfs(args.fmus, dataclasses.replace(sc, stop_time=max(args.stop_time, 20.0)),
+                                  args.repeat)
+            profile = profile_c_loop(args.fmus, 20.0, tmp) if args.profile else None
         h = 1e-3
         rows = [("native FMUs, project's master", native, ">= 40x"),
                 ("native FMI 3.0 FMUs, project's master", rtf["native3"], ""),
                 ("  the same, clock ticked in Event Mode every 1 ms step", rtf["clocked"], ""),
                 ("  clocked, plant at 0.25 ms (4 steps a tick)", rtf["multi-rate"], ""),
                 ("do-nothing native FMUs, project's master", floor, ""),
-                ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 500x")]
+                ("native FMUs, C loop (examples/c_host/native_loop)", c_loop, ">= 1000x")]
+        if runner:
+            rows += [("native FMUs, C runner from Python (cosim.runner)", runner["native"], ""),
+                     ("native FMI 3.0 FMUs, C runner from Python", runner["native3"], "")]
         if py is not None:
             rows.append(("pythonfmu FMUs, project's master", py, ""))
         print(f"native FMUs: zero-power 20 N step, 1 ms steps, {args.stop_time:g} s in the master "
@@ -148,6 +230,8 @@ def main(argv=None) -> int:
         for name, rtf, target in rows:
             print(f"{name:52s} {rtf:16.1f}x {1e6 * h / rtf:12.1f}  {target}")
         print(f"{'native / do-nothing native in the master (cost ratio)':52s} {floor / native:16.2f}x {'':12s}  <= 1.3x")
+        if profile:
+            print(profile)
     return 0
 
 
