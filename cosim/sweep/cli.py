@@ -1,4 +1,10 @@
-"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmus DIR] [--replot]``.
+"""``python -m cosim sweep SPEC [--out DIR] [--scheduler ADDRESS | --cluster slurm] [--workers N] [--fmus DIR] [--replot]``.
+
+``--cluster slurm`` (dask-jobqueue) submits the workers as SLURM jobs, ``--workers N`` of them
+(default 1), each one worker process of one thread; ``--cluster-option KEY=VALUE`` passes a
+keyword of ``dask_jobqueue.SLURMCluster`` (``queue=debug``, ``account=...``, ``memory=4GiB``,
+``walltime=02:00:00``, ``job_extra_directives=["--exclusive"]``: a value is read as JSON if it
+parses, else as a string). ``pbs``, ``sge``, ``lsf`` and ``htcondor`` are taken alike (untested).
 
 ``--replot`` runs nothing: it draws the figures and writes the report again from the rows of
 ``DIR/cases.parquet`` (a study's kept table), whatever FMU set computed them.
@@ -25,8 +31,15 @@ def add_parser(sub) -> None:
                    "a folder holding a table already is resumed: only missing cases run")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler, e.g. tcp://HOST:8786 (default: a local cluster)")
+    p.add_argument("--cluster", default=None, metavar="KIND", choices=("slurm", "pbs", "sge", "lsf", "htcondor"),
+                   help="submit the workers as jobs of a batch system (dask-jobqueue): slurm (tested), "
+                        "pbs, sge, lsf, htcondor")
+    p.add_argument("--cluster-option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a keyword of the dask-jobqueue cluster, e.g. queue=debug, memory=4GiB, "
+                        "walltime=02:00:00 (repeatable; a value is read as JSON if it parses)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="worker processes of the local cluster (default: one per core)")
+                   help="worker processes of the local cluster (default: one per core), or jobs of --cluster "
+                        "(default 1)")
     p.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
                    help=f"folder of the FMU set (default: {DEFAULT_FMU_DIR}; build with python -m build_fmu)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -40,6 +53,18 @@ def main(args) -> int:
     from .spec import SpecError, load_spec
     if args.workers is not None and args.workers < 1:
         print("cosim sweep: --workers must be at least 1", file=sys.stderr)
+        return USAGE
+    if args.cluster is not None and args.scheduler is not None:
+        print("cosim sweep: --cluster starts its own scheduler; --scheduler connects to a running one: "
+              "give one of them", file=sys.stderr)
+        return USAGE
+    try:
+        options = _options(args.cluster_option)
+    except ValueError as err:
+        print(f"cosim sweep: {err}", file=sys.stderr)
+        return USAGE
+    if options and args.cluster is None:
+        print("cosim sweep: --cluster-option needs --cluster", file=sys.stderr)
         return USAGE
     if args.workers is not None and args.scheduler is not None:
         print("cosim sweep: --workers sizes the local cluster; with --scheduler the cluster's own "
@@ -57,7 +82,22 @@ def main(args) -> int:
         print(f"cosim sweep: {err}", file=sys.stderr)
         return USAGE
     out = args.out or Path("results") / "sweeps" / spec.name
-    return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet)
+    return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet, args.cluster, options)
+
+
+def _options(items) -> dict:
+    """``--cluster-option KEY=VALUE`` items as keyword arguments (a value as JSON if it parses)."""
+    import json
+    out = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip().isidentifier():
+            raise ValueError(f"--cluster-option {item!r}: not KEY=VALUE")
+        try:
+            out[key.strip()] = json.loads(value)
+        except ValueError:
+            out[key.strip()] = value
+    return out
 
 
 def replot(spec_path, out, fmu_dir) -> int:
@@ -89,7 +129,7 @@ def replot(spec_path, out, fmu_dir) -> int:
     return OK if len(df) == len(spec.cases) else ERROR
 
 
-def run(spec, out, fmu_dir, scheduler=None, workers=None, progress=True) -> int:
+def run(spec, out, fmu_dir, scheduler=None, workers=None, progress=True, cluster=None, options=None) -> int:
     """Run a loaded spec into ``out`` and write its figures and report; returns the exit status."""
     import pandas as pd
     from .figures import write_figures
@@ -97,8 +137,9 @@ def run(spec, out, fmu_dir, scheduler=None, workers=None, progress=True) -> int:
     from .runner import run_sweep
     print(f"{spec.name}: {spec.title} - {len(spec.cases)} cases of {spec.base}")
     try:
-        summary = run_sweep(spec, out, fmu_dir, scheduler, workers, progress)
-    except OSError as err:
+        summary = run_sweep(spec, out, fmu_dir, scheduler, workers, progress, cluster_kind=cluster,
+                            cluster_options=options)
+    except (OSError, RuntimeError) as err:
         print(f"cosim sweep: {err}", file=sys.stderr)
         return ERROR
     df = pd.read_parquet(summary.table)

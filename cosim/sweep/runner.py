@@ -174,36 +174,88 @@ def _code_zip(folder: Path) -> Path:
     return path
 
 
+#: The Dask settings of the sweep's own schedulers (the local cluster's and, with ``--cluster``, the
+#: batch system's, whose scheduler runs in this process): a crash retried once and blamed on the
+#: case that ran, no sampling profiler in the workers.
+SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": 1,
+                    "distributed.scheduler.worker-saturation": 1.0,
+                    "distributed.worker.daemon": False,
+                    # the worker's sampling profiler takes the GIL every 10 ms from the case's
+                    # thread: measured here, 10 to 18 % of a case's time (the dashboard's
+                    # profile page stays empty)
+                    "distributed.worker.profile.enabled": False}
+#: Batch systems ``--cluster`` takes (dask-jobqueue's cluster classes).
+CLUSTERS = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster", "lsf": "LSFCluster",
+            "htcondor": "HTCondorCluster"}
+#: Defaults of a batch cluster's jobs: one worker process of one thread per job (pythonfmu FMUs
+#: hold the worker's GIL), overridable with ``cluster_options`` (``--cluster-option KEY=VALUE``).
+JOB_DEFAULTS = {"cores": 1, "processes": 1, "memory": "2GiB", "walltime": "01:00:00",
+                "scheduler_options": {"dashboard_address": ":0"}}
+#: How long to wait for the batch system's first worker [s] (queued jobs may wait long).
+WORKER_WAIT = 600.0
+
+
 @contextlib.contextmanager
-def cluster(scheduler: str | None = None, workers: int | None = None):
-    """A ``distributed.Client``: of a new local cluster, or connected to ``scheduler``.
+def cluster(scheduler: str | None = None, workers: int | None = None, kind: str | None = None,
+            options: dict | None = None):
+    """A ``distributed.Client``: of a new local cluster, connected to ``scheduler``, or of a batch
+    system's cluster (``kind``).
 
     Parameters
     ----------
     scheduler : str or None
-        Address of a running scheduler (``tcp://HOST:8786``); None: start a LocalCluster.
+        Address of a running scheduler (``tcp://HOST:8786``); None: start a cluster here.
     workers : int or None
-        Worker processes of the local cluster (default: ``default_workers()``).
+        Worker processes of the local cluster (default: ``default_workers()``), or jobs of the
+        batch system's (default 1).
+    kind : str or None
+        None: a LocalCluster; a name of ``CLUSTERS`` ("slurm"): the workers are that batch
+        system's jobs (dask-jobqueue), each one worker process of one thread, the scheduler in
+        this process (so ``SCHEDULER_CONFIG`` applies); the project's code is uploaded to them
+        as to an external scheduler's workers.
+    options : dict or None
+        Keyword arguments of the dask-jobqueue cluster (``queue``, ``account``, ``memory``,
+        ``walltime``, ``job_extra_directives``, ...) over ``JOB_DEFAULTS``; dask-jobqueue's own
+        configuration (``~/.config/dask/jobqueue.yaml``) applies beneath both.
     """
     import dask
     from distributed import Client, LocalCluster
     if scheduler is not None:
         client = Client(scheduler)
         try:
-            with tempfile.TemporaryDirectory() as tmp:
-                client.upload_file(str(_code_zip(Path(tmp))))
+            _upload_code(client)
             yield client
         finally:
             client.close()
         return
+    if kind is not None:
+        if kind not in CLUSTERS:
+            raise ValueError(f"unknown cluster {kind!r} (allowed: {', '.join(CLUSTERS)})")
+        try:
+            import dask_jobqueue
+        except ImportError:
+            raise RuntimeError(f"--cluster {kind} needs dask-jobqueue: pip install dask-jobqueue "
+                               f"(or the project's extra: pip install -e '.[cluster]')") from None
+        opts = {**JOB_DEFAULTS, **(options or {})}
+        prologue = list(opts.pop("job_script_prologue", []))
+        prologue.append("export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False")
+        with dask.config.set(SCHEDULER_CONFIG):
+            jc = getattr(dask_jobqueue, CLUSTERS[kind])(job_script_prologue=prologue, **opts)
+            client = None
+            try:
+                n = workers or 1
+                jc.scale(jobs=n)
+                client = Client(jc)
+                client.wait_for_workers(1, timeout=WORKER_WAIT)
+                _upload_code(client)
+                yield client
+            finally:
+                if client is not None:
+                    client.close()
+                jc.close()
+        return
     n = workers or default_workers()
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                          "distributed.scheduler.worker-saturation": 1.0,
-                          "distributed.worker.daemon": False,
-                          # the worker's sampling profiler takes the GIL every 10 ms from the case's
-                          # thread: measured here, 10 to 18 % of a case's time (the dashboard's
-                          # profile page stays empty)
-                          "distributed.worker.profile.enabled": False}):
+    with dask.config.set(SCHEDULER_CONFIG):
         lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                           dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(lc)
@@ -212,6 +264,12 @@ def cluster(scheduler: str | None = None, workers: int | None = None):
         finally:
             client.close()
             lc.close()
+
+
+def _upload_code(client) -> None:
+    """Give the cluster's workers the project's Python packages (``_code_zip``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        client.upload_file(str(_code_zip(Path(tmp))))
 
 
 def _task(spec: Spec, case, digest: str) -> dict:
@@ -281,7 +339,8 @@ def _crashed(exc) -> dict:
 
 
 def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True, log=print) -> Summary:
+              progress: bool = True, log=print, cluster_kind: str | None = None,
+              cluster_options: dict | None = None) -> Summary:
     """Run every case of ``spec`` that has no row in ``out_dir`` yet; returns a ``Summary``.
 
     Parameters
@@ -292,8 +351,8 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
         The sweep's folder (table, figures, report).
     fmu_dir : path
         Folder of the FMU set (``system.wiring.fmu_paths``' file names).
-    scheduler, workers :
-        See ``cluster``.
+    scheduler, workers, cluster_kind, cluster_options :
+        See ``cluster`` (its ``kind`` and ``options``).
     progress : bool
         Print the progress line on stderr.
     log : callable
@@ -316,7 +375,7 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
     wall, startup, n_workers, dashboard = 0.0, 0.0, 0, ""
     if todo:
         t0 = time.perf_counter()
-        with cluster(scheduler, workers) as client:
+        with cluster(scheduler, workers, cluster_kind, cluster_options) as client:
             client.register_plugin(plugin, name=plugin.name)
             n_workers = len(client.scheduler_info().get("workers", {}))
             dashboard = client.dashboard_link or ""
