@@ -70,7 +70,7 @@ def main(argv=None) -> int:
            f"it levitated to the end (`outcome` levitated); it falls when a pole touched the track "
            f"or the magnet dropped onto its stops.", "",
            "## Held, by mode and coil adaptation", "",
-           "| mode | adapt_coil | cases | levitated | fell | other | held | envelope (all held within) |",
+           "| mode | adapt_coil | cases | levitated | fell | other | held | all-parameter box (all held within) |",
            "|---|---|---|---|---|---|---|---|"]
     cells = {}
     for (mode, adapt), g in df.groupby(["controller.mode", "controller.adapt_coil"]):
@@ -79,10 +79,30 @@ def main(argv=None) -> int:
         lev, fell = int((g["outcome"] == "levitated").sum()), int((g["outcome"] == "fell").sum())
         out.append(f"| {MODES.get(int(mode), mode)} | {int(adapt)} | {len(g)} | {lev} | {fell} | "
                    f"{len(g) - lev - fell} | {lev / len(g):.1%} | {s:.0%} of the ranges ({n} cases) |")
-    out += ["", "The envelope column: the largest box around the nominal point (Table 1's coil, mass "
+    out += ["", "The box column: the largest box around the nominal point (Table 1's coil, mass "
             "and magnets, no leakage, no payload), shrunk alike towards it in every parameter, inside "
             "which every sampled case held; in 5 % steps of the sampled ranges. So 40 % means: "
-            "held wherever every parameter is within " + box(0.4) + ".", ""]
+            "held wherever every parameter is within " + box(0.4) + ". With eleven parameters such a "
+            "box holds few samples (a box of half the ranges is 1/2048 of the volume): it says where "
+            "no fall was seen, not where none can be; the tables below say more.", ""]
+    out += ["## Held over L x leakage, the two that matter most", "",
+            "Each cell: the fraction held among the cases whose L and leakage fall in it, every other "
+            "tolerance (R, mass, the four magnets, the payload's mass and place) drawn over its whole "
+            "range; about 30 cases a cell. Rows: L / nominal; columns: leakage.", ""]
+    l_edges, k_edges = np.linspace(0.6, 1.5, 10), np.linspace(0.0, 0.6, 7)
+    for (mode, adapt), g in df.groupby(["controller.mode", "controller.adapt_coil"]):
+        held = (g["outcome"] == "levitated").to_numpy()
+        L, k = g["plant.L/nom"].to_numpy(), g["plant.leakage"].to_numpy()
+        out += [f"### {MODES.get(int(mode), mode)}, adapt_coil = {int(adapt)}", "",
+                "| L \\ leakage | " + " | ".join(f"{k_edges[j]:.1f}-{k_edges[j + 1]:.1f}" for j in range(6)) + " |",
+                "|---" * 7 + "|"]
+        for i in range(9):
+            cells_ = []
+            for j in range(6):
+                m = (L >= l_edges[i]) & (L <= l_edges[i + 1]) & (k >= k_edges[j]) & (k <= k_edges[j + 1])
+                cells_.append(f"{held[m].mean():.0%}" if m.any() else "-")
+            out.append(f"| {l_edges[i]:.1f}-{l_edges[i + 1]:.1f} | " + " | ".join(cells_) + " |")
+        out.append("")
     out += ["## Held, by parameter (fifths of its range)", "",
             "Each cell: the fraction held among the cases whose parameter lies in that fifth of its "
             "range (all the other parameters drawn over their whole ranges).", ""]
