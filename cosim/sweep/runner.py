@@ -6,7 +6,13 @@ interpreter and hold its GIL, so threads would not run cases side by side),
 as many as the machine's cores unless told. With an address
 (``tcp://HOST:8786``) it connects to that scheduler and first uploads the
 project's Python packages (``Client.upload_file``), so the workers need only
-the third-party packages.
+the third-party packages. With ``cluster_kind`` ("slurm": ``--cluster slurm``) the
+scheduler runs here and the workers are batch jobs (dask-jobqueue), the packages
+uploaded to them likewise.
+
+On the native set a case runs on the C runner (``cosim.runner``, chosen per case by the
+worker's ``FMUPool``); such cases are short, and go to the workers in batches
+(``batch_size``, one ``run_cases`` task each) so that a task's cost is spread over many.
 
 Faults are rows, and every case gets one:
 
@@ -14,7 +20,8 @@ Faults are rows, and every case gets one:
 - a case past its time limit: ``timed_out`` (stopped at the next communication point);
 - a worker process that dies (segfault, abort, out of memory): its Nanny starts a new
   one, the scheduler runs the case again, and after a second death the scheduler gives
-  up on it (``KilledWorker``): ``crashed``. The local cluster is configured for that
+  up on it (``KilledWorker``): ``crashed``. A batch given up on is submitted again case by
+  case, so that only the case that kills its worker is ``crashed``. The local cluster is configured for that
   (``distributed.scheduler.allowed-failures`` = 1, ``worker-saturation`` = 1.0 so a
   worker holds only the case it runs and a death is blamed on that case alone), and
   without the workers' sampling profiler (``distributed.worker.profile.enabled``,
