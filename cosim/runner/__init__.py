@@ -358,12 +358,14 @@ class Runner:
 
     # -- one run ------------------------------------------------------------------------------
     def simulate(self, scenario, csv=None, keep: bool = True, progress: bool = False, *,
-                 step_hook=None, time_limit: float | None = None):
-        """Run ``scenario`` (checked first, as the master does) on these instances; returns the
-        master's ``Result`` (``engine`` "runner"). An instance that refuses its reset is made anew
-        and the run started again (once), as ``cosim.sweep.pool.FMUPool`` does."""
-        from cosim.engine.validation import validate_scenario
-        validate_scenario(scenario, self.fmu_dir)
+                 step_hook=None, time_limit: float | None = None, validated: bool = False):
+        """Run ``scenario`` (checked first, as the master does, unless ``validated``: a sweep's
+        spec checked every case when it was loaded) on these instances; returns the master's
+        ``Result`` (``engine`` "runner"). An instance that refuses its reset is made anew and the
+        run started again (once), as ``cosim.sweep.pool.FMUPool`` does."""
+        if not validated:
+            from cosim.engine.validation import validate_scenario
+            validate_scenario(scenario, self.fmu_dir)
         deadline = 0.0 if time_limit is None else time.perf_counter() + float(time_limit)
         for attempt in (1, 2):
             try:
@@ -540,8 +542,10 @@ class Runner:
 
 # -- which engine -----------------------------------------------------------------------------
 
-def why_master(scenario, fmu_dir, *, call_hook=None, exchange_hook=None, fmus=None) -> str | None:
-    """None if the C runner can run ``scenario`` on ``fmu_dir``, else why the master must."""
+def why_master(scenario, fmu_dir, *, call_hook=None, exchange_hook=None, fmus=None,
+               check_set: bool = True) -> str | None:
+    """None if the C runner can run ``scenario`` on ``fmu_dir``, else why the master must
+    (``check_set=False``: leave out what depends on the files alone, the caller knows it)."""
     choice = os.environ.get(ENGINE_ENV, "auto").strip().lower()
     if choice == "master":
         return f"{ENGINE_ENV}=master"
@@ -553,6 +557,8 @@ def why_master(scenario, fmu_dir, *, call_hook=None, exchange_hook=None, fmus=No
         return "a clocked scenario (FMI 3.0 Event Mode: the master ticks the clock)"
     if isinstance(fmus, dict):
         return "instances lent as CheckedFMU objects"
+    if not check_set:
+        return None
     why = _set_reason(fmu_dir)
     if why:
         return why

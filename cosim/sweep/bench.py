@@ -94,7 +94,7 @@ def pooled_loop(spec, fmu_dir, engine: str = "master") -> tuple[float, float]:
         for c in spec.cases:
             t1 = time.perf_counter()
             sc = spec.scenario(c)
-            res = pool.simulate(sc, time_limit=spec.time_limit)
+            res = pool.simulate(sc, time_limit=spec.time_limit, validated=True)
             analyse(res.data, sc, spec.steady_window, res.logs)
             each.append(time.perf_counter() - t1)
     finally:
@@ -118,7 +118,7 @@ def runner_loop(spec, fmu_dir) -> tuple[float, float] | None:
         for c in spec.cases:
             t1 = time.perf_counter()
             sc = spec.scenario(c)
-            res = r.simulate(sc, time_limit=spec.time_limit)
+            res = r.simulate(sc, time_limit=spec.time_limit, validated=True)    # as a sweep's worker
             analyse(res.data, sc, spec.steady_window, res.logs)
             each.append(time.perf_counter() - t1)
     finally:

@@ -55,6 +55,7 @@ class FMUPool:
         self.engine = engine
         self._runner = None     # the C runner's instances (cosim.runner.Runner), made on first use
         self._unavailable = None
+        self._set_why = None
         self._own_dir = work_dir is None
         self.work_dir = Path(tempfile.mkdtemp(prefix="cosim-pool-") if work_dir is None else work_dir)
         self.fmus: dict[str, CheckedFMU] = {}
@@ -84,7 +85,8 @@ class FMUPool:
         self.replaced += 1
 
     def simulate(self, scenario, time_limit: float | None = None, keep: bool = True, csv=None, *,
-                 step_hook=None, progress: bool = False, call_hook=None, exchange_hook=None):
+                 step_hook=None, progress: bool = False, call_hook=None, exchange_hook=None,
+                 validated: bool = False):
         """``master.simulate(scenario, fmus=...)`` on the pooled instances; with ``engine`` "auto"
         (the default) on the C runner's instances instead wherever it can run the case
         (``cosim.runner``: the same rows to the bit; ``Result.engine`` says which ran).
@@ -111,7 +113,7 @@ class FMUPool:
         why = self._why_master(scenario, call_hook, exchange_hook)
         if why is None:
             return self._runner.simulate(scenario, csv, keep, progress, step_hook=step_hook,
-                                         time_limit=time_limit)
+                                         time_limit=time_limit, validated=validated)
         self._master_fmus()
         clocked = bool(getattr(scenario, "clocked", False))
         for inst, f in list(self.fmus.items()):     # the clocked FMUs: Event Mode as the case needs
@@ -136,7 +138,12 @@ class FMUPool:
         if self.engine == "master":
             return "asked for"
         from cosim.runner import Runner, RunnerUnavailable, why_master
-        why = why_master(scenario, self.fmu_dir, call_hook=call_hook, exchange_hook=exchange_hook)
+        if self._set_why is None:       # the set's own verdict, once per pool (its files stay)
+            self._set_why = why_master(None, self.fmu_dir) or ""
+        if self._set_why:
+            return self._set_why
+        why = why_master(scenario, self.fmu_dir, call_hook=call_hook, exchange_hook=exchange_hook,
+                         check_set=False)
         if why is not None or self._runner is not None:
             return why
         if self._unavailable is None:

@@ -283,7 +283,7 @@ def _task(spec: Spec, case, digest: str) -> dict:
     mid = set(spec.test_only.get("kill_mid_run", ()))
     return {"case": case.index, "key": case.key, "scenario": spec.scenario(case),
             "time_limit": spec.time_limit, "steady_window": spec.steady_window, "fmus": digest,
-            "trajectory": spec.trajectories,
+            "trajectory": spec.trajectories, "validated": True,    # load_spec checked every case
             "kill": case.index in set(spec.test_only.get("kill_cases", ())),
             "kill_after": KILL_AFTER if case.index in mid else None}
 

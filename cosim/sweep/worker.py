@@ -128,6 +128,7 @@ def run_case(task: dict) -> dict:
     task : dict
         ``case`` (int), ``key`` (str), ``scenario`` (Scenario), ``time_limit`` [s],
         ``steady_window`` [s], ``fmus`` (FMU set digest), ``trajectory`` (bool),
+        ``validated`` (bool: the case was checked when its spec was loaded, not again),
         ``kill`` (bool, test hook: SIGKILL this process before running), ``kill_after``
         (seconds or None, test hook: SIGKILL this process that long after the case started).
 
@@ -151,7 +152,7 @@ def run_case(task: dict) -> dict:
     data = None
     try:
         pool = _pool(task["fmus"])
-        res = pool.simulate(sc, time_limit=task["time_limit"], keep=True)
+        res = pool.simulate(sc, time_limit=task["time_limit"], keep=True, validated=bool(task.get("validated")))
         row["engine"] = res.engine
         data = res.data
         row["t_reached"] = float(data["time"][-1])
