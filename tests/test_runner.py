@@ -160,3 +160,22 @@ kill_mid_run = [3]
     assert list(crashed["case"]) == [3], df[["case", "outcome", "message"]]
     assert (df[df["case"] != 3]["outcome"] == "levitated").all()
     assert any("the C runner: 7 cases" in line for line in logs), logs
+
+
+def test_the_sweep_benchmark_prints_its_targets_on_the_native_set(native, runner_lib):
+    """A smoke run of ``python -m cosim.sweep.bench`` (figures not representative): the bare
+    runner, both sweeps, and the three targets it is judged by, each with its figure."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    r = subprocess.run([sys.executable, "-m", "cosim.sweep.bench", "--cases", "8", "--master-cases", "1",
+                        "--stop", "0.2", "--big", "0", "--no-markdown", "--fmus", str(native / "native")],
+                       cwd=root, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = r.stdout
+    assert re.search(r"bare C runner, plain loop, reused instances: [\d.]+ ms/case .*x real time", out), out
+    assert re.search(r"sweep, 1 worker: .*\d+x real time per worker", out), out
+    assert re.search(r"speed-up with 2 workers: [\d.]+x \(target >= 1.8x\)", out), out
+    assert re.search(r"engine cost per case, sweep on 1 worker / the bare runner: [\d.]+x \(target <= 1.2x", out), out
