@@ -67,10 +67,11 @@ def test_the_runner_gives_the_masters_rows_and_logs_bit_for_bit(native, runner_l
         master.close()
 
 
-def test_a_refused_call_is_the_masters_error_with_the_rows_up_to_it(native, runner_lib):
+@pytest.mark.parametrize("fmi", ["native", "native3"])
+def test_a_refused_call_is_the_masters_error_with_the_rows_up_to_it(native, runner_lib, fmi):
     from cosim.runner import Runner
     from cosim.sweep.pool import FMUPool
-    fs = FmuSet(native, "native")
+    fs = FmuSet(native, fmi)
     base = dataclasses.replace(scenarios.fig11(), stop_time=0.6)
     bad_param = dataclasses.replace(base, parameters={**base.parameters, "plant.m": -1.0})
     # mid-run: the mode input steps to a value the controller refuses
