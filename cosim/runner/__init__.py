@@ -635,7 +635,7 @@ def simulate(scenario, fmu_dir, csv=None, keep: bool = True, progress: bool = Fa
             why = str(err)
         else:
             try:
-                return r.simulate(scenario, csv, keep, progress, step_hook=step_hook)
+                return r.simulate(scenario, csv, keep, progress, step_hook=step_hook, validated=True)
             finally:
                 r.close()
     res = master.simulate(scenario, fmu_dir, csv, keep, progress, call_hook=call_hook,
