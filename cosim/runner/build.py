@@ -5,7 +5,7 @@ The library is cached under a name made of the source's and the flags' hash, in 
 (``~/.cache/cosim-runner``) that can be written; a changed source compiles anew. Compiled to a
 temporary name and renamed, so two processes compiling at once (a sweep's workers) do not
 read a half-written file. ``python -m build_fmu`` does not need to build it: the first run does
-(about 0.3 s). ``python -m cosim.runner.build`` compiles it and prints its path.
+(about 0.3 s). ``python -m cosim.runner`` compiles it and prints its path.
 
 The FMI headers come from ``FMI_INCLUDE`` (one line to change when they move).
 """
@@ -15,7 +15,6 @@ import hashlib
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -94,10 +93,3 @@ def library_path(force: bool = False) -> Path:
         return folder / name
     raise RunnerUnavailable("no folder to write the runner's library in: " + "; ".join(errors))
 
-
-if __name__ == "__main__":
-    try:
-        print(library_path(force="--force" in sys.argv))
-    except RunnerUnavailable as err:
-        print(f"cosim.runner.build: {err}", file=sys.stderr)
-        sys.exit(1)

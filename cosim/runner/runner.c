@@ -252,14 +252,17 @@ void rn_free(void *inst)
 
 enum { K_REAL = 0, K_INTEGER = 1, K_BOOLEAN = 2 };
 
+/* the most Integer or Boolean values set in one call, and Real values on one link */
+#define RN_MAX_BLOCK 256
+
 static int set_values(RnInst *in, int kind, const unsigned *vr, size_t n, const double *v)
 {
     RnLib *l = in->lib;
     if (kind == K_REAL)
         return l->version == 2 ? (int)l->v2.setReal(in->c, vr, n, v) : (int)l->v3.setReal(in->c, vr, n, v, n);
-    if (n > 64) return 3;
+    if (n > RN_MAX_BLOCK) return 3;
     if (kind == K_INTEGER) {
-        int x[64];
+        int x[RN_MAX_BLOCK];
         size_t k;
         for (k = 0; k < n; k++) x[k] = (int)v[k];
         return l->version == 2 ? (int)l->v2.setInteger(in->c, vr, n, x) : (int)l->v3.setInteger(in->c, vr, n, x, n);
@@ -267,11 +270,11 @@ static int set_values(RnInst *in, int kind, const unsigned *vr, size_t n, const 
     {
         size_t k;
         if (l->version == 2) {
-            fmi2Boolean b[64];
+            fmi2Boolean b[RN_MAX_BLOCK];
             for (k = 0; k < n; k++) b[k] = v[k] != 0.0;
             return (int)l->v2.setBoolean(in->c, vr, n, b);
         } else {
-            fmi3Boolean b[64];
+            fmi3Boolean b[RN_MAX_BLOCK];
             for (k = 0; k < n; k++) b[k] = v[k] != 0.0;
             return (int)l->v3.setBoolean(in->c, vr, n, b, n);
         }
@@ -570,7 +573,11 @@ void *rn_start(const RnCase *cs, double *row, int *started)
         r->yi[i] = calloc((size_t)cs->out_nint[i] + 1, sizeof(int));
         if (!r->y[i] || !r->yi[i]) { rn_run_free(r); return NULL; }
     }
-    r->flight = calloc(64, sizeof(double));
+    for (j = 0; j < cs->n_links; j++)
+        if (cs->link_n[j] > RN_MAX_BLOCK) { rn_run_free(r); return NULL; }
+    for (j = 0; j < cs->n_sets; j++)
+        if (cs->set_kind[j] != K_REAL && cs->set_n[j] > RN_MAX_BLOCK) { rn_run_free(r); return NULL; }
+    r->flight = calloc(RN_MAX_BLOCK, sizeof(double));
     r->fmu_time = calloc((size_t)cs->n_fmus, sizeof(double));
     r->input_value = calloc((size_t)cs->n_inputs + 1, sizeof(double));
     r->input_set = calloc((size_t)cs->n_inputs + 1, sizeof(int));

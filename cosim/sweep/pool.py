@@ -132,6 +132,13 @@ class FMUPool:
                     raise
                 self._replace(err.fmu)
 
+    def warm(self) -> None:
+        """Load the C runner's instances now, where the set allows them (a worker does it as the
+        FMUs arrive, before its first case); the master's ``CheckedFMU`` ones are left to the
+        first case, in the thread that runs it (pythonfmu FMUs run Python inside)."""
+        if self.engine == "auto":
+            self._why_master(None)
+
     def _why_master(self, scenario, call_hook=None, exchange_hook=None) -> str | None:
         """None if the C runner runs ``scenario`` (its instances made on first use), else why the
         master does (``cosim.runner.why_master``)."""

@@ -92,6 +92,10 @@ class FMUSet(WorkerPlugin):
             from cosim.runner import use_library
             use_library(lib)
         _DIRS[self.digest] = folder
+        try:        # the FMUs loaded now, not in the first case (a fault here is the case's row)
+            _pool(self.digest).warm()
+        except Exception:  # noqa: BLE001
+            pass
 
     def teardown(self, worker):
         pool = _POOLS.pop(self.digest, None)
