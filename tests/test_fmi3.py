@@ -676,7 +676,8 @@ def test_a_sweep_pool_serves_clocked_and_unclocked_cases_of_the_fmi3_set(fmu_dir
     from cosim.sweep.pool import FMUPool
     sc = dataclasses.replace(scenarios.fig7(), stop_time=1.2)
     cases = [sc, _clocked(sc, step=0.5e-3), _clocked(sc, step=0.5e-3), sc]
-    pool = FMUPool(fmu_dir / "native3")
+    pool = FMUPool(fmu_dir / "native3", engine="master")    # the master's instances throughout (by
+    # default the unclocked cases would run on the C runner's: tests/test_runner.py)
     try:
         for case in cases:
             assert_equal_runs(simulate(case, fmu_dir / "native3"), pool.simulate(case))

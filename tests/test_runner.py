@@ -109,6 +109,17 @@ def test_each_tool_picks_the_runner_where_it_can_and_says_why_not(native, runner
     clocked = dataclasses.replace(sc, clocked=True)
     assert "clocked" in simulate(clocked, FmuSet(native, "native3")).engine
     assert "call hook" in why_master(sc, FmuSet(native, "native"), call_hook=print)
+    from cosim.engine.master import simulate as master
+    from cosim.sweep.pool import FMUPool
+    pool = FMUPool(FmuSet(native, "native3"))      # a sweep's worker: either engine, case by case
+    try:
+        for case in (sc, clocked, sc):
+            res = pool.simulate(case)
+            assert res.engine == ("runner" if case is sc else
+                                  "master: a clocked scenario (FMI 3.0 Event Mode: the master ticks the clock)")
+            assert _same(res.data, master(case, FmuSet(native, "native3")).data)
+    finally:
+        pool.close()
     monkeypatch.setenv("COSIM_ENGINE", "master")
     assert simulate(sc, FmuSet(native, "native")).engine.startswith("master")
 
