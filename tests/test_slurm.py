@@ -76,3 +76,25 @@ base = "fig7"
         assert here["outcome"] == row["outcome"]
         assert here["gap_dev_peak"] == row["gap_dev_peak"] or (pd.isna(here["gap_dev_peak"])
                                                                 and pd.isna(row["gap_dev_peak"]))
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--cluster", "slurm", "--scheduler", "tcp://127.0.0.1:1"], "give one of them"),
+    (["--cluster-option", "queue=debug"], "--cluster-option needs --cluster"),
+    (["--cluster", "slurm", "--cluster-option", "queue"], "not KEY=VALUE"),
+])
+def test_the_cluster_options_are_checked_before_anything_runs(native, tmp_path, args, says):
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    r = subprocess.run([sys.executable, "-m", "cosim", "sweep", str(root / "studies" / "robustness.toml"),
+                        "--fmus", str(native / "native"), "--out", str(tmp_path / "out"), *args],
+                       cwd=root, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and says in r.stderr, r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_cluster_options_are_read_as_json_where_they_parse():
+    from cosim.sweep.cli import _options
+    assert _options(["queue=debug", "cores=2", 'job_extra_directives=["--exclusive"]', "walltime=01:00:00"]) == \
+        {"queue": "debug", "cores": 2, "job_extra_directives": ["--exclusive"], "walltime": "01:00:00"}
