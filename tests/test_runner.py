@@ -191,3 +191,4 @@ def test_the_sweep_benchmark_prints_its_targets_on_the_native_set(native, runner
     assert re.search(r"sweep, 1 worker: .*\d+x real time per worker", out), out
     assert re.search(r"speed-up with 2 workers: [\d.]+x \(target >= 1.8x\)", out), out
     assert re.search(r"engine cost per case, sweep on 1 worker / the bare runner: [\d.]+x \(target <= 1.2x", out), out
+    assert re.search(r"C loop \(native_loop\) \d+x real time .*target >= 1000x\), C runner from Python \d+x", out), out

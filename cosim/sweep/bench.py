@@ -17,7 +17,11 @@ the designs of the others, as a sweep's case does):
    what Dask, the task's transport, the table and a new process's first case add to the
    same work (targets on the native set: the sweep at least 300x real time on one worker,
    at most 1.2x the bare runner's cost per case, 2 workers at least 1.8x one);
-4. a sweep of ``--big`` cases (default 1000) end to end, start-up included.
+4. a sweep of ``--big`` cases (default 1000) end to end, start-up included;
+5. beside them, in the same run (``--no-c-loop``: not), what the stepping alone reaches: the C
+   loop of ``examples/c_host/native_loop.c`` and the C runner from Python on a 20 s zero-power
+   case, as ``python -m cosim.bench.native`` measures them (target: the C loop at least 1000x
+   real time).
 
 On a set the runner cannot run (the pythonfmu set) the "runner" rows are left out and the
 plain loop compared with is the master's on reused FMUs.
@@ -126,6 +130,22 @@ def runner_loop(spec, fmu_dir) -> tuple[float, float] | None:
     return time.perf_counter() - t0, statistics.median(each)
 
 
+def _stepping(fmu_dir, work: Path) -> tuple[float, float]:
+    """(C loop, C runner from Python) real-time factors on ``cosim.bench.native``'s case, 20 s:
+    the fastest of 3 each."""
+    import dataclasses
+    from cosim.bench.native import _c_loop_rtf, _runner_rtfs
+    from system import scenarios
+    work.mkdir(parents=True, exist_ok=True)
+    # the native set under its own names is beside the folder of pythonfmu names (build/fmus/native)
+    base = Path(fmu_dir)
+    root = base.parent if not (base / "MaglevControllerC.fmu").is_file() else base
+    c = _c_loop_rtf(root, 20.0, 3, work)
+    sc = dataclasses.replace(scenarios.fig7(), stop_time=20.0)
+    r = _runner_rtfs(root, sc, 3).get("native", float("nan"))
+    return c, r
+
+
 def sweep(spec, fmu_dir, workers, folder):
     from .runner import run_sweep
     out = Path(folder) / f"out_{len(spec.cases)}_{workers}"
@@ -154,6 +174,7 @@ def main(argv=None) -> int:
     ap.add_argument("--big", type=int, default=1000, help="cases of the end-to-end sweep (0: skip)")
     ap.add_argument("--big-stop", type=float, default=0.3, help="simulated seconds per big-sweep case")
     ap.add_argument("--repeat", type=int, default=1, help="runs of phases 1-3; each figure's range is printed")
+    ap.add_argument("--no-c-loop", action="store_true", help="leave out the C loop's and the runner's stepping")
     ap.add_argument("--fmus", type=given_path, default=DEFAULT_FMU_DIR,
                     help="folder of the built FMUs")
     ap.add_argument("--markdown", type=given_path, default=None, metavar="FILE",
@@ -225,6 +246,12 @@ def main(argv=None) -> int:
             print(f"engine cost per case, sweep on 1 worker / {engine}: {cost:.2f}x (target <= 1.2x; "
                   f"{per_case_1 * 1e3:.2f} ms against {t_loop / n * 1e3:.2f} ms); the median case "
                   f"{med_1 / med_loop:.2f}x ({med_1 * 1e3:.2f} ms in the worker, {med_loop * 1e3:.2f} ms in the loop)")
+            if not args.no_c_loop and bare is not None:
+                c, rr = _stepping(args.fmus, Path(tmp) / f"c{rep}")
+                keep("C loop, x real time", c)
+                print(f"stepping alone, 20 s zero-power: C loop (native_loop) {c:.0f}x real time "
+                      f"({1e3 / c:.2f} us a step; target >= 1000x), C runner from Python {rr:.0f}x "
+                      f"({1e3 / rr:.2f} us a step)")
         if args.repeat > 1:
             print(f"ranges over {args.repeat} repeats (fewest .. most):")
             for name, vals in figures.items():
