@@ -54,16 +54,17 @@ def main(args) -> int:
     if args.workers is not None and args.workers < 1:
         print("cosim sweep: --workers must be at least 1", file=sys.stderr)
         return USAGE
-    if args.cluster is not None and args.scheduler is not None:
+    cluster = getattr(args, "cluster", None)         # a Namespace made by hand may lack the newer options
+    if cluster is not None and args.scheduler is not None:
         print("cosim sweep: --cluster starts its own scheduler; --scheduler connects to a running one: "
               "give one of them", file=sys.stderr)
         return USAGE
     try:
-        options = _options(args.cluster_option)
+        options = _options(getattr(args, "cluster_option", None) or [])
     except ValueError as err:
         print(f"cosim sweep: {err}", file=sys.stderr)
         return USAGE
-    if options and args.cluster is None:
+    if options and cluster is None:
         print("cosim sweep: --cluster-option needs --cluster", file=sys.stderr)
         return USAGE
     if args.workers is not None and args.scheduler is not None:
@@ -82,7 +83,7 @@ def main(args) -> int:
         print(f"cosim sweep: {err}", file=sys.stderr)
         return USAGE
     out = args.out or Path("results") / "sweeps" / spec.name
-    return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet, args.cluster, options)
+    return run(spec, out, args.fmus, args.scheduler, args.workers, not args.quiet, cluster, options)
 
 
 def _options(items) -> dict:
