@@ -251,7 +251,7 @@ class _Fmu:
         self.lib.rn_log_clear(self.inst)
         s = self.lib.rn_reset(self.inst)
         if s > 1:
-            since = self.pull_log()
+            self.pull_log()
             raise CosimError(self.name, "reset", None, _status_detail(
                 "fmi2Reset" if self.version == 2 else "fmi3Reset", s), self.log) from None
         errors = [m for m in self.pull_log() if m.startswith(("[ERROR]", "[FATAL]"))]
