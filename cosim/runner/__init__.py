@@ -470,24 +470,43 @@ class Runner:
         done, error = 0, None
         run = None
         watch = _watch(_Progress(sc, n_steps) if progress else None, step_hook)
+        # rows kept and no CSV: the C loop writes every row straight into the result's own memory
+        # (a structured array of float64 fields is, row by row, a 2-D float64 array); else the
+        # master's Recorder, in chunks (the CSV streamed, nothing kept with keep=False)
+        direct = keep and csv is None
+        rows = flat = None
+        first_ok = False
         try:
             first = np.empty(len(columns))
             started = ctypes.c_int()
             run = lib.rn_start(ctypes.byref(case), first.ctypes.data_as(_d), ctypes.byref(started))
             if not run:
                 raise MemoryError("the runner could not allocate its run")
-            if started.value:
-                rec = Recorder(columns, csv, keep)
             error = self._error(run, sc)
+            first_ok = error is None            # the first row recorded
+            if started.value and not direct:
+                rec = Recorder(columns, csv, keep)
+            if started.value and direct:
+                rows = np.empty(n_steps + 1, dtype=[(c, "<f8") for c in columns])
+                flat = rows.view(np.float64).reshape(n_steps + 1, len(columns))
             if error is None:
-                rec.row()[:] = first
-                every = HOOK_EVERY if watch is not None else CHUNK
+                every = HOOK_EVERY if watch is not None else (n_steps if direct else CHUNK)
+                if direct:
+                    flat[0] = first
+                else:
+                    rec.row()[:] = first
                 while done < n_steps:
-                    if rec.n == CHUNK:
-                        rec.flush()
-                    n = min(every, CHUNK - rec.n, n_steps - done)
-                    got = lib.rn_advance(run, n, rec.buf[rec.n:].ctypes.data_as(_d))
-                    rec.n += got
+                    if direct:
+                        n = min(max(every, 1), n_steps - done)
+                        out = flat[1 + done:]
+                    else:
+                        if rec.n == CHUNK:
+                            rec.flush()
+                        n = min(every, CHUNK - rec.n, n_steps - done)
+                        out = rec.buf[rec.n:]
+                    got = lib.rn_advance(run, n, out.ctypes.data_as(_d))
+                    if not direct:
+                        rec.n += got
                     done += got
                     error = self._error(run, sc, time_limit)
                     if error is not None:
@@ -501,7 +520,10 @@ class Runner:
         finally:
             if run:
                 lib.rn_run_free(run)
-            data = rec.close() if rec is not None else None
+            if rows is not None:
+                data = rows[:done + 1 if first_ok else 0].view(np.recarray)
+            else:
+                data = rec.close() if rec is not None else None
             for f in fm:
                 f.pull_log()
         result = Result(sc, data, csv, time.perf_counter() - wall0, done, {f.name: list(f.log) for f in fm})
