@@ -159,14 +159,16 @@ def test_the_next_change_cancels_a_long_run():
     done, progress = [], []
     r = Runner(NATIVE, done.append, progress.append)
     try:
-        r.submit(Request("fig21"))                     # 9 s simulated
+        # 600 s simulated: long enough to be cancelled even on the C runner (fig21's own 9 s take
+        # it about 30 ms on an idle machine)
+        r.submit(Request("fig21", {"scenario.stop_time": 600.0}))
         assert _wait(lambda: progress)
         r.submit(Request("fig7"))
         assert r.idle(120.0)
     finally:
         r.close()
     assert [d.request.name for d in done] == ["fig7"]
-    assert len(r.cancelled) == 1 and r.cancelled[0][0] == "fig21" and r.cancelled[0][1] < 9.0
+    assert len(r.cancelled) == 1 and r.cancelled[0][0] == "fig21" and r.cancelled[0][1] < 600.0
     assert "fig21: run 1 (fig21) at t = " in progress[0]
 
 
@@ -175,7 +177,7 @@ def test_a_run_past_its_wall_time_limit_stops_with_a_message():
     r = Runner(NATIVE, done.append)
     r.run_limit = 0.05
     try:
-        r.submit(Request("fig21"))
+        r.submit(Request("fig21", {"scenario.stop_time": 600.0}))     # past 0.05 s even on the C runner
         assert r.idle(60.0)
     finally:
         r.close()
