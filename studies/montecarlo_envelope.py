@@ -59,6 +59,42 @@ def box(s: float) -> str:
     return ", ".join(parts)
 
 
+def held_map(df, path: Path) -> Path:
+    """A map per mode (columns) and coil adaptation (rows) of the fraction held over L x leakage
+    (9 x 6 cells, every other tolerance over its whole range)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    l_edges, k_edges = np.linspace(0.6, 1.5, 10), np.linspace(0.0, 0.6, 7)
+    fig, axes = plt.subplots(2, 3, figsize=(12, 7), sharex=True, sharey=True, constrained_layout=True)
+    for (mode, adapt), g in df.groupby(["controller.mode", "controller.adapt_coil"]):
+        ax = axes[int(adapt)][int(mode)]
+        held = (g["outcome"] == "levitated").to_numpy()
+        L, k = g["plant.L/nom"].to_numpy(), g["plant.leakage"].to_numpy()
+        frac = np.full((9, 6), np.nan)
+        for i in range(9):
+            for j in range(6):
+                m = (L >= l_edges[i]) & (L <= l_edges[i + 1]) & (k >= k_edges[j]) & (k <= k_edges[j + 1])
+                if m.any():
+                    frac[i, j] = held[m].mean()
+        im = ax.pcolormesh(k_edges, l_edges, frac, vmin=0.0, vmax=1.0, cmap="RdYlGn")
+        for i in range(9):
+            for j in range(6):
+                if not np.isnan(frac[i, j]):
+                    ax.text(0.5 * (k_edges[j] + k_edges[j + 1]), 0.5 * (l_edges[i] + l_edges[i + 1]),
+                            f"{100 * frac[i, j]:.0f}", ha="center", va="center", fontsize=7)
+        ax.set_title(f"{MODES.get(int(mode), mode)}, adapt_coil = {int(adapt)}: {held.mean():.0%} held",
+                     fontsize=9)
+        if int(adapt) == 1:
+            ax.set_xlabel("plant leakage")
+        if int(mode) == 0:
+            ax.set_ylabel("plant L / nominal")
+    fig.colorbar(im, ax=axes, shrink=0.6, label="fraction held (R, mass, magnets, payload drawn over their ranges)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--table", type=Path, default=TABLE)
@@ -88,7 +124,8 @@ def main(argv=None) -> int:
     out += ["## Held over L x leakage, the two that matter most", "",
             "Each cell: the fraction held among the cases whose L and leakage fall in it, every other "
             "tolerance (R, mass, the four magnets, the payload's mass and place) drawn over its whole "
-            "range; about 30 cases a cell. Rows: L / nominal; columns: leakage.", ""]
+            "range; about 30 cases a cell. Rows: L / nominal; columns: leakage.", "",
+            "![held over L x leakage, each mode and coil adaptation](held_L_leakage.png)", ""]
     l_edges, k_edges = np.linspace(0.6, 1.5, 10), np.linspace(0.0, 0.6, 7)
     for (mode, adapt), g in df.groupby(["controller.mode", "controller.adapt_coil"]):
         held = (g["outcome"] == "levitated").to_numpy()
@@ -123,6 +160,7 @@ def main(argv=None) -> int:
             out.append(f"| {label} | {lo:g} .. {hi:g} | " + " | ".join(f"{x:.0%}" for x in fr) +
                        f" | {spread:.0%} |")
         out.append("")
+    held_map(df, args.table.parent / "held_L_leakage.png")
     path = args.table.parent / "envelope.md"
     path.write_text("\n".join(out) + "\n")
     print("\n".join(out[:16]))
