@@ -6,7 +6,13 @@ interpreter and hold its GIL, so threads would not run cases side by side),
 as many as the machine's cores unless told. With an address
 (``tcp://HOST:8786``) it connects to that scheduler and first uploads the
 project's Python packages (``Client.upload_file``), so the workers need only
-the third-party packages.
+the third-party packages. With ``cluster_kind`` ("slurm": ``--cluster slurm``) the
+scheduler runs here and the workers are batch jobs (dask-jobqueue), the packages
+uploaded to them likewise.
+
+On the native set a case runs on the C runner (``cosim.runner``, chosen per case by the
+worker's ``FMUPool``); such cases are short, and go to the workers in batches
+(``batch_size``, one ``run_cases`` task each) so that a task's cost is spread over many.
 
 Faults are rows, and every case gets one:
 
@@ -14,7 +20,8 @@ Faults are rows, and every case gets one:
 - a case past its time limit: ``timed_out`` (stopped at the next communication point);
 - a worker process that dies (segfault, abort, out of memory): its Nanny starts a new
   one, the scheduler runs the case again, and after a second death the scheduler gives
-  up on it (``KilledWorker``): ``crashed``. The local cluster is configured for that
+  up on it (``KilledWorker``): ``crashed``. A batch given up on is submitted again case by
+  case, so that only the case that kills its worker is ``crashed``. The local cluster is configured for that
   (``distributed.scheduler.allowed-failures`` = 1, ``worker-saturation`` = 1.0 so a
   worker holds only the case it runs and a death is blamed on that case alone), and
   without the workers' sampling profiler (``distributed.worker.profile.enabled``,
@@ -39,7 +46,7 @@ import pyarrow as pa
 from .metrics import METRICS
 from .spec import Spec
 from .table import CaseTable
-from .worker import FMUSet, fmu_files, run_case
+from .worker import FMUSet, fmu_files, run_case, run_cases
 
 #: Outcome values of the table.
 OUTCOMES = ("levitated", "fell", "fmu_error", "timed_out", "crashed", "error")
@@ -174,36 +181,88 @@ def _code_zip(folder: Path) -> Path:
     return path
 
 
+#: The Dask settings of the sweep's own schedulers (the local cluster's and, with ``--cluster``, the
+#: batch system's, whose scheduler runs in this process): a crash retried once and blamed on the
+#: case that ran, no sampling profiler in the workers.
+SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": 1,
+                    "distributed.scheduler.worker-saturation": 1.0,
+                    "distributed.worker.daemon": False,
+                    # the worker's sampling profiler takes the GIL every 10 ms from the case's
+                    # thread: measured here, 10 to 18 % of a case's time (the dashboard's
+                    # profile page stays empty)
+                    "distributed.worker.profile.enabled": False}
+#: Batch systems ``--cluster`` takes (dask-jobqueue's cluster classes).
+CLUSTERS = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster", "lsf": "LSFCluster",
+            "htcondor": "HTCondorCluster"}
+#: Defaults of a batch cluster's jobs: one worker process of one thread per job (pythonfmu FMUs
+#: hold the worker's GIL), overridable with ``cluster_options`` (``--cluster-option KEY=VALUE``).
+JOB_DEFAULTS = {"cores": 1, "processes": 1, "memory": "2GiB", "walltime": "01:00:00",
+                "scheduler_options": {"dashboard_address": ":0"}}
+#: How long to wait for the batch system's first worker [s] (queued jobs may wait long).
+WORKER_WAIT = 600.0
+
+
 @contextlib.contextmanager
-def cluster(scheduler: str | None = None, workers: int | None = None):
-    """A ``distributed.Client``: of a new local cluster, or connected to ``scheduler``.
+def cluster(scheduler: str | None = None, workers: int | None = None, kind: str | None = None,
+            options: dict | None = None):
+    """A ``distributed.Client``: of a new local cluster, connected to ``scheduler``, or of a batch
+    system's cluster (``kind``).
 
     Parameters
     ----------
     scheduler : str or None
-        Address of a running scheduler (``tcp://HOST:8786``); None: start a LocalCluster.
+        Address of a running scheduler (``tcp://HOST:8786``); None: start a cluster here.
     workers : int or None
-        Worker processes of the local cluster (default: ``default_workers()``).
+        Worker processes of the local cluster (default: ``default_workers()``), or jobs of the
+        batch system's (default 1).
+    kind : str or None
+        None: a LocalCluster; a name of ``CLUSTERS`` ("slurm"): the workers are that batch
+        system's jobs (dask-jobqueue), each one worker process of one thread, the scheduler in
+        this process (so ``SCHEDULER_CONFIG`` applies); the project's code is uploaded to them
+        as to an external scheduler's workers.
+    options : dict or None
+        Keyword arguments of the dask-jobqueue cluster (``queue``, ``account``, ``memory``,
+        ``walltime``, ``job_extra_directives``, ...) over ``JOB_DEFAULTS``; dask-jobqueue's own
+        configuration (``~/.config/dask/jobqueue.yaml``) applies beneath both.
     """
     import dask
     from distributed import Client, LocalCluster
     if scheduler is not None:
         client = Client(scheduler)
         try:
-            with tempfile.TemporaryDirectory() as tmp:
-                client.upload_file(str(_code_zip(Path(tmp))))
+            _upload_code(client)
             yield client
         finally:
             client.close()
         return
+    if kind is not None:
+        if kind not in CLUSTERS:
+            raise ValueError(f"unknown cluster {kind!r} (allowed: {', '.join(CLUSTERS)})")
+        try:
+            import dask_jobqueue
+        except ImportError:
+            raise RuntimeError(f"--cluster {kind} needs dask-jobqueue: pip install dask-jobqueue "
+                               f"(or the project's extra: pip install -e '.[cluster]')") from None
+        opts = {**JOB_DEFAULTS, **(options or {})}
+        prologue = list(opts.pop("job_script_prologue", []))
+        prologue.append("export DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False")
+        with dask.config.set(SCHEDULER_CONFIG):
+            jc = getattr(dask_jobqueue, CLUSTERS[kind])(job_script_prologue=prologue, **opts)
+            client = None
+            try:
+                n = workers or 1
+                jc.scale(jobs=n)
+                client = Client(jc)
+                client.wait_for_workers(1, timeout=WORKER_WAIT)
+                _upload_code(client)
+                yield client
+            finally:
+                if client is not None:
+                    client.close()
+                jc.close()
+        return
     n = workers or default_workers()
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                          "distributed.scheduler.worker-saturation": 1.0,
-                          "distributed.worker.daemon": False,
-                          # the worker's sampling profiler takes the GIL every 10 ms from the case's
-                          # thread: measured here, 10 to 18 % of a case's time (the dashboard's
-                          # profile page stays empty)
-                          "distributed.worker.profile.enabled": False}):
+    with dask.config.set(SCHEDULER_CONFIG):
         lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                           dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(lc)
@@ -214,11 +273,40 @@ def cluster(scheduler: str | None = None, workers: int | None = None):
             lc.close()
 
 
+def _upload_code(client) -> None:
+    """Give the cluster's workers the project's Python packages (``_code_zip``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        client.upload_file(str(_code_zip(Path(tmp))))
+
+
 def _task(spec: Spec, case, digest: str) -> dict:
+    mid = set(spec.test_only.get("kill_mid_run", ()))
     return {"case": case.index, "key": case.key, "scenario": spec.scenario(case),
             "time_limit": spec.time_limit, "steady_window": spec.steady_window, "fmus": digest,
-            "trajectory": spec.trajectories,
-            "kill": case.index in set(spec.test_only.get("kill_cases", ()))}
+            "trajectory": spec.trajectories, "validated": True,    # load_spec checked every case
+            "kill": case.index in set(spec.test_only.get("kill_cases", ())),
+            "kill_after": KILL_AFTER if case.index in mid else None}
+
+
+#: How long after its start a case of ``[test_only] kill_mid_run`` kills its worker [s].
+KILL_AFTER = 0.05
+#: Wall time a batch of cases on the C runner is made to take, about [s] (``batch_size``).
+BATCH_SECONDS = 0.25
+#: Simulated seconds per wall second assumed of a case on the C runner, to size its batches.
+RUNNER_SPEED = 300.0
+
+
+def batch_size(spec: Spec, n_cases: int, workers: int, runner: bool) -> int:
+    """Cases per Dask task: 1 on the master (a case takes long enough to carry a task's cost); on
+    the C runner as many as take about ``BATCH_SECONDS``, but at most an eighth of each worker's
+    share (so the last batches still spread over the workers) and at most 64."""
+    if not runner or n_cases <= 1:
+        return 1
+    stop = float(spec.scenario(spec.cases[0]).stop_time) if spec.cases else 1.0
+    per_case = max(stop, 1e-3) / RUNNER_SPEED
+    by_time = int(BATCH_SECONDS / per_case)
+    by_share = math.ceil(n_cases / max(1, workers) / 8)
+    return max(1, min(64, by_time, by_share))
 
 
 def _row(spec: Spec, case, digest: str, result: dict) -> dict:
@@ -227,6 +315,24 @@ def _row(spec: Spec, case, digest: str, result: dict) -> dict:
            "finished": time.time()}
     row.update({k: v for k, v in result.items() if k != "trajectory"})
     return row
+
+
+def _engine_name(engine: str) -> str:
+    if engine == "runner":
+        return "the C runner"
+    if engine.startswith("master: "):
+        return f"the master ({engine[8:]})"
+    return engine or "none (the case did not run)"
+
+
+def _failed(exc) -> dict:
+    """The row of a case whose task failed: crashed (its worker died twice) or the error."""
+    from distributed.scheduler import KilledWorker
+    if isinstance(exc, KilledWorker):
+        return _crashed(exc)
+    from .worker import empty_metrics
+    return {"outcome": "error", "message": f"{type(exc).__name__}: {exc}", "t_fall": math.nan,
+            "t_reached": math.nan, "wall_time": math.nan, "worker": "", **empty_metrics()}
 
 
 def _crashed(exc) -> dict:
@@ -240,7 +346,8 @@ def _crashed(exc) -> dict:
 
 
 def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True, log=print) -> Summary:
+              progress: bool = True, log=print, cluster_kind: str | None = None,
+              cluster_options: dict | None = None) -> Summary:
     """Run every case of ``spec`` that has no row in ``out_dir`` yet; returns a ``Summary``.
 
     Parameters
@@ -251,8 +358,8 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
         The sweep's folder (table, figures, report).
     fmu_dir : path
         Folder of the FMU set (``system.wiring.fmu_paths``' file names).
-    scheduler, workers :
-        See ``cluster``.
+    scheduler, workers, cluster_kind, cluster_options :
+        See ``cluster`` (its ``kind`` and ``options``).
     progress : bool
         Print the progress line on stderr.
     log : callable
@@ -263,7 +370,8 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = fmu_files(fmu_dir)
-    plugin = FMUSet(files)
+    from cosim.runner import shippable
+    plugin = FMUSet(files, shippable())
     digest = plugin.digest
     table = CaseTable(out_dir, schema(spec))
     done = table.done(digest)
@@ -274,7 +382,7 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
     wall, startup, n_workers, dashboard = 0.0, 0.0, 0, ""
     if todo:
         t0 = time.perf_counter()
-        with cluster(scheduler, workers) as client:
+        with cluster(scheduler, workers, cluster_kind, cluster_options) as client:
             client.register_plugin(plugin, name=plugin.name)
             n_workers = len(client.scheduler_info().get("workers", {}))
             dashboard = client.dashboard_link or ""
@@ -285,34 +393,63 @@ def run_sweep(spec: Spec, out_dir, fmu_dir, scheduler: str | None = None, worker
             t1 = time.perf_counter()
             by_key = {}
             futures = []
-            for c in todo:
-                f = client.submit(run_case, _task(spec, c, digest), key=f"case-{c.index:06d}-{c.key}",
-                                  pure=False)
-                by_key[f.key] = c
+            from cosim.runner import engine_of_set
+            on_runner = engine_of_set(fmu_dir).startswith("the C runner")
+            size = batch_size(spec, len(todo), n_workers or 1, on_runner)
+            for k in range(0, len(todo), size):
+                group = todo[k:k + size]
+                if size == 1:
+                    c = group[0]
+                    f = client.submit(run_case, _task(spec, c, digest), key=f"case-{c.index:06d}-{c.key}",
+                                      pure=False)
+                else:
+                    f = client.submit(run_cases, [_task(spec, c, digest) for c in group],
+                                      key=f"cases-{group[0].index:06d}-{group[-1].index:06d}-{digest[:8]}",
+                                      pure=False)
+                by_key[f.key] = group
                 futures.append(f)
             bar = Progress(len(todo), progress)
             traj = out_dir / "trajectories"
+            engines: dict = {}
+
+            def record(c, result):
+                engine = result.pop("engine", "") or ""
+                engines[engine] = engines.get(engine, 0) + 1
+                if "trajectory" in result:
+                    _write_trajectory(traj / f"case-{c.index:05d}.parquet", result["trajectory"])
+                table.add(_row(spec, c, digest, result))
+                bar.update(result["outcome"])
+
             try:
-                for f in as_completed(futures):
-                    c = by_key[f.key]
+                pending = as_completed(futures)
+                for f in pending:
+                    cases = by_key[f.key]
                     if f.status == "error":
                         exc = f.exception()
-                        if isinstance(exc, KilledWorker):
-                            result = _crashed(exc)
-                        else:
-                            from .worker import empty_metrics
-                            result = {"outcome": "error", "message": f"{type(exc).__name__}: {exc}",
-                                      "t_fall": math.nan, "t_reached": math.nan, "wall_time": math.nan,
-                                      "worker": "", **empty_metrics()}
-                    else:
-                        result = f.result()
+                        f.release()
+                        if isinstance(exc, KilledWorker) and len(cases) > 1:
+                            # a batch whose worker died: each of its cases again on its own, so
+                            # that only the case that kills its worker is recorded as crashed
+                            for c in cases:
+                                g = client.submit(run_case, _task(spec, c, digest),
+                                                  key=f"case-{c.index:06d}-{c.key}-alone", pure=False)
+                                by_key[g.key] = [c]
+                                pending.add(g)
+                            continue
+                        for c in cases:
+                            record(c, _failed(exc))
+                        continue
+                    results = f.result()
                     f.release()
-                    if "trajectory" in result:
-                        _write_trajectory(traj / f"case-{c.index:05d}.parquet", result["trajectory"])
-                    table.add(_row(spec, c, digest, result))
-                    bar.update(result["outcome"])
+                    if len(cases) == 1 and isinstance(results, dict):
+                        results = [results]
+                    for c, result in zip(cases, results):
+                        record(c, result)
             finally:
                 table.flush()
+            if engines:
+                log(f"{spec.name}: engine " + "; ".join(
+                    f"{_engine_name(e)}: {n} case{'s' if n != 1 else ''}" for e, n in engines.items()))
             wall = time.perf_counter() - t1
     index = {c.key: c.index for c in spec.cases}
     df = table.read()
