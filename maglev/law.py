@@ -1,48 +1,14 @@
-"""The law: one sample of the paper's controller for a given design.
+"""The law: one sample of the paper's controller for a given design (C twin: ``law.c``).
 
-``sample(design, state, gv, iv, currents, z_ref, mode)`` runs, per
-degree of freedom (z, alpha, beta; ``maglev.geometry``), in this order:
+``sample`` runs, per degree of freedom: ``correct`` (the observer, a current estimator),
+``lift_references`` (the gap command, or semi-zero-power's, eq. 25), ``control_law`` (state
+feedback with the integral of eq. 18 or 21, or eq. 17's gain), ``limit`` (eq. 1, +/- e_max and
+the current limits), ``integrate`` (back-calculation) and ``predict``.
 
-1. ``correct``: the observer (Luenberger, eq. 12, or the disturbance observer
-   of eq. 22) corrected with the measured lift and current deviation (a
-   current estimator, x_hat = x_bar + M (y - C x_bar));
-2. ``lift_references``: the lift the gap-length loop follows: the gap command
-   (gap-length control, eq. 18) or, in semi-zero-power control (Fig. 10,
-   eq. 25), the lift at which the low-passed disturbance estimate would be
-   carried with zero current;
-3. ``control_law``: each virtual voltage by state feedback (``feedback``) with
-   the integral of the gap deviation (eq. 18), of the current (zero-power
-   control, eq. 21), or with the preliminary gain of eq. (17) only; on the
-   first sample the integral starts where it gives the voltage just applied;
-4. ``limit``: the coil voltages composed with eq. (1), within the amplifier's
-   +/- e_max and so that no current is driven past i_min or i_max within
-   ``CURRENT_LIMIT_TAU``;
-5. ``integrate``: the integrators advanced with the limited voltages fed back
-   (back-calculation: no wind-up);
-6. ``predict``: the observers predict the next sample with the voltage that
-   acts over it (this sample's, or the last one's under a one-sample delay);
-7. ``record``: what the sample leaves in the state.
-
-The law owns its state (``LawState``): only the functions of this module
-write it. Its life:
-
-- ``rest``: at rest at a gap and a current, waiting for a measurement;
-- ``start``: the observers started at the first measurement;
-- ``sample``: one sample (the first one also starts the integrals and the
-  semi-zero-power command where they give the voltage and command at rest);
-- ``switch``: the one bumpless carry-over of every change of design (the
-  schedule's cell, the sample period, the delay, the coil, the mode);
-- ``repredict``: the last prediction made again with the voltage that acted
-  (a change of the delay assumed).
-
-The law knows nothing of why its design is what it is: the supervisor
-(``maglev.supervisor``) chooses the design and hands it over with the
-measurements. The observers' states are named in ``maglev.observer_states``;
-``estimate`` reads one. The C twin is ``native/controller/law.c``, function for
-function.
-
-Coordinates are the paper's: lift = g_op - gap (positive when the magnet
-rises), current deviation di = i - i_op, F_d positive downward.
+The law owns its state (``LawState``): only this module writes it, through ``rest``, ``start``,
+``sample``, ``switch`` (the one bumpless carry-over of every change of design) and
+``repredict``. The supervisor chooses the design; the observer's states are named in
+``maglev.observer_states``. Coordinates: lift = g_op - gap, di = i - i_op, F_d downward.
 """
 from __future__ import annotations
 
@@ -106,13 +72,10 @@ class LawState:
     Attributes
     ----------
     mode : int or None
-        Mode the law runs in: of the last sample, or the one ``switch`` carried it
-        into (None before the first sample).
-    xbar : tuple
-        Observer predictions for the coming sample, per degree of freedom, in the
-        order of ``maglev.observer_states``.
-    xhat : tuple
-        Observer estimates of the last sample.
+        Mode of the last sample, or the one ``switch`` carried into (None before the first).
+    xbar, xhat : tuple
+        Observer predictions for the coming sample and estimates of the last one, per degree of
+        freedom (``maglev.observer_states``).
     uI : tuple
         Integral part of each virtual voltage [V].
     e_prev : tuple
@@ -290,10 +253,6 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
 
     Parameters
     ----------
-    design : Design
-        The design of this sample (for ``mode``'s kind: zero-power or gap-length).
-    st : LawState
-        What the last sample left (``rest``, ``start``, ``switch``); replaced field by field.
     gv, iv : sequence of 3 float
         Measured virtual gaps [m, rad] and currents [A] (eq. 1).
     currents : sequence of 4 float
@@ -301,15 +260,13 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
     z_ref : float
         Gap command of gap-length mode [m] (not finite: the last one).
     mode : int
-        0 gap-length, 1 zero-power, 2 semi-zero-power: ``st.mode``, or any on the first
-        sample, which starts the integrals and the semi-zero-power command where they give
-        the voltage and the command at rest.
+        0 gap-length, 1 zero-power, 2 semi-zero-power: ``st.mode``, or any on the first sample.
 
     Raises
     ------
     ValueError
-        For a mode other than the state's: a change of mode is a change of design, carried
-        over by ``switch`` first. ``st`` is then unchanged.
+        For a mode other than the state's (a change of mode goes through ``switch``); ``st`` is
+        then unchanged.
     """
     starting = st.mode is None
     if not starting and mode != st.mode:
@@ -337,20 +294,9 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
 # -- the state's life beside the sample ---------------------------------------------------------
 def rest(g_op: float, i_op: float, gap: float, current: float, voltage: float,
          states: int) -> LawState:
-    """The law at rest, waiting for a measurement.
-
-    Parameters
-    ----------
-    g_op, i_op : float
-        Operating point of the design it will start with [m], [A].
-    gap : float
-        Centre gap the magnet rests at [m].
-    current : float
-        Common coil current [A].
-    voltage : float
-        Coil voltage that holds ``current`` [V] (R i): each coil's output until the first sample.
-    states : int
-        Observer states per degree of freedom (``maglev.observer_states.order``).
+    """The law at rest at ``gap`` [m] with ``current`` [A] and coil ``voltage`` [V], waiting for a
+    measurement; ``g_op`` [m], ``i_op`` [A] the first design's operating point, ``states`` the
+    observer's order (``maglev.observer_states.order``).
     """
     zeros = (0.0,) * states
     vertical = [0.0] * states
@@ -384,24 +330,15 @@ def repredict(design: Design, st: LawState, acting) -> None:
 
 
 def switch(old: Design, new: Design, st: LawState, mode: int) -> None:
-    """Carry the law over from design ``old`` to ``new`` run in ``mode`` (bumpless; the
-    velocity form). The one carry-over of every change of design: of the schedule's cell, the
-    sample period, the delay, the coil and the mode.
+    """Carry the law over from design ``old`` to ``new`` run in ``mode``, bumplessly.
 
-    The voltage is e = e_op + u - F x_hat, with u the integral part uI (for a law
-    without integral, the part that gave the last voltage, e_prev - e_op + F x_hat).
-    The vertical estimates are re-expressed about the new operating point, and
-    uI = u + F_new x_hat - F_old x_hat + e_op_old - e_op_new, so that the new law
-    with the last estimates gives the voltage just applied: the next voltage
-    differs from it only by the new law's increment. Entering semi-zero-power
-    control, the low-pass starts at the force that carries the present command
-    with zero current.
+    The one carry-over of every change of design (cell, period, delay, coil, mode): the new law
+    with the last estimates gives the voltage just applied (``docs/controller.md``).
 
     Raises
     ------
     ValueError
-        For a mode not 0, 1, 2; or before the first sample (nothing to carry over). ``st``
-        is then unchanged.
+        For a mode not 0, 1, 2, or before the first sample; ``st`` is then unchanged.
     """
     if mode not in MODES:
         raise ValueError(f"mode = {mode!r} is out of range: allowed 0, 1, 2")

@@ -1,37 +1,11 @@
 """The supervisor: which design the law runs with, chosen from what the estimators report.
 
-A design (``maglev.law.Design``) is made for a key: the gain schedule's cell
-(the operating point), the sample period, the delay assumed, the coil (L, R)
-and the mode's kind (zero-power or gap-length). The supervisor runs one
-sample (``Supervisor.sample``) in these stages:
-
-1. ``awaiting_measurement``: before the first measurement it waits, with zero
-   voltage (unconnected inputs read 0);
-2. the sensor monitor (``maglev.sensors.GapSensorMonitor``) checks the gaps:
-   a stuck, jumped or out-of-range gap sensor is replaced by its
-   reconstruction from the other three; the gaps and currents are decomposed
-   into virtual (z, alpha, beta) quantities (eq. 1);
-3. ``_start``: on the first measurement the law's observers start at it;
-4. ``_check_timing``: the timing estimator (``maglev.timing.DelayEstimator``)
-   reports which voltage the coils responded to and whether the host samples
-   late; with delay_steps auto a persistent answer switches the delay
-   (``_repredict``: the last prediction made again with the voltage that
-   acted), with an explicit 0 or 1 it is reported (``events``);
-5. ``_retime``: the design of the host's step and of the delay found;
-6. ``_identify_coil`` (with adapt_coil): the coil estimator
-   (``maglev.coil.CoilEstimator``) is given the sample, the voltages the
-   supervisor output and whether the timing estimator confirms the delay they
-   are paired with; a coil it proposes is adopted (``_adopt_coil``);
-7. the law (``maglev.law.sample``): one sample of the paper's controller;
-8. ``_reschedule``: the low-passed operating point selects the cell, with
-   hysteresis.
-
-Every change of design, whatever its reason (cell, period, delay, coil,
-mode), goes through ``maglev.law.switch``: the law carried over bumplessly.
-The supervisor hands the law designs and measurements and writes none of the
-law's state (``maglev.law.LawState``): the law's functions do.
-
-The C twin is ``native/controller/supervisor.c``, stage for stage.
+A design (``maglev.law.Design``) is made for a key: the schedule's cell, the sample period, the
+delay assumed, the coil (L, R) and the mode's kind. ``Supervisor.sample`` runs the stages
+numbered beside its calls (1 wait for a measurement, 2 sensor check, 3 start, 4 timing,
+5 retime, 6 coil, 7 the law, 8 reschedule; ``docs/controller.md`` draws them). Every change of
+design goes through ``maglev.law.switch``; the supervisor writes none of the law's state.
+C twin: ``native/controller/supervisor.c``, stage for stage.
 """
 from __future__ import annotations
 
@@ -62,9 +36,8 @@ def cell_designs(config: ControllerConfig, cell: tuple[int, int], kind: int,
                  delay: int | None = None) -> tuple[DofDesign, DofDesign, DofDesign]:
     """The three degrees of freedom's designs at a cell's centre, memoised.
 
-    ``kind`` is ``design_law(mode)``; ``Ts`` the sample period [s] and ``delay``
-    the delay assumed (0 or 1), by default the configuration's. The two tilts
-    share one design when their models are equal (J_alpha = J_beta).
+    ``kind`` is ``design_law(mode)``; ``Ts`` [s] and ``delay`` (0/1) default to the configuration's.
+    The tilts share one design when their models are equal (J_alpha = J_beta).
     """
     Ts = config.Ts if Ts is None else Ts
     delay = config.initial_delay if delay is None else delay
@@ -86,11 +59,10 @@ def cell_designs(config: ControllerConfig, cell: tuple[int, int], kind: int,
 @lru_cache(maxsize=1024)
 def node_stacks(config: ControllerConfig, cell: tuple[int, int], kind: int, nodes: tuple,
                 delay: int) -> tuple:
-    """The designs an interpolation between ``nodes`` [s] needs (``maglev.timing.design_nodes``),
-    memoised: (the first node's ``cell_designs``, whether the tilts share theirs, per node the
-    coefficients of the distinct designs (``flatten_dof``) as one array, where they are equal
-    at every node (``equal_at_nodes``), per distinct design whether its held rows are kept
-    (``held_kept``))."""
+    """The designs an interpolation between ``nodes`` [s] needs, memoised: (the first node's
+    ``cell_designs``, whether the tilts share theirs, the per-node ``flatten_dof`` arrays,
+    ``equal_at_nodes``, ``held_kept``).
+    """
     made = [cell_designs(config, cell, kind, t, delay) for t in nodes]
     shared = made[0][2] is made[0][1]
     n = 2 if shared else 3
@@ -131,36 +103,30 @@ def awaiting_measurement(gaps, currents) -> bool:
 
 @dataclass(slots=True)
 class ControllerState:
-    """What one sample leaves for the next: the supervisor's choices and the law's state.
-
-    Every value is immutable (numbers, None, tuples): the samples replace
-    values, never change them in place, so ``copy`` is an exact copy.
+    """What one sample leaves for the next (immutable values: ``copy`` is exact).
 
     Attributes
     ----------
     started : bool
-        A measurement has come and the observers started at it.
+        The observers have started at a measurement.
     cell : tuple of 2 int
-        The gain schedule's cell (``ControllerConfig.schedule_cell``).
+        The gain schedule's cell.
     sched : tuple of 2 float
         Low-passed scheduling gap [m] and current [A].
     period : float
-        Sample period the present design is made for [s] (``timing.design_period``).
+        Sample period of the present design [s].
     delay : int
         Delay the present design assumes (0 or 1).
     h_last : float
-        The communication step of the last sample [s]: the time to this one.
+        The communication step of the last sample [s].
     coil : tuple of 2 float
-        The coils' (L, R) the designs are made for, as factors of the
-        configuration's nominal plant (``maglev.coil``; (1, 1) until adopted).
+        The coils' (L, R) of the designs, as factors of the nominal [-].
     late : bool
-        The host samples late (``maglev.timing``, reverse Gauss-Seidel): the
-        time since the last sample is the present step, not ``h_last``.
+        The host samples late (reverse Gauss-Seidel, ``maglev.timing``).
     outputs : tuple
-        The coil voltages [V] output by the last sample and the one before,
-        newest first (fewer at the start).
+        Coil voltages [V] of the last sample and the one before, newest first.
     law : LawState
-        The law's state (``maglev.law``).
+        The law's state.
     """
 
     started: bool
@@ -183,29 +149,16 @@ class ControllerState:
 class Supervisor:
     """The law, the estimators, and the choice of design between them.
 
-    Parameters
-    ----------
-    config : ControllerConfig
-        The settings.
-
     Attributes
     ----------
-    config : ControllerConfig
-        The settings.
     state : ControllerState
         What the last sample left.
-    sensors : GapSensorMonitor
-        Plausibility of the gap readings (``maglev.sensors``).
-    timing : maglev.timing.DelayEstimator
-        Which voltage the coils respond to, and when the host samples.
-    coil : maglev.coil.CoilEstimator
-        The coils' L and R from the data.
+    sensors, timing, coil : GapSensorMonitor, DelayEstimator, CoilEstimator
+        The estimators (``maglev.sensors``, ``maglev.delay``, ``maglev.coil``).
     events : list of str
         Messages of the timing check and the coil adoption since the last drain.
     g_op, i_op : float
         Operating point of the present cell [m], [A].
-    e_op : tuple of 3 float
-        Virtual voltage of the operating point [V].
     """
 
     def __init__(self, config: ControllerConfig):
@@ -300,22 +253,16 @@ class Supervisor:
                h: float | None = None):
         """One controller sample: measurements in, four coil voltages [V] out.
 
-        The stages of the module docstring, numbered beside each call.
-
         Parameters
         ----------
-        gaps : sequence of 4 float
-            Measured gaps of poles 1..4 [m].
-        currents : sequence of 4 float
-            Measured coil currents [A].
+        gaps, currents : sequence of 4 float
+            Measured gaps [m] and coil currents [A] of poles 1..4.
         z_ref : float
             Gap command of gap-length mode [m].
         mode : int
-            0 gap-length, 1 zero-power, 2 semi-zero-power.
-        period : float, optional
-            Sample period to design for [s] (default: the present one).
-        h : float, optional
-            Time to the next sample [s] (default: ``period``).
+            0 gap-length, 1 zero-power, 2 semi-zero-power (ValueError otherwise).
+        period, h : float, optional
+            Sample period to design for and time to the next sample [s] (default: the present one).
         """
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
@@ -396,23 +343,14 @@ class Supervisor:
         return st.delay
 
     def _repredict(self, delay: int) -> None:
-        """The observers' last prediction made again with the voltage that acted under ``delay``.
-
-        On a switch of the delay assumed the prediction for this sample was made
-        with the other voltage (the last sample's, or the one before); it is made
-        again, with the design it was made with, from the last estimates.
-        """
+        """The observers' last prediction made again with the voltage that acted under ``delay``."""
         st = self.state
         if st.law.mode is None or len(st.outputs) < 2:
             return
         law.repredict(self.design(st.law.mode), st.law, st.outputs[1] if delay else st.outputs[0])
 
     def _retime(self, period: float, delay: int) -> None:
-        """Stage 5: the design for another sample period [s] or delay (0/1) (``law.switch``).
-
-        A mode change's reset instead, which holds the voltage for a sample,
-        would hold it on every step of a host with mixed steps.
-        """
+        """Stage 5: the design for another sample period [s] or delay (0/1) (``law.switch``)."""
         st = self.state
         if period == st.period and delay == st.delay:
             return
@@ -423,12 +361,10 @@ class Supervisor:
         self._switch(change)
 
     def _identify_coil(self, gaps, currents, interval: float, paired: bool) -> None:
-        """Stage 6: the coils' L and R from the data; the designs follow the coil the
-        estimator's decision names (``CoilEstimator.decision``: beyond its dead band, on
-        evidence that grows with each adoption).
+        """Stage 6: the coils' L and R from the data; the designs follow ``CoilEstimator.decision``.
 
-        ``interval``: the time since the last sample [s]; ``paired``: the timing
-        estimator's data favour the delay the voltages are paired with.
+        ``interval``: the time since the last sample [s]; ``paired``: the timing estimator's data favour
+        the delay the voltages are paired with.
         """
         st, est = self.state, self.coil
         if self.sensors.fault != NONE:
