@@ -1,13 +1,9 @@
 """The delay estimator: which voltage the coils responded to, and whether the host samples late.
 
-Per coil the nominal flux linkage lambda = f(g) (i + E_PM / N), f(g) = flux_constant / (g + l_PM),
-obeys d lambda / dt = e - R i. ``DelayEstimator`` regresses its measured change over the last
-step on the voltage output last and the one before (Gauss-Seidel: the last acted; Jacobi: the one
-before) and, after a change of step, on the step before and this one (early or late sampling).
-A decision is taken on ``TimingSettings.persistence`` informative samples in a row whose lead
-lies beyond margin and dead band (``favoured``; ``docs/decisions.md``). Why the thresholds are
-what they are, and what was measured: ``docs/timing.md`` and
-``docs/results/controller-notes.md``. C twin: ``native/controller/delay.c``.
+``DelayEstimator`` regresses each coil's flux balance on the last two voltages output; a
+decision is taken on ``TimingSettings.persistence`` informative samples in a row beyond margin
+and dead band (``favoured``; ``docs/decisions.md``, ``docs/timing.md``). C twin:
+``native/controller/delay.c``.
 """
 from __future__ import annotations
 
@@ -116,20 +112,10 @@ def favoured(a: float, b: float, info: float, s: TimingSettings):
 class DelayEstimator:
     """Which voltage the coil currents respond to: the last sample's or the one before.
 
-    Per coil and sample k, with f(g) = flux_constant / (g + l_PM) of the nominal plant and h the
-    step from sample k-1 to k, the four coils share the regression (forgetting, fixed ridge)
-
-        (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h
-            = a e_k-1 + b e_k-2 + c (-(i_k + i_k-1) / 2) + d (f(g_k) - f(g_k-1)) E_PM/N / h,
-
-    e_k-1 [V] the voltage output by the last sample, e_k-2 by the one before; a coil's sample
-    counts only when |e_k-1 - e_k-2| > ``excitation``. Gauss-Seidel gives a ~= kappa, b ~= 0,
-    Jacobi a ~= 0, b ~= kappa (kappa = L_nominal / L_true). A sample favours a delay by
-    ``favoured``; ``persistence`` informative samples in a row favouring the delay not assumed
-    make ``observe`` return True; one favouring the one assumed clears the count, an ambiguous
-    one leaves it. ``lead``, ``info`` (``late_lead``, ``late_info``) keep the last informative
-    sample's statistics. After a change of step the interval test (``_interval_test``) tells
-    early sampling from late by the same rule (``late_found``).
+    The four coils share one regression (forgetting, fixed ridge) of the flux balance over the step h:
+    (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h = a e_k-1 + b e_k-2 + c (-(i_k + i_k-1) / 2)
+    + d (f(g_k) - f(g_k-1)) E_PM/N / h, f(g) = flux_constant / (g + l_PM). Gauss-Seidel gives
+    b ~= 0, Jacobi a ~= 0. After a change of step ``_interval_test`` tells early sampling from late.
 
     Parameters
     ----------
@@ -191,15 +177,12 @@ class DelayEstimator:
 
         Parameters
         ----------
-        gaps, currents : sequence of 4 float
-            The sample's gaps [m] and coil currents [A].
         h : float
             The last step [s] (the time since the last sample under early sampling).
         assumed : int
             The delay assumed, 0 or 1.
         h_step : float, optional
-            This step [s] (default h; the time since the last sample under late sampling);
-            h_step != h runs the interval test too.
+            This step [s] (default h); h_step != h runs the interval test too.
         late : bool
             The sampling assumed: the balance is regressed over h_step if late, else over h.
 
@@ -265,17 +248,9 @@ class DelayEstimator:
     def _interval_test(self, g0, i0, gaps, currents, h_early, h_late, acting, late) -> None:
         """Which step the coils saw: the last (early sampling) or this one (late sampling).
 
-        Run by ``observe`` after a change of step on a sample whose balance favoured the delay
-        assumed; ``acting`` the voltages [V] that acted under it. Per excited coil, with
-        h_m = (h_early + h_late) / 2 [s], r_e = h_early / h_m, r_l = h_late / h_m, i_m the mean
-        current [A],
-
-            (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h_m
-                = p r_e e + q r_l e + u r_e (-i_m) + v r_l (-i_m) + w (f(g_k) - f(g_k-1)) E_PM/N / h_m,
-
-        early sampling giving p ~= kappa, q ~= 0, late p ~= 0, q ~= kappa; (p, q) decided by
-        ``favoured``: ``late_favour``, ``late_count``, and ``late_found`` when ``persistence``
-        informative samples in a row favour the sampling other than ``late``.
+        The flux balance over h_m = (h_early + h_late) / 2 [s] regressed on the ``acting`` voltages [V]
+        and the mean current weighted by h_early / h_m and h_late / h_m; the two voltage coefficients
+        decided by ``favoured`` (``late_favour``, ``late_count``, ``late_found``).
         """
         st = self.settings
         f0, lPM, pm, lam, excitation = self.f0, self.lPM, self.pm, st.forgetting, st.excitation

@@ -1,10 +1,8 @@
 """Designs between the nodes of the design grid, interpolated coefficient by coefficient.
 
-A period between nodes (``maglev.timing.design_nodes``) gets every coefficient of the nodes'
-designs (``flatten_dof``: Phi, Gam, off, M, Fx, Fu, Fw, Kr) as the Lagrange-weighted sum
-sum_j w_j c_j, summed in the nodes' order, as the C twin (``mgl_interpolate_dof``) sums; a
-coefficient equal at every node (``equal_at_nodes``) is kept exactly, so the held disturbance
-rows stay the identity's (``held_kept``, ``maglev.design.held_rows``).
+Every coefficient (``flatten_dof``) is the Lagrange-weighted sum over the nodes
+(``maglev.timing.design_nodes``), in the nodes' order as ``mgl_interpolate_dof`` sums; one equal
+at every node is kept exactly (``equal_at_nodes``, ``held_kept``).
 """
 from __future__ import annotations
 
@@ -26,21 +24,13 @@ def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
     Parameters
     ----------
     stacks : sequence of 1-d arrays
-        Per node, the coefficients (``flatten_dof``) of the designs ``like`` names, one after
-        another; the same models at every node.
+        Per node, the ``flatten_dof`` coefficients of the designs ``like`` names, one after another.
     weights : sequence of float
-        The nodes' weights [-]: every coefficient is sum_j weights[j] c_j, summed in this order
-        (elementwise, as the C's ``mgl_interpolate_dof``), except one equal at every node,
-        which is kept exactly (the held disturbance rows of Phi stay the identity's:
-        ``held_rows``).
+        The nodes' weights [-]; a coefficient equal at every node is kept exactly.
     like : sequence of DofDesign
-        The designs of one node: their observer orders and their models' K_A, K_B and f_off
-        are kept.
-    same : 1-d bool array, optional
-        Where the stacks are equal at every node (``equal_at_nodes``; computed when not given).
-    held : sequence of bool, optional
-        Per design of ``like``, whether its held rows (``DofDesign.held``) are equal at every
-        node, so kept (``held_kept``; computed from the result when not given).
+        One node's designs: their observer orders and K_A, K_B, f_off are kept.
+    same, held : optional
+        ``equal_at_nodes`` and ``held_kept`` (computed when not given).
 
     Returns
     -------
@@ -73,9 +63,9 @@ def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
 
 
 def held_kept(like, same) -> tuple:
-    """Per design of ``like`` (one node's, as ``interpolate_dofs`` takes them), whether it is
-    ``held`` and its held rows (Phi's rows after the third, their Gam and off) are equal at
-    every node (``same``, of ``equal_at_nodes``): then the interpolated design's are too."""
+    """Per design of ``like``, whether it is ``held`` and its held rows are equal at every node
+    (``same``): then the interpolated design's are too.
+    """
     out = []
     b = 0
     for D in like:

@@ -1,8 +1,7 @@
 """The estimators' shared numerics: the ridged solve of normal equations and its pivot ratios.
 
-A symmetric n x n matrix is passed as its upper triangle by rows (n (n + 1) / 2 entries). The C
-twin is ``native/controller/numerics.c`` (``mgl_solve_ridged``, ``mgl_identification``): the same
-operations in the same order, so the results are equal to the bit.
+A symmetric n x n matrix is passed as its upper triangle by rows (n (n + 1) / 2 entries). C twin:
+``native/controller/numerics.c``, the same operations in the same order (equal to the bit).
 """
 from __future__ import annotations
 
@@ -10,12 +9,8 @@ from functools import lru_cache
 
 
 def _solver_source(n: int) -> str:
-    """Python source of ``ridged_solver(n)``: Gaussian elimination without pivoting, unrolled.
-
-    The statements are those of the loops of ``mgl_solve_ridged``, in their order: the ridge
-    added to the diagonal; per column k and row i > k, l = a[k][i] / a[k][k], a[i][j] -= l a[k][j]
-    for j >= i, b[i] -= l b[k]; then back substitution, x[i] = (b[i] - sum_j a[i][j] x[j]) / a[i][i]
-    subtracted left to right. Unrolled because a Python loop costs about three times as much.
+    """Python source of ``ridged_solver(n)``: ``mgl_solve_ridged``'s Gaussian elimination without
+    pivoting and back substitution, unrolled (a Python loop costs about three times as much).
     """
     a = [[f"a{i}_{j}" for j in range(n)] for i in range(n)]
     lines = [f"def solve(S, q, ridge):",
@@ -36,18 +31,12 @@ def _solver_source(n: int) -> str:
 
 @lru_cache(maxsize=None)
 def ridged_solver(n: int):
-    """The solver of (S + ridge I) x = q for a symmetric positive definite n x n system.
-
-    Parameters
-    ----------
-    n : int
-        Size of the system, 1 or more.
+    """The solver of (S + ridge I) x = q for a symmetric positive definite n x n system (n >= 1).
 
     Returns
     -------
     callable (S, q, ridge) -> tuple of n float
-        S the upper triangle by rows (n (n + 1) / 2 entries), q n entries, ridge [-] added to
-        the diagonal; x in the units of q over S's.
+        S the upper triangle by rows, q n entries, ridge [-] added to the diagonal.
     """
     namespace: dict = {}
     exec(compile(_solver_source(n), f"<maglev.numerics.ridged_solver({n})>", "exec"), namespace)
@@ -55,23 +44,13 @@ def ridged_solver(n: int):
 
 
 def identification(S, n: int, least: float) -> float:
-    """How well normal equations determine every coefficient [-].
-
-    Parameters
-    ----------
-    S : sequence of float
-        The upper triangle by rows of a symmetric n x n matrix (unridged).
-    n : int
-        Its size.
-    least : float
-        Stop at the first ratio not above this [-] and return it.
+    """How well normal equations ``S`` (upper triangle, n x n, unridged) determine every coefficient [-].
 
     Returns
     -------
     float
-        The smallest ratio of a pivot of the elimination to its diagonal entry, 0 for a
-        diagonal entry that is not positive: per coefficient the part of its regressor's
-        variation the regressors before it do not explain (1 - R^2).
+        The smallest ratio of an elimination pivot to its diagonal entry (1 - R^2 of a regressor on
+        those before it), 0 for a non-positive diagonal entry; stops at the first not above ``least``.
     """
     A, r = [], 0
     for i in range(n):

@@ -1,20 +1,10 @@
 """The host's timing: the master orders, the steps the controller serves, the design-node grid.
 
-A Gauss-Seidel master (disturbance, controller, plant) applies the voltages computed from the
-samples at t over [t, t + h]; a Jacobi master one sample late; reverse Gauss-Seidel (plant first,
-``maglev.closed_loop`` only) without delay, but sampled late: the time since the last sample is
-the present step h_k, not h_k-1.
-
-The controller takes one sample per communication step, so its sample period is the host's step
-h. It serves h from ``MIN_STEP_FRACTION`` Ts to tau / 10 (and 0.01 s and 0.5 / fc:
-``served_steps``); a step shorter than ``HOLD_FRACTION`` Ts is a hold (no sample). Designs are
-made for h rounded to a multiple of Ts / ``PERIOD_GRID`` (``design_period``), and only at the
-nodes Ts 2^(k / ``NODES_PER_OCTAVE``) (``node_period``); a period between nodes gets the design
-interpolated from the ``INTERPOLATION_NODES`` nodes around it (``design_nodes``,
-``maglev.interpolation``). A step equal to Ts, and any node, gets the design made for it.
-Why these numbers, and the options measured: ``docs/timing.md``,
-``docs/results/controller-notes.md``. C twin: ``native/controller/timing.c``. The delay
-estimator is ``maglev.delay``.
+One sample per communication step h: h from ``MIN_STEP_FRACTION`` Ts to tau / 10 (and 0.01 s,
+0.5 / fc) is served (``served_steps``), shorter than ``HOLD_FRACTION`` Ts is a hold. Designs are
+made for h rounded to Ts / ``PERIOD_GRID`` (``design_period``) at the nodes of ``node_period``,
+and interpolated between them (``design_nodes``, ``maglev.interpolation``). The master orders
+and why these numbers: ``docs/timing.md``. C twin: ``native/controller/timing.c``.
 """
 from __future__ import annotations
 
@@ -56,16 +46,8 @@ INTERPOLATION_NODES = 4
 
 
 def served_steps(Ts: float, tau: float, fc: float) -> tuple[float, float]:
-    """The shortest and longest communication step the controller serves [s].
-
-    Parameters
-    ----------
-    Ts : float
-        Sample period of the configuration [s].
-    tau : float
-        Kessler equivalent time constant [s].
-    fc : float
-        Cut-off of the semi-zero-power low-pass filter [Hz].
+    """The shortest and longest communication step the controller serves [s], for sample period
+    ``Ts`` [s], Kessler time constant ``tau`` [s] and low-pass cut-off ``fc`` [Hz].
     """
     h_max = min(tau / 10.0, 0.01)
     if fc > 0.0:
@@ -74,10 +56,8 @@ def served_steps(Ts: float, tau: float, fc: float) -> tuple[float, float]:
 
 
 def design_period(h: float, Ts: float, h_min: float, h_max: float) -> float:
-    """The sample period the controller designs for when stepped by h [s] (``served_steps``).
-
-    h rounded to a multiple of Ts / PERIOD_GRID, held to [h_min, h_max]; exactly
-    Ts when h rounds to it.
+    """The sample period designed for when stepped by h [s]: h rounded to a multiple of
+    Ts / PERIOD_GRID, held to [h_min, h_max]; exactly Ts when h rounds to it.
     """
     q = round(h / Ts * PERIOD_GRID)
     if q == PERIOD_GRID:
@@ -121,16 +101,13 @@ def design_nodes(period: float, Ts: float, h_min: float,
     period : float
         A period ``design_period`` gives [s].
     Ts, h_min, h_max : float
-        Sample period of the configuration and the steps served [s] (``served_steps``).
+        Sample period of the configuration and the steps served [s].
 
     Returns
     -------
     None, or (nodes, weights)
-        None when ``period`` is a node (``node_period``): its design is computed. Else
-        ``INTERPOLATION_NODES`` nodes [s] around it, the two neighbours of ``period`` among them,
-        none beyond the nodes that bracket the served range, and their Lagrange weights [-]:
-        every coefficient of the design is sum_j weights[j] c(nodes[j]), the sum in this order
-        (``maglev.interpolation.interpolate_dofs``).
+        None when ``period`` is a node; else ``INTERPOLATION_NODES`` nodes [s] around it (within the
+        nodes bracketing the served range) and their Lagrange weights [-], summed in this order.
     """
     grid = _grid(Ts, h_min, h_max)
     k = bisect.bisect_right(grid, period) - 1
