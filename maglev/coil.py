@@ -1,21 +1,11 @@
 """The coils' inductance and resistance, identified from the controller's own data.
 
-Each coil's nominal flux linkage is lambda = f(g) (i + E_PM / N), f(g) = flux_constant / (g + l_PM);
-the plant obeys d lambda_true / dt = e - R i with lambda_true = (L / L_nominal) lambda. Between two
-times, per coil,
-
-    Delta lambda / Delta t = kappa <e> + rho (-<i>) + delta Delta f(g) E_PM/N / Delta t,
-
-<e>, <i> the means of the acting voltage [V] and the current [A] over the interval, kappa =
-L_nominal / L, rho = kappa R and delta the pole's own permanent-magnet error. ``CoilEstimator``
-regresses this per coil for each scale of ``SCALES`` (differences of means of m samples w apart:
-longer means shrink the bias of gap-sensor noise), with forgetting, on samples whose voltage moved
-(``CoilSettings.excitation``). L / L_nominal is the mean of the coils' 1 / kappa, R the mean of
-rho / kappa; a coil differing from the present one by the tolerance and by ``confidence`` standard
-errors is proposed, and adopted on evidence (``CoilEstimator.decision``). The supervisor then
-designs for it. The thresholds are ``CoilSettings``; why they are what they are, and what was
-measured (mismatched coils, gap noise, leakage): ``docs/coil-adaptation.md`` and
-``docs/results/controller-notes.md``. C twin: ``native/controller/coil.c``.
+Per coil the flux balance Delta lambda / Delta t = kappa <e> + rho (-<i>) + delta Delta f(g)
+E_PM/N / Delta t (kappa = L_nominal / L, rho = kappa R) is regressed for each scale of ``SCALES``
+on samples whose voltage moved; a coil differing from the present one beyond the dead band is
+proposed and adopted on evidence (``CoilEstimator.decision``). Model, thresholds and what was
+measured: ``docs/coil-adaptation.md``, ``docs/results/controller-notes.md``. C twin:
+``native/controller/coil.c``.
 """
 from __future__ import annotations
 
@@ -76,14 +66,14 @@ COIL_TUNING = ParameterTable([
 class CoilSettings:
     """The thresholds of ``CoilEstimator``: when an estimate is taken and when it is adopted.
 
-    The defaults are the tuned values (``docs/results/controller-notes.md``). A factor is L or R
-    over the nominal one [-]; "part" is a relative difference [-].
+    A factor is L or R over the nominal one [-]; "part" is a relative difference [-]. The defaults
+    are the tuned values.
 
     Attributes
     ----------
     tolerance : tuple of float
-        Per regression of ``SCALES``: the part by which its factor must differ from the present
-        one to be proposed (the dead band) [-].
+        Per regression of ``SCALES``: the dead band, the part by which its factor must differ from
+        the present one to be proposed [-].
     least : tuple of float
         Per regression: the least mean squared voltage of its data before it is taken [V^2].
     forgetting : float
@@ -92,25 +82,19 @@ class CoilSettings:
         Each coil's sums of squared voltage [V^2] and current [A^2] before an estimate is taken.
     confidence : float
         A factor is proposed only this many standard errors from the present one [-].
-    agreement : float
-        The four coils' factors must agree within this part before they are taken [-].
+    agreement, noisy_agreement : float
+        The four coils' factors must agree within this part [-]; the second where the fast
+        regression has no estimate or fits badly (>= ``agreement``).
     factor_range : tuple of 2 float
         Factors outside (lo, hi), 0 < lo < 1 < hi, are taken for bad data [-].
     consistency : float
-        A slow proposal is refused while the fast regression fits (``fit``) and its estimate
-        differs from the slow one's by more than this part [-] (the model does not hold).
-    fit : float
-        Below this part of its data's squares left unexplained (residual over sum of y^2, the
-        worst coil) the fast regression fits well [-].
-    exact : float
-        Below this part the fast regression fits exactly [-]: when the slow one agrees, its
-        proposal is the fast one's, adopted on the fast one's ``evidence`` unless ``restarted``.
+        A slow proposal is refused while the fast regression fits and differs by this part [-].
+    fit, exact : float
+        Below these parts of its data's squares left unexplained (the worst coil) the fast
+        regression fits well, and exactly [-] (``CoilEstimator.proposed``).
     evidence : tuple of float
-        Per regression: the evidence the first adoption needs [-]. Each sample proposing a coil
-        within ``stability`` of its run's first adds ((d - b) / b)^2, d = |ln(factor / present)|
-        (the larger of L's and R's), b = ln(1 + tolerance), at most ``step_evidence``; any other
-        sample ends the run. Each adoption after the first needs the slow one's evidence doubled
-        per adoption (at most ``evidence_max``) and halves what a sample may add.
+        Per regression: the evidence the first adoption needs [-] (``CoilEstimator.decision``,
+        ``required``; ``docs/decisions.md``).
     evidence_max : float
         The most evidence an adoption requires [-], >= max(evidence).
     step_evidence : float
@@ -118,11 +102,7 @@ class CoilSettings:
     stability : float
         The part within which the proposals of a run must stay of its first (quantised) [-].
     samples : float
-        After a restart that came once the slow regression had given an estimate, it proposes
-        only once each coil's data count this many updates (forgotten ones weighted) [-].
-    noisy_agreement : float
-        Where the fast regression has no estimate or fits badly, the four coils' slow estimates
-        are still heard within this part [-], >= ``agreement``.
+        After a restart, the slow regression proposes only on this many updates per coil [-].
     excitation : float
         A coil's sample counts only when its last two voltages differ by more than this [V].
     """
@@ -282,21 +262,14 @@ class CoilEstimator:
 
         Parameters
         ----------
-        gaps, currents : sequence of 4 float
-            The sample's gaps [m] and coil currents [A].
-        h : float
-            The time since the last sample [s].
         delay : int
             Which voltage acted over the step: 0 ``e1``, 1 ``e2``.
         e1, e2 : sequence of 4 float, or None
-            The voltages [V] output by the last sample and the one before; with either None
-            the running values start here.
+            The voltages [V] output by the last sample and the one before; with either None the
+            running values start here.
 
-        Each sample adds per coil lambda, f(g) and the running integrals of either voltage, of
-        the current (trapezoidal) and of time; the sums of the last m samples are kept running
-        (summed afresh every ``RESUM`` samples), and the regressions are updated (``_regress``)
-        on the coils whose voltages moved. Written out for the four coils: the C twin's loops,
-        the same operations in the same order.
+        The running sums are summed afresh every ``RESUM`` samples; ``_regress`` updates the coils
+        whose voltages moved. Written out for the four coils as the C twin's loops.
         """
         f0, lPM, pm = self.f0, self.lPM, self.pm
         prev, ring = self.prev, self.ring
@@ -359,9 +332,9 @@ class CoilEstimator:
         self._regress(excited, past, 12 if delay else 8)
 
     def _regress(self, excited, past, field: int) -> None:
-        """Update each regression of ``SCALES`` with the coils ``excited``: the differences of its
-        present mean and the one w samples before (``past``, the running sums), over their
-        difference of time; ``field`` the index of the acting voltage's integral."""
+        """Update each regression of ``SCALES`` with the coils ``excited`` from the running sums
+        ``past``; ``field`` the index of the acting voltage's integral.
+        """
         pm, lm = self.pm, self.settings.forgetting
         S_all, q_all, yy_all, n_all = list(self.S), list(self.q), list(self.yy), list(self.n)
         for j, (w, m) in enumerate(SCALES):
@@ -401,13 +374,10 @@ class CoilEstimator:
                    for s, n in zip(self.S[scale], self.n[scale]))
 
     def estimate(self, scale: int, agreement: float | None = None):
-        """(L, R) of regression ``scale`` (an index of ``SCALES``): the coils' L and R as
-        factors of the nominal [-], the mean of the four coils' least-squares estimates;
-        or None before ``informed``.
+        """(L, R) factors [-] of regression ``scale``, the mean of the four coils' estimates.
 
-        None too when a coil's kappa or rho is not positive and finite, for factors outside
-        ``factor_range``, and while the four coils disagree by more than ``agreement`` (default:
-        the settings'; a gap sensor's fault not found yet corrupts its coil's balance).
+        None before ``informed``, for a kappa or rho not positive and finite, outside ``factor_range``,
+        or while the coils disagree by more than ``agreement`` (default: the settings').
         """
         if not self.informed(scale):
             return None
@@ -442,11 +412,7 @@ class CoilEstimator:
         return worst
 
     def standard_errors(self, scale: int) -> tuple[float, float]:
-        """Standard errors [-] of ``estimate(scale)``'s L and R.
-
-        Those of the mean of four independent estimates: each coil's from its
-        residual variance (``n`` - 3 degrees of freedom) and the inverse of its
-        normal equations, through L = 1 / kappa and R = rho / (kappa R0) (the
+        """Standard errors [-] of ``estimate(scale)``'s L and R (the mean of four coils', by the
         delta method).
         """
         vL = vR = 0.0
@@ -464,11 +430,8 @@ class CoilEstimator:
         return math.sqrt(vL) / 4.0, math.sqrt(vR) / 4.0
 
     def proposal(self, scale: int, present: tuple[float, float], found=None):
-        """The coil (L, R) factors [-] regression ``scale`` says the designs should take, or None.
-
-        Its ``estimate`` (or ``found``, that estimate already made), when L or R is its
-        ``tolerance`` away from ``present`` (the coil the designs are made for) and by more
-        than ``confidence`` standard errors.
+        """The coil (L, R) factors [-] regression ``scale`` proposes, or None: its ``estimate`` (or
+        ``found``) beyond ``tolerance`` of ``present`` and by more than ``confidence`` standard errors.
         """
         if found is None:
             found = self.estimate(scale)
@@ -489,11 +452,8 @@ class CoilEstimator:
     def decision(self, present: tuple[float, float]):
         """The coil (L, R) factors [-] to adopt now, or None; asked once a sample.
 
-        The proposal (``proposed``) is weighed by evidence: it is adopted when the run of samples
-        proposing it (each within ``stability`` of the run's first, quantised) holds the evidence
-        ``required`` (``CoilSettings.evidence``). Data the model does not explain (leakage flux,
-        noise) give estimates that drift or flicker, whose runs end before that. The caller says
-        ``adopted`` when it has taken one.
+        Adopted when the run of samples proposing it (within ``stability`` of the run's first) holds
+        the evidence ``required``. The caller says ``adopted`` when it has taken one.
         """
         st = self.settings
         found, scale, need = self.proposed(present)
@@ -519,14 +479,8 @@ class CoilEstimator:
         return found if self.streak >= self.required(need) else None
 
     def proposed(self, present: tuple[float, float]):
-        """(coil, scale, need): the proposal ``decision`` weighs [-], the regression it comes
-        from and the regression whose evidence it needs (``required``); coil and scale None where
-        nothing is proposed.
-
-        The fast regression proposes before the slow one has ever given an estimate, and when it
-        fits ``exact``-ly and the slow one agrees (``consistency``); otherwise the slow one does
-        (after a restart only on ``samples`` updates), unless the fast one fits (``fit``) and
-        disagrees. Kept with the solutions until the data change.
+        """(coil, scale, need): the proposal ``decision`` weighs [-], its regression and the one whose
+        evidence it needs; coil and scale None where nothing is proposed (``docs/coil-adaptation.md``).
         """
         started = not self.restarted
         key = ("proposed", present, self.seen, started)
@@ -562,9 +516,9 @@ class CoilEstimator:
         return kept
 
     def required(self, scale: int) -> float:
-        """The evidence the next adoption on regression ``scale`` needs [-] (``decision``):
-        the first, the scale's ``evidence``; each after it, the slow one's doubled per
-        adoption so far."""
+        """The evidence the next adoption on regression ``scale`` needs [-]: the scale's ``evidence``,
+        then the slow one's doubled per adoption, at most ``evidence_max``.
+        """
         st = self.settings
         if not self.adoptions:
             return st.evidence[scale]

@@ -1,27 +1,12 @@
 """Control design for one degree of freedom: models, Kessler poles, gains, observers.
 
-Each of the three degrees of freedom (z, alpha, beta; see ``maglev.geometry``)
-has the linear model of eq. (12) about an operating point (gap g_op, current
-i_op), in the paper's coordinates::
-
-    x = (dz, dz', di)        dz = g_op - g, the lift (positive: magnet rises)
-    dz'' = (K_A dz + K_B di - F_d + f_off) / m_j
-    di'  = -(K_A / K_B) dz' - (R / L_op) di + de / L_op
-
-with m_j = m for z and J / d^2 for a tilt. f_off = f(g_op, i_op) - m g is the
-force the operating point has beyond the nominal weight (zero at an
-equilibrium), so that the disturbance observer's F_d means the external force
-wherever the operating point is. L_op = L (z0 + l_PM) / (g_op + l_PM) is the
-flux model's incremental inductance; at z0 it is Table 1's L and eq. (12) is
-exactly the paper's.
-
-The controllers are designed in discrete time: the plant is discretised with a
-zero-order hold of the sample period Ts, augmented with the integral of the gap
-deviation (gap-length control, eq. 18) or of the current (zero-power control,
-eq. 21), optionally with one sample of input delay, and its poles are placed at
-exp(s Ts) for the roots s of Kessler's canonical polynomial (eq. 19, 20). The
-observers (Luenberger, eq. 12, or disturbance, eq. 22) are current estimators
-with poles a few times faster than the controller's.
+Each degree of freedom has the linear model of eq. (12) about an operating point (g_op, i_op):
+x = (lift, lift rate, di), with the force offset f_off of the operating point and the
+incremental inductance L_op (``dof_model``, ``DofModel.matrices``). The controller is designed in
+discrete time (zero-order hold of Ts, the integral of eq. 18 or 21, optionally one sample of
+delay) with its poles at exp(s Ts) for Kessler's (eq. 19, 20); the observers (eq. 12 or 22) are
+current estimators with poles ``OBSERVER_SPEEDS`` times faster. The model's derivation:
+``docs/modelling.md``.
 """
 from __future__ import annotations
 
@@ -43,11 +28,8 @@ from .observer_states import DI, LIFT, PLANT, VOLTAGE_DISTURBANCE  # noqa: F401 
 from .parameters import G, MagnetParameters
 
 
-#: Observer poles, as multiples of the magnitude of the controller's Kessler
-#: poles (sqrt(8)/tau = 56.6 rad/s at tau = 0.05 s): 4 to 6 times faster, as the
-#: paper's disturbance observer must be, and slow enough to stay well inside
-#: the Nyquist band of a 1 ms sample period. An observer of n states takes the
-#: first n (the Luenberger observer's three: 4 to 5).
+#: Observer poles, as multiples of the magnitude of the controller's Kessler poles: 4 to 6 times
+#: faster, as the paper's disturbance observer must be. An observer of n states takes the first n.
 OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5, 6.0)
 
 
@@ -57,9 +39,8 @@ KNV0_MAXITER = 5
 
 
 def kessler_coefficients(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
-    """Coefficients a_0 .. a_n of Kessler's reference polynomial, eq. (19), (20).
-
-    a_1 / a_0 = tau and a_k^2 / (a_{k+1} a_{k-1}) = gamma, with a_0 = 1.
+    """Coefficients a_0 .. a_n of Kessler's polynomial, eq. (19), (20): a_0 = 1, a_1 = tau [s],
+    a_k^2 / (a_{k+1} a_{k-1}) = gamma.
     """
     a = [1.0, tau]
     for _ in range(order - 1):
@@ -68,10 +49,7 @@ def kessler_coefficients(order: int, tau: float, gamma: float = 2.0) -> np.ndarr
 
 
 def kessler_poles(order: int, tau: float, gamma: float = 2.0) -> np.ndarray:
-    """Roots of Kessler's polynomial [rad/s], sorted by imaginary part.
-
-    For order 4, gamma 2 and tau 0.05 s: a double pair at -40 +/- 40j.
-    """
+    """Roots of Kessler's polynomial [rad/s], sorted by imaginary part."""
     a = kessler_coefficients(order, tau, gamma)
     roots = np.roots(a[::-1])
     return roots[np.lexsort((roots.real, roots.imag))]
@@ -81,11 +59,8 @@ _BLAS = []
 
 
 def one_blas_thread():
-    """A context in which the BLAS libraries loaded (numpy's, scipy's) run on one thread.
-
-    The designs' matrices are at most 7 x 7, for which a second BLAS thread costs far more than
-    it saves; the results are the same to the bit. Without threadpoolctl, a context that does
-    nothing.
+    """A context in which numpy's and scipy's BLAS run on one thread (the designs' matrices are
+    at most 7 x 7; the results are the same to the bit). Without threadpoolctl, a null context.
     """
     if ThreadpoolController is None:
         return nullcontext()
@@ -95,11 +70,7 @@ def one_blas_thread():
 
 
 def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation (Phi, Gam) of x' = A x + B u with period Ts [s].
-
-    ``scipy.signal.cont2discrete`` with method "zoh": Phi = exp(A Ts),
-    Gam = int_0^Ts exp(A t) dt B.
-    """
+    """Zero-order-hold discretisation (Phi, Gam) of x' = A x + B u with period Ts [s]."""
     n = A.shape[0]
     Phi, Gam, _, _, _ = scipy.signal.cont2discrete((A, B, np.eye(n), np.zeros((n, B.shape[1]))),
                                                     Ts, method="zoh")
@@ -107,28 +78,16 @@ def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray
 
 
 def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
-    """State-feedback row F with eig(A - B F) = poles, for one input.
+    """State-feedback row F with eig(A - B F) = poles, for one input (B of shape (n, 1)).
 
-    Ackermann's formula, which, unlike ``scipy.signal.place_poles``, accepts
-    poles repeated more often than the rank of B (Kessler's are a double pair).
-    The states are scaled first so that the controllability matrix is well
-    conditioned.
-
-    Parameters
-    ----------
-    A : (n, n) array
-        System matrix.
-    B : (n, 1) array
-        Input matrix of the one input.
-    poles : sequence of n complex
-        Wanted eigenvalues (complex ones in conjugate pairs).
+    Ackermann's formula on scaled states; unlike ``scipy.signal.place_poles`` it accepts poles
+    repeated more often than the rank of B (Kessler's are a double pair).
 
     Raises
     ------
     ValueError
-        When there are not n poles, or the pair (A, B) is not controllable
-        (the rank test of python-control's ``place_acker``, on the scaled
-        controllability matrix).
+        When there are not n poles, or (A, B) is not controllable (the rank test of python-control's
+        ``place_acker``, on the scaled controllability matrix).
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]
@@ -200,10 +159,8 @@ class DofModel:
 
 def dof_model(p: MagnetParameters, dof: int, g_op: float | None = None,
               i_op: float = 0.0) -> DofModel:
-    """Model of degree of freedom ``dof`` (0 z, 1 alpha, 2 beta) at (g_op, i_op).
-
-    The tilts are linearised level (theta = phi = 0) with every pole at g_op
-    carrying i_op.
+    """Model of degree of freedom ``dof`` (0 z, 1 alpha, 2 beta) at g_op [m] (default z0) and
+    i_op [A]; the tilts linearised level, every pole carrying i_op.
     """
     g_op = p.z0 if g_op is None else g_op
     KA, KB = force_slopes(p, g_op, i_op)
@@ -218,15 +175,12 @@ def dof_model(p: MagnetParameters, dof: int, g_op: float | None = None,
 class DofDesign:
     """Discrete controller and observer of one degree of freedom at one operating point.
 
-    All matrices are tuples of tuples (the controller evaluates them in plain
-    Python). Observer state: (lift, lift rate, di[, F_d]).
-
     Attributes
     ----------
-    Phi, Gam : observer model x[k+1] = Phi x[k] + Gam de[k] (+ offset column)
-    off : tuple
-        Discrete effect of the operating point's force offset per sample.
-    M : observer (current estimator) gain, x_hat = x_bar + M (y - C x_bar)
+    Phi, Gam, off : tuple
+        Observer model x[k+1] = Phi x[k] + Gam de[k] + off (the force offset's effect per sample).
+    M : tuple
+        Observer (current estimator) gain, x_hat = x_bar + M (y - C x_bar).
     Fx : tuple
         State-feedback gains on (lift, lift rate, di) [V/m, V s/m, V/A].
     Fu : float
@@ -236,8 +190,7 @@ class DofDesign:
     Kr : float
         Preliminary gain of eq. (17) for the design without integral [V/m].
     held : bool
-        Whether the observer's states after the first three hold over a sample (their rows
-        of Phi are the identity's, with no input and no offset: ``held_rows``).
+        Whether the states after the first three hold over a sample (``held_rows``).
     """
 
     Phi: tuple
@@ -255,8 +208,9 @@ class DofDesign:
 
     @classmethod
     def of(cls, **values) -> "DofDesign":
-        """The design of ``values`` (every field by name), made without the frozen ``__init__``'s
-        per-field ``object.__setattr__`` (a changing-step host makes designs at every new step)."""
+        """The design of ``values`` (every field by name, TypeError otherwise), made without the
+        frozen ``__init__``'s per-field ``object.__setattr__`` (faster).
+        """
         if values.keys() != _DOF_FIELDS:
             raise TypeError(f"DofDesign.of needs exactly the fields {sorted(_DOF_FIELDS)}")
         d = object.__new__(cls)
@@ -275,10 +229,9 @@ def _tup(a) -> tuple:
 
 def _observer(matrices, f_off: float, Ts: float, wc: float, disturbance_observer: bool,
               observer_speeds):
-    """The observer of ``design_dof`` for the model's ``matrices`` (A, B, E, C) and force offset
-    f_off [N]: its model (Phi, Gam, the offset's effect) over Ts [s] and its current-estimator
-    gain M, poles at exp(-wc speed_k Ts), wc the Kessler poles' magnitude [rad/s]; plant [+ force
-    and voltage disturbances]."""
+    """The observer of ``design_dof``: its model (Phi, Gam, offset) over Ts [s] and gain M, poles
+    at exp(-wc speed_k Ts), wc the Kessler poles' magnitude [rad/s].
+    """
     A, B, E, C = matrices
     if disturbance_observer:
         # eq. (22), and a second constant disturbance, a voltage in the coil's
@@ -311,26 +264,23 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
 
     Parameters
     ----------
-    model : DofModel
-        The linear model at the operating point.
-    Ts : float
-        Sample period [s].
-    tau : float
-        Kessler equivalent time constant [s].
+    Ts, tau : float
+        Sample period and Kessler equivalent time constant [s].
     mode : int
-        GAP_LENGTH (integral of the lift, eq. 18; also used by semi-zero-power)
-        or ZERO_POWER (integral of the current, eq. 21).
+        GAP_LENGTH (integral of the lift, eq. 18; also semi-zero-power) or ZERO_POWER (eq. 21).
     delay_steps : int
         0, or 1 for a design that knows the voltage acts one sample late.
     disturbance_observer : bool
-        Estimate F_d as a fourth state (eq. 22) or not (Luenberger, eq. 12).
+        Estimate F_d (eq. 22) or not (Luenberger, eq. 12).
     integral : bool
-        With the integral state (default) or, in gap-length mode only, with
-        the preliminary gain of eq. (17) instead (Fig. 6 (a)).
+        With the integral state, or (gap-length only) eq. (17)'s preliminary gain.
     observer_speeds : sequence of float
-        The observer's poles as multiples of |Kessler pole| [-] (default
-        ``OBSERVER_SPEEDS``; ``maglev.config.ControllerConfig.observer_speeds``);
-        an observer of n states takes the first n.
+        The observer's poles as multiples of |Kessler pole| [-]; n states take the first n.
+
+    Raises
+    ------
+    ValueError
+        For zero-power control without integral.
     """
     A, B, E, C = model.matrices()
     Phi, Gam = c2d(A, B, Ts)
@@ -372,10 +322,9 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
 
 
 def held_rows(Phi, Gam, off) -> tuple:
-    """The rows k of the observer model that hold their state, x_bar+[k] = x_hat[k]: a row of
-    the identity in ``Phi``, no input and no offset (the disturbances' constant models:
-    expm gives them exactly). ``maglev.law.predict`` copies those states (so does the C twin,
-    ``mgl_law_predict``), which costs two fifths less than their sums."""
+    """The rows k of the observer model that hold their state (a row of the identity in ``Phi``,
+    no input, no offset): ``maglev.law.predict`` copies those states.
+    """
     n = len(Phi)
     return tuple(k for k in range(n)
                  if Gam[k] == 0.0 and off[k] == 0.0

@@ -1,25 +1,13 @@
 """Plausibility of the measurements: gap sensors out of range, stuck or dropped out.
 
-For a rigid body the four gaps satisfy one relation (``maglev.geometry``: the "twist" of eq. (1)
-has no rigid-body motion), r = gap1 - gap2 + gap3 - gap4 = 0 [m], so one gap can be reconstructed
-from the other three, gap_k - s_k r with s = (+1, -1, +1, -1). ``GapSensorMonitor`` isolates a
-faulty sensor by what faults look like:
-
-- **out of range**: a reading beyond the sensors' range (4 .. 10 mm) by more than ``range_tol``
-  is invalid until it is back inside the range (hysteresis). One such reading is replaced by its
-  reconstruction; two or more are used as they are, flagged (``fault`` = 5).
-- **jump**: with |r| above ``parity_tol``, the one sensor whose reading moved by more than
-  ``jump_tol`` in one sample while no other did.
-- **stuck**: with |r| above ``parity_tol``, the only sensor whose reading has not moved (to
-  ``frozen_eps``) over ``frozen_time`` while the others moved.
-
-An isolated sensor is excluded (latched) and reconstructed; it is re-admitted once in range,
-moved, and within ``parity_tol`` / 2 of its reconstruction for ``recover_time``. A residual above
-``parity_tol`` for ``persist_time`` that no rule isolates is reported (``fault`` = 5, the four
-readings used). ``fault``: 0 all four used, k = 1..4 sensor k reconstructed, 5 several invalid or
-an inconsistency not isolated. Every change of it, every reading leaving or re-entering the range
-and every current beyond the coils' rating is appended to ``events``. Why the band and the
-thresholds: ``docs/results/controller-notes.md``. C twin: ``native/controller/sensors.c``.
+A rigid body's gaps satisfy r = gap1 - gap2 + gap3 - gap4 = 0 [m] (``maglev.geometry``), so one
+gap is reconstructed from the other three (``reconstruct``). ``GapSensorMonitor`` isolates a
+reading out of range (beyond ``range_tol``, with hysteresis), one that jumped (``jump_tol``) or
+one stuck (``frozen_eps`` over ``frozen_time``) while |r| > ``parity_tol``; it excludes and
+reconstructs it, and re-admits it after ``recover_time`` in agreement. ``fault``: 0 all four used,
+k = 1..4 sensor k reconstructed, 5 several invalid or an inconsistency not isolated; changes go
+to ``events``. The rules and their dead bands: ``docs/decisions.md``. C twin:
+``native/controller/sensors.c``.
 """
 from __future__ import annotations
 
@@ -30,13 +18,7 @@ from .metadata import Param, ParameterTable, Range
 #: Range of the gap sensors [m] (paper, section 3.1: 4 mm .. 10 mm).
 SENSOR_MIN, SENSOR_MAX = 4e-3, 10e-3
 #: Tolerance of the range's ends [m]: a reading is invalid once it is more than this beyond an
-#: end (and valid again once it is inside the range). 50 um: far above what a gap held at an
-#: end does (nanometres) and five times the 10 um rms sensor noise the fault tests use (a
-#: reading held at an end crosses the band about once in 2e6 samples); small against the range
-#: (6 mm) and against what a dropped-out sensor (0) or a magnet on its stops (12 mm) reads. The
-#: overshoot of a command step from z0 to an end goes beyond it (to 3.915 mm and 10.30 mm,
-#: measured with maglev.closed_loop, gap-length control): the gap is then truly outside the
-#: sensors' range, and that is flagged, once.
+#: end (and valid again once it is inside the range; why 50 um: docs/results/controller-notes.md).
 RANGE_TOL = 0.05e-3
 #: Parity residual above which the four gaps disagree [m]: 10 times the
 #: residual's rms under 10 um rms white noise on every sensor (20 um).
@@ -49,7 +31,6 @@ FROZEN_EPS = 1e-12
 MOVE_EPS = 1e-9
 #: Times [s] for the stuck rule, re-admission and an unisolated inconsistency.
 FROZEN_TIME, RECOVER_TIME, PERSIST_TIME = 0.01, 0.1, 0.05
-
 
 
 #: The thresholds a control engineer tunes to the sensors' noise, as the controller FMUs'
