@@ -1,21 +1,9 @@
 """The controller's settings: ``ControllerConfig``, one frozen value, also the design cache's key.
 
-It holds the FMU's parameters (``maglev.parameters.CONTROLLER_PARAMETERS``:
-sample period, tau, fc, limits, flags), the design's tunables (the observers'
-pole speeds, the gain schedule's grid and filter, the current limiter's time
-constant) and the estimators' settings (``timing``, ``sensors``, ``coil``: the
-thresholds of ``maglev.timing``, ``maglev.sensors``, ``maglev.coil``). Their
-defaults are the tuned values; a study that re-tunes them sets the fields
-(``dataclasses.replace(config, observer_speeds=...)``). The design's tunables are
-part of the design cache's key (``maglev.supervisor``), so a re-tuned design
-never meets a cached nominal one; the estimators' settings are not
-(``design_config``): they change no design.
-
-The tunables a control engineer adjusts are also parameters of the controller
-FMUs: ``TUNING_PARAMETERS`` declares them once (name, default, unit, range,
-meaning) and ``TUNING_PATHS`` says which fields each one sets
-(``from_parameters``, ``tuned``); the native FMUs' rows, reads and checks are
-generated from them (``build_fmu.controller_table``, ``docs/controller.md``).
+It holds the FMU's parameters (``CONTROLLER_PARAMETERS``), the design's tunables and the
+estimators' settings; only the design's part keys the design cache (``design_config``). The
+tunables that are FMU parameters are declared once in ``TUNING_PARAMETERS`` and placed by
+``TUNING_PATHS`` (``docs/controller.md``).
 """
 from __future__ import annotations
 
@@ -152,74 +140,40 @@ class ControllerConfig:
     ----------
     params : MagnetParameters
         Nominal plant the design uses (Table 1 by default).
-    Ts : float
-        Sample period of the design at initialisation and for a host that
-        steps by Ts [s]; a host step h in ``served_steps`` is served with a
-        design for h (``MaglevController.step``).
-    tau : float
-        Kessler equivalent time constant [s].
+    Ts, tau : float
+        Sample period of the design at initialisation [s] (a host step in ``served_steps`` gets a
+        design for it), and Kessler equivalent time constant [s].
     fc : float
         Cut-off of the semi-zero-power low-pass filter [Hz].
     e_max : float
         Amplifier voltage limit per coil [V].
     delay_steps : int
-        Computational delay the design assumes: 0 (the voltage computed from
-        the samples at t acts from t, as under a Gauss-Seidel master), 1 (it
-        acts one sample later, as under a Jacobi master) or ``_timing.AUTO``
-        = -1 (the default: start at 0 and follow what the measurements say,
-        ``maglev.delay.DelayEstimator``). With 0 or 1 the estimator still
-        runs and a contradiction is reported (``MaglevController.drain_events``).
-    disturbance_observer : bool
-        Use the disturbance observer of eq. (22) (default) or the plain
-        Luenberger observer of eq. (12).
-    integral : bool
-        Gap-length control with the integral of the gap deviation (default)
-        or with the preliminary gain of eq. (17) only (Fig. 6 (a)).
-    adapt_coil : bool
-        Identify the coils' L and R while running and design for them when
-        they differ from ``params``' by more than 10 % (the default;
-        ``maglev.coil``), or keep ``params``' throughout.
+        Delay the design assumes: 0 (Gauss-Seidel), 1 (Jacobi) or ``_timing.AUTO`` = -1 (the
+        default: follow ``maglev.delay.DelayEstimator``; with 0 or 1 a contradiction is reported).
+    disturbance_observer, integral, adapt_coil : bool
+        The observer of eq. (22) (else eq. 12); gap-length control with the integral (else eq. 17's
+        gain); design for the identified coil (``maglev.coil``). All True by default.
     z_min, z_max : float
-        Range of the gap command [m]; the semi-zero-power command is kept in it.
+        Range of the gap command [m].
     i_min, i_max : float
-        Coil current limits [A]; i_min must stay above -E_PM / N. i_min None
-        (the default) is ``default_i_min(params)``, resolved at construction:
-        ``dataclasses.replace`` of ``params`` alone keeps the old value.
+        Coil current limits [A]; i_min above -E_PM / N, None: ``default_i_min(params)``.
     gap_sensor_min, gap_sensor_max : float
-        Range of the gap sensors [m] (``maglev.sensors``); a reading outside is invalid.
+        Range of the gap sensors [m].
     observer_speeds : tuple of 5 float
-        Observer poles as multiples of the magnitude of the controller's Kessler
-        poles [-] (``maglev.design.OBSERVER_SPEEDS``); an observer of n states takes
-        the first n.
-    cell_gap, cell_current : float
-        The gain schedule's cell: gap [m] and current [A] (``CELL_GAP``, ``CELL_CURRENT``).
-    hysteresis : float
-        A cell is left when the low-passed operating point is this many cell widths
-        from its centre [-] (``HYSTERESIS``; at least 0.5).
-    schedule_gaps : tuple of 2 float
-        Gaps the schedule has cells for [m] (``SCHEDULE_GAPS``).
-    schedule_tau : float
-        Time constant of the scheduling variables' low-pass [s] (``SCHEDULE_TAU``).
+        Observer poles as multiples of |Kessler pole| [-], distinct; n states take the first n.
+    cell_gap, cell_current, hysteresis, schedule_gaps, schedule_tau : float
+        The gain schedule (``maglev.schedule``): cell [m], [A]; hysteresis >= 0.5 [cell widths];
+        gaps with cells (lo, hi) [m]; low-pass time constant [s].
     current_limit_tau : float
-        Time constant with which the current limiter lets a current approach its
-        limit [s] (``CURRENT_LIMIT_TAU``).
-    timing : maglev.delay.TimingSettings
-        The timing estimator's thresholds (default: the tuned ones).
-    sensors : maglev.sensors.SensorSettings
-        The gap sensor monitor's thresholds (default: the tuned ones).
-    coil : maglev.coil.CoilSettings
-        The coil estimator's thresholds (default: the tuned ones).
-
-    The estimators' settings do not change a design: the designs are made for
-    ``design_config``, this configuration with the default settings, so that
-    configurations differing only in them share the cached designs.
-    ``TUNING_PARAMETERS`` are the tunables the controller FMUs have as
-    parameters; ``TUNING_PATHS`` says which fields each sets.
+        Time constant with which the current limiter lets a current approach its limit [s].
+    timing, sensors, coil : TimingSettings, SensorSettings, CoilSettings
+        The estimators' thresholds (no part of a design).
 
     Raises
     ------
     ValueError
-        Naming the first setting out of its range.
+        Naming the first setting out of its range. TypeError for a wrong type of ``params`` or of
+        the settings.
     """
 
     params: MagnetParameters = field(default_factory=MagnetParameters)
@@ -302,20 +256,11 @@ class ControllerConfig:
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, float]) -> "ControllerConfig":
-        """The configuration of the controller FMU's parameter values.
+        """The configuration of the controller FMU's parameter values (the one mapping, used by the
+        FMU and by every plain-Python or linear model of a scenario).
 
-        The one mapping from the FMU's parameters to the model, used by the
-        controller FMU (``fmu_src/maglev_controller_slave.py``, through
-        ``MaglevController.from_parameters``) and by every plain-Python or
-        linear model of a scenario (``cosim.bench``, ``cosim.paper``).
-
-        Parameters
-        ----------
-        values : mapping
-            FMU parameter name -> value: the names of
-            ``maglev.parameters.CONTROLLER_PARAMETERS`` (``observer`` and
-            ``integral`` 0 or 1), the tunables' ``TUNING_PARAMETERS`` and the
-            nominal plant's ``MAGNET_PARAMETERS``. A name left out takes its default.
+        ``values`` maps names of ``CONTROLLER_PARAMETERS``, ``TUNING_PARAMETERS`` and
+        ``MAGNET_PARAMETERS`` to values; a name left out takes its default.
 
         Raises
         ------

@@ -1,12 +1,8 @@
 """The registry of the fixed constants the C twins copy from the Python, by their C names.
 
-Each value is defined once, in the module that uses it (``maglev.timing``, ``maglev.coil``,
-``maglev.design``, ``maglev.parameters``); this registry names each for the C side.
-``build_fmu.controller_table`` writes ``native/controller/constants.h`` (``CONSTANTS``, the
-controller's) and ``native/common/table1.h`` (``TABLE1``, the paper's machine, shared with the
-plant) from it (``python -m build_fmu``), and a test checks that no hand-written C macro defines
-one of them again. The tunables are not here: they are ``ControllerConfig``'s fields and settings;
-nor is the observer's layout (``maglev.observer_states``, generated into ``observer_states.h``).
+Each value is defined once, in the module that uses it; ``build_fmu.controller_table`` writes
+``native/controller/constants.h`` (``CONSTANTS``) and ``native/common/table1.h`` (``TABLE1``)
+from it. Not here: the tunables (``ControllerConfig``) and the observer's layout.
 """
 from __future__ import annotations
 

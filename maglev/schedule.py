@@ -1,14 +1,9 @@
 """The gain schedule's rule: which cell of operating points a design is made for.
 
-The measured centre gap and common current, low-passed with ``SCHEDULE_TAU``
-(``schedule_coefficient``), select a cell of a grid of ``CELL_GAP`` by
-``CELL_CURRENT`` (``schedule_cell``); its design is made at the cell's centre
-(``cell_centre``). The schedule stays in a cell while the low-passed point is
-within ``HYSTERESIS`` cell widths of its centre (``within_cell``: a new cell's
-centre is then at most a quarter width away, a hysteresis of half a cell). The
-supervisor (``maglev.supervisor``) follows this rule; its settings are fields of
-``maglev.config.ControllerConfig`` of the same names in lower case. The C twin
-is ``native/controller/schedule.c``.
+The low-passed (``SCHEDULE_TAU``) centre gap and common current select a cell of ``CELL_GAP`` by
+``CELL_CURRENT``, designed at its centre; the schedule stays while the point is within
+``HYSTERESIS`` cell widths of it. Settings: ``ControllerConfig``'s fields of the same names in
+lower case. C twin: ``native/controller/schedule.c``.
 """
 from __future__ import annotations
 
@@ -20,9 +15,8 @@ CELL_GAP, CELL_CURRENT = 0.25e-3, 0.5
 HYSTERESIS = 0.75
 #: Gaps the schedule has cells for [m]: a gap beyond them uses the nearest cell.
 SCHEDULE_GAPS = (3e-3, 11e-3)
-#: Time constant of the low-pass filter on the scheduling variables [s]. The
-#: schedule must follow the magnet closely: with 2 ms a 5 mm -> 7 mm step
-#: overshoots by 6.7 % (Kessler's linear response: 6.2 %), with 20 ms by 9 %.
+#: Time constant of the low-pass filter on the scheduling variables [s] (short: the schedule
+#: must follow the magnet).
 SCHEDULE_TAU = 2e-3
 
 
@@ -34,9 +28,8 @@ def schedule_coefficient(Ts: float, tau: float = SCHEDULE_TAU) -> float:
 def schedule_cell(gap: float, current: float, i_min: float, i_max: float,
                   cell_gap: float = CELL_GAP, cell_current: float = CELL_CURRENT,
                   gaps: tuple = SCHEDULE_GAPS) -> tuple[int, int]:
-    """The cell (gap index, current index) of an operating point (gap [m], current [A]).
-
-    The gap is held to ``gaps`` [m] and the current to [i_min, i_max] first.
+    """The cell (gap index, current index) of an operating point (gap [m], current [A]), held to
+    ``gaps`` [m] and [i_min, i_max] [A] first.
     """
     g = min(max(gap, gaps[0]), gaps[1])
     i = min(max(current, i_min), i_max)
@@ -58,9 +51,9 @@ def cell_test(cell: tuple[int, int], cell_gap: float = CELL_GAP, cell_current: f
 
 
 def within(test: tuple[float, float, float, float], gap: float, current: float) -> bool:
-    """Whether the schedule stays in the cell of ``test`` (``cell_test``) at the (low-passed)
-    point (gap [m], current [A]): while both are within their distance of the centre (a NaN
-    leaves the cell)."""
+    """Whether the schedule stays in the cell of ``test`` (``cell_test``) at (gap [m], current [A]);
+    a NaN leaves it.
+    """
     g_c, i_c, tol_g, tol_i = test
     return abs(gap - g_c) <= tol_g and abs(current - i_c) <= tol_i
 
