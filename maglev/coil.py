@@ -66,20 +66,17 @@ COIL_TUNING = ParameterTable([
 class CoilSettings:
     """The thresholds of ``CoilEstimator``: when an estimate is taken and when it is adopted.
 
-    A factor is L or R over the nominal one [-]; "part" is a relative difference [-]. The defaults
-    are the tuned values.
+    A factor is L or R over the nominal one [-]; "part" is a relative difference [-]. Per
+    regression of ``SCALES``: ``tolerance`` (the dead band), ``least`` and ``evidence``.
 
     Attributes
     ----------
-    tolerance : tuple of float
-        Per regression of ``SCALES``: the dead band, the part by which its factor must differ from
-        the present one to be proposed [-].
-    least : tuple of float
-        Per regression: the least mean squared voltage of its data before it is taken [V^2].
-    forgetting : float
-        Forgetting factor per coil update [-], in (0, 1].
-    information : float
-        Each coil's sums of squared voltage [V^2] and current [A^2] before an estimate is taken.
+    tolerance, least : tuple of float
+        The part by which a factor must differ from the present one to be proposed [-]; the least
+        mean squared voltage of the data before an estimate is taken [V^2].
+    forgetting, information : float
+        Forgetting factor per coil update, in (0, 1] [-]; each coil's sums of squared voltage
+        [V^2] and current [A^2] before an estimate is taken.
     confidence : float
         A factor is proposed only this many standard errors from the present one [-].
     agreement, noisy_agreement : float
@@ -87,18 +84,13 @@ class CoilSettings:
         regression has no estimate or fits badly (>= ``agreement``).
     factor_range : tuple of 2 float
         Factors outside (lo, hi), 0 < lo < 1 < hi, are taken for bad data [-].
-    consistency : float
-        A slow proposal is refused while the fast regression fits and differs by this part [-].
-    fit, exact : float
-        Below these parts of its data's squares left unexplained (the worst coil) the fast
-        regression fits well, and exactly [-] (``CoilEstimator.proposed``).
-    evidence : tuple of float
-        Per regression: the evidence the first adoption needs [-] (``CoilEstimator.decision``,
-        ``required``; ``docs/decisions.md``).
-    evidence_max : float
-        The most evidence an adoption requires [-], >= max(evidence).
-    step_evidence : float
-        The most evidence one sample adds, before the first adoption [-], > 0.
+    consistency, fit, exact : float
+        Parts [-]: a slow proposal is refused while the fast regression fits and differs by
+        ``consistency``; below ``fit`` and ``exact`` of its squares unexplained the fast one fits
+        well and exactly (``CoilEstimator.proposed``).
+    evidence, evidence_max, step_evidence : float
+        The evidence the first adoption needs, the most any needs (>= max(evidence)) and the most
+        one sample adds before the first adoption (> 0) [-] (``CoilEstimator.decision``).
     stability : float
         The part within which the proposals of a run must stay of its first (quantised) [-].
     samples : float
@@ -260,16 +252,9 @@ class CoilEstimator:
     def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
         """Take the sample's gaps [m] and currents [A], h [s] after the last one.
 
-        Parameters
-        ----------
-        delay : int
-            Which voltage acted over the step: 0 ``e1``, 1 ``e2``.
-        e1, e2 : sequence of 4 float, or None
-            The voltages [V] output by the last sample and the one before; with either None the
-            running values start here.
-
-        The running sums are summed afresh every ``RESUM`` samples; ``_regress`` updates the coils
-        whose voltages moved. Written out for the four coils as the C twin's loops.
+        ``delay``: the voltage that acted over the step, 0 ``e1``, 1 ``e2`` (the voltages [V] output by
+        the last sample and the one before; either None: the running values start here). ``_regress``
+        updates the coils whose voltages moved; written out for the four coils as the C twin's loops.
         """
         f0, lPM, pm = self.f0, self.lPM, self.pm
         prev, ring = self.prev, self.ring

@@ -33,17 +33,9 @@ from .supervisor import (ControllerState, Supervisor, awaiting_measurement,  # n
 class MaglevController(Supervisor):
     """Discrete 3-degree-of-freedom controller of the 4-pole hybrid magnet.
 
-    Parameters
-    ----------
-    config : ControllerConfig or MagnetParameters, optional
-        The settings; or the nominal plant, with the other settings as keywords.
-    **settings
-        Fields of ``ControllerConfig`` (only when ``config`` is not one).
-
-    Raises
-    ------
-    TypeError
-        For ``settings`` beside a ``ControllerConfig``.
+    ``config``: a ``ControllerConfig``, or the nominal plant (``MagnetParameters``, default Table 1)
+    with the other settings as keywords (``**settings``, fields of ``ControllerConfig``; TypeError
+    beside a ``ControllerConfig``).
     """
 
     def __init__(self, config: ControllerConfig | MagnetParameters | None = None, **settings):
@@ -59,7 +51,6 @@ class MaglevController(Supervisor):
         """The controller of the FMU's parameter values (``ControllerConfig.from_parameters``)."""
         return cls(ControllerConfig.from_parameters(values))
 
-    # -- settings, for reading ------------------------------------------------------------
     @property
     def p(self) -> MagnetParameters:
         """Nominal plant of the design."""
@@ -86,7 +77,6 @@ class MaglevController(Supervisor):
         """Delay the present designs assume: 0 or 1 (delay_steps, or auto's present decision)."""
         return self.state.delay
 
-    # -- state ------------------------------------------------------------------------------
     def get_state(self):
         """The whole internal state (an exact, independent copy), for a rollback."""
         return (self.state.copy(), self.sensors.get_state(), self.timing.get_state(),
@@ -129,7 +119,6 @@ class MaglevController(Supervisor):
             raise ValueError(timing.step_refusal(h, Ts, h_min, h_max))
         return self.sample(gaps, currents, z_ref, mode, timing.design_period(h, Ts, h_min, h_max), h)
 
-    # -- outputs ----------------------------------------------------------------------------
     @property
     def voltages(self):
         """Coil voltage commands e1..e4 [V] of the last sample."""

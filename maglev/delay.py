@@ -52,17 +52,13 @@ class TimingSettings:
     ----------
     excitation : float
         A coil's sample informs the regressions only when its voltage changed by more than this [V].
-    forgetting : float
-        Forgetting factor per coil update [-].
-    ridge : float
-        Ridge on the normal equations [-].
-    margin : float
-        A sample favours a delay when its coefficient exceeds the other's by this part of the larger [-].
-    dead_band : float
-        The lead must exceed ``margin`` by more than this [-] (a tie decides nothing).
+    forgetting, ridge : float
+        Forgetting factor per coil update, and ridge on the normal equations [-].
+    margin, dead_band : float
+        A sample favours a delay when its coefficient leads the other's by more than margin +
+        dead_band of the larger [-].
     identified : float
-        Smallest pivot ratio of the normal equations for the data to decide anything [-]
-        (0: no such gate).
+        Smallest pivot ratio of the normal equations for the data to decide [-] (0: no gate).
     persistence : int
         Informative samples in a row that must favour the other delay (or sampling).
     """
@@ -173,18 +169,12 @@ class DelayEstimator:
 
     def observe(self, gaps, currents, h: float, assumed: int, h_step: float | None = None,
                 late: bool = False) -> bool:
-        """Take the sample's gaps [m] and currents [A]; is the delay assumed contradicted?
+        """Take the sample's gaps [m] and currents [A]; is the delay assumed (``assumed``, 0 or 1)
+        contradicted?
 
-        Parameters
-        ----------
-        h : float
-            The last step [s] (the time since the last sample under early sampling).
-        assumed : int
-            The delay assumed, 0 or 1.
-        h_step : float, optional
-            This step [s] (default h); h_step != h runs the interval test too.
-        late : bool
-            The sampling assumed: the balance is regressed over h_step if late, else over h.
+        ``h``: the last step [s] (the time since the last sample under early sampling); ``h_step``:
+        this step [s] (default h; h_step != h runs the interval test too); ``late``: the sampling
+        assumed, the balance regressed over h_step if late, else over h.
 
         Returns
         -------

@@ -124,15 +124,11 @@ class DofModel:
     Attributes
     ----------
     m : float
-        Mass of the degree of freedom [kg] (J / d^2 for a tilt).
-    K_A : float
-        Force per lift [N/m], eq. (5).
-    K_B : float
-        Force per current [N/A], eq. (6).
-    R : float
-        Resistance [ohm].
-    L : float
-        Incremental inductance at the operating point [H].
+        Mass [kg] (J / d^2 for a tilt).
+    K_A, K_B : float
+        Force per lift [N/m] and per current [N/A], eq. (5), (6).
+    R, L : float
+        Resistance [ohm] and incremental inductance at the operating point [H].
     f_off : float
         Force of the operating point beyond the nominal weight [N].
     """
@@ -181,14 +177,11 @@ class DofDesign:
         Observer model x[k+1] = Phi x[k] + Gam de[k] + off (the force offset's effect per sample).
     M : tuple
         Observer (current estimator) gain, x_hat = x_bar + M (y - C x_bar).
-    Fx : tuple
-        State-feedback gains on (lift, lift rate, di) [V/m, V s/m, V/A].
-    Fu : float
-        Gain on the previous voltage (one-sample delay design), else 0 [-].
-    Fw : float
-        Gain on the integral state [V/(m s)] or [V/(A s)]; 0 without integral.
-    Kr : float
-        Preliminary gain of eq. (17) for the design without integral [V/m].
+    Fx, Fu : tuple, float
+        State-feedback gains on (lift, lift rate, di) [V/m, V s/m, V/A] and on the previous
+        voltage (one-sample delay design; else 0) [-].
+    Fw, Kr : float
+        Gain on the integral state [V/(m s)] or [V/(A s)] (0 without); eq. (17)'s gain [V/m].
     held : bool
         Whether the states after the first three hold over a sample (``held_rows``).
     """
@@ -270,10 +263,8 @@ def design_dof(model: DofModel, Ts: float, tau: float, mode: int,
         GAP_LENGTH (integral of the lift, eq. 18; also semi-zero-power) or ZERO_POWER (eq. 21).
     delay_steps : int
         0, or 1 for a design that knows the voltage acts one sample late.
-    disturbance_observer : bool
-        Estimate F_d (eq. 22) or not (Luenberger, eq. 12).
-    integral : bool
-        With the integral state, or (gap-length only) eq. (17)'s preliminary gain.
+    disturbance_observer, integral : bool
+        Estimate F_d (eq. 22); with the integral state, else (gap-length only) eq. (17)'s gain.
     observer_speeds : sequence of float
         The observer's poles as multiples of |Kessler pole| [-]; n states take the first n.
 

@@ -30,25 +30,18 @@ class Design:
     ----------
     dofs : tuple of 3 DofDesign
         The degrees of freedom's controllers and observers (``maglev.design``).
-    g_op, i_op : tuple of 3 float
-        Operating point per degree of freedom: (gap [m], 0, 0) and (current [A], 0, 0).
-    e_op : tuple of 3 float
-        Virtual voltage of the operating point, (R i_op, 0, 0) [V].
-    period : float
-        Sample period the design is made for [s].
-    delay : int
-        Delay the design assumes (0 or 1): which voltage acts over the coming sample.
+    g_op, i_op, e_op : tuple of 3 float
+        Operating point: (gap [m], 0, 0), (current [A], 0, 0), (R i_op [V], 0, 0).
+    period, delay : float, int
+        Sample period [s] and delay (0 or 1) the design is made for.
     lpf : float
         Gain of the semi-zero-power low-pass, 1 - exp(-2 pi fc period) [-].
     limit : tuple of 3 float
-        The current limiter's line (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU:
-        the voltage bounds of a coil carrying i are slope i + lo0 and slope i + hi0 [V].
-    e_max : float
-        Amplifier voltage limit per coil [V].
-    z_min, z_max : float
-        Range of the gap command [m].
+        The current limiter's line (R - a, a i_min, a i_max), a = L / CURRENT_LIMIT_TAU [V].
+    e_max, z_min, z_max : float
+        Amplifier voltage limit per coil [V]; range of the gap command [m].
     disturbance_observer : bool
-        Whether the observer estimates F_d (eq. 22): semi-zero-power control needs it.
+        Whether the observer estimates F_d (eq. 22).
     """
 
     dofs: tuple
@@ -74,18 +67,13 @@ class LawState:
     mode : int or None
         Mode of the last sample, or the one ``switch`` carried into (None before the first).
     xbar, xhat : tuple
-        Observer predictions for the coming sample and estimates of the last one, per degree of
-        freedom (``maglev.observer_states``).
-    uI : tuple
-        Integral part of each virtual voltage [V].
-    e_prev : tuple
-        Virtual voltage applied last [V].
+        Observer predictions and last estimates per degree of freedom (``maglev.observer_states``).
+    uI, e_prev : tuple
+        Integral part of each virtual voltage, and the virtual voltage applied last [V].
     Flpf : tuple
         Low-passed disturbance estimates of semi-zero-power control [N].
-    z_star : float
-        Gap command the gap-length loop followed [m] (the gap, in zero-power mode).
-    Fd : float
-        Estimated vertical disturbance force, downward positive [N].
+    z_star, Fd : float
+        Gap command followed [m] (the gap, in zero-power); vertical disturbance, downward [N].
     out : tuple of 4 float
         Coil voltages of the last sample [V].
     """
@@ -124,9 +112,8 @@ def predict(design: Design, xhat, acting) -> tuple:
     for D, xh, a, eo in zip(design.dofs, xhat, acting, design.e_op):
         de = a - eo
         if len(xh) == MAX and D.held:
-            # the disturbance observer's five states written out, the same sums in the same
-            # order as the general case; its two disturbances hold (``DofDesign.held``)
-            # (measured: 3.0 against 7.0 us for the three degrees of freedom)
+            # the disturbance observer's five states written out (faster), the same sums in the
+            # same order as the general case; its two disturbances hold (``DofDesign.held``)
             x0, x1, x2, x3, x4 = xh
             (a0, a1, a2, a3, a4), (b0, b1, b2, b3, b4), (c0, c1, c2, c3, c4) = D.Phi[:PLANT]
             g0, g1, g2 = D.Gam[:PLANT]
@@ -251,16 +238,9 @@ def integrate(design: Design, st: LawState, ev, e_cmd, gv, iv, lift_ref, mode: i
 def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: int) -> tuple:
     """One sample of the law: the four coil voltages [V]; ``st`` advanced.
 
-    Parameters
-    ----------
-    gv, iv : sequence of 3 float
-        Measured virtual gaps [m, rad] and currents [A] (eq. 1).
-    currents : sequence of 4 float
-        Measured coil currents [A] (the current limiter's).
-    z_ref : float
-        Gap command of gap-length mode [m] (not finite: the last one).
-    mode : int
-        0 gap-length, 1 zero-power, 2 semi-zero-power: ``st.mode``, or any on the first sample.
+    ``gv``, ``iv``: virtual gaps [m, rad] and currents [A] (eq. 1); ``currents``: the four coil
+    currents [A]; ``z_ref``: gap command [m] (not finite: the last one); ``mode``: 0 gap-length,
+    1 zero-power, 2 semi-zero-power, ``st.mode`` or any on the first sample.
 
     Raises
     ------
@@ -291,7 +271,6 @@ def sample(design: Design, st: LawState, gv, iv, currents, z_ref: float, mode: i
     return coil
 
 
-# -- the state's life beside the sample ---------------------------------------------------------
 def rest(g_op: float, i_op: float, gap: float, current: float, voltage: float,
          states: int) -> LawState:
     """The law at rest at ``gap`` [m] with ``current`` [A] and coil ``voltage`` [V], waiting for a
@@ -309,9 +288,9 @@ def rest(g_op: float, i_op: float, gap: float, current: float, voltage: float,
 
 
 def start(st: LawState, gv, iv) -> None:
-    """The observers' predictions of the tilts started at the first measurement: virtual gaps
-    ``gv`` [m, rad] and currents ``iv`` [A] (the vertical one is ``rest``'s), the gap command
-    at the measured gap."""
+    """The tilts' predictions and the gap command started at the first measurement, virtual gaps
+    ``gv`` [m, rad] and currents ``iv`` [A].
+    """
     n = len(st.xbar[1])
     tilts = []
     for j in (1, 2):

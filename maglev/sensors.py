@@ -49,21 +49,18 @@ SENSOR_TUNING = ParameterTable([
 
 @dataclass(frozen=True)
 class SensorSettings:
-    """The thresholds of ``GapSensorMonitor`` (defaults: the module's constants). Each decision
-    and its dead band: ``docs/decisions.md``.
+    """The thresholds of ``GapSensorMonitor`` (defaults: the module's constants; ``docs/decisions.md``).
 
     Parameters
     ----------
     range_tol : float
-        Tolerance band of the range's ends [m] (hysteresis: invalid beyond it, valid inside the range).
-    parity_tol : float
-        Parity residual above which the four gaps disagree [m] (re-admission below half of it).
-    jump_tol : float
-        A one-sample change no rigid motion of one pole gives [m] (the others within half of it).
-    frozen_eps : float
-        A reading that changed by no more than this did not change [m].
-    move_eps : float
-        Another reading moved when it changed by more than this [m].
+        Tolerance band of the range's ends [m] (invalid beyond it, valid again inside the range).
+    parity_tol, jump_tol : float
+        Parity residual above which the gaps disagree (re-admission below half of it), and a
+        one-sample change no rigid motion of one pole gives (the others within half of it) [m].
+    frozen_eps, move_eps : float
+        A reading that changed by no more than frozen_eps did not change; by more than move_eps,
+        it moved [m].
     frozen_time, recover_time, persist_time : float
         Times of the stuck rule, of re-admission and of an unisolated inconsistency [s].
     """
@@ -111,7 +108,7 @@ def reconstruct(gaps, k: int) -> float:
 
 
 class GapSensorMonitor:
-    """Checks the four gap readings (and the currents) every sample; see the module docstring.
+    """Checks the four gap readings (and the currents) every sample (module docstring).
 
     Parameters
     ----------
@@ -121,10 +118,8 @@ class GapSensorMonitor:
         Range of the gap sensors [m].
     i_min, i_max : float or None
         Rating of the coil currents [A] (None: not checked).
-    parity_tol, jump_tol : float, optional
-        Thresholds of the parity residual and of a one-sample jump [m] (default: the settings').
-    settings : SensorSettings, optional
-        The thresholds (default: the module's constants).
+    parity_tol, jump_tol, settings : optional
+        Thresholds [m] (default: the settings'), and the settings (default: the module's constants).
     """
 
     def __init__(self, Ts: float = 1e-3, lo: float = SENSOR_MIN, hi: float = SENSOR_MAX,
@@ -166,7 +161,6 @@ class GapSensorMonitor:
         self.out_gap = [False] * 4     # reading outside the sensor range
         self.out_i = [False] * 4       # current beyond the rating
 
-    # -- state, for a rollback -------------------------------------------------
     def get_state(self):
         return [None if self.prev is None else list(self.prev), list(self.frozen), self.excluded,
                 self.reason, self.moved, self.agree, self.persist, self.fault, self.residual,
@@ -186,7 +180,6 @@ class GapSensorMonitor:
         ev, self.events = self.events, []
         return ev
 
-    # -- one sample --------------------------------------------------------------
     def check(self, gaps, currents=None):
         """The gaps the controller should use this sample (a tuple of 4) [m]."""
         if not self.enabled:
@@ -253,7 +246,6 @@ class GapSensorMonitor:
         g[k] = g[k] - PARITY[k] * r
         return tuple(g)
 
-    # -- rules ---------------------------------------------------------------------
     def _set_fault(self, fault: int, message: str) -> None:
         if fault != self.fault:
             self.fault = fault

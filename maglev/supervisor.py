@@ -109,14 +109,10 @@ class ControllerState:
     ----------
     started : bool
         The observers have started at a measurement.
-    cell : tuple of 2 int
-        The gain schedule's cell.
-    sched : tuple of 2 float
-        Low-passed scheduling gap [m] and current [A].
-    period : float
-        Sample period of the present design [s].
-    delay : int
-        Delay the present design assumes (0 or 1).
+    cell, sched : tuple of 2
+        The schedule's cell (int, int) and low-passed scheduling gap [m] and current [A].
+    period, delay : float, int
+        Sample period [s] and delay (0 or 1) of the present design.
     h_last : float
         The communication step of the last sample [s].
     coil : tuple of 2 float
@@ -178,7 +174,6 @@ class Supervisor:
         # C's mgl_controller_init does the same); the first sample uses it
         self.design(GAP_LENGTH)
 
-    # -- the state --------------------------------------------------------------------------
     def reset(self, gap: float | None = None, current: float = 0.0) -> None:
         """Start afresh, at rest at ``gap`` (default z0) with ``current``, waiting for a measurement."""
         c = self.config
@@ -193,7 +188,6 @@ class Supervisor:
         self.coil.reset()
         self._set_model()
 
-    # -- the key of the design ----------------------------------------------------------------
     def _set_model(self) -> None:
         """The configuration of the coil adopted (``state.coil``): the designs are made for it."""
         self._model = self._model_of(self.state.coil)
@@ -248,21 +242,13 @@ class Supervisor:
         if old is not None:
             law.switch(old, self.design(mode), self.state.law, mode)
 
-    # -- one sample ---------------------------------------------------------------------------
     def sample(self, gaps, currents, z_ref: float, mode: int, period: float | None = None,
                h: float | None = None):
         """One controller sample: measurements in, four coil voltages [V] out.
 
-        Parameters
-        ----------
-        gaps, currents : sequence of 4 float
-            Measured gaps [m] and coil currents [A] of poles 1..4.
-        z_ref : float
-            Gap command of gap-length mode [m].
-        mode : int
-            0 gap-length, 1 zero-power, 2 semi-zero-power (ValueError otherwise).
-        period, h : float, optional
-            Sample period to design for and time to the next sample [s] (default: the present one).
+        ``gaps``, ``currents``: of poles 1..4 [m], [A]; ``z_ref``: gap command [m]; ``mode``: 0, 1, 2
+        (ValueError otherwise); ``period``: the sample period to design for, ``h``: the time to the
+        next sample [s] (defaults: the present period).
         """
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
