@@ -1,17 +1,10 @@
-"""The discrete controller: ``MaglevController``, the facade of the law, the supervisor and the
-estimators, for the FMU (``fmu_src/maglev_controller_slave.py``), ``maglev.closed_loop`` and the
-master.
+"""The discrete controller: ``MaglevController``, the facade of the law (``maglev.law``), the
+supervisor (``maglev.supervisor``) and the estimators (``maglev.sensors``, ``maglev.delay``,
+``maglev.coil``), for the FMU, ``maglev.closed_loop`` and the master.
 
-- the law (``maglev.law``): one sample of the paper's controller for a given design;
-- the supervisor (``maglev.supervisor``): which design the law runs with (cell, period, delay,
-  coil, mode), chosen from what the estimators report;
-- the estimators: ``maglev.sensors``, ``maglev.delay.DelayEstimator``, ``maglev.coil``.
-
-One sample per communication step h, designed for h (``maglev.timing``); the gain schedule
-designs at the low-passed operating point (``maglev.schedule``). Settings: ``ControllerConfig``
-(``maglev.config``). Why the sample period and the schedule are what they are:
-``docs/controller.md``, ``docs/modelling.md``. Coordinates are the paper's: lift = g_op - gap,
-di = i - i_op, F_d positive downward.
+One sample per communication step h, designed for h (``maglev.timing``), at the gain schedule's
+operating point (``maglev.schedule``); settings: ``maglev.config``. Why: ``docs/controller.md``,
+``docs/modelling.md``. Coordinates: lift = g_op - gap, di = i - i_op, F_d positive downward.
 """
 from __future__ import annotations
 
@@ -101,13 +94,9 @@ class MaglevController(Supervisor):
     def step(self, h: float, gaps, currents, z_ref: float, mode: int):
         """One communication step of ``h`` seconds: one sample designed for h; the voltages [V].
 
-        A step shorter than ``timing.HOLD_FRACTION`` Ts is a hold (no sample, the voltages unchanged).
-
-        Raises
-        ------
-        ValueError
-            For a mode other than 0, 1, 2, or h outside ``config.served_steps`` (the message names Ts
-            and the steps served); the state is unchanged.
+        A step shorter than ``timing.HOLD_FRACTION`` Ts is a hold (no sample, the voltages
+        unchanged). ValueError for a mode other than 0, 1, 2, or h outside ``config.served_steps``
+        (the message names Ts and the steps served); the state is then unchanged.
         """
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")

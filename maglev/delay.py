@@ -1,9 +1,8 @@
 """The delay estimator: which voltage the coils responded to, and whether the host samples late.
 
-``DelayEstimator`` regresses each coil's flux balance on the last two voltages output; a
-decision is taken on ``TimingSettings.persistence`` informative samples in a row beyond margin
-and dead band (``favoured``; ``docs/decisions.md``, ``docs/timing.md``). C twin:
-``native/controller/delay.c``.
+``DelayEstimator`` regresses each coil's flux balance on the last two voltages output; a decision
+is taken on ``TimingSettings.persistence`` informative samples in a row beyond margin and dead band
+(``favoured``; ``docs/decisions.md``, ``docs/timing.md``). C twin: ``native/controller/delay.c``.
 """
 from __future__ import annotations
 
@@ -108,17 +107,10 @@ def favoured(a: float, b: float, info: float, s: TimingSettings):
 class DelayEstimator:
     """Which voltage the coil currents respond to: the last sample's or the one before.
 
-    The four coils share one regression (forgetting, fixed ridge) of the flux balance over the step h:
-    (f(g_k)(i_k + E_PM/N) - f(g_k-1)(i_k-1 + E_PM/N)) / h = a e_k-1 + b e_k-2 + c (-(i_k + i_k-1) / 2)
-    + d (f(g_k) - f(g_k-1)) E_PM/N / h, f(g) = flux_constant / (g + l_PM). Gauss-Seidel gives
+    The four coils share one regression (forgetting, fixed ridge) of the flux balance over the step h
+    on e_k-1, e_k-2, the mean current and the gap's change (``docs/timing.md``): Gauss-Seidel gives
     b ~= 0, Jacobi a ~= 0. After a change of step ``_interval_test`` tells early sampling from late.
-
-    Parameters
-    ----------
-    params : MagnetParameters
-        Nominal plant (flux_constant [Wb m/A], l_PM [m], E_PM [A], N [-]).
-    settings : TimingSettings, optional
-        The thresholds (default: the module's constants).
+    ``params``: the nominal plant; ``settings``: the thresholds (default: the module's constants).
     """
 
     __slots__ = ("f0", "lPM", "pm", "settings", "prev", "e1", "e2", "S", "q", "count", "favour",
@@ -238,9 +230,9 @@ class DelayEstimator:
     def _interval_test(self, g0, i0, gaps, currents, h_early, h_late, acting, late) -> None:
         """Which step the coils saw: the last (early sampling) or this one (late sampling).
 
-        The flux balance over h_m = (h_early + h_late) / 2 [s] regressed on the ``acting`` voltages [V]
-        and the mean current weighted by h_early / h_m and h_late / h_m; the two voltage coefficients
-        decided by ``favoured`` (``late_favour``, ``late_count``, ``late_found``).
+        The flux balance over h_m = (h_early + h_late) / 2 [s] regressed on the ``acting`` voltages
+        [V] and the mean current weighted by h_early / h_m and h_late / h_m; the two voltage
+        coefficients decided by ``favoured`` (``late_favour``, ``late_count``, ``late_found``).
         """
         st = self.settings
         f0, lPM, pm, lam, excitation = self.f0, self.lPM, self.pm, st.forgetting, st.excitation

@@ -1,12 +1,8 @@
 """Control design for one degree of freedom: models, Kessler poles, gains, observers.
 
-Each degree of freedom has the linear model of eq. (12) about an operating point (g_op, i_op):
-x = (lift, lift rate, di), with the force offset f_off of the operating point and the
-incremental inductance L_op (``dof_model``, ``DofModel.matrices``). The controller is designed in
-discrete time (zero-order hold of Ts, the integral of eq. 18 or 21, optionally one sample of
-delay) with its poles at exp(s Ts) for Kessler's (eq. 19, 20); the observers (eq. 12 or 22) are
-current estimators with poles ``OBSERVER_SPEEDS`` times faster. The model's derivation:
-``docs/modelling.md``.
+The linear model of eq. (12) about an operating point (``dof_model``), discretised with a
+zero-order hold, its poles placed at exp(s Ts) for Kessler's (eq. 19, 20); the observers (eq. 12
+or 22) are current estimators with poles ``OBSERVER_SPEEDS`` times faster. ``docs/modelling.md``.
 """
 from __future__ import annotations
 
@@ -78,16 +74,9 @@ def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray
 
 
 def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
-    """State-feedback row F with eig(A - B F) = poles, for one input (B of shape (n, 1)).
-
-    Ackermann's formula on scaled states; unlike ``scipy.signal.place_poles`` it accepts poles
-    repeated more often than the rank of B (Kessler's are a double pair).
-
-    Raises
-    ------
-    ValueError
-        When there are not n poles, or (A, B) is not controllable (the rank test of python-control's
-        ``place_acker``, on the scaled controllability matrix).
+    """State-feedback row F with eig(A - B F) = poles, for one input (B of shape (n, 1)): Ackermann's
+    formula on scaled states, which accepts repeated poles (Kessler's are a double pair). ValueError
+    when there are not n poles, or (A, B) is not controllable (python-control's ``place_acker`` test).
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]

@@ -309,15 +309,9 @@ def repredict(design: Design, st: LawState, acting) -> None:
 
 
 def switch(old: Design, new: Design, st: LawState, mode: int) -> None:
-    """Carry the law over from design ``old`` to ``new`` run in ``mode``, bumplessly.
-
-    The one carry-over of every change of design (cell, period, delay, coil, mode): the new law
-    with the last estimates gives the voltage just applied (``docs/controller.md``).
-
-    Raises
-    ------
-    ValueError
-        For a mode not 0, 1, 2, or before the first sample; ``st`` is then unchanged.
+    """Carry the law over from design ``old`` to ``new`` run in ``mode``, bumplessly: the one
+    carry-over of every change of design (``docs/controller.md``). ValueError for a mode not 0, 1,
+    2, or before the first sample; ``st`` is then unchanged.
     """
     if mode not in MODES:
         raise ValueError(f"mode = {mode!r} is out of range: allowed 0, 1, 2")

@@ -31,12 +31,8 @@ def _solver_source(n: int) -> str:
 
 @lru_cache(maxsize=None)
 def ridged_solver(n: int):
-    """The solver of (S + ridge I) x = q for a symmetric positive definite n x n system (n >= 1).
-
-    Returns
-    -------
-    callable (S, q, ridge) -> tuple of n float
-        S the upper triangle by rows, q n entries, ridge [-] added to the diagonal.
+    """The solver (S, q, ridge) -> x of (S + ridge I) x = q, symmetric positive definite n x n (S the
+    upper triangle by rows, ridge [-] added to the diagonal).
     """
     namespace: dict = {}
     exec(compile(_solver_source(n), f"<maglev.numerics.ridged_solver({n})>", "exec"), namespace)

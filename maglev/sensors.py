@@ -1,12 +1,9 @@
 """Plausibility of the measurements: gap sensors out of range, stuck or dropped out.
 
-A rigid body's gaps satisfy r = gap1 - gap2 + gap3 - gap4 = 0 [m] (``maglev.geometry``), so one
-gap is reconstructed from the other three (``reconstruct``). ``GapSensorMonitor`` isolates a
-reading out of range (beyond ``range_tol``, with hysteresis), one that jumped (``jump_tol``) or
-one stuck (``frozen_eps`` over ``frozen_time``) while |r| > ``parity_tol``; it excludes and
-reconstructs it, and re-admits it after ``recover_time`` in agreement. ``fault``: 0 all four used,
-k = 1..4 sensor k reconstructed, 5 several invalid or an inconsistency not isolated; changes go
-to ``events``. The rules and their dead bands: ``docs/decisions.md``. C twin:
+A rigid body's gaps satisfy r = gap1 - gap2 + gap3 - gap4 = 0 [m], so ``GapSensorMonitor``
+reconstructs a reading out of range, jumped or stuck (``reconstruct``) and re-admits it once it
+agrees. ``fault``: 0 all four used, k = 1..4 sensor k reconstructed, 5 several invalid or an
+inconsistency not isolated. The rules and their dead bands: ``docs/decisions.md``. C twin:
 ``native/controller/sensors.c``.
 """
 from __future__ import annotations

@@ -143,18 +143,11 @@ class ControllerState:
 
 
 class Supervisor:
-    """The law, the estimators, and the choice of design between them.
+    """The law, the estimators (``sensors``, ``timing``, ``coil``), and the choice of design.
 
-    Attributes
-    ----------
-    state : ControllerState
-        What the last sample left.
-    sensors, timing, coil : GapSensorMonitor, DelayEstimator, CoilEstimator
-        The estimators (``maglev.sensors``, ``maglev.delay``, ``maglev.coil``).
-    events : list of str
-        Messages of the timing check and the coil adoption since the last drain.
-    g_op, i_op : float
-        Operating point of the present cell [m], [A].
+    Attributes: ``state`` (``ControllerState``); ``events``, the timing check's and the coil
+    adoption's messages since the last drain; ``g_op`` [m], ``i_op`` [A], the present cell's
+    operating point.
     """
 
     def __init__(self, config: ControllerConfig):
@@ -246,9 +239,9 @@ class Supervisor:
                h: float | None = None):
         """One controller sample: measurements in, four coil voltages [V] out.
 
-        ``gaps``, ``currents``: of poles 1..4 [m], [A]; ``z_ref``: gap command [m]; ``mode``: 0, 1, 2
-        (ValueError otherwise); ``period``: the sample period to design for, ``h``: the time to the
-        next sample [s] (defaults: the present period).
+        ``gaps``, ``currents``: of poles 1..4 [m], [A]; ``z_ref``: gap command [m]; ``mode``: 0, 1,
+        2 (ValueError otherwise); ``period``: the sample period to design for, ``h``: the time to
+        the next sample [s] (defaults: the present period).
         """
         if mode not in MODES:
             raise ValueError(f"input mode = {mode!r} is out of range: allowed 0, 1, 2")
@@ -349,8 +342,8 @@ class Supervisor:
     def _identify_coil(self, gaps, currents, interval: float, paired: bool) -> None:
         """Stage 6: the coils' L and R from the data; the designs follow ``CoilEstimator.decision``.
 
-        ``interval``: the time since the last sample [s]; ``paired``: the timing estimator's data favour
-        the delay the voltages are paired with.
+        ``interval``: the time since the last sample [s]; ``paired``: the timing estimator's data
+        favour the delay the voltages are paired with.
         """
         st, est = self.state, self.coil
         if self.sensors.fault != NONE:

@@ -94,20 +94,10 @@ def _grid(Ts: float, h_min: float, h_max: float) -> tuple:
 
 def design_nodes(period: float, Ts: float, h_min: float,
                  h_max: float) -> tuple[tuple, tuple] | None:
-    """The designs a period's design is interpolated from, or None for a node.
+    """The designs a ``period`` [s] of ``design_period`` is interpolated from, or None for a node.
 
-    Parameters
-    ----------
-    period : float
-        A period ``design_period`` gives [s].
-    Ts, h_min, h_max : float
-        Sample period of the configuration and the steps served [s].
-
-    Returns
-    -------
-    None, or (nodes, weights)
-        None when ``period`` is a node; else ``INTERPOLATION_NODES`` nodes [s] around it (within the
-        nodes bracketing the served range) and their Lagrange weights [-], summed in this order.
+    Returns ``INTERPOLATION_NODES`` nodes [s] around it (within the nodes bracketing the served
+    range ``h_min``, ``h_max`` [s]) and their Lagrange weights [-], to be summed in this order.
     """
     grid = _grid(Ts, h_min, h_max)
     k = bisect.bisect_right(grid, period) - 1
