@@ -16,8 +16,7 @@ from .metadata import Param, ParameterTable, Range
 from .numerics import ridged_solver
 
 #: The regressions, each (samples between the two means it differences, samples in each mean),
-#: the fast one first: the flux balance of each step (quick, biased by gap noise) and means of 10
-#: samples 20 apart (slow, about 1 % bias under 10 um rms of noise).
+#: the fast one first (quick, biased by gap noise), then the slow one (docs/coil-adaptation.md).
 SCALES = ((1, 1), (20, 10))
 #: The lengths of the means the regressions use, ascending [-].
 MEANS = tuple(sorted({sc[1] for sc in SCALES}))
@@ -328,8 +327,8 @@ class CoilEstimator:
                 continue
             now, then = hist[-1], hist[-w - 1]
             if m != 1:
-                # the means, the sums over m (taken only here, where a regression updates:
-                # most samples do not); over a float m: a third faster, the same quotient
+                # the means, the sums over m, taken only where a regression updates (over a float m:
+                # faster, the same quotient)
                 mf = float(m)
                 now, then = tuple([a / mf for a in now]), tuple([a / mf for a in then])
             T = now[20] - then[20]

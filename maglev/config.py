@@ -299,10 +299,8 @@ class ControllerConfig:
         return {name: _get(self, _parts(paths[0])) for name, paths in TUNING_PATHS.items()}
 
     def __hash__(self) -> int:
-        # The design caches (lru_cache) hash the configuration at every lookup, a host with
-        # changing steps at every step: its fields' hash is computed once (measured: 5 % of such
-        # a host's step went into hashing the nested settings again). Equal configurations
-        # have equal fields, so equal hashes.
+        # computed once: the design caches hash the configuration at every lookup (a changing-step
+        # host at every step); equal configurations have equal fields, so equal hashes
         h = self.__dict__.get("_hash")
         if h is None:
             h = hash(tuple(getattr(self, f.name) for f in dataclasses.fields(self)))

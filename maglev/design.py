@@ -30,7 +30,7 @@ OBSERVER_SPEEDS = (4.0, 4.5, 5.0, 5.5, 6.0)
 
 
 #: Iterations of KNV0 in the observer's pole placement (``scipy.signal.place_poles``): five place
-#: the poles as thirty do, at a quarter of the cost (the gains differ by a few per cent).
+#: the poles as thirty do, at a fraction of the cost.
 KNV0_MAXITER = 5
 
 

@@ -394,10 +394,8 @@ class Supervisor:
         si += a * (iz - si)
         st.sched = (sg, si)
         if not c.integral and mode != ZERO_POWER:
-            # The law without integral (eq. 17) is positional, e = e_op + Kr lift_ref - F x,
-            # with no integral state to absorb a change of cell: a schedule that follows the
-            # magnet would cancel its own feedback (a 1 kg payload sets off a growing
-            # oscillation). It keeps the design of the cell it started in.
+            # The law without integral (eq. 17) is positional, with no integral state to absorb a
+            # change of cell: it keeps the design of the cell it started in.
             return False
         if schedule.within(self._cell_test, sg, si):
             return False

@@ -3,7 +3,8 @@
 - no module of ``maglev/`` and no source or header of ``native/controller/`` over 600 lines;
 - no function over 80 lines: Python by ``ast`` (decorators to the last line), C by a brace scan
   (from the line after the previous top-level construct to the function's closing brace);
-- the Python controller (``maglev/`` without the plant side) under 3,000 lines.
+- the Python controller (``CONTROLLER``: ``maglev/`` without the plant side and the loop analysis)
+  under 3,000 lines.
 """
 from __future__ import annotations
 
@@ -17,6 +18,12 @@ ROOT = Path(__file__).resolve().parent.parent
 PY = sorted((ROOT / "maglev").glob("*.py"))
 C = sorted((ROOT / "native" / "controller").glob("*.[ch]"))
 MODULE_LINES, FUNCTION_LINES, CONTROLLER_LINES = 600, 80, 3000
+#: The Python controller: the files of the issue's own count (3,911 lines at its base commit were
+#: law, supervisor, config, design, timing, coil, sensors and controller) and those split out of
+#: them since. Not the loop analysis (``analysis.py``) nor the plant side (``PLANT_SIDE``).
+CONTROLLER = ("law.py", "supervisor.py", "config.py", "design.py", "interpolation.py", "timing.py",
+              "delay.py", "numerics.py", "coil.py", "sensors.py", "controller.py", "schedule.py",
+              "observer_states.py", "constants.py", "modes.py")
 #: The plant side of ``maglev/`` (and the package's own files): not the controller.
 PLANT_SIDE = {"__init__.py", "parameters.py", "geometry.py", "magnet.py", "plant.py",
               "disturbance.py", "closed_loop.py", "metadata.py"}
@@ -74,10 +81,10 @@ def test_the_c_scan_finds_the_functions():
     assert {"mgl_design_dof", "mgl_ackermann", "mgl_kessler_poles"} <= names
 
 
-@pytest.mark.xfail(strict=True, reason="issue 23: the lead's law, supervisor and controller "
-                   "(1,057 lines, 396 of docstrings) are reshaped on his branch; remove this "
-                   "mark once the merged controller is under 3,000 lines")
+@pytest.mark.xfail(strict=True, reason="issue 23: with its docstrings as contracts the controller "
+                   "is 3,196 lines (661 of docstrings, 390 blank); remove this mark once it is "
+                   "under 3,000")
 def test_the_python_controller_is_under_3000_lines():
-    files = [p for p in PY if p.name not in PLANT_SIDE]
+    files = [ROOT / "maglev" / name for name in CONTROLLER]
     n = sum(len(p.read_text().splitlines()) for p in files)
     assert n < CONTROLLER_LINES, f"the Python controller is {n} lines ({len(files)} modules)"
