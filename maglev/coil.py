@@ -251,9 +251,10 @@ class CoilEstimator:
     def observe(self, gaps, currents, h: float, delay: int, e1, e2) -> None:
         """Take the sample's gaps [m] and currents [A], h [s] after the last one.
 
-        ``delay``: the voltage that acted over the step, 0 ``e1``, 1 ``e2`` (the voltages [V] output by
-        the last sample and the one before; either None: the running values start here). ``_regress``
-        updates the coils whose voltages moved; written out for the four coils as the C twin's loops.
+        ``delay``: the voltage that acted over the step, 0 ``e1``, 1 ``e2`` (the voltages [V]
+        output by the last sample and the one before; either None: the running values start here).
+        ``_regress`` updates the coils whose voltages moved; written out for the four coils as the
+        C twin's loops.
         """
         f0, lPM, pm = self.f0, self.lPM, self.pm
         prev, ring = self.prev, self.ring
@@ -360,8 +361,9 @@ class CoilEstimator:
     def estimate(self, scale: int, agreement: float | None = None):
         """(L, R) factors [-] of regression ``scale``, the mean of the four coils' estimates.
 
-        None before ``informed``, for a kappa or rho not positive and finite, outside ``factor_range``,
-        or while the coils disagree by more than ``agreement`` (default: the settings').
+        None before ``informed``, for a kappa or rho not positive and finite, outside
+        ``factor_range``, or while the coils disagree by more than ``agreement`` (default: the
+        settings').
         """
         if not self.informed(scale):
             return None
@@ -415,7 +417,8 @@ class CoilEstimator:
 
     def proposal(self, scale: int, present: tuple[float, float], found=None):
         """The coil (L, R) factors [-] regression ``scale`` proposes, or None: its ``estimate`` (or
-        ``found``) beyond ``tolerance`` of ``present`` and by more than ``confidence`` standard errors.
+        ``found``) beyond ``tolerance`` of ``present`` and by more than ``confidence`` standard
+        errors.
         """
         if found is None:
             found = self.estimate(scale)
@@ -464,7 +467,8 @@ class CoilEstimator:
 
     def proposed(self, present: tuple[float, float]):
         """(coil, scale, need): the proposal ``decision`` weighs [-], its regression and the one whose
-        evidence it needs; coil and scale None where nothing is proposed (``docs/coil-adaptation.md``).
+        evidence it needs; coil and scale None where nothing is proposed
+        (``docs/coil-adaptation.md``).
         """
         started = not self.restarted
         key = ("proposed", present, self.seen, started)

@@ -107,10 +107,11 @@ def favoured(a: float, b: float, info: float, s: TimingSettings):
 class DelayEstimator:
     """Which voltage the coil currents respond to: the last sample's or the one before.
 
-    The four coils share one regression (forgetting, fixed ridge) of the flux balance over the step h
-    on e_k-1, e_k-2, the mean current and the gap's change (``docs/timing.md``): Gauss-Seidel gives
-    b ~= 0, Jacobi a ~= 0. After a change of step ``_interval_test`` tells early sampling from late.
-    ``params``: the nominal plant; ``settings``: the thresholds (default: the module's constants).
+    The four coils share one regression (forgetting, fixed ridge) of the flux balance over the step
+    h on e_k-1, e_k-2, the mean current and the gap's change (``docs/timing.md``): Gauss-Seidel
+    gives b ~= 0, Jacobi a ~= 0. After a change of step ``_interval_test`` tells early sampling
+    from late. ``params``: the nominal plant; ``settings``: the thresholds (default: the module's
+    constants).
     """
 
     __slots__ = ("f0", "lPM", "pm", "settings", "prev", "e1", "e2", "S", "q", "count", "favour",

@@ -74,9 +74,11 @@ def c2d(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray
 
 
 def ackermann(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
-    """State-feedback row F with eig(A - B F) = poles, for one input (B of shape (n, 1)): Ackermann's
-    formula on scaled states, which accepts repeated poles (Kessler's are a double pair). ValueError
-    when there are not n poles, or (A, B) is not controllable (python-control's ``place_acker`` test).
+    """State-feedback row F with eig(A - B F) = poles, for one input (B of shape (n, 1)).
+
+    Ackermann's formula on scaled states, which accepts repeated poles (Kessler's are a double pair).
+    ValueError when there are not n poles, or (A, B) is not controllable (python-control's
+    ``place_acker`` test).
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[0]

@@ -21,10 +21,11 @@ def flatten_dof(D: DofDesign) -> tuple:
 def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
     """Designs interpolated from the designs at the periods of ``maglev.timing.design_nodes``.
 
-    ``stacks``: per node, the ``flatten_dof`` coefficients of the designs ``like`` names; ``weights``:
-    the nodes' weights [-], a coefficient equal at every node kept exactly; ``like``: one node's
-    designs (their observer orders, K_A, K_B, f_off kept); ``same``, ``held``: ``equal_at_nodes``
-    and ``held_kept`` (computed when not given). Returns one ``DofDesign`` per design of ``like``.
+    ``stacks``: per node, the ``flatten_dof`` coefficients of the designs ``like`` names;
+    ``weights``: the nodes' weights [-], a coefficient equal at every node kept exactly; ``like``:
+    one node's designs (their observer orders, K_A, K_B, f_off kept); ``same``, ``held``:
+    ``equal_at_nodes`` and ``held_kept`` (computed when not given). Returns one ``DofDesign`` per
+    design of ``like``.
     """
     v = weights[0] * stacks[0]
     for w, f in zip(weights[1:], stacks[1:]):

@@ -40,13 +40,16 @@ def ridged_solver(n: int):
 
 
 def identification(S, n: int, least: float) -> float:
-    """How well normal equations ``S`` (upper triangle, n x n, unridged) determine every coefficient [-].
+    """How well normal equations determine every coefficient [-].
+
+    ``S``: the upper triangle of a symmetric n x n matrix (unridged); ``least`` [-]: stop at the
+    first ratio not above it.
 
     Returns
     -------
     float
         The smallest ratio of an elimination pivot to its diagonal entry (1 - R^2 of a regressor on
-        those before it), 0 for a non-positive diagonal entry; stops at the first not above ``least``.
+        those before it), 0 for a diagonal entry that is not positive.
     """
     A, r = [], 0
     for i in range(n):

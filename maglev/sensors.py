@@ -46,7 +46,7 @@ SENSOR_TUNING = ParameterTable([
 
 @dataclass(frozen=True)
 class SensorSettings:
-    """The thresholds of ``GapSensorMonitor`` (defaults: the module's constants; ``docs/decisions.md``).
+    """The thresholds of ``GapSensorMonitor`` (defaults: the constants; ``docs/decisions.md``).
 
     Parameters
     ----------

@@ -82,7 +82,7 @@ def test_the_c_scan_finds_the_functions():
 
 
 @pytest.mark.xfail(strict=True, reason="issue 23: with its docstrings as contracts the controller "
-                   "is 3,196 lines (661 of docstrings, 390 blank); remove this mark once it is "
+                   "is 3,207 lines (672 of docstrings, 392 blank); remove this mark once it is "
                    "under 3,000")
 def test_the_python_controller_is_under_3000_lines():
     files = [ROOT / "maglev" / name for name in CONTROLLER]
