@@ -1,10 +1,8 @@
 """Designs between the nodes of the design grid, interpolated coefficient by coefficient.
 
-A period between nodes (``maglev.timing.design_nodes``) gets every coefficient of the nodes'
-designs (``flatten_dof``: Phi, Gam, off, M, Fx, Fu, Fw, Kr) as the Lagrange-weighted sum
-sum_j w_j c_j, summed in the nodes' order, as the C twin (``mgl_interpolate_dof``) sums; a
-coefficient equal at every node (``equal_at_nodes``) is kept exactly, so the held disturbance
-rows stay the identity's (``held_kept``, ``maglev.design.held_rows``).
+Every coefficient (``flatten_dof``) is the Lagrange-weighted sum over the nodes
+(``maglev.timing.design_nodes``), in the nodes' order as ``mgl_interpolate_dof`` sums; one equal
+at every node is kept exactly (``equal_at_nodes``, ``held_kept``).
 """
 from __future__ import annotations
 
@@ -23,29 +21,11 @@ def flatten_dof(D: DofDesign) -> tuple:
 def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
     """Designs interpolated from the designs at the periods of ``maglev.timing.design_nodes``.
 
-    Parameters
-    ----------
-    stacks : sequence of 1-d arrays
-        Per node, the coefficients (``flatten_dof``) of the designs ``like`` names, one after
-        another; the same models at every node.
-    weights : sequence of float
-        The nodes' weights [-]: every coefficient is sum_j weights[j] c_j, summed in this order
-        (elementwise, as the C's ``mgl_interpolate_dof``), except one equal at every node,
-        which is kept exactly (the held disturbance rows of Phi stay the identity's:
-        ``held_rows``).
-    like : sequence of DofDesign
-        The designs of one node: their observer orders and their models' K_A, K_B and f_off
-        are kept.
-    same : 1-d bool array, optional
-        Where the stacks are equal at every node (``equal_at_nodes``; computed when not given).
-    held : sequence of bool, optional
-        Per design of ``like``, whether its held rows (``DofDesign.held``) are equal at every
-        node, so kept (``held_kept``; computed from the result when not given).
-
-    Returns
-    -------
-    tuple of DofDesign
-        One per design of ``like``.
+    ``stacks``: per node, the ``flatten_dof`` coefficients of the designs ``like`` names;
+    ``weights``: the nodes' weights [-], a coefficient equal at every node kept exactly; ``like``:
+    one node's designs (their observer orders, K_A, K_B, f_off kept); ``same``, ``held``:
+    ``equal_at_nodes`` and ``held_kept`` (computed when not given). Returns one ``DofDesign`` per
+    design of ``like``.
     """
     v = weights[0] * stacks[0]
     for w, f in zip(weights[1:], stacks[1:]):
@@ -73,9 +53,9 @@ def interpolate_dofs(stacks, weights, like, same=None, held=None) -> tuple:
 
 
 def held_kept(like, same) -> tuple:
-    """Per design of ``like`` (one node's, as ``interpolate_dofs`` takes them), whether it is
-    ``held`` and its held rows (Phi's rows after the third, their Gam and off) are equal at
-    every node (``same``, of ``equal_at_nodes``): then the interpolated design's are too."""
+    """Per design of ``like``, whether it is ``held`` and its held rows are equal at every node
+    (``same``): then the interpolated design's are too.
+    """
     out = []
     b = 0
     for D in like:
