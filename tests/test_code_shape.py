@@ -81,9 +81,9 @@ def test_the_c_scan_finds_the_functions():
     assert {"mgl_design_dof", "mgl_ackermann", "mgl_kessler_poles"} <= names
 
 
-@pytest.mark.xfail(strict=True, reason="issue 23: with its docstrings as contracts the controller "
-                   "is 3,207 lines (672 of docstrings, 392 blank); remove this mark once it is "
-                   "under 3,000")
+@pytest.mark.xfail(strict=True, reason="issue 23: with its docstrings as contracts and every "
+                   "estimator threshold declared as an FMU parameter the controller is about "
+                   "3,280 lines; remove this mark once it is under 3,000")
 def test_the_python_controller_is_under_3000_lines():
     files = [ROOT / "maglev" / name for name in CONTROLLER]
     n = sum(len(p.read_text().splitlines()) for p in files)
