@@ -201,12 +201,26 @@ def settings_header() -> str:
     return "".join(out) + "\n#endif\n"
 
 
+#: Tunables checked per generated function (so that none is over 80 lines).
+_GROUP = 12
+
+
 def checks_header() -> str:
     """The text of ``parameter_checks.h``."""
     flags = [line for name in _FLAGS for line in _check(CONTROLLER_PARAMETERS[name])]
     settings = [line for name in _CHECKED for line in _check(CONTROLLER_PARAMETERS[name])]
-    tuning = [line for name, paths in TUNING_PATHS.items() for path in paths
-              for line in _check(TUNING_PARAMETERS[name], f"p->{path}")]
+    # the tunables' checks in groups of at most _GROUP (each function short), called in order
+    names = list(TUNING_PATHS)
+    groups = [names[k:k + _GROUP] for k in range(0, len(names), _GROUP)]
+    parts = []
+    for g, group in enumerate(groups):
+        lines = [line for name in group for path in TUNING_PATHS[name]
+                 for line in _check(TUNING_PARAMETERS[name], f"p->{path}")]
+        parts.append(f"/* The tunables {group[0]} .. {group[-1]}. 0 ok, else 1 and msg. */\n"
+                     f"static int mgl_check_controller_tuning{g}(const MglControllerParams *p, "
+                     f"char *msg, size_t len)\n{{\n" + "\n".join(lines) + "\n    return 0;\n}\n\n")
+    calls = " ||\n           ".join(f"mgl_check_controller_tuning{g}(p, msg, len)"
+                                    for g in range(len(groups)))
     return (_HEAD + "#ifndef MGL_PARAMETER_CHECKS_H\n#define MGL_PARAMETER_CHECKS_H\n\n"
             "#include <stdio.h>\n\n#include \"maglev_controller.h\"\n\n"
             "/* The flags, 0 or 1 (ControllerConfig.from_parameters). 0 ok, else 1 and msg. */\n"
@@ -226,10 +240,11 @@ def checks_header() -> str:
             "out of \"\n"
             "                     \"range: allowed 0 <= gap_sensor_min < gap_sensor_max\", lo, hi);\n"
             "        return 1;\n    }\n    return 0;\n}\n\n"
+            + "".join(parts) +
             "/* The tunables (maglev.config.TUNING_PARAMETERS, at each of their TUNING_PATHS), in\n"
             " * their order, after the settings. 0 ok, else 1 and msg. */\n"
             "static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, size_t len)\n"
-            "{\n" + "\n".join(tuning) + "\n    return 0;\n}\n\n"
+            "{\n    return " + calls + ";\n}\n\n"
             "/* Every field of p but the nominal plant: the defaults of maglev.config.ControllerConfig\n"
             " * (the FMU parameters', the design's tunables, the estimators' settings). */\n"
             "static void mgl_controller_generated_defaults(MglControllerParams *p)\n"

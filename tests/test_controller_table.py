@@ -68,4 +68,5 @@ def test_the_native_fmu_reads_and_checks_every_tunable_at_each_path():
         for path in paths:
             kind = "I" if TUNING_PARAMETERS[name].integer else "R"
             assert f"(p)->{path} = {kind}({name});" in rows, (name, path)
-            assert f"p->{path}" in checks.split("mgl_check_controller_tuning")[1], (name, path)
+            tuning = checks[checks.index("mgl_check_controller_tuning"):]
+            assert f"p->{path}" in tuning, (name, path)

@@ -67,9 +67,8 @@ static int mgl_check_controller_settings(const MglControllerParams *p, char *msg
     return 0;
 }
 
-/* The tunables (maglev.config.TUNING_PARAMETERS, at each of their TUNING_PATHS), in
- * their order, after the settings. 0 ok, else 1 and msg. */
-static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, size_t len)
+/* The tunables observer_speed1 .. timing_ridge. 0 ok, else 1 and msg. */
+static int mgl_check_controller_tuning0(const MglControllerParams *p, char *msg, size_t len)
 {
     if (mgl_check_range("observer_speed1", p->observer_speeds[0], 0.0, 50.0, 0, msg, len))
         return 1;
@@ -98,6 +97,12 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
         return 1;
     if (mgl_check_range("timing_ridge", p->timing.ridge, 0.0, 0.1, 0, msg, len))
         return 1;
+    return 0;
+}
+
+/* The tunables timing_dead_band .. coil_evidence. 0 ok, else 1 and msg. */
+static int mgl_check_controller_tuning1(const MglControllerParams *p, char *msg, size_t len)
+{
     if (mgl_check_range("timing_dead_band", p->timing.dead_band, 0.0, 0.1, 1, msg, len))
         return 1;
     if (mgl_check_range("timing_identified", p->timing.identified, 0.0, 0.5, 1, msg, len))
@@ -124,6 +129,12 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
         return 1;
     if (mgl_check_range("coil_evidence", p->coil.evidence[1], 0.0, 768.0, 1, msg, len))
         return 1;
+    return 0;
+}
+
+/* The tunables coil_evidence_fast .. coil_consistency. 0 ok, else 1 and msg. */
+static int mgl_check_controller_tuning2(const MglControllerParams *p, char *msg, size_t len)
+{
     if (mgl_check_range("coil_evidence_fast", p->coil.evidence[0], 0.0, 768.0, 1, msg, len))
         return 1;
     if (mgl_check_range("coil_evidence_max", p->coil.evidence_max, 768.0, 1000000.0, 1, msg, len))
@@ -148,6 +159,12 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
         return 1;
     if (mgl_check_range("coil_consistency", p->coil.consistency, 0.0, 1.0, 1, msg, len))
         return 1;
+    return 0;
+}
+
+/* The tunables coil_fit .. coil_excitation. 0 ok, else 1 and msg. */
+static int mgl_check_controller_tuning3(const MglControllerParams *p, char *msg, size_t len)
+{
     if (mgl_check_range("coil_fit", p->coil.fit, 0.0, 1.0, 1, msg, len))
         return 1;
     if (mgl_check_range("coil_exact", p->coil.exact, 0.0, 1.0, 1, msg, len))
@@ -157,6 +174,16 @@ static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, 
     if (mgl_check_range("coil_excitation", p->coil.excitation, 0.0, 1.0, 1, msg, len))
         return 1;
     return 0;
+}
+
+/* The tunables (maglev.config.TUNING_PARAMETERS, at each of their TUNING_PATHS), in
+ * their order, after the settings. 0 ok, else 1 and msg. */
+static int mgl_check_controller_tuning(const MglControllerParams *p, char *msg, size_t len)
+{
+    return mgl_check_controller_tuning0(p, msg, len) ||
+           mgl_check_controller_tuning1(p, msg, len) ||
+           mgl_check_controller_tuning2(p, msg, len) ||
+           mgl_check_controller_tuning3(p, msg, len);
 }
 
 /* Every field of p but the nominal plant: the defaults of maglev.config.ControllerConfig
