@@ -16,6 +16,7 @@ from __future__ import annotations
 import ctypes as C
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -26,7 +27,13 @@ import numpy as np
 from maglev.observer_states import MAX as _NO     # the observer's layout, declared once
 
 HERE = Path(__file__).resolve().parent
-SOURCES = sorted((HERE / "common").glob("*.c")) + sorted((HERE / "controller").glob("*.c"))
+def _is_program(path: Path) -> bool:
+    """Whether a C file defines ``main`` (a benchmark): no part of the law's library."""
+    return re.search(r"^\s*int\s+main\s*\(", path.read_text(encoding="utf-8"), re.M) is not None
+
+
+SOURCES = [p for p in sorted((HERE / "common").glob("*.c")) + sorted((HERE / "controller").glob("*.c"))
+           if not _is_program(p)]
 HEADERS = sorted((HERE / "common").glob("*.h")) + sorted((HERE / "controller").glob("*.h"))
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-ffp-contract=off", "-O2")
 #: Optimisation levels ``build`` accepts (``opt``, or ``MAGLEV_C_OPT``).
