@@ -311,6 +311,23 @@ FmuStatus fmu_exit_initialization(FmuInstance *inst, const char *call)
     return FMU_OK;
 }
 
+/* The state before a step, and back after a refused one: all of the core, but for the region of
+ * the model's data its config.h names in MODEL_ROLLBACK_SKIP (a cache of derived data, kept as the
+ * step left it). */
+static void core_copy(FmuCore *to, const FmuCore *from)
+{
+#ifdef MODEL_ROLLBACK_SKIP
+    const char *f = (const char *)from;
+    char *t = (char *)to;
+    size_t at = (size_t)((const char *)&MODEL_ROLLBACK_SKIP(from->model) - f);
+    size_t len = sizeof MODEL_ROLLBACK_SKIP(from->model);
+    memcpy(t, f, at);
+    memcpy(t + at + len, f + at + len, sizeof *to - at - len);
+#else
+    *to = *from;
+#endif
+}
+
 FmuStatus fmu_do_step(FmuInstance *inst, const char *call, double t, double h)
 {
     char msg[MSG_LEN];
@@ -335,9 +352,9 @@ FmuStatus fmu_do_step(FmuInstance *inst, const char *call, double t, double h)
         return FMU_OK;
     }
 #endif
-    inst->saved = inst->core;
+    core_copy(&inst->saved, &inst->core);
     if (model_do_step(inst, t, h, msg, sizeof msg)) {
-        inst->core = inst->saved;
+        core_copy(&inst->core, &inst->saved);
         inst->core.state = FMU_ERROR_STATE;
         return fmu_refuse(inst, call, "step at t = %.17g s by %g s: %s", t, h, msg);
     }
@@ -345,7 +362,7 @@ FmuStatus fmu_do_step(FmuInstance *inst, const char *call, double t, double h)
     if (bad >= 0) {
         char v[40];
         repr_double(inst->core.r[bad], v, sizeof v);
-        inst->core = inst->saved;
+        core_copy(&inst->core, &inst->saved);
         if (inst->fmi_version == 2) inst->core.state = FMU_STEP_FAILED;
         fmu_log(inst, FMU_DISCARD, "logStatusDiscard",
                 "%s: step at t = %.17g s by %g s refused: it would give output %s = %s; the state "
@@ -426,9 +443,9 @@ FmuStatus fmu_update_discrete_states(FmuInstance *inst, const char *call)
     char msg[MSG_LEN];
     int bad;
     if (!inst->core.clock_active) return FMU_OK;
-    inst->saved = inst->core;
+    core_copy(&inst->saved, &inst->core);
     if (model_clock_tick(inst, inst->core.time, fmu_clock_interval(inst), msg, sizeof msg)) {
-        inst->core = inst->saved;
+        core_copy(&inst->core, &inst->saved);
         return fmu_refuse(inst, call, "tick of clock %s at t = %.17g s: %s; the state before it is kept",
                           CLOCK_NAME, inst->core.time, msg);
     }
@@ -436,7 +453,7 @@ FmuStatus fmu_update_discrete_states(FmuInstance *inst, const char *call)
     if (bad >= 0) {
         char v[40];
         repr_double(inst->core.r[bad], v, sizeof v);
-        inst->core = inst->saved;
+        core_copy(&inst->core, &inst->saved);
         return fmu_refuse(inst, call, "tick of clock %s at t = %.17g s would give output %s = %s; the state "
                           "before it is kept", CLOCK_NAME, inst->core.time, fmu_variables[bad].name, v);
     }

@@ -70,4 +70,9 @@ typedef struct {
     MglController law;
 } ModelData;
 
+/** The part of ModelData a rollback of a refused step need not restore (fmu_core.c): the cache of
+ *  node designs, derived data whose every valid entry is the design of its key whatever step made
+ *  it. A step's save then copies about a tenth of the state instead of all of it. */
+#define MODEL_ROLLBACK_SKIP(model) ((model).law.supervisor.nodes)
+
 #endif
