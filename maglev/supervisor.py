@@ -275,11 +275,11 @@ class Supervisor:
             self._repredict(st.delay)
         if self.config.adapt_coil:                                             # stage 6
             self._identify_coil(gaps, currents, interval, favour == st.delay)
-        last_mode = st.law.mode
+        design, last_mode = self.design(mode), st.law.mode
         if last_mode is not None and last_mode != mode:
             # a change of mode is a change of design
-            law.switch(self.design(last_mode), self.design(mode), st.law, mode)
-        coil = law.sample(self.design(mode), st.law, gv, iv, currents, z_ref, mode)   # stage 7
+            law.switch(self.design(last_mode), design, st.law, mode)
+        coil = law.sample(design, st.law, gv, iv, currents, z_ref, mode)           # stage 7
         self._reschedule(gv[0], iv[0], mode)                                   # stage 8
         st.h_last = h
         st.outputs = (coil, st.outputs[0]) if st.outputs else (coil,)

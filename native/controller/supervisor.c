@@ -391,16 +391,16 @@ int mgl_supervisor_sample(MglSupervisor *c, const double gaps_in[4], const doubl
     if (c->p.adapt_coil &&                                                  /* stage 6 */
         identify_coil(c, gaps, currents, interval, paired == c->delay, msg, len))
         return 1;
-    if (c->law.mode >= 0 && c->law.mode != mode) {
-        /* a change of mode is a change of design */
-        MglLawDesign old;
-        if (!(D = mgl_supervisor_design(c, c->law.mode, msg, len))) return 1;
-        old = *D;
-        if (!(D = mgl_supervisor_design(c, mode, msg, len))) return 1;
-        if (mgl_law_switch(&old, D, &c->law, mode) != MGL_LAW_OK) return law_refused(msg, len);
-    }
     D = mgl_supervisor_design(c, mode, msg, len);
     if (!D) return 1;
+    if (c->law.mode >= 0 && c->law.mode != mode) {
+        /* a change of mode is a change of design, at the same key: each kind's design has its own
+         * slot (design[kind]), so both stay valid side by side and neither is copied */
+        const MglLawDesign *old = mgl_supervisor_design(c, c->law.mode, msg, len);
+        if (!old || mgl_law_switch(old, D, &c->law, mode) != MGL_LAW_OK) {
+            return old ? law_refused(msg, len) : 1;
+        }
+    }
     if (mgl_law_sample(D, &c->law, gv, iv, currents, z_ref, mode, coil) != MGL_LAW_OK)   /* stage 7 */
         return law_refused(msg, len);
     c->count += 1;
