@@ -151,20 +151,14 @@ CLAIMS = [
     Claim("docs/controller.md",
           r"\| `observer_speed1` \.\. `5` \| ([\d.]+), ([\d.]+), ([\d.]+), ([\d.]+), ([\d.]+) \|",
           "maglev.design.OBSERVER_SPEEDS", _observer_speeds),
-    Claim("docs/controller.md", r"\| `schedule_tau` \| ([\d.]+) ms \|",
-          "TUNING_PARAMETERS['schedule_tau']", _tunable("schedule_tau", 1e3)),
-    Claim("docs/controller.md", r"\| `current_limit_tau` \| ([\d.]+) ms \|",
-          "TUNING_PARAMETERS['current_limit_tau']", _tunable("current_limit_tau", 1e3)),
-    Claim("docs/controller.md", r"\| `timing_margin` \| ([\d.]+) \|",
-          "TUNING_PARAMETERS['timing_margin']", _tunable("timing_margin")),
-    Claim("docs/controller.md", r"\| `timing_persistence` \| (\d+) \|",
-          "TUNING_PARAMETERS['timing_persistence']", _tunable("timing_persistence")),
-    Claim("docs/controller.md", r"\| `sensor_parity_tol` \| ([\d.]+) mm \|",
-          "TUNING_PARAMETERS['sensor_parity_tol']", _tunable("sensor_parity_tol", 1e3)),
-    Claim("docs/controller.md", r"\| `sensor_jump_tol` \| ([\d.]+) mm \|",
-          "TUNING_PARAMETERS['sensor_jump_tol']", _tunable("sensor_jump_tol", 1e3)),
-    Claim("docs/controller.md", r"\| `coil_tolerance` \| ([\d.]+) \|",
-          "TUNING_PARAMETERS['coil_tolerance']", _tunable("coil_tolerance")),
-    Claim("docs/controller.md", r"\| `coil_evidence` \| (\d+) \|",
-          "TUNING_PARAMETERS['coil_evidence']", _tunable("coil_evidence")),
 ]
+
+#: The rows of controller.md's table of tunables: name, how the page writes the number (a regular
+#: expression's group and the unit after it), the scale from the code's unit to the page's.
+_NUM, _INT = r"([\d.]+)", r"(\d+)"
+_TABLE = (("schedule_tau", _NUM + " ms", 1e3), ("current_limit_tau", _NUM + " ms", 1e3),
+          ("timing_margin", _NUM, 1.0), ("timing_persistence", _INT, 1.0),
+          ("sensor_parity_tol", _NUM + " mm", 1e3), ("sensor_jump_tol", _NUM + " mm", 1e3),
+          ("coil_tolerance", _NUM, 1.0), ("coil_evidence", _INT, 1.0))
+CLAIMS += [Claim("docs/controller.md", rf"\| `{name}` \| {number} \|", f"TUNING_PARAMETERS['{name}']",
+                 _tunable(name, scale)) for name, number, scale in _TABLE]
